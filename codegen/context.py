@@ -1,0 +1,152 @@
+"""The one rendering context: hardware values, derived constants and printed functions (acados-style).
+
+Every template renders from the dictionary :func:`build_context` returns; nothing in a template computes.
+The context is plain data (strings, numbers, lists), so it can be hashed and dumped for review.
+"""
+
+from __future__ import annotations
+
+from importlib import metadata
+from typing import Any
+
+import mpmath
+import sympy as sp
+from seca.derivation import exports
+from seca.derivation import symbols as s
+
+from seca.hardware import FIELDS, Hardware
+from seca.validation import ValidationReport
+
+from .printers import CConfig, CPrinter, NumpyPrinter, Straightline, common_subexpressions
+
+GENERATOR = "seca"
+#: Digits used to compute derived constants before rounding them to the target precision.
+CONSTANT_DIGITS = 50
+
+
+def generator_version() -> str:
+    return metadata.version("seca-codegen")
+
+
+def tool_versions() -> dict[str, str]:
+    return {name: metadata.version(name) for name in ("sympy", "casadi", "jinja2", "numpy", "pint")}
+
+
+def derived_constant_values(hardware: Hardware) -> dict[str, mpmath.mpf]:
+    """Every derived constant at CONSTANT_DIGITS digits, from the hardware values taken as exact doubles."""
+    exact = {sym: sp.Float(hardware[name], CONSTANT_DIGITS) for name, sym in s.HARDWARE_SYMBOLS.items()}
+    values: dict[str, mpmath.mpf] = {}
+    for constant in exports.derived_constants():
+        value = sp.N(exports.in_hardware_symbols(constant.expression).subs(exact), CONSTANT_DIGITS)
+        values[constant.name] = mpmath.mpf(str(value)) if value.is_real else mpmath.nan
+    return values
+
+
+def parameter_values(hardware: Hardware) -> dict[str, float]:
+    """Every ``seca_params_t`` field as the double the generated code holds."""
+    values = dict(hardware.values)
+    values.update({name: float(value) for name, value in derived_constant_values(hardware).items()})
+    return values
+
+
+def _parameter_rows(hardware: Hardware, config: CConfig) -> list[dict[str, Any]]:
+    values = parameter_values(hardware)
+    rows = [
+        {"name": spec.field, "unit": spec.unit, "equations": spec.equations, "kind": "hardware",
+         "description": f"{spec.description} [{spec.qualified_key}, paper {spec.symbol}]"}
+        for spec in FIELDS
+    ]
+    rows += [
+        {"name": c.name, "unit": c.unit, "equations": c.equations, "kind": "derived", "description": c.description}
+        for c in exports.derived_constants()
+    ]
+    for row in rows:
+        row["c_value"] = config.literal(values[row["name"]])
+        row["py_value"] = repr(float(values[row["name"]]))
+    return rows
+
+
+def sorted_equation_labels(labels: list[str]) -> list[str]:
+    """Split "(4), (9)" style labels into single ones, dedupe, and sort them by equation number."""
+    singles = {part.strip() for label in labels for part in label.split(",") if part.strip().startswith("(")}
+
+    def key(label: str) -> tuple[int, str]:
+        digits = "".join(ch for ch in label.split(")")[0] if ch.isdigit())
+        return (int(digits) if digits else 0, label)
+
+    return sorted(singles, key=key)
+
+
+def _c_condition(argument: exports.Argument, printer: CPrinter) -> str:
+    terms = [f"isfinite({argument.name})"]
+    if argument.lower is not None:
+        terms.append(f"{argument.name} >= {printer.doprint(argument.lower)}")
+    if argument.upper is not None:
+        terms.append(f"{argument.name} <= {printer.doprint(argument.upper)}")
+    return " && ".join(terms)
+
+
+def _rule_text(argument: exports.Argument) -> str:
+    lower = "" if argument.lower is None else f"{argument.lower} <= "
+    upper = "" if argument.upper is None else f" <= {argument.upper}"
+    return f"{lower}{argument.name}{upper}" if (lower or upper) else f"{argument.name} finite"
+
+
+def _py_bound(bound: sp.Expr | None, printer: NumpyPrinter) -> str:
+    return "None" if bound is None else printer.doprint(bound)
+
+
+def _function_row(function: exports.ExportedFunction, c_printer: CPrinter, py_printer: NumpyPrinter,
+                  config: CConfig) -> dict[str, Any]:
+    straight: Straightline = common_subexpressions(function.expression)
+    real_type = config.real_type
+    uses_params = bool(function.expression.free_symbols & set(exports.parameter_symbols().values()))
+    arguments = [
+        {"name": a.name, "unit": a.unit, "description": a.description, "rule": _rule_text(a),
+         "c_condition": _c_condition(a, c_printer),
+         "py_lower": _py_bound(a.lower, py_printer), "py_upper": _py_bound(a.upper, py_printer)}
+        for a in function.arguments
+    ]
+    bounded = any(a.lower is not None or a.upper is not None for a in function.arguments)
+    return {
+        "name": function.name,
+        "c_name": f"seca_{function.name}",
+        "title": function.title,
+        "equations": function.equations,
+        "unit": function.unit,
+        "description": function.description,
+        "arguments": arguments,
+        "uses_params": uses_params or bounded,
+        "operations": straight.operations,
+        "c_temporaries": [(str(sym), c_printer.doprint(e)) for sym, e in straight.temporaries],
+        "c_result": c_printer.doprint(straight.result),
+        "py_temporaries": [(str(sym), py_printer.doprint(e)) for sym, e in straight.temporaries],
+        "py_result": py_printer.doprint(straight.result),
+        "real_type": real_type,
+    }
+
+
+def build_context(hardware: Hardware, report: ValidationReport, precision: str) -> dict[str, Any]:
+    """Everything the templates need, as plain data."""
+    names = frozenset(exports.parameter_symbols())
+    config = CConfig(precision=precision, params=names)
+    c_printer = CPrinter(config)
+    py_printer = NumpyPrinter(names)
+    functions = [_function_row(f, c_printer, py_printer, config) for f in exports.static_functions()]
+    labels = [f["equations"] for f in functions] + [c.equations for c in exports.derived_constants()]
+    return {
+        "generator": GENERATOR,
+        "generator_version": generator_version(),
+        "tools": tool_versions(),
+        "hardware_name": hardware.source_name,
+        "hardware_sha256": hardware.source_sha256,
+        "precision": precision,
+        "real_type": config.real_type,
+        "nan": f"(({config.real_type})NAN)",
+        "parameters": _parameter_rows(hardware, config),
+        "functions": functions,
+        "equations": ", ".join(sorted_equation_labels(labels)),
+        "checks": [
+            {"name": c.name, "rule": c.rule, "value": f"{c.value:.6g}", "passed": c.passed} for c in report.checks
+        ],
+    }

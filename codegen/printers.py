@@ -1,0 +1,139 @@
+"""Code printers: C99 (double or float) and NumPy, built on SymPy's printers.
+
+- :class:`CPrinter` subclasses SymPy's ``C99CodePrinter``; in float precision it uses the float32 type alias, so
+  every literal carries an ``F`` suffix and every math function is the ``f`` variant (``sqrtf``, ``tanf``): no
+  silent promotion to double (the build uses ``-Wdouble-promotion``). Parameter fields print as ``p->name``;
+  small integer powers are expanded into products (``pow`` is slow and inexact on small targets).
+- :class:`NumpyPrinter` prints NumPy code with parameter fields as ``params.name``.
+
+:func:`common_subexpressions` runs SymPy's CSE with deterministic numbered temporaries.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+
+import sympy as sp
+from sympy.codegen.ast import float32, float64, real
+from sympy.printing.c import C99CodePrinter
+from sympy.printing.numpy import NumPyPrinter
+
+PRECISIONS = ("double", "float")
+MAX_EXPANDED_POWER = 4
+
+
+@dataclass(frozen=True)
+class CConfig:
+    """C backend options: ``precision`` is ``"double"`` or ``"float"``; ``params`` the field names of ``p``."""
+
+    precision: str
+    params: frozenset[str]
+
+    def __post_init__(self) -> None:
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {PRECISIONS}, got {self.precision!r}")
+
+    @property
+    def real_type(self) -> str:
+        return "double" if self.precision == "double" else "float"
+
+    def literal(self, value: float) -> str:
+        """A C literal of this precision that rounds to ``value`` (shortest round-trip repr of the double)."""
+        text = repr(float(value))
+        if "e" not in text and "." not in text:
+            text += ".0"
+        return text + ("F" if self.precision == "float" else "")
+
+
+class CPrinter(C99CodePrinter):
+    """C99 printer for seca: ``p->field`` parameters, expanded small powers, precision-true literals."""
+
+    def __init__(self, config: CConfig) -> None:
+        alias = float32 if config.precision == "float" else float64
+        super().__init__(settings={"type_aliases": {real: alias}})
+        self._config = config
+
+    def _print_Symbol(self, expr: sp.Symbol) -> str:
+        if expr.name in self._config.params:
+            return f"p->{expr.name}"
+        return super()._print_Symbol(expr)
+
+    def _print_Pow(self, expr: sp.Pow) -> str:
+        base, exponent = expr.base, expr.exp
+        if exponent.is_Integer and 1 < abs(int(exponent)) <= MAX_EXPANDED_POWER:
+            product = "*".join([self.parenthesize(base, sp.printing.precedence.PRECEDENCE["Mul"])] * abs(int(exponent)))
+            if exponent > 0:
+                return f"({product})"
+            return f"({self._print(sp.Float(1.0))}/({product}))"
+        if exponent == -1:
+            return f"({self._print(sp.Float(1.0))}/{self.parenthesize(base, sp.printing.precedence.PRECEDENCE['Pow'])})"
+        return super()._print_Pow(expr)
+
+
+class NumpyPrinter(NumPyPrinter):
+    """NumPy printer for seca: ``params.field`` parameters and the ``np`` module alias."""
+
+    def __init__(self, params: Iterable[str]) -> None:
+        super().__init__(settings={"fully_qualified_modules": True})
+        self._params = frozenset(params)
+
+    def _module_format(self, fqn: str, register: bool = True) -> str:
+        text = super()._module_format(fqn, register)
+        return "np." + text[len("numpy."):] if text.startswith("numpy.") else text
+
+    def _print_Symbol(self, expr: sp.Symbol) -> str:
+        if expr.name in self._params:
+            return f"params.{expr.name}"
+        return super()._print_Symbol(expr)
+
+
+@dataclass(frozen=True)
+class Straightline:
+    """An expression after CSE: temporaries in order, then the result; ``operations`` counts the arithmetic."""
+
+    temporaries: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    result: sp.Expr
+    operations: int
+
+
+def _is_expandable_power(expr: sp.Expr) -> bool:
+    return bool(expr.is_Pow and expr.exp.is_Integer and 1 < abs(int(expr.exp)) <= MAX_EXPANDED_POWER)
+
+
+def _hoist_power_bases(
+    temporaries: list[tuple[sp.Symbol, sp.Expr]], result: sp.Expr, names: Iterator[sp.Symbol]
+) -> tuple[list[tuple[sp.Symbol, sp.Expr]], sp.Expr]:
+    """Give every compound base of a small integer power its own temporary, so ``(a + b)**2`` prints as
+    ``t*t`` instead of repeating ``a + b``."""
+    hoisted: list[tuple[sp.Symbol, sp.Expr]] = []
+    bases: dict[sp.Expr, sp.Symbol] = {}
+
+    def rewrite(expression: sp.Expr) -> sp.Expr:
+        def replace(power: sp.Pow) -> sp.Expr:
+            base = power.base
+            if base not in bases:
+                bases[base] = next(names)
+                hoisted.append((bases[base], base))
+            return sp.Pow(bases[base], power.exp, evaluate=False)
+
+        return expression.replace(lambda e: _is_expandable_power(e) and not e.base.is_Atom, replace)
+
+    ordered: list[tuple[sp.Symbol, sp.Expr]] = []
+    for symbol, expression in temporaries:
+        value = rewrite(expression)
+        ordered.extend(hoisted)
+        hoisted.clear()
+        ordered.append((symbol, value))
+    value = rewrite(result)
+    ordered.extend(hoisted)
+    return ordered, value
+
+
+def common_subexpressions(expression: sp.Expr, prefix: str = "t") -> Straightline:
+    """CSE with temporaries ``t0, t1, ...`` (deterministic: SymPy's canonical ordering, no hashing of names)."""
+    names = sp.numbered_symbols(prefix, real=True)
+    temporaries, (result,) = sp.cse([expression], symbols=names, order="canonical")
+    temporaries, result = _hoist_power_bases(list(temporaries), result, names)
+    operations = sum(sp.count_ops(e) for _, e in temporaries) + sp.count_ops(result)
+    return Straightline(tuple(temporaries), result, int(operations))

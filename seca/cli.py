@@ -1,0 +1,81 @@
+"""The `seca` command line: `seca generate`, `seca validate`."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from seca import paths
+from seca.hardware import HardwareError
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="seca",
+        description="Derive, check and generate C99 / NumPy code for the SECA clutch actuator (ASMC-DOB).",
+    )
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    hardware_help = f"hardware file (TOML); default: {paths.REFERENCE_HARDWARE.relative_to(paths.REPO_ROOT)}"
+
+    generate = commands.add_parser(
+        "generate", help="generate C and NumPy code for a hardware file",
+        description="Validate a hardware file, derive the SECA relations and write C99 + NumPy code, build "
+                    "files and manifest.json. Nothing is written when a rule fails.")
+    generate.add_argument("--hardware", type=Path, default=paths.REFERENCE_HARDWARE, help=hardware_help)
+    generate.add_argument("--out", type=Path, default=paths.GENERATED_DIR,
+                          help="output folder, replaced as a whole (default: the repository's generated/)")
+    generate.add_argument("--precision", choices=("double", "float"), default="double",
+                          help="C real type seca_real_t (default: double)")
+
+    validate = commands.add_parser(
+        "validate", help="check a hardware file against the rules of SPEC §2 and print the report",
+        description="Parse a hardware file and evaluate every physical rule (units, positivity, mu range, "
+                    "no self-locking, A1/A2 time-scale separation); exit 0 when all hold.")
+    validate.add_argument("--hardware", type=Path, default=paths.REFERENCE_HARDWARE, help=hardware_help)
+    return parser
+
+
+def _print_checks(report: object) -> None:
+    for check in report.checks:  # type: ignore[attr-defined]
+        mark = "ok  " if check.passed else "FAIL"
+        print(f"  {mark} {check.name:<28} {check.rule}  (value {check.value:.6g})")
+
+
+def _run_generate(args: argparse.Namespace) -> int:
+    from seca.codegen.generate import generate
+
+    generation = generate(args.hardware, args.out, args.precision)
+    print(f"seca generate: {args.hardware.name} -> {args.out} ({args.precision})")
+    _print_checks(generation.report)
+    for path in sorted(generation.files):
+        print(f"  wrote {args.out / path}")
+    return 0
+
+
+def _run_validate(args: argparse.Namespace) -> int:
+    from seca.hardware import load_hardware
+    from seca.validation import validate
+
+    report = validate(load_hardware(args.hardware))
+    print(f"seca validate: {args.hardware}")
+    _print_checks(report)
+    report.raise_for_failures()
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    from seca.codegen.output import OutputError
+
+    runners = {"generate": _run_generate, "validate": _run_validate}
+    try:
+        return runners[args.command](args)
+    except (HardwareError, OutputError) as exc:
+        print(f"seca {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
