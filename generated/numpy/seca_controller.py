@@ -109,7 +109,7 @@ def _argument(value, name, lower, upper, rule):
         bad |= ~(array <= upper)
     if np.any(bad):
         first = array.reshape(-1)[np.flatnonzero(bad.reshape(-1))[0]]
-        raise ValueError(f"{name}: {np.count_nonzero(bad)} value(s) outside the domain, first {first!r} "
+        raise ValueError(f"{name}: {np.count_nonzero(bad)} value(s) outside the domain, first {float(first)!r} "
                          f"(rule: {rule})")
     return array
 

@@ -1,0 +1,146 @@
+"""The generated C as firmware engineers build it: strict flags, Cortex-M4F single precision, CMake, make."""
+
+from __future__ import annotations
+
+import math
+import re
+import subprocess
+from pathlib import Path
+
+import pytest
+
+import support
+from conftest import require_tool
+
+CORTEX_M4F = ("-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16")
+#: software double-precision helpers of the ARM EABI, and the double versions of libm functions
+DOUBLE_HELPER = re.compile(r"^(__aeabi_[dl]?d\w*|__aeabi_f2d|__aeabi_d2\w+|__(add|sub|mul|div)df3|__extendsfdf2|"
+                           r"__truncdfsf2|(sqrt|pow|exp|log|sin|cos|tan|atan2?|fabs|floor|ceil|fmod|hypot))$")
+
+
+def undefined_symbols(nm: str, objects: list[Path]) -> set[str]:
+    output = subprocess.run([nm, "-u", *map(str, objects)], capture_output=True, text=True, check=True).stdout
+    return {line.split()[-1] for line in output.splitlines() if line.strip() and not line.endswith(":")}
+
+
+def double_helpers(nm: str, objects: list[Path]) -> set[str]:
+    return {symbol for symbol in undefined_symbols(nm, objects) if DOUBLE_HELPER.match(symbol)}
+
+
+def cross_compile(source: Path, output: Path, extra: tuple[str, ...] = ()) -> Path:
+    compiler = require_tool("arm-none-eabi-gcc")
+    command = [compiler, *CORTEX_M4F, *support.STRICT_FLAGS, "-O2", *extra, "-c", str(source), "-o", str(output)]
+    result = subprocess.run(command, capture_output=True, text=True, check=False)
+    assert result.returncode == 0, f"{' '.join(command)}\n{result.stderr}"
+    return output
+
+
+@pytest.mark.parametrize("hardware", support.VALID_HARDWARE)
+def test_float_build_for_cortex_m4f_uses_no_double(generated, hardware: str, tmp_path: Path) -> None:
+    folder = generated(hardware, "float") / "c"
+    obj = cross_compile(folder / "seca_controller.c", tmp_path / "seca_controller.o", ("-I", str(folder)))
+    nm = require_tool("arm-none-eabi-nm")
+    assert double_helpers(nm, [obj]) == set(), "the float build calls double-precision helpers"
+
+
+def test_double_helper_check_can_fail(tmp_path: Path) -> None:
+    """The same check flags code that computes in double on the Cortex-M4F (whose FPU is single precision)."""
+    source = tmp_path / "double_math.c"
+    source.write_text("#include <math.h>\ndouble f(double x, double y) { return sqrt(x * y + 1.0); }\n")
+    obj = cross_compile(source, tmp_path / "double_math.o")
+    found = double_helpers(require_tool("arm-none-eabi-nm"), [obj])
+    assert any(s.startswith("__aeabi_d") for s in found) and "sqrt" in found
+
+
+def test_cortex_m4f_link_with_newlib(generated, tmp_path: Path) -> None:
+    """The float library links into a bare-metal image (newlib, no OS) calling every static function."""
+    folder = generated("seca_reference.toml", "float") / "c"
+    main = tmp_path / "main.c"
+    main.write_text(
+        '#include "seca_controller.h"\n'
+        "volatile seca_real_t sink;\n"
+        "int main(void) {\n"
+        "    const seca_params_t *p = &seca_params_default;\n"
+        "    sink = seca_xi(p, 0.3F) + seca_normal_force_gain(p, 0.3F) + seca_reaction_stiffness(p, 0.3F)\n"
+        "         + seca_plate_angle(p, 0.3F, 1.0F) + seca_mu_from_reaction_stiffness(p, p->r_min)\n"
+        "         + seca_mu_hat_rate(p, 0.3F, 1e-3F) + seca_motor_angle_for_force(p, 0.3F, 100.0F);\n"
+        "    return 0;\n"
+        "}\n"
+    )
+    compiler = require_tool("arm-none-eabi-gcc")
+    image = tmp_path / "image.elf"
+    command = [compiler, *CORTEX_M4F, *support.STRICT_FLAGS, "-O2", "-I", str(folder), str(main),
+               str(folder / "seca_controller.c"), "--specs=nosys.specs", "-lm", "-o", str(image)]
+    result = subprocess.run(command, capture_output=True, text=True, check=False)
+    assert result.returncode == 0, result.stderr
+    symbols = subprocess.run([require_tool("arm-none-eabi-nm"), str(image)], capture_output=True, text=True,
+                             check=True).stdout
+    assert not re.search(r"\b__aeabi_d(add|sub|mul|div)\b", symbols)
+
+
+def test_double_build_is_warning_free_with_extra_flags(generated, tmp_path: Path) -> None:
+    folder = generated("seca_reference.toml", "double") / "c"
+    command = ["gcc", *support.STRICT_FLAGS, "-O3", "-Wcast-qual", "-Wstrict-prototypes", "-Wmissing-prototypes",
+               "-c", str(folder / "seca_controller.c"), "-o", str(tmp_path / "x.o")]
+    result = subprocess.run(command, capture_output=True, text=True, check=False)
+    assert result.returncode == 0, result.stderr
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_c_domain_violations_return_nan(generated, precision: str) -> None:
+    folder = generated("seca_reference.toml", precision)
+    library = support.CLibrary(support.compile_shared(folder / "c"), precision)
+    params = support.load_module(folder / "numpy" / "seca_controller.py").DEFAULT_PARAMS
+    nan, inf = math.nan, math.inf
+    outside = [
+        ("xi", (params.mu_max * 1.01,)), ("xi", (params.mu_min * 0.99,)), ("xi", (nan,)),
+        ("normal_force_gain", (inf,)), ("reaction_stiffness", (-0.1,)),
+        ("plate_angle", (0.3, nan)), ("plate_angle", (0.3, -inf)),
+        ("mu_from_reaction_stiffness", (params.r_max * 1.01,)), ("mu_from_reaction_stiffness", (0.0,)),
+        ("mu_hat_rate", (0.3, nan)), ("mu_hat_rate", (0.9, 0.0)),
+        ("motor_angle_for_force", (0.3, -1.0)), ("motor_angle_for_force", (0.3, inf)),
+    ]
+    for name, arguments in outside:
+        assert math.isnan(library.call(name, *arguments)), f"seca_{name}{arguments} is not NaN"
+    assert math.isfinite(library.call("plate_angle", 0.3, 0.0))
+
+
+def test_cmake_add_subdirectory_builds_and_runs(generated, tmp_path: Path) -> None:
+    cmake = require_tool("cmake")
+    folder = generated("seca_reference.toml", "double") / "c"
+    project = tmp_path / "firmware"
+    project.mkdir()
+    (project / "CMakeLists.txt").write_text(
+        "cmake_minimum_required(VERSION 3.13)\nproject(firmware C)\n"
+        f'add_subdirectory("{folder}" seca)\n'
+        "add_executable(app main.c)\ntarget_link_libraries(app PRIVATE seca_controller)\n"
+    )
+    (project / "main.c").write_text(
+        '#include <stdio.h>\n#include "seca_controller.h"\n'
+        'int main(void) { printf("%.17g\\n", seca_xi(&seca_params_default, 0.3)); return 0; }\n'
+    )
+    build = tmp_path / "build"
+    for command in ([cmake, "-S", str(project), "-B", str(build)], [cmake, "--build", str(build)]):
+        result = subprocess.run(command, capture_output=True, text=True, check=False)
+        assert result.returncode == 0, result.stdout + result.stderr
+    printed = float(subprocess.run([str(build / "app")], capture_output=True, text=True, check=True).stdout)
+    params = support.load_module(folder.parent / "numpy" / "seca_controller.py").DEFAULT_PARAMS
+    hand = 2 * params.r_p * math.tan(params.alpha) - 0.3 * params.R_c  # (15b) by hand
+    assert printed == pytest.approx(hand, rel=1e-14)
+
+
+def test_make_fragment_builds(generated, tmp_path: Path) -> None:
+    make = require_tool("make")
+    folder = generated("seca_reference.toml", "float") / "c"
+    (tmp_path / "main.c").write_text(
+        '#include "seca_controller.h"\nint main(void) { return seca_xi(&seca_params_default, 0.3F) > 0.0F ? 0 : 1; }\n'
+    )
+    (tmp_path / "Makefile").write_text(
+        f"include {folder}/seca_controller.mk\n"
+        "app: main.c $(SECA_CONTROLLER_SRCS) $(SECA_CONTROLLER_HDRS)\n"
+        "\t$(CC) $(SECA_CONTROLLER_CPPFLAGS) $(SECA_CONTROLLER_CFLAGS) main.c $(SECA_CONTROLLER_SRCS) -o $@ "
+        "$(SECA_CONTROLLER_LDLIBS)\n"
+    )
+    result = subprocess.run([make, "-C", str(tmp_path), "app"], capture_output=True, text=True, check=False)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert subprocess.run([str(tmp_path / "app")], check=False).returncode == 0
