@@ -11,9 +11,9 @@ from typing import Any
 
 import mpmath
 import sympy as sp
+
 from seca.derivation import exports
 from seca.derivation import symbols as s
-
 from seca.hardware import FIELDS, Hardware
 from seca.validation import ValidationReport
 
