@@ -14,13 +14,13 @@ from __future__ import annotations
 import difflib
 import hashlib
 import math
+import tomllib
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 from typing import Any
 
 import pint
-import tomllib
 
 
 class HardwareError(ValueError):
@@ -124,9 +124,9 @@ def _to_si(spec: FieldSpec, raw: Any) -> float:
         ureg = unit_registry()
         try:
             quantity = ureg.Quantity(raw)
-        except (pint.errors.UndefinedUnitError, pint.errors.DefinitionSyntaxError, ValueError,
-                AttributeError, TypeError, SyntaxError) as exc:
-            raise HardwareError(key, "unit", f"cannot read {raw!r} as a quantity ({exc})") from None
+        except Exception as exc:  # pint's parser raises many types (ZeroDivisionError, TokenError, ...)
+            raise HardwareError(key, "unit", f"cannot read {raw!r} as a quantity ({type(exc).__name__}: {exc})"
+                                ) from None
         try:
             value = float(quantity.to(spec.unit).magnitude)
         except pint.errors.DimensionalityError:
@@ -135,7 +135,11 @@ def _to_si(spec: FieldSpec, raw: Any) -> float:
                 f"{raw!r} has the dimension {quantity.dimensionality}, expected that of {spec.unit}",
             ) from None
     else:
-        value = float(raw)
+        try:
+            value = float(raw)
+        except OverflowError:
+            raise HardwareError(key, "finite", f"must be a finite number, got an integer of {len(str(raw))} digits"
+                                ) from None
     if not math.isfinite(value):
         raise HardwareError(key, "finite", f"must be a finite number, got {value!r}")
     if spec.sign == "positive" and not value > 0.0:
@@ -189,6 +193,8 @@ def load_hardware(path: str | Path) -> Hardware:
         text = path.read_bytes().decode("utf-8")
     except FileNotFoundError:
         raise HardwareError(str(path), "exists", "hardware file not found") from None
+    except OSError as exc:
+        raise HardwareError(str(path), "readable", f"cannot read the hardware file ({exc.strerror or exc})") from None
     except UnicodeDecodeError as exc:
         raise HardwareError(str(path), "UTF-8", f"hardware file is not UTF-8 text ({exc})") from None
     return parse_hardware(text, source_name=path.name)

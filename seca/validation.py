@@ -64,6 +64,9 @@ def numeric(expression: sp.Expr, hardware: Hardware) -> float:
 def _ordering(hardware: Hardware) -> list[Check]:
     v = hardware.values
     checks = []
+    range_ok = v["mu_min"] < v["mu_max"]
+    checks.append(Check("mu bounds", "clutch.mu_min", "mu_min < mu_max", v["mu_min"], v["mu_max"], range_ok,
+                        f"the admissible range is empty: mu_min = {v['mu_min']} >= mu_max = {v['mu_max']}"))
     order_ok = v["mu_min"] < v["mu_0"] < v["mu_max"]
     checks.append(Check("mu range", "clutch.mu_0", "mu_min < mu_0 < mu_max", v["mu_0"], v["mu_max"], order_ok,
                         f"need mu_min < mu_0 < mu_max, got {v['mu_min']} < {v['mu_0']} < {v['mu_max']}"))
@@ -123,7 +126,7 @@ def _sampling(hardware: Hardware) -> Check:
 def validate(hardware: Hardware) -> ValidationReport:
     """Evaluate every cross-key rule of SPEC §2 that does not need the controller gains."""
     checks = _ordering(hardware)
-    if checks[1].passed:  # the wedge rules need a meaningful angle
+    if all(c.passed for c in checks if c.key == "plate.alpha"):  # the wedge rules need a meaningful angle
         checks.append(_no_self_locking(hardware))
     checks.extend(_time_scales(hardware))
     checks.append(_sampling(hardware))

@@ -17,6 +17,7 @@
  * function returns NaN (quiet) and computes nothing else: a caller checks with isnan().
  *
  * Hardware checks passed at generation:
+ *   - mu bounds: mu_min < mu_max (value 0.2)
  *   - mu range: mu_min < mu_0 < mu_max (value 0.29)
  *   - wedge angle: 0 < alpha < 90 deg (value 0.349066)
  *   - static friction: T_static >= T_coulomb (value 0.026)

@@ -1,0 +1,225 @@
+"""The `seca` command line, run as a real subprocess: help texts, `seca validate`, `seca generate`, refusals."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from seca import paths
+
+CLI_TIMEOUT_S = 120
+REFERENCE = tomllib.loads(paths.REFERENCE_HARDWARE.read_text(encoding="utf-8"))
+GENERATED_FILES = ("manifest.json", "c/seca_controller.h", "c/seca_controller.c", "c/CMakeLists.txt",
+                   "c/seca_controller.mk", "numpy/seca_controller.py")
+
+
+def seca_executable() -> str:
+    """The `seca` console script of the running interpreter (falls back to the one on PATH)."""
+    beside_python = Path(sys.executable).with_name("seca")
+    return str(beside_python) if beside_python.exists() else "seca"
+
+
+def run_seca(*arguments: str | Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([seca_executable(), *map(str, arguments)], capture_output=True, text=True,
+                          timeout=CLI_TIMEOUT_S, check=False)
+
+
+def sha256_of(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def printed_check_value(stdout: str, check_name: str) -> float:
+    """The ``(value ...)`` printed on the report line of ``check_name``."""
+    match = re.search(rf"^\s*(?:ok|FAIL)\s+{re.escape(check_name)}\s.*\(value ([^)]+)\)\s*$", stdout, re.MULTILINE)
+    assert match, f"no {check_name!r} line in:\n{stdout}"
+    return float(match.group(1))
+
+
+# --- expected time-scale ratios, by hand from the TOML numbers --------------------------------------------------
+
+def mechanical_pole_rate() -> float:
+    """q / J_bar, q = k_t k_m / R_m + b_m (motor viscous friction), J_bar = J_m + J_a / N_g**2."""
+    motor = REFERENCE["motor"]
+    q = motor["k_t"] * motor["k_m"] / motor["R_m"] + motor["b_viscous"]
+    J_bar = motor["J_m"] + REFERENCE["plate"]["J_a"] / REFERENCE["transmission"]["N_g"] ** 2
+    return q / J_bar
+
+
+def expected_a1_ratio() -> float:
+    motor = REFERENCE["motor"]
+    return mechanical_pole_rate() / (motor["R_m"] / motor["L_m"])
+
+
+def expected_a2_ratio() -> float:
+    slow = max(mechanical_pole_rate(), 1.0 / REFERENCE["controller"]["tau_q"])
+    return slow / math.sqrt(REFERENCE["transmission"]["k_a"] / REFERENCE["plate"]["J_a"])
+
+
+def test_hand_computed_ratios_of_the_reference_file() -> None:
+    # q = 0.05 * 0.05 / 0.6 + 1e-5, J_bar = 8e-5 + 0.02 / 250**2, R_m / L_m = 2000 1/s
+    assert expected_a1_ratio() == pytest.approx((0.0025 / 0.6 + 1e-5) / (8e-5 + 3.2e-7) / 2000.0, rel=1e-12)
+    assert expected_a2_ratio() == pytest.approx(62.5 / math.sqrt(7.5e5), rel=1e-12)  # 1 / tau_q dominates
+
+
+# --- help -------------------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize(
+    ("arguments", "must_mention", "must_not_mention"),
+    [
+        (("--help",), ("usage: seca", "generate", "validate", "SECA"), ()),
+        (("generate", "--help"), ("usage: seca generate", "--hardware", "--out", "--precision", "double", "float",
+                                  "manifest.json"), ()),
+        (("validate", "--help"), ("usage: seca validate", "--hardware", "self-locking"), ("--out", "--precision")),
+    ],
+    ids=["seca", "generate", "validate"],
+)
+def test_help_exits_zero_and_describes_the_command(arguments: tuple[str, ...], must_mention: tuple[str, ...],
+                                                   must_not_mention: tuple[str, ...]) -> None:
+    result = run_seca(*arguments)
+    assert result.returncode == 0, result.stderr
+    assert result.stderr == ""
+    # argparse wraps help text; compare on collapsed whitespace
+    text = " ".join(result.stdout.split())
+    for word in must_mention:
+        assert word in text
+    for word in must_not_mention:
+        assert word not in text
+
+
+def test_no_command_is_a_usage_error() -> None:
+    result = run_seca()
+    assert result.returncode == 2
+    assert "usage: seca" in result.stderr
+
+
+def test_unknown_precision_is_a_usage_error(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    result = run_seca("generate", "--out", out, "--precision", "half")
+    assert result.returncode == 2
+    assert "invalid choice: 'half'" in result.stderr
+    assert not out.exists()
+
+
+# --- seca validate ----------------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def validate_reference() -> subprocess.CompletedProcess[str]:
+    return run_seca("validate")
+
+
+def test_validate_without_arguments_checks_the_reference_file(
+        validate_reference: subprocess.CompletedProcess[str]) -> None:
+    assert validate_reference.returncode == 0, validate_reference.stderr
+    assert validate_reference.stderr == ""
+    lines = validate_reference.stdout.splitlines()
+    assert lines[0] == f"seca validate: {paths.REFERENCE_HARDWARE}"
+    assert "FAIL" not in validate_reference.stdout
+    assert all(line.startswith("  ok   ") for line in lines[1:])
+
+
+def test_validate_prints_the_a1_ratio(validate_reference: subprocess.CompletedProcess[str]) -> None:
+    printed = printed_check_value(validate_reference.stdout, "A1 time-scale separation")
+    expected = expected_a1_ratio()
+    assert math.isclose(printed, expected, rel_tol=5e-4)  # 4 significant digits
+    assert f"{printed:.4g}" == f"{expected:.4g}"
+
+
+def test_validate_prints_the_a2_ratio(validate_reference: subprocess.CompletedProcess[str]) -> None:
+    printed = printed_check_value(validate_reference.stdout, "A2 time-scale separation")
+    assert math.isclose(printed, expected_a2_ratio(), rel_tol=5e-4)
+
+
+def test_validate_reports_the_failing_check_and_exits_2(tmp_path: Path) -> None:
+    text = paths.REFERENCE_HARDWARE.read_text(encoding="utf-8")
+    assert text.count("\nmu_max = 0.45") == 1
+    bad = tmp_path / "self_locking.toml"
+    bad.write_text(text.replace("\nmu_max = 0.45", "\nmu_max = 0.6"), encoding="utf-8")  # > 2 r_p tan(a) / R_c
+    result = run_seca("validate", "--hardware", bad)
+    assert result.returncode == 2
+    assert result.stderr.splitlines()[0].startswith("seca validate: error: clutch.mu_max: ")
+    assert re.search(r"^\s*FAIL\s+no self-locking\s", result.stdout, re.MULTILINE)
+
+
+# --- seca generate ----------------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def generated_double(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess[str]]:
+    out = tmp_path_factory.mktemp("cli-double") / "generated"
+    return out, run_seca("generate", "--out", out)
+
+
+@pytest.fixture(scope="module")
+def generated_float(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("cli-float") / "generated"
+    result = run_seca("generate", "--out", out, "--precision", "float")
+    assert result.returncode == 0, result.stderr
+    return out
+
+
+def test_generate_writes_the_expected_files(generated_double: tuple[Path, subprocess.CompletedProcess[str]]) -> None:
+    out, result = generated_double
+    assert result.returncode == 0, result.stderr
+    assert result.stderr == ""
+    written = sorted(path.relative_to(out).as_posix() for path in out.rglob("*") if path.is_file())
+    assert written == sorted(GENERATED_FILES)
+    for relative in GENERATED_FILES:
+        assert f"wrote {out / relative}" in result.stdout
+    assert result.stdout.splitlines()[0] == f"seca generate: {paths.REFERENCE_HARDWARE.name} -> {out} (double)"
+
+
+def test_manifest_hashes_match_the_files(generated_double: tuple[Path, subprocess.CompletedProcess[str]]) -> None:
+    out, _ = generated_double
+    manifest = json.loads((out / "manifest.json").read_text(encoding="utf-8"))
+    assert set(manifest["files"]) == set(GENERATED_FILES) - {"manifest.json"}
+    for relative, digest in manifest["files"].items():
+        assert sha256_of(out / relative) == digest, relative
+
+
+def test_manifest_hashes_the_hardware_file_bytes(
+        generated_double: tuple[Path, subprocess.CompletedProcess[str]]) -> None:
+    out, _ = generated_double
+    manifest = json.loads((out / "manifest.json").read_text(encoding="utf-8"))
+    assert manifest["hardware"]["sha256"] == hashlib.sha256(paths.REFERENCE_HARDWARE.read_bytes()).hexdigest()
+    assert manifest["hardware"]["name"] == paths.REFERENCE_HARDWARE.name
+    assert manifest["precision"] == "double"
+
+
+def test_double_precision_header(generated_double: tuple[Path, subprocess.CompletedProcess[str]]) -> None:
+    out, _ = generated_double
+    header = (out / "c" / "seca_controller.h").read_text(encoding="utf-8")
+    assert "typedef double seca_real_t;" in header
+    assert "typedef float seca_real_t;" not in header
+
+
+def test_float_precision_header(generated_float: Path) -> None:
+    header = (generated_float / "c" / "seca_controller.h").read_text(encoding="utf-8")
+    assert "typedef float seca_real_t;" in header
+    assert "typedef double seca_real_t;" not in header
+    manifest = json.loads((generated_float / "manifest.json").read_text(encoding="utf-8"))
+    assert manifest["precision"] == "float"
+    for relative, digest in manifest["files"].items():
+        assert sha256_of(generated_float / relative) == digest, relative
+
+
+def test_generate_refuses_a_bad_file_with_a_one_line_reason(tmp_path: Path) -> None:
+    text = paths.REFERENCE_HARDWARE.read_text(encoding="utf-8")
+    assert text.count("\nk_p = 4.0e6") == 1
+    bad = tmp_path / "negative_stiffness.toml"
+    bad.write_text(text.replace("\nk_p = 4.0e6", "\nk_p = -4.0e6"), encoding="utf-8")
+    out = tmp_path / "out"
+    result = run_seca("generate", "--hardware", bad, "--out", out)
+    assert result.returncode == 2
+    assert result.stdout == ""
+    reason = result.stderr.splitlines()[0]
+    assert reason.startswith("seca generate: error: plate.k_p: ")
+    assert reason.endswith("(rule: positive)")
+    assert "Traceback" not in result.stderr
+    assert not out.exists()
