@@ -13,8 +13,7 @@ import mpmath
 import sympy as sp
 
 from seca.derivation import exports
-from seca.derivation import symbols as s
-from seca.hardware import FIELDS, Hardware
+from seca.hardware import FIELDS, Hardware, gain_fields
 from seca.validation import ValidationReport
 
 from .printers import CConfig, CPrinter, NumpyPrinter, Straightline, common_subexpressions
@@ -34,7 +33,7 @@ def tool_versions() -> dict[str, str]:
 
 def derived_constant_values(hardware: Hardware) -> dict[str, mpmath.mpf]:
     """Every derived constant at CONSTANT_DIGITS digits, from the hardware values taken as exact doubles."""
-    exact = {sym: sp.Float(hardware[name], CONSTANT_DIGITS) for name, sym in s.HARDWARE_SYMBOLS.items()}
+    exact = {sym: sp.Float(hardware[name], CONSTANT_DIGITS) for name, sym in exports.input_symbols().items()}
     values: dict[str, mpmath.mpf] = {}
     for constant in exports.derived_constants():
         value = sp.N(exports.in_hardware_symbols(constant.expression).subs(exact), CONSTANT_DIGITS)
@@ -57,6 +56,12 @@ def _parameter_rows(hardware: Hardware, config: CConfig) -> list[dict[str, Any]]
         for spec in FIELDS
     ]
     rows += [
+        {"name": spec.field, "unit": spec.unit, "equations": spec.equations, "kind": "gain",
+         "description": f"{spec.description} [controller.{spec.key}"
+                        f"{', default' if spec.field in hardware.defaulted else ''}]"}
+        for spec in gain_fields()
+    ]
+    rows += [
         {"name": c.name, "unit": c.unit, "equations": c.equations, "kind": "derived", "description": c.description}
         for c in exports.derived_constants()
     ]
@@ -64,6 +69,20 @@ def _parameter_rows(hardware: Hardware, config: CConfig) -> list[dict[str, Any]]
         row["c_value"] = config.literal(values[row["name"]])
         row["py_value"] = repr(float(values[row["name"]]))
     return rows
+
+
+#: controller state field <- local value computed by the step
+STATE_COMMIT: tuple[tuple[str, str], ...] = (
+    ("theta_prev", "theta_m"), ("omega_hat", "omega_hat"), ("r_hat", "r_hat_new"), ("mu_hat", "mu_hat_new"),
+    ("phi1_hat", "phi1_hat_new"), ("phi2_hat", "phi2_hat_new"), ("d_hat", "d_hat_new"), ("omega_f", "omega_f_new"),
+    ("g_f", "g_f_new"), ("theta_c_f", "theta_c_f_new"), ("u_prev", "u"), ("z", "z"),
+)
+
+
+def controller_state_fields() -> tuple[str, ...]:
+    from seca.derivation.controller import STATE_FIELDS
+
+    return STATE_FIELDS
 
 
 def sorted_equation_labels(labels: list[str]) -> list[str]:
@@ -126,6 +145,28 @@ def _function_row(function: exports.ExportedFunction, c_printer: CPrinter, py_pr
     }
 
 
+def _stage_rows(c_printer: CPrinter, py_printer: NumpyPrinter) -> list[dict[str, Any]]:
+    """The discrete controller step, stage by stage, each output CSE'd on its own (outputs use earlier ones)."""
+    from seca.derivation import controller
+
+    rows = []
+    for stage in controller.discrete_stages():
+        outputs = []
+        for name, expression in stage.outputs:
+            straight = common_subexpressions(expression, prefix=f"{name}_t")
+            outputs.append({
+                "name": name,
+                "operations": straight.operations,
+                "c_temporaries": [(str(sym), c_printer.doprint(e)) for sym, e in straight.temporaries],
+                "c_value": c_printer.doprint(straight.result),
+                "py_temporaries": [(str(sym), py_printer.doprint(e)) for sym, e in straight.temporaries],
+                "py_value": py_printer.doprint(straight.result),
+            })
+        rows.append({"name": stage.name, "equations": stage.equations, "description": stage.description,
+                     "outputs": outputs})
+    return rows
+
+
 def build_context(hardware: Hardware, report: ValidationReport, precision: str) -> dict[str, Any]:
     """Everything the templates need, as plain data."""
     names = frozenset(exports.parameter_symbols())
@@ -133,7 +174,9 @@ def build_context(hardware: Hardware, report: ValidationReport, precision: str) 
     c_printer = CPrinter(config)
     py_printer = NumpyPrinter(names)
     functions = [_function_row(f, c_printer, py_printer, config) for f in exports.static_functions()]
-    labels = [f["equations"] for f in functions] + [c.equations for c in exports.derived_constants()]
+    stages = _stage_rows(c_printer, py_printer)
+    labels = ([f["equations"] for f in functions] + [c.equations for c in exports.derived_constants()]
+              + [stage["equations"] for stage in stages])
     return {
         "generator": GENERATOR,
         "generator_version": generator_version(),
@@ -145,6 +188,10 @@ def build_context(hardware: Hardware, report: ValidationReport, precision: str) 
         "nan": f"(({config.real_type})NAN)",
         "parameters": _parameter_rows(hardware, config),
         "functions": functions,
+        "stages": stages,
+        "state_fields": list(controller_state_fields()),
+        "commit": [list(pair) for pair in STATE_COMMIT],
+        "committed": ["u_star", *(local for _, local in STATE_COMMIT)],
         "equations": ", ".join(sorted_equation_labels(labels)),
         "checks": [
             {"name": c.name, "rule": c.rule, "value": f"{c.value:.6g}", "passed": c.passed} for c in report.checks

@@ -17,15 +17,22 @@ from dataclasses import dataclass
 import sympy as sp
 from sympy.codegen.ast import float32, float64, real
 from sympy.printing.c import C99CodePrinter
+from sympy.printing.codeprinter import CodePrinter
 from sympy.printing.numpy import NumPyPrinter
 
 PRECISIONS = ("double", "float")
 MAX_EXPANDED_POWER = 4
 
 
+STATE_PREFIX = "state_"
+
+
 @dataclass(frozen=True)
 class CConfig:
-    """C backend options: ``precision`` is ``"double"`` or ``"float"``; ``params`` the field names of ``p``."""
+    """C backend options: ``precision`` is ``"double"`` or ``"float"``; ``params`` the field names of ``p``.
+
+    Symbols named ``state_<field>`` print as ``c-><field>`` (the controller state).
+    """
 
     precision: str
     params: frozenset[str]
@@ -57,7 +64,21 @@ class CPrinter(C99CodePrinter):
     def _print_Symbol(self, expr: sp.Symbol) -> str:
         if expr.name in self._config.params:
             return f"p->{expr.name}"
+        if expr.name.startswith(STATE_PREFIX):
+            return f"c->{expr.name[len(STATE_PREFIX):]}"
         return super()._print_Symbol(expr)
+
+    def _print_Piecewise(self, expr: sp.Piecewise) -> str:
+        return _nested_conditional(self, expr, "(({c}) ? ({a}) : ({b}))")
+
+    def _print_Max(self, expr: sp.Max) -> str:
+        return _fold(self, expr.args, self._ns_function("fmax"))
+
+    def _print_Min(self, expr: sp.Min) -> str:
+        return _fold(self, expr.args, self._ns_function("fmin"))
+
+    def _ns_function(self, name: str) -> str:
+        return name + ("f" if self._config.precision == "float" else "")
 
     def _print_Pow(self, expr: sp.Pow) -> str:
         base, exponent = expr.base, expr.exp
@@ -85,7 +106,38 @@ class NumpyPrinter(NumPyPrinter):
     def _print_Symbol(self, expr: sp.Symbol) -> str:
         if expr.name in self._params:
             return f"params.{expr.name}"
+        if expr.name.startswith(STATE_PREFIX):
+            return f"st.{expr.name[len(STATE_PREFIX):]}"
         return super()._print_Symbol(expr)
+
+    def _print_Piecewise(self, expr: sp.Piecewise) -> str:
+        return _nested_conditional(self, expr, "np.where({c}, {a}, {b})")
+
+    def _print_Max(self, expr: sp.Max) -> str:
+        return _fold(self, expr.args, "np.fmax")
+
+    def _print_Min(self, expr: sp.Min) -> str:
+        return _fold(self, expr.args, "np.fmin")
+
+
+def _fold(printer: CodePrinter, args: tuple[sp.Expr, ...], function: str) -> str:
+    """Left fold of a binary function over the arguments in SymPy's order: f(f(a, b), c); the same in every
+    backend, so that NaN handling and rounding agree (fmax / np.fmax ignore a NaN operand)."""
+    text = printer._print(args[0])
+    for argument in args[1:]:
+        text = f"{function}({text}, {printer._print(argument)})"
+    return text
+
+
+def _nested_conditional(printer: CodePrinter, expr: sp.Piecewise, pattern: str) -> str:
+    """Piecewise as nested conditionals; the last piece must be unconditional (SymPy's ``True``)."""
+    *pieces, (last_value, last_condition) = expr.args
+    if last_condition != sp.true:
+        raise ValueError(f"Piecewise without a default piece cannot be printed: {expr}")
+    text = printer._print(last_value)
+    for value, condition in reversed(pieces):
+        text = pattern.format(c=printer._print(condition), a=printer._print(value), b=text)
+    return text
 
 
 @dataclass(frozen=True)

@@ -12,9 +12,10 @@ from functools import cache
 
 import sympy as sp
 
-from . import engagement, friction_estimate, reduction
+from . import controller, engagement, friction_estimate, reduction
 from . import full_model as fm
 from . import symbols as s
+from .gains import gain_symbols
 
 
 @dataclass(frozen=True)
@@ -88,6 +89,7 @@ def derived_constants() -> tuple[DerivedConstant, ...]:
                "r(mu_max): lower bound of the reaction stiffness r over [mu_min, mu_max]"),
         _const("r_max", reduction.reaction_stiffness(s.mu_min), "N*m/rad", "(19d)",
                "r(mu_min): upper bound of the reaction stiffness r over [mu_min, mu_max]"),
+        *(_const(*row) for row in controller.controller_constants()),
     )
 
 
@@ -128,9 +130,16 @@ def static_functions() -> tuple[ExportedFunction, ...]:
     )
 
 
-def parameter_symbols() -> dict[str, sp.Symbol]:
-    """Every field of ``seca_params_t`` by name: the hardware keys, then the derived constants."""
+def input_symbols() -> dict[str, sp.Symbol]:
+    """The fields read from the hardware file: the hardware keys, then the gains (given or defaulted)."""
     fields = dict(s.HARDWARE_SYMBOLS)
+    fields.update(gain_symbols())
+    return fields
+
+
+def parameter_symbols() -> dict[str, sp.Symbol]:
+    """Every field of ``seca_params_t`` by name: the hardware keys, the gains, then the derived constants."""
+    fields = input_symbols()
     fields.update({c.name: c.symbol for c in derived_constants()})
     return fields
 

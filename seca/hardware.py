@@ -95,6 +95,15 @@ FIELDS: tuple[FieldSpec, ...] = (
 )
 
 SECTIONS: tuple[str, ...] = tuple(dict.fromkeys(spec.section for spec in FIELDS))
+
+
+@cache
+def gain_fields() -> tuple[FieldSpec, ...]:
+    """The optional keys of ``[controller]``: the gains of :mod:`seca.derivation.gains` (default when absent)."""
+    from seca.derivation.gains import gains
+
+    return tuple(_spec("controller", g.key, g.field, g.unit, g.sign, g.key, g.equations, g.description)
+                 for g in gains())
 REFERENCE_HARDWARE_NAME = "seca_reference.toml"
 
 
@@ -106,11 +115,16 @@ def unit_registry() -> pint.UnitRegistry:
 
 @dataclass(frozen=True)
 class Hardware:
-    """A parsed hardware file: every value in SI units, keyed by the parameter field name."""
+    """A parsed hardware file: every value in SI units, keyed by the parameter field name.
+
+    ``values`` holds the hardware keys and every controller gain (given, or its documented default);
+    ``defaulted`` names the gains that took their default.
+    """
 
     values: dict[str, float]
     source_name: str
     source_sha256: str
+    defaulted: tuple[str, ...] = ()
 
     def __getitem__(self, field: str) -> float:
         return self.values[field]
@@ -161,7 +175,7 @@ def _check_known_keys(document: dict[str, Any]) -> None:
                                 f"unknown section [{section}]{_suggest(section, list(SECTIONS))}")
         if not isinstance(table, dict):
             raise HardwareError(section, "type", f"[{section}] must be a table")
-        known = [spec.key for spec in FIELDS if spec.section == section]
+        known = [spec.key for spec in (*FIELDS, *gain_fields()) if spec.section == section]
         for key in table:
             if key not in known:
                 raise HardwareError(f"{section}.{key}", "unknown key",
@@ -182,8 +196,14 @@ def parse_hardware(text: str, source_name: str = "<string>") -> Hardware:
             raise HardwareError(spec.qualified_key, "required",
                                 f"missing required key ({spec.description}, in {spec.unit})")
         values[spec.field] = _to_si(spec, table[spec.key])
+    given = {spec.field: _to_si(spec, document["controller"][spec.key]) for spec in gain_fields()
+             if spec.key in document.get("controller", {})}
+    from seca.derivation.gains import default_values
+
+    values.update(default_values(values, given))
     digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
-    return Hardware(values=values, source_name=source_name, source_sha256=digest)
+    defaulted = tuple(spec.field for spec in gain_fields() if spec.field not in given)
+    return Hardware(values=values, source_name=source_name, source_sha256=digest, defaulted=defaulted)
 
 
 def load_hardware(path: str | Path) -> Hardware:

@@ -160,11 +160,23 @@ def test_derived_constants_by_hand(hardware_numbers: dict) -> None:
         "theta_m_contact": h["N_g"] * h["gap"] / beta, "xi_min": beta - h["mu_max"] * h["R_c"],
         "r_min": w * k_b_max / (k_b_max + h["k_a"]), "r_max": w * k_b_min / (k_b_min + h["k_a"]),
     }
+    k_b_0 = (beta - h["mu_0"] * h["R_c"]) * h["k_p"] * beta
+    phi2_0 = hand["q_damping"] + h["b_viscous_a"] / h["N_g"] ** 2
+    no_load_speed = h["V_max"] * hand["p_gain"] / hand["q_damping"]
+    hand |= {
+        "a_omega": 1 - mpmath.exp(-h["T_s"] / h["tau_omega"]), "a_q": 1 - mpmath.exp(-h["T_s"] / h["tau_q"]),
+        "omega_eps": 2 * h["encoder_resolution"] / h["T_s"],
+        "jump_max": 2 * no_load_speed * h["T_s"] + 2 * h["encoder_resolution"], "fault_hold_samples": 5,
+        "r_0": w * k_b_0 / (k_b_0 + h["k_a"]), "phi1_0": h["T_coulomb_m"] + h["T_coulomb_a"] / h["N_g"],
+        "phi1_min": 0, "phi1_max": 4 * (h["T_static_m"] + h["T_coulomb_a"] / h["N_g"]),
+        "phi2_0": phi2_0, "phi2_min": phi2_0 / 4, "phi2_max": 4 * phi2_0,
+    }
     hardware = load_hardware_from_numbers(h)
     derived = derived_constant_values(hardware)
     assert set(derived) == set(hand)
     for name, value in hand.items():
         assert abs(mpmath.mpf(derived[name]) - value) <= mpmath.mpf(10) ** -35 * abs(value), name
+    assert hand["phi1_min"] <= hand["phi1_0"] <= hand["phi1_max"] and hand["r_min"] < hand["r_0"] < hand["r_max"]
 
 
 def load_hardware_from_numbers(numbers: dict) -> object:

@@ -3,7 +3,7 @@
  * Hardware: seca_reference.toml (sha256 62c80551faefba0b9750bf9e38441203776bd19fbd069cbaa57365ae53a783d3).
  * Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
  * Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
- * Position Tracking" (SECA, ASMC-DOB); equations (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (25), (39)-(44), derived by seca.derivation.
+ * Position Tracking" (SECA, ASMC-DOB); equations (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), derived by seca.derivation.
  */
 #include "seca_controller.h"
 
@@ -35,6 +35,17 @@ const seca_params_t seca_params_default = {
     .encoder_resolution = 0.0004537856055185257,
     .T_s = 0.001,
     .tau_q = 0.016,
+    .lambda_z = 50.0,
+    .K_z = 0.016064000000000002,
+    .M_z = 0.028,
+    .sigma_z = 1.743027888446215,
+    .delta_z = 0.1743027888446215,
+    .tau_omega = 0.002,
+    .rho_adapt = 2.5,
+    .epsilon_r = 0.0005447853209908077,
+    .delta_1 = 0.04016,
+    .delta_2 = 2.1791412839632307e-05,
+    .epsilon_dob = 0.03391342884653932,
     .beta = 0.05823523748259238,
     .w = 0.24,
     .J_m_bar = 8.032e-05,
@@ -44,6 +55,18 @@ const seca_params_t seca_params_default = {
     .xi_min = 0.013235237482592373,
     .r_min = 0.040918306249525895,
     .r_max = 0.08941367041628895,
+    .a_omega = 0.3934693402873666,
+    .a_q = 0.06058693718652421,
+    .omega_eps = 0.9075712110370513,
+    .jump_max = 0.47975832939140417,
+    .fault_hold_samples = 5.0,
+    .r_0 = 0.07493873744155241,
+    .phi1_0 = 0.028,
+    .phi1_min = 0.0,
+    .phi1_max = 0.13599999999999998,
+    .phi2_0 = 0.0041774666666666675,
+    .phi2_min = 0.0010443666666666669,
+    .phi2_max = 0.01670986666666667,
 };
 
 /* xi(mu), eq. (15b); 2 operations after CSE. */
@@ -110,4 +133,126 @@ seca_real_t seca_motor_angle_for_force(const seca_params_t *p, seca_real_t mu, s
         return ((double)NAN);
     }
     return -p->N_g*(F_nd*p->R_c*p->beta*p->k_p*mu - F_nd*(p->beta*p->beta)*p->k_p - F_nd*p->k_a - p->gap*p->k_a*p->k_p)/(p->beta*p->k_a*p->k_p);
+}
+
+/* ---------------------------------------------------------------------------------------------------------
+ * The ASMC-DOB controller. Every stage below is printed from seca.derivation.controller.discrete_stages().
+ * --------------------------------------------------------------------------------------------------------- */
+
+void seca_ctrl_init_variant(seca_ctrl_t *c, const seca_params_t *p, seca_variant_t variant)
+{
+    c->theta_prev = 0;
+    c->omega_hat = 0;
+    c->r_hat = 0;
+    c->mu_hat = 0;
+    c->phi1_hat = 0;
+    c->phi2_hat = 0;
+    c->d_hat = 0;
+    c->omega_f = 0;
+    c->g_f = 0;
+    c->theta_c_f = 0;
+    c->u_prev = 0;
+    c->z = 0;
+    c->r_hat = p->r_0;
+    c->mu_hat = p->mu_0;
+    c->phi1_hat = p->phi1_0;
+    c->phi2_hat = p->phi2_0;
+    c->mode = SECA_MODE_APPROACH;
+    c->variant = variant;
+    c->fault_count = 0U;
+    c->started = 0;
+}
+
+void seca_ctrl_init(seca_ctrl_t *c, const seca_params_t *p)
+{
+    seca_ctrl_init_variant(c, p, SECA_VARIANT_ASMC_DOB);
+}
+
+void seca_ctrl_set_mode(seca_ctrl_t *c, seca_mode_t mode)
+{
+    c->mode = mode;
+}
+
+seca_real_t seca_ctrl_mu_hat(const seca_ctrl_t *c)
+{
+    return c->mu_hat;
+}
+
+/* A rejected sample: keep the state, hold the last command for fault_hold_samples samples, then 0 V. */
+static seca_real_t seca_ctrl_reject(seca_ctrl_t *c, const seca_params_t *p)
+{
+    if (c->fault_count < 0xFFFFU) {
+        c->fault_count += 1U;
+    }
+    if ((seca_real_t)c->fault_count > p->fault_hold_samples) {
+        c->u_prev = 0;
+    }
+    return c->u_prev;
+}
+
+seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t theta_m, seca_real_t theta_md,
+                           seca_real_t dtheta_md, seca_real_t ddtheta_md)
+{
+    if (!(isfinite(theta_m) && isfinite(theta_md) && isfinite(dtheta_md) && isfinite(ddtheta_md))) {
+        return seca_ctrl_reject(c, p);
+    }
+    if (!c->started) {
+        c->theta_prev = theta_m;
+    }
+    const seca_real_t elapsed = (seca_real_t)(c->fault_count + 1U);
+    if (!(fabs(theta_m - c->theta_prev) <= p->jump_max * elapsed)) {
+        return seca_ctrl_reject(c, p);
+    }
+    const seca_real_t model_on = (c->variant != SECA_VARIANT_PD) ? 1 : 0;
+    const seca_real_t dob_on = (c->variant == SECA_VARIANT_ASMC_DOB) ? 1 : 0;
+    const seca_real_t adapt_on = (c->variant == SECA_VARIANT_ASMC_DOB || c->variant == SECA_VARIANT_ASMC) ? 1 : 0;
+
+    /* speed estimate, contact and friction regressors, z, eq. (21), (22) */
+    const seca_real_t omega_hat = p->a_omega*(-c->omega_hat + (-c->theta_prev + theta_m)/(p->T_s*elapsed)) + c->omega_hat;
+    const seca_real_t theta_c = fmax(0, theta_m - p->theta_m_contact);
+    const seca_real_t s_omega = omega_hat/fmax(p->omega_eps, fabs(omega_hat));
+    const seca_real_t z = dtheta_md + p->lambda_z*(-theta_m + theta_md) - omega_hat;
+    const seca_real_t sat_z_t0 = fabs(z);
+    const seca_real_t sat_z = ((sat_z_t0 <= p->sigma_z) ? (z/(p->delta_z + p->sigma_z)) : (z/(p->delta_z + sat_z_t0)));
+    const seca_real_t domega_mr = ddtheta_md + p->lambda_z*(dtheta_md - omega_hat);
+
+    /* disturbance observer, exact ZOH Q-filter, eq. (45)-(47) */
+    const seca_real_t omega_f_new = p->a_q*(omega_hat - c->omega_f) + c->omega_f;
+    const seca_real_t g_f_new = p->a_q*(-c->g_f - c->u_prev + (omega_hat*c->phi2_hat + s_omega*c->phi1_hat + c->r_hat*theta_c)/p->p_gain) + c->g_f;
+    const seca_real_t theta_c_f_new = p->a_q*(-c->theta_c_f + theta_c) + c->theta_c_f;
+    const seca_real_t d_hat_new = dob_on*fmin(p->V_max, fmax(-p->V_max, p->J_m_bar*(omega_f_new - c->omega_f)/(p->T_s*p->p_gain) + g_f_new));
+
+    /* control law and voltage saturation, eq. (23)-(24) */
+    const seca_real_t u_star = -d_hat_new + (p->K_z*z + model_on*(p->J_m_bar*domega_mr + p->M_z*sat_z + omega_hat*c->phi2_hat + s_omega*c->phi1_hat + c->r_hat*theta_c))/p->p_gain;
+    const seca_real_t u = fmin(p->V_max, fmax(u_star, -p->V_max));
+    /* adaptation runs only for adaptive variants and only when the command is not saturated */
+    const seca_real_t adapt_gate = (adapt_on > 0 && u_star == u) ? 1 : 0;
+    const seca_real_t engage_gate = (c->mode == SECA_MODE_ENGAGE) ? adapt_gate : 0;
+
+    /* Euler step of the adaptation laws, projection, eq. (30), (32), (33), (44) */
+    const seca_real_t r_hat_new = fmin(p->r_max, fmax(p->r_min, p->T_s*engage_gate*(-d_hat_new*p->epsilon_dob*p->p_gain*theta_c_f_new + p->epsilon_r*theta_c*z) + c->r_hat));
+    const seca_real_t phi1_hat_new = fmin(p->phi1_max, fmax(p->phi1_min, p->T_s*adapt_gate*p->delta_1*s_omega*z + c->phi1_hat));
+    const seca_real_t phi2_hat_new = fmin(p->phi2_max, fmax(p->phi2_min, p->T_s*adapt_gate*p->delta_2*omega_hat*z + c->phi2_hat));
+    const seca_real_t mu_hat_new_t0 = (p->N_g*p->N_g)*r_hat_new;
+    const seca_real_t mu_hat_new_t1 = (p->beta*p->beta)*p->k_p;
+    const seca_real_t mu_hat_new = (p->k_a*mu_hat_new_t0 - p->k_a*mu_hat_new_t1 + mu_hat_new_t0*mu_hat_new_t1)/(p->R_c*p->beta*p->k_p*(-p->k_a + mu_hat_new_t0));
+
+    if (!(isfinite(u_star) && isfinite(theta_m) && isfinite(omega_hat) && isfinite(r_hat_new) && isfinite(mu_hat_new) && isfinite(phi1_hat_new) && isfinite(phi2_hat_new) && isfinite(d_hat_new) && isfinite(omega_f_new) && isfinite(g_f_new) && isfinite(theta_c_f_new) && isfinite(u) && isfinite(z))) {
+        return seca_ctrl_reject(c, p);
+    }
+    c->theta_prev = theta_m;
+    c->omega_hat = omega_hat;
+    c->r_hat = r_hat_new;
+    c->mu_hat = mu_hat_new;
+    c->phi1_hat = phi1_hat_new;
+    c->phi2_hat = phi2_hat_new;
+    c->d_hat = d_hat_new;
+    c->omega_f = omega_f_new;
+    c->g_f = g_f_new;
+    c->theta_c_f = theta_c_f_new;
+    c->u_prev = u;
+    c->z = z;
+    c->fault_count = 0U;
+    c->started = 1;
+    return u;
 }

@@ -3,7 +3,7 @@
  * Hardware: seca_reference.toml (sha256 62c80551faefba0b9750bf9e38441203776bd19fbd069cbaa57365ae53a783d3).
  * Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
  * Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
- * Position Tracking" (SECA, ASMC-DOB); equations (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (25), (39)-(44), derived by seca.derivation.
+ * Position Tracking" (SECA, ASMC-DOB); equations (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), derived by seca.derivation.
  */
 /**
  * @file seca_controller.h
@@ -65,6 +65,17 @@ struct seca_params {
     seca_real_t encoder_resolution; /**< rad: motor-shaft angle per encoder count [drive.encoder_resolution, paper -], Sec. IV-A */
     seca_real_t T_s; /**< s: controller sample time [controller.T_s, paper T_s], Sec. IV */
     seca_real_t tau_q; /**< s: Q-filter time constant [controller.tau_q, paper tau_q], (47), (48) */
+    seca_real_t lambda_z; /**< 1/s: bandwidth of the filtered error z = de + lambda e [controller.lambda, default], (21) */
+    seca_real_t K_z; /**< N*m*s/rad: feedback gain on z [controller.K, default], (24b) */
+    seca_real_t M_z; /**< N*m: switching gain, M >= |p d_h| [controller.M, default], (23), (36) */
+    seca_real_t sigma_z; /**< rad/s: boundary-layer width of sat(z) [controller.sigma, default], (29) */
+    seca_real_t delta_z; /**< rad/s: approximation margin of sat(z) [controller.delta, default], (29) */
+    seca_real_t tau_omega; /**< s: time constant of the pseudo-differentiation that estimates the motor speed [controller.tau_omega, default], Sec. IV-A */
+    seca_real_t rho_adapt; /**< 1/s: target convergence rate of the estimates, used by the default adaptation gains [controller.adaptation_rate, default], (30)-(33) */
+    seca_real_t epsilon_r; /**< N*m*s/rad**3: adaptation gain of r_hat [controller.epsilon, default], (30) */
+    seca_real_t delta_1; /**< N*m/(rad*s): adaptation gain of phi_1_hat [controller.delta_1, default], (32) */
+    seca_real_t delta_2; /**< N*m*s/rad**2: adaptation gain of phi_2_hat [controller.delta_2, default], (33) */
+    seca_real_t epsilon_dob; /**< 1/(rad**2*s): gain of the DOB attribution term in r_hat's law (0 disables it) [controller.epsilon_dob, default], (30), (46) */
     seca_real_t beta; /**< m/rad: wedge stroke per plate angle, x_p = beta theta_a, (8) [derived] */
     seca_real_t w; /**< N*m/rad: reaction stiffness of a rigid wedge, the upper limit of r(mu), (19a) [derived] */
     seca_real_t J_m_bar; /**< kg*m**2: equivalent inertia on the motor shaft, (19a) [derived] */
@@ -74,6 +85,18 @@ struct seca_params {
     seca_real_t xi_min; /**< m/rad: xi(mu_max) > 0: the smallest wedge margin over the admissible mu range, (15b) [derived] */
     seca_real_t r_min; /**< N*m/rad: r(mu_max): lower bound of the reaction stiffness r over [mu_min, mu_max], (19d) [derived] */
     seca_real_t r_max; /**< N*m/rad: r(mu_min): upper bound of the reaction stiffness r over [mu_min, mu_max], (19d) [derived] */
+    seca_real_t a_omega; /**< 1: ZOH coefficient of the speed low-pass, Sec. IV-A [derived] */
+    seca_real_t a_q; /**< 1: ZOH coefficient of the Q-filter, (47) [derived] */
+    seca_real_t omega_eps; /**< rad/s: speed below which the friction regressor sgn(omega) is linear (two encoder counts per sample), (24d), (32) [derived] */
+    seca_real_t jump_max; /**< rad: largest plausible change of the measured angle in one sample (twice the no-load speed), Sec. IV-A [derived] */
+    seca_real_t fault_hold_samples; /**< 1: samples the last command is held on bad input before the output drops to 0 V, - [derived] */
+    seca_real_t r_0; /**< N*m/rad: initial r_hat = r(mu_0), (30) [derived] */
+    seca_real_t phi1_0; /**< N*m: initial phi1_hat: lumped Coulomb friction T_cm + T_ca / N_g, (32) [derived] */
+    seca_real_t phi1_min; /**< N*m: projection bound of phi1_hat (friction is dissipative), (32) [derived] */
+    seca_real_t phi1_max; /**< N*m: projection bound of phi1_hat: four times the lumped static friction, (32) [derived] */
+    seca_real_t phi2_0; /**< N*m*s/rad: initial phi2_hat = q + b_a / N_g^2 (phi_2' = phi_2 + q; the print's b_m leaves out q), (33) [derived] */
+    seca_real_t phi2_min; /**< N*m*s/rad: projection bound of phi2_hat, (33) [derived] */
+    seca_real_t phi2_max; /**< N*m*s/rad: projection bound of phi2_hat, (33) [derived] */
 };
 typedef struct seca_params seca_params_t;
 
@@ -138,6 +161,68 @@ seca_real_t seca_mu_hat_rate(const seca_params_t *p, seca_real_t mu_hat, seca_re
  * @return the value, or NaN outside the domain. 18 operations after CSE.
  */
 seca_real_t seca_motor_angle_for_force(const seca_params_t *p, seca_real_t mu, seca_real_t F_nd);
+
+/* ---------------------------------------------------------------------------------------------------------
+ * The ASMC-DOB controller, eqs (21)-(47), one call per sample T_s.
+ * --------------------------------------------------------------------------------------------------------- */
+
+/** Engagement modes (paper Sec. IV-C). phi1_hat, phi2_hat adapt in every mode; r_hat (hence mu_hat) only in
+ *  SECA_MODE_ENGAGE. The contact reaction r_hat * theta_c acts in every mode (theta_c = 0 before contact), so
+ *  a mode change never makes u jump. */
+typedef enum { SECA_MODE_APPROACH = 0, SECA_MODE_SLIP_READY = 1, SECA_MODE_ENGAGE = 2 } seca_mode_t;
+
+/** The paper's comparison (Table I) as variants of one derivation: PD = K z / p alone; SMC = the full law with
+ *  fixed nominal estimates; ASMC = with adaptation; ASMC_DOB = with adaptation and the DOB (the default). */
+typedef enum {
+    SECA_VARIANT_ASMC_DOB = 0,
+    SECA_VARIANT_ASMC = 1,
+    SECA_VARIANT_SMC = 2,
+    SECA_VARIANT_PD = 3
+} seca_variant_t;
+
+/** Controller state; a complete type so that it can be declared statically. Fields are read-only to the
+ *  user (use seca_ctrl_init / seca_ctrl_set_mode / seca_ctrl_step). */
+struct seca_ctrl {
+    seca_real_t theta_prev;
+    seca_real_t omega_hat;
+    seca_real_t r_hat;
+    seca_real_t mu_hat;
+    seca_real_t phi1_hat;
+    seca_real_t phi2_hat;
+    seca_real_t d_hat;
+    seca_real_t omega_f;
+    seca_real_t g_f;
+    seca_real_t theta_c_f;
+    seca_real_t u_prev;
+    seca_real_t z;
+    seca_mode_t mode;
+    seca_variant_t variant;
+    unsigned int fault_count; /**< consecutive rejected samples (0 when the last sample was good) */
+    int started;              /**< 0 until the first good sample */
+};
+typedef struct seca_ctrl seca_ctrl_t;
+
+/** Initialize c for the ASMC-DOB variant: r_hat = r(mu_0), phi_hat at their nominal values, d_hat = 0. */
+void seca_ctrl_init(seca_ctrl_t *c, const seca_params_t *p);
+/** Initialize c for one of the variants of seca_variant_t. */
+void seca_ctrl_init_variant(seca_ctrl_t *c, const seca_params_t *p, seca_variant_t variant);
+/** Change the engagement mode; no state is reset and u stays continuous. */
+void seca_ctrl_set_mode(seca_ctrl_t *c, seca_mode_t mode);
+/**
+ * @brief One sample of the controller.
+ * @param theta_m measured motor angle (rad, from the fully open position, free stroke included)
+ * @param theta_md, dtheta_md, ddtheta_md desired motor angle (same convention), speed, acceleration
+ * @return the motor voltage u, saturated to +-V_max.
+ *
+ * Bad input (a non-finite argument, a change of theta_m beyond jump_max per elapsed sample, or any value that
+ * would make the state non-finite) is rejected: the state is left untouched, the last command is held for
+ * fault_hold_samples samples, then the output is 0 V until a good sample arrives. Every estimate stays inside
+ * its projection bounds and |u| <= V_max whatever the input sequence.
+ */
+seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t theta_m, seca_real_t theta_md,
+                           seca_real_t dtheta_md, seca_real_t ddtheta_md);
+/** The current estimate of the disk friction coefficient, mu_hat = mu(r_hat) (inverse of (25)). */
+seca_real_t seca_ctrl_mu_hat(const seca_ctrl_t *c);
 
 #ifdef __cplusplus
 }

@@ -3,7 +3,7 @@
 # Hardware: seca_reference.toml (sha256 62c80551faefba0b9750bf9e38441203776bd19fbd069cbaa57365ae53a783d3).
 # Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
 # Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
-# Position Tracking" (SECA, ASMC-DOB); equations (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (25), (39)-(44), derived by seca.derivation.
+# Position Tracking" (SECA, ASMC-DOB); equations (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), derived by seca.derivation.
 #
 """SECA static relations (paper section II) for NumPy: every function broadcasts over arrays.
 
@@ -51,6 +51,17 @@ class Params:
     encoder_resolution: float  # rad: motor-shaft angle per encoder count [drive.encoder_resolution, paper -], Sec. IV-A
     T_s: float  # s: controller sample time [controller.T_s, paper T_s], Sec. IV
     tau_q: float  # s: Q-filter time constant [controller.tau_q, paper tau_q], (47), (48)
+    lambda_z: float  # 1/s: bandwidth of the filtered error z = de + lambda e [controller.lambda, default], (21)
+    K_z: float  # N*m*s/rad: feedback gain on z [controller.K, default], (24b)
+    M_z: float  # N*m: switching gain, M >= |p d_h| [controller.M, default], (23), (36)
+    sigma_z: float  # rad/s: boundary-layer width of sat(z) [controller.sigma, default], (29)
+    delta_z: float  # rad/s: approximation margin of sat(z) [controller.delta, default], (29)
+    tau_omega: float  # s: time constant of the pseudo-differentiation that estimates the motor speed [controller.tau_omega, default], Sec. IV-A
+    rho_adapt: float  # 1/s: target convergence rate of the estimates, used by the default adaptation gains [controller.adaptation_rate, default], (30)-(33)
+    epsilon_r: float  # N*m*s/rad**3: adaptation gain of r_hat [controller.epsilon, default], (30)
+    delta_1: float  # N*m/(rad*s): adaptation gain of phi_1_hat [controller.delta_1, default], (32)
+    delta_2: float  # N*m*s/rad**2: adaptation gain of phi_2_hat [controller.delta_2, default], (33)
+    epsilon_dob: float  # 1/(rad**2*s): gain of the DOB attribution term in r_hat's law (0 disables it) [controller.epsilon_dob, default], (30), (46)
     beta: float  # m/rad: wedge stroke per plate angle, x_p = beta theta_a, (8) [derived]
     w: float  # N*m/rad: reaction stiffness of a rigid wedge, the upper limit of r(mu), (19a) [derived]
     J_m_bar: float  # kg*m**2: equivalent inertia on the motor shaft, (19a) [derived]
@@ -60,6 +71,18 @@ class Params:
     xi_min: float  # m/rad: xi(mu_max) > 0: the smallest wedge margin over the admissible mu range, (15b) [derived]
     r_min: float  # N*m/rad: r(mu_max): lower bound of the reaction stiffness r over [mu_min, mu_max], (19d) [derived]
     r_max: float  # N*m/rad: r(mu_min): upper bound of the reaction stiffness r over [mu_min, mu_max], (19d) [derived]
+    a_omega: float  # 1: ZOH coefficient of the speed low-pass, Sec. IV-A [derived]
+    a_q: float  # 1: ZOH coefficient of the Q-filter, (47) [derived]
+    omega_eps: float  # rad/s: speed below which the friction regressor sgn(omega) is linear (two encoder counts per sample), (24d), (32) [derived]
+    jump_max: float  # rad: largest plausible change of the measured angle in one sample (twice the no-load speed), Sec. IV-A [derived]
+    fault_hold_samples: float  # 1: samples the last command is held on bad input before the output drops to 0 V, - [derived]
+    r_0: float  # N*m/rad: initial r_hat = r(mu_0), (30) [derived]
+    phi1_0: float  # N*m: initial phi1_hat: lumped Coulomb friction T_cm + T_ca / N_g, (32) [derived]
+    phi1_min: float  # N*m: projection bound of phi1_hat (friction is dissipative), (32) [derived]
+    phi1_max: float  # N*m: projection bound of phi1_hat: four times the lumped static friction, (32) [derived]
+    phi2_0: float  # N*m*s/rad: initial phi2_hat = q + b_a / N_g^2 (phi_2' = phi_2 + q; the print's b_m leaves out q), (33) [derived]
+    phi2_min: float  # N*m*s/rad: projection bound of phi2_hat, (33) [derived]
+    phi2_max: float  # N*m*s/rad: projection bound of phi2_hat, (33) [derived]
 
 DEFAULT_PARAMS = Params(
     R_m=0.6,
@@ -87,6 +110,17 @@ DEFAULT_PARAMS = Params(
     encoder_resolution=0.0004537856055185257,
     T_s=0.001,
     tau_q=0.016,
+    lambda_z=50.0,
+    K_z=0.016064000000000002,
+    M_z=0.028,
+    sigma_z=1.743027888446215,
+    delta_z=0.1743027888446215,
+    tau_omega=0.002,
+    rho_adapt=2.5,
+    epsilon_r=0.0005447853209908077,
+    delta_1=0.04016,
+    delta_2=2.1791412839632307e-05,
+    epsilon_dob=0.03391342884653932,
     beta=0.05823523748259238,
     w=0.24,
     J_m_bar=8.032e-05,
@@ -96,6 +130,18 @@ DEFAULT_PARAMS = Params(
     xi_min=0.013235237482592373,
     r_min=0.040918306249525895,
     r_max=0.08941367041628895,
+    a_omega=0.3934693402873666,
+    a_q=0.06058693718652421,
+    omega_eps=0.9075712110370513,
+    jump_max=0.47975832939140417,
+    fault_hold_samples=5.0,
+    r_0=0.07493873744155241,
+    phi1_0=0.028,
+    phi1_min=0.0,
+    phi1_max=0.13599999999999998,
+    phi2_0=0.0041774666666666675,
+    phi2_min=0.0010443666666666669,
+    phi2_max=0.01670986666666667,
 )
 
 
@@ -191,3 +237,129 @@ def motor_angle_for_force(mu, F_nd, params=DEFAULT_PARAMS):
     mu = _argument(mu, "mu", params.mu_min, params.mu_max, "mu_min <= mu <= mu_max")
     F_nd = _argument(F_nd, "F_nd", 0, None, "0 <= F_nd")
     return np.asarray(-params.N_g*(F_nd*params.R_c*params.beta*params.k_p*mu - F_nd*params.beta**2*params.k_p - F_nd*params.k_a - params.gap*params.k_a*params.k_p)/(params.beta*params.k_a*params.k_p), dtype=np.float64)[()]
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The ASMC-DOB controller, eqs (21)-(47): the same stages as the C step, printed from the same expressions.
+# ---------------------------------------------------------------------------------------------------------------
+
+MODE_APPROACH, MODE_SLIP_READY, MODE_ENGAGE = 0, 1, 2
+VARIANTS = {"asmc_dob": 0, "asmc": 1, "smc": 2, "pd": 3}
+_STATE_FIELDS = ("theta_prev", "omega_hat", "r_hat", "mu_hat", "phi1_hat", "phi2_hat", "d_hat", "omega_f", "g_f", "theta_c_f", "u_prev", "z", )
+
+
+class _State:
+    """The controller state (one float64 array per field, shape () or (batch,))."""
+
+    def __init__(self, shape, params):
+        for name in _STATE_FIELDS:
+            setattr(self, name, np.zeros(shape))
+        self.r_hat = np.full(shape, params.r_0)
+        self.mu_hat = np.full(shape, params.mu_0)
+        self.phi1_hat = np.full(shape, params.phi1_0)
+        self.phi2_hat = np.full(shape, params.phi2_0)
+        self.fault_count = np.zeros(shape, dtype=np.int64)
+        self.started = np.zeros(shape, dtype=bool)
+
+
+class Controller:
+    """ASMC-DOB controller (or a variant of the paper's comparison), one ``step`` per sample T_s.
+
+    ``batch=None``: scalars in and out; ``batch=N``: N independent controllers, every argument broadcast to
+    shape (N,). Bad input is rejected exactly as in the C ``seca_ctrl_step``: the state is left untouched, the
+    last command is held for ``fault_hold_samples`` samples, then the output is 0 V.
+    """
+
+    def __init__(self, params=DEFAULT_PARAMS, batch=None, variant="asmc_dob"):
+        if variant not in VARIANTS:
+            raise ValueError(f"variant: {variant!r} is not one of {sorted(VARIANTS)}")
+        if batch is not None and (int(batch) != batch or batch < 1):
+            raise ValueError(f"batch: must be a positive integer or None, got {batch!r}")
+        self.params = params
+        self.batch = batch
+        self.variant = variant
+        self._shape = () if batch is None else (int(batch),)
+        self.state = _State(self._shape, params)
+        self.mode = np.full(self._shape, MODE_APPROACH, dtype=np.int64)
+
+    def set_mode(self, mode):
+        """Change the engagement mode (0 approach, 1 slip-ready, 2 engage; per controller with ``batch``)."""
+        mode = np.broadcast_to(np.asarray(mode, dtype=np.int64), self._shape)
+        if np.any((mode < MODE_APPROACH) | (mode > MODE_ENGAGE)):
+            raise ValueError("mode: must be MODE_APPROACH, MODE_SLIP_READY or MODE_ENGAGE")
+        self.mode = mode.copy()
+
+    @property
+    def mu_hat(self):
+        """The estimate of the disk friction coefficient, mu(r_hat) (inverse of (25))."""
+        return self.state.mu_hat[()]
+
+    def _reject(self, rejected):
+        st, params = self.state, self.params
+        st.fault_count = np.where(rejected, np.minimum(st.fault_count + 1, 0xFFFF), st.fault_count)
+        st.u_prev = np.where(rejected & (st.fault_count > params.fault_hold_samples), 0.0, st.u_prev)
+
+    def step(self, theta_m, theta_md, dtheta_md, ddtheta_md):
+        """One sample: measured motor angle and the desired angle, speed, acceleration -> voltage u."""
+        params, st = self.params, self.state
+        shape = self._shape
+        theta_m, theta_md, dtheta_md, ddtheta_md = (
+            np.broadcast_to(np.asarray(v, dtype=np.float64), shape) for v in (theta_m, theta_md, dtheta_md,
+                                                                              ddtheta_md))
+        with np.errstate(all="ignore"):
+            finite = np.isfinite(theta_m) & np.isfinite(theta_md) & np.isfinite(dtheta_md) & np.isfinite(ddtheta_md)
+            st.theta_prev = np.where(~st.started & finite, theta_m, st.theta_prev)
+            elapsed = (st.fault_count + 1).astype(np.float64)
+            good = finite & (np.abs(theta_m - st.theta_prev) <= params.jump_max * elapsed)
+            variant = VARIANTS[self.variant]
+            model_on = 1.0 if variant != VARIANTS["pd"] else 0.0
+            dob_on = 1.0 if variant == VARIANTS["asmc_dob"] else 0.0
+            adapt_on = variant in (VARIANTS["asmc_dob"], VARIANTS["asmc"])
+
+            # speed estimate, contact and friction regressors, z, eq. (21), (22)
+            omega_hat = params.a_omega*(-st.omega_hat + (-st.theta_prev + theta_m)/(params.T_s*elapsed)) + st.omega_hat
+            theta_c = np.fmax(0, theta_m - params.theta_m_contact)
+            s_omega = omega_hat/np.fmax(params.omega_eps, abs(omega_hat))
+            z = dtheta_md + params.lambda_z*(-theta_m + theta_md) - omega_hat
+            sat_z_t0 = abs(z)
+            sat_z = np.where(np.less_equal(sat_z_t0, params.sigma_z), z/(params.delta_z + params.sigma_z), z/(params.delta_z + sat_z_t0))
+            domega_mr = ddtheta_md + params.lambda_z*(dtheta_md - omega_hat)
+
+            # disturbance observer, exact ZOH Q-filter, eq. (45)-(47)
+            omega_f_new = params.a_q*(omega_hat - st.omega_f) + st.omega_f
+            g_f_new = params.a_q*(-st.g_f - st.u_prev + (omega_hat*st.phi2_hat + s_omega*st.phi1_hat + st.r_hat*theta_c)/params.p_gain) + st.g_f
+            theta_c_f_new = params.a_q*(-st.theta_c_f + theta_c) + st.theta_c_f
+            d_hat_new = dob_on*np.fmin(params.V_max, np.fmax(-params.V_max, params.J_m_bar*(omega_f_new - st.omega_f)/(params.T_s*params.p_gain) + g_f_new))
+
+            # control law and voltage saturation, eq. (23)-(24)
+            u_star = -d_hat_new + (params.K_z*z + model_on*(params.J_m_bar*domega_mr + params.M_z*sat_z + omega_hat*st.phi2_hat + s_omega*st.phi1_hat + st.r_hat*theta_c))/params.p_gain
+            u = np.fmin(params.V_max, np.fmax(u_star, -params.V_max))
+            adapt_gate = np.where(adapt_on & (u_star == u), 1.0, 0.0)
+            engage_gate = np.where(self.mode == MODE_ENGAGE, adapt_gate, 0.0)
+
+            # Euler step of the adaptation laws, projection, eq. (30), (32), (33), (44)
+            r_hat_new = np.fmin(params.r_max, np.fmax(params.r_min, params.T_s*engage_gate*(-d_hat_new*params.epsilon_dob*params.p_gain*theta_c_f_new + params.epsilon_r*theta_c*z) + st.r_hat))
+            phi1_hat_new = np.fmin(params.phi1_max, np.fmax(params.phi1_min, params.T_s*adapt_gate*params.delta_1*s_omega*z + st.phi1_hat))
+            phi2_hat_new = np.fmin(params.phi2_max, np.fmax(params.phi2_min, params.T_s*adapt_gate*params.delta_2*omega_hat*z + st.phi2_hat))
+            mu_hat_new_t0 = params.N_g**2*r_hat_new
+            mu_hat_new_t1 = params.beta**2*params.k_p
+            mu_hat_new = (params.k_a*mu_hat_new_t0 - params.k_a*mu_hat_new_t1 + mu_hat_new_t0*mu_hat_new_t1)/(params.R_c*params.beta*params.k_p*(-params.k_a + mu_hat_new_t0))
+
+            for value in (u_star, theta_m, omega_hat, r_hat_new, mu_hat_new, phi1_hat_new, phi2_hat_new, d_hat_new, omega_f_new, g_f_new, theta_c_f_new, u, z, ):
+                good = good & np.isfinite(value)
+        self._reject(~good)
+        st.theta_prev = np.where(good, theta_m, st.theta_prev)
+        st.omega_hat = np.where(good, omega_hat, st.omega_hat)
+        st.r_hat = np.where(good, r_hat_new, st.r_hat)
+        st.mu_hat = np.where(good, mu_hat_new, st.mu_hat)
+        st.phi1_hat = np.where(good, phi1_hat_new, st.phi1_hat)
+        st.phi2_hat = np.where(good, phi2_hat_new, st.phi2_hat)
+        st.d_hat = np.where(good, d_hat_new, st.d_hat)
+        st.omega_f = np.where(good, omega_f_new, st.omega_f)
+        st.g_f = np.where(good, g_f_new, st.g_f)
+        st.theta_c_f = np.where(good, theta_c_f_new, st.theta_c_f)
+        st.u_prev = np.where(good, u, st.u_prev)
+        st.z = np.where(good, z, st.z)
+        st.fault_count = np.where(good, 0, st.fault_count)
+        st.started = st.started | good
+        return np.where(good, u, st.u_prev)[()]

@@ -1,0 +1,299 @@
+"""The ASMC-DOB controller, eqs (20)-(47): error system, control law, adaptation with projection, DOB, and
+its discrete-time step at T_s.
+
+Continuous-time derivation (checked by the tests and, later, the audit):
+
+- (21) z = de + lambda e, e = theta_md - theta_m; (22) J_bar dz/dt from the reduced model (18).
+- (23)-(24): the control law is *solved for*: u makes the error system, with the unknowns replaced by their
+  estimates, equal to -K z - M sat(z); the DOB term u_d = -d_hat (24e) cancels the low-frequency disturbance.
+- (27): substituting the law back gives the closed loop in the estimation errors.
+- (30), (32), (33): each adaptation rate is the one that cancels its estimation error's cross term in dV/dt
+  of V (34); the rates are obtained by solving dV/dt's coefficients for them.
+- (29): the printed saturation is discontinuous at |z| = sigma (1 inside, sigma / (sigma + delta) just outside);
+  seca uses the continuous boundary layer z / (sigma + delta) inside, z / (|z| + delta) outside.
+
+Design decisions the paper leaves open, with their reasons:
+
+- Contact regressor: the controller measures theta_m from the open position; the reaction r theta of (18) acts
+  only in contact, so its regressor is theta_c = max(0, theta_m - theta_m_contact) (eq (9) with the free
+  stroke). r_hat theta_c is used in every mode (it is zero before contact), so no term switches on a mode change:
+  u is continuous across modes; only r_hat's adaptation is enabled in ENGAGE (Sec. IV-C).
+- Friction regressor: sgn(omega) of (24d), (32) is replaced by omega / max(|omega|, omega_eps), continuous,
+  omega_eps two encoder counts per sample: the quantized speed estimate would otherwise chatter the sign.
+- DOB realization: P_n^-1 needs d omega / dt; Q(s) s omega = (omega - Q omega) / tau_q is proper, so the DOB
+  filters the nominal-input part without the acceleration through Q and takes the acceleration as the
+  derivative of the Q-filtered speed. Its nominal model uses the current estimates (r_hat, phi_hat).
+- DOB vs adaptation: with the estimates in the nominal model, d_hat = Q[d] - Q[Y theta_tilde] / p, so at low
+  frequency the DOB cancels exactly the (r - r_hat) theta_c term that drives r_hat's law (30): z -> 0 and mu_hat
+  stops learning. seca attributes the DOB's estimate: -p d_hat is a filtered prediction error of the linear
+  regression Q[theta_c] r_tilde, and r_hat's law gets the composite term epsilon_dob Q[theta_c] (-p d_hat)
+  (a gradient step on that prediction error), which adds -epsilon_dob / epsilon (Q theta_c)^2 r_tilde^2 <= 0 to
+  dV/dt when d_l is uncorrelated with theta_c.
+- Saturation: adaptation is frozen in a sample where the command saturates (the error then is not caused by
+  the parameters; adapting would wind the estimates up).
+
+Discretization at T_s (each derived below): speed = backward difference of theta through an exactly
+discretized (ZOH) first-order low-pass of time constant tau_omega; DOB filters (47) exact ZOH with tau_q;
+adaptation forward Euler followed by projection (clamping onto the bounds, the Euclidean projection onto the
+convex set, which never increases the distance to the true parameter).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import sympy as sp
+
+from . import friction_estimate, reduction
+from . import symbols as s
+from .gains import gain_symbol
+
+
+def _real(name: str) -> sp.Symbol:
+    return sp.Symbol(name, real=True)
+
+
+# --- signals and estimates (continuous time)
+theta_md, dtheta_md, ddtheta_md = _real("theta_md"), _real("dtheta_md"), _real("ddtheta_md")
+omega = _real("omega_hat")  # speed (estimate)
+theta_c = _real("theta_c")  # contact regressor, rad
+s_omega = _real("s_omega")  # friction sign regressor
+r_true, phi1_true, phi2_true = _real("r"), _real("phi1"), _real("phi2")  # true r, phi_1, phi_2' of (22)
+r_hat, phi1_hat, phi2_hat, d_hat = _real("r_hat"), _real("phi1_hat"), _real("phi2_hat"), _real("d_hat")
+d_l, d_h = _real("d_l"), _real("d_h")
+z, u = _real("z"), s.u
+sat_z = _real("sat_z")  # sat(z) of (29), a stage output of its own
+
+# --- gains and derived constants used by the law
+lam, K, M = gain_symbol("lambda_z"), gain_symbol("K_z"), gain_symbol("M_z")
+sigma, delta = gain_symbol("sigma_z"), gain_symbol("delta_z")
+epsilon_r, delta_1, delta_2 = gain_symbol("epsilon_r"), gain_symbol("delta_1"), gain_symbol("delta_2")
+epsilon_dob = gain_symbol("epsilon_dob")
+J_bar, p_gain = _real("J_m_bar"), _real("p_gain")
+
+
+def tracking_error() -> sp.Expr:
+    """e_m = theta_md - theta_m (Sec. III-A)."""
+    return theta_md - s.theta_m
+
+
+def filtered_error() -> sp.Expr:
+    """z = de_m + lambda e_m, eq (21), with de_m = dtheta_md - omega."""
+    return (dtheta_md - omega) + lam * tracking_error()
+
+
+domega_mr = _real("domega_mr")  # d omega_mr / dt
+
+
+def reference_acceleration() -> sp.Expr:
+    """d omega_mr / dt = ddtheta_md + lambda de_m: the printed (22) has theta_md for ddtheta_md."""
+    return ddtheta_md + lam * (dtheta_md - omega)
+
+
+def saturation(x: sp.Expr) -> sp.Expr:
+    """Continuous form of (29): x / (sigma + delta) for |x| <= sigma, x / (|x| + delta) outside."""
+    return sp.Piecewise((x / (sigma + delta), sp.Abs(x) <= sigma), (x / (sp.Abs(x) + delta), True))
+
+
+def printed_saturation(x: sp.Expr) -> sp.Expr:
+    """(29) as printed: x / sigma inside, x / (|x| + delta) outside (discontinuous at |x| = sigma)."""
+    return sp.Piecewise((x / sigma, sp.Abs(x) <= sigma), (x / (sp.Abs(x) + delta), True))
+
+
+def open_loop_error_system(sgn: sp.Expr = s_omega, regressor: sp.Expr = theta_c) -> sp.Expr:
+    """J_bar dz/dt, eq (22), from (18) with d = d_h + d_l (19e) and theta_m'' = d omega / dt.
+
+    (18): J_bar omega' = p (u + d) - phi_2' omega - phi_1 sgn(omega) - r theta, with phi_2' = phi_2 + q.
+    dz/dt = ddtheta_md + lambda de - omega' (21), so J_bar dz/dt = J_bar domega_mr - J_bar omega'.
+    """
+    accel = _real("omega_dot")
+    model = sp.Eq(J_bar * accel, p_gain * (u + d_h + d_l) - phi2_true * omega - phi1_true * sgn - r_true * regressor)
+    (acceleration,) = sp.solve(model, accel)
+    z_dot = domega_mr - acceleration  # dz/dt = d/dt (omega_mr - omega), omega_mr = dtheta_md + lambda e
+    return sp.expand(J_bar * z_dot)
+
+
+def estimated_error_system(sgn: sp.Expr = s_omega, regressor: sp.Expr = theta_c) -> sp.Expr:
+    """(22) with the unknowns replaced by their estimates and d_h = 0, d_l = d_hat."""
+    return open_loop_error_system(sgn, regressor).subs(
+        {r_true: r_hat, phi1_true: phi1_hat, phi2_true: phi2_hat, d_h: 0, d_l: d_hat})
+
+
+@cache
+def control_law() -> sp.Expr:
+    """u of (23)-(24): the solution of estimated (22) = -K z - M sat(z), z given by (21).
+
+    Equivalently u = (K z + J_bar domega_mr + r_hat theta_c + phi1_hat sgn + phi2_hat omega + M sat(z)) / p
+    - d_hat, (24a)-(24e); the printed (24b) has J_m where the derivation gives J_bar.
+    """
+    target = -K * z - M * sat_z
+    (law,) = sp.solve(sp.Eq(estimated_error_system(), target), u)
+    return sp.expand(law)
+
+
+def closed_loop() -> sp.Expr:
+    """J_bar dz/dt under the control law, eq (27): estimation errors times regressors - K z - M sat - p d terms."""
+    return sp.expand(open_loop_error_system().subs(u, control_law()))
+
+
+def lyapunov_V() -> sp.Expr:
+    """V of (34) in the estimation errors (r, phi constant): 1/2 J_bar z^2 + sum tilde^2 / (2 gain)."""
+    return (J_bar * z**2 / 2 + (r_true - r_hat) ** 2 / (2 * epsilon_r) + (phi1_true - phi1_hat) ** 2 / (2 * delta_1)
+            + (phi2_true - phi2_hat) ** 2 / (2 * delta_2))
+
+
+@cache
+def adaptation_rates() -> dict[str, sp.Expr]:
+    """The rates of (30), (32), (33): the estimate rates that make dV/dt free of the estimation errors.
+
+    dV/dt = z (J_bar dz/dt) - sum tilde x rate / gain along (27) with d_l = d_hat, d_h = 0; each rate is solved
+    from the coefficient of its estimation error. The result is rate = gain x regressor x z.
+    """
+    rates = {name: _real(f"{name}_rate") for name in ("r_hat", "phi1_hat", "phi2_hat")}
+    estimates = {"r_hat": (r_hat, r_true, epsilon_r), "phi1_hat": (phi1_hat, phi1_true, delta_1),
+                 "phi2_hat": (phi2_hat, phi2_true, delta_2)}
+    z_dot = closed_loop().subs({d_h: 0, d_l: d_hat}) / J_bar
+    v_dot = sp.diff(lyapunov_V(), z) * z_dot
+    for name, (_, true, gain) in estimates.items():
+        v_dot += -(true - estimates[name][0]) * rates[name] / gain
+    v_dot = sp.expand(v_dot)
+    solved = {}
+    for name, (_, true, _) in estimates.items():
+        coefficient = sp.expand(v_dot).coeff(true)
+        (rate,) = sp.solve(coefficient, rates[name])
+        solved[name] = sp.factor(rate)
+    return solved
+
+
+def dob_attribution_rate() -> sp.Expr:
+    """The composite term of r_hat's law: epsilon_dob Q[theta_c] (-p d_hat) (see the module docstring)."""
+    return epsilon_dob * _real("theta_c_f") * (-p_gain * d_hat)
+
+
+# --- discretization -----------------------------------------------------------------------------------------
+
+@cache
+def zoh_first_order_step() -> sp.Expr:
+    """Exact ZOH step of tau x' = v - x over one sample: x(T) = x0 + (1 - exp(-T / tau)) (v - x0), by dsolve."""
+    time, tau, v, x0 = sp.Symbol("time", positive=True), sp.Symbol("tau", positive=True), _real("v"), _real("x0")
+    x = sp.Function("x")
+    solution = sp.dsolve(sp.Eq(tau * x(time).diff(time), v - x(time)), x(time), ics={x(0): x0}).rhs
+    return sp.simplify(solution.subs(time, s.T_s))
+
+
+def zoh_coefficient(tau: sp.Expr) -> sp.Expr:
+    """a = 1 - exp(-T_s / tau): the coefficient of (v - x0) in :func:`zoh_first_order_step`."""
+    generic_tau, v, x0 = sp.Symbol("tau", positive=True), _real("v"), _real("x0")
+    step = zoh_first_order_step()
+    coefficient = sp.simplify(sp.diff(step, v))
+    if sp.simplify(step - (x0 + coefficient * (v - x0))) != 0:
+        raise AssertionError("the ZOH step is not x0 + a (v - x0)")
+    return coefficient.subs(generic_tau, tau)
+
+
+@dataclass(frozen=True)
+class Stage:
+    """A block of the discrete step: local outputs in order, each a sympy expression of earlier values."""
+
+    name: str
+    equations: str
+    outputs: tuple[tuple[str, sp.Expr], ...]
+    description: str
+
+
+def state(name: str) -> sp.Symbol:
+    """A field of the controller state (``c->name`` in C, ``c.name`` in NumPy), value before this sample."""
+    return _real(f"state_{name}")
+
+
+STATE_FIELDS = ("theta_prev", "omega_hat", "r_hat", "mu_hat", "phi1_hat", "phi2_hat", "d_hat", "omega_f", "g_f",
+                "theta_c_f", "u_prev", "z")
+
+
+def discrete_stages() -> tuple[Stage, ...]:
+    """The discrete-time step, stage by stage; the templates add the control flow (faults, modes, variant)."""
+    a_omega, a_q = _real("a_omega"), _real("a_q")
+    theta_contact, omega_eps = _real("theta_m_contact"), _real("omega_eps")
+    model_on, dob_on, adapt_gate, engage_gate = (_real(n) for n in ("model_on", "dob_on", "adapt_gate",
+                                                                   "engage_gate"))
+    elapsed = _real("elapsed")  # samples since the last good one (1 without faults)
+    speed = state("omega_hat") + a_omega * ((s.theta_m - state("theta_prev")) / (s.T_s * elapsed)
+                                            - state("omega_hat"))
+    regressors = (
+        ("omega_hat", speed),
+        ("theta_c", sp.Max(0, s.theta_m - theta_contact)),
+        ("s_omega", omega / sp.Max(sp.Abs(omega), omega_eps)),
+        ("z", filtered_error()),
+        ("sat_z", saturation(z)),
+        ("domega_mr", reference_acceleration()),
+    )
+    nominal = (phi1_hat * s_omega + phi2_hat * omega + r_hat * theta_c) / p_gain - state("u_prev")
+    estimates = {r_hat: state("r_hat"), phi1_hat: state("phi1_hat"), phi2_hat: state("phi2_hat")}
+    omega_f_new = _real("omega_f_new")
+    dob = (
+        ("omega_f_new", state("omega_f") + a_q * (omega - state("omega_f"))),
+        ("g_f_new", state("g_f") + a_q * (nominal.subs(estimates) - state("g_f"))),
+        ("theta_c_f_new", state("theta_c_f") + a_q * (theta_c - state("theta_c_f"))),
+        ("d_hat_new", dob_on * sp.Min(sp.Max(
+            _real("g_f_new") + J_bar * (omega_f_new - state("omega_f")) / (p_gain * s.T_s), -s.V_max), s.V_max)),
+    )
+    law = control_law()
+    model_part = sp.expand((law + d_hat) * p_gain - K * z)  # J_bar domega_mr + Y theta_hat + M sat(z)
+    if model_part.has(d_hat) or model_part.has(z):
+        raise AssertionError(f"the law is not K z + model terms - d_hat: {law}")
+    u_star = ((K * z + model_on * model_part) / p_gain - d_hat).subs(estimates).subs(d_hat, _real("d_hat_new"))
+    control = (
+        ("u_star", u_star),
+        ("u", sp.Min(sp.Max(_real("u_star"), -s.V_max), s.V_max)),
+    )
+    rates = adaptation_rates()
+    r_next = state("r_hat") + s.T_s * engage_gate * (rates["r_hat"].subs(estimates) + dob_attribution_rate().subs(
+        {d_hat: _real("d_hat_new"), _real("theta_c_f"): _real("theta_c_f_new")}))
+    r_min, r_max = _real("r_min"), _real("r_max")
+    adaptation = (
+        ("r_hat_new", sp.Min(sp.Max(r_next, r_min), r_max)),
+        ("phi1_hat_new", sp.Min(sp.Max(state("phi1_hat") + s.T_s * adapt_gate * rates["phi1_hat"].subs(estimates),
+                                       _real("phi1_min")), _real("phi1_max"))),
+        ("phi2_hat_new", sp.Min(sp.Max(state("phi2_hat") + s.T_s * adapt_gate * rates["phi2_hat"].subs(estimates),
+                                       _real("phi2_min")), _real("phi2_max"))),
+        ("mu_hat_new", friction_estimate.mu_from_reaction_stiffness().subs(s.r_hat, _real("r_hat_new"))),
+    )
+    return (
+        Stage("regressors", "(21), (22)", regressors, "speed estimate, contact and friction regressors, z"),
+        Stage("dob", "(45)-(47)", dob, "disturbance observer, exact ZOH Q-filter"),
+        Stage("control", "(23)-(24)", control, "control law and voltage saturation"),
+        Stage("adaptation", "(30), (32), (33), (44)", adaptation, "Euler step of the adaptation laws, projection"),
+    )
+
+
+def controller_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
+    """Derived fields the step needs: (name, expression, unit, equations, description), in dependency order.
+
+    Expressions are of hardware symbols, gains, and the derived constants before them in
+    :func:`seca.derivation.exports.derived_constants` (beta, p_gain, q_damping, theta_m_contact, r_min, r_max).
+    """
+    model = reduction.reduced_model()
+    tau_omega, tau_q = gain_symbol("tau_omega"), s.tau_q
+    phi1_nominal = model.coulomb_friction
+    phi2_nominal = model.q + model.viscous_friction
+    no_load_speed = s.V_max * model.p / model.q
+    return (
+        ("a_omega", zoh_coefficient(tau_omega), "1", "Sec. IV-A", "ZOH coefficient of the speed low-pass"),
+        ("a_q", zoh_coefficient(tau_q), "1", "(47)", "ZOH coefficient of the Q-filter"),
+        ("omega_eps", 2 * s.encoder_resolution / s.T_s, "rad/s", "(24d), (32)",
+         "speed below which the friction regressor sgn(omega) is linear (two encoder counts per sample)"),
+        ("jump_max", 2 * no_load_speed * s.T_s + 2 * s.encoder_resolution, "rad", "Sec. IV-A",
+         "largest plausible change of the measured angle in one sample (twice the no-load speed)"),
+        ("fault_hold_samples", sp.Integer(5), "1", "-",
+         "samples the last command is held on bad input before the output drops to 0 V"),
+        ("r_0", reduction.reaction_stiffness(s.mu_0), "N*m/rad", "(30)", "initial r_hat = r(mu_0)"),
+        ("phi1_0", phi1_nominal, "N*m", "(32)", "initial phi1_hat: lumped Coulomb friction T_cm + T_ca / N_g"),
+        ("phi1_min", sp.Integer(0), "N*m", "(32)", "projection bound of phi1_hat (friction is dissipative)"),
+        ("phi1_max", 4 * (s.T_static_m + s.T_coulomb_a / s.N_g), "N*m", "(32)",
+         "projection bound of phi1_hat: four times the lumped static friction"),
+        ("phi2_0", phi2_nominal, "N*m*s/rad", "(33)",
+         "initial phi2_hat = q + b_a / N_g^2 (phi_2' = phi_2 + q; the print's b_m leaves out q)"),
+        ("phi2_min", phi2_nominal / 4, "N*m*s/rad", "(33)", "projection bound of phi2_hat"),
+        ("phi2_max", 4 * phi2_nominal, "N*m*s/rad", "(33)", "projection bound of phi2_hat"),
+    )

@@ -1,0 +1,97 @@
+"""Controller gains of the ASMC-DOB design, eqs (21)-(47), with defaults derived from the hardware.
+
+Each gain can be set in the hardware file's ``[controller]`` section; a gain left out gets the default below,
+a formula of the hardware (and of the gains before it), so that a hardware change gives sensible gains without
+hand tuning. The rationale of each default:
+
+- ``lambda`` (21): bandwidth of e given z, at most a tenth of the plate mode sqrt(k_a / J_a) (A2 keeps the
+  plate quasi-static inside the loop band) and 20 samples per time constant: min(1 / (20 T_s), omega_a / 10).
+- ``K`` (24b): puts the z-loop pole K / J_bar at 4 lambda, so z settles before e does: K = 4 lambda J_bar.
+- ``M`` (23): the switching gain must dominate |p d_h|; the default sizes it at the lumped Coulomb friction
+  phi_1 = T_cm + T_ca / N_g (the largest torque the adaptive part learns only slowly).
+- ``sigma``, ``delta`` (29): the boundary layer where M sat(z) has slope M / (sigma + delta) ~ K: sigma = M / K,
+  delta = sigma / 10.
+- ``tau_omega``: the pseudo-differentiator's low-pass, a decade above the loop: max(2 T_s, 1 / (10 lambda)).
+- ``epsilon`` (30), ``delta_1`` (32), ``delta_2`` (33): the quasi-static error z ~ (parameter error x regressor) / K
+  makes each estimate converge at the rate (gain x regressor^2 / K); the defaults give the rate rho = lambda / 20
+  (twenty loop time constants) at the reference regressors theta_ref = theta_m_contact (a free stroke's worth
+  of compression) and omega_ref = lambda theta_m_contact / 10 (a stroke in ten loop time constants).
+- ``epsilon_dob``: the gain of the DOB attribution term of r_hat's law (see :mod:`.controller`):
+  rho / theta_ref^2, the same rate from the prediction error.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import sympy as sp
+
+from . import engagement, reduction, time_scales
+from . import symbols as s
+
+
+@dataclass(frozen=True)
+class Gain:
+    """A gain of ``[controller]``: TOML ``key``, parameter ``field``, SI unit, default (sympy), equations."""
+
+    key: str
+    field: str
+    unit: str
+    default: sp.Expr
+    equations: str
+    description: str
+    sign: str = "positive"
+
+    @property
+    def symbol(self) -> sp.Symbol:
+        return gain_symbol(self.field)
+
+
+def gain_symbol(field: str) -> sp.Symbol:
+    return sp.Symbol(field, real=True)
+
+
+@cache
+def gains() -> tuple[Gain, ...]:
+    """The gains in dependency order; each default may use the hardware symbols and the gains before it."""
+    model = reduction.reduced_model()
+    lam, K, M, sigma, rho = (gain_symbol(n) for n in ("lambda_z", "K_z", "M_z", "sigma_z", "rho_adapt"))
+    theta_ref = engagement.contact_angle().subs(s.beta, 2 * s.r_p * sp.tan(s.alpha))
+    omega_ref = lam * theta_ref / 10
+    phi_1 = model.coulomb_friction
+    rho_value = lam / 20
+    return (
+        Gain("lambda", "lambda_z", "1/s", sp.Min(1 / (20 * s.T_s), time_scales.plate_mode_rate() / 10), "(21)",
+             "bandwidth of the filtered error z = de + lambda e"),
+        Gain("K", "K_z", "N*m*s/rad", 4 * lam * model.J_bar, "(24b)", "feedback gain on z"),
+        Gain("M", "M_z", "N*m", phi_1, "(23), (36)", "switching gain, M >= |p d_h|"),
+        Gain("sigma", "sigma_z", "rad/s", M / K, "(29)", "boundary-layer width of sat(z)"),
+        Gain("delta", "delta_z", "rad/s", sigma / 10, "(29)", "approximation margin of sat(z)"),
+        Gain("tau_omega", "tau_omega", "s", sp.Max(2 * s.T_s, 1 / (10 * lam)), "Sec. IV-A",
+             "time constant of the pseudo-differentiation that estimates the motor speed"),
+        Gain("adaptation_rate", "rho_adapt", "1/s", rho_value, "(30)-(33)",
+             "target convergence rate of the estimates, used by the default adaptation gains"),
+        Gain("epsilon", "epsilon_r", "N*m*s/rad**3", rho * K / theta_ref**2, "(30)", "adaptation gain of r_hat"),
+        Gain("delta_1", "delta_1", "N*m/(rad*s)", rho * K, "(32)", "adaptation gain of phi_1_hat"),
+        Gain("delta_2", "delta_2", "N*m*s/rad**2", rho * K / omega_ref**2, "(33)", "adaptation gain of phi_2_hat"),
+        Gain("epsilon_dob", "epsilon_dob", "1/(rad**2*s)", rho / theta_ref**2, "(30), (46)",
+             "gain of the DOB attribution term in r_hat's law (0 disables it)", "nonnegative"),
+    )
+
+
+def gain_symbols() -> dict[str, sp.Symbol]:
+    return {g.field: g.symbol for g in gains()}
+
+
+def default_values(hardware_values: dict[str, float], given: dict[str, float]) -> dict[str, float]:
+    """Every gain: the given ones, the rest from their default formulas, in order (53-bit results)."""
+    numbers = {sym: sp.Float(hardware_values[name], 30) for name, sym in s.HARDWARE_SYMBOLS.items()}
+    values: dict[str, float] = {}
+    for gain in gains():
+        if gain.field in given:
+            values[gain.field] = given[gain.field]
+        else:
+            value = gain.default.subs(numbers).subs({gain_symbol(k): sp.Float(v, 30) for k, v in values.items()})
+            values[gain.field] = float(sp.N(value, 30))
+    return values
