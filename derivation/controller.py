@@ -26,9 +26,9 @@ Design decisions the paper leaves open, with their reasons:
 - DOB vs adaptation: with the estimates in the nominal model, d_hat = Q[d] - Q[Y theta_tilde] / p, so at low
   frequency the DOB cancels exactly the (r - r_hat) theta_c term that drives r_hat's law (30): z -> 0 and mu_hat
   stops learning. seca attributes the DOB's estimate: -p d_hat is a filtered prediction error of the linear
-  regression Q[theta_c] r_tilde, and r_hat's law gets the composite term epsilon_dob Q[theta_c] (-p d_hat)
-  (a gradient step on that prediction error), which adds -epsilon_dob / epsilon (Q theta_c)^2 r_tilde^2 <= 0 to
-  dV/dt when d_l is uncorrelated with theta_c.
+  regression Q[Y] theta_tilde (Y = theta_c, sgn, omega), and each law gets the composite term
+  gain x Q[Y_i] x (-p d_hat) (a gradient step on that prediction error, "composite adaptation"), which adds
+  -(theta_tilde . Gamma_d Q[Y])(Q[Y] . theta_tilde) <= 0 to dV/dt when d_l is uncorrelated with Y.
 - Saturation: adaptation is frozen in a sample where the command saturates (the error then is not caused by
   the parameters; adapting would wind the estimates up).
 
@@ -166,9 +166,19 @@ def adaptation_rates() -> dict[str, sp.Expr]:
     return solved
 
 
-def dob_attribution_rate() -> sp.Expr:
-    """The composite term of r_hat's law: epsilon_dob Q[theta_c] (-p d_hat) (see the module docstring)."""
-    return epsilon_dob * _real("theta_c_f") * (-p_gain * d_hat)
+def dob_attribution_rates() -> dict[str, sp.Expr]:
+    """The composite terms: gain x Q[regressor] x (-p d_hat) for r_hat, phi1_hat, phi2_hat (module docstring).
+
+    With the estimates in the DOB's nominal model, -p d_hat = Q[Y] theta_tilde - p Q[d] at low frequency: a
+    linear regression in the estimation errors with the Q-filtered regressors; each term is a gradient step on
+    its squared prediction error.
+    """
+    prediction_error = -p_gain * d_hat
+    return {
+        "r_hat": epsilon_dob * _real("theta_c_f") * prediction_error,
+        "phi1_hat": gain_symbol("delta_1_dob") * _real("s_omega_f") * prediction_error,
+        "phi2_hat": gain_symbol("delta_2_dob") * _real("omega_f") * prediction_error,
+    }
 
 
 # --- discretization -----------------------------------------------------------------------------------------
@@ -208,7 +218,7 @@ def state(name: str) -> sp.Symbol:
 
 
 STATE_FIELDS = ("theta_prev", "omega_hat", "r_hat", "mu_hat", "phi1_hat", "phi2_hat", "d_hat", "omega_f", "g_f",
-                "theta_c_f", "u_prev", "z")
+                "theta_c_f", "s_omega_f", "u_prev", "z")
 
 
 def discrete_stages() -> tuple[Stage, ...]:
@@ -235,6 +245,7 @@ def discrete_stages() -> tuple[Stage, ...]:
         ("omega_f_new", state("omega_f") + a_q * (omega - state("omega_f"))),
         ("g_f_new", state("g_f") + a_q * (nominal.subs(estimates) - state("g_f"))),
         ("theta_c_f_new", state("theta_c_f") + a_q * (theta_c - state("theta_c_f"))),
+        ("s_omega_f_new", state("s_omega_f") + a_q * (s_omega - state("s_omega_f"))),
         ("d_hat_new", dob_on * sp.Min(sp.Max(
             _real("g_f_new") + J_bar * (omega_f_new - state("omega_f")) / (p_gain * s.T_s), -s.V_max), s.V_max)),
     )
@@ -248,16 +259,19 @@ def discrete_stages() -> tuple[Stage, ...]:
         ("u", sp.Min(sp.Max(_real("u_star"), -s.V_max), s.V_max)),
     )
     rates = adaptation_rates()
-    r_next = state("r_hat") + s.T_s * engage_gate * (rates["r_hat"].subs(estimates) + dob_attribution_rate().subs(
-        {d_hat: _real("d_hat_new"), _real("theta_c_f"): _real("theta_c_f_new")}))
-    r_min, r_max = _real("r_min"), _real("r_max")
+    composite = dob_attribution_rates()
+    filtered = {d_hat: _real("d_hat_new"), _real("theta_c_f"): _real("theta_c_f_new"),
+                _real("s_omega_f"): _real("s_omega_f_new"), _real("omega_f"): _real("omega_f_new")}
+
+    def euler_projected(name: str, gate: sp.Symbol, lower: sp.Expr, upper: sp.Expr) -> sp.Expr:
+        rate = rates[name].subs(estimates) + composite[name].subs(filtered)
+        return sp.Min(sp.Max(state(name) + s.T_s * gate * rate, lower), upper)
+
     adaptation = (
-        ("r_hat_new", sp.Min(sp.Max(r_next, r_min), r_max)),
-        ("phi1_hat_new", sp.Min(sp.Max(state("phi1_hat") + s.T_s * adapt_gate * rates["phi1_hat"].subs(estimates),
-                                       _real("phi1_min")), _real("phi1_max"))),
-        ("phi2_hat_new", sp.Min(sp.Max(state("phi2_hat") + s.T_s * adapt_gate * rates["phi2_hat"].subs(estimates),
-                                       _real("phi2_min")), _real("phi2_max"))),
-        ("mu_hat_new", friction_estimate.mu_from_reaction_stiffness().subs(s.r_hat, _real("r_hat_new"))),
+        ("r_hat_new", euler_projected("r_hat", engage_gate, _real("r_min"), _real("r_max"))),
+        ("phi1_hat_new", euler_projected("phi1_hat", adapt_gate, _real("phi1_min"), _real("phi1_max"))),
+        ("phi2_hat_new", euler_projected("phi2_hat", adapt_gate, _real("phi2_min"), _real("phi2_max"))),
+        ("mu_hat_new", friction_estimate.mu_in_range().subs(s.r_hat, _real("r_hat_new"))),
     )
     return (
         Stage("regressors", "(21), (22)", regressors, "speed estimate, contact and friction regressors, z"),

@@ -116,8 +116,9 @@ def static_functions() -> tuple[ExportedFunction, ...]:
                          "actuation-plate angle for a motor angle, both from the contact point"),
         ExportedFunction("mu_from_reaction_stiffness", "mu(r)", "(25)",
                          (Argument(s.r_hat, "N*m/rad", "reaction stiffness r", r_min, r_max),),
-                         friction_estimate.mu_from_reaction_stiffness(), "1",
-                         "the friction coefficient whose reaction stiffness r(mu) is r: (25) inverted"),
+                         friction_estimate.mu_in_range(), "1",
+                         "the friction coefficient whose reaction stiffness r(mu) is r: (25) inverted "
+                         "(clamped to [mu_min, mu_max] against rounding at the end points)"),
         ExportedFunction("mu_hat_rate", "d mu_hat / dt", "(39)-(44)",
                          (_mu_argument(s.mu_hat),
                           Argument(s.r_hat_rate, "N*m/(rad*s)", "rate of the reaction-stiffness estimate")),

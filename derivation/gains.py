@@ -14,10 +14,13 @@ hand tuning. The rationale of each default:
 - ``tau_omega``: the pseudo-differentiator's low-pass, a decade above the loop: max(2 T_s, 1 / (10 lambda)).
 - ``epsilon`` (30), ``delta_1`` (32), ``delta_2`` (33): the quasi-static error z ~ (parameter error x regressor) / K
   makes each estimate converge at the rate (gain x regressor^2 / K); the defaults give the rate rho = lambda / 20
-  (twenty loop time constants) at the reference regressors theta_ref = theta_m_contact (a free stroke's worth
-  of compression) and omega_ref = lambda theta_m_contact / 10 (a stroke in ten loop time constants).
-- ``epsilon_dob``: the gain of the DOB attribution term of r_hat's law (see :mod:`.controller`):
-  rho / theta_ref^2, the same rate from the prediction error.
+  (twenty loop time constants) at the reference regressors below.
+- ``epsilon_dob``, ``delta_1_dob``, ``delta_2_dob``: the gains of the DOB attribution terms (see
+  :mod:`.controller`): rho / regressor_ref^2, the same rate from the DOB's prediction error.
+
+The reference regressors are theta_ref = theta_m_contact / 4 (the compression of a quarter free stroke, about
+1.5 kN on the reference hardware), 1 for the friction sign, and omega_ref = lambda theta_m_contact / 10 (a free
+stroke in ten loop time constants).
 """
 
 from __future__ import annotations
@@ -57,8 +60,9 @@ def gains() -> tuple[Gain, ...]:
     """The gains in dependency order; each default may use the hardware symbols and the gains before it."""
     model = reduction.reduced_model()
     lam, K, M, sigma, rho = (gain_symbol(n) for n in ("lambda_z", "K_z", "M_z", "sigma_z", "rho_adapt"))
-    theta_ref = engagement.contact_angle().subs(s.beta, 2 * s.r_p * sp.tan(s.alpha))
-    omega_ref = lam * theta_ref / 10
+    free_stroke_angle = engagement.contact_angle().subs(s.beta, 2 * s.r_p * sp.tan(s.alpha))
+    theta_ref = free_stroke_angle / 4
+    omega_ref = lam * free_stroke_angle / 10
     phi_1 = model.coulomb_friction
     rho_value = lam / 20
     return (
@@ -77,6 +81,10 @@ def gains() -> tuple[Gain, ...]:
         Gain("delta_2", "delta_2", "N*m*s/rad**2", rho * K / omega_ref**2, "(33)", "adaptation gain of phi_2_hat"),
         Gain("epsilon_dob", "epsilon_dob", "1/(rad**2*s)", rho / theta_ref**2, "(30), (46)",
              "gain of the DOB attribution term in r_hat's law (0 disables it)", "nonnegative"),
+        Gain("delta_1_dob", "delta_1_dob", "1/s", rho, "(32), (46)",
+             "gain of the DOB attribution term in phi1_hat's law (0 disables it)", "nonnegative"),
+        Gain("delta_2_dob", "delta_2_dob", "rad**2/s", rho / omega_ref**2, "(33), (46)",
+             "gain of the DOB attribution term in phi2_hat's law (0 disables it)", "nonnegative"),
     )
 
 

@@ -123,6 +123,25 @@ def _sampling(hardware: Hardware) -> Check:
                  f"the Q filter (47) spans only {samples:.3g} samples (tau_q / T_s); need >= {Q_FILTER_SAMPLES:g}")
 
 
+#: the z-loop pole K / J_bar times T_s: below this the sampled loop is monotone (a fifth of the Euler limit 2)
+Z_LOOP_SAMPLING = 0.4
+
+
+def _controller_sampling(hardware: Hardware) -> list[Check]:
+    pole = numeric(sp.Symbol("K_z", real=True) / reduction.reduced_model().J_bar, hardware)
+    per_sample = pole * hardware["T_s"]
+    filter_samples = hardware["tau_omega"] / hardware["T_s"]
+    return [
+        Check("z-loop sampling", "controller.K", f"K T_s / J_bar <= {Z_LOOP_SAMPLING:g}", per_sample,
+              Z_LOOP_SAMPLING, per_sample <= Z_LOOP_SAMPLING,
+              f"the z-loop pole K / J_bar = {pole:.6g} 1/s is {per_sample:.3g} per sample T_s; "
+              f"need <= {Z_LOOP_SAMPLING:g} (lower K or lambda, or sample faster)"),
+        Check("speed filter sampling", "controller.tau_omega", "tau_omega / T_s >= 1", filter_samples, 1.0,
+              filter_samples >= 1.0,
+              f"the pseudo-differentiator's time constant spans {filter_samples:.3g} samples; need >= 1"),
+    ]
+
+
 def validate(hardware: Hardware) -> ValidationReport:
     """Evaluate every cross-key rule of SPEC §2 that does not need the controller gains."""
     checks = _ordering(hardware)
@@ -130,4 +149,5 @@ def validate(hardware: Hardware) -> ValidationReport:
         checks.append(_no_self_locking(hardware))
     checks.extend(_time_scales(hardware))
     checks.append(_sampling(hardware))
+    checks.extend(_controller_sampling(hardware))
     return ValidationReport(tuple(checks))

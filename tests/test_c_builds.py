@@ -59,11 +59,18 @@ def test_cortex_m4f_link_with_newlib(generated, tmp_path: Path) -> None:
     main.write_text(
         '#include "seca_controller.h"\n'
         "volatile seca_real_t sink;\n"
+        "static seca_ctrl_t controller; /* statically allocated: the complete type is in the header */\n"
         "int main(void) {\n"
         "    const seca_params_t *p = &seca_params_default;\n"
         "    sink = seca_xi(p, 0.3F) + seca_normal_force_gain(p, 0.3F) + seca_reaction_stiffness(p, 0.3F)\n"
         "         + seca_plate_angle(p, 0.3F, 1.0F) + seca_mu_from_reaction_stiffness(p, p->r_min)\n"
         "         + seca_mu_hat_rate(p, 0.3F, 1e-3F) + seca_motor_angle_for_force(p, 0.3F, 100.0F);\n"
+        "    seca_ctrl_init(&controller, p);\n"
+        "    seca_ctrl_set_mode(&controller, SECA_MODE_ENGAGE);\n"
+        "    for (int k = 0; k < 10; ++k) {\n"
+        "        sink += seca_ctrl_step(&controller, p, 0.01F * (float)k, 1.0F, 0.0F, 0.0F);\n"
+        "    }\n"
+        "    sink += seca_ctrl_mu_hat(&controller);\n"
         "    return 0;\n"
         "}\n"
     )
@@ -144,3 +151,36 @@ def test_make_fragment_builds(generated, tmp_path: Path) -> None:
     result = subprocess.run([make, "-C", str(tmp_path), "app"], capture_output=True, text=True, check=False)
     assert result.returncode == 0, result.stdout + result.stderr
     assert subprocess.run([str(tmp_path / "app")], check=False).returncode == 0
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_no_heap_no_recursion_no_mutable_globals(generated, precision: str, tmp_path: Path) -> None:
+    """The object defines only code and read-only data, references no allocator, and no function calls
+    itself (gcc's call graph of the translation unit, -fcallgraph-info)."""
+    folder = generated("seca_reference.toml", precision) / "c"
+    obj = tmp_path / "seca.o"
+    command = ["gcc", *support.STRICT_FLAGS, "-O0", "-fcallgraph-info", "-c", str(folder / "seca_controller.c"),
+               "-o", str(obj)]
+    result = subprocess.run(command, capture_output=True, text=True, check=False, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    symbols = subprocess.run(["nm", str(obj)], capture_output=True, text=True, check=True).stdout.split("\n")
+    entries = [line.split()[-2:] for line in symbols if len(line.split()) >= 2]
+    assert any(kind == "R" and name == "seca_params_default" for kind, name in entries)
+    writable = {name for kind, name in entries if kind in "DdBbCGgSs"}
+    assert not writable, f"mutable globals: {writable}"
+    undefined = undefined_symbols("nm", [obj])
+    assert not undefined & {"malloc", "calloc", "realloc", "free", "alloca"}, undefined
+    graph = next(tmp_path.glob("*.ci")).read_text()
+    edges = re.findall(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', graph)
+    assert edges, "no call graph edges read: the pattern is wrong"
+    calls: dict[str, set[str]] = {}
+    for source, target in edges:
+        calls.setdefault(source, set()).add(target)
+
+    def reaches(start: str, goal: str, seen: set[str]) -> bool:
+        for callee in calls.get(start, ()):
+            if callee == goal or (callee not in seen and reaches(callee, goal, seen | {callee})):
+                return True
+        return False
+
+    assert not [f for f in calls if reaches(f, f, {f})], "recursion in the generated C"

@@ -42,10 +42,12 @@ const seca_params_t seca_params_default = {
     .delta_z = 0.1743027888446215,
     .tau_omega = 0.002,
     .rho_adapt = 2.5,
-    .epsilon_r = 0.0005447853209908077,
+    .epsilon_r = 0.008716565135852923,
     .delta_1 = 0.04016,
     .delta_2 = 2.1791412839632307e-05,
-    .epsilon_dob = 0.03391342884653932,
+    .epsilon_dob = 0.5426148615446291,
+    .delta_1_dob = 2.5,
+    .delta_2_dob = 0.0013565371538615727,
     .beta = 0.05823523748259238,
     .w = 0.24,
     .J_m_bar = 8.032e-05,
@@ -105,7 +107,7 @@ seca_real_t seca_plate_angle(const seca_params_t *p, seca_real_t mu, seca_real_t
     return -p->k_a*theta_m/(p->N_g*(p->R_c*p->beta*p->k_p*mu - (p->beta*p->beta)*p->k_p - p->k_a));
 }
 
-/* mu(r), eq. (25); 14 operations after CSE. */
+/* mu(r), eq. (25); 16 operations after CSE. */
 seca_real_t seca_mu_from_reaction_stiffness(const seca_params_t *p, seca_real_t r_hat)
 {
     if (!(isfinite(r_hat) && r_hat >= p->r_min && r_hat <= p->r_max)) {
@@ -113,7 +115,7 @@ seca_real_t seca_mu_from_reaction_stiffness(const seca_params_t *p, seca_real_t 
     }
     const seca_real_t t0 = (p->N_g*p->N_g)*r_hat;
     const seca_real_t t1 = (p->beta*p->beta)*p->k_p;
-    return (p->k_a*t0 - p->k_a*t1 + t0*t1)/(p->R_c*p->beta*p->k_p*(-p->k_a + t0));
+    return fmin(p->mu_max, fmax(p->mu_min, (p->k_a*t0 - p->k_a*t1 + t0*t1)/(p->R_c*p->beta*p->k_p*(-p->k_a + t0))));
 }
 
 /* d mu_hat / dt, eq. (39)-(44); 17 operations after CSE. */
@@ -151,6 +153,7 @@ void seca_ctrl_init_variant(seca_ctrl_t *c, const seca_params_t *p, seca_variant
     c->omega_f = 0;
     c->g_f = 0;
     c->theta_c_f = 0;
+    c->s_omega_f = 0;
     c->u_prev = 0;
     c->z = 0;
     c->r_hat = p->r_0;
@@ -220,6 +223,7 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
     const seca_real_t omega_f_new = p->a_q*(omega_hat - c->omega_f) + c->omega_f;
     const seca_real_t g_f_new = p->a_q*(-c->g_f - c->u_prev + (omega_hat*c->phi2_hat + s_omega*c->phi1_hat + c->r_hat*theta_c)/p->p_gain) + c->g_f;
     const seca_real_t theta_c_f_new = p->a_q*(-c->theta_c_f + theta_c) + c->theta_c_f;
+    const seca_real_t s_omega_f_new = p->a_q*(s_omega - c->s_omega_f) + c->s_omega_f;
     const seca_real_t d_hat_new = dob_on*fmin(p->V_max, fmax(-p->V_max, p->J_m_bar*(omega_f_new - c->omega_f)/(p->T_s*p->p_gain) + g_f_new));
 
     /* control law and voltage saturation, eq. (23)-(24) */
@@ -231,13 +235,13 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
 
     /* Euler step of the adaptation laws, projection, eq. (30), (32), (33), (44) */
     const seca_real_t r_hat_new = fmin(p->r_max, fmax(p->r_min, p->T_s*engage_gate*(-d_hat_new*p->epsilon_dob*p->p_gain*theta_c_f_new + p->epsilon_r*theta_c*z) + c->r_hat));
-    const seca_real_t phi1_hat_new = fmin(p->phi1_max, fmax(p->phi1_min, p->T_s*adapt_gate*p->delta_1*s_omega*z + c->phi1_hat));
-    const seca_real_t phi2_hat_new = fmin(p->phi2_max, fmax(p->phi2_min, p->T_s*adapt_gate*p->delta_2*omega_hat*z + c->phi2_hat));
+    const seca_real_t phi1_hat_new = fmin(p->phi1_max, fmax(p->phi1_min, p->T_s*adapt_gate*(-d_hat_new*p->delta_1_dob*p->p_gain*s_omega_f_new + p->delta_1*s_omega*z) + c->phi1_hat));
+    const seca_real_t phi2_hat_new = fmin(p->phi2_max, fmax(p->phi2_min, p->T_s*adapt_gate*(-d_hat_new*p->delta_2_dob*omega_f_new*p->p_gain + p->delta_2*omega_hat*z) + c->phi2_hat));
     const seca_real_t mu_hat_new_t0 = (p->N_g*p->N_g)*r_hat_new;
     const seca_real_t mu_hat_new_t1 = (p->beta*p->beta)*p->k_p;
-    const seca_real_t mu_hat_new = (p->k_a*mu_hat_new_t0 - p->k_a*mu_hat_new_t1 + mu_hat_new_t0*mu_hat_new_t1)/(p->R_c*p->beta*p->k_p*(-p->k_a + mu_hat_new_t0));
+    const seca_real_t mu_hat_new = fmin(p->mu_max, fmax(p->mu_min, (p->k_a*mu_hat_new_t0 - p->k_a*mu_hat_new_t1 + mu_hat_new_t0*mu_hat_new_t1)/(p->R_c*p->beta*p->k_p*(-p->k_a + mu_hat_new_t0))));
 
-    if (!(isfinite(u_star) && isfinite(theta_m) && isfinite(omega_hat) && isfinite(r_hat_new) && isfinite(mu_hat_new) && isfinite(phi1_hat_new) && isfinite(phi2_hat_new) && isfinite(d_hat_new) && isfinite(omega_f_new) && isfinite(g_f_new) && isfinite(theta_c_f_new) && isfinite(u) && isfinite(z))) {
+    if (!(isfinite(u_star) && isfinite(theta_m) && isfinite(omega_hat) && isfinite(r_hat_new) && isfinite(mu_hat_new) && isfinite(phi1_hat_new) && isfinite(phi2_hat_new) && isfinite(d_hat_new) && isfinite(omega_f_new) && isfinite(g_f_new) && isfinite(theta_c_f_new) && isfinite(s_omega_f_new) && isfinite(u) && isfinite(z))) {
         return seca_ctrl_reject(c, p);
     }
     c->theta_prev = theta_m;
@@ -250,6 +254,7 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
     c->omega_f = omega_f_new;
     c->g_f = g_f_new;
     c->theta_c_f = theta_c_f_new;
+    c->s_omega_f = s_omega_f_new;
     c->u_prev = u;
     c->z = z;
     c->fault_count = 0U;

@@ -25,6 +25,8 @@
  *   - A1 time-scale separation: (q / J_bar) / (R_m / L_m) <= 0.1 (value 0.0260002)
  *   - A2 time-scale separation: max(q / J_bar, 1 / tau_q) / sqrt(k_a / J_a) <= 0.1 (value 0.0721688)
  *   - Q-filter sampling: tau_q / T_s >= 5 (value 16)
+ *   - z-loop sampling: K T_s / J_bar <= 0.4 (value 0.2)
+ *   - speed filter sampling: tau_omega / T_s >= 1 (value 2)
  */
 #ifndef SECA_CONTROLLER_H
 #define SECA_CONTROLLER_H
@@ -76,6 +78,8 @@ struct seca_params {
     seca_real_t delta_1; /**< N*m/(rad*s): adaptation gain of phi_1_hat [controller.delta_1, default], (32) */
     seca_real_t delta_2; /**< N*m*s/rad**2: adaptation gain of phi_2_hat [controller.delta_2, default], (33) */
     seca_real_t epsilon_dob; /**< 1/(rad**2*s): gain of the DOB attribution term in r_hat's law (0 disables it) [controller.epsilon_dob, default], (30), (46) */
+    seca_real_t delta_1_dob; /**< 1/s: gain of the DOB attribution term in phi1_hat's law (0 disables it) [controller.delta_1_dob, default], (32), (46) */
+    seca_real_t delta_2_dob; /**< rad**2/s: gain of the DOB attribution term in phi2_hat's law (0 disables it) [controller.delta_2_dob, default], (33), (46) */
     seca_real_t beta; /**< m/rad: wedge stroke per plate angle, x_p = beta theta_a, (8) [derived] */
     seca_real_t w; /**< N*m/rad: reaction stiffness of a rigid wedge, the upper limit of r(mu), (19a) [derived] */
     seca_real_t J_m_bar; /**< kg*m**2: equivalent inertia on the motor shaft, (19a) [derived] */
@@ -137,10 +141,10 @@ seca_real_t seca_reaction_stiffness(const seca_params_t *p, seca_real_t mu);
 seca_real_t seca_plate_angle(const seca_params_t *p, seca_real_t mu, seca_real_t theta_m);
 
 /**
- * @brief mu(r), eq. (25): the friction coefficient whose reaction stiffness r(mu) is r: (25) inverted [1].
+ * @brief mu(r), eq. (25): the friction coefficient whose reaction stiffness r(mu) is r: (25) inverted (clamped to [mu_min, mu_max] against rounding at the end points) [1].
  * @param p parameters (seca_params_default or a copy)
  * @param r_hat reaction stiffness r [N*m/rad], domain: r_min <= r_hat <= r_max
- * @return the value, or NaN outside the domain. 14 operations after CSE.
+ * @return the value, or NaN outside the domain. 16 operations after CSE.
  */
 seca_real_t seca_mu_from_reaction_stiffness(const seca_params_t *p, seca_real_t r_hat);
 
@@ -193,6 +197,7 @@ struct seca_ctrl {
     seca_real_t omega_f;
     seca_real_t g_f;
     seca_real_t theta_c_f;
+    seca_real_t s_omega_f;
     seca_real_t u_prev;
     seca_real_t z;
     seca_mode_t mode;

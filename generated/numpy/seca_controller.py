@@ -62,6 +62,8 @@ class Params:
     delta_1: float  # N*m/(rad*s): adaptation gain of phi_1_hat [controller.delta_1, default], (32)
     delta_2: float  # N*m*s/rad**2: adaptation gain of phi_2_hat [controller.delta_2, default], (33)
     epsilon_dob: float  # 1/(rad**2*s): gain of the DOB attribution term in r_hat's law (0 disables it) [controller.epsilon_dob, default], (30), (46)
+    delta_1_dob: float  # 1/s: gain of the DOB attribution term in phi1_hat's law (0 disables it) [controller.delta_1_dob, default], (32), (46)
+    delta_2_dob: float  # rad**2/s: gain of the DOB attribution term in phi2_hat's law (0 disables it) [controller.delta_2_dob, default], (33), (46)
     beta: float  # m/rad: wedge stroke per plate angle, x_p = beta theta_a, (8) [derived]
     w: float  # N*m/rad: reaction stiffness of a rigid wedge, the upper limit of r(mu), (19a) [derived]
     J_m_bar: float  # kg*m**2: equivalent inertia on the motor shaft, (19a) [derived]
@@ -117,10 +119,12 @@ DEFAULT_PARAMS = Params(
     delta_z=0.1743027888446215,
     tau_omega=0.002,
     rho_adapt=2.5,
-    epsilon_r=0.0005447853209908077,
+    epsilon_r=0.008716565135852923,
     delta_1=0.04016,
     delta_2=2.1791412839632307e-05,
-    epsilon_dob=0.03391342884653932,
+    epsilon_dob=0.5426148615446291,
+    delta_1_dob=2.5,
+    delta_2_dob=0.0013565371538615727,
     beta=0.05823523748259238,
     w=0.24,
     J_m_bar=8.032e-05,
@@ -203,15 +207,15 @@ def plate_angle(mu, theta_m, params=DEFAULT_PARAMS):
 
 
 def mu_from_reaction_stiffness(r_hat, params=DEFAULT_PARAMS):
-    """mu(r), eq. (25): the friction coefficient whose reaction stiffness r(mu) is r: (25) inverted [1].
+    """mu(r), eq. (25): the friction coefficient whose reaction stiffness r(mu) is r: (25) inverted (clamped to [mu_min, mu_max] against rounding at the end points) [1].
 
     ``r_hat``: reaction stiffness r [N*m/rad], domain r_min <= r_hat <= r_max.
-    14 operations after CSE.
+    16 operations after CSE.
     """
     r_hat = _argument(r_hat, "r_hat", params.r_min, params.r_max, "r_min <= r_hat <= r_max")
     t0 = params.N_g**2*r_hat
     t1 = params.beta**2*params.k_p
-    return np.asarray((params.k_a*t0 - params.k_a*t1 + t0*t1)/(params.R_c*params.beta*params.k_p*(-params.k_a + t0)), dtype=np.float64)[()]
+    return np.asarray(np.fmin(params.mu_max, np.fmax(params.mu_min, (params.k_a*t0 - params.k_a*t1 + t0*t1)/(params.R_c*params.beta*params.k_p*(-params.k_a + t0)))), dtype=np.float64)[()]
 
 
 def mu_hat_rate(mu_hat, r_hat_rate, params=DEFAULT_PARAMS):
@@ -245,7 +249,7 @@ def motor_angle_for_force(mu, F_nd, params=DEFAULT_PARAMS):
 
 MODE_APPROACH, MODE_SLIP_READY, MODE_ENGAGE = 0, 1, 2
 VARIANTS = {"asmc_dob": 0, "asmc": 1, "smc": 2, "pd": 3}
-_STATE_FIELDS = ("theta_prev", "omega_hat", "r_hat", "mu_hat", "phi1_hat", "phi2_hat", "d_hat", "omega_f", "g_f", "theta_c_f", "u_prev", "z", )
+_STATE_FIELDS = ("theta_prev", "omega_hat", "r_hat", "mu_hat", "phi1_hat", "phi2_hat", "d_hat", "omega_f", "g_f", "theta_c_f", "s_omega_f", "u_prev", "z", )
 
 
 class _State:
@@ -329,6 +333,7 @@ class Controller:
             omega_f_new = params.a_q*(omega_hat - st.omega_f) + st.omega_f
             g_f_new = params.a_q*(-st.g_f - st.u_prev + (omega_hat*st.phi2_hat + s_omega*st.phi1_hat + st.r_hat*theta_c)/params.p_gain) + st.g_f
             theta_c_f_new = params.a_q*(-st.theta_c_f + theta_c) + st.theta_c_f
+            s_omega_f_new = params.a_q*(s_omega - st.s_omega_f) + st.s_omega_f
             d_hat_new = dob_on*np.fmin(params.V_max, np.fmax(-params.V_max, params.J_m_bar*(omega_f_new - st.omega_f)/(params.T_s*params.p_gain) + g_f_new))
 
             # control law and voltage saturation, eq. (23)-(24)
@@ -339,13 +344,13 @@ class Controller:
 
             # Euler step of the adaptation laws, projection, eq. (30), (32), (33), (44)
             r_hat_new = np.fmin(params.r_max, np.fmax(params.r_min, params.T_s*engage_gate*(-d_hat_new*params.epsilon_dob*params.p_gain*theta_c_f_new + params.epsilon_r*theta_c*z) + st.r_hat))
-            phi1_hat_new = np.fmin(params.phi1_max, np.fmax(params.phi1_min, params.T_s*adapt_gate*params.delta_1*s_omega*z + st.phi1_hat))
-            phi2_hat_new = np.fmin(params.phi2_max, np.fmax(params.phi2_min, params.T_s*adapt_gate*params.delta_2*omega_hat*z + st.phi2_hat))
+            phi1_hat_new = np.fmin(params.phi1_max, np.fmax(params.phi1_min, params.T_s*adapt_gate*(-d_hat_new*params.delta_1_dob*params.p_gain*s_omega_f_new + params.delta_1*s_omega*z) + st.phi1_hat))
+            phi2_hat_new = np.fmin(params.phi2_max, np.fmax(params.phi2_min, params.T_s*adapt_gate*(-d_hat_new*params.delta_2_dob*omega_f_new*params.p_gain + params.delta_2*omega_hat*z) + st.phi2_hat))
             mu_hat_new_t0 = params.N_g**2*r_hat_new
             mu_hat_new_t1 = params.beta**2*params.k_p
-            mu_hat_new = (params.k_a*mu_hat_new_t0 - params.k_a*mu_hat_new_t1 + mu_hat_new_t0*mu_hat_new_t1)/(params.R_c*params.beta*params.k_p*(-params.k_a + mu_hat_new_t0))
+            mu_hat_new = np.fmin(params.mu_max, np.fmax(params.mu_min, (params.k_a*mu_hat_new_t0 - params.k_a*mu_hat_new_t1 + mu_hat_new_t0*mu_hat_new_t1)/(params.R_c*params.beta*params.k_p*(-params.k_a + mu_hat_new_t0))))
 
-            for value in (u_star, theta_m, omega_hat, r_hat_new, mu_hat_new, phi1_hat_new, phi2_hat_new, d_hat_new, omega_f_new, g_f_new, theta_c_f_new, u, z, ):
+            for value in (u_star, theta_m, omega_hat, r_hat_new, mu_hat_new, phi1_hat_new, phi2_hat_new, d_hat_new, omega_f_new, g_f_new, theta_c_f_new, s_omega_f_new, u, z, ):
                 good = good & np.isfinite(value)
         self._reject(~good)
         st.theta_prev = np.where(good, theta_m, st.theta_prev)
@@ -358,6 +363,7 @@ class Controller:
         st.omega_f = np.where(good, omega_f_new, st.omega_f)
         st.g_f = np.where(good, g_f_new, st.g_f)
         st.theta_c_f = np.where(good, theta_c_f_new, st.theta_c_f)
+        st.s_omega_f = np.where(good, s_omega_f_new, st.s_omega_f)
         st.u_prev = np.where(good, u, st.u_prev)
         st.z = np.where(good, z, st.z)
         st.fault_count = np.where(good, 0, st.fault_count)
