@@ -7,8 +7,10 @@ hand tuning. The rationale of each default:
 - ``lambda`` (21): bandwidth of e given z, at most a tenth of the plate mode sqrt(k_a / J_a) (A2 keeps the
   plate quasi-static inside the loop band) and 20 samples per time constant: min(1 / (20 T_s), omega_a / 10).
 - ``K`` (24b): puts the z-loop pole K / J_bar at 4 lambda, so z settles before e does: K = 4 lambda J_bar.
-- ``M`` (23): the switching gain must dominate |p d_h|; the default sizes it at the lumped Coulomb friction
-  phi_1 = T_cm + T_ca / N_g (the largest torque the adaptive part learns only slowly).
+- ``M`` (23): the switching gain must dominate |p d_h| (36)-(37). The default is 1.25 times the estimate of
+  :func:`high_frequency_disturbance`: the stiction excess T_fsm - T_cm that the velocity-only friction model (17)
+  cannot represent (A3) plus the torque error of the neglected armature lag (A1), k_t (L_m / R_m) (du/dt) / R_m
+  with du/dt = lambda V_max.
 - ``sigma``, ``delta`` (29): the boundary layer where M sat(z) has slope M / (sigma + delta) ~ K: sigma = M / K,
   delta = sigma / 10.
 - ``tau_omega``: the pseudo-differentiator's low-pass, a decade above the loop: max(2 T_s, 1 / (10 lambda)).
@@ -63,13 +65,13 @@ def gains() -> tuple[Gain, ...]:
     free_stroke_angle = engagement.contact_angle().subs(s.beta, 2 * s.r_p * sp.tan(s.alpha))
     theta_ref = free_stroke_angle / 4
     omega_ref = lam * free_stroke_angle / 10
-    phi_1 = model.coulomb_friction
     rho_value = lam / 20
     return (
         Gain("lambda", "lambda_z", "1/s", sp.Min(1 / (20 * s.T_s), time_scales.plate_mode_rate() / 10), "(21)",
              "bandwidth of the filtered error z = de + lambda e"),
         Gain("K", "K_z", "N*m*s/rad", 4 * lam * model.J_bar, "(24b)", "feedback gain on z"),
-        Gain("M", "M_z", "N*m", phi_1, "(23), (36)", "switching gain, M >= |p d_h|"),
+        Gain("M", "M_z", "N*m", sp.Rational(5, 4) * high_frequency_disturbance(), "(23), (36)",
+             "switching gain, M >= |p d_h|"),
         Gain("sigma", "sigma_z", "rad/s", M / K, "(29)", "boundary-layer width of sat(z)"),
         Gain("delta", "delta_z", "rad/s", sigma / 10, "(29)", "approximation margin of sat(z)"),
         Gain("tau_omega", "tau_omega", "s", sp.Max(2 * s.T_s, 1 / (10 * lam)), "Sec. IV-A",
@@ -86,6 +88,17 @@ def gains() -> tuple[Gain, ...]:
         Gain("delta_2_dob", "delta_2_dob", "rad**2/s", rho / omega_ref**2, "(33), (46)",
              "gain of the DOB attribution term in phi2_hat's law (0 disables it)", "nonnegative"),
     )
+
+
+def high_frequency_disturbance() -> sp.Expr:
+    """Estimate of |p d_h| (N m), the high-frequency torque the reduced model (18) leaves out, used for M.
+
+    Stiction excess over Coulomb friction (A3, eq (2) vs (17)) plus the armature-lag torque error (A1): the
+    reduced current (11) leads the true one by L_m / R_m, so with the command changing at lambda V_max per second
+    the torque error is k_t L_m lambda V_max / R_m^2. An estimate over the operating envelope, not a bound.
+    """
+    lam = gain_symbol("lambda_z")
+    return (s.T_static_m - s.T_coulomb_m) + s.k_t * s.L_m * lam * s.V_max / s.R_m**2
 
 
 def gain_symbols() -> dict[str, sp.Symbol]:

@@ -17,12 +17,13 @@ def with_controller_lines(*lines: str) -> str:
 
 
 def test_defaults_by_hand() -> None:
-    """lambda = min(1/(20 T_s), sqrt(k_a/J_a)/10), K = 4 lambda J_bar, M = T_cm + T_ca/N_g, sigma = M/K."""
+    """lambda = min(1/(20 T_s), sqrt(k_a/J_a)/10), K = 4 lambda J_bar, sigma = M/K, and
+    M = 1.25 (T_fsm - T_cm + k_t L_m lambda V_max / R_m^2) (stiction excess + armature-lag torque)."""
     h = parse_hardware(REFERENCE).values
     lam = min(1 / (20 * h["T_s"]), math.sqrt(h["k_a"] / h["J_a"]) / 10)
     J_bar = h["J_m"] + h["J_a"] / h["N_g"] ** 2
     K = 4 * lam * J_bar
-    M = h["T_coulomb_m"] + h["T_coulomb_a"] / h["N_g"]
+    M = 1.25 * (h["T_static_m"] - h["T_coulomb_m"] + h["k_t"] * h["L_m"] * lam * h["V_max"] / h["R_m"] ** 2)
     assert h["lambda_z"] == pytest.approx(lam, rel=1e-15)
     assert h["K_z"] == pytest.approx(K, rel=1e-15)
     assert h["M_z"] == pytest.approx(M, rel=1e-15)
