@@ -20,18 +20,37 @@ class Generation:
     files: dict[str, bytes]
 
 
-def generate_files(hardware_path: str | Path, precision: str = "double") -> Generation:
-    """Load, validate (raising :class:`~seca.hardware.HardwareError` on a broken rule) and render; write nothing."""
+def audit_verdict(hardware: Hardware, unaudited: bool) -> dict[str, object]:
+    """Run the hardware-dependent obligations; raise AuditFailedError on a failure unless ``unaudited``."""
+    from seca.audit import AuditFailedError, run_audit
+
+    result = run_audit(hardware, only_hardware=True, compare_print=False)
+    failures = [(o, v) for o, v in result.obligations if not v.passed]
+    if failures and not unaudited:
+        raise AuditFailedError(failures)
+    return {
+        "verdict": "unaudited" if failures else "passed",
+        "scope": "the hardware-dependent obligations of `seca audit`; the hardware-independent ones are "
+                 "checked by `seca audit` and the test suite",
+        "obligations": {o.id: "pass" if v.passed else "fail" for o, v in result.obligations},
+        "failures": {o.id: v.detail for o, v in failures},
+    }
+
+
+def generate_files(hardware_path: str | Path, precision: str = "double", unaudited: bool = False) -> Generation:
+    """Load, validate and audit (raising on a broken rule or a failed obligation) and render; write nothing."""
     hardware = load_hardware(hardware_path)
     report = validate(hardware)
     report.raise_for_failures()
     context = build_context(hardware, report, precision)
+    context["audit"] = audit_verdict(hardware, unaudited)
     return Generation(hardware=hardware, report=report, files=render_files(context))
 
 
-def generate(hardware_path: str | Path, out_dir: str | Path, precision: str = "double") -> Generation:
+def generate(hardware_path: str | Path, out_dir: str | Path, precision: str = "double",
+             unaudited: bool = False) -> Generation:
     """Generate into ``out_dir``; on any refusal the folder is left exactly as it was."""
     check_output_folder(Path(out_dir))
-    generation = generate_files(hardware_path, precision)
+    generation = generate_files(hardware_path, precision, unaudited)
     write_folder(Path(out_dir), generation.files)
     return generation

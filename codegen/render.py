@@ -53,10 +53,6 @@ def manifest(context: dict[str, Any], files: dict[str, bytes]) -> bytes:
         "precision": context["precision"],
         "files": {path: hashlib.sha256(data).hexdigest() for path, data in sorted(files.items())},
         "hardware_checks": context["checks"],
-        "audit": {
-            "verdict": "not-run",
-            "detail": "`seca audit` (the proof obligations of SPEC §4) is not implemented yet; "
-                      "the hardware checks above passed",
-        },
+        "audit": context.get("audit", {"verdict": "not-run"}),
     }
     return (json.dumps(document, indent=2, sort_keys=True) + "\n").encode("utf-8")

@@ -12,11 +12,21 @@ from dataclasses import dataclass, field
 import sympy as sp
 
 from . import controller, engagement, friction_estimate, reduction
+from . import full_model as fm
 from . import symbols as s
+
+NORMAL_FORCE = sp.Symbol("F_n", positive=True)
+
+
+def _reduced_current() -> sp.Expr:
+    """(11): the current of (1a) with L_m = 0."""
+    return sp.solve(fm.full_model().motor_electrical.subs(s.L_m, 0), fm.i_m)[0]
 
 
 @dataclass(frozen=True)
 class Premises:
+    wedge_term: sp.Expr = field(default_factory=lambda: fm.self_energizing_torque(NORMAL_FORCE))
+    reduced_current: sp.Expr = field(default_factory=_reduced_current)
     xi: sp.Expr = field(default_factory=lambda: reduction.xi(s.mu))
     plate_angle: sp.Expr = field(default_factory=lambda: reduction.plate_angle(s.mu, s.theta_m))
     normal_force_gain: sp.Expr = field(default_factory=lambda: reduction.normal_force_gain(s.mu))
@@ -32,3 +42,10 @@ class Premises:
     adaptation_rates: dict[str, sp.Expr] = field(default_factory=controller.adaptation_rates)
     saturation: sp.Expr = field(default_factory=lambda: controller.saturation(controller.z))
     dob_attribution: dict[str, sp.Expr] = field(default_factory=controller.dob_attribution_rates)
+    q_filter_coefficient: sp.Expr = field(default_factory=lambda: controller.zoh_coefficient(s.tau_q))
+    #: c3, c4 of (55) in c1, c2, p (symbols of :func:`seca.derivation.obligations.theorem2_symbols`)
+    c3: sp.Expr = field(default_factory=lambda: sp.Symbol("c1", real=True) * sp.Symbol("c2", real=True)
+                        + sp.Symbol("p", real=True))
+    c4: sp.Expr = field(default_factory=lambda: sp.Symbol("c2", real=True) * sp.Symbol("p", real=True))
+    #: the weight a of Young's split c3 |z||d| <= (a/2) z^2 + (c3^2 / (2 a)) d^2 that (56) uses (the paper: 1)
+    young_weight: sp.Expr = field(default_factory=lambda: sp.Integer(1))

@@ -36,7 +36,7 @@ class _Translator:
     def __init__(self) -> None:
         self.variables: dict[str, z3.ArithRef] = {}
 
-    def __call__(self, expr: sp.Basic) -> z3.ExprRef:  # noqa: PLR0911 - one branch per node type
+    def __call__(self, expr: sp.Basic) -> z3.ExprRef:
         if isinstance(expr, sp.Symbol):
             return self.variables.setdefault(expr.name, z3.Real(expr.name))
         if expr.is_Rational:
@@ -74,6 +74,19 @@ class _Translator:
         if expr in (sp.true, sp.false):
             return z3.BoolVal(bool(expr))
         raise ValueError(f"cannot translate {type(expr).__name__} to z3: {expr}")
+
+
+def plain(expression: sp.Basic) -> sp.Basic:
+    """The expression with every symbol replaced by a real symbol of the same name and no other assumption, so
+    that hypotheses such as ``k_a > 0`` are not evaluated away by SymPy's assumptions."""
+    return expression.xreplace({x: sp.Symbol(x.name, real=True) for x in expression.free_symbols
+                                if isinstance(x, sp.Symbol)})
+
+
+def positive(*expressions: sp.Basic) -> list[sp.Basic]:
+    """Hypotheses: every symbol of the (plain) expressions is > 0."""
+    names = sorted({x.name for e in expressions for x in e.free_symbols if isinstance(x, sp.Symbol)})
+    return [sp.Symbol(name, real=True) > 0 for name in names]
 
 
 def prove(claim: sp.Basic, hypotheses: Iterable[sp.Basic] = ()) -> ProofResult:

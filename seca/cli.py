@@ -1,4 +1,4 @@
-"""The `seca` command line: `seca generate`, `seca validate`."""
+"""The `seca` command line: `seca generate`, `seca audit`, `seca validate`."""
 
 from __future__ import annotations
 
@@ -28,6 +28,19 @@ def _parser() -> argparse.ArgumentParser:
                           help="output folder, replaced as a whole (default: the repository's generated/)")
     generate.add_argument("--precision", choices=("double", "float"), default="double",
                           help="C real type seca_real_t (default: double)")
+    generate.add_argument("--unaudited", action="store_true",
+                          help="generate even when a hardware-dependent proof obligation fails; the manifest "
+                               "then records the failures and the verdict 'unaudited'")
+
+    audit = commands.add_parser(
+        "audit", help="re-derive every step of the paper, prove its inequalities, compare print and derivation",
+        description="Run every proof obligation (identities, inequalities proved for all reals with z3, limits, "
+                    "checks on the hardware's numbers) and compare every numbered equation as printed with the "
+                    "derived one. Exit 0 only when every obligation passes.")
+    audit.add_argument("--hardware", type=Path, default=paths.REFERENCE_HARDWARE, help=hardware_help)
+    audit.add_argument("--json", action="store_true", help="print the result as JSON (SPEC §4) on stdout")
+    audit.add_argument("--report", type=Path, metavar="FILE",
+                       help="write a readable report: Markdown with LaTeX math (.md) or HTML with MathML (.html)")
 
     validate = commands.add_parser(
         "validate", help="check a hardware file against the rules of SPEC §2 and print the report",
@@ -46,11 +59,38 @@ def _print_checks(report: object) -> None:
 def _run_generate(args: argparse.Namespace) -> int:
     from seca.codegen.generate import generate
 
-    generation = generate(args.hardware, args.out, args.precision)
+    generation = generate(args.hardware, args.out, args.precision, unaudited=args.unaudited)
     print(f"seca generate: {args.hardware.name} -> {args.out} ({args.precision})")
     _print_checks(generation.report)
     for path in sorted(generation.files):
         print(f"  wrote {args.out / path}")
+    return 0
+
+
+def _run_audit(args: argparse.Namespace) -> int:
+    from seca.audit import audit_file, dumps
+
+    result = audit_file(args.hardware)
+    if args.report is not None:
+        from seca.codegen.output import write_file_atomically
+        from seca.codegen.report import render_report
+
+        write_file_atomically(args.report, render_report(result, args.report).encode("utf-8"))
+    if args.json:
+        sys.stdout.write(dumps(result))
+    else:
+        failed = result.failures
+        print(f"seca audit: {args.hardware.name}: {len(result.obligations) - len(failed)} of "
+              f"{len(result.obligations)} obligations pass" + (f"; FAILED: {', '.join(failed)}" if failed else ""))
+        for obligation, verdict in result.obligations:
+            print(f"  {'ok  ' if verdict.passed else 'FAIL'} {obligation.id:<28} {obligation.equations}")
+        differs = sum(1 for row in result.comparisons if row["verdict"] == "differs")
+        print(f"  print vs derivation: {differs} of {len(result.comparisons)} equations differ")
+        if args.report is not None:
+            print(f"  report: {args.report}")
+    if not result.passed:
+        print(f"seca audit: error: obligations failed: {', '.join(result.failures)}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -67,12 +107,13 @@ def _run_validate(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    from seca.audit import AuditFailedError
     from seca.codegen.output import OutputError
 
-    runners = {"generate": _run_generate, "validate": _run_validate}
+    runners = {"generate": _run_generate, "validate": _run_validate, "audit": _run_audit}
     try:
         return runners[args.command](args)
-    except (HardwareError, OutputError) as exc:
+    except (HardwareError, OutputError, AuditFailedError) as exc:
         print(f"seca {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -1,0 +1,56 @@
+"""The audit report as Markdown (LaTeX math) or HTML (presentation MathML, renders offline), from templates."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import sympy as sp
+from sympy.printing.mathml import mathml
+
+from seca.audit import AuditResult
+
+from .context import generator_version
+from .render import template_environment
+
+
+def _latex(item: object) -> str:
+    if isinstance(item, sp.Basic):
+        return sp.latex(item)
+    return str(item or "")
+
+
+def _mathml(item: object) -> str:
+    if isinstance(item, sp.Basic):
+        return f'<math xmlns="http://www.w3.org/1998/Math/MathML">{mathml(item, printer="presentation")}</math>'
+    return f"<code>{item}</code>" if item else ""
+
+
+def report_context(result: AuditResult) -> dict[str, Any]:
+    obligations = [
+        {"id": o.id, "equations": o.equations, "kind": o.kind, "title": o.title, "passed": v.passed,
+         "detail": v.detail, "latex": _latex(v.derivation), "mathml": _mathml(v.derivation)}
+        for o, v in result.obligations
+    ]
+    comparisons = [
+        dict(row, printed_latex=row.get("printed_latex", row["printed"]),
+             derived_latex=row.get("derived_latex", row["derived"]),
+             printed_mathml=row.get("printed_mathml", f"<code>{row['printed']}</code>"),
+             derived_mathml=row.get("derived_mathml", f"<code>{row['derived']}</code>"))
+        for row in result.comparisons
+    ]
+    return {
+        "hardware_name": result.hardware.source_name,
+        "hardware_sha256": result.hardware.source_sha256,
+        "version": generator_version(),
+        "passed": result.passed,
+        "n_passed": sum(1 for o in obligations if o["passed"]),
+        "obligations": obligations,
+        "comparisons": comparisons,
+        "n_differs": sum(1 for row in comparisons if row["verdict"] == "differs"),
+    }
+
+
+def render_report(result: AuditResult, path: Path) -> str:
+    name = "audit_report.html.jinja" if path.suffix.lower() in (".html", ".htm") else "audit_report.md.jinja"
+    return template_environment().get_template(name).render(**report_context(result))

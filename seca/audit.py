@@ -1,0 +1,78 @@
+"""`seca audit`: run every obligation on a hardware file, compare print and derivation, report.
+
+JSON shape (SPEC §4): ``{"obligations": [{"id", "equations", "kind", "verdict", "detail"}],
+"print_vs_derivation": [{"equation", "printed", "derived", "verdict", "note"}]}``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from seca.derivation.obligations import AuditContext, Obligation, Verdict, run
+from seca.derivation.premises import Premises
+from seca.hardware import Hardware, load_hardware
+from seca.validation import validate
+
+
+@dataclass(frozen=True)
+class AuditResult:
+    hardware: Hardware
+    obligations: list[tuple[Obligation, Verdict]]
+    comparisons: list[dict[str, str]]
+
+    @property
+    def passed(self) -> bool:
+        return all(verdict.passed for _, verdict in self.obligations)
+
+    @property
+    def failures(self) -> list[str]:
+        return [obligation.id for obligation, verdict in self.obligations if not verdict.passed]
+
+
+class AuditFailedError(RuntimeError):
+    """A hardware-dependent obligation failed during `seca generate`."""
+
+    def __init__(self, failures: list[tuple[Obligation, Verdict]]) -> None:
+        self.failures = failures
+        first, verdict = failures[0]
+        more = f" (and {len(failures) - 1} more)" if len(failures) > 1 else ""
+        super().__init__(f"obligation {first.id} {first.equations} failed: {verdict.detail}{more}; "
+                         "run `seca audit` for the report, or `seca generate --unaudited` to generate anyway")
+
+
+def run_audit(hardware: Hardware, premises: Premises | None = None, only_hardware: bool = False,
+              compare_print: bool = True) -> AuditResult:
+    context = AuditContext(values=hardware.values, premises=premises or Premises())
+    obligations = run(context, only_hardware=only_hardware)
+    comparisons: list[dict[str, str]] = []
+    if compare_print:
+        from seca.derivation.print_vs_derivation import compare_all
+
+        comparisons = compare_all()
+    return AuditResult(hardware, obligations, comparisons)
+
+
+def audit_file(path: str | Path) -> AuditResult:
+    hardware = load_hardware(path)
+    validate(hardware).raise_for_failures()
+    return run_audit(hardware)
+
+
+def as_json(result: AuditResult) -> dict[str, Any]:
+    return {
+        "hardware": {"name": result.hardware.source_name, "sha256": result.hardware.source_sha256},
+        "passed": result.passed,
+        "obligations": [
+            {"id": o.id, "equations": o.equations, "kind": o.kind, "title": o.title,
+             "verdict": "pass" if v.passed else "fail", "detail": v.detail}
+            for o, v in result.obligations
+        ],
+        "print_vs_derivation": result.comparisons,
+    }
+
+
+def dumps(result: AuditResult) -> str:
+    return json.dumps(as_json(result), indent=2, sort_keys=False, ensure_ascii=False) + "\n"

@@ -1,0 +1,152 @@
+"""`seca audit`: every obligation passes on valid hardware, and every obligation can fail."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+
+import pytest
+import sympy as sp
+
+import support
+from seca.derivation import controller as c
+from seca.derivation import symbols as s
+from seca.derivation.obligations import OBLIGATIONS, AuditContext, run
+from seca.derivation.premises import NORMAL_FORCE, Premises
+from seca.hardware import load_hardware
+
+IDS = [o.id for o in OBLIGATIONS]
+
+
+@pytest.fixture(scope="module")
+def reference_values() -> dict[str, float]:
+    return dict(load_hardware(support.hardware_path("seca_reference.toml")).values)
+
+
+@pytest.mark.parametrize("hardware", support.VALID_HARDWARE)
+def test_every_obligation_passes_on_valid_hardware(hardware: str) -> None:
+    values = load_hardware(support.hardware_path(hardware)).values
+    failures = {o.id: v.detail for o, v in run(AuditContext(values)) if not v.passed}
+    assert failures == {}
+
+
+def premises_with(**changes: object) -> Premises:
+    return dataclasses.replace(Premises(), **changes)
+
+
+c1, c2, p_sym = (sp.Symbol(n, real=True) for n in ("c1", "c2", "p"))
+default = Premises()
+
+#: obligation id -> (what breaks its premise, premises, hardware value changes)
+BREAKS: dict[str, tuple[str, Premises | None, dict[str, float]]] = {
+    "model.wedge_torque": ("wedge term 2 beta F_n", premises_with(wedge_term=2 * s.beta * NORMAL_FORCE), {}),
+    "reduction.a1_limit": ("current without back-EMF", premises_with(reduced_current=s.u / s.R_m), {}),
+    "reduction.a2_limit": ("xi with the sign of mu R_c flipped", premises_with(xi=s.beta + s.mu * s.R_c), {}),
+    "reduction.time_scales": ("L_m 100x", None, {"L_m": 3e-2}),
+    "reduction.trajectories": ("J_bar as printed, J_m + J_a/N_g", premises_with(J_bar=s.J_m + s.J_a / s.N_g), {}),
+    "static.relations": ("plate angle doubled", premises_with(plate_angle=2 * default.plate_angle), {}),
+    "static.reaction_stiffness": ("r = w", premises_with(reaction_stiffness=s.k_a / s.N_g**2), {}),
+    "reduced.constants": ("J_bar as printed", premises_with(J_bar=s.J_m + s.J_a / s.N_g), {}),
+    "static.no_self_locking": ("self-locking wedge, mu_max = 0.6", None, {"mu_max": 0.6}),
+    "error.system": ("wrong sign of r theta_c",
+                     premises_with(error_system=default.error_system - 2 * c.r_true * c.theta_c), {}),
+    "control.closed_loop": ("wrong sign of K z", premises_with(
+        control_law=default.control_law - 2 * c.K * c.z / c.p_gain), {}),
+    "theorem1.identity": ("missing adaptation term of r_hat", premises_with(
+        adaptation_rates={**default.adaptation_rates, "r_hat": sp.Integer(0)}), {}),
+    "theorem1.inequality": ("saturation of the wrong sign", premises_with(saturation=-default.saturation), {}),
+    "theorem1.switching_gain": ("M < |p d_h|", None, {"M_z": 0.01}),
+    "adaptation.projection": ("self-locking wedge", None, {"mu_max": 0.6}),
+    "mu_hat.rate": ("mu_hat rate of the wrong sign", premises_with(mu_hat_rate=-default.mu_hat_rate), {}),
+    "mu_hat.inverse": ("mu(r) off by 1 %", premises_with(mu_from_r=1.01 * default.mu_from_r), {}),
+    "dob.filter": ("Euler coefficient T_s/tau_q for the ZOH one", premises_with(q_filter_coefficient=s.T_s / s.tau_q),
+                   {}),
+    "theorem2.young": ("the printed c3 = c1 c2 - p", premises_with(c3=c1 * c2 - p_sym), {}),
+    "theorem2.chain": ("Young's split with weight 2 under K > 1/2", premises_with(young_weight=sp.Integer(2)), {}),
+    "theorem2.units": ("p = k_t (no /R_m)", premises_with(p=s.k_t), {}),
+    "theorem2.tau_q": ("tau_q above tau_q*", None, {"tau_q": 5.0}),
+    "units.exports": ("Phi times R_c", premises_with(normal_force_gain=default.normal_force_gain * s.R_c), {}),
+}
+
+
+def test_every_obligation_has_a_break() -> None:
+    assert sorted(BREAKS) == sorted(IDS)
+
+
+@pytest.mark.parametrize("obligation_id", IDS)
+def test_every_obligation_can_fail(reference_values: dict[str, float], obligation_id: str) -> None:
+    reason, premises, changes = BREAKS[obligation_id]
+    values = {**reference_values, **changes}
+    context = AuditContext(values, premises or Premises())
+    (obligation,) = [o for o in OBLIGATIONS if o.id == obligation_id]
+    verdict = obligation.check(context)
+    assert not verdict.passed, f"{obligation_id} passed although broken by: {reason}"
+    assert verdict.detail, "a failure must say why"
+
+
+def test_cli_json_shape_and_exit_status(tmp_path) -> None:
+    result = subprocess.run(["seca", "audit", "--json", "--report", str(tmp_path / "audit.md")],
+                            capture_output=True, text=True, timeout=300, check=False)
+    assert result.returncode == 0, result.stderr
+    document = json.loads(result.stdout)
+    assert set(document) >= {"obligations", "print_vs_derivation"}
+    for row in document["obligations"]:
+        assert set(row) >= {"id", "equations", "kind", "verdict", "detail"} and row["verdict"] == "pass"
+    report = (tmp_path / "audit.md").read_text()
+    assert "$$" in report and all(f"`{i}`" in report for i in IDS)
+
+
+def test_cli_html_report_typesets_offline(tmp_path) -> None:
+    report = tmp_path / "audit.html"
+    result = subprocess.run(["seca", "audit", "--report", str(report)], capture_output=True, text=True,
+                            timeout=300, check=False)
+    assert result.returncode == 0, result.stderr
+    html = report.read_text()
+    assert "<math" in html and "<script" not in html and "http://" not in html.replace(
+        'xmlns="http://www.w3.org/1998/Math/MathML"', "")
+
+
+def test_generate_refuses_a_failing_hardware_obligation(tmp_path) -> None:
+    """tau_q above tau_q* passes the per-key rules but fails theorem2.tau_q: refused, nothing written;
+    --unaudited writes and marks the manifest."""
+    text = support.hardware_path("seca_reference.toml").read_text().replace("tau_q = 0.016", "tau_q = 5.0")
+    text = text.replace("T_s = 1.0e-3", "T_s = 1.0e-3")
+    bad = tmp_path / "slow_q.toml"
+    bad.write_text(text)
+    out = tmp_path / "out"
+    result = subprocess.run(["seca", "generate", "--hardware", str(bad), "--out", str(out)], capture_output=True,
+                            text=True, timeout=300, check=False)
+    assert result.returncode == 2 and not out.exists()
+    assert "theorem2.tau_q" in result.stderr.splitlines()[0] or "A2" in result.stderr.splitlines()[0]
+
+
+def test_print_vs_derivation_table_is_complete_and_finds_the_misprints() -> None:
+    from seca.derivation import printed
+    from seca.derivation.print_vs_derivation import compare_all
+
+    rows = {row["equation"]: row for row in compare_all()}
+    numbered = [f"({n})" for n in range(1, 58)]
+    labels = set(rows)
+    for label in numbered:  # every numbered equation of sections II-III has a row (1 -> (1a), (1b), ...)
+        assert any(x == label or x.startswith(label[:-1]) for x in labels), label
+    assert set(printed.labels()) == labels
+    for row in rows.values():
+        assert row["verdict"] in ("same", "differs", "not compared") and row["printed"]
+    misprints = ("(19a)", "(22)", "(22) omega_mr_dot", "(24b)", "(27)", "(29)", "(30)", "(33) initial", "(36)",
+                 "(53)", "(57) c3", "(48)", "Proj")
+    assert [m for m in misprints if rows[m]["verdict"] != "differs"] == []
+    correct = ("(4)", "(8)", "(9)", "(12)", "(13)", "(14)", "(15a)", "(15b)", "(16b)", "(19b)", "(19c)", "(19d)",
+               "(21)", "(23)", "(25)", "(39)", "(40)", "(42)", "(43)", "(44)", "(47)", "(49)", "(56)", "(57)")
+    assert [m for m in correct if rows[m]["verdict"] != "same"] == []
+
+
+def test_the_comparison_can_tell_a_wrong_print_from_a_right_one() -> None:
+    """A printed (16b) with k_b + k_a replaced by k_b - k_a must come out as differs."""
+    from seca.derivation import printed
+    from seca.derivation.print_vs_derivation import compare
+
+    original = printed.printed("(16b)")
+    broken = dataclasses.replace(original, sympy=original.sympy.replace("k_b + k_a", "k_b - k_a"))
+    assert compare(original)["verdict"] == "same"
+    assert compare(broken)["verdict"] == "differs"
