@@ -78,14 +78,14 @@ def gains() -> tuple[Gain, ...]:
              "time constant of the pseudo-differentiation that estimates the motor speed"),
         Gain("adaptation_rate", "rho_adapt", "1/s", rho_value, "(30)-(33)",
              "target convergence rate of the estimates, used by the default adaptation gains"),
-        Gain("epsilon", "epsilon_r", "N*m*s/rad**3", rho * K / theta_ref**2, "(30)", "adaptation gain of r_hat"),
-        Gain("delta_1", "delta_1", "N*m/(rad*s)", rho * K, "(32)", "adaptation gain of phi_1_hat"),
-        Gain("delta_2", "delta_2", "N*m*s/rad**2", rho * K / omega_ref**2, "(33)", "adaptation gain of phi_2_hat"),
+        Gain("epsilon", "epsilon_r", "N*m/rad**3", rho * K / theta_ref**2, "(30)", "adaptation gain of r_hat"),
+        Gain("delta_1", "delta_1", "N*m/rad", rho * K, "(32)", "adaptation gain of phi_1_hat"),
+        Gain("delta_2", "delta_2", "N*m*s**2/rad**3", rho * K / omega_ref**2, "(33)", "adaptation gain of phi_2_hat"),
         Gain("epsilon_dob", "epsilon_dob", "1/(rad**2*s)", rho / theta_ref**2, "(30), (46)",
              "gain of the DOB attribution term in r_hat's law (0 disables it)", "nonnegative"),
         Gain("delta_1_dob", "delta_1_dob", "1/s", rho, "(32), (46)",
              "gain of the DOB attribution term in phi1_hat's law (0 disables it)", "nonnegative"),
-        Gain("delta_2_dob", "delta_2_dob", "rad**2/s", rho / omega_ref**2, "(33), (46)",
+        Gain("delta_2_dob", "delta_2_dob", "s/rad**2", rho / omega_ref**2, "(33), (46)",
              "gain of the DOB attribution term in phi2_hat's law (0 disables it)", "nonnegative"),
     )
 

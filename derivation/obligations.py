@@ -456,6 +456,32 @@ def check_units_of_exports(ctx: AuditContext) -> Verdict:
     return Verdict(True, f"{len(expected)} derived relations have their physical units (pint)")
 
 
+def check_units_of_controller(ctx: AuditContext) -> Verdict:
+    """The control law (23)-(24) is a voltage and each adaptation rate (30), (32), (33), each DOB attribution term
+    the unit of its estimate per second: pint adds the terms, so any inconsistent sum raises."""
+    from seca.hardware import unit_registry
+
+    ureg = unit_registry()
+    units = _units()
+    units.update({"z": ureg("rad/s"), "sat_z": ureg("1"), "s_omega": ureg("1"), "omega_hat": ureg("rad/s"),
+                  "theta_c": ureg("rad"), "domega_mr": ureg("rad/s**2"), "d_hat": ureg("V"), "r_hat": ureg("N*m/rad"),
+                  "phi1_hat": ureg("N*m"), "phi2_hat": ureg("N*m*s/rad"), "theta_c_f": ureg("rad"),
+                  "s_omega_f": ureg("1"), "omega_f": ureg("rad/s"), "J_m_bar": ureg("kg*m**2"),
+                  "p_gain": ureg("N*m/V")})
+    checks = [("u (23)-(24)", ctx.premises.control_law, "V")]
+    estimate_units = {"r_hat": "N*m/(rad*s)", "phi1_hat": "N*m/s", "phi2_hat": "N*m/rad"}
+    checks += [(f"rate of {k}", v, estimate_units[k]) for k, v in ctx.premises.adaptation_rates.items()]
+    checks += [(f"DOB term of {k}", v, estimate_units[k]) for k, v in ctx.premises.dob_attribution.items()]
+    for name, expression, unit in checks:
+        try:
+            quantity = ureg.Quantity(_quantity(expression, units))
+        except Exception as exc:  # pint raises DimensionalityError on an inconsistent sum
+            return Verdict(False, f"{name}: inconsistent units ({type(exc).__name__}: {exc})")
+        if quantity.dimensionality != ureg(unit).dimensionality:
+            return Verdict(False, f"{name} has dimension {quantity.dimensionality}, expected {unit}")
+    return Verdict(True, f"{len(checks)} controller expressions are dimensionally consistent (pint)")
+
+
 def check_trajectories(ctx: AuditContext) -> Verdict:
     from .singular_perturbation import convergence_table
 
@@ -513,6 +539,8 @@ OBLIGATIONS: tuple[Obligation, ...] = (
                check_tau_q, hardware=True),
     Obligation("units.exports", "(14)-(44)", "units", "generated relations are dimensionally consistent",
                check_units_of_exports),
+    Obligation("units.controller", "(23)-(33), (46)", "units", "control law and adaptation laws are consistent",
+               check_units_of_controller),
 )
 
 

@@ -320,8 +320,20 @@ def compare(equation: pr.PrintedEquation) -> dict[str, str]:
     keep = _defined_symbol(printed_relation)
     verdict = "same" if same(printed_relation, derived, keep) else "differs"
     row.update(derived=str(derived), derived_latex=sp.latex(derived), verdict=verdict,
-               note=f"derived: {how}. {note}".strip())
+               note=f"derived: {how}. {note}".strip(), printed_mathml=_mathml(printed_relation),
+               derived_mathml=_mathml(derived))
     return row
+
+
+def _mathml(relation: sp.Basic) -> str:
+    from sympy.printing.mathml import mathml
+
+    try:
+        body = mathml(relation, printer="presentation")
+    except Exception:  # a construct SymPy's MathML printer lacks: fall back to the text form
+        return f"<code>{relation}</code>"
+    return f'<math xmlns="http://www.w3.org/1998/Math/MathML">{body}</math>'
+
 
 
 def compare_all() -> list[dict[str, str]]:

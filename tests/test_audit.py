@@ -66,6 +66,8 @@ BREAKS: dict[str, tuple[str, Premises | None, dict[str, float]]] = {
     "theorem2.chain": ("Young's split with weight 2 under K > 1/2", premises_with(young_weight=sp.Integer(2)), {}),
     "theorem2.units": ("p = k_t (no /R_m)", premises_with(p=s.k_t), {}),
     "theorem2.tau_q": ("tau_q above tau_q*", None, {"tau_q": 5.0}),
+    "units.controller": ("K z + J_bar z in the law (speed added to acceleration)", premises_with(
+        control_law=default.control_law + c.J_bar * c.z / c.p_gain), {}),
     "units.exports": ("Phi times R_c", premises_with(normal_force_gain=default.normal_force_gain * s.R_c), {}),
 }
 
@@ -111,14 +113,13 @@ def test_generate_refuses_a_failing_hardware_obligation(tmp_path) -> None:
     """tau_q above tau_q* passes the per-key rules but fails theorem2.tau_q: refused, nothing written;
     --unaudited writes and marks the manifest."""
     text = support.hardware_path("seca_reference.toml").read_text().replace("tau_q = 0.016", "tau_q = 5.0")
-    text = text.replace("T_s = 1.0e-3", "T_s = 1.0e-3")
     bad = tmp_path / "slow_q.toml"
     bad.write_text(text)
     out = tmp_path / "out"
     result = subprocess.run(["seca", "generate", "--hardware", str(bad), "--out", str(out)], capture_output=True,
                             text=True, timeout=300, check=False)
     assert result.returncode == 2 and not out.exists()
-    assert "theorem2.tau_q" in result.stderr.splitlines()[0] or "A2" in result.stderr.splitlines()[0]
+    assert "theorem2.tau_q" in result.stderr.splitlines()[0]
 
 
 def test_print_vs_derivation_table_is_complete_and_finds_the_misprints() -> None:
@@ -150,3 +151,16 @@ def test_the_comparison_can_tell_a_wrong_print_from_a_right_one() -> None:
     broken = dataclasses.replace(original, sympy=original.sympy.replace("k_b + k_a", "k_b - k_a"))
     assert compare(original)["verdict"] == "same"
     assert compare(broken)["verdict"] == "differs"
+
+
+def test_generate_unaudited_marks_the_manifest(tmp_path) -> None:
+    text = support.hardware_path("seca_reference.toml").read_text().replace("tau_q = 0.016", "tau_q = 5.0")
+    bad = tmp_path / "slow_q.toml"
+    bad.write_text(text)
+    out = tmp_path / "out"
+    result = subprocess.run(["seca", "generate", "--hardware", str(bad), "--out", str(out), "--unaudited"],
+                            capture_output=True, text=True, timeout=300, check=False)
+    assert result.returncode == 0, result.stderr
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["audit"]["verdict"] == "unaudited"
+    assert "theorem2.tau_q" in manifest["audit"]["failures"]

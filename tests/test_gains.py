@@ -57,3 +57,22 @@ def test_bad_gains_are_refused(line: str, key: str, rule: str) -> None:
 
 def test_attribution_can_be_switched_off() -> None:
     assert parse_hardware(with_controller_lines("epsilon_dob = 0")).values["epsilon_dob"] == 0.0
+
+
+def test_every_default_has_its_declared_unit() -> None:
+    """Each default formula, evaluated with pint quantities of the hardware and earlier gains, has the unit the
+    hardware file converts that key to (a wrong declared unit would silently mis-convert a user's value)."""
+    import numpy as np
+    import sympy as sp
+
+    from seca.derivation.gains import gains
+    from seca.hardware import FIELDS, unit_registry
+
+    ureg = unit_registry()
+    units = {spec.field: ureg(spec.unit) for spec in FIELDS}
+    for gain in gains():
+        variables = sorted(gain.default.free_symbols, key=str)
+        functions = {"Min": min, "Max": max, "sqrt": np.sqrt}  # pint quantities through numpy's sqrt
+        value = sp.lambdify(variables, gain.default, [functions, "math"])(*(1.7 * units[v.name] for v in variables))
+        assert ureg.Quantity(value).dimensionality == ureg(gain.unit).dimensionality, gain.key
+        units[gain.field] = ureg(gain.unit)

@@ -74,12 +74,12 @@ struct seca_params {
     seca_real_t delta_z; /**< rad/s: approximation margin of sat(z) [controller.delta, default], (29) */
     seca_real_t tau_omega; /**< s: time constant of the pseudo-differentiation that estimates the motor speed [controller.tau_omega, default], Sec. IV-A */
     seca_real_t rho_adapt; /**< 1/s: target convergence rate of the estimates, used by the default adaptation gains [controller.adaptation_rate, default], (30)-(33) */
-    seca_real_t epsilon_r; /**< N*m*s/rad**3: adaptation gain of r_hat [controller.epsilon, default], (30) */
-    seca_real_t delta_1; /**< N*m/(rad*s): adaptation gain of phi_1_hat [controller.delta_1, default], (32) */
-    seca_real_t delta_2; /**< N*m*s/rad**2: adaptation gain of phi_2_hat [controller.delta_2, default], (33) */
+    seca_real_t epsilon_r; /**< N*m/rad**3: adaptation gain of r_hat [controller.epsilon, default], (30) */
+    seca_real_t delta_1; /**< N*m/rad: adaptation gain of phi_1_hat [controller.delta_1, default], (32) */
+    seca_real_t delta_2; /**< N*m*s**2/rad**3: adaptation gain of phi_2_hat [controller.delta_2, default], (33) */
     seca_real_t epsilon_dob; /**< 1/(rad**2*s): gain of the DOB attribution term in r_hat's law (0 disables it) [controller.epsilon_dob, default], (30), (46) */
     seca_real_t delta_1_dob; /**< 1/s: gain of the DOB attribution term in phi1_hat's law (0 disables it) [controller.delta_1_dob, default], (32), (46) */
-    seca_real_t delta_2_dob; /**< rad**2/s: gain of the DOB attribution term in phi2_hat's law (0 disables it) [controller.delta_2_dob, default], (33), (46) */
+    seca_real_t delta_2_dob; /**< s/rad**2: gain of the DOB attribution term in phi2_hat's law (0 disables it) [controller.delta_2_dob, default], (33), (46) */
     seca_real_t beta; /**< m/rad: wedge stroke per plate angle, x_p = beta theta_a, (8) [derived] */
     seca_real_t w; /**< N*m/rad: reaction stiffness of a rigid wedge, the upper limit of r(mu), (19a) [derived] */
     seca_real_t J_m_bar; /**< kg*m**2: equivalent inertia on the motor shaft, (19a) [derived] */

@@ -58,12 +58,12 @@ class Params:
     delta_z: float  # rad/s: approximation margin of sat(z) [controller.delta, default], (29)
     tau_omega: float  # s: time constant of the pseudo-differentiation that estimates the motor speed [controller.tau_omega, default], Sec. IV-A
     rho_adapt: float  # 1/s: target convergence rate of the estimates, used by the default adaptation gains [controller.adaptation_rate, default], (30)-(33)
-    epsilon_r: float  # N*m*s/rad**3: adaptation gain of r_hat [controller.epsilon, default], (30)
-    delta_1: float  # N*m/(rad*s): adaptation gain of phi_1_hat [controller.delta_1, default], (32)
-    delta_2: float  # N*m*s/rad**2: adaptation gain of phi_2_hat [controller.delta_2, default], (33)
+    epsilon_r: float  # N*m/rad**3: adaptation gain of r_hat [controller.epsilon, default], (30)
+    delta_1: float  # N*m/rad: adaptation gain of phi_1_hat [controller.delta_1, default], (32)
+    delta_2: float  # N*m*s**2/rad**3: adaptation gain of phi_2_hat [controller.delta_2, default], (33)
     epsilon_dob: float  # 1/(rad**2*s): gain of the DOB attribution term in r_hat's law (0 disables it) [controller.epsilon_dob, default], (30), (46)
     delta_1_dob: float  # 1/s: gain of the DOB attribution term in phi1_hat's law (0 disables it) [controller.delta_1_dob, default], (32), (46)
-    delta_2_dob: float  # rad**2/s: gain of the DOB attribution term in phi2_hat's law (0 disables it) [controller.delta_2_dob, default], (33), (46)
+    delta_2_dob: float  # s/rad**2: gain of the DOB attribution term in phi2_hat's law (0 disables it) [controller.delta_2_dob, default], (33), (46)
     beta: float  # m/rad: wedge stroke per plate angle, x_p = beta theta_a, (8) [derived]
     w: float  # N*m/rad: reaction stiffness of a rigid wedge, the upper limit of r(mu), (19a) [derived]
     J_m_bar: float  # kg*m**2: equivalent inertia on the motor shaft, (19a) [derived]
