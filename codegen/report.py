@@ -26,6 +26,11 @@ def _mathml(item: object) -> str:
     return f"<code>{item}</code>" if item else ""
 
 
+def _cell(text: str) -> str:
+    """A Markdown table cell: a '|' (LaTeX absolute values) would end the cell, so it is escaped."""
+    return text.replace("|", r"\|").replace("\n", " ")
+
+
 def report_context(result: AuditResult) -> dict[str, Any]:
     obligations = [
         {"id": o.id, "equations": o.equations, "kind": o.kind, "title": o.title, "passed": v.passed,
@@ -33,7 +38,9 @@ def report_context(result: AuditResult) -> dict[str, Any]:
         for o, v in result.obligations
     ]
     comparisons = [
-        dict(row, printed_latex=row.get("printed_latex", row["printed"]),
+        dict(row, printed_cell=_cell(row.get("printed_latex", row["printed"])),
+             derived_cell=_cell(row.get("derived_latex", row["derived"])), note_cell=_cell(row["note"]),
+             printed_latex=row.get("printed_latex", row["printed"]),
              derived_latex=row.get("derived_latex", row["derived"]),
              printed_mathml=row.get("printed_mathml", f"<code>{row['printed']}</code>"),
              derived_mathml=row.get("derived_mathml", f"<code>{row['derived']}</code>"))
