@@ -168,6 +168,23 @@ def _stage_rows(c_printer: CPrinter, py_printer: NumpyPrinter) -> list[dict[str,
     return rows
 
 
+def _monitor_rows(c_printer: CPrinter, py_printer: NumpyPrinter) -> list[dict[str, Any]]:
+    from seca.derivation.lyapunov import monitor_functions
+
+    rows = []
+    for function in monitor_functions():
+        straight = common_subexpressions(function.expression, prefix="m")
+        rows.append({
+            "name": function.name, "equations": function.equations, "description": function.description,
+            "uses_truth": function.uses_truth, "operations": straight.operations,
+            "c_temporaries": [(str(sym), c_printer.doprint(e)) for sym, e in straight.temporaries],
+            "c_value": c_printer.doprint(straight.result),
+            "py_temporaries": [(str(sym), py_printer.doprint(e)) for sym, e in straight.temporaries],
+            "py_value": py_printer.doprint(straight.result),
+        })
+    return rows
+
+
 def build_context(hardware: Hardware, report: ValidationReport, precision: str) -> dict[str, Any]:
     """Everything the templates need, as plain data."""
     names = frozenset(exports.parameter_symbols())
@@ -190,6 +207,7 @@ def build_context(hardware: Hardware, report: ValidationReport, precision: str) 
         "parameters": _parameter_rows(hardware, config),
         "functions": functions,
         "stages": stages,
+        "monitors": _monitor_rows(c_printer, py_printer),
         "state_fields": list(controller_state_fields()),
         "commit": [list(pair) for pair in STATE_COMMIT],
         "committed": ["u_star", *(local for _, local in STATE_COMMIT)],

@@ -25,6 +25,7 @@ MAX_EXPANDED_POWER = 4
 
 
 STATE_PREFIX = "state_"
+TRUTH_PREFIX = "truth_"
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,8 @@ class CPrinter(C99CodePrinter):
             return f"p->{expr.name}"
         if expr.name.startswith(STATE_PREFIX):
             return f"c->{expr.name[len(STATE_PREFIX):]}"
+        if expr.name.startswith(TRUTH_PREFIX):
+            return f"t->{expr.name[len(TRUTH_PREFIX):]}"
         return super()._print_Symbol(expr)
 
     def _print_Piecewise(self, expr: sp.Piecewise) -> str:
@@ -108,6 +111,8 @@ class NumpyPrinter(NumPyPrinter):
             return f"params.{expr.name}"
         if expr.name.startswith(STATE_PREFIX):
             return f"st.{expr.name[len(STATE_PREFIX):]}"
+        if expr.name.startswith(TRUTH_PREFIX):
+            return f"truth.{expr.name[len(TRUTH_PREFIX):]}"
         return super()._print_Symbol(expr)
 
     def _print_Piecewise(self, expr: sp.Piecewise) -> str:

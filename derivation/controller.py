@@ -310,4 +310,12 @@ def controller_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
          "initial phi2_hat = q + b_a / N_g^2 (phi_2' = phi_2 + q; the print's b_m leaves out q)"),
         ("phi2_min", phi2_nominal / 4, "N*m*s/rad", "(33)", "projection bound of phi2_hat"),
         ("phi2_max", 4 * phi2_nominal, "N*m*s/rad", "(33)", "projection bound of phi2_hat"),
+        ("gamma_w", _gamma_w(), "J/V**2", "(50)",
+         "weight of d_tilde^2 in W: p / (c1 c2), the unit-consistent form of (50) (audit estimates of c1, c2)"),
     )
+
+
+def _gamma_w() -> sp.Expr:
+    from .lyapunov import gamma_definition
+
+    return gamma_definition()

@@ -3,7 +3,7 @@
  * Hardware: seca_reference.toml (sha256 62c80551faefba0b9750bf9e38441203776bd19fbd069cbaa57365ae53a783d3).
  * Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
  * Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
- * Position Tracking" (SECA, ASMC-DOB); equations (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), derived by seca.derivation.
+ * Position Tracking" (SECA, ASMC-DOB); equations (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
  */
 #include "seca_controller.h"
 
@@ -69,6 +69,7 @@ const seca_params_t seca_params_default = {
     .phi2_0 = 0.0041774666666666675,
     .phi2_min = 0.0010443666666666669,
     .phi2_max = 0.01670986666666667,
+    .gamma_w = 1.68405839702136,
 };
 
 /* xi(mu), eq. (15b); 2 operations after CSE. */
@@ -260,4 +261,33 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
     c->fault_count = 0U;
     c->started = 1;
     return u;
+}
+
+/* ---------------------------------------------------------------------------------------------------------
+ * Lyapunov monitors, printed from seca.derivation.lyapunov.monitor_functions().
+ * --------------------------------------------------------------------------------------------------------- */
+
+/* V = J_bar z^2/2 + (r - r_hat)^2/(2 epsilon) + (phi1 - phi1_hat)^2/(2 delta_1) + (phi2' - phi2_hat)^2/(2 delta_2), at the last sample's z and the current estimates; eq. (34) */
+seca_real_t seca_lyapunov_V(const seca_params_t *p, const seca_ctrl_t *c, const seca_truth_t *t)
+{
+    const seca_real_t m0 = -c->phi1_hat + t->phi1;
+    const seca_real_t m1 = -c->phi2_hat + t->phi2;
+    const seca_real_t m2 = -c->r_hat + t->r;
+    return (1.0/2.0)*p->J_m_bar*(c->z*c->z) + (1.0/2.0)*(m2*m2)/p->epsilon_r + (1.0/2.0)*(m1*m1)/p->delta_2 + (1.0/2.0)*(m0*m0)/p->delta_1;
+}
+
+/* the right-hand side -K z^2 of (37): dV/dt <= -K z^2 along the continuous-time loop; eq. (37) */
+seca_real_t seca_lyapunov_V_bound(const seca_params_t *p, const seca_ctrl_t *c)
+{
+    return -p->K_z*(c->z*c->z);
+}
+
+/* W = V + (gamma/2) (d_l - d_hat)^2, the unit-consistent form of (50); eq. (50) */
+seca_real_t seca_lyapunov_W(const seca_params_t *p, const seca_ctrl_t *c, const seca_truth_t *t)
+{
+    const seca_real_t m0 = -c->d_hat + t->d_l;
+    const seca_real_t m1 = -c->phi1_hat + t->phi1;
+    const seca_real_t m2 = -c->phi2_hat + t->phi2;
+    const seca_real_t m3 = -c->r_hat + t->r;
+    return (1.0/2.0)*p->J_m_bar*(c->z*c->z) + (1.0/2.0)*p->gamma_w*(m0*m0) + (1.0/2.0)*(m3*m3)/p->epsilon_r + (1.0/2.0)*(m2*m2)/p->delta_2 + (1.0/2.0)*(m1*m1)/p->delta_1;
 }

@@ -3,7 +3,7 @@
  * Hardware: seca_reference.toml (sha256 62c80551faefba0b9750bf9e38441203776bd19fbd069cbaa57365ae53a783d3).
  * Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
  * Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
- * Position Tracking" (SECA, ASMC-DOB); equations (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), derived by seca.derivation.
+ * Position Tracking" (SECA, ASMC-DOB); equations (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
  */
 /**
  * @file seca_controller.h
@@ -101,6 +101,7 @@ struct seca_params {
     seca_real_t phi2_0; /**< N*m*s/rad: initial phi2_hat = q + b_a / N_g^2 (phi_2' = phi_2 + q; the print's b_m leaves out q), (33) [derived] */
     seca_real_t phi2_min; /**< N*m*s/rad: projection bound of phi2_hat, (33) [derived] */
     seca_real_t phi2_max; /**< N*m*s/rad: projection bound of phi2_hat, (33) [derived] */
+    seca_real_t gamma_w; /**< J/V**2: weight of d_tilde^2 in W: p / (c1 c2), the unit-consistent form of (50) (audit estimates of c1, c2), (50) [derived] */
 };
 typedef struct seca_params seca_params_t;
 
@@ -228,6 +229,20 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
                            seca_real_t dtheta_md, seca_real_t ddtheta_md);
 /** The current estimate of the disk friction coefficient, mu_hat = mu(r_hat) (inverse of (25)). */
 seca_real_t seca_ctrl_mu_hat(const seca_ctrl_t *c);
+
+/* ---------------------------------------------------------------------------------------------------------
+ * Lyapunov monitors: the functions of the proofs, for a simulation or bench where the truth is known.
+ * --------------------------------------------------------------------------------------------------------- */
+
+/** True values, known only in simulation: r (19d), phi_1, phi_2' = phi_2 + q (22), d_l (19e), SI units. */
+typedef struct { seca_real_t r, phi1, phi2, d_l; } seca_truth_t;
+
+/** V = J_bar z^2/2 + (r - r_hat)^2/(2 epsilon) + (phi1 - phi1_hat)^2/(2 delta_1) + (phi2' - phi2_hat)^2/(2 delta_2), at the last sample's z and the current estimates; eq. (34). 18 operations after CSE. */
+seca_real_t seca_lyapunov_V(const seca_params_t *p, const seca_ctrl_t *c, const seca_truth_t *t);
+/** the right-hand side -K z^2 of (37): dV/dt <= -K z^2 along the continuous-time loop; eq. (37). 3 operations after CSE. */
+seca_real_t seca_lyapunov_V_bound(const seca_params_t *p, const seca_ctrl_t *c);
+/** W = V + (gamma/2) (d_l - d_hat)^2, the unit-consistent form of (50); eq. (50). 23 operations after CSE. */
+seca_real_t seca_lyapunov_W(const seca_params_t *p, const seca_ctrl_t *c, const seca_truth_t *t);
 
 #ifdef __cplusplus
 }

@@ -3,7 +3,7 @@
 # Hardware: seca_reference.toml (sha256 62c80551faefba0b9750bf9e38441203776bd19fbd069cbaa57365ae53a783d3).
 # Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
 # Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
-# Position Tracking" (SECA, ASMC-DOB); equations (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), derived by seca.derivation.
+# Position Tracking" (SECA, ASMC-DOB); equations (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
 #
 """SECA static relations (paper section II) for NumPy: every function broadcasts over arrays.
 
@@ -19,7 +19,7 @@ import dataclasses
 
 import numpy as np
 
-__all__ = ["DEFAULT_PARAMS", "Params", "xi", "normal_force_gain", "reaction_stiffness", "plate_angle", "mu_from_reaction_stiffness", "mu_hat_rate", "motor_angle_for_force"]
+__all__ = ["DEFAULT_PARAMS", "Controller", "Params", "Truth", "xi", "normal_force_gain", "reaction_stiffness", "plate_angle", "mu_from_reaction_stiffness", "mu_hat_rate", "motor_angle_for_force", "lyapunov_V", "lyapunov_V_bound", "lyapunov_W"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,6 +85,7 @@ class Params:
     phi2_0: float  # N*m*s/rad: initial phi2_hat = q + b_a / N_g^2 (phi_2' = phi_2 + q; the print's b_m leaves out q), (33) [derived]
     phi2_min: float  # N*m*s/rad: projection bound of phi2_hat, (33) [derived]
     phi2_max: float  # N*m*s/rad: projection bound of phi2_hat, (33) [derived]
+    gamma_w: float  # J/V**2: weight of d_tilde^2 in W: p / (c1 c2), the unit-consistent form of (50) (audit estimates of c1, c2), (50) [derived]
 
 DEFAULT_PARAMS = Params(
     R_m=0.6,
@@ -146,6 +147,7 @@ DEFAULT_PARAMS = Params(
     phi2_0=0.0041774666666666675,
     phi2_min=0.0010443666666666669,
     phi2_max=0.01670986666666667,
+    gamma_w=1.68405839702136,
 )
 
 
@@ -369,3 +371,43 @@ class Controller:
         st.fault_count = np.where(good, 0, st.fault_count)
         st.started = st.started | good
         return np.where(good, u, st.u_prev)[()]
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Lyapunov monitors: the functions of the proofs, for a simulation or bench where the truth is known.
+# ---------------------------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class Truth:
+    """True values, known only in simulation: r (19d), phi_1, phi_2' = phi_2 + q (22), d_l (19e), SI units."""
+
+    r: float
+    phi1: float
+    phi2: float
+    d_l: float = 0.0
+
+
+def lyapunov_V(controller, truth, params=DEFAULT_PARAMS):
+    """V = J_bar z^2/2 + (r - r_hat)^2/(2 epsilon) + (phi1 - phi1_hat)^2/(2 delta_1) + (phi2' - phi2_hat)^2/(2 delta_2), at the last sample's z and the current estimates; eq. (34)."""
+    st = controller.state
+    m0 = -st.phi1_hat + truth.phi1
+    m1 = -st.phi2_hat + truth.phi2
+    m2 = -st.r_hat + truth.r
+    return np.asarray((1/2)*params.J_m_bar*st.z**2 + (1/2)*m2**2/params.epsilon_r + (1/2)*m1**2/params.delta_2 + (1/2)*m0**2/params.delta_1, dtype=np.float64)[()]
+
+
+def lyapunov_V_bound(controller, params=DEFAULT_PARAMS):
+    """the right-hand side -K z^2 of (37): dV/dt <= -K z^2 along the continuous-time loop; eq. (37)."""
+    st = controller.state
+    return np.asarray(-params.K_z*st.z**2, dtype=np.float64)[()]
+
+
+def lyapunov_W(controller, truth, params=DEFAULT_PARAMS):
+    """W = V + (gamma/2) (d_l - d_hat)^2, the unit-consistent form of (50); eq. (50)."""
+    st = controller.state
+    m0 = -st.d_hat + truth.d_l
+    m1 = -st.phi1_hat + truth.phi1
+    m2 = -st.phi2_hat + truth.phi2
+    m3 = -st.r_hat + truth.r
+    return np.asarray((1/2)*params.J_m_bar*st.z**2 + (1/2)*params.gamma_w*m0**2 + (1/2)*m3**2/params.epsilon_r + (1/2)*m2**2/params.delta_2 + (1/2)*m1**2/params.delta_1, dtype=np.float64)[()]

@@ -1,0 +1,66 @@
+"""Lyapunov functions of the proofs as monitors: V (34), the bound -K z^2 of (37), and W (50).
+
+They are functions of the controller state (z, the estimates) and of the truth (r, phi_1, phi_2', d_l), which only a
+simulation or a bench with known parameters has. W is written in the unit-consistent form W = V + (gamma/2) d_tilde^2
+(the paper's (50) adds an energy to a squared voltage); gamma = p / (c1 c2) is the weight that maximizes tau_q* in
+the audit's invariant form of (48), with the audit's estimates of c1, c2 (:mod:`.obligations`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import sympy as sp
+
+from . import controller as c
+from .controller import state
+
+TRUTH_FIELDS = ("r", "phi1", "phi2", "d_l")
+
+
+def truth(name: str) -> sp.Symbol:
+    """A field of the truth struct (``t->name`` in C, ``truth.name`` in NumPy)."""
+    return sp.Symbol(f"truth_{name}", real=True)
+
+
+@dataclass(frozen=True)
+class MonitorFunction:
+    name: str
+    equations: str
+    expression: sp.Expr
+    uses_truth: bool
+    description: str
+
+
+def _on_state(expression: sp.Expr) -> sp.Expr:
+    """Express a proof's function in the controller's state and the truth fields."""
+    return expression.subs({
+        c.z: state("z"), c.r_hat: state("r_hat"), c.phi1_hat: state("phi1_hat"), c.phi2_hat: state("phi2_hat"),
+        c.d_hat: state("d_hat"), c.r_true: truth("r"), c.phi1_true: truth("phi1"), c.phi2_true: truth("phi2"),
+        c.d_l: truth("d_l"),
+    })
+
+
+def gamma_definition() -> sp.Expr:
+    """gamma = p / (c1 c2) with c1 = (K + M / (sigma + delta)) / J_bar, c2 = (b_m + b_a / N_g^2) / p (estimates)."""
+    from . import symbols as s
+
+    c1 = (c.K + c.M / (c.sigma + c.delta)) / c.J_bar
+    c2 = (s.b_viscous_m + s.b_viscous_a / s.N_g**2) / c.p_gain
+    return c.p_gain / (c1 * c2)
+
+
+@cache
+def monitor_functions() -> tuple[MonitorFunction, ...]:
+    V = _on_state(c.lyapunov_V())
+    d_tilde = truth("d_l") - state("d_hat")
+    return (
+        MonitorFunction("lyapunov_V", "(34)", V, True,
+                        "V = J_bar z^2/2 + (r - r_hat)^2/(2 epsilon) + (phi1 - phi1_hat)^2/(2 delta_1) "
+                        "+ (phi2' - phi2_hat)^2/(2 delta_2), at the last sample's z and the current estimates"),
+        MonitorFunction("lyapunov_V_bound", "(37)", -c.K * state("z") ** 2, False,
+                        "the right-hand side -K z^2 of (37): dV/dt <= -K z^2 along the continuous-time loop"),
+        MonitorFunction("lyapunov_W", "(50)", V + sp.Symbol("gamma_w", real=True) / 2 * d_tilde**2, True,
+                        "W = V + (gamma/2) (d_l - d_hat)^2, the unit-consistent form of (50)"),
+    )
