@@ -42,6 +42,19 @@ def _parser() -> argparse.ArgumentParser:
     audit.add_argument("--report", type=Path, metavar="FILE",
                        help="write a readable report: Markdown with LaTeX math (.md) or HTML with MathML (.html)")
 
+    simulate = commands.add_parser(
+        "simulate", help="run the generated controller on the full-order plant (the paper's experiments)",
+        description="Simulate the full-order plant (1)-(10) with the generated controller in the loop: "
+                    "free-space (Table I: PD, SMC, ASMC, ASMC+DOB) or engagement (Figs 7-9, mu_hat adaptation).")
+    simulate.add_argument("experiment", choices=("free-space", "engagement"))
+    simulate.add_argument("--hardware", type=Path, default=paths.REFERENCE_HARDWARE, help=hardware_help)
+    simulate.add_argument("--scenario", type=Path, default=None,
+                          help="scenario file (TOML); default: examples/scenarios/<experiment>.toml")
+    simulate.add_argument("--backend", choices=("numpy", "c"), default="numpy",
+                          help="run the generated NumPy module or the generated C (compiled on the fly)")
+    simulate.add_argument("--json", action="store_true", help="print the results as JSON")
+    simulate.add_argument("--plot", type=Path, metavar="DIR", help="write the figures as PNG into DIR")
+
     validate = commands.add_parser(
         "validate", help="check a hardware file against the rules of SPEC §2 and print the report",
         description="Parse a hardware file and evaluate every physical rule (units, positivity, mu range, "
@@ -94,6 +107,40 @@ def _run_audit(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_simulate(args: argparse.Namespace) -> int:
+    import json
+
+    from seca import simulate
+
+    scenario = args.scenario or paths.REPO_ROOT / "examples" / "scenarios" / f"{args.experiment.replace('-', '_')}.toml"
+    run = simulate.free_space if args.experiment == "free-space" else simulate.engagement
+    document, runs = run(args.hardware, scenario, args.backend)
+    if args.plot is not None:
+        from seca import plots
+
+        if args.experiment == "free-space":
+            figures = plots.free_space_figures(runs, args.plot)
+        else:
+            figures = plots.engagement_figures(runs, {f"mu={r['mu_true']}": r["mu_true"] for r in document["runs"]},
+                                               args.plot)
+        document["figures"] = [str(f) for f in figures]
+    if args.json:
+        sys.stdout.write(json.dumps(document, indent=2) + "\n")
+    elif args.experiment == "free-space":
+        print(f"seca simulate free-space: {args.hardware.name}, backend {args.backend}")
+        for name, row in document["controllers"].items():
+            settle = "-" if row["settling_s"] is None else f"{row['settling_s']:.3f} s"
+            print(f"  {name:<9} rms {row['rms_mm']:.4f} mm  max {row['max_mm']:.4f} mm  settling {settle}  "
+                  f"peak {row['peak_voltage']:.2f} V")
+        print(f"  ordering (rms): {document['ordering_rms']}; (max): {document['ordering_max']}")
+    else:
+        print(f"seca simulate engagement: {args.hardware.name}, backend {args.backend}")
+        for row in document["runs"]:
+            print(f"  mu {row['mu_true']:.3f}: mu_hat {row['mu_hat_final']:.4f} ({row['mu_error_percent']:.1f} %), "
+                  f"force rms error {row['normal_force_rms_error_N']:.0f} N")
+    return 0
+
+
 def _run_validate(args: argparse.Namespace) -> int:
     from seca.hardware import load_hardware
     from seca.validation import validate
@@ -110,7 +157,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     from seca.audit import AuditFailedError
     from seca.codegen.output import OutputError
 
-    runners = {"generate": _run_generate, "validate": _run_validate, "audit": _run_audit}
+    runners = {"generate": _run_generate, "validate": _run_validate, "audit": _run_audit,
+               "simulate": _run_simulate}
     try:
         return runners[args.command](args)
     except (HardwareError, OutputError, AuditFailedError) as exc:

@@ -1,0 +1,258 @@
+"""`seca simulate`: the generated controller on the full-order plant (1)-(10), the paper's experiments.
+
+The loop per sample T_s: encoder quantization of theta_m -> controller step (generated NumPy or C) -> voltage
+(already saturated by the controller to +-V_max) held over the sample -> plant (:mod:`seca.plant`, fixed-step
+RK4 at T_s / 20). Scenarios are TOML files (``examples/scenarios/``): trajectory, model mismatch, disturbance.
+"""
+
+from __future__ import annotations
+
+import sys
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from seca.backends import Backend
+from seca.hardware import HardwareError
+from seca.plant import Plant, PlantParameters
+
+VARIANTS = ("pd", "smc", "asmc", "asmc_dob")
+#: stroke error band of the settling time (m): 1 % of the paper's 3 mm stroke
+SETTLING_TOLERANCE = 0.03e-3
+MODE_SLIP_READY, MODE_ENGAGE = 1, 2
+
+
+def load_scenario(path: Path) -> dict[str, Any]:
+    try:
+        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise HardwareError(str(path), "scenario", f"cannot read the scenario ({exc})") from None
+
+
+def plant_parameters(params: object, mismatch: dict[str, float], mu: float, substeps: int = 20) -> PlantParameters:
+    """The true plant: the hardware's values with the scenario's mismatch applied."""
+    p = params
+    coulomb = mismatch.get("coulomb_factor", 1.0)
+    static_over_coulomb = mismatch.get("static_factor", p.T_static_m / max(p.T_coulomb_m, 1e-12))
+    viscous = mismatch.get("viscous_factor", 1.0)
+    values = {
+        "R_m": p.R_m * mismatch.get("R_m_factor", 1.0), "L_m": p.L_m, "k_m": p.k_m, "k_t": p.k_t,
+        "J_m": p.J_m * mismatch.get("J_m_factor", 1.0),
+        "T_coulomb_m": p.T_coulomb_m * coulomb, "T_static_m": max(p.T_static_m, p.T_coulomb_m) * coulomb,
+        "b_viscous_m": p.b_viscous_m * viscous, "N_g": p.N_g, "k_a": p.k_a, "J_a": p.J_a,
+        "T_coulomb_a": p.T_coulomb_a * coulomb, "T_static_a": p.T_coulomb_a * coulomb * static_over_coulomb,
+        "b_viscous_a": p.b_viscous_a * viscous, "beta": p.beta, "k_p": p.k_p, "gap": p.gap, "R_c": p.R_c, "mu": mu,
+        "hysteresis": mismatch.get("hysteresis", 0.0), "omega_stick_m": 0.5 * p.encoder_resolution / p.T_s,
+        "d_torque": 0.0,
+    }
+    return PlantParameters(values, substeps, p.T_s)
+
+
+def minimum_jerk(t: np.ndarray, start: float, duration: float, height: float) -> tuple[np.ndarray, ...]:
+    """Position, speed, acceleration of a minimum-jerk move of ``height`` starting at ``start``."""
+    s = np.clip((t - start) / duration, 0.0, 1.0)
+    inside = (t >= start) & (t <= start + duration)
+    position = height * (10 * s**3 - 15 * s**4 + 6 * s**5)
+    speed = np.where(inside, height * (30 * s**2 - 60 * s**3 + 30 * s**4) / duration, 0.0)
+    accel = np.where(inside, height * (60 * s - 180 * s**2 + 120 * s**3) / duration**2, 0.0)
+    return position, speed, accel
+
+
+def free_space_reference(params: object, trajectory: dict[str, float]) -> tuple[np.ndarray, ...]:
+    """theta_md, its speed and acceleration: a minimum-jerk stroke, then a sine around the end point."""
+    p = params
+    n = round(trajectory["duration"] / p.T_s)
+    t = np.arange(n) * p.T_s
+    height = trajectory["stroke_fraction"] * p.theta_m_contact
+    position, speed, accel = minimum_jerk(t, trajectory["move_start"], trajectory["move_time"], height)
+    amplitude = trajectory.get("sine_amplitude_fraction", 0.0) * p.theta_m_contact
+    w = 2 * np.pi * trajectory.get("sine_frequency", 1.0)
+    on = t >= trajectory.get("sine_start", trajectory["duration"])
+    tau = t - trajectory.get("sine_start", 0.0)
+    position = position + np.where(on, amplitude * np.sin(w * tau), 0.0)
+    speed = speed + np.where(on, amplitude * w * np.cos(w * tau), 0.0)
+    accel = accel + np.where(on, -amplitude * w**2 * np.sin(w * tau), 0.0)
+    return t, position, speed, accel
+
+
+@dataclass
+class Run:
+    """One simulated run: arrays over the samples."""
+
+    time: np.ndarray
+    theta_m: np.ndarray
+    theta_md: np.ndarray
+    omega_m: np.ndarray
+    stroke: np.ndarray
+    stroke_desired: np.ndarray
+    voltage: np.ndarray
+    mu_hat: np.ndarray
+    phi1_hat: np.ndarray
+    phi2_hat: np.ndarray
+    normal_force: np.ndarray
+    force_desired: np.ndarray
+
+    @property
+    def stroke_error(self) -> np.ndarray:
+        return self.stroke_desired - self.stroke
+
+
+def _progress(label: str, fraction: float) -> None:
+    if sys.stderr.isatty():
+        sys.stderr.write(f"\r  {label}: {100 * fraction:5.1f} %")
+        sys.stderr.flush()
+
+
+def _field(controller: object, name: str) -> float:
+    state = controller.state
+    return float(getattr(state, name))
+
+
+def simulate_free_space(backend: Backend, scenario: dict[str, Any], variant: str) -> Run:
+    p = backend.params
+    t, theta_md, dtheta_md, ddtheta_md = free_space_reference(p, scenario["trajectory"])
+    plant = Plant(plant_parameters(p, scenario.get("mismatch", {}), mu=p.mu_0))
+    controller = backend.controller(variant)
+    disturbance = scenario.get("disturbance", {})
+    return _loop(backend, plant, controller, t, theta_md, dtheta_md, ddtheta_md, disturbance,
+                 label=f"free-space {variant}")
+
+
+def _loop(backend: Backend, plant: Plant, controller: object, t: np.ndarray, theta_md: np.ndarray,
+          dtheta_md: np.ndarray, ddtheta_md: np.ndarray, disturbance: dict[str, float], label: str,
+          force_desired: np.ndarray | None = None, engage_at: float | None = None, slip_ready_at: float | None = None,
+          reference_update: Any = None) -> Run:
+    p = backend.params
+    n = len(t)
+    log = {name: np.zeros(n) for name in ("theta_m", "omega_m", "stroke", "voltage", "mu_hat", "phi1_hat",
+                                          "phi2_hat", "normal_force", "theta_md")}
+    d_index = list(plant.parameters.values).index("d_torque")
+    for k in range(n):
+        if slip_ready_at is not None and t[k] >= slip_ready_at:
+            controller.set_mode(MODE_SLIP_READY)
+        if engage_at is not None and t[k] >= engage_at:
+            controller.set_mode(MODE_ENGAGE)
+        plant._vector[d_index] = disturbance.get("torque", 0.0) if t[k] >= disturbance.get("start", 0.0) else 0.0
+        reference = (theta_md[k], dtheta_md[k], ddtheta_md[k]) if reference_update is None else \
+            reference_update(k, controller)
+        measured = round(plant.theta_m / p.encoder_resolution) * p.encoder_resolution
+        u = float(controller.step(measured, *reference))
+        plant.advance(u)
+        log["theta_md"][k] = reference[0]
+        log["theta_m"][k], log["omega_m"][k] = plant.theta_m, plant.state[2]
+        log["stroke"][k], log["voltage"][k], log["normal_force"][k] = plant.stroke, u, plant.normal_force
+        log["mu_hat"][k] = float(controller.mu_hat)
+        log["phi1_hat"][k], log["phi2_hat"][k] = _field(controller, "phi1_hat"), _field(controller, "phi2_hat")
+        if k % 500 == 0:
+            _progress(label, k / n)
+    if sys.stderr.isatty():
+        sys.stderr.write("\r" + " " * 60 + "\r")
+    stroke_desired = p.beta * log["theta_md"] / p.N_g
+    return Run(t, log["theta_m"], log["theta_md"], log["omega_m"], log["stroke"], stroke_desired, log["voltage"],
+               log["mu_hat"], log["phi1_hat"], log["phi2_hat"], log["normal_force"],
+               np.zeros(n) if force_desired is None else force_desired)
+
+
+def settling_time(run: Run, after: float, until: float, tolerance: float) -> float | None:
+    """Time after ``after`` from which |stroke error| stays below ``tolerance`` (m) until ``until``; None if it
+    does not settle in that window."""
+    window = (run.time >= after) & (run.time < until)
+    outside = np.flatnonzero(window & (np.abs(run.stroke_error) > tolerance))
+    if len(outside) == 0:
+        return 0.0
+    last = outside[-1]
+    return float(run.time[last + 1] - after) if window[last + 1] else None
+
+
+def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy") -> tuple[dict[str, Any], dict]:
+    backend = Backend(hardware, backend_kind)
+    scenario = load_scenario(scenario_path)
+    runs = {variant: simulate_free_space(backend, scenario, variant) for variant in VARIANTS}
+    move_end = scenario["trajectory"]["move_start"] + scenario["trajectory"]["move_time"]
+    results = {}
+    for variant, run in runs.items():
+        error = run.stroke_error
+        results[variant] = {
+            "rms_mm": float(np.sqrt(np.mean(error**2)) * 1e3),
+            "max_mm": float(np.max(np.abs(error)) * 1e3),
+            "settling_s": settling_time(run, move_end, scenario["trajectory"].get("sine_start", run.time[-1]),
+                                        SETTLING_TOLERANCE),
+            "peak_voltage": float(np.max(np.abs(run.voltage))),
+        }
+    document = {"scenario": str(scenario_path), "hardware": str(hardware), "backend": backend_kind,
+                "controllers": results,
+                "ordering_rms": " > ".join(sorted(results, key=lambda v: -results[v]["rms_mm"])),
+                "ordering_max": " > ".join(sorted(results, key=lambda v: -results[v]["max_mm"]))}
+    return document, runs
+
+
+def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy") -> tuple[dict[str, Any], dict]:
+    backend = Backend(hardware, backend_kind)
+    scenario = load_scenario(scenario_path)
+    traj = scenario["trajectory"]
+    mus = scenario.get("truth", {}).get("mu", [backend.params.mu_0])
+    runs = {}
+    rows = []
+    for mu in mus:
+        run = simulate_engagement(backend, scenario, float(mu))
+        runs[f"mu={mu}"] = run
+        engaged = run.time >= traj["engage_start"] + 0.5 * (traj["duration"] - traj["engage_start"])
+        # the force the filtered reference angle asks for, through the true Phi(mu) of (16): tracking + mu_hat error
+        reference_force = float(backend.module.normal_force_gain(float(mu))) * np.maximum(
+            run.theta_md - backend.params.theta_m_contact, 0.0)
+        force_error = reference_force - run.normal_force
+        rows.append({
+            "mu_true": float(mu), "mu_hat_final": float(run.mu_hat[-1]),
+            "mu_error_percent": float(100 * abs(run.mu_hat[-1] - mu) / mu),
+            "normal_force_rms_error_N": float(np.sqrt(np.mean(force_error[engaged] ** 2))),
+            "settling_s": _mu_settling(run, float(mu), traj["engage_start"]),
+        })
+    document = {"scenario": str(scenario_path), "hardware": str(hardware), "backend": backend_kind, "runs": rows}
+    if len(rows) == 1:
+        document.update(rows[0])
+    return document, runs
+
+
+def _mu_settling(run: Run, mu: float, start: float) -> float | None:
+    """Time after ENGAGE from which mu_hat stays within 5 % of the true mu (None if it does not)."""
+    outside = np.flatnonzero((run.time >= start) & (np.abs(run.mu_hat - mu) > 0.05 * mu))
+    if len(outside) == 0:
+        return 0.0
+    last = outside[-1]
+    return float(run.time[last + 1] - start) if last + 1 < len(run.time) else None
+
+
+def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float) -> Run:
+    p = backend.params
+    module = backend.module
+    traj = scenario["trajectory"]
+    n = round(traj["duration"] / p.T_s)
+    t = np.arange(n) * p.T_s
+    force = traj["force"] + traj["force_variation"] * np.sin(2 * np.pi * traj["force_frequency"] * t)
+    force = np.where(t >= traj["engage_start"], force, 0.0)
+    plant = Plant(plant_parameters(p, scenario.get("mismatch", {}), mu=mu))
+    controller = backend.controller("asmc_dob")
+    wn = traj["reference_bandwidth"]
+    filtered = np.zeros(3)
+    ready = traj["slip_ready_fraction"] * p.theta_m_contact
+
+    def reference(k: int, ctrl: object) -> tuple[float, float, float]:
+        time = t[k]
+        if time < traj["approach_end"]:
+            target = ready * time / traj["approach_end"]
+        elif time < traj["engage_start"]:
+            target = ready
+        else:  # the desired angle follows the desired force through Phi(mu_hat), (16): adapted online
+            target = float(module.motor_angle_for_force(float(ctrl.mu_hat), force[k]))
+        accel = wn**2 * (target - filtered[0]) - 2 * wn * filtered[1]
+        filtered[0] += p.T_s * filtered[1]
+        filtered[1] += p.T_s * accel
+        filtered[2] = accel
+        return float(filtered[0]), float(filtered[1]), float(filtered[2])
+
+    return _loop(backend, plant, controller, t, t, t, t, scenario.get("disturbance", {}), f"engagement mu={mu}",
+                 force_desired=force, engage_at=traj["engage_start"], slip_ready_at=traj["approach_end"],
+                 reference_update=reference)

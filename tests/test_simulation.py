@@ -1,0 +1,128 @@
+"""The full-order plant and `seca simulate`: integration accuracy, closed-form cases, backends, Table I."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import support
+from seca.backends import Backend
+from seca.plant import Plant, PlantParameters
+from seca.simulate import free_space, load_scenario, plant_parameters, simulate_engagement
+
+REFERENCE = support.hardware_path("seca_reference.toml")
+SCENARIOS = support.paths.REPO_ROOT / "examples" / "scenarios"
+
+
+@pytest.fixture(scope="module")
+def backend() -> Backend:
+    return Backend(REFERENCE)
+
+
+def frictionless(params, mu: float = 0.3, substeps: int = 20, **changes: float) -> PlantParameters:
+    plant = plant_parameters(params, {"coulomb_factor": 0.0, "hysteresis": 0.0}, mu=mu, substeps=substeps)
+    values = dict(plant.values, T_static_m=0.0, T_static_a=0.0, omega_stick_m=1e-9, **changes)
+    return PlantParameters(values, substeps, plant.sample_time)
+
+
+def test_locked_rotor_current_is_the_rl_step(backend: Backend) -> None:
+    """Rotor held by static friction: i(t) = (u/R)(1 - exp(-R t / L)) of (1a), to RK4 accuracy."""
+    p = backend.params
+    base = plant_parameters(p, {}, mu=0.3)
+    plant = Plant(PlantParameters(dict(base.values, T_static_m=1e3, T_coulomb_m=1e3), 20, p.T_s))
+    u = 2.0
+    for k in range(1, 6):
+        plant.advance(u)
+        exact = u / p.R_m * (1 - math.exp(-p.R_m * k * p.T_s / p.L_m))
+        assert plant.state[0] == pytest.approx(exact, rel=1e-6)
+        assert abs(plant.state[2]) < 1e-12
+
+
+def test_free_acceleration_reaches_the_no_load_speed(backend: Backend) -> None:
+    """Without Coulomb friction a constant voltage settles at omega = p u / q', q' = q + b_a / N_g^2 ((18), r = 0)."""
+    p = backend.params
+    plant = Plant(frictionless(p, gap=10.0))  # no contact within the run
+    u = 3.0
+    speeds = []
+    for _ in range(3000):  # 3 s; the lightly damped plate mode (b_a / J_a = 2.5 1/s) rings on: average 0.5 s
+        plant.advance(u)
+        speeds.append(plant.state[2])
+    q_total = p.q_damping + p.b_viscous_a / p.N_g**2
+    assert np.mean(speeds[-500:]) == pytest.approx(p.p_gain * u / q_total, rel=1e-6)
+
+
+def test_static_contact_force_is_phi_times_the_contact_angle(backend: Backend) -> None:
+    """At rest in contact (no friction) F_n = Phi(mu) (theta_m - theta_m_contact), eqs (9), (12), (16)."""
+    p = backend.params
+    mu = 0.33
+    plant = Plant(frictionless(p, mu=mu, b_viscous_a=5.0))  # damping changes no equilibrium, ends the ringing
+    for _ in range(3000):
+        plant.advance(1.5)
+    assert abs(plant.state[2]) < 1e-6, "not at rest"
+    expected = float(backend.module.normal_force_gain(mu)) * (plant.theta_m - p.theta_m_contact)
+    assert plant.normal_force == pytest.approx(expected, rel=1e-6)
+    assert plant.normal_force > 100
+
+
+def test_integration_converges_with_the_step(backend: Backend) -> None:
+    """RK4 at T_s/20 against T_s/80 on a free-space move with the scenario's stick-slip friction: the sampled
+    angles agree to 1e-3 of the motion (Karnopp switching limits RK4 to low order at the stick transitions)."""
+    p = backend.params
+    scenario = load_scenario(SCENARIOS / "free_space.toml")
+    runs = []
+    for substeps in (20, 80):
+        plant = Plant(plant_parameters(p, scenario["mismatch"], mu=p.mu_0, substeps=substeps))
+        angles = []
+        for k in range(600):
+            plant.advance(4.0 * math.sin(2 * math.pi * 3 * k * p.T_s))
+            angles.append(plant.theta_m)
+        runs.append(np.array(angles))
+    motion = np.max(np.abs(runs[1]))
+    assert np.max(np.abs(runs[0] - runs[1])) <= 1e-3 * motion
+
+
+def test_table_1_ordering_on_two_hardware_files() -> None:
+    """PD > SMC > ASMC > ASMC+DOB in RMS stroke error under the scenario's fixed mismatch, with each hardware's
+    derived gains (measured on the reference: 0.041 > 0.014 > 0.013 > 0.0099 mm; max error also ordered)."""
+    for hardware in ("seca_reference.toml", "seca_heavy_duty.toml"):
+        document, _ = free_space(support.hardware_path(hardware), SCENARIOS / "free_space.toml")
+        rms = [document["controllers"][v]["rms_mm"] for v in ("pd", "smc", "asmc", "asmc_dob")]
+        assert rms == sorted(rms, reverse=True), (hardware, rms)
+        peak = max(row["peak_voltage"] for row in document["controllers"].values())
+        assert peak <= 12.0 + 1e-9 or hardware != "seca_reference.toml"
+
+
+def test_c_backend_equals_numpy_backend() -> None:
+    numpy_doc, numpy_runs = free_space(REFERENCE, SCENARIOS / "free_space.toml", "numpy")
+    c_doc, c_runs = free_space(REFERENCE, SCENARIOS / "free_space.toml", "c")
+    for variant in numpy_runs:
+        np.testing.assert_allclose(c_runs[variant].voltage, numpy_runs[variant].voltage, rtol=1e-9, atol=1e-9)
+    for variant, row in numpy_doc["controllers"].items():
+        assert row["rms_mm"] == pytest.approx(c_doc["controllers"][variant]["rms_mm"], rel=1e-9)
+
+
+@pytest.mark.parametrize("mu", [0.25, 0.33, 0.41])
+def test_mu_hat_converges_on_the_full_plant_without_friction_mismatch(backend: Backend, mu: float) -> None:
+    """On the full-order plant with the hardware's own friction, mu_hat reaches 5 % of the true mu with the DOB
+    active (measured: 0.1 %). With the scenario's plate stick-slip mismatch it does not yet (see the issue note)."""
+    scenario = load_scenario(SCENARIOS / "engagement.toml")
+    scenario["mismatch"] = {}
+    run = simulate_engagement(backend, scenario, mu)
+    assert abs(run.mu_hat[-1] - mu) <= 0.05 * mu
+
+
+def test_cli_writes_json_and_figures(tmp_path: Path) -> None:
+    result = subprocess.run(["seca", "simulate", "free-space", "--json", "--plot", str(tmp_path)],
+                            capture_output=True, text=True, timeout=300, check=False)
+    assert result.returncode == 0, result.stderr
+    document = json.loads(result.stdout)
+    assert set(document["controllers"]) == {"pd", "smc", "asmc", "asmc_dob"}
+    for row in document["controllers"].values():
+        assert {"rms_mm", "max_mm"} <= set(row)
+    for figure in document["figures"]:
+        assert Path(figure).stat().st_size > 10_000
