@@ -82,9 +82,10 @@ class CController:
     """The generated C controller through ctypes, with the NumPy Controller's interface (step, set_mode, mu_hat,
     state fields as attributes of ``state``)."""
 
-    def __init__(self, folder: Path, precision: str = "double", variant: str = "asmc_dob") -> None:
+    def __init__(self, folder: Path, precision: str = "double", variant: str = "asmc_dob",
+                 library: Path | None = None) -> None:
         self.real = ctypes.c_double if precision == "double" else ctypes.c_float
-        self._lib = ctypes.CDLL(str(build_c_library(folder, precision)))
+        self.lib = self._lib = ctypes.CDLL(str(library or build_c_library(folder, precision)))
         self.params = ctypes.c_char.in_dll(self._lib, "seca_params_default")
         self.state = ctrl_struct_type(folder / "c" / "seca_controller.h", self.real)()
         self._lib.seca_ctrl_init_variant.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int]

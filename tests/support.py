@@ -16,6 +16,7 @@ import mpmath
 import sympy as sp
 
 from seca import paths
+from seca.backends import CController as BackendCController
 from seca.codegen.context import derived_constant_values
 from seca.codegen.generate import generate_files
 from seca.codegen.output import write_folder
@@ -144,49 +145,10 @@ def few_ulp_bound(reference: Reference, precision: str) -> float:
 
 # --- the controller ---------------------------------------------------------------------------------------------
 
-VARIANT_CODES = {"asmc_dob": 0, "asmc": 1, "smc": 2, "pd": 3}
 
 
-def ctrl_struct_type(header: Path, precision: str) -> type[ctypes.Structure]:
-    """A ctypes mirror of ``struct seca_ctrl``, read off the generated header (field order and types)."""
-    text = header.read_text()
-    body = text.split("struct seca_ctrl {", 1)[1].split("};", 1)[0]
-    real = ctypes.c_double if precision == "double" else ctypes.c_float
-    types = {"seca_real_t": real, "seca_mode_t": ctypes.c_int, "seca_variant_t": ctypes.c_int,
-             "unsigned int": ctypes.c_uint, "int": ctypes.c_int}
-    fields = []
-    for line in body.splitlines():
-        declaration = line.split(";", 1)[0].strip()
-        if not declaration or declaration.startswith(("/*", "*")):
-            continue
-        kind, name = declaration.rsplit(" ", 1)
-        fields.append((name, types[kind]))
-    return type("SecaCtrl", (ctypes.Structure,), {"_fields_": fields})
-
-
-class CController:
-    """The generated C controller through ctypes: ``step`` returns u, ``state`` the struct."""
+class CController(BackendCController):
+    """The generated C controller, built with the tests' strict flags (warnings are errors)."""
 
     def __init__(self, folder: Path, precision: str, variant: str = "asmc_dob") -> None:
-        self.library = CLibrary(compile_shared(folder / "c"), precision)
-        self.real = self.library.real
-        self.state = ctrl_struct_type(folder / "c" / "seca_controller.h", precision)()
-        lib = self.library._lib
-        lib.seca_ctrl_init_variant.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int]
-        lib.seca_ctrl_set_mode.argtypes = [ctypes.c_void_p, ctypes.c_int]
-        self._step = lib.seca_ctrl_step
-        self._step.restype = self.real
-        self._step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, self.real, self.real, self.real, self.real]
-        lib.seca_ctrl_init_variant(ctypes.byref(self.state), ctypes.addressof(self.library.params),
-                                   VARIANT_CODES[variant])
-        self._lib = lib
-
-    def set_mode(self, mode: int) -> None:
-        self._lib.seca_ctrl_set_mode(ctypes.byref(self.state), mode)
-
-    def step(self, theta_m: float, theta_md: float, dtheta_md: float, ddtheta_md: float) -> float:
-        return float(self._step(ctypes.byref(self.state), ctypes.addressof(self.library.params), theta_m, theta_md,
-                                dtheta_md, ddtheta_md))
-
-    def field(self, name: str) -> float:
-        return float(getattr(self.state, name))
+        super().__init__(folder, precision, variant, library=compile_shared(folder / "c"))

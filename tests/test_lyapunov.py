@@ -46,7 +46,7 @@ def test_monitors_equal_their_symbolic_forms_in_c_and_numpy(generated, module) -
     of non-negative terms (no cancellation), so rounding stays at a few ulp of the sum."""
     params = module.DEFAULT_PARAMS
     c_ctrl = support.CController(generated(HARDWARE), "double")
-    lib = c_ctrl.library._lib
+    lib = c_ctrl.lib
     py_ctrl = module.Controller()
     rng = np.random.default_rng(3)
     for _ in range(200):
@@ -63,7 +63,7 @@ def test_monitors_equal_their_symbolic_forms_in_c_and_numpy(generated, module) -
         for function in monitor_functions():
             c_function = getattr(lib, f"seca_{function.name}")
             c_function.restype = ctypes.c_double
-            arguments = [ctypes.addressof(c_ctrl.library.params), ctypes.byref(c_ctrl.state)]
+            arguments = [ctypes.addressof(c_ctrl.params), ctypes.byref(c_ctrl.state)]
             truth_pointer = [ctypes.c_void_p] if function.uses_truth else []
             c_function.argtypes = [ctypes.c_void_p, ctypes.c_void_p, *truth_pointer]
             if function.uses_truth:
