@@ -54,6 +54,8 @@ def _parser() -> argparse.ArgumentParser:
                           help="run the generated NumPy module or the generated C (compiled on the fly)")
     simulate.add_argument("--json", action="store_true", help="print the results as JSON")
     simulate.add_argument("--plot", type=Path, metavar="DIR", help="write the figures as PNG into DIR")
+    simulate.add_argument("--monitor", action="store_true",
+                          help="check the Lyapunov bound (37) with the generated V along every run and summarize")
 
     validate = commands.add_parser(
         "validate", help="check a hardware file against the rules of SPEC §2 and print the report",
@@ -107,6 +109,13 @@ def _run_audit(args: argparse.Namespace) -> int:
     return 0
 
 
+def _monitor_line(summary: dict) -> str:
+    causes = ", ".join(f"{k} {v}" for k, v in summary["violations_by_cause"].items() if v)
+    return (f"dV <= -K z^2 T_s in {100 * summary['bound_holds_fraction']:.2f} % of samples; worst violation "
+            f"{summary['worst_violation']:.3g} J at {summary['worst_time_s']:.3f} s ({summary['worst_cause']})"
+            + (f"; violations: {causes}" if causes else ""))
+
+
 def _run_simulate(args: argparse.Namespace) -> int:
     import json
 
@@ -114,7 +123,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
 
     scenario = args.scenario or paths.REPO_ROOT / "examples" / "scenarios" / f"{args.experiment.replace('-', '_')}.toml"
     run = simulate.free_space if args.experiment == "free-space" else simulate.engagement
-    document, runs = run(args.hardware, scenario, args.backend)
+    document, runs = run(args.hardware, scenario, args.backend, monitor=args.monitor)
     if args.plot is not None:
         from seca import plots
 
@@ -123,6 +132,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
         else:
             figures = plots.engagement_figures(runs, {f"mu={r['mu_true']}": r["mu_true"] for r in document["runs"]},
                                                args.plot)
+        figures += plots.lyapunov_figures(runs, args.plot)
         document["figures"] = [str(f) for f in figures]
     if args.json:
         sys.stdout.write(json.dumps(document, indent=2) + "\n")
@@ -133,11 +143,15 @@ def _run_simulate(args: argparse.Namespace) -> int:
             print(f"  {name:<9} rms {row['rms_mm']:.4f} mm  max {row['max_mm']:.4f} mm  settling {settle}  "
                   f"peak {row['peak_voltage']:.2f} V")
         print(f"  ordering (rms): {document['ordering_rms']}; (max): {document['ordering_max']}")
+        for name, summary in document.get("monitor", {}).items():
+            print(f"  monitor {name:<9} {_monitor_line(summary)}")
     else:
         print(f"seca simulate engagement: {args.hardware.name}, backend {args.backend}")
         for row in document["runs"]:
             print(f"  mu {row['mu_true']:.3f}: mu_hat {row['mu_hat_final']:.4f} ({row['mu_error_percent']:.1f} %), "
                   f"force rms error {row['normal_force_rms_error_N']:.0f} N")
+            if "monitor" in row:
+                print(f"    monitor: {_monitor_line(row['monitor'])}")
     return 0
 
 

@@ -85,3 +85,31 @@ def engagement_figures(runs: dict[str, Run], mu_values: dict[str, float], folder
         plt.close(figure)
         paths.append(path)
     return paths
+
+
+def lyapunov_figures(runs: dict[str, Run], folder: Path) -> list[Path]:
+    """V(t) of (34) along each monitored run, and the per-sample excess dV - T_s (-K z^2) of (37) (<= 0: the
+    bound holds)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    monitored = {name: run for name, run in runs.items() if run.lyapunov is not None}
+    if not monitored:
+        return []
+    figure, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for name, run in monitored.items():
+        values, bounds = run.lyapunov
+        sample_time = run.time[1] - run.time[0]
+        axes[0].plot(run.time, values, label=LABELS.get(name, name))
+        axes[1].plot(run.time[1:], values[1:] - values[:-1] - sample_time * bounds[1:], label=LABELS.get(name, name))
+    axes[0].set_ylabel("V (J)")
+    axes[1].set_ylabel("dV - T_s (-K z^2) (J)")
+    axes[1].axhline(0.0, color="k", linewidth=0.8)
+    axes[1].set_xlabel("time (s)")
+    for axis in axes:
+        axis.grid(True, alpha=0.3)
+        axis.legend(fontsize=8)
+    figure.suptitle("Lyapunov monitor: V (34) and the bound of (37) per sample")
+    figure.tight_layout()
+    path = folder / "lyapunov.png"
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return [path]

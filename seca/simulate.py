@@ -17,6 +17,7 @@ import numpy as np
 
 from seca.backends import Backend
 from seca.hardware import HardwareError
+from seca.monitor import Monitor
 from seca.plant import Plant, PlantParameters
 
 VARIANTS = ("pd", "smc", "asmc", "asmc_dob")
@@ -94,6 +95,7 @@ class Run:
     phi2_hat: np.ndarray
     normal_force: np.ndarray
     force_desired: np.ndarray
+    lyapunov: tuple[np.ndarray, np.ndarray] | None = None  # V(k) and -K z_k^2 with --monitor
 
     @property
     def stroke_error(self) -> np.ndarray:
@@ -111,36 +113,52 @@ def _field(controller: object, name: str) -> float:
     return float(getattr(state, name))
 
 
-def simulate_free_space(backend: Backend, scenario: dict[str, Any], variant: str) -> Run:
+def make_monitor(backend: Backend, plant: Plant, mu: float) -> Monitor:
+    """The Lyapunov monitor with the truth of this plant: r(mu), lumped Coulomb phi_1, phi_2' = q + phi_2."""
+    v, p = plant.parameters.values, backend.params
+    q_true = v["k_t"] * v["k_m"] / v["R_m"] + v["b_viscous_m"]
+    truth = backend.module.Truth(r=float(backend.module.reaction_stiffness(mu)),
+                                 phi1=v["T_coulomb_m"] + v["T_coulomb_a"] / v["N_g"],
+                                 phi2=q_true + v["b_viscous_a"] / v["N_g"] ** 2)
+    return Monitor(backend.module, truth, p.T_s, p.V_max)
+
+
+def simulate_free_space(backend: Backend, scenario: dict[str, Any], variant: str,
+                        monitor: Monitor | None = None) -> Run:
     p = backend.params
     t, theta_md, dtheta_md, ddtheta_md = free_space_reference(p, scenario["trajectory"])
     plant = Plant(plant_parameters(p, scenario.get("mismatch", {}), mu=p.mu_0))
     controller = backend.controller(variant)
     disturbance = scenario.get("disturbance", {})
     return _loop(backend, plant, controller, t, theta_md, dtheta_md, ddtheta_md, disturbance,
-                 label=f"free-space {variant}")
+                 label=f"free-space {variant}", monitor=monitor)
 
 
 def _loop(backend: Backend, plant: Plant, controller: object, t: np.ndarray, theta_md: np.ndarray,
           dtheta_md: np.ndarray, ddtheta_md: np.ndarray, disturbance: dict[str, float], label: str,
           force_desired: np.ndarray | None = None, engage_at: float | None = None, slip_ready_at: float | None = None,
-          reference_update: Any = None) -> Run:
+          reference_update: Any = None, monitor: Any = None) -> Run:
     p = backend.params
     n = len(t)
     log = {name: np.zeros(n) for name in ("theta_m", "omega_m", "stroke", "voltage", "mu_hat", "phi1_hat",
                                           "phi2_hat", "normal_force", "theta_md")}
     d_index = list(plant.parameters.values).index("d_torque")
+    mode = 0
     for k in range(n):
         if slip_ready_at is not None and t[k] >= slip_ready_at:
-            controller.set_mode(MODE_SLIP_READY)
+            mode = MODE_SLIP_READY
         if engage_at is not None and t[k] >= engage_at:
-            controller.set_mode(MODE_ENGAGE)
+            mode = MODE_ENGAGE
+        if mode:
+            controller.set_mode(mode)
         plant._vector[d_index] = disturbance.get("torque", 0.0) if t[k] >= disturbance.get("start", 0.0) else 0.0
         reference = (theta_md[k], dtheta_md[k], ddtheta_md[k]) if reference_update is None else \
             reference_update(k, controller)
         measured = round(plant.theta_m / p.encoder_resolution) * p.encoder_resolution
         u = float(controller.step(measured, *reference))
         plant.advance(u)
+        if monitor is not None:
+            monitor.record(controller, u, plant.normal_force > 0.0, mode)
         log["theta_md"][k] = reference[0]
         log["theta_m"][k], log["omega_m"][k] = plant.theta_m, plant.state[2]
         log["stroke"][k], log["voltage"][k], log["normal_force"][k] = plant.stroke, u, plant.normal_force
@@ -167,10 +185,17 @@ def settling_time(run: Run, after: float, until: float, tolerance: float) -> flo
     return float(run.time[last + 1] - after) if window[last + 1] else None
 
 
-def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy") -> tuple[dict[str, Any], dict]:
+def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
+               monitor: bool = False) -> tuple[dict[str, Any], dict]:
     backend = Backend(hardware, backend_kind)
     scenario = load_scenario(scenario_path)
-    runs = {variant: simulate_free_space(backend, scenario, variant) for variant in VARIANTS}
+    monitors: dict[str, Monitor] = {}
+    runs = {}
+    for variant in VARIANTS:
+        if monitor:
+            probe = Plant(plant_parameters(backend.params, scenario.get("mismatch", {}), mu=backend.params.mu_0))
+            monitors[variant] = make_monitor(backend, probe, backend.params.mu_0)
+        runs[variant] = simulate_free_space(backend, scenario, variant, monitors.get(variant))
     move_end = scenario["trajectory"]["move_start"] + scenario["trajectory"]["move_time"]
     results = {}
     for variant, run in runs.items():
@@ -186,10 +211,15 @@ def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy")
                 "controllers": results,
                 "ordering_rms": " > ".join(sorted(results, key=lambda v: -results[v]["rms_mm"])),
                 "ordering_max": " > ".join(sorted(results, key=lambda v: -results[v]["max_mm"]))}
+    if monitor:
+        document["monitor"] = {v: m.summary(runs[v].time) for v, m in monitors.items()}
+        for variant, m in monitors.items():
+            runs[variant].lyapunov = (np.array(m.values), np.array(m.bounds))
     return document, runs
 
 
-def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy") -> tuple[dict[str, Any], dict]:
+def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
+               monitor: bool = False) -> tuple[dict[str, Any], dict]:
     backend = Backend(hardware, backend_kind)
     scenario = load_scenario(scenario_path)
     traj = scenario["trajectory"]
@@ -197,7 +227,11 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy")
     runs = {}
     rows = []
     for mu in mus:
-        run = simulate_engagement(backend, scenario, float(mu))
+        probe = Plant(plant_parameters(backend.params, scenario.get("mismatch", {}), mu=float(mu)))
+        watcher = make_monitor(backend, probe, float(mu)) if monitor else None
+        run = simulate_engagement(backend, scenario, float(mu), watcher)
+        if watcher is not None:
+            run.lyapunov = (np.array(watcher.values), np.array(watcher.bounds))
         runs[f"mu={mu}"] = run
         engaged = run.time >= traj["engage_start"] + 0.5 * (traj["duration"] - traj["engage_start"])
         # the force the filtered reference angle asks for, through the true Phi(mu) of (16): tracking + mu_hat error
@@ -209,6 +243,7 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy")
             "mu_error_percent": float(100 * abs(run.mu_hat[-1] - mu) / mu),
             "normal_force_rms_error_N": float(np.sqrt(np.mean(force_error[engaged] ** 2))),
             "settling_s": _mu_settling(run, float(mu), traj["engage_start"]),
+            **({"monitor": watcher.summary(run.time)} if watcher is not None else {}),
         })
     document = {"scenario": str(scenario_path), "hardware": str(hardware), "backend": backend_kind, "runs": rows}
     if len(rows) == 1:
@@ -225,7 +260,8 @@ def _mu_settling(run: Run, mu: float, start: float) -> float | None:
     return float(run.time[last + 1] - start) if last + 1 < len(run.time) else None
 
 
-def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float) -> Run:
+def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
+                        monitor: Monitor | None = None) -> Run:
     p = backend.params
     module = backend.module
     traj = scenario["trajectory"]
@@ -255,4 +291,4 @@ def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float) -
 
     return _loop(backend, plant, controller, t, t, t, t, scenario.get("disturbance", {}), f"engagement mu={mu}",
                  force_desired=force, engage_at=traj["engage_start"], slip_ready_at=traj["approach_end"],
-                 reference_update=reference)
+                 reference_update=reference, monitor=monitor)

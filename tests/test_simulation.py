@@ -126,3 +126,22 @@ def test_cli_writes_json_and_figures(tmp_path: Path) -> None:
         assert {"rms_mm", "max_mm"} <= set(row)
     for figure in document["figures"]:
         assert Path(figure).stat().st_size > 10_000
+
+
+def test_monitor_summary_in_json_and_it_can_flag_saturation(backend: Backend) -> None:
+    """--monitor adds the Lyapunov summary; a run that saturates the voltage has its violations flagged so."""
+    result = subprocess.run(["seca", "simulate", "free-space", "--json", "--monitor"], capture_output=True,
+                            text=True, timeout=300, check=False)
+    assert result.returncode == 0, result.stderr
+    summaries = json.loads(result.stdout)["monitor"]
+    assert set(summaries) == {"pd", "smc", "asmc", "asmc_dob"}
+    for summary in summaries.values():
+        assert 0.0 <= summary["bound_holds_fraction"] <= 1.0
+        assert sum(summary["violations_by_cause"].values()) > 0  # the realistic loop does break the bound
+    from seca.monitor import Monitor
+
+    monitor = Monitor(backend.module, backend.module.Truth(r=0.05, phi1=0.03, phi2=0.004), 1e-3, 12.0)
+    monitor.values, monitor.bounds = [1.0, 1.5, 1.2], [0.0, 0.0, 0.0]
+    monitor.voltages, monitor.contact, monitor.modes = [0.0, 12.0, 3.0], [False] * 3, [0] * 3
+    summary = monitor.summary(np.array([0.0, 1e-3, 2e-3]))
+    assert summary["worst_cause"] == "saturation" and summary["bound_holds_fraction"] == 0.5
