@@ -7,7 +7,8 @@
  */
 /**
  * @file seca_controller.h
- * @brief SECA static relations (paper section II), C99, no heap, no recursion, no globals but const data.
+ * @brief SECA static relations (paper Sec. II), the ASMC-DOB controller (Sec. III) and its Lyapunov monitors;
+ *        C99, no heap, no recursion, no globals but const data.
  *
  * Angles are motor-shaft radians. The static relations (14), (16b), (19d) use the paper's convention, where
  * theta_m and theta_a count from the contact point (F_n = k_p beta theta_a, eq (9));
