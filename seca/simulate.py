@@ -71,11 +71,18 @@ def free_space_reference(params: object, trajectory: dict[str, float]) -> tuple[
     position, speed, accel = minimum_jerk(t, trajectory["move_start"], trajectory["move_time"], height)
     amplitude = trajectory.get("sine_amplitude_fraction", 0.0) * p.theta_m_contact
     w = 2 * np.pi * trajectory.get("sine_frequency", 1.0)
-    on = t >= trajectory.get("sine_start", trajectory["duration"])
-    tau = t - trajectory.get("sine_start", 0.0)
-    position = position + np.where(on, amplitude * np.sin(w * tau), 0.0)
-    speed = speed + np.where(on, amplitude * w * np.cos(w * tau), 0.0)
-    accel = accel + np.where(on, -amplitude * w**2 * np.sin(w * tau), 0.0)
+    start = trajectory.get("sine_start", trajectory["duration"])
+    fade = trajectory.get("sine_fade_in", 0.1)  # s: a smoothstep envelope keeps speed and acceleration continuous
+    s = np.clip((t - start) / fade, 0.0, 1.0)
+    ramp = np.where((t > start) & (t < start + fade), 1.0, 0.0)
+    envelope, d_envelope = 3 * s**2 - 2 * s**3, ramp * 6 * s * (1 - s) / fade
+    dd_envelope = ramp * 6 * (1 - 2 * s) / fade**2
+    tau = np.maximum(t - start, 0.0)
+    wave, d_wave, dd_wave = amplitude * np.sin(w * tau), amplitude * w * np.cos(w * tau), -amplitude * w**2 * np.sin(
+        w * tau)
+    position = position + envelope * wave
+    speed = speed + d_envelope * wave + envelope * d_wave
+    accel = accel + dd_envelope * wave + 2 * d_envelope * d_wave + envelope * dd_wave
     return t, position, speed, accel
 
 
