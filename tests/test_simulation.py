@@ -89,7 +89,7 @@ def test_integration_converges_with_the_step(backend: Backend) -> None:
 def test_table_1_ordering_on_two_hardware_files() -> None:
     """PD > SMC > ASMC > ASMC+DOB in RMS stroke error under the scenario's fixed mismatch, with each hardware's
     derived gains (measured on the reference: 0.041 > 0.014 > 0.013 > 0.0096 mm; the max error is ordered on the
-    reference and compact files, not on the heavy-duty one, where ASMC+DOB's max is 15 % above SMC's)."""
+    reference and compact files, not on the heavy-duty one, where ASMC+DOB's max is 12 % above SMC's)."""
     for hardware in ("seca_reference.toml", "seca_heavy_duty.toml"):
         document, _ = free_space(support.hardware_path(hardware), SCENARIOS / "free_space.toml")
         rms = [document["controllers"][v]["rms_mm"] for v in ("pd", "smc", "asmc", "asmc_dob")]
