@@ -33,10 +33,9 @@ def tool_versions() -> dict[str, str]:
 
 def derived_constant_values(hardware: Hardware) -> dict[str, mpmath.mpf]:
     """Every derived constant at CONSTANT_DIGITS digits, from the hardware values taken as exact doubles."""
-    exact = {sym: sp.Float(hardware[name], CONSTANT_DIGITS) for name, sym in exports.input_symbols().items()}
     values: dict[str, mpmath.mpf] = {}
     for constant in exports.derived_constants():
-        value = sp.N(exports.in_hardware_symbols(constant.expression).subs(exact), CONSTANT_DIGITS)
+        value = exports.evaluate(constant.expression, hardware.values, CONSTANT_DIGITS)
         values[constant.name] = mpmath.mpf(str(value)) if value.is_real else mpmath.nan
     return values
 
@@ -116,6 +115,17 @@ def _py_bound(bound: sp.Expr | None, printer: NumpyPrinter) -> str:
     return "None" if bound is None else printer.doprint(bound)
 
 
+def _printed(straight: Straightline, c_printer: CPrinter, py_printer: NumpyPrinter) -> dict[str, Any]:
+    """A CSE'd expression as C and NumPy statement text: temporaries in order, then the value."""
+    return {
+        "operations": straight.operations,
+        "c_temporaries": [(str(sym), c_printer.doprint(e)) for sym, e in straight.temporaries],
+        "c_value": c_printer.doprint(straight.result),
+        "py_temporaries": [(str(sym), py_printer.doprint(e)) for sym, e in straight.temporaries],
+        "py_value": py_printer.doprint(straight.result),
+    }
+
+
 def _function_row(function: exports.ExportedFunction, c_printer: CPrinter, py_printer: NumpyPrinter,
                   config: CConfig) -> dict[str, Any]:
     straight: Straightline = common_subexpressions(function.expression)
@@ -137,11 +147,7 @@ def _function_row(function: exports.ExportedFunction, c_printer: CPrinter, py_pr
         "description": function.description,
         "arguments": arguments,
         "uses_params": uses_params or bounded,
-        "operations": straight.operations,
-        "c_temporaries": [(str(sym), c_printer.doprint(e)) for sym, e in straight.temporaries],
-        "c_result": c_printer.doprint(straight.result),
-        "py_temporaries": [(str(sym), py_printer.doprint(e)) for sym, e in straight.temporaries],
-        "py_result": py_printer.doprint(straight.result),
+        **_printed(straight, c_printer, py_printer),
         "real_type": real_type,
     }
 
@@ -155,14 +161,7 @@ def _stage_rows(c_printer: CPrinter, py_printer: NumpyPrinter) -> list[dict[str,
         outputs = []
         for name, expression in stage.outputs:
             straight = common_subexpressions(expression, prefix=f"{name}_t")
-            outputs.append({
-                "name": name,
-                "operations": straight.operations,
-                "c_temporaries": [(str(sym), c_printer.doprint(e)) for sym, e in straight.temporaries],
-                "c_value": c_printer.doprint(straight.result),
-                "py_temporaries": [(str(sym), py_printer.doprint(e)) for sym, e in straight.temporaries],
-                "py_value": py_printer.doprint(straight.result),
-            })
+            outputs.append({"name": name, **_printed(straight, c_printer, py_printer)})
         rows.append({"name": stage.name, "equations": stage.equations, "description": stage.description,
                      "outputs": outputs})
     return rows
@@ -174,14 +173,8 @@ def _monitor_rows(c_printer: CPrinter, py_printer: NumpyPrinter) -> list[dict[st
     rows = []
     for function in monitor_functions():
         straight = common_subexpressions(function.expression, prefix="m")
-        rows.append({
-            "name": function.name, "equations": function.equations, "description": function.description,
-            "uses_truth": function.uses_truth, "operations": straight.operations,
-            "c_temporaries": [(str(sym), c_printer.doprint(e)) for sym, e in straight.temporaries],
-            "c_value": c_printer.doprint(straight.result),
-            "py_temporaries": [(str(sym), py_printer.doprint(e)) for sym, e in straight.temporaries],
-            "py_value": py_printer.doprint(straight.result),
-        })
+        rows.append({"name": function.name, "equations": function.equations, "description": function.description,
+                     "uses_truth": function.uses_truth, **_printed(straight, c_printer, py_printer)})
     return rows
 
 

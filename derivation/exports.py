@@ -145,6 +145,13 @@ def parameter_symbols() -> dict[str, sp.Symbol]:
     return fields
 
 
+def evaluate(expression: sp.Expr, values: dict[str, float], digits: int = 30) -> sp.Float:
+    """The expression (of input symbols and derived constants) at ``values`` (hardware keys and gains, taken as
+    exact doubles), evaluated at ``digits`` significant digits."""
+    substitution = {sym: sp.Float(values[name], digits) for name, sym in input_symbols().items() if name in values}
+    return sp.N(in_hardware_symbols(expression).subs(substitution), digits)
+
+
 def in_hardware_symbols(expression: sp.Expr) -> sp.Expr:
     """Replace every derived-constant symbol by its definition, leaving hardware symbols only."""
     for constant in reversed(derived_constants()):

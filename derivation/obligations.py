@@ -52,9 +52,7 @@ class AuditContext:
         return self.number(constant.expression)
 
     def number(self, expression: sp.Expr) -> float:
-        symbols = exports.input_symbols()
-        substitution = {sym: sp.Float(self.values[name], 30) for name, sym in symbols.items() if name in self.values}
-        return float(sp.N(exports.in_hardware_symbols(expression).subs(substitution), 30))
+        return float(exports.evaluate(expression, self.values))
 
 
 @dataclass(frozen=True)

@@ -57,8 +57,7 @@ class ValidationReport:
 
 def numeric(expression: sp.Expr, hardware: Hardware) -> float:
     """Evaluate an expression of hardware symbols and derived constants on the hardware (53 bits, from 30 digits)."""
-    values = {sym: sp.Float(hardware[name], 30) for name, sym in exports.input_symbols().items()}
-    return float(sp.N(exports.in_hardware_symbols(expression).subs(values), 30))
+    return float(exports.evaluate(expression, hardware.values))
 
 
 def _ordering(hardware: Hardware) -> list[Check]:
