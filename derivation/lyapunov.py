@@ -42,13 +42,32 @@ def _on_state(expression: sp.Expr) -> sp.Expr:
     })
 
 
-def gamma_definition() -> sp.Expr:
-    """gamma = p / (c1 c2) with c1 = (K + M / (sigma + delta)) / J_bar, c2 = (b_m + b_a / N_g^2) / p (estimates)."""
+def theorem2_estimates() -> tuple[sp.Expr, sp.Expr]:
+    """c1 = (K + M / (sigma + delta)) / J_bar and c2 = (b_m + b_a / N_g^2) / p of (53)-(54): the audit's estimates
+    (see seca.derivation.obligations.theorem2_estimates)."""
     from . import symbols as s
 
     c1 = (c.K + c.M / (c.sigma + c.delta)) / c.J_bar
     c2 = (s.b_viscous_m + s.b_viscous_a / s.N_g**2) / c.p_gain
+    return c1, c2
+
+
+def gamma_definition() -> sp.Expr:
+    """gamma = p / (c1 c2): the weight of d_tilde^2 in W that maximizes tau_q* in the invariant form of (48)."""
+    c1, c2 = theorem2_estimates()
     return c.p_gain / (c1 * c2)
+
+
+def w_dot_bound() -> sp.Expr:
+    """The bound of (57) on dW/dt in the invariant form: Young's split with weight K and gamma = p / (c1 c2) give
+    dW/dt <= -(K/2) z^2 - gamma (1/tau_q - 1/tau_q*) d_tilde^2, 1/tau_q* = c2 p / J_bar + 2 p c1 c2 / K."""
+    from . import symbols as s
+
+    c1, c2 = theorem2_estimates()
+    inverse_tau_star = c2 * c.p_gain / c.J_bar + 2 * c.p_gain * c1 * c2 / c.K
+    d_tilde = truth("d_l") - state("d_hat")
+    gamma = sp.Symbol("gamma_w", real=True)
+    return -(c.K / 2) * state("z") ** 2 - gamma * (1 / s.tau_q - inverse_tau_star) * d_tilde**2
 
 
 @cache
@@ -63,4 +82,7 @@ def monitor_functions() -> tuple[MonitorFunction, ...]:
                         "the right-hand side -K z^2 of (37): dV/dt <= -K z^2 along the continuous-time loop"),
         MonitorFunction("lyapunov_W", "(50)", V + sp.Symbol("gamma_w", real=True) / 2 * d_tilde**2, True,
                         "W = V + (gamma/2) (d_l - d_hat)^2, the unit-consistent form of (50)"),
+        MonitorFunction("lyapunov_W_bound", "(57)", w_dot_bound(), True,
+                        "-(K/2) z^2 - gamma (1/tau_q - 1/tau_q*) (d_l - d_hat)^2: the bound of (57) on dW/dt in the "
+                        "unit-invariant form (negative for tau_q < tau_q*)"),
     )

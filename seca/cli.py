@@ -111,7 +111,8 @@ def _run_audit(args: argparse.Namespace) -> int:
 
 def _monitor_line(summary: dict) -> str:
     causes = ", ".join(f"{k} {v}" for k, v in summary["violations_by_cause"].items() if v)
-    return (f"dV <= -K z^2 T_s in {100 * summary['bound_holds_fraction']:.2f} % of samples; worst violation "
+    return (f"dV <= -K z^2 T_s in {100 * summary['bound_holds_fraction']:.2f} % of samples, within the stated slack "
+            f"in {100 * summary['bound_holds_within_slack_fraction']:.2f} %; worst violation "
             f"{summary['worst_violation']:.3g} J at {summary['worst_time_s']:.3f} s ({summary['worst_cause']})"
             + (f"; violations: {causes}" if causes else ""))
 

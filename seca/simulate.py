@@ -127,7 +127,10 @@ def make_monitor(backend: Backend, plant: Plant, mu: float) -> Monitor:
     truth = backend.module.Truth(r=float(backend.module.reaction_stiffness(mu)),
                                  phi1=v["T_coulomb_m"] + v["T_coulomb_a"] / v["N_g"],
                                  phi2=q_true + v["b_viscous_a"] / v["N_g"] ** 2)
-    return Monitor(backend.module, truth, p.T_s, p.V_max)
+    D = (p.T_static_m - p.T_coulomb_m) + p.k_t * p.L_m * p.lambda_z * p.V_max / p.R_m**2  # gains' |p d_h| estimate
+    slack = {"encoder_resolution": p.encoder_resolution, "T_s": p.T_s, "J_m_bar": p.J_m_bar, "sigma": p.sigma_z,
+             "delta": p.delta_z, "M": p.M_z, "D": D}
+    return Monitor(backend.module, truth, p.T_s, p.V_max, slack)
 
 
 def simulate_free_space(backend: Backend, scenario: dict[str, Any], variant: str,

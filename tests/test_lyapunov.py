@@ -42,8 +42,9 @@ def reference(function, params, state: dict[str, float], truth: dict[str, float]
 
 
 def test_monitors_equal_their_symbolic_forms_in_c_and_numpy(generated, module) -> None:
-    """At random states and truths, C and NumPy equal the 50-digit V, -K z^2, W to 8 eps relative: each is a sum
-    of non-negative terms (no cancellation), so rounding stays at a few ulp of the sum."""
+    """At random states and truths, C and NumPy equal the 50-digit V, -K z^2, W and W's bound to 8 eps relative:
+    V and W are sums of non-negative terms, and the bound's difference 1/tau_q - 1/tau_q* is well conditioned
+    (tau_q* is ~100 tau_q here), so rounding stays at a few ulp."""
     params = module.DEFAULT_PARAMS
     c_ctrl = support.CController(generated(HARDWARE), "double")
     lib = c_ctrl.lib

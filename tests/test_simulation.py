@@ -137,12 +137,15 @@ def test_monitor_summary_in_json_and_it_can_flag_saturation(backend: Backend) ->
     summaries = json.loads(result.stdout)["monitor"]
     assert set(summaries) == {"pd", "smc", "asmc", "asmc_dob"}
     for summary in summaries.values():
-        assert 0.0 <= summary["bound_holds_fraction"] <= 1.0
+        assert 0.0 <= summary["bound_holds_fraction"] <= summary["bound_holds_within_slack_fraction"] <= 1.0
         assert sum(summary["violations_by_cause"].values()) > 0  # the realistic loop does break the bound
+    # the theorem's controllers stay within the stated slack; PD, which no Lyapunov argument covers, does not
+    assert summaries["asmc_dob"]["bound_holds_within_slack_fraction"] >= 0.99
+    assert summaries["pd"]["bound_holds_within_slack_fraction"] < 0.9
     from seca.monitor import Monitor
 
     monitor = Monitor(backend.module, backend.module.Truth(r=0.05, phi1=0.03, phi2=0.004), 1e-3, 12.0)
-    monitor.values, monitor.bounds = [1.0, 1.5, 1.2], [0.0, 0.0, 0.0]
+    monitor.values, monitor.bounds, monitor.z = [1.0, 1.5, 1.2], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
     monitor.voltages, monitor.contact, monitor.modes = [0.0, 12.0, 3.0], [False] * 3, [0] * 3
     summary = monitor.summary(np.array([0.0, 1e-3, 2e-3]))
     assert summary["worst_cause"] == "saturation" and summary["bound_holds_fraction"] == 0.5

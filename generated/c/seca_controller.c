@@ -291,3 +291,11 @@ seca_real_t seca_lyapunov_W(const seca_params_t *p, const seca_ctrl_t *c, const 
     const seca_real_t m3 = -c->r_hat + t->r;
     return (1.0/2.0)*p->J_m_bar*(c->z*c->z) + (1.0/2.0)*p->gamma_w*(m0*m0) + (1.0/2.0)*(m3*m3)/p->epsilon_r + (1.0/2.0)*(m2*m2)/p->delta_2 + (1.0/2.0)*(m1*m1)/p->delta_1;
 }
+
+/* -(K/2) z^2 - gamma (1/tau_q - 1/tau_q*) (d_l - d_hat)^2: the bound of (57) on dW/dt in the unit-invariant form (negative for tau_q < tau_q*); eq. (57) */
+seca_real_t seca_lyapunov_W_bound(const seca_params_t *p, const seca_ctrl_t *c, const seca_truth_t *t)
+{
+    const seca_real_t m0 = (p->b_viscous_m + p->b_viscous_a/(p->N_g*p->N_g))/p->J_m_bar;
+    const seca_real_t m1 = -c->d_hat + t->d_l;
+    return -1.0/2.0*p->K_z*(c->z*c->z) - p->gamma_w*(m1*m1)*(-m0 + (1.0/p->tau_q) - 2*m0*(p->K_z + p->M_z/(p->delta_z + p->sigma_z))/p->K_z);
+}

@@ -244,6 +244,8 @@ seca_real_t seca_lyapunov_V(const seca_params_t *p, const seca_ctrl_t *c, const 
 seca_real_t seca_lyapunov_V_bound(const seca_params_t *p, const seca_ctrl_t *c);
 /** W = V + (gamma/2) (d_l - d_hat)^2, the unit-consistent form of (50); eq. (50). 23 operations after CSE. */
 seca_real_t seca_lyapunov_W(const seca_params_t *p, const seca_ctrl_t *c, const seca_truth_t *t);
+/** -(K/2) z^2 - gamma (1/tau_q - 1/tau_q*) (d_l - d_hat)^2: the bound of (57) on dW/dt in the unit-invariant form (negative for tau_q < tau_q*); eq. (57). 22 operations after CSE. */
+seca_real_t seca_lyapunov_W_bound(const seca_params_t *p, const seca_ctrl_t *c, const seca_truth_t *t);
 
 #ifdef __cplusplus
 }

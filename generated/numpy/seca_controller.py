@@ -19,7 +19,7 @@ import dataclasses
 
 import numpy as np
 
-__all__ = ["DEFAULT_PARAMS", "Controller", "Params", "Truth", "xi", "normal_force_gain", "reaction_stiffness", "plate_angle", "mu_from_reaction_stiffness", "mu_hat_rate", "motor_angle_for_force", "lyapunov_V", "lyapunov_V_bound", "lyapunov_W"]
+__all__ = ["DEFAULT_PARAMS", "Controller", "Params", "Truth", "xi", "normal_force_gain", "reaction_stiffness", "plate_angle", "mu_from_reaction_stiffness", "mu_hat_rate", "motor_angle_for_force", "lyapunov_V", "lyapunov_V_bound", "lyapunov_W", "lyapunov_W_bound"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -411,3 +411,11 @@ def lyapunov_W(controller, truth, params=DEFAULT_PARAMS):
     m2 = -st.phi2_hat + truth.phi2
     m3 = -st.r_hat + truth.r
     return np.asarray((1/2)*params.J_m_bar*st.z**2 + (1/2)*params.gamma_w*m0**2 + (1/2)*m3**2/params.epsilon_r + (1/2)*m2**2/params.delta_2 + (1/2)*m1**2/params.delta_1, dtype=np.float64)[()]
+
+
+def lyapunov_W_bound(controller, truth, params=DEFAULT_PARAMS):
+    """-(K/2) z^2 - gamma (1/tau_q - 1/tau_q*) (d_l - d_hat)^2: the bound of (57) on dW/dt in the unit-invariant form (negative for tau_q < tau_q*); eq. (57)."""
+    st = controller.state
+    m0 = (params.b_viscous_m + params.b_viscous_a/params.N_g**2)/params.J_m_bar
+    m1 = -st.d_hat + truth.d_l
+    return np.asarray(-1/2*params.K_z*st.z**2 - params.gamma_w*m1**2*(-m0 + params.tau_q**(-1.0) - 2*m0*(params.K_z + params.M_z/(params.delta_z + params.sigma_z))/params.K_z), dtype=np.float64)[()]
