@@ -73,7 +73,8 @@ def _parameter_rows(hardware: Hardware, config: CConfig) -> list[dict[str, Any]]
 #: controller state field <- local value computed by the step
 STATE_COMMIT: tuple[tuple[str, str], ...] = (
     ("theta_prev", "theta_m"), ("omega_hat", "omega_hat"), ("r_hat", "r_hat_new"), ("mu_hat", "mu_hat_new"),
-    ("phi1_hat", "phi1_hat_new"), ("phi2_hat", "phi2_hat_new"), ("d_hat", "d_hat_new"), ("omega_f", "omega_f_new"),
+    ("phi1_hat", "phi1_hat_new"), ("phi2_hat", "phi2_hat_new"),
+    ("phi0_hat", "phi0_hat_new"), ("d_hat", "d_hat_new"), ("omega_f", "omega_f_new"),
     ("g_f", "g_f_new"), ("theta_c_f", "theta_c_f_new"), ("s_omega_f", "s_omega_f_new"), ("u_prev", "u"),
     ("z", "z"),
 )

@@ -29,6 +29,11 @@ Design decisions the paper leaves open, with their reasons:
   regression Q[Y] theta_tilde (Y = theta_c, sgn, omega), and each law gets the composite term
   gain x Q[Y_i] x (-p d_hat) (a gradient step on that prediction error, "composite adaptation"), which adds
   -(theta_tilde . Gamma_d Q[Y])(Q[Y] . theta_tilde) <= 0 to dV/dt when d_l is uncorrelated with Y.
+- Friction offset: (2) has separate + and - Coulomb levels; their mean is a constant torque phi_0 that no
+  regressor of (17) represents and that, in contact, the DOB attribution would take for r (theta_c > 0 has a
+  mean), while in a one-directional move it is indistinguishable from phi_1 (sgn = 1). seca adds phi_0 with
+  regressor 1 to (18) and adapts it only in SLIP-READY, where the plate is short of contact (theta_c = 0) and the
+  reference may move both ways (the engagement scenario dithers it); it is frozen in APPROACH and ENGAGE.
 - Saturation: adaptation is frozen in a sample where the command saturates (the error then is not caused by
   the parameters; adapting would wind the estimates up).
 
@@ -60,6 +65,7 @@ omega = _real("omega_hat")  # speed (estimate)
 theta_c = _real("theta_c")  # contact regressor, rad
 s_omega = _real("s_omega")  # friction sign regressor
 r_true, phi1_true, phi2_true = _real("r"), _real("phi1"), _real("phi2")  # true r, phi_1, phi_2' of (22)
+phi0_true, phi0_hat = _real("phi0"), _real("phi0_hat")  # friction offset: the mean of the +/- levels of (2)
 r_hat, phi1_hat, phi2_hat, d_hat = _real("r_hat"), _real("phi1_hat"), _real("phi2_hat"), _real("d_hat")
 d_l, d_h = _real("d_l"), _real("d_h")
 z, u = _real("z"), s.u
@@ -69,6 +75,7 @@ sat_z = _real("sat_z")  # sat(z) of (29), a stage output of its own
 lam, K, M = gain_symbol("lambda_z"), gain_symbol("K_z"), gain_symbol("M_z")
 sigma, delta = gain_symbol("sigma_z"), gain_symbol("delta_z")
 epsilon_r, delta_1, delta_2 = gain_symbol("epsilon_r"), gain_symbol("delta_1"), gain_symbol("delta_2")
+delta_0 = gain_symbol("delta_0")
 epsilon_dob = gain_symbol("epsilon_dob")
 J_bar, p_gain = _real("J_m_bar"), _real("p_gain")
 
@@ -108,7 +115,8 @@ def open_loop_error_system(sgn: sp.Expr = s_omega, regressor: sp.Expr = theta_c)
     dz/dt = ddtheta_md + lambda de - omega' (21), so J_bar dz/dt = J_bar domega_mr - J_bar omega'.
     """
     accel = _real("omega_dot")
-    model = sp.Eq(J_bar * accel, p_gain * (u + d_h + d_l) - phi2_true * omega - phi1_true * sgn - r_true * regressor)
+    model = sp.Eq(J_bar * accel, p_gain * (u + d_h + d_l) - phi2_true * omega - phi1_true * sgn - phi0_true
+                  - r_true * regressor)
     (acceleration,) = sp.solve(model, accel)
     z_dot = domega_mr - acceleration  # dz/dt = d/dt (omega_mr - omega), omega_mr = dtheta_md + lambda e
     return sp.expand(J_bar * z_dot)
@@ -117,7 +125,7 @@ def open_loop_error_system(sgn: sp.Expr = s_omega, regressor: sp.Expr = theta_c)
 def estimated_error_system(sgn: sp.Expr = s_omega, regressor: sp.Expr = theta_c) -> sp.Expr:
     """(22) with the unknowns replaced by their estimates and d_h = 0, d_l = d_hat."""
     return open_loop_error_system(sgn, regressor).subs(
-        {r_true: r_hat, phi1_true: phi1_hat, phi2_true: phi2_hat, d_h: 0, d_l: d_hat})
+        {r_true: r_hat, phi1_true: phi1_hat, phi2_true: phi2_hat, phi0_true: phi0_hat, d_h: 0, d_l: d_hat})
 
 
 @cache
@@ -140,7 +148,7 @@ def closed_loop() -> sp.Expr:
 def lyapunov_V() -> sp.Expr:
     """V of (34) in the estimation errors (r, phi constant): 1/2 J_bar z^2 + sum tilde^2 / (2 gain)."""
     return (J_bar * z**2 / 2 + (r_true - r_hat) ** 2 / (2 * epsilon_r) + (phi1_true - phi1_hat) ** 2 / (2 * delta_1)
-            + (phi2_true - phi2_hat) ** 2 / (2 * delta_2))
+            + (phi2_true - phi2_hat) ** 2 / (2 * delta_2) + (phi0_true - phi0_hat) ** 2 / (2 * delta_0))
 
 
 @cache
@@ -150,8 +158,9 @@ def adaptation_rates() -> dict[str, sp.Expr]:
     dV/dt = z (J_bar dz/dt) - sum tilde x rate / gain along (27) with d_l = d_hat, d_h = 0; each rate is solved
     from the coefficient of its estimation error. The result is rate = gain x regressor x z.
     """
-    rates = {name: _real(f"{name}_rate") for name in ("r_hat", "phi1_hat", "phi2_hat")}
+    rates = {name: _real(f"{name}_rate") for name in ("r_hat", "phi1_hat", "phi2_hat", "phi0_hat")}
     estimates = {"r_hat": (r_hat, r_true, epsilon_r), "phi1_hat": (phi1_hat, phi1_true, delta_1),
+                 "phi0_hat": (phi0_hat, phi0_true, delta_0),
                  "phi2_hat": (phi2_hat, phi2_true, delta_2)}
     z_dot = closed_loop().subs({d_h: 0, d_l: d_hat}) / J_bar
     v_dot = sp.diff(lyapunov_V(), z) * z_dot
@@ -178,6 +187,7 @@ def dob_attribution_rates() -> dict[str, sp.Expr]:
         "r_hat": epsilon_dob * _real("theta_c_f") * prediction_error,
         "phi1_hat": gain_symbol("delta_1_dob") * _real("s_omega_f") * prediction_error,
         "phi2_hat": gain_symbol("delta_2_dob") * _real("omega_f") * prediction_error,
+        "phi0_hat": gain_symbol("delta_0_dob") * prediction_error,
     }
 
 
@@ -217,7 +227,8 @@ def state(name: str) -> sp.Symbol:
     return _real(f"state_{name}")
 
 
-STATE_FIELDS = ("theta_prev", "omega_hat", "r_hat", "mu_hat", "phi1_hat", "phi2_hat", "d_hat", "omega_f", "g_f",
+STATE_FIELDS = ("theta_prev", "omega_hat", "r_hat", "mu_hat", "phi1_hat", "phi2_hat", "phi0_hat", "d_hat", "omega_f",
+                "g_f",
                 "theta_c_f", "s_omega_f", "u_prev", "z")
 
 
@@ -238,8 +249,9 @@ def discrete_stages() -> tuple[Stage, ...]:
         ("sat_z", saturation(z)),
         ("domega_mr", reference_acceleration()),
     )
-    nominal = (phi1_hat * s_omega + phi2_hat * omega + r_hat * theta_c) / p_gain - state("u_prev")
-    estimates = {r_hat: state("r_hat"), phi1_hat: state("phi1_hat"), phi2_hat: state("phi2_hat")}
+    nominal = (phi1_hat * s_omega + phi2_hat * omega + phi0_hat + r_hat * theta_c) / p_gain - state("u_prev")
+    estimates = {r_hat: state("r_hat"), phi1_hat: state("phi1_hat"), phi2_hat: state("phi2_hat"),
+                 phi0_hat: state("phi0_hat")}
     omega_f_new = _real("omega_f_new")
     dob = (
         ("omega_f_new", state("omega_f") + a_q * (omega - state("omega_f"))),
@@ -271,6 +283,7 @@ def discrete_stages() -> tuple[Stage, ...]:
         ("r_hat_new", euler_projected("r_hat", engage_gate, _real("r_min"), _real("r_max"))),
         ("phi1_hat_new", euler_projected("phi1_hat", adapt_gate, _real("phi1_min"), _real("phi1_max"))),
         ("phi2_hat_new", euler_projected("phi2_hat", adapt_gate, _real("phi2_min"), _real("phi2_max"))),
+        ("phi0_hat_new", euler_projected("phi0_hat", _real("offset_gate"), -_real("phi0_max"), _real("phi0_max"))),
         ("mu_hat_new", friction_estimate.mu_in_range().subs(s.r_hat, _real("r_hat_new"))),
     )
     return (
@@ -310,6 +323,8 @@ def controller_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
          "initial phi2_hat = q + b_a / N_g^2 (phi_2' = phi_2 + q; the print's b_m leaves out q)"),
         ("phi2_min", phi2_nominal / 4, "N*m*s/rad", "(33)", "projection bound of phi2_hat"),
         ("phi2_max", 4 * phi2_nominal, "N*m*s/rad", "(33)", "projection bound of phi2_hat"),
+        ("phi0_max", s.T_static_m + s.T_coulomb_a / s.N_g, "N*m", "(2)",
+         "projection bound of the friction offset phi0_hat: the lumped static friction"),
         ("gamma_w", _gamma_w(), "J/V**2", "(50)",
          "weight of d_tilde^2 in W: p / (c1 c2), the unit-consistent form of (50) (audit estimates of c1, c2)"),
     )

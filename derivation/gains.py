@@ -81,12 +81,15 @@ def gains() -> tuple[Gain, ...]:
         Gain("epsilon", "epsilon_r", "N*m/rad**3", rho * K / theta_ref**2, "(30)", "adaptation gain of r_hat"),
         Gain("delta_1", "delta_1", "N*m/rad", rho * K, "(32)", "adaptation gain of phi_1_hat"),
         Gain("delta_2", "delta_2", "N*m*s**2/rad**3", rho * K / omega_ref**2, "(33)", "adaptation gain of phi_2_hat"),
+        Gain("delta_0", "delta_0", "N*m/rad", rho * K, "(2), (32)", "adaptation gain of the friction offset phi0_hat"),
         Gain("epsilon_dob", "epsilon_dob", "1/(rad**2*s)", rho / theta_ref**2, "(30), (46)",
              "gain of the DOB attribution term in r_hat's law (0 disables it)", "nonnegative"),
         Gain("delta_1_dob", "delta_1_dob", "1/s", rho, "(32), (46)",
              "gain of the DOB attribution term in phi1_hat's law (0 disables it)", "nonnegative"),
         Gain("delta_2_dob", "delta_2_dob", "s/rad**2", rho / omega_ref**2, "(33), (46)",
              "gain of the DOB attribution term in phi2_hat's law (0 disables it)", "nonnegative"),
+        Gain("delta_0_dob", "delta_0_dob", "1/s", rho, "(2), (46)",
+             "gain of the DOB attribution term in phi0_hat's law (0 disables it)", "nonnegative"),
     )
 
 

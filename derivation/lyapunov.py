@@ -16,7 +16,7 @@ import sympy as sp
 from . import controller as c
 from .controller import state
 
-TRUTH_FIELDS = ("r", "phi1", "phi2", "d_l")
+TRUTH_FIELDS = ("r", "phi1", "phi2", "d_l", "phi0")
 
 
 def truth(name: str) -> sp.Symbol:
@@ -38,7 +38,7 @@ def _on_state(expression: sp.Expr) -> sp.Expr:
     return expression.subs({
         c.z: state("z"), c.r_hat: state("r_hat"), c.phi1_hat: state("phi1_hat"), c.phi2_hat: state("phi2_hat"),
         c.d_hat: state("d_hat"), c.r_true: truth("r"), c.phi1_true: truth("phi1"), c.phi2_true: truth("phi2"),
-        c.d_l: truth("d_l"),
+        c.d_l: truth("d_l"), c.phi0_hat: state("phi0_hat"), c.phi0_true: truth("phi0"),
     })
 
 
@@ -77,7 +77,8 @@ def monitor_functions() -> tuple[MonitorFunction, ...]:
     return (
         MonitorFunction("lyapunov_V", "(34)", V, True,
                         "V = J_bar z^2/2 + (r - r_hat)^2/(2 epsilon) + (phi1 - phi1_hat)^2/(2 delta_1) "
-                        "+ (phi2' - phi2_hat)^2/(2 delta_2), at the last sample's z and the current estimates"),
+                        "+ (phi2' - phi2_hat)^2/(2 delta_2) + (phi0 - phi0_hat)^2/(2 delta_0), at the last sample's z "
+                        "and the current estimates"),
         MonitorFunction("lyapunov_V_bound", "(37)", -c.K * state("z") ** 2, False,
                         "the right-hand side -K z^2 of (37): dV/dt <= -K z^2 along the continuous-time loop"),
         MonitorFunction("lyapunov_W", "(50)", V + sp.Symbol("gamma_w", real=True) / 2 * d_tilde**2, True,

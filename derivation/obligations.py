@@ -187,8 +187,8 @@ def check_no_self_locking(ctx: AuditContext) -> Verdict:
 
 def check_error_system(ctx: AuditContext) -> Verdict:
     """(21)-(22): J_bar dz/dt with z = de + lambda e and omega' from the reduced model (18)."""
-    plant = (c.p_gain * (c.u + c.d_h + c.d_l) - c.phi2_true * c.omega - c.phi1_true * c.s_omega
-             - c.r_true * c.theta_c) / c.J_bar  # (18) solved for omega'
+    plant = (c.p_gain * (c.u + c.d_h + c.d_l) - c.phi2_true * c.omega - c.phi1_true * c.s_omega - c.phi0_true
+             - c.r_true * c.theta_c) / c.J_bar  # (18) with the friction offset, solved for omega'
     z_dot = c.domega_mr - plant  # dz/dt = d/dt (dtheta_md + lambda e) - omega' = domega_mr - omega'
     residual = ctx.premises.error_system - c.J_bar * z_dot
     return identity("J_bar z' = phi1 sgn + phi2' omega + r theta_c + J_bar domega_mr - p (u + d)", residual,
@@ -203,8 +203,8 @@ def check_control_law(ctx: AuditContext) -> Verdict:
     """(23)-(27): under the law, the error system is the estimation errors times their regressors, -K z - M sat,
     and -p (d_l - d_hat) - p d_h."""
     target = ((c.phi1_true - c.phi1_hat) * c.s_omega + (c.phi2_true - c.phi2_hat) * c.omega
-              + (c.r_true - c.r_hat) * c.theta_c - c.K * c.z - c.M * c.sat_z - c.p_gain * (c.d_l - c.d_hat)
-              - c.p_gain * c.d_h)
+              + (c.r_true - c.r_hat) * c.theta_c + (c.phi0_true - c.phi0_hat) - c.K * c.z - c.M * c.sat_z
+              - c.p_gain * (c.d_l - c.d_hat) - c.p_gain * c.d_h)
     return identity("closed loop (27)", _closed_loop(ctx) - target, sp.Eq(sp.Symbol("u"), ctx.premises.control_law))
 
 
@@ -213,7 +213,8 @@ def _v_dot(ctx: AuditContext) -> sp.Expr:
     z_dot = _closed_loop(ctx).subs(c.d_l, c.d_hat) / c.J_bar
     v = c.lyapunov_V()
     v_dot = sp.diff(v, c.z) * z_dot
-    for estimate, name in ((c.r_hat, "r_hat"), (c.phi1_hat, "phi1_hat"), (c.phi2_hat, "phi2_hat")):
+    for estimate, name in ((c.r_hat, "r_hat"), (c.phi1_hat, "phi1_hat"), (c.phi2_hat, "phi2_hat"),
+                           (c.phi0_hat, "phi0_hat")):
         v_dot += sp.diff(v, estimate) * rates[name]
     return sp.expand(v_dot)
 
@@ -464,10 +465,10 @@ def check_units_of_controller(ctx: AuditContext) -> Verdict:
     units.update({"z": ureg("rad/s"), "sat_z": ureg("1"), "s_omega": ureg("1"), "omega_hat": ureg("rad/s"),
                   "theta_c": ureg("rad"), "domega_mr": ureg("rad/s**2"), "d_hat": ureg("V"), "r_hat": ureg("N*m/rad"),
                   "phi1_hat": ureg("N*m"), "phi2_hat": ureg("N*m*s/rad"), "theta_c_f": ureg("rad"),
-                  "s_omega_f": ureg("1"), "omega_f": ureg("rad/s"), "J_m_bar": ureg("kg*m**2"),
+                  "s_omega_f": ureg("1"), "omega_f": ureg("rad/s"), "J_m_bar": ureg("kg*m**2"), "phi0_hat": ureg("N*m"),
                   "p_gain": ureg("N*m/V")})
     checks = [("u (23)-(24)", ctx.premises.control_law, "V")]
-    estimate_units = {"r_hat": "N*m/(rad*s)", "phi1_hat": "N*m/s", "phi2_hat": "N*m/rad"}
+    estimate_units = {"r_hat": "N*m/(rad*s)", "phi1_hat": "N*m/s", "phi2_hat": "N*m/rad", "phi0_hat": "N*m/s"}
     checks += [(f"rate of {k}", v, estimate_units[k]) for k, v in ctx.premises.adaptation_rates.items()]
     checks += [(f"DOB term of {k}", v, estimate_units[k]) for k, v in ctx.premises.dob_attribution.items()]
     for name, expression, unit in checks:

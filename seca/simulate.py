@@ -126,7 +126,8 @@ def make_monitor(backend: Backend, plant: Plant, mu: float) -> Monitor:
     q_true = v["k_t"] * v["k_m"] / v["R_m"] + v["b_viscous_m"]
     truth = backend.module.Truth(r=float(backend.module.reaction_stiffness(mu)),
                                  phi1=v["T_coulomb_m"] + v["T_coulomb_a"] / v["N_g"],
-                                 phi2=q_true + v["b_viscous_a"] / v["N_g"] ** 2)
+                                 phi2=q_true + v["b_viscous_a"] / v["N_g"] ** 2,
+                                 phi0=v["hysteresis"] * (v["T_coulomb_m"] + v["T_coulomb_a"] / v["N_g"]))
     D = (p.T_static_m - p.T_coulomb_m) + p.k_t * p.L_m * p.lambda_z * p.V_max / p.R_m**2  # gains' |p d_h| estimate
     slack = {"encoder_resolution": p.encoder_resolution, "T_s": p.T_s, "J_m_bar": p.J_m_bar, "sigma": p.sigma_z,
              "delta": p.delta_z, "M": p.M_z, "D": D}
@@ -234,6 +235,11 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
     scenario = load_scenario(scenario_path)
     traj = scenario["trajectory"]
     mus = scenario.get("truth", {}).get("mu", [backend.params.mu_0])
+    p = backend.params
+    for mu in mus:
+        if not p.mu_min <= float(mu) <= p.mu_max:
+            raise HardwareError(f"{scenario_path.name}: truth.mu", "mu_min <= mu <= mu_max",
+                                f"true mu {mu} is outside this hardware's range [{p.mu_min}, {p.mu_max}]")
     runs = {}
     rows = []
     for mu in mus:
@@ -289,8 +295,10 @@ def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
         time = t[k]
         if time < traj["approach_end"]:
             target = ready * time / traj["approach_end"]
-        elif time < traj["engage_start"]:
-            target = ready
+        elif time < traj["engage_start"]:  # slip-ready: hold short of contact, dithered both ways (phi_0 learns)
+            dither = traj.get("slip_ready_dither", 0.0) * p.theta_m_contact
+            phase = 2 * np.pi * traj.get("dither_frequency", 4.0) * (time - traj["approach_end"])
+            target = ready + dither * np.sin(phase)
         else:  # the desired angle follows the desired force through Phi(mu_hat), (16): adapted online
             target = float(module.motor_angle_for_force(float(ctrl.mu_hat), force[k]))
         accel = wn**2 * (target - filtered[0]) - 2 * wn * filtered[1]

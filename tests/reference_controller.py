@@ -15,7 +15,7 @@ import sympy as sp
 from seca.derivation import controller, exports
 
 STATE_PREFIX = "state_"
-MODE_ENGAGE = 2
+MODE_SLIP_READY, MODE_ENGAGE = 1, 2
 
 
 @dataclass
@@ -71,10 +71,12 @@ class ReferenceController:
                 saturated = locals_["u_star"] != locals_["u"]
                 locals_["adapt_gate"] = mpmath.mpf(adapt_on and not saturated)
                 locals_["engage_gate"] = locals_["adapt_gate"] if st.mode == MODE_ENGAGE else mpmath.mpf(0)
+                locals_["offset_gate"] = locals_["adapt_gate"] if st.mode == MODE_SLIP_READY else mpmath.mpf(0)
             arguments = [self._value(v, locals_, st) for v in variables]
             locals_[name] = function(*arguments)
         commit = {"theta_prev": "theta_m", "omega_hat": "omega_hat", "r_hat": "r_hat_new", "mu_hat": "mu_hat_new",
-                  "phi1_hat": "phi1_hat_new", "phi2_hat": "phi2_hat_new", "d_hat": "d_hat_new",
+                  "phi1_hat": "phi1_hat_new", "phi2_hat": "phi2_hat_new", "phi0_hat": "phi0_hat_new",
+                  "d_hat": "d_hat_new",
                   "omega_f": "omega_f_new", "g_f": "g_f_new", "theta_c_f": "theta_c_f_new",
                   "s_omega_f": "s_omega_f_new", "u_prev": "u", "z": "z"}
         if not all(mpmath.isfinite(locals_[local]) for local in ("u_star", *commit.values())):

@@ -20,7 +20,7 @@ def test_control_law_is_23_24_with_J_bar() -> None:
     """(23)-(24e) typed from the paper, with J_bar where the print has J_m in (24b) and sat(z) for sgn(z)."""
     u_0 = c.K * c.z + c.J_bar * c.domega_mr  # (24b)
     u_a1 = c.r_hat * c.theta_c  # (24c)
-    u_a2 = c.phi1_hat * c.s_omega + c.phi2_hat * c.omega  # (24d)
+    u_a2 = c.phi1_hat * c.s_omega + c.phi2_hat * c.omega + c.phi0_hat  # (24d) with the friction offset of (2)
     u_d = -c.d_hat  # (24e)
     hand = (u_0 + u_a1 + u_a2 + c.M * c.sat_z) / c.p_gain + u_d  # (23)
     assert is_zero(c.control_law() - hand)
@@ -30,8 +30,8 @@ def test_closed_loop_is_27() -> None:
     """(27), derived: the estimation errors times their regressors, -K z - M sat(z), and -p (d_l - d_hat) - p d_h.
     (The print has +p d_h and theta_m for the regressors.)"""
     hand = ((c.phi1_true - c.phi1_hat) * c.s_omega + (c.phi2_true - c.phi2_hat) * c.omega
-            + (c.r_true - c.r_hat) * c.theta_c - c.K * c.z - c.M * c.sat_z - c.p_gain * (c.d_l - c.d_hat)
-            - c.p_gain * c.d_h)
+            + (c.r_true - c.r_hat) * c.theta_c + (c.phi0_true - c.phi0_hat) - c.K * c.z - c.M * c.sat_z
+            - c.p_gain * (c.d_l - c.d_hat) - c.p_gain * c.d_h)
     assert is_zero(c.closed_loop() - hand)
 
 
@@ -40,6 +40,7 @@ def test_adaptation_laws_are_30_32_33() -> None:
     assert is_zero(rates["r_hat"] - c.epsilon_r * c.theta_c * c.z)
     assert is_zero(rates["phi1_hat"] - c.delta_1 * c.s_omega * c.z)
     assert is_zero(rates["phi2_hat"] - c.delta_2 * c.omega * c.z)
+    assert is_zero(rates["phi0_hat"] - c.delta_0 * c.z)
 
 
 def test_lyapunov_derivative_is_36_and_bounded_by_37() -> None:
@@ -49,7 +50,8 @@ def test_lyapunov_derivative_is_36_and_bounded_by_37() -> None:
     rates = c.adaptation_rates()
     z_dot = c.closed_loop().subs({c.d_l: c.d_hat}) / c.J_bar
     v_dot = sp.diff(c.lyapunov_V(), c.z) * z_dot
-    for estimate, name in ((c.r_hat, "r_hat"), (c.phi1_hat, "phi1_hat"), (c.phi2_hat, "phi2_hat")):
+    for estimate, name in ((c.r_hat, "r_hat"), (c.phi1_hat, "phi1_hat"), (c.phi2_hat, "phi2_hat"),
+                           (c.phi0_hat, "phi0_hat")):
         v_dot += sp.diff(c.lyapunov_V(), estimate) * rates[name]
     assert is_zero(v_dot - (-c.K * c.z**2 - c.M * c.z * c.sat_z - c.p_gain * c.d_h * c.z))
     x = sp.Symbol("x", real=True)

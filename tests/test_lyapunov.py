@@ -24,7 +24,7 @@ def module(generated):
 
 class TruthStruct(ctypes.Structure):
     _fields_ = [("r", ctypes.c_double), ("phi1", ctypes.c_double), ("phi2", ctypes.c_double),
-                ("d_l", ctypes.c_double)]
+                ("d_l", ctypes.c_double), ("phi0", ctypes.c_double)]
 
 
 def reference(function, params, state: dict[str, float], truth: dict[str, float]) -> mpmath.mpf:
@@ -53,9 +53,11 @@ def test_monitors_equal_their_symbolic_forms_in_c_and_numpy(generated, module) -
     for _ in range(200):
         state = {"z": rng.normal(0, 5), "r_hat": rng.uniform(params.r_min, params.r_max),
                  "phi1_hat": rng.uniform(params.phi1_min, params.phi1_max),
-                 "phi2_hat": rng.uniform(params.phi2_min, params.phi2_max), "d_hat": rng.normal(0, 1)}
+                 "phi2_hat": rng.uniform(params.phi2_min, params.phi2_max), "d_hat": rng.normal(0, 1),
+                 "phi0_hat": rng.uniform(-params.phi0_max, params.phi0_max)}
         truth = {"r": rng.uniform(params.r_min, params.r_max), "phi1": rng.uniform(0, params.phi1_max),
-                 "phi2": rng.uniform(params.phi2_min, params.phi2_max), "d_l": rng.normal(0, 1)}
+                 "phi2": rng.uniform(params.phi2_min, params.phi2_max), "d_l": rng.normal(0, 1),
+                 "phi0": rng.uniform(-params.phi0_max, params.phi0_max)}
         for name, value in state.items():
             setattr(c_ctrl.state, name, value)
             setattr(py_ctrl.state, name, np.float64(value))

@@ -108,13 +108,29 @@ def test_c_backend_equals_numpy_backend() -> None:
 
 
 @pytest.mark.parametrize("mu", [0.25, 0.33, 0.41])
-def test_mu_hat_converges_on_the_full_plant_without_friction_mismatch(backend: Backend, mu: float) -> None:
-    """On the full-order plant with the hardware's own friction, mu_hat reaches 5 % of the true mu with the DOB
-    active (measured: 0.1 %). With the scenario's plate stick-slip mismatch it does not yet (see the issue note)."""
+def test_mu_hat_converges_on_the_full_plant_with_the_scenario_mismatch(backend: Backend, mu: float) -> None:
+    """On the full-order plant with the scenario's friction mismatch (Coulomb x1.5, static x1.3, +-20 % hysteresis,
+    J_m x1.15, viscous x2), mu_hat ends within 5 % of the true mu with the DOB active (measured: 0.1-0.7 %)."""
     scenario = load_scenario(SCENARIOS / "engagement.toml")
-    scenario["mismatch"] = {}
     run = simulate_engagement(backend, scenario, mu)
     assert abs(run.mu_hat[-1] - mu) <= 0.05 * mu
+
+
+@pytest.mark.parametrize("mu", [0.25, 0.41])
+def test_mu_hat_is_biased_without_the_friction_offset(backend: Backend, mu: float) -> None:
+    """The reason for phi_0: with its adaptation off (delta_0 = delta_0_dob = 0) the hysteresis' mean torque is
+    taken for r and mu_hat misses by more than 3 % (measured: 3.7-6.8 %)."""
+    import dataclasses
+
+    scenario = load_scenario(SCENARIOS / "engagement.toml")
+    original = backend.module.Controller
+    params = dataclasses.replace(backend.params, delta_0=0.0, delta_0_dob=0.0)
+    backend.module.Controller = lambda variant="asmc_dob": original(params=params, variant=variant)
+    try:
+        run = simulate_engagement(backend, scenario, mu)
+    finally:
+        backend.module.Controller = original
+    assert abs(run.mu_hat[-1] - mu) > 0.03 * mu
 
 
 def test_cli_writes_json_and_figures(tmp_path: Path) -> None:

@@ -3,7 +3,7 @@
  * Hardware: seca_reference.toml (sha256 62c80551faefba0b9750bf9e38441203776bd19fbd069cbaa57365ae53a783d3).
  * Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
  * Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
- * Position Tracking" (SECA, ASMC-DOB); equations (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
+ * Position Tracking" (SECA, ASMC-DOB); equations (2), (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
  */
 #include "seca_controller.h"
 
@@ -45,9 +45,11 @@ const seca_params_t seca_params_default = {
     .epsilon_r = 0.008716565135852923,
     .delta_1 = 0.04016,
     .delta_2 = 2.1791412839632307e-05,
+    .delta_0 = 0.04016,
     .epsilon_dob = 0.5426148615446291,
     .delta_1_dob = 2.5,
     .delta_2_dob = 0.0013565371538615727,
+    .delta_0_dob = 2.5,
     .beta = 0.05823523748259238,
     .w = 0.24,
     .J_m_bar = 8.032e-05,
@@ -69,6 +71,7 @@ const seca_params_t seca_params_default = {
     .phi2_0 = 0.0041774666666666675,
     .phi2_min = 0.0010443666666666669,
     .phi2_max = 0.01670986666666667,
+    .phi0_max = 0.033999999999999996,
     .gamma_w = 1.68405839702136,
 };
 
@@ -150,6 +153,7 @@ void seca_ctrl_init_variant(seca_ctrl_t *c, const seca_params_t *p, seca_variant
     c->mu_hat = 0;
     c->phi1_hat = 0;
     c->phi2_hat = 0;
+    c->phi0_hat = 0;
     c->d_hat = 0;
     c->omega_f = 0;
     c->g_f = 0;
@@ -222,27 +226,29 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
 
     /* disturbance observer, exact ZOH Q-filter, eq. (45)-(47) */
     const seca_real_t omega_f_new = p->a_q*(omega_hat - c->omega_f) + c->omega_f;
-    const seca_real_t g_f_new = p->a_q*(-c->g_f - c->u_prev + (omega_hat*c->phi2_hat + s_omega*c->phi1_hat + c->r_hat*theta_c)/p->p_gain) + c->g_f;
+    const seca_real_t g_f_new = p->a_q*(-c->g_f - c->u_prev + (omega_hat*c->phi2_hat + s_omega*c->phi1_hat + c->phi0_hat + c->r_hat*theta_c)/p->p_gain) + c->g_f;
     const seca_real_t theta_c_f_new = p->a_q*(-c->theta_c_f + theta_c) + c->theta_c_f;
     const seca_real_t s_omega_f_new = p->a_q*(s_omega - c->s_omega_f) + c->s_omega_f;
     const seca_real_t d_hat_new = dob_on*fmin(p->V_max, fmax(-p->V_max, p->J_m_bar*(omega_f_new - c->omega_f)/(p->T_s*p->p_gain) + g_f_new));
 
     /* control law and voltage saturation, eq. (23)-(24) */
-    const seca_real_t u_star = -d_hat_new + (p->K_z*z + model_on*(p->J_m_bar*domega_mr + p->M_z*sat_z + omega_hat*c->phi2_hat + s_omega*c->phi1_hat + c->r_hat*theta_c))/p->p_gain;
+    const seca_real_t u_star = -d_hat_new + (p->K_z*z + model_on*(p->J_m_bar*domega_mr + p->M_z*sat_z + omega_hat*c->phi2_hat + s_omega*c->phi1_hat + c->phi0_hat + c->r_hat*theta_c))/p->p_gain;
     const seca_real_t u = fmin(p->V_max, fmax(u_star, -p->V_max));
     /* adaptation runs only for adaptive variants and only when the command is not saturated */
     const seca_real_t adapt_gate = (adapt_on > 0 && u_star == u) ? 1 : 0;
     const seca_real_t engage_gate = (c->mode == SECA_MODE_ENGAGE) ? adapt_gate : 0;
+    const seca_real_t offset_gate = (c->mode == SECA_MODE_SLIP_READY) ? adapt_gate : 0;
 
     /* Euler step of the adaptation laws, projection, eq. (30), (32), (33), (44) */
     const seca_real_t r_hat_new = fmin(p->r_max, fmax(p->r_min, p->T_s*engage_gate*(-d_hat_new*p->epsilon_dob*p->p_gain*theta_c_f_new + p->epsilon_r*theta_c*z) + c->r_hat));
     const seca_real_t phi1_hat_new = fmin(p->phi1_max, fmax(p->phi1_min, p->T_s*adapt_gate*(-d_hat_new*p->delta_1_dob*p->p_gain*s_omega_f_new + p->delta_1*s_omega*z) + c->phi1_hat));
     const seca_real_t phi2_hat_new = fmin(p->phi2_max, fmax(p->phi2_min, p->T_s*adapt_gate*(-d_hat_new*p->delta_2_dob*omega_f_new*p->p_gain + p->delta_2*omega_hat*z) + c->phi2_hat));
+    const seca_real_t phi0_hat_new = fmin(p->phi0_max, fmax(-p->phi0_max, p->T_s*offset_gate*(-d_hat_new*p->delta_0_dob*p->p_gain + p->delta_0*z) + c->phi0_hat));
     const seca_real_t mu_hat_new_t0 = (p->N_g*p->N_g)*r_hat_new;
     const seca_real_t mu_hat_new_t1 = (p->beta*p->beta)*p->k_p;
     const seca_real_t mu_hat_new = fmin(p->mu_max, fmax(p->mu_min, (p->k_a*mu_hat_new_t0 - p->k_a*mu_hat_new_t1 + mu_hat_new_t0*mu_hat_new_t1)/(p->R_c*p->beta*p->k_p*(-p->k_a + mu_hat_new_t0))));
 
-    if (!(isfinite(u_star) && isfinite(theta_m) && isfinite(omega_hat) && isfinite(r_hat_new) && isfinite(mu_hat_new) && isfinite(phi1_hat_new) && isfinite(phi2_hat_new) && isfinite(d_hat_new) && isfinite(omega_f_new) && isfinite(g_f_new) && isfinite(theta_c_f_new) && isfinite(s_omega_f_new) && isfinite(u) && isfinite(z))) {
+    if (!(isfinite(u_star) && isfinite(theta_m) && isfinite(omega_hat) && isfinite(r_hat_new) && isfinite(mu_hat_new) && isfinite(phi1_hat_new) && isfinite(phi2_hat_new) && isfinite(phi0_hat_new) && isfinite(d_hat_new) && isfinite(omega_f_new) && isfinite(g_f_new) && isfinite(theta_c_f_new) && isfinite(s_omega_f_new) && isfinite(u) && isfinite(z))) {
         return seca_ctrl_reject(c, p);
     }
     c->theta_prev = theta_m;
@@ -251,6 +257,7 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
     c->mu_hat = mu_hat_new;
     c->phi1_hat = phi1_hat_new;
     c->phi2_hat = phi2_hat_new;
+    c->phi0_hat = phi0_hat_new;
     c->d_hat = d_hat_new;
     c->omega_f = omega_f_new;
     c->g_f = g_f_new;
@@ -267,13 +274,14 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
  * Lyapunov monitors, printed from seca.derivation.lyapunov.monitor_functions().
  * --------------------------------------------------------------------------------------------------------- */
 
-/* V = J_bar z^2/2 + (r - r_hat)^2/(2 epsilon) + (phi1 - phi1_hat)^2/(2 delta_1) + (phi2' - phi2_hat)^2/(2 delta_2), at the last sample's z and the current estimates; eq. (34) */
+/* V = J_bar z^2/2 + (r - r_hat)^2/(2 epsilon) + (phi1 - phi1_hat)^2/(2 delta_1) + (phi2' - phi2_hat)^2/(2 delta_2) + (phi0 - phi0_hat)^2/(2 delta_0), at the last sample's z and the current estimates; eq. (34) */
 seca_real_t seca_lyapunov_V(const seca_params_t *p, const seca_ctrl_t *c, const seca_truth_t *t)
 {
-    const seca_real_t m0 = -c->phi1_hat + t->phi1;
-    const seca_real_t m1 = -c->phi2_hat + t->phi2;
-    const seca_real_t m2 = -c->r_hat + t->r;
-    return (1.0/2.0)*p->J_m_bar*(c->z*c->z) + (1.0/2.0)*(m2*m2)/p->epsilon_r + (1.0/2.0)*(m1*m1)/p->delta_2 + (1.0/2.0)*(m0*m0)/p->delta_1;
+    const seca_real_t m0 = -c->phi0_hat + t->phi0;
+    const seca_real_t m1 = -c->phi1_hat + t->phi1;
+    const seca_real_t m2 = -c->phi2_hat + t->phi2;
+    const seca_real_t m3 = -c->r_hat + t->r;
+    return (1.0/2.0)*p->J_m_bar*(c->z*c->z) + (1.0/2.0)*(m3*m3)/p->epsilon_r + (1.0/2.0)*(m2*m2)/p->delta_2 + (1.0/2.0)*(m1*m1)/p->delta_1 + (1.0/2.0)*(m0*m0)/p->delta_0;
 }
 
 /* the right-hand side -K z^2 of (37): dV/dt <= -K z^2 along the continuous-time loop; eq. (37) */
@@ -286,10 +294,11 @@ seca_real_t seca_lyapunov_V_bound(const seca_params_t *p, const seca_ctrl_t *c)
 seca_real_t seca_lyapunov_W(const seca_params_t *p, const seca_ctrl_t *c, const seca_truth_t *t)
 {
     const seca_real_t m0 = -c->d_hat + t->d_l;
-    const seca_real_t m1 = -c->phi1_hat + t->phi1;
-    const seca_real_t m2 = -c->phi2_hat + t->phi2;
-    const seca_real_t m3 = -c->r_hat + t->r;
-    return (1.0/2.0)*p->J_m_bar*(c->z*c->z) + (1.0/2.0)*p->gamma_w*(m0*m0) + (1.0/2.0)*(m3*m3)/p->epsilon_r + (1.0/2.0)*(m2*m2)/p->delta_2 + (1.0/2.0)*(m1*m1)/p->delta_1;
+    const seca_real_t m1 = -c->phi0_hat + t->phi0;
+    const seca_real_t m2 = -c->phi1_hat + t->phi1;
+    const seca_real_t m3 = -c->phi2_hat + t->phi2;
+    const seca_real_t m4 = -c->r_hat + t->r;
+    return (1.0/2.0)*p->J_m_bar*(c->z*c->z) + (1.0/2.0)*p->gamma_w*(m0*m0) + (1.0/2.0)*(m4*m4)/p->epsilon_r + (1.0/2.0)*(m3*m3)/p->delta_2 + (1.0/2.0)*(m2*m2)/p->delta_1 + (1.0/2.0)*(m1*m1)/p->delta_0;
 }
 
 /* -(K/2) z^2 - gamma (1/tau_q - 1/tau_q*) (d_l - d_hat)^2: the bound of (57) on dW/dt in the unit-invariant form (negative for tau_q < tau_q*); eq. (57) */

@@ -3,7 +3,7 @@
  * Hardware: seca_reference.toml (sha256 62c80551faefba0b9750bf9e38441203776bd19fbd069cbaa57365ae53a783d3).
  * Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
  * Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
- * Position Tracking" (SECA, ASMC-DOB); equations (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
+ * Position Tracking" (SECA, ASMC-DOB); equations (2), (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
  */
 /**
  * @file seca_controller.h
@@ -78,9 +78,11 @@ struct seca_params {
     seca_real_t epsilon_r; /**< N*m/rad**3: adaptation gain of r_hat [controller.epsilon, default], (30) */
     seca_real_t delta_1; /**< N*m/rad: adaptation gain of phi_1_hat [controller.delta_1, default], (32) */
     seca_real_t delta_2; /**< N*m*s**2/rad**3: adaptation gain of phi_2_hat [controller.delta_2, default], (33) */
+    seca_real_t delta_0; /**< N*m/rad: adaptation gain of the friction offset phi0_hat [controller.delta_0, default], (2), (32) */
     seca_real_t epsilon_dob; /**< 1/(rad**2*s): gain of the DOB attribution term in r_hat's law (0 disables it) [controller.epsilon_dob, default], (30), (46) */
     seca_real_t delta_1_dob; /**< 1/s: gain of the DOB attribution term in phi1_hat's law (0 disables it) [controller.delta_1_dob, default], (32), (46) */
     seca_real_t delta_2_dob; /**< s/rad**2: gain of the DOB attribution term in phi2_hat's law (0 disables it) [controller.delta_2_dob, default], (33), (46) */
+    seca_real_t delta_0_dob; /**< 1/s: gain of the DOB attribution term in phi0_hat's law (0 disables it) [controller.delta_0_dob, default], (2), (46) */
     seca_real_t beta; /**< m/rad: wedge stroke per plate angle, x_p = beta theta_a, (8) [derived] */
     seca_real_t w; /**< N*m/rad: reaction stiffness of a rigid wedge, the upper limit of r(mu), (19a) [derived] */
     seca_real_t J_m_bar; /**< kg*m**2: equivalent inertia on the motor shaft, (19a) [derived] */
@@ -102,6 +104,7 @@ struct seca_params {
     seca_real_t phi2_0; /**< N*m*s/rad: initial phi2_hat = q + b_a / N_g^2 (phi_2' = phi_2 + q; the print's b_m leaves out q), (33) [derived] */
     seca_real_t phi2_min; /**< N*m*s/rad: projection bound of phi2_hat, (33) [derived] */
     seca_real_t phi2_max; /**< N*m*s/rad: projection bound of phi2_hat, (33) [derived] */
+    seca_real_t phi0_max; /**< N*m: projection bound of the friction offset phi0_hat: the lumped static friction, (2) [derived] */
     seca_real_t gamma_w; /**< J/V**2: weight of d_tilde^2 in W: p / (c1 c2), the unit-consistent form of (50) (audit estimates of c1, c2), (50) [derived] */
 };
 typedef struct seca_params seca_params_t;
@@ -195,6 +198,7 @@ struct seca_ctrl {
     seca_real_t mu_hat;
     seca_real_t phi1_hat;
     seca_real_t phi2_hat;
+    seca_real_t phi0_hat;
     seca_real_t d_hat;
     seca_real_t omega_f;
     seca_real_t g_f;
@@ -235,14 +239,15 @@ seca_real_t seca_ctrl_mu_hat(const seca_ctrl_t *c);
  * Lyapunov monitors: the functions of the proofs, for a simulation or bench where the truth is known.
  * --------------------------------------------------------------------------------------------------------- */
 
-/** True values, known only in simulation: r (19d), phi_1, phi_2' = phi_2 + q (22), d_l (19e), SI units. */
-typedef struct { seca_real_t r, phi1, phi2, d_l; } seca_truth_t;
+/** True values, known only in simulation: r (19d), phi_1, phi_2' = phi_2 + q (22), d_l (19e), and the friction
+ *  offset phi_0 (the mean of the +/- Coulomb levels of (2)), SI units. */
+typedef struct { seca_real_t r, phi1, phi2, d_l, phi0; } seca_truth_t;
 
-/** V = J_bar z^2/2 + (r - r_hat)^2/(2 epsilon) + (phi1 - phi1_hat)^2/(2 delta_1) + (phi2' - phi2_hat)^2/(2 delta_2), at the last sample's z and the current estimates; eq. (34). 18 operations after CSE. */
+/** V = J_bar z^2/2 + (r - r_hat)^2/(2 epsilon) + (phi1 - phi1_hat)^2/(2 delta_1) + (phi2' - phi2_hat)^2/(2 delta_2) + (phi0 - phi0_hat)^2/(2 delta_0), at the last sample's z and the current estimates; eq. (34). 23 operations after CSE. */
 seca_real_t seca_lyapunov_V(const seca_params_t *p, const seca_ctrl_t *c, const seca_truth_t *t);
 /** the right-hand side -K z^2 of (37): dV/dt <= -K z^2 along the continuous-time loop; eq. (37). 3 operations after CSE. */
 seca_real_t seca_lyapunov_V_bound(const seca_params_t *p, const seca_ctrl_t *c);
-/** W = V + (gamma/2) (d_l - d_hat)^2, the unit-consistent form of (50); eq. (50). 23 operations after CSE. */
+/** W = V + (gamma/2) (d_l - d_hat)^2, the unit-consistent form of (50); eq. (50). 28 operations after CSE. */
 seca_real_t seca_lyapunov_W(const seca_params_t *p, const seca_ctrl_t *c, const seca_truth_t *t);
 /** -(K/2) z^2 - gamma (1/tau_q - 1/tau_q*) (d_l - d_hat)^2: the bound of (57) on dW/dt in the unit-invariant form (negative for tau_q < tau_q*); eq. (57). 22 operations after CSE. */
 seca_real_t seca_lyapunov_W_bound(const seca_params_t *p, const seca_ctrl_t *c, const seca_truth_t *t);

@@ -3,7 +3,7 @@
 # Hardware: seca_reference.toml (sha256 62c80551faefba0b9750bf9e38441203776bd19fbd069cbaa57365ae53a783d3).
 # Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
 # Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
-# Position Tracking" (SECA, ASMC-DOB); equations (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
+# Position Tracking" (SECA, ASMC-DOB); equations (2), (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
 #
 """SECA static relations (paper section II) for NumPy: every function broadcasts over arrays.
 
@@ -61,9 +61,11 @@ class Params:
     epsilon_r: float  # N*m/rad**3: adaptation gain of r_hat [controller.epsilon, default], (30)
     delta_1: float  # N*m/rad: adaptation gain of phi_1_hat [controller.delta_1, default], (32)
     delta_2: float  # N*m*s**2/rad**3: adaptation gain of phi_2_hat [controller.delta_2, default], (33)
+    delta_0: float  # N*m/rad: adaptation gain of the friction offset phi0_hat [controller.delta_0, default], (2), (32)
     epsilon_dob: float  # 1/(rad**2*s): gain of the DOB attribution term in r_hat's law (0 disables it) [controller.epsilon_dob, default], (30), (46)
     delta_1_dob: float  # 1/s: gain of the DOB attribution term in phi1_hat's law (0 disables it) [controller.delta_1_dob, default], (32), (46)
     delta_2_dob: float  # s/rad**2: gain of the DOB attribution term in phi2_hat's law (0 disables it) [controller.delta_2_dob, default], (33), (46)
+    delta_0_dob: float  # 1/s: gain of the DOB attribution term in phi0_hat's law (0 disables it) [controller.delta_0_dob, default], (2), (46)
     beta: float  # m/rad: wedge stroke per plate angle, x_p = beta theta_a, (8) [derived]
     w: float  # N*m/rad: reaction stiffness of a rigid wedge, the upper limit of r(mu), (19a) [derived]
     J_m_bar: float  # kg*m**2: equivalent inertia on the motor shaft, (19a) [derived]
@@ -85,6 +87,7 @@ class Params:
     phi2_0: float  # N*m*s/rad: initial phi2_hat = q + b_a / N_g^2 (phi_2' = phi_2 + q; the print's b_m leaves out q), (33) [derived]
     phi2_min: float  # N*m*s/rad: projection bound of phi2_hat, (33) [derived]
     phi2_max: float  # N*m*s/rad: projection bound of phi2_hat, (33) [derived]
+    phi0_max: float  # N*m: projection bound of the friction offset phi0_hat: the lumped static friction, (2) [derived]
     gamma_w: float  # J/V**2: weight of d_tilde^2 in W: p / (c1 c2), the unit-consistent form of (50) (audit estimates of c1, c2), (50) [derived]
 
 DEFAULT_PARAMS = Params(
@@ -123,9 +126,11 @@ DEFAULT_PARAMS = Params(
     epsilon_r=0.008716565135852923,
     delta_1=0.04016,
     delta_2=2.1791412839632307e-05,
+    delta_0=0.04016,
     epsilon_dob=0.5426148615446291,
     delta_1_dob=2.5,
     delta_2_dob=0.0013565371538615727,
+    delta_0_dob=2.5,
     beta=0.05823523748259238,
     w=0.24,
     J_m_bar=8.032e-05,
@@ -147,6 +152,7 @@ DEFAULT_PARAMS = Params(
     phi2_0=0.0041774666666666675,
     phi2_min=0.0010443666666666669,
     phi2_max=0.01670986666666667,
+    phi0_max=0.033999999999999996,
     gamma_w=1.68405839702136,
 )
 
@@ -251,7 +257,7 @@ def motor_angle_for_force(mu, F_nd, params=DEFAULT_PARAMS):
 
 MODE_APPROACH, MODE_SLIP_READY, MODE_ENGAGE = 0, 1, 2
 VARIANTS = {"asmc_dob": 0, "asmc": 1, "smc": 2, "pd": 3}
-_STATE_FIELDS = ("theta_prev", "omega_hat", "r_hat", "mu_hat", "phi1_hat", "phi2_hat", "d_hat", "omega_f", "g_f", "theta_c_f", "s_omega_f", "u_prev", "z", )
+_STATE_FIELDS = ("theta_prev", "omega_hat", "r_hat", "mu_hat", "phi1_hat", "phi2_hat", "phi0_hat", "d_hat", "omega_f", "g_f", "theta_c_f", "s_omega_f", "u_prev", "z", )
 
 
 class _State:
@@ -333,26 +339,28 @@ class Controller:
 
             # disturbance observer, exact ZOH Q-filter, eq. (45)-(47)
             omega_f_new = params.a_q*(omega_hat - st.omega_f) + st.omega_f
-            g_f_new = params.a_q*(-st.g_f - st.u_prev + (omega_hat*st.phi2_hat + s_omega*st.phi1_hat + st.r_hat*theta_c)/params.p_gain) + st.g_f
+            g_f_new = params.a_q*(-st.g_f - st.u_prev + (omega_hat*st.phi2_hat + s_omega*st.phi1_hat + st.phi0_hat + st.r_hat*theta_c)/params.p_gain) + st.g_f
             theta_c_f_new = params.a_q*(-st.theta_c_f + theta_c) + st.theta_c_f
             s_omega_f_new = params.a_q*(s_omega - st.s_omega_f) + st.s_omega_f
             d_hat_new = dob_on*np.fmin(params.V_max, np.fmax(-params.V_max, params.J_m_bar*(omega_f_new - st.omega_f)/(params.T_s*params.p_gain) + g_f_new))
 
             # control law and voltage saturation, eq. (23)-(24)
-            u_star = -d_hat_new + (params.K_z*z + model_on*(params.J_m_bar*domega_mr + params.M_z*sat_z + omega_hat*st.phi2_hat + s_omega*st.phi1_hat + st.r_hat*theta_c))/params.p_gain
+            u_star = -d_hat_new + (params.K_z*z + model_on*(params.J_m_bar*domega_mr + params.M_z*sat_z + omega_hat*st.phi2_hat + s_omega*st.phi1_hat + st.phi0_hat + st.r_hat*theta_c))/params.p_gain
             u = np.fmin(params.V_max, np.fmax(u_star, -params.V_max))
             adapt_gate = np.where(adapt_on & (u_star == u), 1.0, 0.0)
             engage_gate = np.where(self.mode == MODE_ENGAGE, adapt_gate, 0.0)
+            offset_gate = np.where(self.mode == MODE_SLIP_READY, adapt_gate, 0.0)
 
             # Euler step of the adaptation laws, projection, eq. (30), (32), (33), (44)
             r_hat_new = np.fmin(params.r_max, np.fmax(params.r_min, params.T_s*engage_gate*(-d_hat_new*params.epsilon_dob*params.p_gain*theta_c_f_new + params.epsilon_r*theta_c*z) + st.r_hat))
             phi1_hat_new = np.fmin(params.phi1_max, np.fmax(params.phi1_min, params.T_s*adapt_gate*(-d_hat_new*params.delta_1_dob*params.p_gain*s_omega_f_new + params.delta_1*s_omega*z) + st.phi1_hat))
             phi2_hat_new = np.fmin(params.phi2_max, np.fmax(params.phi2_min, params.T_s*adapt_gate*(-d_hat_new*params.delta_2_dob*omega_f_new*params.p_gain + params.delta_2*omega_hat*z) + st.phi2_hat))
+            phi0_hat_new = np.fmin(params.phi0_max, np.fmax(-params.phi0_max, params.T_s*offset_gate*(-d_hat_new*params.delta_0_dob*params.p_gain + params.delta_0*z) + st.phi0_hat))
             mu_hat_new_t0 = params.N_g**2*r_hat_new
             mu_hat_new_t1 = params.beta**2*params.k_p
             mu_hat_new = np.fmin(params.mu_max, np.fmax(params.mu_min, (params.k_a*mu_hat_new_t0 - params.k_a*mu_hat_new_t1 + mu_hat_new_t0*mu_hat_new_t1)/(params.R_c*params.beta*params.k_p*(-params.k_a + mu_hat_new_t0))))
 
-            for value in (u_star, theta_m, omega_hat, r_hat_new, mu_hat_new, phi1_hat_new, phi2_hat_new, d_hat_new, omega_f_new, g_f_new, theta_c_f_new, s_omega_f_new, u, z, ):
+            for value in (u_star, theta_m, omega_hat, r_hat_new, mu_hat_new, phi1_hat_new, phi2_hat_new, phi0_hat_new, d_hat_new, omega_f_new, g_f_new, theta_c_f_new, s_omega_f_new, u, z, ):
                 good = good & np.isfinite(value)
         self._reject(~good)
         st.theta_prev = np.where(good, theta_m, st.theta_prev)
@@ -361,6 +369,7 @@ class Controller:
         st.mu_hat = np.where(good, mu_hat_new, st.mu_hat)
         st.phi1_hat = np.where(good, phi1_hat_new, st.phi1_hat)
         st.phi2_hat = np.where(good, phi2_hat_new, st.phi2_hat)
+        st.phi0_hat = np.where(good, phi0_hat_new, st.phi0_hat)
         st.d_hat = np.where(good, d_hat_new, st.d_hat)
         st.omega_f = np.where(good, omega_f_new, st.omega_f)
         st.g_f = np.where(good, g_f_new, st.g_f)
@@ -386,15 +395,17 @@ class Truth:
     phi1: float
     phi2: float
     d_l: float = 0.0
+    phi0: float = 0.0  # friction offset: the mean of the +/- Coulomb levels of (2)
 
 
 def lyapunov_V(controller, truth, params=DEFAULT_PARAMS):
-    """V = J_bar z^2/2 + (r - r_hat)^2/(2 epsilon) + (phi1 - phi1_hat)^2/(2 delta_1) + (phi2' - phi2_hat)^2/(2 delta_2), at the last sample's z and the current estimates; eq. (34)."""
+    """V = J_bar z^2/2 + (r - r_hat)^2/(2 epsilon) + (phi1 - phi1_hat)^2/(2 delta_1) + (phi2' - phi2_hat)^2/(2 delta_2) + (phi0 - phi0_hat)^2/(2 delta_0), at the last sample's z and the current estimates; eq. (34)."""
     st = controller.state
-    m0 = -st.phi1_hat + truth.phi1
-    m1 = -st.phi2_hat + truth.phi2
-    m2 = -st.r_hat + truth.r
-    return np.asarray((1/2)*params.J_m_bar*st.z**2 + (1/2)*m2**2/params.epsilon_r + (1/2)*m1**2/params.delta_2 + (1/2)*m0**2/params.delta_1, dtype=np.float64)[()]
+    m0 = -st.phi0_hat + truth.phi0
+    m1 = -st.phi1_hat + truth.phi1
+    m2 = -st.phi2_hat + truth.phi2
+    m3 = -st.r_hat + truth.r
+    return np.asarray((1/2)*params.J_m_bar*st.z**2 + (1/2)*m3**2/params.epsilon_r + (1/2)*m2**2/params.delta_2 + (1/2)*m1**2/params.delta_1 + (1/2)*m0**2/params.delta_0, dtype=np.float64)[()]
 
 
 def lyapunov_V_bound(controller, params=DEFAULT_PARAMS):
@@ -407,10 +418,11 @@ def lyapunov_W(controller, truth, params=DEFAULT_PARAMS):
     """W = V + (gamma/2) (d_l - d_hat)^2, the unit-consistent form of (50); eq. (50)."""
     st = controller.state
     m0 = -st.d_hat + truth.d_l
-    m1 = -st.phi1_hat + truth.phi1
-    m2 = -st.phi2_hat + truth.phi2
-    m3 = -st.r_hat + truth.r
-    return np.asarray((1/2)*params.J_m_bar*st.z**2 + (1/2)*params.gamma_w*m0**2 + (1/2)*m3**2/params.epsilon_r + (1/2)*m2**2/params.delta_2 + (1/2)*m1**2/params.delta_1, dtype=np.float64)[()]
+    m1 = -st.phi0_hat + truth.phi0
+    m2 = -st.phi1_hat + truth.phi1
+    m3 = -st.phi2_hat + truth.phi2
+    m4 = -st.r_hat + truth.r
+    return np.asarray((1/2)*params.J_m_bar*st.z**2 + (1/2)*params.gamma_w*m0**2 + (1/2)*m4**2/params.epsilon_r + (1/2)*m3**2/params.delta_2 + (1/2)*m2**2/params.delta_1 + (1/2)*m1**2/params.delta_0, dtype=np.float64)[()]
 
 
 def lyapunov_W_bound(controller, truth, params=DEFAULT_PARAMS):
