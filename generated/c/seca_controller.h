@@ -175,8 +175,8 @@ seca_real_t seca_motor_angle_for_force(const seca_params_t *p, seca_real_t mu, s
  * The ASMC-DOB controller, eqs (21)-(47), one call per sample T_s.
  * --------------------------------------------------------------------------------------------------------- */
 
-/** Engagement modes (paper Sec. IV-C). phi1_hat, phi2_hat adapt in every mode; r_hat (hence mu_hat) only in
- *  SECA_MODE_ENGAGE. The contact reaction r_hat * theta_c acts in every mode (theta_c = 0 before contact), so
+/** Engagement modes (paper Sec. IV-C). phi1_hat, phi2_hat adapt in every mode; the friction offset phi0_hat only
+ *  in SECA_MODE_SLIP_READY (move both ways short of contact there); r_hat (hence mu_hat) only in SECA_MODE_ENGAGE. The contact reaction r_hat * theta_c acts in every mode (theta_c = 0 before contact), so
  *  a mode change never makes u jump. */
 typedef enum { SECA_MODE_APPROACH = 0, SECA_MODE_SLIP_READY = 1, SECA_MODE_ENGAGE = 2 } seca_mode_t;
 
