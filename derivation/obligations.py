@@ -369,12 +369,12 @@ def theorem2_estimates(ctx: AuditContext) -> dict[str, float]:
     c1 = (K + M / (sigma + delta)) / J_bar, the closed loop's linear growth in z (boundary-layer slope included);
     c2 = (b_m + b_a / N_g^2) / p: d_l depends on z through the velocity-dependent friction the model lumps, its
     mechanical viscous part taken 100 % uncertain (the electrical damping is in the nominal model)."""
-    v = ctx.values
-    J_bar = ctx.number(ctx.premises.J_bar)
-    p = ctx.number(ctx.premises.p)
-    c1 = (v["K_z"] + v["M_z"] / (v["sigma_z"] + v["delta_z"])) / J_bar
-    c2 = (v["b_viscous_m"] + v["b_viscous_a"] / v["N_g"] ** 2) / p
-    return {"c1": c1, "c2": c2, "p": p, "J_bar": J_bar, "K": v["K_z"]}
+    from .lyapunov import theorem2_estimates as estimate_expressions
+
+    premises = {c.J_bar: ctx.premises.J_bar, c.p_gain: ctx.premises.p}
+    c1, c2 = (ctx.number(e.subs(premises)) for e in estimate_expressions())
+    return {"c1": c1, "c2": c2, "p": ctx.number(ctx.premises.p), "J_bar": ctx.number(ctx.premises.J_bar),
+            "K": ctx.values["K_z"]}
 
 
 def check_tau_q(ctx: AuditContext) -> Verdict:

@@ -120,9 +120,9 @@ def _field(controller: object, name: str) -> float:
     return float(getattr(state, name))
 
 
-def make_monitor(backend: Backend, plant: Plant, mu: float) -> Monitor:
+def make_monitor(backend: Backend, plant: PlantParameters, mu: float) -> Monitor:
     """The Lyapunov monitor with the truth of this plant: r(mu), lumped Coulomb phi_1, phi_2' = q + phi_2."""
-    v, p = plant.parameters.values, backend.params
+    v, p = plant.values, backend.params
     q_true = v["k_t"] * v["k_m"] / v["R_m"] + v["b_viscous_m"]
     truth = backend.module.Truth(r=float(backend.module.reaction_stiffness(mu)),
                                  phi1=v["T_coulomb_m"] + v["T_coulomb_a"] / v["N_g"],
@@ -204,8 +204,8 @@ def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
     runs = {}
     for variant in VARIANTS:
         if monitor:
-            probe = Plant(plant_parameters(backend.params, scenario.get("mismatch", {}), mu=backend.params.mu_0))
-            monitors[variant] = make_monitor(backend, probe, backend.params.mu_0)
+            truth_plant = plant_parameters(backend.params, scenario.get("mismatch", {}), mu=backend.params.mu_0)
+            monitors[variant] = make_monitor(backend, truth_plant, backend.params.mu_0)
         runs[variant] = simulate_free_space(backend, scenario, variant, monitors.get(variant))
     move_end = scenario["trajectory"]["move_start"] + scenario["trajectory"]["move_time"]
     results = {}
@@ -243,8 +243,8 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
     runs = {}
     rows = []
     for mu in mus:
-        probe = Plant(plant_parameters(backend.params, scenario.get("mismatch", {}), mu=float(mu)))
-        watcher = make_monitor(backend, probe, float(mu)) if monitor else None
+        truth_plant = plant_parameters(backend.params, scenario.get("mismatch", {}), mu=float(mu))
+        watcher = make_monitor(backend, truth_plant, float(mu)) if monitor else None
         run = simulate_engagement(backend, scenario, float(mu), watcher)
         if watcher is not None:
             run.lyapunov = (np.array(watcher.values), np.array(watcher.bounds))
