@@ -76,7 +76,8 @@ STATE_COMMIT: tuple[tuple[str, str], ...] = (
     ("phi1_hat", "phi1_hat_new"), ("phi2_hat", "phi2_hat_new"),
     ("phi0_hat", "phi0_hat_new"), ("d_hat", "d_hat_new"), ("omega_f", "omega_f_new"),
     ("g_f", "g_f_new"), ("theta_c_f", "theta_c_f_new"), ("s_omega_f", "s_omega_f_new"), ("u_prev", "u"),
-    ("z", "z"),
+    ("u_prev2", "u_prev_held"), ("u_path", "u_path_new"),
+    ("theta_c_path", "theta_c_path_new"), ("z", "z"),
 )
 
 

@@ -23,6 +23,10 @@ Design decisions the paper leaves open, with their reasons:
 - DOB realization: P_n^-1 needs d omega / dt; Q(s) s omega = (omega - Q omega) / tau_q is proper, so the DOB
   filters the nominal-input part without the acceleration through Q and takes the acceleration as the
   derivative of the Q-filtered speed. Its nominal model uses the current estimates (r_hat, phi_hat).
+- DOB at the sample level (:func:`dob_alignment`): the change of the backward-difference speed over the last two
+  samples is caused by the mean of the two voltages held over them, so the DOB pairs the raw mean speed with
+  (u_k-1 + u_k-2) / 2 and evaluates friction and contact at t_k-1 (speed (v_k + v_k-1) / 2, theta_c(theta_k-1));
+  pairing the low-passed speed with u_k-1 alone reports (T_s / 2 + tau_omega) du/dt as disturbance.
 - DOB vs adaptation: with the estimates in the nominal model, d_hat = Q[d] - Q[Y theta_tilde] / p, so at low
   frequency the DOB cancels exactly the (r - r_hat) theta_c term that drives r_hat's law (30): z -> 0 and mu_hat
   stops learning. seca attributes the DOB's estimate: -p d_hat is a filtered prediction error of the linear
@@ -212,6 +216,28 @@ def zoh_coefficient(tau: sp.Expr) -> sp.Expr:
     return coefficient.subs(generic_tau, tau)
 
 
+def dob_alignment() -> tuple[sp.Expr, sp.Expr]:
+    """The sample-level inverse the DOB uses, derived: a body J theta'' = tau under torques held over each
+    sample (tau_2 over [t_k-2, t_k-1], tau_1 over [t_k-1, t_k]), with v_k = (theta_k - theta_k-1) / T_s the
+    backward-difference (mean) speed. Returns (residual, derived): residual is
+    J (v_k - v_k-1) / T_s - (tau_1 + tau_2) / 2, which is identically 0, so the acceleration measured by the
+    speed path belongs to the mean of the two held voltages, not to the last one alone (the difference is a
+    lag of T_s / 2 between input and output paths: (T_s / 2) du/dt volts of false disturbance)."""
+    inertia, T = sp.Symbol("J", positive=True), s.T_s
+    theta0, omega0, tau_1, tau_2, t = (_real(n) for n in ("theta_0", "omega_0", "tau_1", "tau_2", "t"))
+    # theta over [t_k-2, t_k-1] under tau_2, then over [t_k-1, t_k] under tau_1 (solved, not assumed)
+    theta = sp.Function("theta")
+    first = sp.dsolve(sp.Eq(inertia * theta(t).diff(t, 2), tau_2), theta(t),
+                      ics={theta(0): theta0, theta(t).diff(t).subs(t, 0): omega0}).rhs
+    theta1, omega1 = first.subs(t, T), sp.diff(first, t).subs(t, T)
+    second = sp.dsolve(sp.Eq(inertia * theta(t).diff(t, 2), tau_1), theta(t),
+                       ics={theta(0): theta1, theta(t).diff(t).subs(t, 0): omega1}).rhs
+    v_now = (second.subs(t, T) - theta1) / T  # v_k: theta_k - theta_k-1
+    v_before = (theta1 - theta0) / T  # v_k-1: theta_k-1 - theta_k-2
+    residual = sp.simplify(inertia * (v_now - v_before) / T - (tau_1 + tau_2) / 2)
+    return residual, sp.Eq(inertia * (sp.Symbol("v_k") - sp.Symbol("v_{k-1}")) / T, (tau_1 + tau_2) / 2)
+
+
 @dataclass(frozen=True)
 class Stage:
     """A block of the discrete step: local outputs in order, each a sympy expression of earlier values."""
@@ -229,7 +255,7 @@ def state(name: str) -> sp.Symbol:
 
 STATE_FIELDS = ("theta_prev", "omega_hat", "r_hat", "mu_hat", "phi1_hat", "phi2_hat", "phi0_hat", "d_hat", "omega_f",
                 "g_f",
-                "theta_c_f", "s_omega_f", "u_prev", "z")
+                "theta_c_f", "s_omega_f", "u_prev", "u_prev2", "u_path", "theta_c_path", "z")
 
 
 def discrete_stages() -> tuple[Stage, ...]:
@@ -239,25 +265,40 @@ def discrete_stages() -> tuple[Stage, ...]:
     model_on, dob_on, adapt_gate, engage_gate = (_real(n) for n in ("model_on", "dob_on", "adapt_gate",
                                                                    "engage_gate"))
     elapsed = _real("elapsed")  # samples since the last good one (1 without faults)
-    speed = state("omega_hat") + a_omega * ((s.theta_m - state("theta_prev")) / (s.T_s * elapsed)
-                                            - state("omega_hat"))
+
+    def speed_path(name: str, value: sp.Expr) -> sp.Expr:
+        """The speed estimate's low-pass (ZOH, tau_omega), also applied to the DOB's input and contact paths."""
+        return state(name) + a_omega * (value - state(name))
+
     regressors = (
-        ("omega_hat", speed),
+        ("v_raw", (s.theta_m - state("theta_prev")) / (s.T_s * elapsed)),  # mean speed over the last sample
+        ("omega_hat", speed_path("omega_hat", _real("v_raw"))),
         ("theta_c", sp.Max(0, s.theta_m - theta_contact)),
         ("s_omega", omega / sp.Max(sp.Abs(omega), omega_eps)),
         ("z", filtered_error()),
         ("sat_z", saturation(z)),
         ("domega_mr", reference_acceleration()),
     )
-    nominal = (phi1_hat * s_omega + phi2_hat * omega + phi0_hat + r_hat * theta_c) / p_gain - state("u_prev")
+    # The DOB inverts the reduced model at the sample level (see dob_alignment()): the change of the mean speed
+    # over the last two samples is caused by the mean of the two voltages held over them, against the friction
+    # and contact terms at the instant between them, t_k-1. The speed low-pass is linear, so the identity holds
+    # for omega_hat when the input path and the contact term pass through the same low-pass.
+    omega_mid, theta_c_mid, s_omega_mid = _real("omega_mid"), _real("theta_c_path_new"), _real("s_omega_mid")
+    nominal = ((phi1_hat * s_omega_mid + phi2_hat * omega_mid + phi0_hat + r_hat * theta_c_mid) / p_gain
+               - _real("u_path_new"))
     estimates = {r_hat: state("r_hat"), phi1_hat: state("phi1_hat"), phi2_hat: state("phi2_hat"),
                  phi0_hat: state("phi0_hat")}
     omega_f_new = _real("omega_f_new")
     dob = (
+        ("u_prev_held", state("u_prev")),
+        ("u_path_new", speed_path("u_path", (state("u_prev") + state("u_prev2")) / 2)),
+        ("theta_c_path_new", speed_path("theta_c_path", sp.Max(0, state("theta_prev") - theta_contact))),
+        ("omega_mid", (omega + state("omega_hat")) / 2),
+        ("s_omega_mid", omega_mid / sp.Max(sp.Abs(omega_mid), omega_eps)),
         ("omega_f_new", state("omega_f") + a_q * (omega - state("omega_f"))),
         ("g_f_new", state("g_f") + a_q * (nominal.subs(estimates) - state("g_f"))),
-        ("theta_c_f_new", state("theta_c_f") + a_q * (theta_c - state("theta_c_f"))),
-        ("s_omega_f_new", state("s_omega_f") + a_q * (s_omega - state("s_omega_f"))),
+        ("theta_c_f_new", state("theta_c_f") + a_q * (theta_c_mid - state("theta_c_f"))),
+        ("s_omega_f_new", state("s_omega_f") + a_q * (s_omega_mid - state("s_omega_f"))),
         ("d_hat_new", dob_on * sp.Min(sp.Max(
             _real("g_f_new") + J_bar * (omega_f_new - state("omega_f")) / (p_gain * s.T_s), -s.V_max), s.V_max)),
     )

@@ -297,15 +297,36 @@ def check_dob(ctx: AuditContext) -> Verdict:
     Q = 1 / (tau * sv + 1)
     identity_ok = is_zero(Q * sv - (1 - Q) / tau)
     dc_gain = sp.limit(Q, sv, 0)
-    tau_omega = sp.Symbol("tau_omega", positive=True)
-    from_theta = Q * sv**2 / (tau_omega * sv + 1)  # acceleration part of Q P_n^-1 through the speed filter
-    numerator, denominator = sp.fraction(sp.together(from_theta))
+    from_speed = Q * sv  # acceleration part of Q P_n^-1 from the measured (backward-difference) speed
+    numerator, denominator = sp.fraction(sp.together(from_speed))
     proper = sp.degree(numerator, sv) <= sp.degree(denominator, sv)
     zoh = is_zero(ctx.premises.q_filter_coefficient.subs(s.tau_q, tau) - c.zoh_coefficient(tau))
     ok = identity_ok and dc_gain == 1 and proper and zoh
-    return Verdict(ok, f"Q(0) = {dc_gain}; Q s = (1 - Q)/tau_q: {identity_ok}; Q P_n^-1 from theta proper: "
-                       f"{proper}; ZOH coefficient 1 - exp(-T_s/tau_q): {zoh}",
+    return Verdict(ok, f"Q(0) = {dc_gain}; Q s = (1 - Q)/tau_q: {identity_ok}; Q P_n^-1 from the measured "
+                       f"speed proper: {proper}; ZOH coefficient 1 - exp(-T_s/tau_q): {zoh}",
                    sp.latex(sp.Eq(sp.Symbol("Q"), Q)))
+
+
+def check_dob_alignment(ctx: AuditContext) -> Verdict:
+    """(45)-(47) at the sample level: the backward-difference speed's change over two samples belongs to the
+    mean of the two held voltages (derived by :func:`seca.derivation.controller.dob_alignment`). The speed
+    estimate low-passes that speed (ZOH coefficient a_omega), a linear filter, so the DOB's input path must be
+    the same low-pass of (u_k-1 + u_k-2) / 2 and its acceleration the change of that speed estimate; any other
+    pairing leaves a lag that the DOB reports as disturbance."""
+    residual, derived = c.dob_alignment()
+    stage = ctx.premises.dob_stage
+    a_q, a_omega, v_raw, u_path = (sp.Symbol(n, real=True) for n in ("a_q", "a_omega", "v_raw", "u_path_new"))
+    speed_filter = sp.diff(stage["omega_hat"], v_raw)
+    path = stage["u_path_new"]
+    input_path = (is_zero(sp.diff(path, c.state("u_prev")) - speed_filter / 2)
+                  and is_zero(sp.diff(path, c.state("u_prev2")) - speed_filter / 2)
+                  and is_zero(sp.diff(path, c.state("u_path")) - (1 - speed_filter))
+                  and is_zero(sp.diff(stage["g_f_new"], u_path) + a_q))
+    speed_path = is_zero(sp.diff(stage["omega_f_new"], c.omega) - a_q) and is_zero(speed_filter - a_omega)
+    ok = is_zero(residual) and input_path and speed_path
+    return Verdict(ok, f"J (v_k - v_k-1) / T_s = mean of the two held torques: {is_zero(residual)}; DOB input "
+                       f"path = the speed low-pass of (u_k-1 + u_k-2) / 2: {input_path}; acceleration from the "
+                       f"speed estimate: {speed_path}", sp.latex(derived))
 
 
 # --- Theorem 2 --------------------------------------------------------------------------------------------------
@@ -528,6 +549,9 @@ OBLIGATIONS: tuple[Obligation, ...] = (
     Obligation("mu_hat.inverse", "(25)", "identity", "mu_hat from r_hat inverts (25)", check_mu_inverse),
     Obligation("dob.filter", "(45)-(47)", "identity", "DOB: unit DC gain, proper realization, exact ZOH",
                check_dob),
+    Obligation("dob.sample_alignment", "(45)-(47)", "identity",
+               "DOB: input and speed paths aligned at the sample level (ZOH, backward difference)",
+               check_dob_alignment),
     Obligation("theorem2.young", "(53)-(56)", "inequality", "the bounds (55)-(56), c3 corrected",
                check_theorem2_young),
     Obligation("theorem2.chain", "(56)-(57), (48)", "inequality", "negative definiteness under (48)",

@@ -43,6 +43,10 @@ class Premises:
     saturation: sp.Expr = field(default_factory=lambda: controller.saturation(controller.z))
     dob_attribution: dict[str, sp.Expr] = field(default_factory=controller.dob_attribution_rates)
     q_filter_coefficient: sp.Expr = field(default_factory=lambda: controller.zoh_coefficient(s.tau_q))
+    #: the speed estimate and the DOB stage of the discrete step as generated: local name -> expression
+    dob_stage: dict[str, sp.Expr] = field(default_factory=lambda: {
+        name: expression for stage in controller.discrete_stages() if stage.name in ("regressors", "dob")
+        for name, expression in stage.outputs})
     #: c3, c4 of (55) in c1, c2, p (symbols of :func:`seca.derivation.obligations.theorem2_symbols`)
     c3: sp.Expr = field(default_factory=lambda: sp.Symbol("c1", real=True) * sp.Symbol("c2", real=True)
                         + sp.Symbol("p", real=True))

@@ -142,8 +142,9 @@ def _run_simulate(args: argparse.Namespace) -> int:
         for name, row in document["controllers"].items():
             settle = "-" if row["settling_s"] is None else f"{row['settling_s']:.3f} s"
             print(f"  {name:<9} rms {row['rms_mm']:.4f} mm  max {row['max_mm']:.4f} mm  settling {settle}  "
-                  f"peak {row['peak_voltage']:.2f} V")
-        print(f"  ordering (rms): {document['ordering_rms']}; (max): {document['ordering_max']}")
+                  f"peak {row['peak_voltage']:.2f} V  (encoder side: rms {row['motor_rms_mm']:.4f} mm, "
+                  f"max {row['motor_max_mm']:.4f} mm)")
+        print(f"  stroke error ordering (rms): {document['ordering_rms']}; (max): {document['ordering_max']}")
         for name, summary in document.get("monitor", {}).items():
             print(f"  monitor {name:<9} {_monitor_line(summary)}")
     else:

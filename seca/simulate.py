@@ -3,6 +3,8 @@
 The loop per sample T_s: encoder quantization of theta_m -> controller step (generated NumPy or C) -> voltage
 (already saturated by the controller to +-V_max) held over the sample -> plant (:mod:`seca.plant`, fixed-step
 RK4 at T_s / 20). Scenarios are TOML files (``examples/scenarios/``): trajectory, model mismatch, disturbance.
+Every logged quantity of sample k is the plant at the sample instant t_k (the one the controller's theta_md(t_k)
+refers to) and the voltage then computed and held over [t_k, t_k+1].
 """
 
 from __future__ import annotations
@@ -21,8 +23,8 @@ from seca.monitor import Monitor
 from seca.plant import Plant, PlantParameters
 
 VARIANTS = ("pd", "smc", "asmc", "asmc_dob")
-#: stroke error band of the settling time (m): 1 % of the paper's 3 mm stroke
-SETTLING_TOLERANCE = 0.03e-3
+#: settling band, a fraction of the move's stroke (the usual 2 % criterion)
+SETTLING_BAND = 0.02
 MODE_SLIP_READY, MODE_ENGAGE = 1, 2
 
 
@@ -167,12 +169,13 @@ def _loop(backend: Backend, plant: Plant, controller: object, t: np.ndarray, the
             reference_update(k, controller)
         measured = round(plant.theta_m / p.encoder_resolution) * p.encoder_resolution
         u = float(controller.step(measured, *reference))
-        plant.advance(u)
-        if monitor is not None:
-            monitor.record(controller, u, plant.normal_force > 0.0, mode)
+        # the plant at the sample instant t_k, where the controller compares theta_m with theta_md(t_k)
         log["theta_md"][k] = reference[0]
         log["theta_m"][k], log["omega_m"][k] = plant.theta_m, plant.state[2]
         log["stroke"][k], log["voltage"][k], log["normal_force"][k] = plant.stroke, u, plant.normal_force
+        plant.advance(u)
+        if monitor is not None:
+            monitor.record(controller, u, plant.normal_force > 0.0, mode)
         log["mu_hat"][k] = float(controller.mu_hat)
         log["phi1_hat"][k], log["phi2_hat"][k] = _field(controller, "phi1_hat"), _field(controller, "phi2_hat")
         if k % 500 == 0:
@@ -185,15 +188,15 @@ def _loop(backend: Backend, plant: Plant, controller: object, t: np.ndarray, the
                np.zeros(n) if force_desired is None else force_desired)
 
 
-def settling_time(run: Run, after: float, until: float, tolerance: float) -> float | None:
-    """Time after ``after`` from which |stroke error| stays below ``tolerance`` (m) until ``until``; None if it
-    does not settle in that window."""
-    window = (run.time >= after) & (run.time < until)
-    outside = np.flatnonzero(window & (np.abs(run.stroke_error) > tolerance))
+def settling_time(run: Run, start: float, until: float, target: float, band: float) -> float | None:
+    """Settling time of a move starting at ``start``: the time after it from which the stroke stays within
+    ``band`` (m) of the end point ``target`` (m) up to ``until``; None if it does not settle in that window."""
+    window = (run.time >= start) & (run.time < until)
+    outside = np.flatnonzero(window & (np.abs(run.stroke - target) > band))
     if len(outside) == 0:
         return 0.0
     last = outside[-1]
-    return float(run.time[last + 1] - after) if window[last + 1] else None
+    return float(run.time[last + 1] - start) if window[last + 1] else None
 
 
 def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
@@ -207,16 +210,23 @@ def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
             truth_plant = plant_parameters(backend.params, scenario.get("mismatch", {}), mu=backend.params.mu_0)
             monitors[variant] = make_monitor(backend, truth_plant, backend.params.mu_0)
         runs[variant] = simulate_free_space(backend, scenario, variant, monitors.get(variant))
-    move_end = scenario["trajectory"]["move_start"] + scenario["trajectory"]["move_time"]
+    trajectory = scenario["trajectory"]
+    p = backend.params
+    move_stroke = p.beta * trajectory["stroke_fraction"] * p.theta_m_contact / p.N_g
     results = {}
     for variant, run in runs.items():
         error = run.stroke_error
+        # the error the encoder sees, theta_md - theta_m, in stroke units beta / N_g: without the transmission's
+        # wind-up (plate friction over k_a), which no motor-side controller observes
+        motor_error = p.beta * (run.theta_md - run.theta_m) / p.N_g
         results[variant] = {
             "rms_mm": float(np.sqrt(np.mean(error**2)) * 1e3),
             "max_mm": float(np.max(np.abs(error)) * 1e3),
-            "settling_s": settling_time(run, move_end, scenario["trajectory"].get("sine_start", run.time[-1]),
-                                        SETTLING_TOLERANCE),
+            "settling_s": settling_time(run, trajectory["move_start"], trajectory.get("sine_start", run.time[-1]),
+                                        move_stroke, SETTLING_BAND * move_stroke),
             "peak_voltage": float(np.max(np.abs(run.voltage))),
+            "motor_rms_mm": float(np.sqrt(np.mean(motor_error**2)) * 1e3),
+            "motor_max_mm": float(np.max(np.abs(motor_error)) * 1e3),
         }
     document = {"scenario": str(scenario_path), "hardware": str(hardware), "backend": backend_kind,
                 "controllers": results,
@@ -234,12 +244,7 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
     backend = Backend(hardware, backend_kind)
     scenario = load_scenario(scenario_path)
     traj = scenario["trajectory"]
-    mus = scenario.get("truth", {}).get("mu", [backend.params.mu_0])
-    p = backend.params
-    for mu in mus:
-        if not p.mu_min <= float(mu) <= p.mu_max:
-            raise HardwareError(f"{scenario_path.name}: truth.mu", "mu_min <= mu <= mu_max",
-                                f"true mu {mu} is outside this hardware's range [{p.mu_min}, {p.mu_max}]")
+    mus = true_friction_coefficients(backend.params, scenario.get("truth", {}), scenario_path.name)
     runs = {}
     rows = []
     for mu in mus:
@@ -265,6 +270,36 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
     if len(rows) == 1:
         document.update(rows[0])
     return document, runs
+
+
+def true_friction_coefficients(params: object, truth: dict[str, Any], source: str) -> list[float]:
+    """The true mu values of an engagement scenario: ``truth.mu`` (absolute) or ``truth.mu_fraction`` (fractions
+    of the hardware's [mu_min, mu_max], so one scenario fits any hardware); mu_0 if neither is given."""
+    p = params
+    if "mu" in truth and "mu_fraction" in truth:
+        raise HardwareError(f"{source}: truth", "one of mu, mu_fraction", "give the true mu either absolute or as "
+                                                                        "fractions of the range, not both")
+    if "mu_fraction" in truth:
+        fractions = _numbers(truth["mu_fraction"], f"{source}: truth.mu_fraction")
+        for fraction in fractions:
+            if not 0.0 <= fraction <= 1.0:
+                raise HardwareError(f"{source}: truth.mu_fraction", "0 <= fraction <= 1",
+                                    f"{fraction} is not a fraction of the range [mu_min, mu_max]")
+        return [round(p.mu_min + fraction * (p.mu_max - p.mu_min), 6) for fraction in fractions]
+    mus = _numbers(truth.get("mu", [p.mu_0]), f"{source}: truth.mu")
+    for mu in mus:
+        if not p.mu_min <= mu <= p.mu_max:
+            raise HardwareError(f"{source}: truth.mu", "mu_min <= mu <= mu_max",
+                                f"true mu {mu} is outside this hardware's range [{p.mu_min}, {p.mu_max}]")
+    return mus
+
+
+def _numbers(value: Any, field: str) -> list[float]:
+    values = value if isinstance(value, list) else [value]
+    if not values or not all(isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v)
+                             for v in values):
+        raise HardwareError(field, "a finite number or a non-empty list of them", f"got {value!r}")
+    return [float(v) for v in values]
 
 
 def _mu_settling(run: Run, mu: float, start: float) -> float | None:

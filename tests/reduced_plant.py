@@ -76,9 +76,10 @@ def closed_loop(module, variant: str, plant: ReducedPlant, seconds: float, targe
         if engage_at is not None and t >= engage_at:
             controller.set_mode(2)
         theta_md, dtheta_md, ddtheta_md = reference.next(target(t, controller))
+        theta_at_sample = plant.x[0]  # theta_m(t_k), the instant theta_md(t_k) refers to
         u = float(controller.step(plant.measure(), theta_md, dtheta_md, ddtheta_md))
         plant.advance(u)
-        log.append((t, plant.x[0], theta_md, u, float(controller.mu_hat), float(controller.state.z)))
+        log.append((t, theta_at_sample, theta_md, u, float(controller.mu_hat), float(controller.state.z)))
     return Trace(*np.array(log).T)
 
 

@@ -62,6 +62,9 @@ BREAKS: dict[str, tuple[str, Premises | None, dict[str, float]]] = {
     "mu_hat.inverse": ("mu(r) off by 1 %", premises_with(mu_from_r=1.01 * default.mu_from_r), {}),
     "dob.filter": ("Euler coefficient T_s/tau_q for the ZOH one", premises_with(q_filter_coefficient=s.T_s / s.tau_q),
                    {}),
+    "dob.sample_alignment": ("the DOB input path u_k-1 alone (the one-sample pairing seca had before)",
+                             premises_with(dob_stage={**default.dob_stage, "u_path_new": default.dob_stage[
+                                 "u_path_new"].subs(c.state("u_prev2"), c.state("u_prev"))}), {}),
     "theorem2.young": ("the printed c3 = c1 c2 - p", premises_with(c3=c1 * c2 - p_sym), {}),
     "theorem2.chain": ("Young's split with weight 2 under K > 1/2", premises_with(young_weight=sp.Integer(2)), {}),
     "theorem2.units": ("p = k_t (no /R_m)", premises_with(p=s.k_t), {}),

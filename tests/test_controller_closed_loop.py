@@ -114,3 +114,53 @@ def test_mode_change_does_not_make_u_jump(module) -> None:
         runs.append(us)
     assert runs[0][1000] == runs[1][1000]
     assert runs[0][999] == runs[1][999]
+
+
+class _InertiaMismatchPlant(ReducedPlant):
+    """The reduced model (18) with the true inertia (1 + excess) J_bar, the nominal damping and no friction."""
+
+    excess: float = 0.2
+
+    def _rate(self, x: np.ndarray, u: float) -> np.ndarray:
+        nominal = super()._rate(x, u)
+        return np.array([nominal[0], nominal[1] / (1.0 + self.excess)])
+
+
+def _first_order_zoh(signal: np.ndarray, coefficient: float) -> np.ndarray:
+    out, state = np.zeros_like(signal), 0.0
+    for k, value in enumerate(signal):
+        state += coefficient * (value - state)
+        out[k] = state
+    return out
+
+
+def test_dob_estimates_an_inertia_error_in_phase(generated) -> None:
+    """(45)-(47) on a plant whose inertia is 20 % above J_bar, damping known, no friction (the estimates frozen
+    at the truth), no quantization. The disturbance in volts is d = -(J - J_bar) domega/dt / p. Over ZOH samples
+    the backward-difference speed obeys J (v_k - v_k-1) / T_s = p (u_k-1 + u_k-2) / 2 (audit obligation
+    dob.sample_alignment), and the speed estimate is that speed through a ZOH low-pass (a_omega), so d_hat must
+    equal Q[LPF[(d_k-1 + d_k-2) / 2]] with d_k the mean over sample k and Q the exact ZOH filter (a_q).
+    Measured: 0.16 % rms residual (the damping term's second-order discretization error: phi_2' T_s / J_bar is
+    9 % of the inertia term, times the speed's curvature over a sample); the version that paired the low-passed
+    speed with u_k-1 alone was 93 % off, so the bound is 2 %."""
+    module = support.load_module(generated("seca_heavy_duty.toml") / "numpy" / "seca_controller.py")
+    p = dataclasses.replace(module.DEFAULT_PARAMS, phi1_0=0.0, delta_1=0.0, delta_2=0.0, delta_1_dob=0.0,
+                            delta_2_dob=0.0)
+    plant = _InertiaMismatchPlant(p, mu=p.mu_0, phi1=0.0, phi2=p.phi2_0, r=p.r_0, quantize=False)
+    controller = module.Controller(params=p, variant="asmc_dob")
+    n, w, amplitude = 1500, 2 * np.pi * 4.0, 0.5
+    d_hat, disturbance = np.zeros(n), np.zeros(n)
+    for k in range(n):
+        t = k * p.T_s
+        speed_before = plant.x[1]
+        u = float(controller.step(plant.measure(), amplitude * np.sin(w * t) ** 2, amplitude * w * np.sin(2 * w * t),
+                                  2 * amplitude * w**2 * np.cos(2 * w * t)))
+        plant.advance(u)
+        d_hat[k] = float(controller.state.d_hat)
+        disturbance[k] = -plant.excess * p.J_m_bar * (plant.x[1] - speed_before) / p.T_s / p.p_gain
+    paired = np.concatenate([[0.0, 0.0], (disturbance[1:-1] + disturbance[:-2]) / 2])
+    expected = _first_order_zoh(_first_order_zoh(paired, float(p.a_omega)), float(p.a_q))
+    late = slice(500, None)
+    relative = np.sqrt(np.mean((d_hat[late] - expected[late]) ** 2) / np.mean(expected[late] ** 2))
+    print(f"d_hat residual: {relative:.4f} of the expected rms")
+    assert relative < 0.02

@@ -82,7 +82,8 @@ def test_zoh_step_is_exact() -> None:
 
 def test_speed_estimate_is_exact_on_ramps() -> None:
     """Backward difference + unit-gain low-pass: a ramp of slope v gives an estimate converging to v."""
-    speed = dict(c.discrete_stages()[0].outputs)["omega_hat"]
+    outputs = dict(c.discrete_stages()[0].outputs)
+    speed = outputs["omega_hat"].subs(sp.Symbol("v_raw", real=True), outputs["v_raw"])
     a, v, T = sp.Rational(2, 5), sp.Rational(7, 3), sp.Rational(1, 1000)
     estimate = sp.Integer(0)
     for k in range(60):

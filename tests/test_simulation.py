@@ -12,8 +12,19 @@ import pytest
 
 import support
 from seca.backends import Backend
+from seca.hardware import HardwareError, load_hardware
 from seca.plant import Plant, PlantParameters
-from seca.simulate import free_space, load_scenario, plant_parameters, simulate_engagement
+from seca.simulate import (
+    SETTLING_BAND,
+    Run,
+    free_space,
+    load_scenario,
+    minimum_jerk,
+    plant_parameters,
+    settling_time,
+    simulate_engagement,
+    true_friction_coefficients,
+)
 
 REFERENCE = support.hardware_path("seca_reference.toml")
 SCENARIOS = support.paths.REPO_ROOT / "examples" / "scenarios"
@@ -86,16 +97,34 @@ def test_integration_converges_with_the_step(backend: Backend) -> None:
     assert np.max(np.abs(runs[0] - runs[1])) <= 1e-3 * motion
 
 
-def test_table_1_ordering_on_two_hardware_files() -> None:
-    """PD > SMC > ASMC > ASMC+DOB in RMS stroke error under the scenario's fixed mismatch, with each hardware's
-    derived gains (measured on the reference: 0.041 > 0.014 > 0.013 > 0.0096 mm; the max error is ordered on the
-    reference and compact files, not on the heavy-duty one, where ASMC+DOB's max is 12 % above SMC's)."""
-    for hardware in ("seca_reference.toml", "seca_heavy_duty.toml"):
-        document, _ = free_space(support.hardware_path(hardware), SCENARIOS / "free_space.toml")
-        rms = [document["controllers"][v]["rms_mm"] for v in ("pd", "smc", "asmc", "asmc_dob")]
-        assert rms == sorted(rms, reverse=True), (hardware, rms)
-        peak = max(row["peak_voltage"] for row in document["controllers"].values())
-        assert peak <= 12.0 + 1e-9 or hardware != "seca_reference.toml"
+@pytest.mark.parametrize("hardware", support.VALID_HARDWARE)
+def test_table_1_ordering_on_every_hardware_file(hardware: str) -> None:
+    """PD > SMC > ASMC > ASMC+DOB in RMS and in maximum stroke error (x_p, SPEC section 5) under the scenario's
+    fixed mismatch, with each hardware's derived gains. Measured, rms / max in mm: reference 0.045/0.089 >
+    0.016/0.023 > 0.015/0.022 > 0.012/0.021; heavy-duty 0.063/0.144 > 0.012/0.018 > 0.011/0.0174 >
+    0.0092/0.0173 (the max errors of ASMC and ASMC+DOB there differ by 0.4 %: both sit on the plate's stick-slip
+    ripple on k_a, which the motor-side loop cannot act on)."""
+    document, _ = free_space(support.hardware_path(hardware), SCENARIOS / "free_space.toml")
+    rows = [document["controllers"][v] for v in ("pd", "smc", "asmc", "asmc_dob")]
+    rms, peak_error = [row["rms_mm"] for row in rows], [row["max_mm"] for row in rows]
+    assert rms == sorted(rms, reverse=True), (hardware, rms)
+    assert peak_error == sorted(peak_error, reverse=True), (hardware, peak_error)
+    assert all(row["peak_voltage"] <= load_hardware(support.hardware_path(hardware)).values["V_max"] + 1e-9
+               for row in rows)
+
+
+def test_settling_time_of_a_perfect_minimum_jerk_move() -> None:
+    """A stroke that follows the minimum-jerk move exactly settles into the 2 % band when
+    10 s^3 - 15 s^4 + 6 s^5 = 0.98, s = t / move_time (the root in (0, 1), from numpy.roots)."""
+    move_start, move_time, height = 0.1, 0.25, 1.5e-3
+    time = np.arange(0.0, 0.7, 1e-4)
+    position, _, _ = minimum_jerk(time, move_start, move_time, height)
+    roots = np.roots([6.0, -15.0, 10.0, 0.0, 0.0, -(1 - SETTLING_BAND)])
+    (s_star,) = [r.real for r in roots if abs(r.imag) < 1e-12 and 0 < r.real < 1]
+    zeros = np.zeros_like(time)
+    run = Run(time, zeros, zeros, zeros, position, position, zeros, zeros, zeros, zeros, zeros, zeros)
+    settled = settling_time(run, move_start, 0.6, height, SETTLING_BAND * height)
+    assert settled == pytest.approx(s_star * move_time, abs=1e-4)  # one time step of the synthetic run
 
 
 def test_c_backend_equals_numpy_backend() -> None:
@@ -165,3 +194,39 @@ def test_monitor_summary_in_json_and_it_can_flag_saturation(backend: Backend) ->
     monitor.voltages, monitor.contact, monitor.modes = [0.0, 12.0, 3.0], [False] * 3, [0] * 3
     summary = monitor.summary(np.array([0.0, 1e-3, 2e-3]))
     assert summary["worst_cause"] == "saturation" and summary["bound_holds_fraction"] == 0.5
+
+
+@pytest.mark.parametrize("hardware", support.VALID_HARDWARE)
+def test_true_mu_fractions_fit_every_hardware(hardware: str) -> None:
+    """truth.mu_fraction = f gives mu_min + f (mu_max - mu_min): on the reference range [0.20, 0.45] the
+    scenario's fractions 0.2, 0.52, 0.84 are 0.25, 0.33, 0.41 (by hand); on any file they lie in the range."""
+    params = Backend(support.hardware_path(hardware)).params
+    mus = true_friction_coefficients(params, {"mu_fraction": [0.0, 0.2, 0.52, 0.84, 1.0]}, "s.toml")
+    assert mus[0] == params.mu_min and mus[-1] == params.mu_max
+    assert all(params.mu_min <= mu <= params.mu_max for mu in mus)
+    if hardware == "seca_reference.toml":
+        assert mus[1:4] == pytest.approx([0.25, 0.33, 0.41], abs=1e-12)
+
+
+@pytest.mark.parametrize(("truth", "field", "rule"), [
+    ({"mu_fraction": [0.5, 1.2]}, "truth.mu_fraction", "0 <= fraction <= 1"),
+    ({"mu": [0.9]}, "truth.mu", "mu_min <= mu <= mu_max"),
+    ({"mu": [0.3], "mu_fraction": [0.5]}, "truth", "one of mu, mu_fraction"),
+    ({"mu_fraction": ["high"]}, "truth.mu_fraction", "a finite number"),
+    ({"mu": []}, "truth.mu", "a finite number"),
+])
+def test_bad_true_mu_is_refused_naming_the_field(truth: dict, field: str, rule: str) -> None:
+    params = Backend(REFERENCE).params
+    with pytest.raises(HardwareError) as error:
+        true_friction_coefficients(params, truth, "s.toml")
+    assert f"s.toml: {field}" in str(error.value) and rule in str(error.value)
+
+
+def test_mu_hat_converges_on_the_compact_hardware_with_the_shipped_scenario() -> None:
+    """The shipped engagement scenario (mu as fractions of the range) runs on the compact hardware, whose range
+    [0.15, 0.40] excludes the reference's upper values; mu_hat ends within 5 % for the middle fraction."""
+    backend = Backend(support.hardware_path("seca_compact.toml"))
+    scenario = load_scenario(SCENARIOS / "engagement.toml")
+    (mu,) = true_friction_coefficients(backend.params, {"mu_fraction": [0.52]}, "engagement.toml")
+    run = simulate_engagement(backend, scenario, mu)
+    assert abs(run.mu_hat[-1] - mu) <= 0.05 * mu

@@ -205,6 +205,9 @@ struct seca_ctrl {
     seca_real_t theta_c_f;
     seca_real_t s_omega_f;
     seca_real_t u_prev;
+    seca_real_t u_prev2;
+    seca_real_t u_path;
+    seca_real_t theta_c_path;
     seca_real_t z;
     seca_mode_t mode;
     seca_variant_t variant;

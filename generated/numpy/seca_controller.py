@@ -257,7 +257,7 @@ def motor_angle_for_force(mu, F_nd, params=DEFAULT_PARAMS):
 
 MODE_APPROACH, MODE_SLIP_READY, MODE_ENGAGE = 0, 1, 2
 VARIANTS = {"asmc_dob": 0, "asmc": 1, "smc": 2, "pd": 3}
-_STATE_FIELDS = ("theta_prev", "omega_hat", "r_hat", "mu_hat", "phi1_hat", "phi2_hat", "phi0_hat", "d_hat", "omega_f", "g_f", "theta_c_f", "s_omega_f", "u_prev", "z", )
+_STATE_FIELDS = ("theta_prev", "omega_hat", "r_hat", "mu_hat", "phi1_hat", "phi2_hat", "phi0_hat", "d_hat", "omega_f", "g_f", "theta_c_f", "s_omega_f", "u_prev", "u_prev2", "u_path", "theta_c_path", "z", )
 
 
 class _State:
@@ -329,7 +329,8 @@ class Controller:
             adapt_on = variant in (VARIANTS["asmc_dob"], VARIANTS["asmc"])
 
             # speed estimate, contact and friction regressors, z, eq. (21), (22)
-            omega_hat = params.a_omega*(-st.omega_hat + (-st.theta_prev + theta_m)/(params.T_s*elapsed)) + st.omega_hat
+            v_raw = (-st.theta_prev + theta_m)/(params.T_s*elapsed)
+            omega_hat = params.a_omega*(-st.omega_hat + v_raw) + st.omega_hat
             theta_c = np.fmax(0, theta_m - params.theta_m_contact)
             s_omega = omega_hat/np.fmax(params.omega_eps, abs(omega_hat))
             z = dtheta_md + params.lambda_z*(-theta_m + theta_md) - omega_hat
@@ -338,10 +339,15 @@ class Controller:
             domega_mr = ddtheta_md + params.lambda_z*(dtheta_md - omega_hat)
 
             # disturbance observer, exact ZOH Q-filter, eq. (45)-(47)
+            u_prev_held = st.u_prev
+            u_path_new = params.a_omega*(-st.u_path + (1/2)*st.u_prev + (1/2)*st.u_prev2) + st.u_path
+            theta_c_path_new = params.a_omega*(-st.theta_c_path + np.fmax(0, st.theta_prev - params.theta_m_contact)) + st.theta_c_path
+            omega_mid = (1/2)*omega_hat + (1/2)*st.omega_hat
+            s_omega_mid = omega_mid/np.fmax(params.omega_eps, abs(omega_mid))
             omega_f_new = params.a_q*(omega_hat - st.omega_f) + st.omega_f
-            g_f_new = params.a_q*(-st.g_f - st.u_prev + (omega_hat*st.phi2_hat + s_omega*st.phi1_hat + st.phi0_hat + st.r_hat*theta_c)/params.p_gain) + st.g_f
-            theta_c_f_new = params.a_q*(-st.theta_c_f + theta_c) + st.theta_c_f
-            s_omega_f_new = params.a_q*(s_omega - st.s_omega_f) + st.s_omega_f
+            g_f_new = params.a_q*(-st.g_f - u_path_new + (omega_mid*st.phi2_hat + s_omega_mid*st.phi1_hat + st.phi0_hat + st.r_hat*theta_c_path_new)/params.p_gain) + st.g_f
+            theta_c_f_new = params.a_q*(-st.theta_c_f + theta_c_path_new) + st.theta_c_f
+            s_omega_f_new = params.a_q*(s_omega_mid - st.s_omega_f) + st.s_omega_f
             d_hat_new = dob_on*np.fmin(params.V_max, np.fmax(-params.V_max, params.J_m_bar*(omega_f_new - st.omega_f)/(params.T_s*params.p_gain) + g_f_new))
 
             # control law and voltage saturation, eq. (23)-(24)
@@ -360,7 +366,7 @@ class Controller:
             mu_hat_new_t1 = params.beta**2*params.k_p
             mu_hat_new = np.fmin(params.mu_max, np.fmax(params.mu_min, (params.k_a*mu_hat_new_t0 - params.k_a*mu_hat_new_t1 + mu_hat_new_t0*mu_hat_new_t1)/(params.R_c*params.beta*params.k_p*(-params.k_a + mu_hat_new_t0))))
 
-            for value in (u_star, theta_m, omega_hat, r_hat_new, mu_hat_new, phi1_hat_new, phi2_hat_new, phi0_hat_new, d_hat_new, omega_f_new, g_f_new, theta_c_f_new, s_omega_f_new, u, z, ):
+            for value in (u_star, theta_m, omega_hat, r_hat_new, mu_hat_new, phi1_hat_new, phi2_hat_new, phi0_hat_new, d_hat_new, omega_f_new, g_f_new, theta_c_f_new, s_omega_f_new, u, u_prev_held, u_path_new, theta_c_path_new, z, ):
                 good = good & np.isfinite(value)
         self._reject(~good)
         st.theta_prev = np.where(good, theta_m, st.theta_prev)
@@ -376,6 +382,9 @@ class Controller:
         st.theta_c_f = np.where(good, theta_c_f_new, st.theta_c_f)
         st.s_omega_f = np.where(good, s_omega_f_new, st.s_omega_f)
         st.u_prev = np.where(good, u, st.u_prev)
+        st.u_prev2 = np.where(good, u_prev_held, st.u_prev2)
+        st.u_path = np.where(good, u_path_new, st.u_path)
+        st.theta_c_path = np.where(good, theta_c_path_new, st.theta_c_path)
         st.z = np.where(good, z, st.z)
         st.fault_count = np.where(good, 0, st.fault_count)
         st.started = st.started | good
