@@ -245,6 +245,8 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
     scenario = load_scenario(scenario_path)
     traj = scenario["trajectory"]
     mus = true_friction_coefficients(backend.params, scenario.get("truth", {}), scenario_path.name)
+    for mu in mus:  # refuse before the first run, not after the others
+        force_target(backend, traj, mu, scenario_path.name)
     runs = {}
     rows = []
     for mu in mus:
@@ -302,6 +304,36 @@ def _numbers(value: Any, field: str) -> list[float]:
     return [float(v) for v in values]
 
 
+def force_limit(backend: Backend, mu: float) -> float:
+    """The largest normal force the actuator can push to at V_max with true mu, from the reduced model at rest
+    (18) with the Coulomb friction phi_1 opposing: r(mu) theta_c = p V_max - phi_1, F_n = Phi(mu) theta_c (16)."""
+    p, module = backend.params, backend.module
+    theta_c = (p.p_gain * p.V_max - p.phi1_0) / float(module.reaction_stiffness(mu))
+    return float(module.normal_force_gain(mu)) * theta_c
+
+
+def force_target(backend: Backend, trajectory: dict[str, Any], mu: float,
+                 source: str = "scenario") -> tuple[float, float]:
+    """Mean desired normal force and the amplitude of its variation (N): ``force`` / ``force_variation`` in N, or
+    ``force_fraction`` / ``force_variation_fraction`` of :func:`force_limit` at mu_min (the weakest clutch the
+    hardware admits, so the target is the same for every true mu and reachable for each). Refused when the peak
+    exceeds the limit at the true mu: such a run only measures saturation."""
+    p = backend.params
+    if "force_fraction" in trajectory:
+        limit = force_limit(backend, p.mu_min)
+        mean, variation = (limit * trajectory["force_fraction"],
+                           limit * trajectory.get("force_variation_fraction", 0.0))
+    else:
+        mean, variation = trajectory["force"], trajectory.get("force_variation", 0.0)
+    limit = force_limit(backend, mu)
+    if not 0.0 < mean + abs(variation) <= limit:
+        raise HardwareError(f"{source}: trajectory.force",
+                            "0 < force + |force_variation| <= the force reachable at V_max",
+                            f"the target peaks at {mean + abs(variation):.0f} N; at mu = {mu:g} this hardware "
+                            f"reaches {limit:.0f} N (Phi(mu) (p V_max - phi_1) / r(mu)); use force_fraction")
+    return float(mean), float(variation)
+
+
 def _mu_settling(run: Run, mu: float, start: float) -> float | None:
     """Time after ENGAGE from which mu_hat stays within 5 % of the true mu (None if it does not)."""
     outside = np.flatnonzero((run.time >= start) & (np.abs(run.mu_hat - mu) > 0.05 * mu))
@@ -318,7 +350,8 @@ def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
     traj = scenario["trajectory"]
     n = round(traj["duration"] / p.T_s)
     t = np.arange(n) * p.T_s
-    force = traj["force"] + traj["force_variation"] * np.sin(2 * np.pi * traj["force_frequency"] * t)
+    mean_force, variation = force_target(backend, traj, mu)
+    force = mean_force + variation * np.sin(2 * np.pi * traj["force_frequency"] * t)
     force = np.where(t >= traj["engage_start"], force, 0.0)
     plant = Plant(plant_parameters(p, scenario.get("mismatch", {}), mu=mu))
     controller = backend.controller("asmc_dob")

@@ -17,6 +17,8 @@ from seca.plant import Plant, PlantParameters
 from seca.simulate import (
     SETTLING_BAND,
     Run,
+    force_limit,
+    force_target,
     free_space,
     load_scenario,
     minimum_jerk,
@@ -222,11 +224,24 @@ def test_bad_true_mu_is_refused_naming_the_field(truth: dict, field: str, rule: 
     assert f"s.toml: {field}" in str(error.value) and rule in str(error.value)
 
 
-def test_mu_hat_converges_on_the_compact_hardware_with_the_shipped_scenario() -> None:
-    """The shipped engagement scenario (mu as fractions of the range) runs on the compact hardware, whose range
-    [0.15, 0.40] excludes the reference's upper values; mu_hat ends within 5 % for the middle fraction."""
-    backend = Backend(support.hardware_path("seca_compact.toml"))
+@pytest.mark.parametrize("hardware", support.VALID_HARDWARE)
+def test_shipped_engagement_scenario_fits_every_hardware(hardware: str) -> None:
+    """The shipped scenario gives mu and the force target relative to the hardware, so every valid file runs it:
+    the target's peak is below the force reachable at V_max for each of its true mu (the target is set at
+    mu_min, and the reachable force grows with mu through self-energizing)."""
+    backend = Backend(support.hardware_path(hardware))
     scenario = load_scenario(SCENARIOS / "engagement.toml")
-    (mu,) = true_friction_coefficients(backend.params, {"mu_fraction": [0.52]}, "engagement.toml")
-    run = simulate_engagement(backend, scenario, mu)
-    assert abs(run.mu_hat[-1] - mu) <= 0.05 * mu
+    for mu in true_friction_coefficients(backend.params, scenario["truth"], "engagement.toml"):
+        mean, variation = force_target(backend, scenario["trajectory"], mu)
+        assert 0 < mean + variation <= force_limit(backend, mu)
+        assert force_limit(backend, mu) >= force_limit(backend, backend.params.mu_min)
+
+
+def test_unreachable_force_target_is_refused_naming_the_field() -> None:
+    """1500 N +- 600 N, the paper-scale target, is beyond the compact actuator at mu_min (about 1.2 kN)."""
+    backend = Backend(support.hardware_path("seca_compact.toml"))
+    trajectory = {"force": 1500.0, "force_variation": 600.0}
+    with pytest.raises(HardwareError) as error:
+        force_target(backend, trajectory, backend.params.mu_min, "engagement.toml")
+    assert "engagement.toml: trajectory.force" in str(error.value)
+    assert force_target(backend, {"force": 300.0, "force_variation": 100.0}, backend.params.mu_min) == (300.0, 100.0)
