@@ -56,9 +56,11 @@ def engagement_figures(runs: dict[str, Run], mu_values: dict[str, float], folder
     paths = []
     for name, run in runs.items():
         figure, axes = plt.subplots(3, 2, figsize=(11, 9), sharex=True)
-        axes[0, 0].plot(run.time, run.stroke_desired * 1e3, "k--", label="desired")
-        axes[0, 0].plot(run.time, run.stroke * 1e3, label="actual")
-        axes[0, 0].set_ylabel("stroke x_p (mm)")
+        axes[0, 0].plot(run.time, run.stroke_desired * 1e3, "k--", label="desired, beta theta_md / N_g")
+        axes[0, 0].plot(run.time, run.motor_stroke * 1e3, label="motor, beta theta_m / N_g")
+        axes[0, 0].plot(run.time, run.stroke * 1e3, color="0.5", linewidth=0.8,
+                        label="plate x_p (gear train wound up under load)")
+        axes[0, 0].set_ylabel("motor position as stroke (mm)")
         axes[0, 1].plot(run.time, run.force_desired, "k--", label="desired F_nd")
         axes[0, 1].plot(run.time, run.normal_force, label="F_n")
         axes[0, 1].set_ylabel("normal force (N)")

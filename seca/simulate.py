@@ -105,10 +105,16 @@ class Run:
     normal_force: np.ndarray
     force_desired: np.ndarray
     lyapunov: tuple[np.ndarray, np.ndarray] | None = None  # V(k) and -K z_k^2 with --monitor
+    stroke_per_motor_angle: float = 0.0  # beta / N_g (m/rad): the motor angle as stroke, rigid gear train
 
     @property
     def stroke_error(self) -> np.ndarray:
         return self.stroke_desired - self.stroke
+
+    @property
+    def motor_stroke(self) -> np.ndarray:
+        """The motor angle as a stroke, beta theta_m / N_g: what the encoder sees (the paper's Figs 6-8 (a))."""
+        return self.stroke_per_motor_angle * self.theta_m
 
 
 def _progress(label: str, fraction: float) -> None:
@@ -185,7 +191,7 @@ def _loop(backend: Backend, plant: Plant, controller: object, t: np.ndarray, the
     stroke_desired = p.beta * log["theta_md"] / p.N_g
     return Run(t, log["theta_m"], log["theta_md"], log["omega_m"], log["stroke"], stroke_desired, log["voltage"],
                log["mu_hat"], log["phi1_hat"], log["phi2_hat"], log["normal_force"],
-               np.zeros(n) if force_desired is None else force_desired)
+               np.zeros(n) if force_desired is None else force_desired, stroke_per_motor_angle=p.beta / p.N_g)
 
 
 def settling_time(run: Run, start: float, until: float, target: float, band: float) -> float | None:
@@ -218,7 +224,7 @@ def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
         error = run.stroke_error
         # the error the encoder sees, theta_md - theta_m, in stroke units beta / N_g: without the transmission's
         # wind-up (plate friction over k_a), which no motor-side controller observes
-        motor_error = p.beta * (run.theta_md - run.theta_m) / p.N_g
+        motor_error = run.stroke_desired - run.motor_stroke
         results[variant] = {
             "rms_mm": float(np.sqrt(np.mean(error**2)) * 1e3),
             "max_mm": float(np.max(np.abs(error)) * 1e3),
