@@ -64,12 +64,29 @@ def minimum_jerk(t: np.ndarray, start: float, duration: float, height: float) ->
     return position, speed, accel
 
 
+def move_height(params: object, trajectory: dict[str, float], source: str = "scenario") -> float:
+    """The move's motor angle (rad): ``stroke`` (m of plate stroke, e.g. the paper's 3e-3) or ``stroke_fraction``
+    of the free stroke ``gap``. A free-space move must stay short of contact (the gap), sine included."""
+    p = params
+    if "stroke" in trajectory:
+        height = trajectory["stroke"] * p.N_g / p.beta
+    else:
+        height = trajectory.get("stroke_fraction", 0.75) * p.theta_m_contact
+    top = height + trajectory.get("sine_amplitude_fraction", 0.0) * p.theta_m_contact
+    if not 0.0 < top < p.theta_m_contact:
+        raise HardwareError(f"{source}: trajectory.stroke", "0 < stroke + sine amplitude < the free stroke gap",
+                            f"the move reaches {1e3 * p.beta * top / p.N_g:.3g} mm of stroke; this hardware's free "
+                            f"stroke is {1e3 * p.beta * p.theta_m_contact / p.N_g:.3g} mm (a longer move would "
+                            f"enter contact; use stroke_fraction)")
+    return float(height)
+
+
 def free_space_reference(params: object, trajectory: dict[str, float]) -> tuple[np.ndarray, ...]:
     """theta_md, its speed and acceleration: a minimum-jerk stroke, then a sine around the end point."""
     p = params
     n = round(trajectory["duration"] / p.T_s)
     t = np.arange(n) * p.T_s
-    height = trajectory["stroke_fraction"] * p.theta_m_contact
+    height = move_height(p, trajectory)
     position, speed, accel = minimum_jerk(t, trajectory["move_start"], trajectory["move_time"], height)
     amplitude = trajectory.get("sine_amplitude_fraction", 0.0) * p.theta_m_contact
     w = 2 * np.pi * trajectory.get("sine_frequency", 1.0)
@@ -209,6 +226,7 @@ def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
                monitor: bool = False) -> tuple[dict[str, Any], dict]:
     backend = Backend(hardware, backend_kind)
     scenario = load_scenario(scenario_path)
+    move_height(backend.params, scenario["trajectory"], scenario_path.name)  # refuse before any run
     monitors: dict[str, Monitor] = {}
     runs = {}
     for variant in VARIANTS:
@@ -218,7 +236,7 @@ def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
         runs[variant] = simulate_free_space(backend, scenario, variant, monitors.get(variant))
     trajectory = scenario["trajectory"]
     p = backend.params
-    move_stroke = p.beta * trajectory["stroke_fraction"] * p.theta_m_contact / p.N_g
+    move_stroke = p.beta * move_height(p, trajectory) / p.N_g
     results = {}
     for variant, run in runs.items():
         error = run.stroke_error

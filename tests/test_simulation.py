@@ -22,6 +22,7 @@ from seca.simulate import (
     free_space,
     load_scenario,
     minimum_jerk,
+    move_height,
     plant_parameters,
     settling_time,
     simulate_engagement,
@@ -245,3 +246,17 @@ def test_unreachable_force_target_is_refused_naming_the_field() -> None:
         force_target(backend, trajectory, backend.params.mu_min, "engagement.toml")
     assert "engagement.toml: trajectory.force" in str(error.value)
     assert force_target(backend, {"force": 300.0, "force_variation": 100.0}, backend.params.mu_min) == (300.0, 100.0)
+
+
+def test_free_space_move_must_stay_short_of_contact(tmp_path: Path) -> None:
+    """An absolute stroke (the paper's 3 mm) longer than the free stroke (2 mm on the reference) is refused by the
+    CLI naming trajectory.stroke; 1 mm is the motor angle 1e-3 N_g / beta (x_p = beta theta / N_g, (8), (13))."""
+    params = Backend(REFERENCE).params
+    assert move_height(params, {"stroke": 1.0e-3}) == pytest.approx(1.0e-3 * params.N_g / params.beta, rel=1e-15)
+    scenario = (SCENARIOS / "free_space.toml").read_text().replace("stroke_fraction = 0.75", "stroke = 3.0e-3")
+    path = tmp_path / "paper_stroke.toml"
+    path.write_text(scenario)
+    result = subprocess.run(["seca", "simulate", "free-space", "--scenario", str(path)], capture_output=True,
+                            text=True, timeout=300, check=False)
+    assert result.returncode == 2
+    assert "paper_stroke.toml: trajectory.stroke" in result.stderr and "free stroke" in result.stderr
