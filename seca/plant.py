@@ -7,7 +7,8 @@ States x = (i_m, theta_m, omega_m, theta_a, omega_a), angles from the fully open
   friction is Coulomb + viscous (with a +/- hysteresis factor, the "+"/"-" subscripts of (2)); inside the band it
   balances the other torques up to the static level T_static (stick) and is T_static sgn(torque) beyond (break
   away). Karnopp is chosen over LuGre because (2) is itself a Karnopp-type law and it needs no extra state; the
-  band is a few encoder counts per sample, below any speed the controller commands;
+  band is narrow enough that the results do not depend on it (:func:`seca.simulate.stick_band`, measured),
+  independent of the encoder;
 - the compliant transmission (4), the plate inertia (3)/(5), the disk pack contact after the free stroke
   (F_n = k_p max(0, beta theta_a - gap), eq (9) with the gap), the self-energizing torque mu R_c F_n - beta F_n
   of (10) in the positive slip phase;
@@ -27,7 +28,7 @@ import numpy as np
 
 PLANT_PARAMETERS = ("R_m", "L_m", "k_m", "k_t", "J_m", "T_coulomb_m", "T_static_m", "b_viscous_m", "N_g", "k_a",
                     "J_a", "T_coulomb_a", "T_static_a", "b_viscous_a", "beta", "k_p", "gap", "R_c", "mu",
-                    "hysteresis", "omega_stick_m", "d_torque")
+                    "hysteresis", "omega_stick_m", "omega_stick_a", "d_torque")
 STATE_NAMES = ("i_m", "theta_m", "omega_m", "theta_a", "omega_a")
 
 
@@ -71,7 +72,7 @@ def _step_function(substeps: int) -> ca.Function:
                         v["omega_stick_m"], v["hysteresis"], v["J_m"], settle)
         plate_drive = T_a + v["mu"] * v["R_c"] * F_n - v["beta"] * F_n  # (10)
         T_fa = _karnopp(omega_a, plate_drive, v["T_coulomb_a"], v["T_static_a"], v["b_viscous_a"],
-                        v["omega_stick_m"] / v["N_g"], v["hysteresis"], v["J_a"], settle)
+                        v["omega_stick_a"], v["hysteresis"], v["J_a"], settle)
         return ca.vertcat(
             (u - v["R_m"] * i - v["k_m"] * omega_m) / v["L_m"],  # (1a)
             omega_m,

@@ -48,10 +48,25 @@ def plant_parameters(params: object, mismatch: dict[str, float], mu: float, subs
         "b_viscous_m": p.b_viscous_m * viscous, "N_g": p.N_g, "k_a": p.k_a, "J_a": p.J_a,
         "T_coulomb_a": p.T_coulomb_a * coulomb, "T_static_a": p.T_coulomb_a * coulomb * static_over_coulomb,
         "b_viscous_a": p.b_viscous_a * viscous, "beta": p.beta, "k_p": p.k_p, "gap": p.gap, "R_c": p.R_c, "mu": mu,
-        "hysteresis": mismatch.get("hysteresis", 0.0), "omega_stick_m": 0.5 * p.encoder_resolution / p.T_s,
-        "d_torque": 0.0,
+        "hysteresis": mismatch.get("hysteresis", 0.0), "d_torque": 0.0,
     }
+    values["omega_stick_m"] = stick_band(values["T_static_m"], values["J_m"], p.T_s)
+    values["omega_stick_a"] = stick_band(values["T_static_a"], values["J_a"], p.T_s)
     return PlantParameters(values, substeps, p.T_s)
+
+
+#: the Karnopp band is the speed change static friction gives in T_s / STICK_BAND_DIVISIONS (twice it)
+STICK_BAND_DIVISIONS = 160
+
+
+def stick_band(static_torque: float, inertia: float, sample_time: float) -> float:
+    """Half-width (rad/s) of the Karnopp stick band, 2 T_static (T_s / 160) / J: a model parameter, narrow enough
+    that the results no longer depend on it. Measured on the compact file (free space, stroke rms / max): a band
+    from T_s / 20 gave 0.0140 / 0.0216 mm for SMC, from T_s / 160 0.0136 / 0.0187, from T_s / 640 (with 160
+    integration steps) 0.0136 / 0.0186; 20 integration steps per sample suffice at T_s / 160 (0.0136 / 0.0187
+    with 40). A wider band makes the plant stick while it still moves: the earlier band, half an encoder count
+    per sample, made the compact motor stick at the speeds its engagement runs at."""
+    return 2.0 * static_torque * (sample_time / STICK_BAND_DIVISIONS) / inertia
 
 
 def minimum_jerk(t: np.ndarray, start: float, duration: float, height: float) -> tuple[np.ndarray, ...]:
