@@ -26,6 +26,10 @@ VARIANTS = ("pd", "smc", "asmc", "asmc_dob")
 #: settling band, a fraction of the move's stroke (the usual 2 % criterion)
 SETTLING_BAND = 0.02
 MODE_SLIP_READY, MODE_ENGAGE = 1, 2
+#: above this fraction of the late ENGAGE samples inside the friction regressor's band omega_eps, mu_hat is
+#: reported as not identifiable (measured: 8 % on the reference, 12-14 % on compact with a 0.005 deg encoder,
+#: both within 1.1 %; 44-53 % with 0.02 deg and 100 % with 0.05 deg, 6-13 % off)
+IDENTIFIABLE_BAND_FRACTION = 0.25
 
 
 def load_scenario(path: Path) -> dict[str, Any]:
@@ -300,11 +304,16 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
         reference_force = float(backend.module.normal_force_gain(float(mu))) * np.maximum(
             run.theta_md - backend.params.theta_m_contact, 0.0)
         force_error = reference_force - run.normal_force
+        in_band = float(np.mean(np.abs(run.omega_m[engaged]) < backend.params.omega_eps))
         rows.append({
             "mu_true": float(mu), "mu_hat_final": float(run.mu_hat[-1]),
             "mu_error_percent": float(100 * abs(run.mu_hat[-1] - mu) / mu),
             "normal_force_rms_error_N": float(np.sqrt(np.mean(force_error[engaged] ** 2))),
             "settling_s": _mu_settling(run, float(mu), traj["engage_start"]),
+            # mu_hat is identified from sliding motion: inside |omega| < omega_eps the friction regressor is
+            # linear and stick-slip friction is taken for r (docs/simulation.md)
+            "friction_band_fraction": in_band,
+            "mu_identifiable": in_band <= IDENTIFIABLE_BAND_FRACTION,
             **({"monitor": watcher.summary(run.time)} if watcher is not None else {}),
         })
     document = {"scenario": str(scenario_path), "hardware": str(hardware), "backend": backend_kind, "runs": rows}

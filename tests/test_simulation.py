@@ -15,9 +15,11 @@ from seca.backends import Backend
 from seca.hardware import HardwareError, load_hardware
 from seca.plant import Plant, PlantParameters
 from seca.simulate import (
+    IDENTIFIABLE_BAND_FRACTION,
     SETTLING_BAND,
     Run,
     _loop,
+    engagement,
     force_limit,
     force_target,
     free_space,
@@ -295,3 +297,21 @@ def test_free_space_move_must_stay_short_of_contact(tmp_path: Path) -> None:
                             text=True, timeout=300, check=False)
     assert result.returncode == 2
     assert "paper_stroke.toml: trajectory.stroke" in result.stderr and "free stroke" in result.stderr
+
+
+def test_identifiability_flag_is_right_both_ways(tmp_path: Path) -> None:
+    """`seca simulate engagement` flags mu_hat as not identifiable when the engaged motion stays inside the friction
+    band omega_eps; the flag must be right: flagged on the compact file (100 % inside, mu_hat measured 8 % off),
+    not flagged on the reference (8 % inside, 0.3 % off) where mu_hat is within 5 %."""
+    scenario = (SCENARIOS / "engagement.toml").read_text().replace("mu_fraction = [0.2, 0.52, 0.84]",
+                                                                     "mu_fraction = [0.52]")
+    path = tmp_path / "one_mu.toml"
+    path.write_text(scenario)
+    rows = {}
+    for hardware in ("seca_reference.toml", "seca_compact.toml"):
+        document, _ = engagement(support.hardware_path(hardware), path)
+        rows[hardware] = document["runs"][0]
+    reference, compact = rows["seca_reference.toml"], rows["seca_compact.toml"]
+    assert reference["mu_identifiable"] and reference["mu_error_percent"] <= 5.0
+    assert not compact["mu_identifiable"] and compact["mu_error_percent"] > 5.0
+    assert compact["friction_band_fraction"] > IDENTIFIABLE_BAND_FRACTION >= reference["friction_band_fraction"]
