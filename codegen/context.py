@@ -13,6 +13,7 @@ import mpmath
 import sympy as sp
 
 from seca.derivation import exports
+from seca.derivation.controller import STATE_COMMIT
 from seca.hardware import FIELDS, Hardware, gain_fields
 from seca.validation import ValidationReport
 
@@ -70,15 +71,10 @@ def _parameter_rows(hardware: Hardware, config: CConfig) -> list[dict[str, Any]]
     return rows
 
 
-#: controller state field <- local value computed by the step
-STATE_COMMIT: tuple[tuple[str, str], ...] = (
-    ("theta_prev", "theta_m"), ("omega_hat", "omega_hat"), ("r_hat", "r_hat_new"), ("mu_hat", "mu_hat_new"),
-    ("phi1_hat", "phi1_hat_new"), ("phi2_hat", "phi2_hat_new"),
-    ("phi0_hat", "phi0_hat_new"), ("d_hat", "d_hat_new"), ("omega_f", "omega_f_new"),
-    ("g_f", "g_f_new"), ("theta_c_f", "theta_c_f_new"), ("s_omega_f", "s_omega_f_new"), ("u_prev", "u"),
-    ("u_prev2", "u_prev_held"), ("u_path", "u_path_new"),
-    ("theta_c_path", "theta_c_path_new"), ("z", "z"),
-)
+def controller_state_descriptions() -> dict[str, tuple[str, str]]:
+    from seca.derivation.controller import STATE_DESCRIPTIONS
+
+    return STATE_DESCRIPTIONS
 
 
 def controller_state_fields() -> tuple[str, ...]:
@@ -204,6 +200,8 @@ def build_context(hardware: Hardware, report: ValidationReport, precision: str) 
         "stages": stages,
         "monitors": _monitor_rows(c_printer, py_printer),
         "state_fields": list(controller_state_fields()),
+        "state_descriptions": {name: f"{text} [{unit}]" for name, (unit, text) in
+                               controller_state_descriptions().items()},
         "commit": [list(pair) for pair in STATE_COMMIT],
         "committed": ["u_star", *(local for _, local in STATE_COMMIT)],
         "equations": ", ".join(sorted_equation_labels(labels)),

@@ -253,9 +253,36 @@ def state(name: str) -> sp.Symbol:
     return _real(f"state_{name}")
 
 
-STATE_FIELDS = ("theta_prev", "omega_hat", "r_hat", "mu_hat", "phi1_hat", "phi2_hat", "phi0_hat", "d_hat", "omega_f",
-                "g_f",
-                "theta_c_f", "s_omega_f", "u_prev", "u_prev2", "u_path", "theta_c_path", "z")
+#: the controller state: field -> (unit, what it holds); the generated header and module document each field
+STATE_DESCRIPTIONS: dict[str, tuple[str, str]] = {
+    "theta_prev": ("rad", "motor angle of the last good sample, theta_m(t_k-1)"),
+    "omega_hat": ("rad/s", "speed estimate: backward difference through the tau_omega low-pass"),
+    "r_hat": ("N*m/rad", "reaction stiffness estimate, (30)"),
+    "mu_hat": ("1", "disk friction coefficient estimate mu(r_hat), (25), (44)"),
+    "phi1_hat": ("N*m", "lumped Coulomb friction estimate, (32)"),
+    "phi2_hat": ("N*m*s/rad", "viscous + electrical damping estimate phi_2' = phi_2 + q, (33)"),
+    "phi0_hat": ("N*m", "friction offset estimate (mean of the +/- Coulomb levels of (2))"),
+    "d_hat": ("V", "disturbance estimate of the DOB, (46)-(47)"),
+    "omega_f": ("rad/s", "Q-filtered speed estimate (DOB acceleration path), (47)"),
+    "g_f": ("V", "Q-filtered nominal-input residual of the DOB, (47)"),
+    "theta_c_f": ("rad", "Q-filtered contact regressor (DOB attribution)"),
+    "s_omega_f": ("1", "Q-filtered friction-sign regressor (DOB attribution)"),
+    "u_prev": ("V", "voltage computed last sample, held over [t_k-1, t_k]"),
+    "u_prev2": ("V", "voltage held over [t_k-2, t_k-1] (DOB input path)"),
+    "u_path": ("V", "mean of the two last held voltages through the tau_omega low-pass (DOB input path)"),
+    "theta_c_path": ("rad", "contact regressor at t_k-1 through the tau_omega low-pass (DOB)"),
+    "z": ("rad/s", "filtered tracking error z = de + lambda e, (21)"),
+}
+STATE_FIELDS = tuple(STATE_DESCRIPTIONS)
+#: controller state field <- the local of :func:`discrete_stages` (or input) it takes at the end of a good sample
+STATE_COMMIT: tuple[tuple[str, str], ...] = (
+    ("theta_prev", "theta_m"), ("omega_hat", "omega_hat"), ("r_hat", "r_hat_new"), ("mu_hat", "mu_hat_new"),
+    ("phi1_hat", "phi1_hat_new"), ("phi2_hat", "phi2_hat_new"),
+    ("phi0_hat", "phi0_hat_new"), ("d_hat", "d_hat_new"), ("omega_f", "omega_f_new"),
+    ("g_f", "g_f_new"), ("theta_c_f", "theta_c_f_new"), ("s_omega_f", "s_omega_f_new"), ("u_prev", "u"),
+    ("u_prev2", "u_prev_held"), ("u_path", "u_path_new"),
+    ("theta_c_path", "theta_c_path_new"), ("z", "z"),
+)
 
 
 def discrete_stages() -> tuple[Stage, ...]:

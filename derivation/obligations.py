@@ -502,6 +502,46 @@ def check_units_of_controller(ctx: AuditContext) -> Verdict:
     return Verdict(True, f"{len(checks)} controller expressions are dimensionally consistent (pint)")
 
 
+#: inputs and gates of the discrete step, with their units
+STEP_INPUT_UNITS = {"theta_m": "rad", "theta_md": "rad", "dtheta_md": "rad/s", "ddtheta_md": "rad/s**2",
+                    "elapsed": "1", "model_on": "1", "dob_on": "1", "adapt_gate": "1", "engage_gate": "1",
+                    "offset_gate": "1"}
+
+
+def check_units_of_discrete_step(ctx: AuditContext) -> Verdict:
+    """The generated step (the stages of :func:`seca.derivation.controller.discrete_stages`) evaluated stage by
+    stage on pint quantities: every local is a consistent sum, and each state field takes a value of the unit the
+    header documents for it (STATE_DESCRIPTIONS). pint treats rad as 1, so rad and 1 are not told apart."""
+    from seca.hardware import unit_registry
+
+    ureg = unit_registry()
+    units = _units()
+    units.update({name: ureg(unit) for name, _, unit, *_ in c.controller_constants()})
+    units.update({name: ureg(unit) for name, unit in STEP_INPUT_UNITS.items()})
+    units.update({f"state_{name}": ureg(unit) for name, (unit, _) in ctx.premises.state_descriptions.items()})
+    values: dict[str, object] = {}
+    for stage in ctx.premises.discrete_stages:
+        for name, expression in stage.outputs:
+            variables = sorted(expression.free_symbols, key=str)
+            unknown = [v.name for v in variables if v.name not in values and v.name not in units]
+            if unknown:
+                return Verdict(False, f"{name} ({stage.equations}): no unit for {unknown}")
+            arguments = [values[v.name] if v.name in values else 1.3 * units[v.name] for v in variables]
+            try:
+                values[name] = ureg.Quantity(sp.lambdify(variables, expression, "math")(*arguments))
+            except Exception as exc:  # pint raises DimensionalityError on an inconsistent sum or comparison
+                return Verdict(False, f"{name} ({stage.equations}): inconsistent units ({type(exc).__name__}: {exc})")
+    for field_name, local in c.STATE_COMMIT:
+        quantity = values[local] if local in values else 1.3 * units[local]
+        declared = ureg(ctx.premises.state_descriptions[field_name][0])
+        dimension = ureg.Quantity(quantity).dimensionality
+        if dimension != declared.dimensionality:
+            return Verdict(False, f"state {field_name} <- {local} has dimension {dimension}, the header documents "
+                                  f"{declared.units}")
+    return Verdict(True, f"{len(values)} locals of the discrete step are consistent sums and the "
+                         f"{len(c.STATE_COMMIT)} state fields have their documented units (pint)")
+
+
 def check_trajectories(ctx: AuditContext) -> Verdict:
     from .singular_perturbation import convergence_table
 
@@ -564,6 +604,9 @@ OBLIGATIONS: tuple[Obligation, ...] = (
                check_units_of_exports),
     Obligation("units.controller", "(23)-(33), (46)", "units", "control law and adaptation laws are consistent",
                check_units_of_controller),
+    Obligation("units.discrete_step", "(21)-(47)", "units",
+               "the generated step: every local and every state field in its documented unit",
+               check_units_of_discrete_step),
 )
 
 

@@ -43,6 +43,10 @@ class Premises:
     saturation: sp.Expr = field(default_factory=lambda: controller.saturation(controller.z))
     dob_attribution: dict[str, sp.Expr] = field(default_factory=controller.dob_attribution_rates)
     q_filter_coefficient: sp.Expr = field(default_factory=lambda: controller.zoh_coefficient(s.tau_q))
+    #: the discrete step as generated, and the unit and meaning of each state field
+    discrete_stages: tuple = field(default_factory=controller.discrete_stages)
+    state_descriptions: dict[str, tuple[str, str]] = field(default_factory=lambda: dict(
+        controller.STATE_DESCRIPTIONS))
     #: the speed estimate and the DOB stage of the discrete step as generated: local name -> expression
     dob_stage: dict[str, sp.Expr] = field(default_factory=lambda: {
         name: expression for stage in controller.discrete_stages() if stage.name in ("regressors", "dob")

@@ -71,6 +71,8 @@ BREAKS: dict[str, tuple[str, Premises | None, dict[str, float]]] = {
     "theorem2.tau_q": ("tau_q above tau_q*", None, {"tau_q": 5.0}),
     "units.controller": ("K z + J_bar z in the law (speed added to acceleration)", premises_with(
         control_law=default.control_law + c.J_bar * c.z / c.p_gain), {}),
+    "units.discrete_step": ("u_path documented in rad", premises_with(state_descriptions={
+        **default.state_descriptions, "u_path": ("rad", "wrong unit")}), {}),
     "units.exports": ("Phi times R_c", premises_with(normal_force_gain=default.normal_force_gain * s.R_c), {}),
 }
 

@@ -192,23 +192,23 @@ typedef enum {
 /** Controller state; a complete type so that it can be declared statically. Fields are read-only to the
  *  user (use seca_ctrl_init / seca_ctrl_set_mode / seca_ctrl_step). */
 struct seca_ctrl {
-    seca_real_t theta_prev;
-    seca_real_t omega_hat;
-    seca_real_t r_hat;
-    seca_real_t mu_hat;
-    seca_real_t phi1_hat;
-    seca_real_t phi2_hat;
-    seca_real_t phi0_hat;
-    seca_real_t d_hat;
-    seca_real_t omega_f;
-    seca_real_t g_f;
-    seca_real_t theta_c_f;
-    seca_real_t s_omega_f;
-    seca_real_t u_prev;
-    seca_real_t u_prev2;
-    seca_real_t u_path;
-    seca_real_t theta_c_path;
-    seca_real_t z;
+    seca_real_t theta_prev; /**< motor angle of the last good sample, theta_m(t_k-1) [rad] */
+    seca_real_t omega_hat; /**< speed estimate: backward difference through the tau_omega low-pass [rad/s] */
+    seca_real_t r_hat; /**< reaction stiffness estimate, (30) [N*m/rad] */
+    seca_real_t mu_hat; /**< disk friction coefficient estimate mu(r_hat), (25), (44) [1] */
+    seca_real_t phi1_hat; /**< lumped Coulomb friction estimate, (32) [N*m] */
+    seca_real_t phi2_hat; /**< viscous + electrical damping estimate phi_2' = phi_2 + q, (33) [N*m*s/rad] */
+    seca_real_t phi0_hat; /**< friction offset estimate (mean of the +/- Coulomb levels of (2)) [N*m] */
+    seca_real_t d_hat; /**< disturbance estimate of the DOB, (46)-(47) [V] */
+    seca_real_t omega_f; /**< Q-filtered speed estimate (DOB acceleration path), (47) [rad/s] */
+    seca_real_t g_f; /**< Q-filtered nominal-input residual of the DOB, (47) [V] */
+    seca_real_t theta_c_f; /**< Q-filtered contact regressor (DOB attribution) [rad] */
+    seca_real_t s_omega_f; /**< Q-filtered friction-sign regressor (DOB attribution) [1] */
+    seca_real_t u_prev; /**< voltage computed last sample, held over [t_k-1, t_k] [V] */
+    seca_real_t u_prev2; /**< voltage held over [t_k-2, t_k-1] (DOB input path) [V] */
+    seca_real_t u_path; /**< mean of the two last held voltages through the tau_omega low-pass (DOB input path) [V] */
+    seca_real_t theta_c_path; /**< contact regressor at t_k-1 through the tau_omega low-pass (DOB) [rad] */
+    seca_real_t z; /**< filtered tracking error z = de + lambda e, (21) [rad/s] */
     seca_mode_t mode;
     seca_variant_t variant;
     unsigned int fault_count; /**< consecutive rejected samples (0 when the last sample was good) */

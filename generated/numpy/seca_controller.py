@@ -261,7 +261,26 @@ _STATE_FIELDS = ("theta_prev", "omega_hat", "r_hat", "mu_hat", "phi1_hat", "phi2
 
 
 class _State:
-    """The controller state (one float64 array per field, shape () or (batch,))."""
+    """The controller state (one float64 array per field, shape () or (batch,)):
+
+    - ``theta_prev``: motor angle of the last good sample, theta_m(t_k-1) [rad]
+    - ``omega_hat``: speed estimate: backward difference through the tau_omega low-pass [rad/s]
+    - ``r_hat``: reaction stiffness estimate, (30) [N*m/rad]
+    - ``mu_hat``: disk friction coefficient estimate mu(r_hat), (25), (44) [1]
+    - ``phi1_hat``: lumped Coulomb friction estimate, (32) [N*m]
+    - ``phi2_hat``: viscous + electrical damping estimate phi_2' = phi_2 + q, (33) [N*m*s/rad]
+    - ``phi0_hat``: friction offset estimate (mean of the +/- Coulomb levels of (2)) [N*m]
+    - ``d_hat``: disturbance estimate of the DOB, (46)-(47) [V]
+    - ``omega_f``: Q-filtered speed estimate (DOB acceleration path), (47) [rad/s]
+    - ``g_f``: Q-filtered nominal-input residual of the DOB, (47) [V]
+    - ``theta_c_f``: Q-filtered contact regressor (DOB attribution) [rad]
+    - ``s_omega_f``: Q-filtered friction-sign regressor (DOB attribution) [1]
+    - ``u_prev``: voltage computed last sample, held over [t_k-1, t_k] [V]
+    - ``u_prev2``: voltage held over [t_k-2, t_k-1] (DOB input path) [V]
+    - ``u_path``: mean of the two last held voltages through the tau_omega low-pass (DOB input path) [V]
+    - ``theta_c_path``: contact regressor at t_k-1 through the tau_omega low-pass (DOB) [rad]
+    - ``z``: filtered tracking error z = de + lambda e, (21) [rad/s]
+    """
 
     def __init__(self, shape, params):
         for name in _STATE_FIELDS:
