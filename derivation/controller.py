@@ -24,9 +24,10 @@ Design decisions the paper leaves open, with their reasons:
   filters the nominal-input part without the acceleration through Q and takes the acceleration as the
   derivative of the Q-filtered speed. Its nominal model uses the current estimates (r_hat, phi_hat).
 - DOB at the sample level (:func:`dob_alignment`): the change of the backward-difference speed over the last two
-  samples is caused by the mean of the two voltages held over them, so the DOB pairs the raw mean speed with
-  (u_k-1 + u_k-2) / 2 and evaluates friction and contact at t_k-1 (speed (v_k + v_k-1) / 2, theta_c(theta_k-1));
-  pairing the low-passed speed with u_k-1 alone reports (T_s / 2 + tau_omega) du/dt as disturbance.
+  samples is caused by the mean of the two voltages held over them. The speed estimate is that speed through a
+  linear low-pass, so the DOB compares the change of the speed estimate with the same low-pass of
+  (u_k-1 + u_k-2) / 2, and evaluates viscous, contact and friction-sign terms at t_k-1 through that low-pass
+  too; pairing the speed estimate with u_k-1 alone reports (T_s / 2 + tau_omega) du/dt as disturbance.
 - DOB vs adaptation: with the estimates in the nominal model, d_hat = Q[d] - Q[Y theta_tilde] / p, so at low
   frequency the DOB cancels exactly the (r - r_hat) theta_c term that drives r_hat's law (30): z -> 0 and mu_hat
   stops learning. seca attributes the DOB's estimate: -p d_hat is a filtered prediction error of the linear
@@ -271,6 +272,8 @@ STATE_DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "u_prev2": ("V", "voltage held over [t_k-2, t_k-1] (DOB input path)"),
     "u_path": ("V", "mean of the two last held voltages through the tau_omega low-pass (DOB input path)"),
     "theta_c_path": ("rad", "contact regressor at t_k-1 through the tau_omega low-pass (DOB)"),
+    "v_prev": ("rad/s", "backward-difference speed of the last good sample, v_k-1"),
+    "s_omega_path": ("1", "friction sign of the mid speed (v_k + v_k-1) / 2 through the tau_omega low-pass (DOB)"),
     "z": ("rad/s", "filtered tracking error z = de + lambda e, (21)"),
 }
 STATE_FIELDS = tuple(STATE_DESCRIPTIONS)
@@ -281,7 +284,7 @@ STATE_COMMIT: tuple[tuple[str, str], ...] = (
     ("phi0_hat", "phi0_hat_new"), ("d_hat", "d_hat_new"), ("omega_f", "omega_f_new"),
     ("g_f", "g_f_new"), ("theta_c_f", "theta_c_f_new"), ("s_omega_f", "s_omega_f_new"), ("u_prev", "u"),
     ("u_prev2", "u_prev_held"), ("u_path", "u_path_new"),
-    ("theta_c_path", "theta_c_path_new"), ("z", "z"),
+    ("theta_c_path", "theta_c_path_new"), ("v_prev", "v_raw"), ("s_omega_path", "s_omega_path_new"), ("z", "z"),
 )
 
 
@@ -309,8 +312,11 @@ def discrete_stages() -> tuple[Stage, ...]:
     # The DOB inverts the reduced model at the sample level (see dob_alignment()): the change of the mean speed
     # over the last two samples is caused by the mean of the two voltages held over them, against the friction
     # and contact terms at the instant between them, t_k-1. The speed low-pass is linear, so the identity holds
-    # for omega_hat when the input path and the contact term pass through the same low-pass.
-    omega_mid, theta_c_mid, s_omega_mid = _real("omega_mid"), _real("theta_c_path_new"), _real("s_omega_mid")
+    # for omega_hat when the input path and every term evaluated at t_k-1 pass through the same low-pass: the
+    # viscous term (linear: the mid value of omega_hat), the contact term and the friction sign (nonlinear: the
+    # low-pass after the nonlinearity, of theta_k-1 and of the raw mid speed (v_k + v_k-1) / 2).
+    omega_mid, theta_c_mid, s_omega_mid = _real("omega_mid"), _real("theta_c_path_new"), _real("s_omega_path_new")
+    raw_mid = (_real("v_raw") + state("v_prev")) / 2
     nominal = ((phi1_hat * s_omega_mid + phi2_hat * omega_mid + phi0_hat + r_hat * theta_c_mid) / p_gain
                - _real("u_path_new"))
     estimates = {r_hat: state("r_hat"), phi1_hat: state("phi1_hat"), phi2_hat: state("phi2_hat"),
@@ -321,7 +327,7 @@ def discrete_stages() -> tuple[Stage, ...]:
         ("u_path_new", speed_path("u_path", (state("u_prev") + state("u_prev2")) / 2)),
         ("theta_c_path_new", speed_path("theta_c_path", sp.Max(0, state("theta_prev") - theta_contact))),
         ("omega_mid", (omega + state("omega_hat")) / 2),
-        ("s_omega_mid", omega_mid / sp.Max(sp.Abs(omega_mid), omega_eps)),
+        ("s_omega_path_new", speed_path("s_omega_path", raw_mid / sp.Max(sp.Abs(raw_mid), omega_eps))),
         ("omega_f_new", state("omega_f") + a_q * (omega - state("omega_f"))),
         ("g_f_new", state("g_f") + a_q * (nominal.subs(estimates) - state("g_f"))),
         ("theta_c_f_new", state("theta_c_f") + a_q * (theta_c_mid - state("theta_c_f"))),

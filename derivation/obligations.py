@@ -307,26 +307,61 @@ def check_dob(ctx: AuditContext) -> Verdict:
                    sp.latex(sp.Eq(sp.Symbol("Q"), Q)))
 
 
+def _required_dob_stage() -> dict[str, sp.Expr]:
+    """The DOB stage the sample-level identity requires, written out here independently of discrete_stages():
+    every term of the nominal inverse at t_k-1, through the speed estimate's low-pass (coefficient a_omega)."""
+    real = {name: sp.Symbol(name, real=True) for name in (
+        "a_q", "a_omega", "v_raw", "omega_hat", "theta_m_contact", "omega_eps", "u_path_new", "omega_mid",
+        "theta_c_path_new", "s_omega_path_new", "p_gain")}
+    a_omega, state = real["a_omega"], c.state
+
+    def low_pass(name: str, value: sp.Expr) -> sp.Expr:
+        return state(name) + a_omega * (value - state(name))
+
+    raw_mid = (real["v_raw"] + state("v_prev")) / 2
+    nominal = ((state("phi1_hat") * real["s_omega_path_new"] + state("phi2_hat") * real["omega_mid"]
+                + state("phi0_hat") + state("r_hat") * real["theta_c_path_new"]) / real["p_gain"]
+               - real["u_path_new"])
+    return {
+        "u_prev_held": state("u_prev"),
+        "u_path_new": low_pass("u_path", (state("u_prev") + state("u_prev2")) / 2),
+        "theta_c_path_new": low_pass("theta_c_path", sp.Max(0, state("theta_prev") - real["theta_m_contact"])),
+        "omega_mid": (real["omega_hat"] + state("omega_hat")) / 2,
+        "s_omega_path_new": low_pass("s_omega_path", raw_mid / sp.Max(sp.Abs(raw_mid), real["omega_eps"])),
+        "omega_f_new": state("omega_f") + real["a_q"] * (real["omega_hat"] - state("omega_f")),
+        "g_f_new": state("g_f") + real["a_q"] * (nominal - state("g_f")),
+    }
+
+
 def check_dob_alignment(ctx: AuditContext) -> Verdict:
     """(45)-(47) at the sample level: the backward-difference speed's change over two samples belongs to the
     mean of the two held voltages (derived by :func:`seca.derivation.controller.dob_alignment`). The speed
-    estimate low-passes that speed (ZOH coefficient a_omega), a linear filter, so the DOB's input path must be
-    the same low-pass of (u_k-1 + u_k-2) / 2 and its acceleration the change of that speed estimate; any other
-    pairing leaves a lag that the DOB reports as disturbance."""
+    estimate low-passes that speed (a_omega), a linear filter, so the DOB's input path must be the same low-pass
+    of (u_k-1 + u_k-2) / 2, its acceleration the change of the Q-filtered speed estimate over T_s times J_bar/p,
+    and every other term of the nominal inverse evaluated at t_k-1 and low-passed the same way; u_k-2 and v_k-1
+    must be the values committed one sample earlier. Any other pairing leaves a lag that the DOB reports as
+    disturbance."""
     residual, derived = c.dob_alignment()
     stage = ctx.premises.dob_stage
-    a_q, a_omega, v_raw, u_path = (sp.Symbol(n, real=True) for n in ("a_q", "a_omega", "v_raw", "u_path_new"))
-    speed_filter = sp.diff(stage["omega_hat"], v_raw)
-    path = stage["u_path_new"]
-    input_path = (is_zero(sp.diff(path, c.state("u_prev")) - speed_filter / 2)
-                  and is_zero(sp.diff(path, c.state("u_prev2")) - speed_filter / 2)
-                  and is_zero(sp.diff(path, c.state("u_path")) - (1 - speed_filter))
-                  and is_zero(sp.diff(stage["g_f_new"], u_path) + a_q))
-    speed_path = is_zero(sp.diff(stage["omega_f_new"], c.omega) - a_q) and is_zero(speed_filter - a_omega)
-    ok = is_zero(residual) and input_path and speed_path
-    return Verdict(ok, f"J (v_k - v_k-1) / T_s = mean of the two held torques: {is_zero(residual)}; DOB input "
-                       f"path = the speed low-pass of (u_k-1 + u_k-2) / 2: {input_path}; acceleration from the "
-                       f"speed estimate: {speed_path}", sp.latex(derived))
+    problems = [name for name, required in _required_dob_stage().items()
+                if name not in stage or not is_zero(stage[name] - required)]
+    if not is_zero(sp.diff(stage["omega_hat"], sp.Symbol("v_raw", real=True)) - sp.Symbol("a_omega", real=True)):
+        problems.append("omega_hat (the speed low-pass coefficient is not a_omega)")
+    clamp = [node for node in stage["d_hat_new"].atoms(sp.Max) if -s.V_max in node.args]
+    inner = [arg for node in clamp for arg in node.args if arg != -s.V_max]
+    acceleration = sp.diff(inner[0], sp.Symbol("omega_f_new", real=True)) if len(inner) == 1 else None
+    if acceleration is None or not is_zero(acceleration - c.J_bar / (c.p_gain * s.T_s)) or not is_zero(
+            sp.diff(inner[0], sp.Symbol("g_f_new", real=True)) - 1):
+        problems.append("d_hat_new (acceleration term J_bar (omega_f_new - omega_f) / (p T_s) + g_f_new)")
+    commit = dict(ctx.premises.state_commit)
+    for field_name, local in (("u_prev", "u"), ("u_prev2", "u_prev_held"), ("v_prev", "v_raw")):
+        if commit.get(field_name) != local:
+            problems.append(f"state {field_name} committed from {commit.get(field_name)}, not {local}")
+    ok = is_zero(residual) and not problems
+    return Verdict(ok, f"J (v_k - v_k-1) / T_s = mean of the two held torques: {is_zero(residual)}; the generated "
+                       f"DOB stage has the required paths"
+                   + (f" except: {'; '.join(problems)}" if problems else " (input, acceleration, viscous, contact, "
+                      "friction sign; commits of u_k-2 and v_k-1)"), sp.latex(derived))
 
 
 # --- Theorem 2 --------------------------------------------------------------------------------------------------
@@ -508,6 +543,51 @@ STEP_INPUT_UNITS = {"theta_m": "rad", "theta_md": "rad", "dtheta_md": "rad/s", "
                     "offset_gate": "1"}
 
 
+def _same_dimension(quantities: list[object]) -> None:
+    """Raise unless the quantities (zeros aside: 0 fits any unit) share one dimension."""
+    from pint import DimensionalityError, Quantity
+
+    dimensions = {q.dimensionality for q in quantities if isinstance(q, Quantity) and q.magnitude != 0}
+    dimensions |= {Quantity(1).dimensionality for q in quantities if not isinstance(q, Quantity) and q != 0}
+    if len(dimensions) > 1:
+        raise DimensionalityError(*list(dimensions)[:2], extra_msg=" (branches or arguments of one expression)")
+
+
+def _pint_value(expression: sp.Expr, arguments: dict[sp.Symbol, object]) -> object:
+    """``expression`` evaluated on pint quantities, every branch of a Piecewise and every argument of Max, Min
+    checked (a lambdified conditional would only see the branch it takes)."""
+    if expression.is_Symbol:
+        return arguments[expression]
+    if expression.is_Number:
+        return float(expression)
+    values = [_pint_value(arg, arguments) for arg in expression.args if isinstance(arg, sp.Expr)]
+    if isinstance(expression, sp.Add):
+        return sum(values[1:], values[0])
+    if isinstance(expression, sp.Mul):
+        product = values[0]
+        for value in values[1:]:
+            product = product * value
+        return product
+    if isinstance(expression, sp.Pow):
+        return values[0] ** float(expression.exp)
+    if isinstance(expression, sp.Abs):
+        return abs(values[0])
+    if isinstance(expression, (sp.Max, sp.Min)):
+        _same_dimension(values)
+        return values[0] if not (values[0] == 0 and len(values) > 1) else values[1]
+    if isinstance(expression, sp.Piecewise):
+        branches = [_pint_value(branch, arguments) for branch, _ in expression.args]
+        for _, condition in expression.args:
+            if isinstance(condition, sp.core.relational.Relational):
+                _same_dimension([_pint_value(condition.lhs, arguments), _pint_value(condition.rhs, arguments)])
+        _same_dimension(branches)
+        return branches[0]
+    if isinstance(expression, sp.exp):
+        _same_dimension([values[0], 1.0])
+        return 1.0
+    raise TypeError(f"no unit rule for {type(expression).__name__}")
+
+
 def check_units_of_discrete_step(ctx: AuditContext) -> Verdict:
     """The generated step (the stages of :func:`seca.derivation.controller.discrete_stages`) evaluated stage by
     stage on pint quantities: every local is a consistent sum, and each state field takes a value of the unit the
@@ -526,9 +606,9 @@ def check_units_of_discrete_step(ctx: AuditContext) -> Verdict:
             unknown = [v.name for v in variables if v.name not in values and v.name not in units]
             if unknown:
                 return Verdict(False, f"{name} ({stage.equations}): no unit for {unknown}")
-            arguments = [values[v.name] if v.name in values else 1.3 * units[v.name] for v in variables]
+            arguments = {v: values[v.name] if v.name in values else 1.3 * units[v.name] for v in variables}
             try:
-                values[name] = ureg.Quantity(sp.lambdify(variables, expression, "math")(*arguments))
+                values[name] = ureg.Quantity(_pint_value(expression, arguments))
             except Exception as exc:  # pint raises DimensionalityError on an inconsistent sum or comparison
                 return Verdict(False, f"{name} ({stage.equations}): inconsistent units ({type(exc).__name__}: {exc})")
     for field_name, local in c.STATE_COMMIT:

@@ -47,6 +47,8 @@ class Premises:
     discrete_stages: tuple = field(default_factory=controller.discrete_stages)
     state_descriptions: dict[str, tuple[str, str]] = field(default_factory=lambda: dict(
         controller.STATE_DESCRIPTIONS))
+    #: state field <- local at the end of a good sample, as generated
+    state_commit: tuple[tuple[str, str], ...] = controller.STATE_COMMIT
     #: the speed estimate and the DOB stage of the discrete step as generated: local name -> expression
     dob_stage: dict[str, sp.Expr] = field(default_factory=lambda: {
         name: expression for stage in controller.discrete_stages() if stage.name in ("regressors", "dob")

@@ -154,7 +154,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
                   f"force rms error {row['normal_force_rms_error_N']:.0f} N")
             if not row["mu_identifiable"]:
                 print(f"    warning: the motor moves slower than the friction band omega_eps (two encoder counts "
-                      f"per sample) in {100 * row['friction_band_fraction']:.0f} % of the engaged samples: "
+                      f"per sample) in {100 * row['friction_band_fraction']:.0f} % of the late ENGAGE samples: "
                       f"stick-slip friction is taken for r and mu_hat is not identifiable here (a finer encoder "
                       f"widens what is; docs/simulation.md)")
             if "monitor" in row:

@@ -87,16 +87,20 @@ def move_height(params: object, trajectory: dict[str, float], source: str = "sce
     """The move's motor angle (rad): ``stroke`` (m of plate stroke, e.g. the paper's 3e-3) or ``stroke_fraction``
     of the free stroke ``gap``. A free-space move must stay short of contact (the gap), sine included."""
     p = params
-    if "stroke" in trajectory:
+    if "stroke" in trajectory and "stroke_fraction" in trajectory:
+        raise HardwareError(f"{source}: trajectory", "one of stroke, stroke_fraction",
+                            "give the move either in m or as a fraction of the free stroke, not both")
+    key = "stroke" if "stroke" in trajectory else "stroke_fraction"
+    if key == "stroke":
         height = trajectory["stroke"] * p.N_g / p.beta
     else:
         height = trajectory.get("stroke_fraction", 0.75) * p.theta_m_contact
     top = height + trajectory.get("sine_amplitude_fraction", 0.0) * p.theta_m_contact
-    if not 0.0 < top < p.theta_m_contact:
-        raise HardwareError(f"{source}: trajectory.stroke", "0 < stroke + sine amplitude < the free stroke gap",
+    if not (height > 0.0 and top < p.theta_m_contact):
+        raise HardwareError(f"{source}: trajectory.{key}", "0 < move, and move + sine amplitude < the free stroke",
                             f"the move reaches {1e3 * p.beta * top / p.N_g:.3g} mm of stroke; this hardware's free "
                             f"stroke is {1e3 * p.beta * p.theta_m_contact / p.N_g:.3g} mm (a longer move would "
-                            f"enter contact; use stroke_fraction)")
+                            f"enter contact)")
     return float(height)
 
 
@@ -215,9 +219,9 @@ def _loop(backend: Backend, plant: Plant, controller: object, t: np.ndarray, the
         log["theta_md"][k] = reference[0]
         log["theta_m"][k], log["omega_m"][k] = plant.theta_m, plant.state[2]
         log["stroke"][k], log["voltage"][k], log["normal_force"][k] = plant.stroke, u, plant.normal_force
-        plant.advance(u)
         if monitor is not None:
             monitor.record(controller, u, plant.normal_force > 0.0, mode)
+        plant.advance(u)
         log["mu_hat"][k] = float(controller.mu_hat)
         log["phi1_hat"][k], log["phi2_hat"][k] = _field(controller, "phi1_hat"), _field(controller, "phi2_hat")
         if k % 500 == 0:
@@ -238,7 +242,7 @@ def settling_time(run: Run, start: float, until: float, target: float, band: flo
     if len(outside) == 0:
         return 0.0
     last = outside[-1]
-    return float(run.time[last + 1] - start) if window[last + 1] else None
+    return float(run.time[last + 1] - start) if last + 1 < len(run.time) and window[last + 1] else None
 
 
 def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
@@ -311,7 +315,8 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
             "normal_force_rms_error_N": float(np.sqrt(np.mean(force_error[engaged] ** 2))),
             "settling_s": _mu_settling(run, float(mu), traj["engage_start"]),
             # mu_hat is identified from sliding motion: inside |omega| < omega_eps the friction regressor is
-            # linear and stick-slip friction is taken for r (docs/simulation.md)
+            # linear and stick-slip friction is taken for r (docs/simulation.md); a simulator diagnostic, from
+            # the plant's motor speed over the second half of ENGAGE
             "friction_band_fraction": in_band,
             "mu_identifiable": in_band <= IDENTIFIABLE_BAND_FRACTION,
             **({"monitor": watcher.summary(run.time)} if watcher is not None else {}),
@@ -374,9 +379,9 @@ def force_target(backend: Backend, trajectory: dict[str, Any], mu: float,
     else:
         mean, variation = trajectory["force"], trajectory.get("force_variation", 0.0)
     limit = force_limit(backend, mu)
-    if not 0.0 < mean + abs(variation) <= limit:
+    if not (mean - abs(variation) >= 0.0 and 0.0 < mean + abs(variation) <= limit):
         raise HardwareError(f"{source}: trajectory.force",
-                            "0 < force + |force_variation| <= the force reachable at V_max",
+                            "0 <= force - |variation|, force + |variation| <= the force reachable at V_max",
                             f"the target peaks at {mean + abs(variation):.0f} N; at mu = {mu:g} this hardware "
                             f"reaches {limit:.0f} N (Phi(mu) (p V_max - phi_1) / r(mu)); use force_fraction")
     return float(mean), float(variation)

@@ -80,7 +80,8 @@ class ReferenceController:
                   "omega_f": "omega_f_new", "g_f": "g_f_new", "theta_c_f": "theta_c_f_new",
                   "s_omega_f": "s_omega_f_new", "u_prev": "u", "u_prev2": "u_prev_held",
                   "u_path": "u_path_new",
-                  "theta_c_path": "theta_c_path_new", "z": "z"}
+                  "theta_c_path": "theta_c_path_new", "v_prev": "v_raw", "s_omega_path": "s_omega_path_new",
+                  "z": "z"}
         if not all(mpmath.isfinite(locals_[local]) for local in ("u_star", *commit.values())):
             return self._reject(st)
         for state_field, local in commit.items():

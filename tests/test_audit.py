@@ -169,3 +169,56 @@ def test_generate_unaudited_marks_the_manifest(tmp_path) -> None:
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["audit"]["verdict"] == "unaudited"
     assert "theorem2.tau_q" in manifest["audit"]["failures"]
+
+
+def _dob_stage_with(name: str, change) -> Premises:
+    return premises_with(dob_stage={**default.dob_stage, name: change(default.dob_stage[name])})
+
+
+_theta_m, _t_s = s.theta_m, s.T_s
+DOB_MISALIGNMENTS = {
+    "contact term at theta_k": _dob_stage_with(
+        "theta_c_path_new", lambda e: e.subs(c.state("theta_prev"), _theta_m)),
+    "viscous term at omega_hat_k": _dob_stage_with(
+        "omega_mid", lambda e: e.subs(c.state("omega_hat"), sp.Symbol("omega_hat", real=True))),
+    "nominal with the contact regressor of t_k": _dob_stage_with(
+        "g_f_new", lambda e: e.subs(sp.Symbol("theta_c_path_new", real=True), sp.Symbol("theta_c", real=True))),
+    "friction sign of the low-passed speed": _dob_stage_with(
+        "s_omega_path_new", lambda e: e.subs(sp.Symbol("v_raw", real=True), sp.Symbol("omega_hat", real=True))),
+    "acceleration over T_s / 2": _dob_stage_with("d_hat_new", lambda e: e.subs(_t_s, _t_s / 2)),
+    "no acceleration term": _dob_stage_with("d_hat_new", lambda e: e.subs(c.J_bar, 0)),
+    "u_k-2 committed from u": premises_with(state_commit=tuple(
+        (f, "u" if f == "u_prev2" else local) for f, local in default.state_commit)),
+}
+
+
+@pytest.mark.parametrize("mutation", list(DOB_MISALIGNMENTS))
+def test_dob_alignment_fails_for_each_misalignment(reference_values: dict[str, float], mutation: str) -> None:
+    """Each pairing puts d_hat off (measured for five: 4.5-93 % of an inertia error, test_controller_closed_loop);
+    the obligation must catch every one, not only the input path of its BREAKS entry."""
+    (obligation,) = [o for o in OBLIGATIONS if o.id == "dob.sample_alignment"]
+    verdict = obligation.check(AuditContext(reference_values, DOB_MISALIGNMENTS[mutation]))
+    assert not verdict.passed, mutation
+
+
+def _stages_with(name: str, change) -> tuple:
+    stages = []
+    for stage in default.discrete_stages:
+        outputs = tuple((n, change(e) if n == name else e) for n, e in stage.outputs)
+        stages.append(dataclasses.replace(stage, outputs=outputs))
+    return tuple(stages)
+
+
+@pytest.mark.parametrize(("reason", "premises"), [
+    ("a speed added to sat(z)'s outside branch only (with every value 1.3, |z| <= sigma: a lambdified "
+     "conditional evaluates the inside branch and never sees it)",
+     premises_with(discrete_stages=_stages_with("sat_z", lambda e: sp.Piecewise(
+         (e.args[0][0], e.args[0][1]), (e.args[1][0] + c.z, True))))),
+    ("z documented in rad (consistent sums, wrong committed unit)",
+     premises_with(state_descriptions={**default.state_descriptions, "z": ("rad", "wrong unit")})),
+])
+def test_discrete_step_units_check_every_branch_and_the_commits(reference_values: dict[str, float], reason: str,
+                                                                premises: Premises) -> None:
+    (obligation,) = [o for o in OBLIGATIONS if o.id == "units.discrete_step"]
+    verdict = obligation.check(AuditContext(reference_values, premises))
+    assert not verdict.passed, reason

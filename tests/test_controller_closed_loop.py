@@ -117,13 +117,18 @@ def test_mode_change_does_not_make_u_jump(module) -> None:
 
 
 class _InertiaMismatchPlant(ReducedPlant):
-    """The reduced model (18) with the true inertia (1 + excess) J_bar, the nominal damping and no friction."""
+    """The reduced model (18) with the true inertia (1 + excess) J_bar and the nominal damping; friction, if any,
+    of exactly the controller's regressor shape phi_1 omega / max(|omega|, omega_eps) (24d)."""
 
     excess: float = 0.2
 
     def _rate(self, x: np.ndarray, u: float) -> np.ndarray:
-        nominal = super()._rate(x, u)
-        return np.array([nominal[0], nominal[1] / (1.0 + self.excess)])
+        p = self.params
+        theta, omega = x
+        friction = self.phi1 * omega / max(abs(omega), p.omega_eps) + (self.phi2 - p.q_damping) * omega
+        reaction = self.r * max(0.0, theta - p.theta_m_contact)
+        acceleration = (p.p_gain * u - p.q_damping * omega - friction - reaction) / p.J_m_bar
+        return np.array([omega, acceleration / (1.0 + self.excess)])
 
 
 def _first_order_zoh(signal: np.ndarray, coefficient: float) -> np.ndarray:
@@ -134,27 +139,32 @@ def _first_order_zoh(signal: np.ndarray, coefficient: float) -> np.ndarray:
     return out
 
 
-def test_dob_estimates_an_inertia_error_in_phase(generated) -> None:
-    """(45)-(47) on a plant whose inertia is 20 % above J_bar, damping known, no friction (the estimates frozen
-    at the truth), no quantization. The disturbance in volts is d = -(J - J_bar) domega/dt / p. Over ZOH samples
-    the backward-difference speed obeys J (v_k - v_k-1) / T_s = p (u_k-1 + u_k-2) / 2 (audit obligation
-    dob.sample_alignment), and the speed estimate is that speed through a ZOH low-pass (a_omega), so d_hat must
-    equal Q[LPF[(d_k-1 + d_k-2) / 2]] with d_k the mean over sample k and Q the exact ZOH filter (a_q).
-    Measured: 0.16 % rms residual (the damping term's second-order discretization error: phi_2' T_s / J_bar is
-    9 % of the inertia term, times the speed's curvature over a sample); the version that paired the low-passed
-    speed with u_k-1 alone was 93 % off, so the bound is 2 %."""
+@pytest.mark.parametrize("case", ["free space", "in contact", "coulomb friction"])
+def test_dob_estimates_an_inertia_error_in_phase(generated, case: str) -> None:
+    """(45)-(47) on a plant whose inertia is 20 % above J_bar, every other term known and frozen at the truth, no
+    quantization; in free space, in contact (the contact term r theta_c), and with Coulomb friction of the
+    controller's regressor shape (the friction sign path). The disturbance in volts is d = -(J - J_bar)
+    domega/dt / p. Over ZOH samples the backward-difference speed obeys J (v_k - v_k-1) / T_s = p (u_k-1 +
+    u_k-2) / 2 (audit obligation dob.sample_alignment), and the speed estimate is that speed through a ZOH
+    low-pass (a_omega), so d_hat must equal Q[LPF[(d_k-1 + d_k-2) / 2]] with d_k the mean over sample k and Q
+    the exact ZOH filter (a_q). Measured: 0.16 % (free space, in contact) and 0.5 % (Coulomb: the sign of a mean
+    speed is not the mean of the sign) rms residual. Wrong pairings measured: u_k-1 alone with the low-passed
+    speed 93 %, the contact term at theta_k 4.5 %, the sign of the low-passed speed 5.5 %; the bound is 2 %."""
     module = support.load_module(generated("seca_heavy_duty.toml") / "numpy" / "seca_controller.py")
-    p = dataclasses.replace(module.DEFAULT_PARAMS, phi1_0=0.0, delta_1=0.0, delta_2=0.0, delta_1_dob=0.0,
-                            delta_2_dob=0.0)
-    plant = _InertiaMismatchPlant(p, mu=p.mu_0, phi1=0.0, phi2=p.phi2_0, r=p.r_0, quantize=False)
+    p0 = module.DEFAULT_PARAMS
+    coulomb = p0.phi1_0 if case == "coulomb friction" else 0.0
+    p = dataclasses.replace(p0, phi1_0=coulomb, delta_1=0.0, delta_2=0.0, delta_1_dob=0.0, delta_2_dob=0.0)
+    plant = _InertiaMismatchPlant(p, mu=p.mu_0, phi1=coulomb, phi2=p.phi2_0, r=p.r_0, quantize=False)
+    start = p.theta_m_contact + 0.02 if case == "in contact" else 0.0
+    plant.x[0] = start
     controller = module.Controller(params=p, variant="asmc_dob")
     n, w, amplitude = 1500, 2 * np.pi * 4.0, 0.5
     d_hat, disturbance = np.zeros(n), np.zeros(n)
     for k in range(n):
         t = k * p.T_s
         speed_before = plant.x[1]
-        u = float(controller.step(plant.measure(), amplitude * np.sin(w * t) ** 2, amplitude * w * np.sin(2 * w * t),
-                                  2 * amplitude * w**2 * np.cos(2 * w * t)))
+        u = float(controller.step(plant.measure(), start + amplitude * np.sin(w * t) ** 2,
+                                  amplitude * w * np.sin(2 * w * t), 2 * amplitude * w**2 * np.cos(2 * w * t)))
         plant.advance(u)
         d_hat[k] = float(controller.state.d_hat)
         disturbance[k] = -plant.excess * p.J_m_bar * (plant.x[1] - speed_before) / p.T_s / p.p_gain
@@ -162,5 +172,5 @@ def test_dob_estimates_an_inertia_error_in_phase(generated) -> None:
     expected = _first_order_zoh(_first_order_zoh(paired, float(p.a_omega)), float(p.a_q))
     late = slice(500, None)
     relative = np.sqrt(np.mean((d_hat[late] - expected[late]) ** 2) / np.mean(expected[late] ** 2))
-    print(f"d_hat residual: {relative:.4f} of the expected rms")
+    print(f"{case}: d_hat residual {relative:.4f} of the expected rms")
     assert relative < 0.02

@@ -179,7 +179,7 @@ def test_c_backend_equals_numpy_backend() -> None:
 @pytest.mark.parametrize("mu", [0.25, 0.33, 0.41])
 def test_mu_hat_converges_on_the_full_plant_with_the_scenario_mismatch(backend: Backend, mu: float) -> None:
     """On the full-order plant with the scenario's friction mismatch (Coulomb x1.5, static x1.3, +-20 % hysteresis,
-    J_m x1.15, viscous x2), mu_hat ends within 5 % of the true mu with the DOB active (measured: 0.1-0.3 %)."""
+    J_m x1.15, viscous x2), mu_hat ends within 5 % of the true mu with the DOB active (measured: 0.2-0.4 %)."""
     scenario = load_scenario(SCENARIOS / "engagement.toml")
     run = simulate_engagement(backend, scenario, mu)
     assert abs(run.mu_hat[-1] - mu) <= 0.05 * mu
@@ -302,7 +302,8 @@ def test_free_space_move_must_stay_short_of_contact(tmp_path: Path) -> None:
 def test_identifiability_flag_is_right_both_ways(tmp_path: Path) -> None:
     """`seca simulate engagement` flags mu_hat as not identifiable when the engaged motion stays inside the friction
     band omega_eps; the flag must be right: flagged on the compact file (100 % inside, mu_hat measured 8 % off),
-    not flagged on the reference (8 % inside, 0.3 % off) where mu_hat is within 5 %."""
+    not flagged on the reference (8 % inside, 0.2 % off) where mu_hat is within 5 %. An estimator that learns
+    mu inside the band would fail this test on purpose: the flag and its threshold must then be revisited."""
     scenario = (SCENARIOS / "engagement.toml").read_text().replace("mu_fraction = [0.2, 0.52, 0.84]",
                                                                      "mu_fraction = [0.52]")
     path = tmp_path / "one_mu.toml"

@@ -163,6 +163,8 @@ void seca_ctrl_init_variant(seca_ctrl_t *c, const seca_params_t *p, seca_variant
     c->u_prev2 = 0;
     c->u_path = 0;
     c->theta_c_path = 0;
+    c->v_prev = 0;
+    c->s_omega_path = 0;
     c->z = 0;
     c->r_hat = p->r_0;
     c->mu_hat = p->mu_0;
@@ -233,11 +235,12 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
     const seca_real_t u_path_new = p->a_omega*(-c->u_path + (1.0/2.0)*c->u_prev + (1.0/2.0)*c->u_prev2) + c->u_path;
     const seca_real_t theta_c_path_new = p->a_omega*(-c->theta_c_path + fmax(0, c->theta_prev - p->theta_m_contact)) + c->theta_c_path;
     const seca_real_t omega_mid = (1.0/2.0)*omega_hat + (1.0/2.0)*c->omega_hat;
-    const seca_real_t s_omega_mid = omega_mid/fmax(p->omega_eps, fabs(omega_mid));
+    const seca_real_t s_omega_path_new_t0 = (1.0/2.0)*c->v_prev + (1.0/2.0)*v_raw;
+    const seca_real_t s_omega_path_new = p->a_omega*(s_omega_path_new_t0/fmax(p->omega_eps, fabs(s_omega_path_new_t0)) - c->s_omega_path) + c->s_omega_path;
     const seca_real_t omega_f_new = p->a_q*(omega_hat - c->omega_f) + c->omega_f;
-    const seca_real_t g_f_new = p->a_q*(-c->g_f - u_path_new + (omega_mid*c->phi2_hat + s_omega_mid*c->phi1_hat + c->phi0_hat + c->r_hat*theta_c_path_new)/p->p_gain) + c->g_f;
+    const seca_real_t g_f_new = p->a_q*(-c->g_f - u_path_new + (omega_mid*c->phi2_hat + s_omega_path_new*c->phi1_hat + c->phi0_hat + c->r_hat*theta_c_path_new)/p->p_gain) + c->g_f;
     const seca_real_t theta_c_f_new = p->a_q*(-c->theta_c_f + theta_c_path_new) + c->theta_c_f;
-    const seca_real_t s_omega_f_new = p->a_q*(s_omega_mid - c->s_omega_f) + c->s_omega_f;
+    const seca_real_t s_omega_f_new = p->a_q*(s_omega_path_new - c->s_omega_f) + c->s_omega_f;
     const seca_real_t d_hat_new = dob_on*fmin(p->V_max, fmax(-p->V_max, p->J_m_bar*(omega_f_new - c->omega_f)/(p->T_s*p->p_gain) + g_f_new));
 
     /* control law and voltage saturation, eq. (23)-(24) */
@@ -257,7 +260,7 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
     const seca_real_t mu_hat_new_t1 = (p->beta*p->beta)*p->k_p;
     const seca_real_t mu_hat_new = fmin(p->mu_max, fmax(p->mu_min, (p->k_a*mu_hat_new_t0 - p->k_a*mu_hat_new_t1 + mu_hat_new_t0*mu_hat_new_t1)/(p->R_c*p->beta*p->k_p*(-p->k_a + mu_hat_new_t0))));
 
-    if (!(isfinite(u_star) && isfinite(theta_m) && isfinite(omega_hat) && isfinite(r_hat_new) && isfinite(mu_hat_new) && isfinite(phi1_hat_new) && isfinite(phi2_hat_new) && isfinite(phi0_hat_new) && isfinite(d_hat_new) && isfinite(omega_f_new) && isfinite(g_f_new) && isfinite(theta_c_f_new) && isfinite(s_omega_f_new) && isfinite(u) && isfinite(u_prev_held) && isfinite(u_path_new) && isfinite(theta_c_path_new) && isfinite(z))) {
+    if (!(isfinite(u_star) && isfinite(theta_m) && isfinite(omega_hat) && isfinite(r_hat_new) && isfinite(mu_hat_new) && isfinite(phi1_hat_new) && isfinite(phi2_hat_new) && isfinite(phi0_hat_new) && isfinite(d_hat_new) && isfinite(omega_f_new) && isfinite(g_f_new) && isfinite(theta_c_f_new) && isfinite(s_omega_f_new) && isfinite(u) && isfinite(u_prev_held) && isfinite(u_path_new) && isfinite(theta_c_path_new) && isfinite(v_raw) && isfinite(s_omega_path_new) && isfinite(z))) {
         return seca_ctrl_reject(c, p);
     }
     c->theta_prev = theta_m;
@@ -276,6 +279,8 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
     c->u_prev2 = u_prev_held;
     c->u_path = u_path_new;
     c->theta_c_path = theta_c_path_new;
+    c->v_prev = v_raw;
+    c->s_omega_path = s_omega_path_new;
     c->z = z;
     c->fault_count = 0U;
     c->started = 1;

@@ -208,6 +208,8 @@ struct seca_ctrl {
     seca_real_t u_prev2; /**< voltage held over [t_k-2, t_k-1] (DOB input path) [V] */
     seca_real_t u_path; /**< mean of the two last held voltages through the tau_omega low-pass (DOB input path) [V] */
     seca_real_t theta_c_path; /**< contact regressor at t_k-1 through the tau_omega low-pass (DOB) [rad] */
+    seca_real_t v_prev; /**< backward-difference speed of the last good sample, v_k-1 [rad/s] */
+    seca_real_t s_omega_path; /**< friction sign of the mid speed (v_k + v_k-1) / 2 through the tau_omega low-pass (DOB) [1] */
     seca_real_t z; /**< filtered tracking error z = de + lambda e, (21) [rad/s] */
     seca_mode_t mode;
     seca_variant_t variant;

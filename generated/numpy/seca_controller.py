@@ -257,7 +257,7 @@ def motor_angle_for_force(mu, F_nd, params=DEFAULT_PARAMS):
 
 MODE_APPROACH, MODE_SLIP_READY, MODE_ENGAGE = 0, 1, 2
 VARIANTS = {"asmc_dob": 0, "asmc": 1, "smc": 2, "pd": 3}
-_STATE_FIELDS = ("theta_prev", "omega_hat", "r_hat", "mu_hat", "phi1_hat", "phi2_hat", "phi0_hat", "d_hat", "omega_f", "g_f", "theta_c_f", "s_omega_f", "u_prev", "u_prev2", "u_path", "theta_c_path", "z", )
+_STATE_FIELDS = ("theta_prev", "omega_hat", "r_hat", "mu_hat", "phi1_hat", "phi2_hat", "phi0_hat", "d_hat", "omega_f", "g_f", "theta_c_f", "s_omega_f", "u_prev", "u_prev2", "u_path", "theta_c_path", "v_prev", "s_omega_path", "z", )
 
 
 class _State:
@@ -279,6 +279,8 @@ class _State:
     - ``u_prev2``: voltage held over [t_k-2, t_k-1] (DOB input path) [V]
     - ``u_path``: mean of the two last held voltages through the tau_omega low-pass (DOB input path) [V]
     - ``theta_c_path``: contact regressor at t_k-1 through the tau_omega low-pass (DOB) [rad]
+    - ``v_prev``: backward-difference speed of the last good sample, v_k-1 [rad/s]
+    - ``s_omega_path``: friction sign of the mid speed (v_k + v_k-1) / 2 through the tau_omega low-pass (DOB) [1]
     - ``z``: filtered tracking error z = de + lambda e, (21) [rad/s]
     """
 
@@ -362,11 +364,12 @@ class Controller:
             u_path_new = params.a_omega*(-st.u_path + (1/2)*st.u_prev + (1/2)*st.u_prev2) + st.u_path
             theta_c_path_new = params.a_omega*(-st.theta_c_path + np.fmax(0, st.theta_prev - params.theta_m_contact)) + st.theta_c_path
             omega_mid = (1/2)*omega_hat + (1/2)*st.omega_hat
-            s_omega_mid = omega_mid/np.fmax(params.omega_eps, abs(omega_mid))
+            s_omega_path_new_t0 = (1/2)*st.v_prev + (1/2)*v_raw
+            s_omega_path_new = params.a_omega*(s_omega_path_new_t0/np.fmax(params.omega_eps, abs(s_omega_path_new_t0)) - st.s_omega_path) + st.s_omega_path
             omega_f_new = params.a_q*(omega_hat - st.omega_f) + st.omega_f
-            g_f_new = params.a_q*(-st.g_f - u_path_new + (omega_mid*st.phi2_hat + s_omega_mid*st.phi1_hat + st.phi0_hat + st.r_hat*theta_c_path_new)/params.p_gain) + st.g_f
+            g_f_new = params.a_q*(-st.g_f - u_path_new + (omega_mid*st.phi2_hat + s_omega_path_new*st.phi1_hat + st.phi0_hat + st.r_hat*theta_c_path_new)/params.p_gain) + st.g_f
             theta_c_f_new = params.a_q*(-st.theta_c_f + theta_c_path_new) + st.theta_c_f
-            s_omega_f_new = params.a_q*(s_omega_mid - st.s_omega_f) + st.s_omega_f
+            s_omega_f_new = params.a_q*(s_omega_path_new - st.s_omega_f) + st.s_omega_f
             d_hat_new = dob_on*np.fmin(params.V_max, np.fmax(-params.V_max, params.J_m_bar*(omega_f_new - st.omega_f)/(params.T_s*params.p_gain) + g_f_new))
 
             # control law and voltage saturation, eq. (23)-(24)
@@ -385,7 +388,7 @@ class Controller:
             mu_hat_new_t1 = params.beta**2*params.k_p
             mu_hat_new = np.fmin(params.mu_max, np.fmax(params.mu_min, (params.k_a*mu_hat_new_t0 - params.k_a*mu_hat_new_t1 + mu_hat_new_t0*mu_hat_new_t1)/(params.R_c*params.beta*params.k_p*(-params.k_a + mu_hat_new_t0))))
 
-            for value in (u_star, theta_m, omega_hat, r_hat_new, mu_hat_new, phi1_hat_new, phi2_hat_new, phi0_hat_new, d_hat_new, omega_f_new, g_f_new, theta_c_f_new, s_omega_f_new, u, u_prev_held, u_path_new, theta_c_path_new, z, ):
+            for value in (u_star, theta_m, omega_hat, r_hat_new, mu_hat_new, phi1_hat_new, phi2_hat_new, phi0_hat_new, d_hat_new, omega_f_new, g_f_new, theta_c_f_new, s_omega_f_new, u, u_prev_held, u_path_new, theta_c_path_new, v_raw, s_omega_path_new, z, ):
                 good = good & np.isfinite(value)
         self._reject(~good)
         st.theta_prev = np.where(good, theta_m, st.theta_prev)
@@ -404,6 +407,8 @@ class Controller:
         st.u_prev2 = np.where(good, u_prev_held, st.u_prev2)
         st.u_path = np.where(good, u_path_new, st.u_path)
         st.theta_c_path = np.where(good, theta_c_path_new, st.theta_c_path)
+        st.v_prev = np.where(good, v_raw, st.v_prev)
+        st.s_omega_path = np.where(good, s_omega_path_new, st.s_omega_path)
         st.z = np.where(good, z, st.z)
         st.fault_count = np.where(good, 0, st.fault_count)
         st.started = st.started | good
