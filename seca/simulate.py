@@ -28,7 +28,7 @@ SETTLING_BAND = 0.02
 MODE_SLIP_READY, MODE_ENGAGE = 1, 2
 #: above this fraction of the late ENGAGE samples inside the friction regressor's band omega_eps, mu_hat is
 #: reported as not identifiable (measured: 8 % on the reference, 12-14 % on compact with a 0.005 deg encoder,
-#: both within 1.1 %; 44-53 % with 0.02 deg and 100 % with 0.05 deg, 6-13 % off)
+#: both within 1.1 %; 44-53 % with 0.02 deg and 100 % with 0.05 deg, 6-14 % off)
 IDENTIFIABLE_BAND_FRACTION = 0.25
 
 
