@@ -312,7 +312,7 @@ def _required_dob_stage() -> dict[str, sp.Expr]:
     every term of the nominal inverse at t_k-1, through the speed estimate's low-pass (coefficient a_omega)."""
     real = {name: sp.Symbol(name, real=True) for name in (
         "a_q", "a_omega", "v_raw", "omega_hat", "theta_m_contact", "omega_eps", "u_path_new", "omega_mid",
-        "theta_c_path_new", "s_omega_path_new", "p_gain")}
+        "theta_c_path_new", "s_omega_path_new", "p_gain", "elapsed", "g_f_new", "omega_f_new", "dob_on")}
     a_omega, state = real["a_omega"], c.state
 
     def low_pass(name: str, value: sp.Expr) -> sp.Expr:
@@ -322,7 +322,10 @@ def _required_dob_stage() -> dict[str, sp.Expr]:
     nominal = ((state("phi1_hat") * real["s_omega_path_new"] + state("phi2_hat") * real["omega_mid"]
                 + state("phi0_hat") + state("r_hat") * real["theta_c_path_new"]) / real["p_gain"]
                - real["u_path_new"])
+    acceleration = c.J_bar * (real["omega_f_new"] - state("omega_f")) / (real["p_gain"] * s.T_s)
     return {
+        "v_raw": (s.theta_m - state("theta_prev")) / (s.T_s * real["elapsed"]),
+        "omega_hat": low_pass("omega_hat", real["v_raw"]),
         "u_prev_held": state("u_prev"),
         "u_path_new": low_pass("u_path", (state("u_prev") + state("u_prev2")) / 2),
         "theta_c_path_new": low_pass("theta_c_path", sp.Max(0, state("theta_prev") - real["theta_m_contact"])),
@@ -330,7 +333,14 @@ def _required_dob_stage() -> dict[str, sp.Expr]:
         "s_omega_path_new": low_pass("s_omega_path", raw_mid / sp.Max(sp.Abs(raw_mid), real["omega_eps"])),
         "omega_f_new": state("omega_f") + real["a_q"] * (real["omega_hat"] - state("omega_f")),
         "g_f_new": state("g_f") + real["a_q"] * (nominal - state("g_f")),
+        "d_hat_new": real["dob_on"] * sp.Min(sp.Max(real["g_f_new"] + acceleration, -s.V_max), s.V_max),
     }
+
+
+#: state field <- the local that holds its new value, for every state the DOB's identity involves
+DOB_COMMITS = {"theta_prev": "theta_m", "omega_hat": "omega_hat", "u_prev": "u", "u_prev2": "u_prev_held",
+               "v_prev": "v_raw", "u_path": "u_path_new", "theta_c_path": "theta_c_path_new",
+               "s_omega_path": "s_omega_path_new", "omega_f": "omega_f_new", "g_f": "g_f_new"}
 
 
 def check_dob_alignment(ctx: AuditContext) -> Verdict:
@@ -338,30 +348,22 @@ def check_dob_alignment(ctx: AuditContext) -> Verdict:
     mean of the two held voltages (derived by :func:`seca.derivation.controller.dob_alignment`). The speed
     estimate low-passes that speed (a_omega), a linear filter, so the DOB's input path must be the same low-pass
     of (u_k-1 + u_k-2) / 2, its acceleration the change of the Q-filtered speed estimate over T_s times J_bar/p,
-    and every other term of the nominal inverse evaluated at t_k-1 and low-passed the same way; u_k-2 and v_k-1
-    must be the values committed one sample earlier. Any other pairing leaves a lag that the DOB reports as
-    disturbance."""
+    and every other term of the nominal inverse evaluated at t_k-1 and low-passed the same way; each of these
+    states must take the value its path computes (u_k-2 and v_k-1 the ones of one sample earlier). Any other
+    pairing leaves a lag that the DOB reports as disturbance."""
     residual, derived = c.dob_alignment()
     stage = ctx.premises.dob_stage
     problems = [name for name, required in _required_dob_stage().items()
                 if name not in stage or not is_zero(stage[name] - required)]
-    if not is_zero(sp.diff(stage["omega_hat"], sp.Symbol("v_raw", real=True)) - sp.Symbol("a_omega", real=True)):
-        problems.append("omega_hat (the speed low-pass coefficient is not a_omega)")
-    clamp = [node for node in stage["d_hat_new"].atoms(sp.Max) if -s.V_max in node.args]
-    inner = [arg for node in clamp for arg in node.args if arg != -s.V_max]
-    acceleration = sp.diff(inner[0], sp.Symbol("omega_f_new", real=True)) if len(inner) == 1 else None
-    if acceleration is None or not is_zero(acceleration - c.J_bar / (c.p_gain * s.T_s)) or not is_zero(
-            sp.diff(inner[0], sp.Symbol("g_f_new", real=True)) - 1):
-        problems.append("d_hat_new (acceleration term J_bar (omega_f_new - omega_f) / (p T_s) + g_f_new)")
     commit = dict(ctx.premises.state_commit)
-    for field_name, local in (("u_prev", "u"), ("u_prev2", "u_prev_held"), ("v_prev", "v_raw")):
+    for field_name, local in DOB_COMMITS.items():
         if commit.get(field_name) != local:
             problems.append(f"state {field_name} committed from {commit.get(field_name)}, not {local}")
     ok = is_zero(residual) and not problems
     return Verdict(ok, f"J (v_k - v_k-1) / T_s = mean of the two held torques: {is_zero(residual)}; the generated "
                        f"DOB stage has the required paths"
-                   + (f" except: {'; '.join(problems)}" if problems else " (input, acceleration, viscous, contact, "
-                      "friction sign; commits of u_k-2 and v_k-1)"), sp.latex(derived))
+                   + (f" except: {'; '.join(problems)}" if problems else " (speed, input, acceleration, viscous, "
+                      "contact, friction sign, and the commits of their states)"), sp.latex(derived))
 
 
 # --- Theorem 2 --------------------------------------------------------------------------------------------------
@@ -547,10 +549,17 @@ def _same_dimension(quantities: list[object]) -> None:
     """Raise unless the quantities (zeros aside: 0 fits any unit) share one dimension."""
     from pint import DimensionalityError, Quantity
 
-    dimensions = {q.dimensionality for q in quantities if isinstance(q, Quantity) and q.magnitude != 0}
+    dimensions = {q.dimensionality for q in quantities if isinstance(q, Quantity)}  # a computed 0 keeps its unit
     dimensions |= {Quantity(1).dimensionality for q in quantities if not isinstance(q, Quantity) and q != 0}
     if len(dimensions) > 1:
         raise DimensionalityError(*list(dimensions)[:2], extra_msg=" (branches or arguments of one expression)")
+
+
+def _carrier(values: list[object]) -> object:
+    """The value that carries the unit of values of one dimension: the first quantity (a literal 0 has none)."""
+    from pint import Quantity
+
+    return next((v for v in values if isinstance(v, Quantity)), values[0])
 
 
 def _pint_value(expression: sp.Expr, arguments: dict[sp.Symbol, object]) -> object:
@@ -574,14 +583,15 @@ def _pint_value(expression: sp.Expr, arguments: dict[sp.Symbol, object]) -> obje
         return abs(values[0])
     if isinstance(expression, (sp.Max, sp.Min)):
         _same_dimension(values)
-        return values[0] if not (values[0] == 0 and len(values) > 1) else values[1]
+        return _carrier(values)
     if isinstance(expression, sp.Piecewise):
         branches = [_pint_value(branch, arguments) for branch, _ in expression.args]
         for _, condition in expression.args:
-            if isinstance(condition, sp.core.relational.Relational):
-                _same_dimension([_pint_value(condition.lhs, arguments), _pint_value(condition.rhs, arguments)])
+            if isinstance(condition, sp.Basic):
+                for relation in condition.atoms(sp.core.relational.Relational):
+                    _same_dimension([_pint_value(relation.lhs, arguments), _pint_value(relation.rhs, arguments)])
         _same_dimension(branches)
-        return branches[0]
+        return _carrier(branches)
     if isinstance(expression, sp.exp):
         _same_dimension([values[0], 1.0])
         return 1.0
@@ -611,7 +621,7 @@ def check_units_of_discrete_step(ctx: AuditContext) -> Verdict:
                 values[name] = ureg.Quantity(_pint_value(expression, arguments))
             except Exception as exc:  # pint raises DimensionalityError on an inconsistent sum or comparison
                 return Verdict(False, f"{name} ({stage.equations}): inconsistent units ({type(exc).__name__}: {exc})")
-    for field_name, local in c.STATE_COMMIT:
+    for field_name, local in ctx.premises.state_commit:
         quantity = values[local] if local in values else 1.3 * units[local]
         declared = ureg(ctx.premises.state_descriptions[field_name][0])
         dimension = ureg.Quantity(quantity).dimensionality
@@ -619,7 +629,7 @@ def check_units_of_discrete_step(ctx: AuditContext) -> Verdict:
             return Verdict(False, f"state {field_name} <- {local} has dimension {dimension}, the header documents "
                                   f"{declared.units}")
     return Verdict(True, f"{len(values)} locals of the discrete step are consistent sums and the "
-                         f"{len(c.STATE_COMMIT)} state fields have their documented units (pint)")
+                         f"{len(ctx.premises.state_commit)} state fields have their documented units (pint)")
 
 
 def check_trajectories(ctx: AuditContext) -> Verdict:

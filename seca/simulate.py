@@ -95,7 +95,7 @@ def move_height(params: object, trajectory: dict[str, float], source: str = "sce
         height = trajectory["stroke"] * p.N_g / p.beta
     else:
         height = trajectory.get("stroke_fraction", 0.75) * p.theta_m_contact
-    top = height + trajectory.get("sine_amplitude_fraction", 0.0) * p.theta_m_contact
+    top = height + abs(trajectory.get("sine_amplitude_fraction", 0.0)) * p.theta_m_contact
     if not (height > 0.0 and top < p.theta_m_contact):
         raise HardwareError(f"{source}: trajectory.{key}", "0 < move, and move + sine amplitude < the free stroke",
                             f"the move reaches {1e3 * p.beta * top / p.N_g:.3g} mm of stroke; this hardware's free "
@@ -379,11 +379,14 @@ def force_target(backend: Backend, trajectory: dict[str, Any], mu: float,
     else:
         mean, variation = trajectory["force"], trajectory.get("force_variation", 0.0)
     limit = force_limit(backend, mu)
-    if not (mean - abs(variation) >= 0.0 and 0.0 < mean + abs(variation) <= limit):
+    if mean - abs(variation) < 0.0:
+        raise HardwareError(f"{source}: trajectory.force", "force - |force_variation| >= 0",
+                            f"the target dips to {mean - abs(variation):.0f} N: the disk pack cannot pull")
+    if not 0.0 < mean + abs(variation) <= limit:
         raise HardwareError(f"{source}: trajectory.force",
-                            "0 <= force - |variation|, force + |variation| <= the force reachable at V_max",
+                            "0 < force + |force_variation| <= the force reachable at V_max",
                             f"the target peaks at {mean + abs(variation):.0f} N; at mu = {mu:g} this hardware "
-                            f"reaches {limit:.0f} N (Phi(mu) (p V_max - phi_1) / r(mu)); use force_fraction")
+                            f"reaches {limit:.0f} N (Phi(mu) (p V_max - phi_1) / r(mu), nominal friction)")
     return float(mean), float(variation)
 
 

@@ -176,6 +176,11 @@ def _dob_stage_with(name: str, change) -> Premises:
 
 
 _theta_m, _t_s = s.theta_m, s.T_s
+
+
+def _commit_with(field_name: str, local: str) -> Premises:
+    return premises_with(state_commit=tuple((f, local if f == field_name else old) for f, old in default.state_commit))
+
 DOB_MISALIGNMENTS = {
     "contact term at theta_k": _dob_stage_with(
         "theta_c_path_new", lambda e: e.subs(c.state("theta_prev"), _theta_m)),
@@ -187,8 +192,17 @@ DOB_MISALIGNMENTS = {
         "s_omega_path_new", lambda e: e.subs(sp.Symbol("v_raw", real=True), sp.Symbol("omega_hat", real=True))),
     "acceleration over T_s / 2": _dob_stage_with("d_hat_new", lambda e: e.subs(_t_s, _t_s / 2)),
     "no acceleration term": _dob_stage_with("d_hat_new", lambda e: e.subs(c.J_bar, 0)),
-    "u_k-2 committed from u": premises_with(state_commit=tuple(
-        (f, "u" if f == "u_prev2" else local) for f, local in default.state_commit)),
+    "u_k-2 committed from u": _commit_with("u_prev2", "u"),
+    "acceleration against the last speed estimate": _dob_stage_with(
+        "d_hat_new", lambda e: e.subs(c.state("omega_f"), c.state("omega_hat"))),
+    "acceleration without the previous Q-filtered speed": _dob_stage_with(
+        "d_hat_new", lambda e: e.subs(c.state("omega_f"), 0)),
+    "d_hat accumulating": _dob_stage_with("d_hat_new", lambda e: e + c.state("d_hat")),
+    "speed low-pass from the Q-filtered speed": _dob_stage_with(
+        "omega_hat", lambda e: e.subs(c.state("omega_hat"), c.state("omega_f"))),
+    "sign path committed from its Q-filtered value": _commit_with("s_omega_path", "s_omega_f_new"),
+    "Q-filtered speed committed from the speed estimate": _commit_with("omega_f", "omega_hat"),
+    "input path committed from u_k-1": _commit_with("u_path", "u_prev_held"),
 }
 
 
@@ -216,6 +230,15 @@ def _stages_with(name: str, change) -> tuple:
          (e.args[0][0], e.args[0][1]), (e.args[1][0] + c.z, True))))),
     ("z documented in rad (consistent sums, wrong committed unit)",
      premises_with(state_descriptions={**default.state_descriptions, "z": ("rad", "wrong unit")})),
+    ("an angle compared with a speed, the angle a difference that is 0 at the test values (a computed 0 keeps "
+     "its unit)", premises_with(discrete_stages=_stages_with("s_omega", lambda e: c.omega / sp.Max(
+         sp.Abs(_theta_m - c.state("theta_prev")), sp.Symbol("omega_eps", real=True))))),
+    ("a voltage times a speed added to a speed behind a Piecewise whose first branch is a literal 0",
+     premises_with(discrete_stages=_stages_with("omega_mid", lambda e: e + sp.Piecewise(
+         (0, c.z > 0), (c.state("u_prev"), True)) * c.omega))),
+    ("a rad/V comparison inside a compound Piecewise condition",
+     premises_with(discrete_stages=_stages_with("sat_z", lambda e: sp.Piecewise(
+         (e.args[0][0], sp.And(e.args[0][1], _theta_m > c.state("u_prev"))), (e.args[1][0], True))))),
 ])
 def test_discrete_step_units_check_every_branch_and_the_commits(reference_values: dict[str, float], reason: str,
                                                                 premises: Premises) -> None:

@@ -10,6 +10,7 @@ import pytest
 from reference_controller import ReferenceController
 
 import support
+from seca.derivation import controller
 
 HARDWARE = "seca_reference.toml"
 
@@ -50,8 +51,12 @@ def test_c_step_equals_the_50_digit_reference(generated, numpy_module, variant: 
     c_ctrl = support.CController(generated(HARDWARE), "double", variant)
     reference = ReferenceController(params)
     st = reference.initial_state(variant)
-    scales = {"u_prev": params.V_max, "r_hat": params.r_max, "mu_hat": params.mu_max, "phi1_hat": params.phi1_max,
-              "phi2_hat": params.phi2_max, "d_hat": params.V_max, "omega_hat": 100.0, "z": 100.0}
+    angle, speed, volts = 2 * params.theta_m_contact, 100.0, params.V_max
+    scales = {"theta_prev": angle, "omega_hat": speed, "r_hat": params.r_max, "mu_hat": params.mu_max,
+              "phi1_hat": params.phi1_max, "phi2_hat": params.phi2_max, "phi0_hat": params.phi0_max, "d_hat": volts,
+              "omega_f": speed, "g_f": volts, "theta_c_f": angle, "s_omega_f": 1.0, "u_prev": volts, "u_prev2": volts,
+              "u_path": volts, "theta_c_path": angle, "v_prev": speed, "s_omega_path": 1.0, "z": speed}
+    assert set(scales) == set(controller.STATE_FIELDS), "every state field is compared with the reference"
     for index, row in enumerate(random_walk_inputs(params, 600, 7, faults=True)):
         if index == 300:
             c_ctrl.set_mode(2)

@@ -283,6 +283,9 @@ def test_unreachable_force_target_is_refused_naming_the_field() -> None:
         force_target(backend, trajectory, backend.params.mu_min, "engagement.toml")
     assert "engagement.toml: trajectory.force" in str(error.value)
     assert force_target(backend, {"force": 300.0, "force_variation": 100.0}, backend.params.mu_min) == (300.0, 100.0)
+    with pytest.raises(HardwareError) as dip:
+        force_target(backend, {"force": 300.0, "force_variation": 400.0}, backend.params.mu_min, "engagement.toml")
+    assert "force - |force_variation| >= 0" in str(dip.value)
 
 
 def test_free_space_move_must_stay_short_of_contact(tmp_path: Path) -> None:
