@@ -237,29 +237,34 @@ def _loop(backend: Backend, plant: Plant, controller: object, t: np.ndarray, the
 def settling_time(run: Run, start: float, until: float, target: float, band: float) -> float | None:
     """Settling time of a move starting at ``start``: the time after it from which the stroke stays within
     ``band`` (m) of the end point ``target`` (m) up to ``until``; None if it does not settle in that window."""
-    window = (run.time >= start) & (run.time < until)
-    outside = np.flatnonzero(window & (np.abs(run.stroke - target) > band))
-    if len(outside) == 0:
+    return _time_to_stay_inside(run.time, np.abs(run.stroke - target) > band, start, until)
+
+
+def _time_to_stay_inside(time: np.ndarray, outside: np.ndarray, start: float, until: float) -> float | None:
+    """Time after ``start`` from which ``outside`` stays False up to ``until``; None if it is still True at the
+    window's last sample."""
+    window = (time >= start) & (time < until)
+    indices = np.flatnonzero(window & outside)
+    if len(indices) == 0:
         return 0.0
-    last = outside[-1]
-    return float(run.time[last + 1] - start) if last + 1 < len(run.time) and window[last + 1] else None
+    last = indices[-1]
+    return float(time[last + 1] - start) if last + 1 < len(time) and window[last + 1] else None
 
 
 def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
                monitor: bool = False) -> tuple[dict[str, Any], dict]:
     backend = Backend(hardware, backend_kind)
     scenario = load_scenario(scenario_path)
-    move_height(backend.params, scenario["trajectory"], scenario_path.name)  # refuse before any run
+    trajectory = scenario["trajectory"]
+    p = backend.params
+    move_stroke = p.beta * move_height(p, trajectory, scenario_path.name) / p.N_g  # refuses before any run
+    truth_plant = plant_parameters(p, scenario.get("mismatch", {}), mu=p.mu_0) if monitor else None
     monitors: dict[str, Monitor] = {}
     runs = {}
     for variant in VARIANTS:
-        if monitor:
-            truth_plant = plant_parameters(backend.params, scenario.get("mismatch", {}), mu=backend.params.mu_0)
-            monitors[variant] = make_monitor(backend, truth_plant, backend.params.mu_0)
+        if truth_plant is not None:
+            monitors[variant] = make_monitor(backend, truth_plant, p.mu_0)
         runs[variant] = simulate_free_space(backend, scenario, variant, monitors.get(variant))
-    trajectory = scenario["trajectory"]
-    p = backend.params
-    move_stroke = p.beta * move_height(p, trajectory) / p.N_g
     results = {}
     for variant, run in runs.items():
         error = run.stroke_error
@@ -392,11 +397,7 @@ def force_target(backend: Backend, trajectory: dict[str, Any], mu: float,
 
 def _mu_settling(run: Run, mu: float, start: float) -> float | None:
     """Time after ENGAGE from which mu_hat stays within 5 % of the true mu (None if it does not)."""
-    outside = np.flatnonzero((run.time >= start) & (np.abs(run.mu_hat - mu) > 0.05 * mu))
-    if len(outside) == 0:
-        return 0.0
-    last = outside[-1]
-    return float(run.time[last + 1] - start) if last + 1 < len(run.time) else None
+    return _time_to_stay_inside(run.time, np.abs(run.mu_hat - mu) > 0.05 * mu, start, np.inf)
 
 
 def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
