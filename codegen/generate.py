@@ -48,9 +48,10 @@ def generate_files(hardware_path: str | Path, precision: str = "double", unaudit
 
 
 def generate(hardware_path: str | Path, out_dir: str | Path, precision: str = "double",
-             unaudited: bool = False) -> Generation:
-    """Generate into ``out_dir``; on any refusal the folder is left exactly as it was."""
-    check_output_folder(Path(out_dir))
+             unaudited: bool = False, force: bool = False) -> Generation:
+    """Generate into ``out_dir``; on any refusal the folder is left exactly as it was (``force``: replace a
+    folder that is not provably seca's own, see codegen/output.py)."""
+    check_output_folder(Path(out_dir), force)
     generation = generate_files(hardware_path, precision, unaudited)
-    write_folder(Path(out_dir), generation.files)
+    write_folder(Path(out_dir), generation.files, force)
     return generation

@@ -1,22 +1,38 @@
-"""The generated controller as a simulation backend: the NumPy module, or the C library built on the fly."""
+"""The generated controller as a simulation backend: the NumPy module, or the C library built on the fly.
+
+Generated code is imported or loaded only from a folder seca made for this user (docs: README, "Simulate"): a
+cache entry ``$XDG_CACHE_HOME/seca/<key>`` (``~/.cache/seca/<key>``) keyed by the sha256 of the hardware bytes, the
+generator's sources and the precision. On every use the cache folder and each entry are checked: owned by this
+user (``os.getuid``), folders mode 0700, no file writable by group or others, no symlinks, every file's sha256 as
+listed in the entry's manifest.json (and the compiled ``.so`` as recorded in ``seca-cache.json``), nothing else;
+this happens *before* anything is imported or loaded, and any mismatch discards the entry and regenerates it.
+When the cache folder itself is not private, a fresh ``tempfile.mkdtemp`` folder (0700) of this process is used.
+"""
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import ctypes
 import hashlib
-import importlib.util
+import json
+import os
 import shutil
+import stat
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 from types import ModuleType
 
-from seca.codegen.generate import generate_files
-from seca.codegen.output import write_folder
+from seca.codegen.output import MARKER, folder_lock, read_manifest, show
 
 VARIANT_CODES = {"asmc_dob": 0, "asmc": 1, "smc": 2, "pd": 3}
 C_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wdouble-promotion", "-O2", "-fPIC", "-shared")
+#: the compiled libraries of a cache entry and their sha256: {relative path: digest}
+RECORD = "seca-cache.json"
+NUMPY_MODULE = "numpy/seca_controller.py"
+_PRIVATE_FOLDERS: dict[str, Path] = {}
 
 
 def _generator_digest() -> str:
@@ -31,23 +47,197 @@ def _generator_digest() -> str:
     return digest.hexdigest()
 
 
+def cache_key(hardware_bytes: bytes, precision: str) -> str:
+    """sha256 of (hardware bytes, generator sources, precision): one cache entry per generation input."""
+    digest = hashlib.sha256()
+    for part in (hardware_bytes, _generator_digest().encode(), precision.encode()):
+        digest.update(len(part).to_bytes(8, "little") + part)
+    return digest.hexdigest()
+
+
+# --- trust checks --------------------------------------------------------------------------------------------------
+
+def _private_folder_ok(info: os.stat_result) -> bool:
+    return stat.S_ISDIR(info.st_mode) and info.st_uid == os.getuid() and not info.st_mode & 0o077
+
+
+def _private_file_ok(info: os.stat_result) -> bool:
+    return stat.S_ISREG(info.st_mode) and info.st_uid == os.getuid() and not info.st_mode & 0o022
+
+
+def _safe_ancestors(folder: Path) -> bool:
+    """No other user can rename ``folder`` away: each ancestor is this user's or root's and not writable by
+    group or others (unless sticky, as /tmp)."""
+    for ancestor in folder.resolve().parents:
+        info = os.stat(ancestor)
+        if info.st_uid not in (0, os.getuid()):
+            return False
+        if info.st_mode & 0o022 and not info.st_mode & stat.S_ISVTX:
+            return False
+    return True
+
+
+def cache_root() -> Path | None:
+    """``$XDG_CACHE_HOME/seca`` (absolute values only) or ``~/.cache/seca``, created 0700; None if not private."""
+    base = os.environ.get("XDG_CACHE_HOME", "")
+    base_path = Path(base) if os.path.isabs(base) else Path.home() / ".cache"
+    root = base_path / "seca"
+    try:
+        base_path.mkdir(mode=0o700, parents=True, exist_ok=True)
+        with contextlib.suppress(FileExistsError):
+            os.mkdir(root, 0o700)
+        if _private_folder_ok(os.lstat(root)) and _safe_ancestors(root):
+            return root
+    except (OSError, RuntimeError):
+        pass
+    return None
+
+
+def _entry_files(entry: Path) -> dict[str, Path] | None:
+    """Every regular file under ``entry`` if the entry and all in it are private and nothing is a symlink."""
+    if not _private_folder_ok(os.lstat(entry)):
+        return None
+    files: dict[str, Path] = {}
+    for dirpath, dirnames, filenames in os.walk(entry):
+        for name in dirnames:
+            if not _private_folder_ok(os.lstat(Path(dirpath) / name)):
+                return None
+        for name in filenames:
+            path = Path(dirpath) / name
+            if not _private_file_ok(os.lstat(path)):
+                return None
+            files[path.relative_to(entry).as_posix()] = path
+    return files
+
+
+def _file_sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _libraries(entry: Path) -> dict[str, str]:
+    try:
+        record = json.loads((entry / RECORD).read_bytes())
+        libraries = record["libraries"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
+    if not isinstance(libraries, dict) or not all(isinstance(v, str) for v in libraries.values()):
+        return {}
+    return libraries
+
+
+def verify_entry(entry: Path, hardware_bytes: bytes, precision: str) -> bool:
+    """True if ``entry`` is a complete, private, untampered generation of ``hardware_bytes`` at ``precision``."""
+    try:
+        files = _entry_files(entry)
+        listed = read_manifest(entry)
+        if files is None or listed is None:
+            return False
+        document = json.loads((entry / MARKER).read_bytes())
+        if (document.get("precision") != precision
+                or document.get("hardware", {}).get("sha256") != hashlib.sha256(hardware_bytes).hexdigest()):
+            return False
+        libraries = _libraries(entry) if RECORD in files else {}
+        if set(files) != set(listed) | set(libraries) | {MARKER} | ({RECORD} if RECORD in files else set()):
+            return False
+        expected = {**listed, **libraries}
+        return all(_file_sha256(files[name]) == digest for name, digest in expected.items())
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+# --- making entries ------------------------------------------------------------------------------------------------
+
+def _write_private(folder: Path, files: dict[str, bytes]) -> None:
+    """Write ``files`` into ``folder`` (made by mkdtemp, 0700): folders 0700, files 0600, no symlink followed."""
+    for relative, data in sorted(files.items()):
+        target = folder / relative
+        for parent in reversed(Path(relative).parents[:-1]):
+            with contextlib.suppress(FileExistsError):
+                os.mkdir(folder / parent, 0o700)
+        handle = os.open(target, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600)
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(data)
+
+
+def _generate(hardware_path: Path, precision: str) -> dict[str, bytes]:
+    from seca.codegen.generate import generate_files  # SymPy only when a generation is needed
+
+    return generate_files(hardware_path, precision).files
+
+
+def _discard(entry: Path) -> None:
+    """Move a failed entry aside (atomically) and delete it; a symlink is removed itself, never followed."""
+    if not os.path.lexists(entry):
+        return
+    if os.path.islink(entry) or not os.path.isdir(entry):
+        os.unlink(entry)
+        return
+    trash = Path(tempfile.mkdtemp(prefix=".trash-", dir=entry.parent))
+    os.rename(entry, trash / "entry")
+    shutil.rmtree(trash)
+
+
+def _create_entry(root: Path, entry: Path, files: dict[str, bytes]) -> None:
+    staging = Path(tempfile.mkdtemp(prefix=".tmp-", dir=root))
+    try:
+        _write_private(staging, files)
+        os.rename(staging, entry)  # fails when another process has put a (non-empty) entry there first
+    except OSError:
+        shutil.rmtree(staging, ignore_errors=True)
+        if not os.path.isdir(entry):
+            raise
+
+
+def _private_temporary(key: str, hardware_path: Path, precision: str) -> Path:
+    """A folder of this process only (mkdtemp, 0700), deleted at exit: used when the cache is not private."""
+    if key not in _PRIVATE_FOLDERS:
+        print("seca: the cache folder is not private to this user; generating into a temporary folder",
+              file=sys.stderr)
+        folder = Path(tempfile.mkdtemp(prefix="seca-sim-"))
+        atexit.register(shutil.rmtree, folder, True)
+        _write_private(folder, _generate(hardware_path, precision))
+        _PRIVATE_FOLDERS[key] = folder
+    return _PRIVATE_FOLDERS[key]
+
+
 def generated_folder(hardware_path: Path, precision: str = "double") -> Path:
-    """Generate (once per hardware file content and generator version) into a cache folder and return it."""
-    digest = hashlib.sha256(Path(hardware_path).read_bytes() + _generator_digest().encode()).hexdigest()[:16]
-    folder = Path(tempfile.gettempdir()) / f"seca-sim-{digest}-{precision}"
-    if not (folder / "manifest.json").is_file():
-        write_folder(folder, generate_files(hardware_path, precision).files)
-    return folder
+    """A verified generation of ``hardware_path``: the user's cache entry (regenerated when it fails a check)."""
+    hardware_bytes = Path(hardware_path).read_bytes()
+    key = cache_key(hardware_bytes, precision)
+    if key in _PRIVATE_FOLDERS:
+        return _PRIVATE_FOLDERS[key]
+    root = cache_root()
+    if root is not None:
+        entry = root / key
+        with folder_lock(root):
+            if verify_entry(entry, hardware_bytes, precision):
+                return entry
+            with contextlib.suppress(OSError):
+                _discard(entry)
+                _create_entry(root, entry, _generate(Path(hardware_path), precision))
+            if verify_entry(entry, hardware_bytes, precision):
+                return entry
+    return _private_temporary(key, Path(hardware_path), precision)
+
+
+def verified_bytes(folder: Path, relative: str) -> bytes:
+    """The bytes of ``folder/relative`` after checking them against the folder's manifest (raise if they differ)."""
+    listed = read_manifest(folder)
+    data = (folder / relative).read_bytes()
+    if listed is None or listed.get(relative) != hashlib.sha256(data).hexdigest():
+        raise RuntimeError(f"{show(folder / relative)}: does not match {MARKER}; refusing to load it")
+    return data
 
 
 def load_numpy_module(folder: Path) -> ModuleType:
-    path = folder / "numpy" / "seca_controller.py"
-    name = f"seca_generated_{hashlib.sha256(str(path).encode()).hexdigest()[:12]}"
-    spec = importlib.util.spec_from_file_location(name, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
+    """Import the generated NumPy module from bytes verified against the manifest (read once, then executed)."""
+    path = folder / NUMPY_MODULE
+    source = verified_bytes(folder, NUMPY_MODULE)
+    name = f"seca_generated_{hashlib.sha256(source).hexdigest()[:12]}"
+    module = ModuleType(name)
+    module.__file__ = str(path)
     sys.modules[name] = module
-    spec.loader.exec_module(module)
+    exec(compile(source, str(path), "exec"), module.__dict__)
     return module
 
 
@@ -65,16 +255,40 @@ def ctrl_struct_type(header: Path, real: type) -> type[ctypes.Structure]:
     return type("SecaCtrl", (ctypes.Structure,), {"_fields_": fields})
 
 
+def _record_library(folder: Path, relative: str, digest: str) -> None:
+    libraries = {**_libraries(folder), relative: digest}
+    handle, temporary = tempfile.mkstemp(prefix=".record-", dir=folder)
+    with os.fdopen(handle, "w") as stream:
+        json.dump({"libraries": libraries}, stream, indent=2, sort_keys=True)
+    os.replace(temporary, folder / RECORD)
+
+
 def build_c_library(folder: Path, precision: str = "double") -> Path:
+    """The generated C compiled as a shared library in ``folder``: reused only if its sha256 is the recorded one,
+    compiled (from sources checked against the manifest) otherwise."""
     compiler = shutil.which("cc") or shutil.which("gcc")
     if compiler is None:
         raise RuntimeError("the C backend needs a C compiler (cc or gcc) on PATH")
-    library = folder / "c" / f"libseca_controller_{precision}.so"
-    if not library.exists():
-        command = [compiler, *C_FLAGS, str(folder / "c" / "seca_controller.c"), "-o", str(library), "-lm"]
+    relative = f"c/libseca_controller_{precision}.so"
+    library = folder / relative
+    with folder_lock(folder):
+        recorded = _libraries(folder).get(relative)
+        if recorded is not None and os.path.isfile(library) and not os.path.islink(library) \
+                and _file_sha256(library) == recorded:
+            return library
+        for source in ("c/seca_controller.c", "c/seca_controller.h"):
+            verified_bytes(folder, source)
+        handle, temporary = tempfile.mkstemp(prefix=".build-", suffix=".so", dir=folder / "c")
+        os.close(handle)
+        command = [compiler, *C_FLAGS, str(folder / "c" / "seca_controller.c"), "-o", temporary, "-lm"]
         result = subprocess.run(command, capture_output=True, text=True, check=False)
         if result.returncode != 0:
+            os.unlink(temporary)
             raise RuntimeError(f"building the generated C failed:\n{result.stderr}")
+        os.chmod(temporary, 0o700)
+        digest = _file_sha256(Path(temporary))
+        os.replace(temporary, library)
+        _record_library(folder, relative, digest)
     return library
 
 

@@ -31,6 +31,9 @@ def _parser() -> argparse.ArgumentParser:
     generate.add_argument("--unaudited", action="store_true",
                           help="generate even when a hardware-dependent proof obligation fails; the manifest "
                                "then records the failures and the verdict 'unaudited'")
+    generate.add_argument("--force", action="store_true",
+                          help="replace the output folder even when it holds files seca did not write or changed "
+                               "(never a symlink, a non-folder, /, the home folder or the current folder)")
 
     audit = commands.add_parser(
         "audit", help="re-derive every step of the paper, prove its inequalities, compare print and derivation",
@@ -74,7 +77,7 @@ def _print_checks(report: object) -> None:
 def _run_generate(args: argparse.Namespace) -> int:
     from seca.codegen.generate import generate
 
-    generation = generate(args.hardware, args.out, args.precision, unaudited=args.unaudited)
+    generation = generate(args.hardware, args.out, args.precision, unaudited=args.unaudited, force=args.force)
     print(f"seca generate: {args.hardware.name} -> {args.out} ({args.precision})")
     _print_checks(generation.report)
     for path in sorted(generation.files):
@@ -184,6 +187,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return runners[args.command](args)
     except (HardwareError, OutputError, AuditFailedError) as exc:
         print(f"seca {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a file seca writes or reads outside the checked paths: one line, never a traceback
+        from seca.codegen.output import show
+
+        where = show(exc.filename) if exc.filename else "output"
+        print(f"seca {args.command}: error: {where}: {exc.strerror or exc}", file=sys.stderr)
         return 2
 
 
