@@ -21,6 +21,7 @@ import contextlib
 import ctypes
 import errno
 import fcntl
+import functools
 import hashlib
 import json
 import os
@@ -125,19 +126,19 @@ def foreign_entries(folder: Path) -> list[str]:
         return [f"{name}/ (unexpected)" for name in folders]
     listed = read_manifest(folder)
     if listed is None:
-        return [f"{MARKER} (missing, a symlink or not a seca manifest)"]
-    problems = [f"{name} (symlink)" if os.path.islink(folder / name) else f"{name} (not a regular file)"
-                for name in sorted(others)]
-    needed = _parent_folders(listed)
-    problems += [f"{name}/ (unexpected)" for name in sorted(folders) if name not in needed]
-    for name in sorted(set(files) - set(listed) - {MARKER}):
-        problems.append(f"{name} (unexpected)")
+        return [f"{MARKER} (missing, a symlink or not a seca manifest)",
+                *(f"{name} (unexpected)" for name in sorted(set(files) | set(others)) if name != MARKER)]
+    problems: list[str] = []
     for name, digest in sorted(listed.items()):
         if name not in files:
             if name not in others:
                 problems.append(f"{name} (missing)")
         elif _sha256(files[name]) != digest:
             problems.append(f"{name} (modified)")
+    problems += [f"{name} (symlink)" if os.path.islink(folder / name) else f"{name} (not a regular file)"
+                 for name in sorted(others)]
+    problems += [f"{name}/ (unexpected)" for name in sorted(folders) if name not in _parent_folders(listed)]
+    problems += [f"{name} (unexpected)" for name in sorted(set(files) - set(listed) - {MARKER})]
     return problems
 
 
@@ -206,6 +207,7 @@ def _check_removable(out_dir: Path) -> None:
 
 # --- the swap ------------------------------------------------------------------------------------------------------
 
+@functools.cache
 def _renameat2() -> object | None:
     libc = ctypes.CDLL(None, use_errno=True)
     function = getattr(libc, "renameat2", None)

@@ -152,6 +152,14 @@ def test_every_kind_of_change_is_named(tmp_path: Path, change: str) -> None:
     assert expected in refusal(out, seca_files("B"))
 
 
+def test_hostile_names_stay_on_one_line(tmp_path: Path) -> None:
+    out = tmp_path / "out\nexecute_process(COMMAND touch PWNED)"
+    put(out, {"notes\r\n\x1b[2J.txt": b"mine"})
+    message = refusal(out, seca_files("A"))
+    assert "\\n" in message and "\\x1b" in message and message.isprintable()
+    assert "notes" in message and "manifest.json (missing" in message
+
+
 def test_a_long_list_of_unexpected_files_is_cut_after_a_few(tmp_path: Path) -> None:
     out = tmp_path / "out"
     write_folder(out, seca_files("A"))
