@@ -77,11 +77,17 @@ def _safe_ancestors(folder: Path) -> bool:
     return True
 
 
-def cache_root() -> Path | None:
-    """``$XDG_CACHE_HOME/seca`` (absolute values only) or ``~/.cache/seca``, created 0700; None if not private."""
+def cache_location() -> Path:
+    """``$XDG_CACHE_HOME/seca`` (an absolute value only, as the XDG spec says) or ``~/.cache/seca``."""
     base = os.environ.get("XDG_CACHE_HOME", "")
-    base_path = Path(base) if os.path.isabs(base) else Path.home() / ".cache"
-    root = base_path / "seca"
+    return (Path(base) if os.path.isabs(base) else Path.home() / ".cache") / "seca"
+
+
+def cache_root() -> Path | None:
+    """The cache folder (:func:`cache_location`), created 0700; None unless it is this user's, 0700, not a
+    symlink, and no ancestor lets another user rename it."""
+    root = cache_location()
+    base_path = root.parent
     try:
         base_path.mkdir(mode=0o700, parents=True, exist_ok=True)
         with contextlib.suppress(FileExistsError):
@@ -191,8 +197,8 @@ def _create_entry(root: Path, entry: Path, files: dict[str, bytes]) -> None:
 def _private_temporary(key: str, hardware_path: Path, precision: str) -> Path:
     """A folder of this process only (mkdtemp, 0700), deleted at exit: used when the cache is not private."""
     if key not in _PRIVATE_FOLDERS:
-        print("seca: the cache folder is not private to this user; generating into a temporary folder",
-              file=sys.stderr)
+        print(f"seca: the cache folder {show(cache_location())} is not private to this user (owner, mode 0700, no "
+              f"symlink); generating into a temporary folder", file=sys.stderr)
         folder = Path(tempfile.mkdtemp(prefix="seca-sim-"))
         atexit.register(shutil.rmtree, folder, True)
         _write_private(folder, _generate(hardware_path, precision))
