@@ -194,7 +194,7 @@ def _create_entry(root: Path, entry: Path, files: dict[str, bytes]) -> None:
             raise
 
 
-def _private_temporary(key: str, hardware_path: Path, precision: str) -> Path:
+def _private_temporary(key: str, hardware_path: Path, hardware_bytes: bytes, precision: str) -> Path:
     """A folder of this process only (mkdtemp, 0700), deleted at exit: used when the cache is not private."""
     if key not in _PRIVATE_FOLDERS:
         print(f"seca: the cache folder {show(cache_location())} is not private to this user (owner, mode 0700, no "
@@ -202,6 +202,8 @@ def _private_temporary(key: str, hardware_path: Path, precision: str) -> Path:
         folder = Path(tempfile.mkdtemp(prefix="seca-sim-"))
         atexit.register(shutil.rmtree, folder, True)
         _write_private(folder, _generate(hardware_path, precision))
+        if not verify_entry(folder, hardware_bytes, precision):
+            raise RuntimeError(f"{show(hardware_path)}: changed while seca generated from it; run again")
         _PRIVATE_FOLDERS[key] = folder
     return _PRIVATE_FOLDERS[key]
 
@@ -223,7 +225,7 @@ def generated_folder(hardware_path: Path, precision: str = "double") -> Path:
                 _create_entry(root, entry, _generate(Path(hardware_path), precision))
             if verify_entry(entry, hardware_bytes, precision):
                 return entry
-    return _private_temporary(key, Path(hardware_path), precision)
+    return _private_temporary(key, Path(hardware_path), hardware_bytes, precision)
 
 
 def verified_bytes(folder: Path, relative: str) -> bytes:
