@@ -9,6 +9,8 @@ from typing import Any
 
 import jinja2
 
+from .escape import register_filters
+
 TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
 
 #: output path -> template name
@@ -21,21 +23,37 @@ OUTPUTS: dict[str, str] = {
 }
 
 
+#: the audit entry of a context that went through no audit (the manifest records it as such)
+NOT_AUDITED: dict[str, Any] = {"verdict": "not-run"}
+
+
+def autoescaped(template_name: str | None) -> bool:
+    """HTML templates (``*.html.jinja``) escape every expression; the others escape through the filters of
+    codegen/escape.py (``|c_comment``, ``|cmake``, ``|make``, ``|py_comment``, ``|md``, ...)."""
+    return template_name is not None and template_name.endswith((".html.jinja", ".htm.jinja"))
+
+
 def template_environment() -> jinja2.Environment:
     from seca import templates  # the installed location of templates/
 
-    return jinja2.Environment(
+    environment = jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(Path(templates.__file__).parent)),
         undefined=jinja2.StrictUndefined,
         keep_trailing_newline=True,
         trim_blocks=True,
         lstrip_blocks=True,
-        autoescape=False,
+        autoescape=autoescaped,
     )
+    return register_filters(environment)
 
 
 def render_files(context: dict[str, Any]) -> dict[str, bytes]:
-    """Every generated file (manifest included) as bytes, keyed by its path relative to the output folder."""
+    """Every generated file (manifest included) as bytes, keyed by its path relative to the output folder.
+
+    Outside text in ``context`` (``hardware_name``, the failed obligations of ``audit``) is escaped by the
+    templates for each file's language; the manifest is JSON (:func:`json.dumps` escapes it).
+    """
+    context = {**context, "audit": context.get("audit", NOT_AUDITED)}
     environment = template_environment()
     files = {path: environment.get_template(name).render(ctx=context).encode("utf-8")
              for path, name in OUTPUTS.items()}
@@ -53,6 +71,6 @@ def manifest(context: dict[str, Any], files: dict[str, bytes]) -> bytes:
         "precision": context["precision"],
         "files": {path: hashlib.sha256(data).hexdigest() for path, data in sorted(files.items())},
         "hardware_checks": context["checks"],
-        "audit": context.get("audit", {"verdict": "not-run"}),
+        "audit": context.get("audit", NOT_AUDITED),
     }
     return (json.dumps(document, indent=2, sort_keys=True) + "\n").encode("utf-8")

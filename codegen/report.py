@@ -1,4 +1,9 @@
-"""The audit report as Markdown (LaTeX math) or HTML (presentation MathML, renders offline), from templates."""
+"""The audit report as Markdown (LaTeX math) or HTML (presentation MathML, renders offline), from templates.
+
+The HTML template autoescapes every expression; the MathML that seca prints itself is marked safe here
+(:class:`markupsafe.Markup`), and the hardware file's name goes through ``|html_name`` / ``|md``
+(codegen/escape.py).
+"""
 
 from __future__ import annotations
 
@@ -6,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import sympy as sp
+from markupsafe import Markup
 from sympy.printing.mathml import mathml
 
 from seca.audit import AuditResult
@@ -20,10 +26,16 @@ def _latex(item: object) -> str:
     return str(item or "")
 
 
-def _mathml(item: object) -> str:
+def _mathml(item: object) -> Markup:
+    """Presentation MathML of a SymPy expression (printed by SymPy: markup), else the text escaped in <code>."""
     if isinstance(item, sp.Basic):
-        return f'<math xmlns="http://www.w3.org/1998/Math/MathML">{mathml(item, printer="presentation")}</math>'
-    return f"<code>{item}</code>" if item else ""
+        return Markup('<math xmlns="http://www.w3.org/1998/Math/MathML">{}</math>').format(
+            Markup(mathml(item, printer="presentation")))
+    return _code(item) if item else Markup("")
+
+
+def _code(text: object) -> Markup:
+    return Markup("<code>{}</code>").format(text)
 
 
 def _cell(text: str) -> str:
@@ -42,8 +54,8 @@ def report_context(result: AuditResult) -> dict[str, Any]:
              derived_cell=_cell(row.get("derived_latex", row["derived"])), note_cell=_cell(row["note"]),
              printed_latex=row.get("printed_latex", row["printed"]),
              derived_latex=row.get("derived_latex", row["derived"]),
-             printed_mathml=row.get("printed_mathml", f"<code>{row['printed']}</code>"),
-             derived_mathml=row.get("derived_mathml", f"<code>{row['derived']}</code>"))
+             printed_mathml=Markup(row["printed_mathml"]) if "printed_mathml" in row else _code(row["printed"]),
+             derived_mathml=Markup(row["derived_mathml"]) if "derived_mathml" in row else _code(row["derived"]))
         for row in result.comparisons
     ]
     return {

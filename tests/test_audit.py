@@ -5,11 +5,14 @@ from __future__ import annotations
 import dataclasses
 import json
 import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 import sympy as sp
 
 import support
+from seca import paths
 from seca.derivation import controller as c
 from seca.derivation import symbols as s
 from seca.derivation.obligations import OBLIGATIONS, AuditContext, run
@@ -169,6 +172,32 @@ def test_generate_unaudited_marks_the_manifest(tmp_path) -> None:
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["audit"]["verdict"] == "unaudited"
     assert "theorem2.tau_q" in manifest["audit"]["failures"]
+
+
+def test_generate_unaudited_marks_every_generated_file(tmp_path) -> None:
+    """--unaudited: every banner (C, header, CMake, make, NumPy) names the failed obligation on one line, the
+    header defines SECA_UNAUDITED and SECA_AUDIT_VERDICT "unaudited", the NumPy module UNAUDITED = True; a
+    passing file says "passed" and defines no SECA_UNAUDITED."""
+    text = support.hardware_path("seca_reference.toml").read_text()
+    bad = tmp_path / "slow_q.toml"
+    bad.write_text(text.replace("tau_q = 0.016", "tau_q = 5.0"))
+    seca = str(Path(sys.executable).with_name("seca")) if Path(sys.executable).with_name("seca").exists() else "seca"
+    result = subprocess.run([seca, "generate", "--hardware", str(bad), "--out", str(tmp_path / "out"), "--unaudited"],
+                            capture_output=True, text=True, timeout=300, check=False)
+    assert result.returncode == 0, result.stderr
+    out = tmp_path / "out"
+    for name in ("c/seca_controller.c", "c/seca_controller.h", "c/CMakeLists.txt", "c/seca_controller.mk",
+                 "numpy/seca_controller.py"):
+        banner = (out / name).read_text().splitlines()[:4]
+        marked = [line for line in banner if "UNAUDITED (`seca generate --unaudited`)" in line]
+        assert len(marked) == 1 and '"theorem2.tau_q"' in marked[0], (name, banner)
+    header = (out / "c" / "seca_controller.h").read_text()
+    assert "#define SECA_UNAUDITED 1\n" in header and '#define SECA_AUDIT_VERDICT "unaudited"\n' in header
+    module = support.load_module(out / "numpy" / "seca_controller.py", "seca_unaudited")
+    assert module.UNAUDITED is True and module.AUDIT_VERDICT == "unaudited"
+    passed = (paths.REPO_ROOT / "generated" / "c" / "seca_controller.h").read_text()
+    assert "SECA_UNAUDITED" not in passed and '#define SECA_AUDIT_VERDICT "passed"\n' in passed
+    assert "UNAUDITED = False" in (paths.REPO_ROOT / "generated" / "numpy" / "seca_controller.py").read_text()
 
 
 def _dob_stage_with(name: str, change) -> Premises:
