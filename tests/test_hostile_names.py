@@ -22,9 +22,11 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from jinja2 import nodes
 from markdown_it import MarkdownIt
 
 import support
+from seca import templates as seca_templates
 from seca.audit import AuditResult, run_audit
 from seca.codegen import escape, render
 from seca.codegen.context import build_context
@@ -33,6 +35,7 @@ from seca.codegen.report import render_report
 from seca.hardware import Hardware, load_hardware
 from seca.validation import validate
 
+TEMPLATES = Path(seca_templates.__file__).parent
 BENIGN = "seca_reference.toml"
 BENIGN_OBLIGATION = "theorem2.tau_q"
 HOSTILE = {
@@ -400,3 +403,44 @@ def test_cmake_string_and_make_value_read_back(tmp_path: Path) -> None:
     assert result.returncode == 0, result.stderr
     assert result.stdout.splitlines() == [escape.ascii_literal(n) for n in names]
     no_pwned(tmp_path)
+
+
+# ---- no template prints outside text without a helper --------------------------------------------------------
+
+#: context entries that hold text from outside seca (the hardware file's name, obligation ids of the audit)
+OUTSIDE_TEXT = frozenset({"hardware_name", "failures"})
+
+
+def unescaped_outside_text(source: str) -> list[str]:
+    """Every ``{{ ... }}`` of ``source`` that reads outside text (directly or through a loop variable) and is
+    not the argument of an escape filter."""
+    environment = render.template_environment()
+    tree = environment.parse(source)
+    tainted = set(OUTSIDE_TEXT)
+    for loop in tree.find_all(nodes.For):
+        iterated = [loop.iter, *loop.iter.find_all((nodes.Getattr, nodes.Name))]
+        if any((getattr(n, "attr", None) or getattr(n, "name", None)) in tainted for n in iterated):
+            tainted |= {n.name for n in [loop.target, *loop.target.find_all(nodes.Name)] if isinstance(n, nodes.Name)}
+    found = []
+    for output in tree.find_all(nodes.Output):
+        for node in output.nodes:
+            if isinstance(node, nodes.TemplateData):
+                continue
+            escaped = isinstance(node, nodes.Filter) and node.name in {*escape.FILTERS, "escape_for"}
+            reads = {getattr(n, "attr", None) or getattr(n, "name", None)
+                     for n in [node, *node.find_all((nodes.Getattr, nodes.Name))]}
+            if reads & tainted and not escaped:
+                found.append(f"line {node.lineno}")
+    return found
+
+
+@pytest.mark.parametrize("template", sorted(p.name for p in TEMPLATES.glob("*.jinja")))
+def test_no_template_prints_outside_text_unescaped(template: str) -> None:
+    assert unescaped_outside_text((TEMPLATES / template).read_text()) == []
+
+
+def test_template_guard_can_fail() -> None:
+    assert unescaped_outside_text("# {{ ctx.hardware_name }}\n") == ["line 1"]
+    assert unescaped_outside_text("{% for id in ctx.audit.failures %}{{ id }}{% endfor %}") == ["line 1"]
+    assert unescaped_outside_text("# {{ ctx.hardware_name | upper }}\n") == ["line 1"]
+    assert unescaped_outside_text("# {{ ctx.hardware_name | cmake }}\n") == []
