@@ -1,20 +1,21 @@
 """Escaping of outside text (the hardware file's name, failed obligation ids) for every generated language.
 
-The trust boundary: a string seca did not write itself never reaches a generated file as it came in. Each
-target language has one helper here, registered as a jinja2 filter by :func:`register_filters`:
+The trust boundary (issue 10): a string seca did not write itself never reaches a generated file as it came in.
+Each target language has one helper here, registered as a jinja2 filter by :func:`register_filters`:
 
 ``c_comment``, ``c_string``, ``cmake`` (comment), ``cmake_string`` (quoted argument), ``make`` (comment),
-``make_value`` (variable value), ``py_comment``, ``py_docstring``, ``py_string``, ``md`` (text), ``md_cell``
-(table cell); HTML text and attributes are escaped by jinja2's autoescape (``.html.jinja`` templates), with
-``html`` (= :func:`markupsafe.escape`) for use outside templates. JSON is written by :func:`json.dumps`.
+``make_value`` (variable value), ``py_comment``, ``py_docstring``, ``py_string``, ``html`` (text or quoted
+attribute), ``md`` (text), ``md_cell`` (table cell). The HTML report's templates (``*.html.jinja``) are also
+autoescaped by jinja2, so everything else in them is escaped too. JSON (manifest.json) is written by
+:func:`json.dumps`, which escapes it.
 
-Policy: a name is rendered as a double-quoted ASCII literal. Printable ASCII letters, digits and the
-punctuation ``_ . - + , ' '`` stay as they are; every other character — control characters (newline, carriage
-return), non-ASCII, and the characters special to the target (comment terminators ``*/`` and ``-->``, the C
-trigraph ``??/``, make's ``$(`` and ``#``, CMake's ``${``, ``)`` and ``#[[``, a line-continuing ``\\``, HTML's
-``<``, Markdown's ``[``/``|``/backtick) — becomes ``\\xNN``, ``\\uNNNN`` or ``\\UNNNNNNNN``. The quote and the
-backslash themselves are always escaped, so the literal is unambiguous and can be decoded (it is a valid Python
-string literal). :func:`c_string` is a real C99 string literal instead (octal escapes of the UTF-8 bytes).
+Policy: a name is rendered as a double-quoted ASCII literal. ASCII letters, digits, ``_ . - + ,`` and the space
+stay as they are; every other character — control characters (newline, carriage return), non-ASCII, and the
+characters special to a target (comment terminators ``*/`` and ``-->``, the C trigraph ``??/``, make's ``$(``
+and ``#``, CMake's ``${``, ``)`` and ``#[[``, a line-continuing ``\\``, HTML's ``<``, Markdown's ``[``, ``|``
+and backtick) — becomes ``\\xNN``, ``\\uNNNN`` or ``\\UNNNNNNNN``. The quote and the backslash are always escaped,
+so the literal is unambiguous and decodes to the name (it is a valid Python string literal). :func:`c_string`
+is a C99 string literal of the name's UTF-8 bytes instead (octal escapes).
 """
 
 from __future__ import annotations
@@ -129,7 +130,7 @@ FILTERS: dict[str, Callable[[str], str]] = {
     "py_comment": py_comment,
     "py_docstring": py_docstring,
     "py_string": py_string,
-    "html_name": html,
+    "html": html,
     "md": md,
     "md_cell": md_cell,
 }

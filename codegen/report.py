@@ -1,7 +1,7 @@
 """The audit report as Markdown (LaTeX math) or HTML (presentation MathML, renders offline), from templates.
 
 The HTML template autoescapes every expression; the MathML that seca prints itself is marked safe here
-(:class:`markupsafe.Markup`), and the hardware file's name goes through ``|html_name`` / ``|md``
+(:class:`markupsafe.Markup`), and the hardware file's name goes through ``|html`` / ``|md``
 (codegen/escape.py).
 """
 

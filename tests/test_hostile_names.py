@@ -336,7 +336,7 @@ def test_numpy_check_can_fail(contexts, benign_folders, monkeypatch, tmp_path: P
 
 def test_html_check_can_fail(audit_result, monkeypatch, tmp_path: Path) -> None:
     """Without the helper and without autoescape the name's element reaches the report, and the check sees it."""
-    identity(monkeypatch, "html_name")
+    identity(monkeypatch, "html")
     monkeypatch.setattr(render, "autoescaped", lambda template_name: False)
     for key in ("html_element", "html_comment"):
         with pytest.raises(AssertionError):
@@ -345,7 +345,7 @@ def test_html_check_can_fail(audit_result, monkeypatch, tmp_path: Path) -> None:
 
 def test_html_autoescape_alone_keeps_markup_out(audit_result, monkeypatch, tmp_path: Path) -> None:
     """The helper is the second line: with it the identity, autoescape still keeps every element out."""
-    identity(monkeypatch, "html_name")
+    identity(monkeypatch, "html")
     hostile = parsed(report(audit_result, HOSTILE["html_element"], ".html", tmp_path))
     assert hostile.tags == parsed(report(audit_result, BENIGN, ".html", tmp_path)).tags
 
@@ -444,3 +444,14 @@ def test_template_guard_can_fail() -> None:
     assert unescaped_outside_text("{% for id in ctx.audit.failures %}{{ id }}{% endfor %}") == ["line 1"]
     assert unescaped_outside_text("# {{ ctx.hardware_name | upper }}\n") == ["line 1"]
     assert unescaped_outside_text("# {{ ctx.hardware_name | cmake }}\n") == []
+
+
+def test_markdown_cell_stays_one_cell() -> None:
+    """A name in a table cell (md_cell) leaves the table's cells and tokens as a benign name's."""
+    def table(cell: str) -> list[str]:
+        return markdown_tokens(f"| a | b |\n|---|---|\n| {cell} | x |\n")
+
+    benign = table(escape.md_cell(BENIGN))
+    for name in HOSTILE.values():
+        assert table(escape.md_cell(name)) == benign, name
+    assert table(HOSTILE["markdown_link"]) != benign
