@@ -165,6 +165,14 @@ def _stage_rows(c_printer: CPrinter, py_printer: NumpyPrinter) -> list[dict[str,
     return rows
 
 
+def _reacquisition_rows(c_printer: CPrinter, py_printer: NumpyPrinter) -> list[dict[str, Any]]:
+    """The state a re-acquisition resets (controller.reacquisition_stage), one CSE'd row per field."""
+    from seca.derivation.controller import reacquisition_stage
+
+    return [{"name": name, **_printed(common_subexpressions(e, prefix=f"{name}_t"), c_printer, py_printer)}
+            for name, e in reacquisition_stage().outputs]
+
+
 def _monitor_rows(c_printer: CPrinter, py_printer: NumpyPrinter) -> list[dict[str, Any]]:
     from seca.derivation.lyapunov import monitor_functions
 
@@ -198,6 +206,7 @@ def build_context(hardware: Hardware, report: ValidationReport, precision: str) 
         "parameters": _parameter_rows(hardware, config),
         "functions": functions,
         "stages": stages,
+        "reacquisition": _reacquisition_rows(c_printer, py_printer),
         "monitors": _monitor_rows(c_printer, py_printer),
         "state_fields": list(controller_state_fields()),
         "state_descriptions": {name: f"{text} [{unit}]" for name, (unit, text) in

@@ -368,6 +368,72 @@ def discrete_stages() -> tuple[Stage, ...]:
     )
 
 
+# --- recovery from a rejected position -------------------------------------------------------------------------
+
+#: the state fields a re-acquisition resets, in the order :func:`reacquisition_stage` computes them; every other
+#: field (the adapted estimates r_hat, mu_hat, phi0/1/2_hat above all) is kept
+REACQUIRED_FIELDS: tuple[str, ...] = (
+    "theta_prev", "v_prev", "omega_hat", "u_prev2", "u_path", "theta_c_path", "s_omega_path", "omega_f", "g_f",
+    "theta_c_f", "s_omega_f", "d_hat",
+)
+#: the filters among them, each x_new = x + a (input - x): reset to their fixed point x = input
+_REACQUIRED_FILTERS = ("omega_hat", "u_path", "theta_c_path", "s_omega_path", "omega_f", "g_f", "theta_c_f",
+                       "s_omega_f")
+def reacquire_samples() -> sp.Expr:
+    """N, the length of a consistent track after which the position is re-acquired: 1 + ceil(3 tau_omega / T_s).
+
+    A track is a run of finite samples rejected by the jump rule whose consecutive differences are each within
+    jump_max (twice the no-load travel per sample, Sec. IV-A). It is accepted when it has lasted three time
+    constants of the speed estimate: the horizon over which the controller's own speed estimate forgets the old
+    position (e^-3 = 5 %). tau_omega >= T_s (a validated rule), so N >= 4: the track's speed comes from a
+    difference that is itself preceded by consistent ones.
+    """
+    return 1 + sp.ceiling(3 * gain_symbol("tau_omega") / s.T_s)
+
+
+def reacquisition_stage() -> Stage:
+    """The state a re-acquisition starts from, derived from :func:`discrete_stages`: every filter of the step
+    at its fixed point for the track's last sample (angle theta_track, speed v_track, the held voltage u_prev).
+
+    Each filter of the step is x_new = x + a (input - x) (the ZOH low-passes of tau_omega and of Q, (47)); its
+    fixed point, solved here, is x = input with the inputs evaluated on the track (the speed samples v_k =
+    v_k-1 = v_track, the angles theta_k = theta_k-1 = theta_track, the two held voltages = u_prev). d_hat then is
+    the DOB's output (46)-(47) at that fixed point (the Q-filtered speed does not change: no acceleration term).
+    The adapted estimates (r_hat, phi_hat) enter the nominal model of g_f unchanged. The template then runs the
+    ordinary step on the next track sample, which is within jump_max of theta_track by construction.
+    """
+    theta_track, v_track, u_held = state("theta_track"), state("v_track"), state("u_prev")
+    outputs = {name: expression for stage in discrete_stages() for name, expression in stage.outputs}
+    commit = dict(STATE_COMMIT)
+    fixed: dict[sp.Symbol, sp.Expr] = {
+        s.theta_m: theta_track, state("theta_prev"): theta_track, _real("v_raw"): v_track,
+        state("v_prev"): v_track, state("u_prev2"): u_held,
+    }
+
+    def on_track(expression: sp.Expr) -> sp.Expr:
+        """The expression with the locals of the step expanded and the track's fixed values substituted."""
+        for _ in range(len(outputs)):
+            expression = expression.subs(fixed)
+            pending = {sym: outputs[sym.name] for sym in expression.free_symbols
+                       if sym.name in outputs and sym not in fixed}
+            if not pending:
+                return expression
+            expression = expression.subs(pending)
+        raise AssertionError("the locals of the discrete step do not resolve")
+
+    values: dict[str, sp.Expr] = {}
+    for name in _REACQUIRED_FILTERS:
+        unknown = state(name)
+        (value,) = sp.solve(sp.Eq(on_track(outputs[commit[name]]), unknown), unknown)
+        values[name] = value
+        fixed[unknown] = fixed[_real(commit[name])] = value
+    for name in ("theta_prev", "v_prev", "u_prev2", "d_hat"):
+        values[name] = on_track(_real(commit[name]))
+    return Stage("reacquisition", "(46)-(47), Sec. IV-A",
+                 tuple((name, values[name]) for name in REACQUIRED_FIELDS),
+                 "re-acquisition of a rejected position: every filter at its fixed point on the track")
+
+
 def controller_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
     """Derived fields the step needs: (name, expression, unit, equations, description), in dependency order.
 
@@ -388,6 +454,9 @@ def controller_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
          "largest plausible change of the measured angle in one sample (twice the no-load speed)"),
         ("fault_hold_samples", sp.Integer(5), "1", "-",
          "samples the last command is held on bad input before the output drops to 0 V"),
+        ("reacquire_samples", reacquire_samples(), "1", "Sec. IV-A",
+         "consecutive consistent samples (each within jump_max of the one before) after which a rejected "
+         "position is re-acquired: 1 + ceil(3 tau_omega / T_s)"),
         ("r_0", reduction.reaction_stiffness(s.mu_0), "N*m/rad", "(30)", "initial r_hat = r(mu_0)"),
         ("phi1_0", phi1_nominal, "N*m", "(32)", "initial phi1_hat: lumped Coulomb friction T_cm + T_ca / N_g"),
         ("phi1_min", sp.Integer(0), "N*m", "(32)", "projection bound of phi1_hat (friction is dissipative)"),

@@ -109,8 +109,9 @@ def static_functions() -> tuple[ExportedFunction, ...]:
                          reduction.normal_force_gain(s.mu), "N/rad",
                          "normal force per motor angle from the contact point, F_n = Phi(mu) theta_m (16a)"),
         ExportedFunction("reaction_stiffness", "r(mu)", "(19d)", (_mu_argument(),),
-                         reduction.reaction_stiffness(s.mu), "N*m/rad",
-                         "motor-side reaction torque per motor angle in contact, r(mu) theta_m of (18)"),
+                         sp.Min(sp.Max(reduction.reaction_stiffness(s.mu), r_min), r_max), "N*m/rad",
+                         "motor-side reaction torque per motor angle in contact, r(mu) theta_m of (18) "
+                         "(clamped to [r_min, r_max], its exact range, so that mu(r(mu)) is defined at both ends)"),
         ExportedFunction("plate_angle", "theta_a(mu, theta_m)", "(14)", (_mu_argument(), theta),
                          reduction.plate_angle(s.mu, s.theta_m), "rad",
                          "actuation-plate angle for a motor angle, both from the contact point"),

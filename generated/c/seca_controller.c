@@ -64,6 +64,7 @@ const seca_params_t seca_params_default = {
     .omega_eps = 0.9075712110370513,
     .jump_max = 0.47975832939140417,
     .fault_hold_samples = 5.0,
+    .reacquire_samples = 7.0,
     .r_0 = 0.07493873744155241,
     .phi1_0 = 0.028,
     .phi1_min = 0.0,
@@ -93,13 +94,13 @@ seca_real_t seca_normal_force_gain(const seca_params_t *p, seca_real_t mu)
     return -p->beta*p->k_a*p->k_p/(p->N_g*(p->R_c*p->beta*p->k_p*mu - (p->beta*p->beta)*p->k_p - p->k_a));
 }
 
-/* r(mu), eq. (19d); 15 operations after CSE. */
+/* r(mu), eq. (19d); 17 operations after CSE. */
 seca_real_t seca_reaction_stiffness(const seca_params_t *p, seca_real_t mu)
 {
     if (!(isfinite(mu) && mu >= p->mu_min && mu <= p->mu_max)) {
         return ((double)NAN);
     }
-    return p->beta*p->k_a*p->k_p*(p->R_c*mu - p->beta)/((p->N_g*p->N_g)*(p->R_c*p->beta*p->k_p*mu - (p->beta*p->beta)*p->k_p - p->k_a));
+    return fmin(p->r_max, fmax(p->r_min, p->beta*p->k_a*p->k_p*(p->R_c*mu - p->beta)/((p->N_g*p->N_g)*(p->R_c*p->beta*p->k_p*mu - (p->beta*p->beta)*p->k_p - p->k_a))));
 }
 
 /* theta_a(mu, theta_m), eq. (14); 11 operations after CSE. */
@@ -172,8 +173,14 @@ void seca_ctrl_init_variant(seca_ctrl_t *c, const seca_params_t *p, seca_variant
     c->phi2_hat = p->phi2_0;
     c->mode = SECA_MODE_APPROACH;
     c->variant = variant;
+    c->theta_track = 0;
+    c->v_track = 0;
     c->fault_count = 0U;
     c->started = 0;
+    c->track_count = 0U;
+    c->status = (unsigned int)SECA_STATUS_OK;
+    c->reacquired_count = 0U;
+    c->mode_rejections = 0U;
 }
 
 void seca_ctrl_init(seca_ctrl_t *c, const seca_params_t *p)
@@ -181,9 +188,27 @@ void seca_ctrl_init(seca_ctrl_t *c, const seca_params_t *p)
     seca_ctrl_init_variant(c, p, SECA_VARIANT_ASMC_DOB);
 }
 
+/* Counters saturate at 65535. */
+static void seca_ctrl_count(unsigned int *counter)
+{
+    if (*counter < 0xFFFFU) {
+        *counter += 1U;
+    }
+}
+
+int seca_ctrl_set_mode_checked(seca_ctrl_t *c, int mode)
+{
+    if (mode < (int)SECA_MODE_APPROACH || mode > (int)SECA_MODE_ENGAGE) {
+        seca_ctrl_count(&c->mode_rejections);
+        return -1;
+    }
+    c->mode = (seca_mode_t)mode;
+    return 0;
+}
+
 void seca_ctrl_set_mode(seca_ctrl_t *c, seca_mode_t mode)
 {
-    c->mode = mode;
+    (void)seca_ctrl_set_mode_checked(c, (int)mode);
 }
 
 seca_real_t seca_ctrl_mu_hat(const seca_ctrl_t *c)
@@ -191,34 +216,99 @@ seca_real_t seca_ctrl_mu_hat(const seca_ctrl_t *c)
     return c->mu_hat;
 }
 
+seca_status_t seca_ctrl_status(const seca_ctrl_t *c)
+{
+    return (seca_status_t)c->status;
+}
+
 /* A rejected sample: keep the state, hold the last command for fault_hold_samples samples, then 0 V. */
 static seca_real_t seca_ctrl_reject(seca_ctrl_t *c, const seca_params_t *p)
 {
-    if (c->fault_count < 0xFFFFU) {
-        c->fault_count += 1U;
-    }
+    seca_ctrl_count(&c->fault_count);
     if ((seca_real_t)c->fault_count > p->fault_hold_samples) {
         c->u_prev = 0;
+        c->status = (unsigned int)SECA_STATUS_OPEN;
+    } else {
+        c->status = (unsigned int)SECA_STATUS_HOLDING;
     }
     return c->u_prev;
+}
+
+/* A finite sample rejected as a jump: it extends the track when within jump_max of the track's last sample,
+ * else it starts a new one. Returns 1 when it is the reacquire_samples-th sample of the track (the track is
+ * then left as it is: the caller re-acquires from theta_track, v_track), 0 otherwise. */
+static int seca_ctrl_track(seca_ctrl_t *c, const seca_params_t *p, seca_real_t theta_m)
+{
+    const seca_real_t change = theta_m - c->theta_track;
+    if (c->track_count > 0U && fabs(change) <= p->jump_max) {
+        if ((seca_real_t)c->track_count + 1 >= p->reacquire_samples) {
+            return 1;
+        }
+        seca_ctrl_count(&c->track_count);
+        c->v_track = change / p->T_s;
+    } else {
+        c->track_count = 1U;
+        c->v_track = 0;
+    }
+    c->theta_track = theta_m;
+    return 0;
 }
 
 seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t theta_m, seca_real_t theta_md,
                            seca_real_t dtheta_md, seca_real_t ddtheta_md)
 {
     if (!(isfinite(theta_m) && isfinite(theta_md) && isfinite(dtheta_md) && isfinite(ddtheta_md))) {
-        return seca_ctrl_reject(c, p);
-    }
-    if (!c->started) {
-        c->theta_prev = theta_m;
-    }
-    const seca_real_t elapsed = (seca_real_t)(c->fault_count + 1U);
-    if (!(fabs(theta_m - c->theta_prev) <= p->jump_max * elapsed)) {
+        c->track_count = 0U;
         return seca_ctrl_reject(c, p);
     }
     const seca_real_t model_on = (c->variant != SECA_VARIANT_PD) ? 1 : 0;
     const seca_real_t dob_on = (c->variant == SECA_VARIANT_ASMC_DOB) ? 1 : 0;
     const seca_real_t adapt_on = (c->variant == SECA_VARIANT_ASMC_DOB || c->variant == SECA_VARIANT_ASMC) ? 1 : 0;
+    const seca_ctrl_t before = *c; /* restored if a re-acquiring sample is rejected after all */
+    int reacquired = 0;
+    if (!c->started) {
+        c->theta_prev = theta_m;
+    }
+    seca_real_t elapsed = (seca_real_t)(c->fault_count + 1U);
+    if (!(fabs(theta_m - c->theta_prev) <= p->jump_max * elapsed)) {
+        if (!seca_ctrl_track(c, p, theta_m)) {
+            return seca_ctrl_reject(c, p);
+        }
+        /* re-acquisition, eqs (46)-(47) and Sec. IV-A: every filter at its fixed point on the track,
+         * printed from seca.derivation.controller.reacquisition_stage() */
+        {
+            const seca_real_t theta_prev = c->theta_track;
+            const seca_real_t v_prev = c->v_track;
+            const seca_real_t omega_hat = c->v_track;
+            const seca_real_t u_prev2 = c->u_prev;
+            const seca_real_t u_path = c->u_prev;
+            const seca_real_t theta_c_path = fmax(0, c->theta_track - p->theta_m_contact);
+            const seca_real_t s_omega_path = c->v_track/fmax(p->omega_eps, fabs(c->v_track));
+            const seca_real_t omega_f = c->v_track;
+            const seca_real_t g_f_t0 = (1.0/p->p_gain);
+            const seca_real_t g_f_t1 = g_f_t0*c->v_track;
+            const seca_real_t g_f = g_f_t0*c->phi0_hat + g_f_t0*c->r_hat*fmax(0, c->theta_track - p->theta_m_contact) + g_f_t1*c->phi1_hat/fmax(p->omega_eps, fabs(c->v_track)) + g_f_t1*c->phi2_hat - c->u_prev;
+            const seca_real_t theta_c_f = fmax(0, c->theta_track - p->theta_m_contact);
+            const seca_real_t s_omega_f = c->v_track/fmax(p->omega_eps, fabs(c->v_track));
+            const seca_real_t d_hat_t0 = (1.0/p->p_gain);
+            const seca_real_t d_hat_t1 = d_hat_t0*c->v_track;
+            const seca_real_t d_hat = dob_on*fmin(p->V_max, fmax(-p->V_max, d_hat_t0*c->phi0_hat + d_hat_t0*c->r_hat*fmax(0, c->theta_track - p->theta_m_contact) + d_hat_t1*c->phi1_hat/fmax(p->omega_eps, fabs(c->v_track)) + d_hat_t1*c->phi2_hat - c->u_prev));
+            c->theta_prev = theta_prev;
+            c->v_prev = v_prev;
+            c->omega_hat = omega_hat;
+            c->u_prev2 = u_prev2;
+            c->u_path = u_path;
+            c->theta_c_path = theta_c_path;
+            c->s_omega_path = s_omega_path;
+            c->omega_f = omega_f;
+            c->g_f = g_f;
+            c->theta_c_f = theta_c_f;
+            c->s_omega_f = s_omega_f;
+            c->d_hat = d_hat;
+        }
+        elapsed = 1;
+        reacquired = 1;
+    }
 
     /* speed estimate, contact and friction regressors, z, eq. (21), (22) */
     const seca_real_t v_raw = (-c->theta_prev + theta_m)/(p->T_s*elapsed);
@@ -261,6 +351,10 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
     const seca_real_t mu_hat_new = fmin(p->mu_max, fmax(p->mu_min, (p->k_a*mu_hat_new_t0 - p->k_a*mu_hat_new_t1 + mu_hat_new_t0*mu_hat_new_t1)/(p->R_c*p->beta*p->k_p*(-p->k_a + mu_hat_new_t0))));
 
     if (!(isfinite(u_star) && isfinite(theta_m) && isfinite(omega_hat) && isfinite(r_hat_new) && isfinite(mu_hat_new) && isfinite(phi1_hat_new) && isfinite(phi2_hat_new) && isfinite(phi0_hat_new) && isfinite(d_hat_new) && isfinite(omega_f_new) && isfinite(g_f_new) && isfinite(theta_c_f_new) && isfinite(s_omega_f_new) && isfinite(u) && isfinite(u_prev_held) && isfinite(u_path_new) && isfinite(theta_c_path_new) && isfinite(v_raw) && isfinite(s_omega_path_new) && isfinite(z))) {
+        if (reacquired) {
+            *c = before;
+            c->track_count = 0U;
+        }
         return seca_ctrl_reject(c, p);
     }
     c->theta_prev = theta_m;
@@ -284,6 +378,13 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
     c->z = z;
     c->fault_count = 0U;
     c->started = 1;
+    c->track_count = 0U;
+    if (reacquired) {
+        seca_ctrl_count(&c->reacquired_count);
+        c->status = (unsigned int)SECA_STATUS_REACQUIRED;
+    } else {
+        c->status = (unsigned int)SECA_STATUS_OK;
+    }
     return u;
 }
 

@@ -97,6 +97,7 @@ struct seca_params {
     seca_real_t omega_eps; /**< rad/s: speed below which the friction regressor sgn(omega) is linear (two encoder counts per sample), (24d), (32) [derived] */
     seca_real_t jump_max; /**< rad: largest plausible change of the measured angle in one sample (twice the no-load speed), Sec. IV-A [derived] */
     seca_real_t fault_hold_samples; /**< 1: samples the last command is held on bad input before the output drops to 0 V, - [derived] */
+    seca_real_t reacquire_samples; /**< 1: consecutive consistent samples (each within jump_max of the one before) after which a rejected position is re-acquired: 1 + ceil(3 tau_omega / T_s), Sec. IV-A [derived] */
     seca_real_t r_0; /**< N*m/rad: initial r_hat = r(mu_0), (30) [derived] */
     seca_real_t phi1_0; /**< N*m: initial phi1_hat: lumped Coulomb friction T_cm + T_ca / N_g, (32) [derived] */
     seca_real_t phi1_min; /**< N*m: projection bound of phi1_hat (friction is dissipative), (32) [derived] */
@@ -129,10 +130,10 @@ seca_real_t seca_xi(const seca_params_t *p, seca_real_t mu);
 seca_real_t seca_normal_force_gain(const seca_params_t *p, seca_real_t mu);
 
 /**
- * @brief r(mu), eq. (19d): motor-side reaction torque per motor angle in contact, r(mu) theta_m of (18) [N*m/rad].
+ * @brief r(mu), eq. (19d): motor-side reaction torque per motor angle in contact, r(mu) theta_m of (18) (clamped to [r_min, r_max], its exact range, so that mu(r(mu)) is defined at both ends) [N*m/rad].
  * @param p parameters (seca_params_default or a copy)
  * @param mu disk friction coefficient [1], domain: mu_min <= mu <= mu_max
- * @return the value, or NaN outside the domain. 15 operations after CSE.
+ * @return the value, or NaN outside the domain. 17 operations after CSE.
  */
 seca_real_t seca_reaction_stiffness(const seca_params_t *p, seca_real_t mu);
 
@@ -189,8 +190,16 @@ typedef enum {
     SECA_VARIANT_PD = 3
 } seca_variant_t;
 
+/** What the last call of seca_ctrl_step did (seca_ctrl_status()). */
+typedef enum {
+    SECA_STATUS_OK = 0,         /**< the sample was good: u is the control law's */
+    SECA_STATUS_HOLDING = 1,    /**< the sample was rejected: u is the last command, held (fault_count <= fault_hold_samples) */
+    SECA_STATUS_OPEN = 2,       /**< the sample was rejected and the hold has run out: u = 0 V (clutch open) */
+    SECA_STATUS_REACQUIRED = 3  /**< the sample was good and re-acquired the position after a consistent track */
+} seca_status_t;
+
 /** Controller state; a complete type so that it can be declared statically. Fields are read-only to the
- *  user (use seca_ctrl_init / seca_ctrl_set_mode / seca_ctrl_step). */
+ *  user (use seca_ctrl_init / seca_ctrl_set_mode / seca_ctrl_step). Counters saturate at 65535. */
 struct seca_ctrl {
     seca_real_t theta_prev; /**< motor angle of the last good sample, theta_m(t_k-1) [rad] */
     seca_real_t omega_hat; /**< speed estimate: backward difference through the tau_omega low-pass [rad/s] */
@@ -211,10 +220,16 @@ struct seca_ctrl {
     seca_real_t v_prev; /**< backward-difference speed of the last good sample, v_k-1 [rad/s] */
     seca_real_t s_omega_path; /**< friction sign of the mid speed (v_k + v_k-1) / 2 through the tau_omega low-pass (DOB) [1] */
     seca_real_t z; /**< filtered tracking error z = de + lambda e, (21) [rad/s] */
+    seca_real_t theta_track;  /**< last finite angle rejected as a jump, the candidate track [rad] */
+    seca_real_t v_track;      /**< backward-difference speed of the track's last two samples (0 for one) [rad/s] */
     seca_mode_t mode;
     seca_variant_t variant;
     unsigned int fault_count; /**< consecutive rejected samples (0 when the last sample was good) */
     int started;              /**< 0 until the first good sample */
+    unsigned int track_count;      /**< length of the current track of consistent rejected samples (0: none) */
+    unsigned int status;           /**< the seca_status_t of the last sample (SECA_STATUS_OK after init) */
+    unsigned int reacquired_count; /**< re-acquisitions since init */
+    unsigned int mode_rejections;  /**< seca_ctrl_set_mode / seca_ctrl_set_mode_checked calls refused */
 };
 typedef struct seca_ctrl seca_ctrl_t;
 
@@ -222,8 +237,12 @@ typedef struct seca_ctrl seca_ctrl_t;
 void seca_ctrl_init(seca_ctrl_t *c, const seca_params_t *p);
 /** Initialize c for one of the variants of seca_variant_t. */
 void seca_ctrl_init_variant(seca_ctrl_t *c, const seca_params_t *p, seca_variant_t variant);
-/** Change the engagement mode; no state is reset and u stays continuous. */
+/** Change the engagement mode; no state is reset and u stays continuous. A value outside seca_mode_t is
+ *  refused: the mode is unchanged and mode_rejections counts it (seca_ctrl_set_mode_checked reports it). */
 void seca_ctrl_set_mode(seca_ctrl_t *c, seca_mode_t mode);
+/** seca_ctrl_set_mode with the verdict: 0 when mode is a seca_mode_t value and was set, -1 when it was refused
+ *  (mode unchanged, mode_rejections incremented). */
+int seca_ctrl_set_mode_checked(seca_ctrl_t *c, int mode);
 /**
  * @brief One sample of the controller.
  * @param theta_m measured motor angle (rad, from the fully open position, free stroke included)
@@ -234,9 +253,19 @@ void seca_ctrl_set_mode(seca_ctrl_t *c, seca_mode_t mode);
  * would make the state non-finite) is rejected: the state is left untouched, the last command is held for
  * fault_hold_samples samples, then the output is 0 V until a good sample arrives. Every estimate stays inside
  * its projection bounds and |u| <= V_max whatever the input sequence.
+ *
+ * Recovery: finite samples rejected as jumps form a track while each is within jump_max of the one before.
+ * The sample that makes the track reacquire_samples long (N = 1 + ceil(3 tau_omega / T_s), a field of
+ * seca_params_t: three time constants of the speed estimate) re-acquires the position: theta_prev, the speed
+ * estimate and every filter of the speed path and of the DOB are set to their fixed point at the track's
+ * previous sample (its angle, its speed, the held voltage), the adapted estimates r_hat, mu_hat, phi_hat are
+ * kept, and the sample is then processed as a good one (status SECA_STATUS_REACQUIRED, reacquired_count + 1).
+ * A non-finite sample ends a track; a good sample clears it.
  */
 seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t theta_m, seca_real_t theta_md,
                            seca_real_t dtheta_md, seca_real_t ddtheta_md);
+/** What the last seca_ctrl_step did: OK, HOLDING, OPEN (rejected, 0 V) or REACQUIRED. */
+seca_status_t seca_ctrl_status(const seca_ctrl_t *c);
 /** The current estimate of the disk friction coefficient, mu_hat = mu(r_hat) (inverse of (25)). */
 seca_real_t seca_ctrl_mu_hat(const seca_ctrl_t *c);
 

@@ -80,6 +80,7 @@ class Params:
     omega_eps: float  # rad/s: speed below which the friction regressor sgn(omega) is linear (two encoder counts per sample), (24d), (32) [derived]
     jump_max: float  # rad: largest plausible change of the measured angle in one sample (twice the no-load speed), Sec. IV-A [derived]
     fault_hold_samples: float  # 1: samples the last command is held on bad input before the output drops to 0 V, - [derived]
+    reacquire_samples: float  # 1: consecutive consistent samples (each within jump_max of the one before) after which a rejected position is re-acquired: 1 + ceil(3 tau_omega / T_s), Sec. IV-A [derived]
     r_0: float  # N*m/rad: initial r_hat = r(mu_0), (30) [derived]
     phi1_0: float  # N*m: initial phi1_hat: lumped Coulomb friction T_cm + T_ca / N_g, (32) [derived]
     phi1_min: float  # N*m: projection bound of phi1_hat (friction is dissipative), (32) [derived]
@@ -145,6 +146,7 @@ DEFAULT_PARAMS = Params(
     omega_eps=0.9075712110370513,
     jump_max=0.47975832939140417,
     fault_hold_samples=5.0,
+    reacquire_samples=7.0,
     r_0=0.07493873744155241,
     phi1_0=0.028,
     phi1_min=0.0,
@@ -193,13 +195,13 @@ def normal_force_gain(mu, params=DEFAULT_PARAMS):
 
 
 def reaction_stiffness(mu, params=DEFAULT_PARAMS):
-    """r(mu), eq. (19d): motor-side reaction torque per motor angle in contact, r(mu) theta_m of (18) [N*m/rad].
+    """r(mu), eq. (19d): motor-side reaction torque per motor angle in contact, r(mu) theta_m of (18) (clamped to [r_min, r_max], its exact range, so that mu(r(mu)) is defined at both ends) [N*m/rad].
 
     ``mu``: disk friction coefficient [1], domain mu_min <= mu <= mu_max.
-    15 operations after CSE.
+    17 operations after CSE.
     """
     mu = _argument(mu, "mu", params.mu_min, params.mu_max, "mu_min <= mu <= mu_max")
-    return np.asarray(params.beta*params.k_a*params.k_p*(params.R_c*mu - params.beta)/(params.N_g**2*(params.R_c*params.beta*params.k_p*mu - params.beta**2*params.k_p - params.k_a)), dtype=np.float64)[()]
+    return np.asarray(np.fmin(params.r_max, np.fmax(params.r_min, params.beta*params.k_a*params.k_p*(params.R_c*mu - params.beta)/(params.N_g**2*(params.R_c*params.beta*params.k_p*mu - params.beta**2*params.k_p - params.k_a)))), dtype=np.float64)[()]
 
 
 def plate_angle(mu, theta_m, params=DEFAULT_PARAMS):
@@ -256,8 +258,24 @@ def motor_angle_for_force(mu, F_nd, params=DEFAULT_PARAMS):
 # ---------------------------------------------------------------------------------------------------------------
 
 MODE_APPROACH, MODE_SLIP_READY, MODE_ENGAGE = 0, 1, 2
+STATUS_OK, STATUS_HOLDING, STATUS_OPEN, STATUS_REACQUIRED = 0, 1, 2, 3
 VARIANTS = {"asmc_dob": 0, "asmc": 1, "smc": 2, "pd": 3}
 _STATE_FIELDS = ("theta_prev", "omega_hat", "r_hat", "mu_hat", "phi1_hat", "phi2_hat", "phi0_hat", "d_hat", "omega_f", "g_f", "theta_c_f", "s_omega_f", "u_prev", "u_prev2", "u_path", "theta_c_path", "v_prev", "s_omega_path", "z", )
+_REACQUIRED_FIELDS = ("theta_prev", "v_prev", "omega_hat", "u_prev2", "u_path", "theta_c_path", "s_omega_path", "omega_f", "g_f", "theta_c_f", "s_omega_f", "d_hat", )
+_COUNTER_MAX = 0xFFFF
+
+
+def _is_integer(value):
+    """An int or NumPy integer (a bool is not one), or an array of them."""
+    array = np.asarray(value)
+    return not isinstance(value, (bool, np.bool_)) and array.dtype.kind in "iu"
+
+
+def _shaped(array, name, shape):
+    """``array`` broadcast to ``shape``, or ValueError naming ``name`` when its shape is neither () nor shape."""
+    if array.shape not in ((), shape):
+        raise ValueError(f"{name}: shape {array.shape} is neither () nor the batch shape {shape}")
+    return np.broadcast_to(array, shape)
 
 
 class _State:
@@ -282,6 +300,15 @@ class _State:
     - ``v_prev``: backward-difference speed of the last good sample, v_k-1 [rad/s]
     - ``s_omega_path``: friction sign of the mid speed (v_k + v_k-1) / 2 through the tau_omega low-pass (DOB) [1]
     - ``z``: filtered tracking error z = de + lambda e, (21) [rad/s]
+    - ``theta_track``: last finite angle rejected as a jump, the candidate track [rad]
+    - ``v_track``: backward-difference speed of the track's last two samples (0 for one) [rad/s]
+    - ``fault_count``: consecutive rejected samples (0 when the last sample was good)
+    - ``started``: False until the first good sample
+    - ``track_count``: length of the current track of consistent rejected samples (0: none)
+    - ``status``: what the last sample did, ``STATUS_OK``, ``STATUS_HOLDING``, ``STATUS_OPEN``, ``STATUS_REACQUIRED``
+    - ``reacquired_count``: re-acquisitions since construction
+
+    Counters saturate at 65535, as in C.
     """
 
     def __init__(self, shape, params):
@@ -291,8 +318,13 @@ class _State:
         self.mu_hat = np.full(shape, params.mu_0)
         self.phi1_hat = np.full(shape, params.phi1_0)
         self.phi2_hat = np.full(shape, params.phi2_0)
+        self.theta_track = np.zeros(shape)
+        self.v_track = np.zeros(shape)
         self.fault_count = np.zeros(shape, dtype=np.int64)
         self.started = np.zeros(shape, dtype=bool)
+        self.track_count = np.zeros(shape, dtype=np.int64)
+        self.status = np.full(shape, STATUS_OK, dtype=np.int64)
+        self.reacquired_count = np.zeros(shape, dtype=np.int64)
 
 
 class Controller:
@@ -300,13 +332,17 @@ class Controller:
 
     ``batch=None``: scalars in and out; ``batch=N``: N independent controllers, every argument broadcast to
     shape (N,). Bad input is rejected exactly as in the C ``seca_ctrl_step``: the state is left untouched, the
-    last command is held for ``fault_hold_samples`` samples, then the output is 0 V.
+    last command is held for ``fault_hold_samples`` samples, then the output is 0 V; a track of
+    ``reacquire_samples`` consistent rejected samples re-acquires the position (``status``, and the C header).
+    Arguments of the wrong type raise TypeError, of the wrong shape or value ValueError, naming the argument.
     """
 
     def __init__(self, params=DEFAULT_PARAMS, batch=None, variant="asmc_dob"):
-        if variant not in VARIANTS:
+        if not isinstance(variant, str) or variant not in VARIANTS:
             raise ValueError(f"variant: {variant!r} is not one of {sorted(VARIANTS)}")
-        if batch is not None and (int(batch) != batch or batch < 1):
+        if batch is not None and not (_is_integer(batch) and np.ndim(batch) == 0):
+            raise TypeError(f"batch: must be a positive integer or None, got {batch!r}")
+        if batch is not None and batch < 1:
             raise ValueError(f"batch: must be a positive integer or None, got {batch!r}")
         self.params = params
         self.batch = batch
@@ -317,10 +353,17 @@ class Controller:
 
     def set_mode(self, mode):
         """Change the engagement mode (0 approach, 1 slip-ready, 2 engage; per controller with ``batch``)."""
-        mode = np.broadcast_to(np.asarray(mode, dtype=np.int64), self._shape)
+        if not _is_integer(mode):
+            raise TypeError(f"mode: must be an integer (MODE_APPROACH, MODE_SLIP_READY or MODE_ENGAGE), got {mode!r}")
+        mode = _shaped(np.asarray(mode, dtype=np.int64), "mode", self._shape)
         if np.any((mode < MODE_APPROACH) | (mode > MODE_ENGAGE)):
             raise ValueError("mode: must be MODE_APPROACH, MODE_SLIP_READY or MODE_ENGAGE")
         self.mode = mode.copy()
+
+    @property
+    def status(self):
+        """What the last ``step`` did: STATUS_OK, STATUS_HOLDING, STATUS_OPEN (rejected, 0 V) or STATUS_REACQUIRED."""
+        return self.state.status[()]
 
     @property
     def mu_hat(self):
@@ -329,25 +372,82 @@ class Controller:
 
     def _reject(self, rejected):
         st, params = self.state, self.params
-        st.fault_count = np.where(rejected, np.minimum(st.fault_count + 1, 0xFFFF), st.fault_count)
-        st.u_prev = np.where(rejected & (st.fault_count > params.fault_hold_samples), 0.0, st.u_prev)
+        st.fault_count = np.where(rejected, np.minimum(st.fault_count + 1, _COUNTER_MAX), st.fault_count)
+        opened = rejected & (st.fault_count > params.fault_hold_samples)
+        st.u_prev = np.where(opened, 0.0, st.u_prev)
+        st.status = np.where(opened, STATUS_OPEN, np.where(rejected, STATUS_HOLDING, st.status))
+
+    def _input(self, value, name):
+        """A step argument as a float64 array of the batch shape, or TypeError / ValueError naming it."""
+        array = np.asarray(value)
+        if isinstance(value, (bool, np.bool_)) or array.dtype.kind not in "iuf":
+            raise TypeError(f"{name}: must be a real number or an array of real numbers, got {type(value).__name__}")
+        return _shaped(array.astype(np.float64), name, self._shape)
+
+    def _track(self, jump, theta_m):
+        """The track of finite samples rejected as jumps (C seca_ctrl_track): extended by a sample within
+        jump_max of its last one, else restarted. Returns the samples that complete it (re-acquisition)."""
+        st, params = self.state, self.params
+        change = theta_m - st.theta_track
+        extends = jump & (st.track_count > 0) & (np.abs(change) <= params.jump_max)
+        completes = extends & (st.track_count + 1.0 >= params.reacquire_samples)
+        tracked = jump & ~completes
+        st.track_count = np.where(tracked, np.where(extends, np.minimum(st.track_count + 1, _COUNTER_MAX), 1),
+                                  st.track_count)
+        st.v_track = np.where(tracked, np.where(extends, change / params.T_s, 0.0), st.v_track)
+        st.theta_track = np.where(tracked, theta_m, st.theta_track)
+        return completes
 
     def step(self, theta_m, theta_md, dtheta_md, ddtheta_md):
         """One sample: measured motor angle and the desired angle, speed, acceleration -> voltage u."""
         params, st = self.params, self.state
-        shape = self._shape
         theta_m, theta_md, dtheta_md, ddtheta_md = (
-            np.broadcast_to(np.asarray(v, dtype=np.float64), shape) for v in (theta_m, theta_md, dtheta_md,
-                                                                              ddtheta_md))
+            self._input(value, name) for value, name in ((theta_m, "theta_m"), (theta_md, "theta_md"),
+                                                         (dtheta_md, "dtheta_md"), (ddtheta_md, "ddtheta_md")))
+        variant = VARIANTS[self.variant]
+        model_on = 1.0 if variant != VARIANTS["pd"] else 0.0
+        dob_on = 1.0 if variant == VARIANTS["asmc_dob"] else 0.0
+        adapt_on = variant in (VARIANTS["asmc_dob"], VARIANTS["asmc"])
         with np.errstate(all="ignore"):
             finite = np.isfinite(theta_m) & np.isfinite(theta_md) & np.isfinite(dtheta_md) & np.isfinite(ddtheta_md)
+            st.track_count = np.where(finite, st.track_count, 0)
             st.theta_prev = np.where(~st.started & finite, theta_m, st.theta_prev)
             elapsed = (st.fault_count + 1).astype(np.float64)
-            good = finite & (np.abs(theta_m - st.theta_prev) <= params.jump_max * elapsed)
-            variant = VARIANTS[self.variant]
-            model_on = 1.0 if variant != VARIANTS["pd"] else 0.0
-            dob_on = 1.0 if variant == VARIANTS["asmc_dob"] else 0.0
-            adapt_on = variant in (VARIANTS["asmc_dob"], VARIANTS["asmc"])
+            jump = finite & ~(np.abs(theta_m - st.theta_prev) <= params.jump_max * elapsed)
+            reacquired = self._track(jump, theta_m)
+            before = {name: getattr(st, name) for name in _REACQUIRED_FIELDS}
+
+            # re-acquisition, eqs (46)-(47) and Sec. IV-A: every filter at its fixed point on the track
+            theta_prev = st.theta_track
+            v_prev = st.v_track
+            omega_hat = st.v_track
+            u_prev2 = st.u_prev
+            u_path = st.u_prev
+            theta_c_path = np.fmax(0, st.theta_track - params.theta_m_contact)
+            s_omega_path = st.v_track/np.fmax(params.omega_eps, abs(st.v_track))
+            omega_f = st.v_track
+            g_f_t0 = params.p_gain**(-1.0)
+            g_f_t1 = g_f_t0*st.v_track
+            g_f = g_f_t0*st.phi0_hat + g_f_t0*st.r_hat*np.fmax(0, st.theta_track - params.theta_m_contact) + g_f_t1*st.phi1_hat/np.fmax(params.omega_eps, abs(st.v_track)) + g_f_t1*st.phi2_hat - st.u_prev
+            theta_c_f = np.fmax(0, st.theta_track - params.theta_m_contact)
+            s_omega_f = st.v_track/np.fmax(params.omega_eps, abs(st.v_track))
+            d_hat_t0 = params.p_gain**(-1.0)
+            d_hat_t1 = d_hat_t0*st.v_track
+            d_hat = dob_on*np.fmin(params.V_max, np.fmax(-params.V_max, d_hat_t0*st.phi0_hat + d_hat_t0*st.r_hat*np.fmax(0, st.theta_track - params.theta_m_contact) + d_hat_t1*st.phi1_hat/np.fmax(params.omega_eps, abs(st.v_track)) + d_hat_t1*st.phi2_hat - st.u_prev))
+            st.theta_prev = np.where(reacquired, theta_prev, st.theta_prev)
+            st.v_prev = np.where(reacquired, v_prev, st.v_prev)
+            st.omega_hat = np.where(reacquired, omega_hat, st.omega_hat)
+            st.u_prev2 = np.where(reacquired, u_prev2, st.u_prev2)
+            st.u_path = np.where(reacquired, u_path, st.u_path)
+            st.theta_c_path = np.where(reacquired, theta_c_path, st.theta_c_path)
+            st.s_omega_path = np.where(reacquired, s_omega_path, st.s_omega_path)
+            st.omega_f = np.where(reacquired, omega_f, st.omega_f)
+            st.g_f = np.where(reacquired, g_f, st.g_f)
+            st.theta_c_f = np.where(reacquired, theta_c_f, st.theta_c_f)
+            st.s_omega_f = np.where(reacquired, s_omega_f, st.s_omega_f)
+            st.d_hat = np.where(reacquired, d_hat, st.d_hat)
+            elapsed = np.where(reacquired, 1.0, elapsed)
+            good = finite & (~jump | reacquired)
 
             # speed estimate, contact and friction regressors, z, eq. (21), (22)
             v_raw = (-st.theta_prev + theta_m)/(params.T_s*elapsed)
@@ -390,6 +490,10 @@ class Controller:
 
             for value in (u_star, theta_m, omega_hat, r_hat_new, mu_hat_new, phi1_hat_new, phi2_hat_new, phi0_hat_new, d_hat_new, omega_f_new, g_f_new, theta_c_f_new, s_omega_f_new, u, u_prev_held, u_path_new, theta_c_path_new, v_raw, s_omega_path_new, z, ):
                 good = good & np.isfinite(value)
+        undone = reacquired & ~good  # a re-acquiring sample rejected after all leaves the state as it was
+        for name, value in before.items():
+            setattr(st, name, np.where(undone, value, getattr(st, name)))
+        st.track_count = np.where(undone, 0, st.track_count)
         self._reject(~good)
         st.theta_prev = np.where(good, theta_m, st.theta_prev)
         st.omega_hat = np.where(good, omega_hat, st.omega_hat)
@@ -412,6 +516,11 @@ class Controller:
         st.z = np.where(good, z, st.z)
         st.fault_count = np.where(good, 0, st.fault_count)
         st.started = st.started | good
+        st.track_count = np.where(good, 0, st.track_count)
+        reacquired = reacquired & good
+        st.reacquired_count = np.where(reacquired, np.minimum(st.reacquired_count + 1, _COUNTER_MAX),
+                                       st.reacquired_count)
+        st.status = np.where(reacquired, STATUS_REACQUIRED, np.where(good, STATUS_OK, st.status))
         return np.where(good, u, st.u_prev)[()]
 
 
