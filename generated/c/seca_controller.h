@@ -193,7 +193,8 @@ typedef enum {
 /** What the last call of seca_ctrl_step did (seca_ctrl_status()). */
 typedef enum {
     SECA_STATUS_OK = 0,         /**< the sample was good: u is the control law's */
-    SECA_STATUS_HOLDING = 1,    /**< the sample was rejected: u is the last command, held (fault_count <= fault_hold_samples) */
+    SECA_STATUS_HOLDING = 1,    /**< the sample was rejected: u is the last command, held (fault_count <=
+                                     fault_hold_samples) */
     SECA_STATUS_OPEN = 2,       /**< the sample was rejected and the hold has run out: u = 0 V (clutch open) */
     SECA_STATUS_REACQUIRED = 3  /**< the sample was good and re-acquired the position after a consistent track */
 } seca_status_t;
@@ -256,10 +257,11 @@ int seca_ctrl_set_mode_checked(seca_ctrl_t *c, int mode);
  *
  * Recovery: finite samples rejected as jumps form a track while each is within jump_max of the one before.
  * The sample that makes the track reacquire_samples long (N = 1 + ceil(3 tau_omega / T_s), a field of
- * seca_params_t: three time constants of the speed estimate) re-acquires the position: theta_prev, the speed
- * estimate and every filter of the speed path and of the DOB are set to their fixed point at the track's
- * previous sample (its angle, its speed, the held voltage), the adapted estimates r_hat, mu_hat, phi_hat are
- * kept, and the sample is then processed as a good one (status SECA_STATUS_REACQUIRED, reacquired_count + 1).
+ * seca_params_t: three time constants of the speed estimate; for this hardware N = 7) re-acquires
+ * the position: theta_prev, the speed estimate and every filter of the speed path and of the DOB are set to
+ * their fixed point at the track's previous sample (its angle, its speed, the held voltage), the adapted
+ * estimates r_hat, mu_hat, phi_hat are kept, and the sample is then processed as a good one (status
+ * SECA_STATUS_REACQUIRED, reacquired_count + 1).
  * A non-finite sample ends a track; a good sample clears it.
  */
 seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t theta_m, seca_real_t theta_md,
