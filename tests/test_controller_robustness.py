@@ -485,3 +485,48 @@ def test_round_trip_holds_at_both_ends_on_generated_valid_files(numpy_module, c_
     values = valid_values(factors, alpha_deg, numpy_module.DEFAULT_PARAMS)
     assume(values is not None)
     check_round_trip(numpy_module, c_static, values)
+
+
+# --- recovery in closed loop -------------------------------------------------------------------------------------
+
+def run_on_reduced_plant(module: object, first_sample: float | None, seconds: float = 1.5) -> tuple[np.ndarray, ...]:
+    """The generated NumPy controller on the reduced model (18) following a 4 Hz move in free space; with
+    ``first_sample`` the controller's first measurement is replaced by it (the issue's theta_m = 1e10)."""
+    from reduced_plant import ReducedPlant, SecondOrderReference
+
+    params = module.DEFAULT_PARAMS
+    plant = ReducedPlant(params, mu=0.3, phi1=float(params.phi1_0), phi2=float(params.phi2_0), r=0.0)
+    start = 0.4 * params.theta_m_contact
+    plant.x = np.array([start, 0.0])
+    reference = SecondOrderReference(30.0, params.T_s)
+    reference.position = start
+    controller = module.Controller()
+    errors, statuses = [], []
+    for k in range(round(seconds / params.T_s)):
+        t = k * params.T_s
+        target = start + 0.2 * params.theta_m_contact * math.sin(2 * math.pi * 4.0 * t)
+        theta_md, dtheta_md, ddtheta_md = reference.next(target)
+        measured = first_sample if (k == 0 and first_sample is not None) else plant.measure()
+        errors.append(theta_md - plant.x[0])
+        plant.advance(float(controller.step(measured, theta_md, dtheta_md, ddtheta_md)))
+        statuses.append(int(controller.status))
+    return np.array(errors), np.array(statuses)
+
+
+def test_after_reacquisition_the_loop_tracks_as_well_as_a_clean_start(numpy_module) -> None:
+    """Closed loop: a controller whose first sample was 1e10 re-acquires after N samples and then tracks the
+    move like one that started clean (rms error over the last second within 5 % + 2 encoder counts of it);
+    without re-acquisition it would hold 0 V and the error would be the whole move."""
+    params = numpy_module.DEFAULT_PARAMS
+    clean, clean_status = run_on_reduced_plant(numpy_module, None)
+    recovered, status = run_on_reduced_plant(numpy_module, 1e10)
+    n = int(params.reacquire_samples)
+    assert set(clean_status) == {OK}
+    assert list(status[: n + 2]) == expected_status(params, n, 1, n + 2) and set(status[n + 1:]) == {OK}
+    tail = slice(len(clean) // 3, None)
+    rms_clean, rms_recovered = (float(np.sqrt(np.mean(e[tail] ** 2))) for e in (clean, recovered))
+    move = 0.2 * params.theta_m_contact
+    print(f"rms tracking error, last second: clean {rms_clean:.3g} rad, recovered {rms_recovered:.3g} rad, "
+          f"move amplitude {move:.3g} rad")
+    assert rms_recovered <= 1.05 * rms_clean + 2 * params.encoder_resolution
+    assert rms_recovered < 0.05 * move
