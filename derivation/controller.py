@@ -41,6 +41,10 @@ Design decisions the paper leaves open, with their reasons:
   reference may move both ways (the engagement scenario dithers it); it is frozen in APPROACH and ENGAGE.
 - Saturation: adaptation is frozen in a sample where the command saturates (the error then is not caused by
   the parameters; adapting would wind the estimates up).
+- Recovery: samples rejected as jumps form a track while consecutive ones are within jump_max; after
+  :func:`reacquire_samples` of them the position is re-acquired, every filter of the step reset to its fixed
+  point on the track (:func:`reacquisition_stage`), the adapted estimates kept. Without it one implausible
+  first sample (or a large move after a long fault) made every later sample a jump.
 
 Discretization at T_s (each derived below): speed = backward difference of theta through an exactly
 discretized (ZOH) first-order low-pass of time constant tau_omega; DOB filters (47) exact ZOH with tau_q;

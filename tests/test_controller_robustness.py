@@ -530,3 +530,32 @@ def test_after_reacquisition_the_loop_tracks_as_well_as_a_clean_start(numpy_modu
           f"move amplitude {move:.3g} rad")
     assert rms_recovered <= 1.05 * rms_clean + 2 * params.encoder_resolution
     assert rms_recovered < 0.05 * move
+
+
+def test_every_reset_value_has_the_unit_of_its_field() -> None:
+    """The re-acquisition stage on pint quantities (the audit's unit evaluator, every Max/Min argument checked):
+    each reset value has the dimension the header documents for its field; a wrong reset would fail here
+    (checked: theta_prev <- v_track is refused)."""
+    from pint import DimensionalityError
+
+    from seca.derivation import controller, obligations
+    from seca.hardware import unit_registry
+
+    ureg = unit_registry()
+    units = obligations._units()
+    units.update({name: ureg(unit) for name, unit in obligations.STEP_INPUT_UNITS.items()})
+    units.update({f"state_{name}": ureg(unit) for name, (unit, _) in controller.STATE_DESCRIPTIONS.items()})
+    units.update(state_theta_track=ureg("rad"), state_v_track=ureg("rad/s"))
+
+    def dimension(expression):
+        arguments = {v: 1.3 * units[v.name] for v in expression.free_symbols}
+        return ureg.Quantity(obligations._pint_value(expression, arguments)).dimensionality
+
+    stage = controller.reacquisition_stage()
+    assert tuple(name for name, _ in stage.outputs) == controller.REACQUIRED_FIELDS
+    for name, expression in stage.outputs:
+        assert dimension(expression) == ureg(controller.STATE_DESCRIPTIONS[name][0]).dimensionality, name
+    wrong = controller.state("v_track")
+    assert dimension(wrong) != ureg(controller.STATE_DESCRIPTIONS["theta_prev"][0]).dimensionality
+    with pytest.raises(DimensionalityError):
+        dimension(controller.state("theta_track") + controller.state("v_track"))
