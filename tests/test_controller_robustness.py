@@ -17,10 +17,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, example, given, settings
+from hypothesis import HealthCheck, assume, event, example, given, settings
 from hypothesis import strategies as st
 
 import support
+from seca.backends import VARIANT_CODES
 from seca.codegen.context import CONSTANT_DIGITS, parameter_values
 from seca.derivation import exports
 from seca.hardware import HardwareError, parse_hardware
@@ -58,21 +59,31 @@ class CWithStatus(support.CController):
         return int(self.lib.seca_ctrl_set_mode_checked(ctypes.byref(self.state), mode))
 
 
-@pytest.fixture(scope="module", params=["double", "float"])
-def c_controller(request, generated):
-    """A factory of C controllers of one precision (the library is built once)."""
-    folder = generated(HARDWARE, request.param)
-    first = CWithStatus(folder, request.param)
+def controller_factory(folder: Path, precision: str):
+    """make(variant="asmc_dob") -> a fresh C controller; the library is built once."""
+    first = CWithStatus(folder, precision)
 
-    def make() -> CWithStatus:
+    def make(variant: str = "asmc_dob") -> CWithStatus:
         controller = CWithStatus.__new__(CWithStatus)
         controller.__dict__.update(first.__dict__)
         controller.state = type(first.state)()
-        controller.lib.seca_ctrl_init_variant(ctypes.byref(controller.state), ctypes.addressof(controller.params), 0)
+        controller.lib.seca_ctrl_init_variant(ctypes.byref(controller.state), ctypes.addressof(controller.params),
+                                              VARIANT_CODES[variant])
         return controller
 
-    make.precision = request.param
+    make.precision = precision
     return make
+
+
+@pytest.fixture(scope="module", params=["double", "float"])
+def c_controller(request, generated):
+    """A factory of C controllers of one precision."""
+    return controller_factory(generated(HARDWARE, request.param), request.param)
+
+
+@pytest.fixture(scope="module")
+def c_double(generated):
+    return controller_factory(generated(HARDWARE, "double"), "double")
 
 
 def samples_of_implausible_first_sample(params: object, count: int) -> list[tuple[float, ...]]:
@@ -559,3 +570,58 @@ def test_every_reset_value_has_the_unit_of_its_field() -> None:
     assert dimension(wrong) != ureg(controller.STATE_DESCRIPTIONS["theta_prev"][0]).dimensionality
     with pytest.raises(DimensionalityError):
         dimension(controller.state("theta_track") + controller.state("v_track"))
+
+
+# --- hostile sequences built to form tracks -----------------------------------------------------------------------
+
+#: a segment: (kind, length, offset in units of jump_max or an absolute far value, per-sample drift in jump_max)
+SEGMENT = st.tuples(st.sampled_from(["plain", "nan", "far"]), st.integers(1, 25),
+                    st.one_of(st.floats(-1e4, 1e4), st.sampled_from([1e10, -1e10, 1e300, -1e300, 1e308])),
+                    st.floats(-1.2, 1.2))
+
+
+def track_rows(params: object, segments: list[tuple]) -> list[tuple[float, ...]]:
+    """Samples that hold still, drop out (NaN), or sit far away drifting by up to 1.2 jump_max per sample (so
+    some tracks are consistent and some are not), with a reference next to the measured angle."""
+    base = 1.2 * params.theta_m_contact
+    rows = []
+    for kind, length, offset, drift in segments:
+        for k in range(length):
+            if kind == "nan":
+                theta = math.nan
+            elif kind == "far":
+                far = offset if abs(offset) >= 1e10 else base + offset * params.jump_max
+                theta = far + drift * params.jump_max * k
+            else:
+                theta = base
+            rows.append((theta, base, 0.0, 0.0))
+    return rows
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(segments=st.lists(SEGMENT, min_size=1, max_size=12), variant=st.sampled_from(["asmc_dob", "pd"]))
+def test_tracks_keep_the_controller_bounded_and_c_equal_to_numpy(c_double, numpy_module, segments, variant) -> None:
+    """Whatever tracks form (consistent or not, near or at 1e300), |u| <= V_max, the estimates stay in their
+    projection bounds, every state value stays finite, and C double equals NumPy (status, u, every field)."""
+    params = numpy_module.DEFAULT_PARAMS
+    c_ctrl = c_double(variant)
+    py_ctrl = numpy_module.Controller(variant=variant)
+    py_ctrl.set_mode(2)
+    c_ctrl.set_mode(2)
+    bounds = {"r_hat": ("r_min", "r_max"), "mu_hat": ("mu_min", "mu_max"), "phi1_hat": ("phi1_min", "phi1_max"),
+              "phi2_hat": ("phi2_min", "phi2_max")}
+    for row in track_rows(params, segments):
+        with np.errstate(all="raise"):
+            u = float(py_ctrl.step(*row))
+        u_c = c_ctrl.step(*row)
+        assert c_ctrl.status == int(py_ctrl.status)
+        assert abs(u) <= params.V_max and u_c == pytest.approx(u, rel=1e-12, abs=1e-12 * params.V_max)
+        assert abs(float(py_ctrl.state.d_hat)) <= params.V_max
+        for name, (low, high) in bounds.items():
+            assert getattr(params, low) <= float(py_ctrl.state.__dict__[name]) <= getattr(params, high), name
+        for name in COMPARED:
+            value = float(getattr(py_ctrl.state, name))
+            assert math.isfinite(value), name
+            assert float(getattr(c_ctrl.state, name)) == pytest.approx(value, rel=1e-12, abs=1e-300), name
+    count = int(py_ctrl.state.reacquired_count)
+    event(f"re-acquisitions: {count if count < 3 else '3 or more'}")  # about 2/3 of the sequences re-acquire
