@@ -113,6 +113,7 @@ def printed_saturation(x: sp.Expr) -> sp.Expr:
     return sp.Piecewise((x / sigma, sp.Abs(x) <= sigma), (x / (sp.Abs(x) + delta), True))
 
 
+@cache
 def open_loop_error_system(sgn: sp.Expr = s_omega, regressor: sp.Expr = theta_c) -> sp.Expr:
     """J_bar dz/dt, eq (22), from (18) with d = d_h + d_l (19e) and theta_m'' = d omega / dt.
 
@@ -145,6 +146,7 @@ def control_law() -> sp.Expr:
     return sp.expand(law)
 
 
+@cache
 def closed_loop() -> sp.Expr:
     """J_bar dz/dt under the control law, eq (27): estimation errors times regressors - K z - M sat - p d terms."""
     return sp.expand(open_loop_error_system().subs(u, control_law()))
@@ -156,13 +158,19 @@ def lyapunov_V() -> sp.Expr:
             + (phi2_true - phi2_hat) ** 2 / (2 * delta_2) + (phi0_true - phi0_hat) ** 2 / (2 * delta_0))
 
 
-@cache
 def adaptation_rates() -> dict[str, sp.Expr]:
     """The rates of (30), (32), (33): the estimate rates that make dV/dt free of the estimation errors.
 
     dV/dt = z (J_bar dz/dt) - sum tilde x rate / gain along (27) with d_l = d_hat, d_h = 0; each rate is solved
-    from the coefficient of its estimation error. The result is rate = gain x regressor x z.
+    from the coefficient of its estimation error. The result is rate = gain x regressor x z. Derived once per
+    process; every call returns a new dict, so a caller may change it.
     """
+    return dict(_adaptation_rates())
+
+
+@cache
+def _adaptation_rates() -> tuple[tuple[str, sp.Expr], ...]:
+    """:func:`adaptation_rates`, derived once, as an immutable tuple of (estimate, rate)."""
     rates = {name: _real(f"{name}_rate") for name in ("r_hat", "phi1_hat", "phi2_hat", "phi0_hat")}
     estimates = {"r_hat": (r_hat, r_true, epsilon_r), "phi1_hat": (phi1_hat, phi1_true, delta_1),
                  "phi0_hat": (phi0_hat, phi0_true, delta_0),
@@ -177,7 +185,7 @@ def adaptation_rates() -> dict[str, sp.Expr]:
         coefficient = sp.expand(v_dot).coeff(true)
         (rate,) = sp.solve(coefficient, rates[name])
         solved[name] = sp.factor(rate)
-    return solved
+    return tuple(solved.items())
 
 
 def dob_attribution_rates() -> dict[str, sp.Expr]:
@@ -207,6 +215,7 @@ def zoh_first_order_step() -> sp.Expr:
     return sp.simplify(solution.subs(time, s.T_s))
 
 
+@cache
 def zoh_coefficient(tau: sp.Expr) -> sp.Expr:
     """a = 1 - exp(-T_s / tau): the coefficient of (v - x0) in :func:`zoh_first_order_step`."""
     generic_tau, v, x0 = sp.Symbol("tau", positive=True), _real("v"), _real("x0")
@@ -217,6 +226,7 @@ def zoh_coefficient(tau: sp.Expr) -> sp.Expr:
     return coefficient.subs(generic_tau, tau)
 
 
+@cache
 def dob_alignment() -> tuple[sp.Expr, sp.Expr]:
     """The sample-level inverse the DOB uses, derived: a body J theta'' = tau under torques held over each
     sample (tau_2 over [t_k-2, t_k-1], tau_1 over [t_k-1, t_k]), with v_k = (theta_k - theta_k-1) / T_s the
@@ -288,6 +298,7 @@ STATE_COMMIT: tuple[tuple[str, str], ...] = (
 )
 
 
+@cache
 def discrete_stages() -> tuple[Stage, ...]:
     """The discrete-time step, stage by stage; the templates add the control flow (faults, modes, variant)."""
     a_omega, a_q = _real("a_omega"), _real("a_q")
@@ -368,6 +379,7 @@ def discrete_stages() -> tuple[Stage, ...]:
     )
 
 
+@cache
 def controller_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
     """Derived fields the step needs: (name, expression, unit, equations, description), in dependency order.
 

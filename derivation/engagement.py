@@ -31,6 +31,7 @@ def motor_angle_for_force() -> sp.Expr:
     return sp.factor(solution[1])
 
 
+@cache
 def contact_angle() -> sp.Expr:
     """The motor angle at which the disks first touch: theta_md at F_nd = 0."""
     return sp.factor(motor_angle_for_force().subs(s.F_nd, 0))

@@ -7,9 +7,11 @@ backend (C99 double/float, NumPy) and every test reads this registry, so a new r
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
 
+import mpmath
 import sympy as sp
 
 from . import controller, engagement, friction_estimate, reduction
@@ -145,13 +147,98 @@ def parameter_symbols() -> dict[str, sp.Symbol]:
     return fields
 
 
+#: Extra decimal digits the numeric evaluation works with beyond those asked for, so that the rounding errors of
+#: the operations stay below the last digit returned.
+GUARD_DIGITS = 20
+
+
 def evaluate(expression: sp.Expr, values: dict[str, float], digits: int = 30) -> sp.Float:
     """The expression (of input symbols and derived constants) at ``values`` (hardware keys and gains, taken as
-    exact doubles), evaluated at ``digits`` significant digits."""
+    exact doubles), evaluated at ``digits`` significant digits.
+
+    The expression is compiled once by ``sympy.lambdify`` to mpmath and evaluated at ``digits`` +
+    :data:`GUARD_DIGITS` working digits; each derived constant it uses is evaluated the same way, from its own
+    definition, once per set of values. A value that is not a finite real number, or an expression with a symbol
+    ``values`` lacks, takes the slow path (substitution and ``evalf``), which gives the same answers as before.
+    """
+    try:
+        with mpmath.workdps(digits + GUARD_DIGITS):
+            numbers = _numbers(_free_symbols(expression), _key(values), digits)
+            return _as_float(_compiled(expression)(*numbers), digits)
+    except _NOT_A_FINITE_REAL:
+        return _evaluate_by_substitution(expression, values, digits)
+
+
+#: what the mpmath evaluation raises (or :func:`_as_float` raises) where the value is not a finite real number
+_NOT_A_FINITE_REAL = (ArithmeticError, ValueError, TypeError, KeyError)
+
+
+def _evaluate_by_substitution(expression: sp.Expr, values: dict[str, float], digits: int) -> sp.Float:
     substitution = {sym: sp.Float(values[name], digits) for name, sym in input_symbols().items() if name in values}
     return sp.N(in_hardware_symbols(expression).subs(substitution), digits)
 
 
+def _key(values: dict[str, float]) -> tuple[tuple[str, float], ...]:
+    return tuple(sorted(values.items()))
+
+
+@cache
+def _free_symbols(expression: sp.Expr) -> tuple[sp.Symbol, ...]:
+    return tuple(sorted(expression.free_symbols, key=lambda symbol: symbol.name))
+
+
+@cache
+def _compiled(expression: sp.Expr) -> Callable[..., object]:
+    """The expression as an mpmath function of its free symbols (in :func:`_free_symbols` order)."""
+    return sp.lambdify(_free_symbols(expression), expression, modules="mpmath")
+
+
+@cache
+def _constants_by_symbol() -> dict[sp.Symbol, DerivedConstant]:
+    return {constant.symbol: constant for constant in derived_constants()}
+
+
+@lru_cache(maxsize=16)
+def _environment(key: tuple[tuple[str, float], ...], digits: int) -> dict[sp.Symbol, mpmath.mpf]:
+    """The input symbols at the values of ``key`` (exact doubles); derived constants are added by :func:`_numbers`
+    as they are needed. Kept for the last few sets of values, so a validation, a generation and its audit gate
+    share them."""
+    symbols = input_symbols()
+    return {symbols[name]: mpmath.mpf(value) for name, value in key if name in symbols}
+
+
+def _numbers(symbols: tuple[sp.Symbol, ...], key: tuple[tuple[str, float], ...], digits: int) -> list[mpmath.mpf]:
+    environment = _environment(key, digits)
+    return [_value(symbol, environment, digits) for symbol in symbols]
+
+
+def _value(symbol: sp.Symbol, environment: dict[sp.Symbol, mpmath.mpf], digits: int) -> mpmath.mpf:
+    """A symbol's number: an input, or a derived constant evaluated (once) from the constants it depends on.
+
+    Called under ``mpmath.workdps(digits + GUARD_DIGITS)``."""
+    if symbol not in environment:
+        constant = _constants_by_symbol()[symbol]  # KeyError: a symbol the values do not give
+        numbers = [_value(s, environment, digits) for s in _free_symbols(constant.expression)]
+        value = _compiled(constant.expression)(*numbers)
+        _as_float(value, digits)  # raises where it is not a finite real: the caller then takes the slow path
+        environment[symbol] = mpmath.mpf(value)
+    return environment[symbol]
+
+
+def _as_float(value: object, digits: int) -> sp.Float:
+    """An mpmath number (at the working precision) as a ``digits``-digit Float; ValueError unless it is a finite
+    real."""
+    if isinstance(value, mpmath.mpc):
+        if value.imag != 0:
+            raise ValueError("complex value")
+        value = value.real
+    number = mpmath.mpf(value)
+    if not mpmath.isfinite(number):
+        raise ValueError("not finite")
+    return sp.Float(number, digits)
+
+
+@cache
 def in_hardware_symbols(expression: sp.Expr) -> sp.Expr:
     """Replace every derived-constant symbol by its definition, leaving hardware symbols only."""
     for constant in reversed(derived_constants()):

@@ -28,6 +28,7 @@ def mu_from_reaction_stiffness() -> sp.Expr:
     return sp.factor(-b / a)
 
 
+@cache
 def mu_in_range() -> sp.Expr:
     """mu(r_hat) clamped to [mu_min, mu_max]: at r_hat = r_min or r_max the inverse's rounding may land an ulp
     outside the admissible range, where xi(mu) and Phi(mu) would refuse it; the clamp changes nothing else."""

@@ -10,6 +10,7 @@ paper's convention, kept here, counts theta_a from the contact point (F_n = k_p 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import sympy as sp
 
@@ -77,6 +78,7 @@ def self_energizing_torque(normal_force_value: sp.Expr) -> sp.Expr:
     return s.beta * normal_force_value
 
 
+@cache
 def full_model() -> FullModel:
     """Build (1a), (1b), (3), (5), and derive (10) from (5) with (6), (7), (9)."""
     u = s.u

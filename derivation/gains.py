@@ -57,6 +57,45 @@ def gain_symbol(field: str) -> sp.Symbol:
     return sp.Symbol(field, real=True)
 
 
+@dataclass(frozen=True)
+class GainSpec:
+    """The names of a gain without its default: TOML ``key``, parameter ``field``, SI unit, equations, sign rule."""
+
+    key: str
+    field: str
+    unit: str
+    equations: str
+    description: str
+    sign: str = "positive"
+
+
+#: The gains of :func:`gains` without their SymPy defaults, in the same order: what parsing a hardware file needs
+#: to know the keys of ``[controller]`` without building the derivation (a test checks it against :func:`gains`).
+GAIN_SPECS: tuple[GainSpec, ...] = (
+    GainSpec("lambda", "lambda_z", "1/s", "(21)", "bandwidth of the filtered error z = de + lambda e"),
+    GainSpec("K", "K_z", "N*m*s/rad", "(24b)", "feedback gain on z"),
+    GainSpec("M", "M_z", "N*m", "(23), (36)", "switching gain, M >= |p d_h|"),
+    GainSpec("sigma", "sigma_z", "rad/s", "(29)", "boundary-layer width of sat(z)"),
+    GainSpec("delta", "delta_z", "rad/s", "(29)", "approximation margin of sat(z)"),
+    GainSpec("tau_omega", "tau_omega", "s", "Sec. IV-A",
+             "time constant of the pseudo-differentiation that estimates the motor speed"),
+    GainSpec("adaptation_rate", "rho_adapt", "1/s", "(30)-(33)",
+             "target convergence rate of the estimates, used by the default adaptation gains"),
+    GainSpec("epsilon", "epsilon_r", "N*m/rad**3", "(30)", "adaptation gain of r_hat"),
+    GainSpec("delta_1", "delta_1", "N*m/rad", "(32)", "adaptation gain of phi_1_hat"),
+    GainSpec("delta_2", "delta_2", "N*m*s**2/rad**3", "(33)", "adaptation gain of phi_2_hat"),
+    GainSpec("delta_0", "delta_0", "N*m/rad", "(2), (32)", "adaptation gain of the friction offset phi0_hat"),
+    GainSpec("epsilon_dob", "epsilon_dob", "1/(rad**2*s)", "(30), (46)",
+             "gain of the DOB attribution term in r_hat's law (0 disables it)", "nonnegative"),
+    GainSpec("delta_1_dob", "delta_1_dob", "1/s", "(32), (46)",
+             "gain of the DOB attribution term in phi1_hat's law (0 disables it)", "nonnegative"),
+    GainSpec("delta_2_dob", "delta_2_dob", "s/rad**2", "(33), (46)",
+             "gain of the DOB attribution term in phi2_hat's law (0 disables it)", "nonnegative"),
+    GainSpec("delta_0_dob", "delta_0_dob", "1/s", "(2), (46)",
+             "gain of the DOB attribution term in phi0_hat's law (0 disables it)", "nonnegative"),
+)
+
+
 @cache
 def gains() -> tuple[Gain, ...]:
     """The gains in dependency order; each default may use the hardware symbols and the gains before it."""
@@ -105,7 +144,8 @@ def high_frequency_disturbance() -> sp.Expr:
 
 
 def gain_symbols() -> dict[str, sp.Symbol]:
-    return {g.field: g.symbol for g in gains()}
+    """The gains' parameter symbols by field, in the order of :func:`gains` (from the static table)."""
+    return {spec.field: gain_symbol(spec.field) for spec in GAIN_SPECS}
 
 
 def default_values(hardware_values: dict[str, float], given: dict[str, float]) -> dict[str, float]:

@@ -9,12 +9,13 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from seca.derivation.obligations import AuditContext, Obligation, Verdict, run
-from seca.derivation.premises import Premises
 from seca.hardware import Hardware, load_hardware
-from seca.validation import validate
+
+if TYPE_CHECKING:  # the derivation (SymPy) is imported when an audit runs, not with the command line
+    from seca.derivation.obligations import Obligation, Verdict
+    from seca.derivation.premises import Premises
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,11 @@ class AuditFailedError(RuntimeError):
 
 def run_audit(hardware: Hardware, premises: Premises | None = None, only_hardware: bool = False,
               compare_print: bool = True) -> AuditResult:
+    """Run the obligations (only the hardware-dependent ones with ``only_hardware``) on ``premises`` (default: the
+    derivation's, built once per process and shared with generation), and compare print and derivation."""
+    from seca.derivation.obligations import AuditContext, run
+    from seca.derivation.premises import Premises
+
     context = AuditContext(values=hardware.values, premises=premises or Premises())
     obligations = run(context, only_hardware=only_hardware)
     comparisons: list[dict[str, str]] = []
@@ -56,6 +62,8 @@ def run_audit(hardware: Hardware, premises: Premises | None = None, only_hardwar
 
 
 def audit_file(path: str | Path) -> AuditResult:
+    from seca.validation import validate
+
     hardware = load_hardware(path)
     validate(hardware).raise_for_failures()
     return run_audit(hardware)

@@ -99,11 +99,12 @@ SECTIONS: tuple[str, ...] = tuple(dict.fromkeys(spec.section for spec in FIELDS)
 
 @cache
 def gain_fields() -> tuple[FieldSpec, ...]:
-    """The optional keys of ``[controller]``: the gains of :mod:`seca.derivation.gains` (default when absent)."""
-    from seca.derivation.gains import gains
+    """The optional keys of ``[controller]``: the gains of :mod:`seca.derivation.gains` (default when absent),
+    from its static table (no SymPy expression is built to learn the names)."""
+    from seca.derivation.gains import GAIN_SPECS
 
     return tuple(_spec("controller", g.key, g.field, g.unit, g.sign, g.key, g.equations, g.description)
-                 for g in gains())
+                 for g in GAIN_SPECS)
 REFERENCE_HARDWARE_NAME = "seca_reference.toml"
 
 

@@ -13,14 +13,16 @@ import sys
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from seca.backends import Backend
 from seca.hardware import HardwareError
 from seca.monitor import Monitor
 from seca.plant import Plant, PlantParameters
+
+if TYPE_CHECKING:  # the backend generates the controller (SymPy): imported when a simulation runs
+    from seca.backends import Backend
 
 VARIANTS = ("pd", "smc", "asmc", "asmc_dob")
 #: settling band, a fraction of the move's stroke (the usual 2 % criterion)
@@ -253,6 +255,8 @@ def _time_to_stay_inside(time: np.ndarray, outside: np.ndarray, start: float, un
 
 def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
                monitor: bool = False) -> tuple[dict[str, Any], dict]:
+    from seca.backends import Backend
+
     backend = Backend(hardware, backend_kind)
     scenario = load_scenario(scenario_path)
     trajectory = scenario["trajectory"]
@@ -293,6 +297,8 @@ def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
 
 def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
                monitor: bool = False) -> tuple[dict[str, Any], dict]:
+    from seca.backends import Backend
+
     backend = Backend(hardware, backend_kind)
     scenario = load_scenario(scenario_path)
     traj = scenario["trajectory"]
