@@ -215,15 +215,20 @@ def zoh_first_order_step() -> sp.Expr:
     return sp.simplify(solution.subs(time, s.T_s))
 
 
-@cache
 def zoh_coefficient(tau: sp.Expr) -> sp.Expr:
     """a = 1 - exp(-T_s / tau): the coefficient of (v - x0) in :func:`zoh_first_order_step`."""
-    generic_tau, v, x0 = sp.Symbol("tau", positive=True), _real("v"), _real("x0")
+    return _zoh_coefficient().subs(sp.Symbol("tau", positive=True), tau)
+
+
+@cache
+def _zoh_coefficient() -> sp.Expr:
+    """:func:`zoh_coefficient` for the generic positive ``tau`` of :func:`zoh_first_order_step`, checked once."""
+    v, x0 = _real("v"), _real("x0")
     step = zoh_first_order_step()
     coefficient = sp.simplify(sp.diff(step, v))
     if sp.simplify(step - (x0 + coefficient * (v - x0))) != 0:
         raise AssertionError("the ZOH step is not x0 + a (v - x0)")
-    return coefficient.subs(generic_tau, tau)
+    return coefficient
 
 
 @cache

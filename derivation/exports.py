@@ -74,6 +74,13 @@ def _const(name: str, expression: sp.Expr, unit: str, equations: str, text: str)
 @cache
 def derived_constants() -> tuple[DerivedConstant, ...]:
     """Derived fields of ``seca_params_t``, in dependency order (each may use the ones before it)."""
+    return (*_model_constants(), *(_const(*row) for row in controller.controller_constants()))
+
+
+@cache
+def _model_constants() -> tuple[DerivedConstant, ...]:
+    """The constants of the model (8), (15b), (19a)-(19d): the first of :func:`derived_constants`, which the
+    physical rules of ``seca validate`` need without the controller's."""
     model = reduction.reduced_model()
     beta_value = fm.beta_definition()
     return (
@@ -91,7 +98,6 @@ def derived_constants() -> tuple[DerivedConstant, ...]:
                "r(mu_max): lower bound of the reaction stiffness r over [mu_min, mu_max]"),
         _const("r_max", reduction.reaction_stiffness(s.mu_min), "N*m/rad", "(19d)",
                "r(mu_min): upper bound of the reaction stiffness r over [mu_min, mu_max]"),
-        *(_const(*row) for row in controller.controller_constants()),
     )
 
 
@@ -193,9 +199,13 @@ def _compiled(expression: sp.Expr) -> Callable[..., object]:
     return sp.lambdify(_free_symbols(expression), expression, modules="mpmath")
 
 
-@cache
-def _constants_by_symbol() -> dict[sp.Symbol, DerivedConstant]:
-    return {constant.symbol: constant for constant in derived_constants()}
+def _constant(symbol: sp.Symbol) -> DerivedConstant:
+    """The derived constant of a symbol (the model's found without deriving the controller's); KeyError if none."""
+    for constants in (_model_constants, derived_constants):
+        by_symbol = {constant.symbol: constant for constant in constants()}
+        if symbol in by_symbol:
+            return by_symbol[symbol]
+    raise KeyError(symbol)
 
 
 @lru_cache(maxsize=16)
@@ -217,7 +227,7 @@ def _value(symbol: sp.Symbol, environment: dict[sp.Symbol, mpmath.mpf], digits: 
 
     Called under ``mpmath.workdps(digits + GUARD_DIGITS)``."""
     if symbol not in environment:
-        constant = _constants_by_symbol()[symbol]  # KeyError: a symbol the values do not give
+        constant = _constant(symbol)  # KeyError: a symbol the values do not give
         numbers = [_value(s, environment, digits) for s in _free_symbols(constant.expression)]
         value = _compiled(constant.expression)(*numbers)
         _as_float(value, digits)  # raises where it is not a finite real: the caller then takes the slow path

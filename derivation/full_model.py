@@ -73,9 +73,16 @@ def self_energizing_torque(normal_force_value: sp.Expr) -> sp.Expr:
     F_n identically in alpha; the function checks that and raises if it does not hold.
     """
     printed = self_energizing_torque_printed(normal_force_value)
-    if sp.simplify(printed - beta_definition() * normal_force_value) != 0:
+    if not _vanishes(printed - beta_definition() * normal_force_value):
         raise AssertionError(f"wedge term {printed} does not reduce to beta F_n")
     return s.beta * normal_force_value
+
+
+def _vanishes(residual: sp.Expr) -> bool:
+    """Whether a trigonometric residual is identically 0: tan = sin / cos and cancel (milliseconds), else
+    ``simplify`` (a second of search) before answering no."""
+    rational = sp.cancel(residual.subs(sp.tan(s.alpha), sp.sin(s.alpha) / sp.cos(s.alpha)))
+    return rational == 0 or sp.simplify(residual) == 0
 
 
 @cache

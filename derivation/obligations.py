@@ -17,6 +17,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cache
 
 import sympy as sp
 
@@ -25,7 +26,7 @@ from . import exports, gains, time_scales
 from . import full_model as fm
 from . import symbols as s
 from .premises import Premises
-from .proofs import plain, positive, prove
+from .proofs import ProofResult, plain, positive, prove
 
 KINDS = ("identity", "inequality", "limit", "numeric", "units")
 #: the reduced model must follow the full one within this fraction of the motion on the hardware itself
@@ -260,13 +261,10 @@ def check_projection(ctx: AuditContext) -> Verdict:
     """(30)-(31): dr/dk_b > 0 for all positive k_a, k_b, w (z3), and dmu/dr < 0 on [r_min, r_max] (mu(r) is a
     Moebius function: its derivative keeps its sign between the end points unless the pole lies between them),
     so r_hat in [r(mu_max), r(mu_min)] keeps mu_hat in [mu_min, mu_max], where xi > 0 on the hardware."""
-    k_b, w = sp.Symbol("k_b", real=True), sp.Symbol("w", real=True)
-    k_a = sp.Symbol("k_a", real=True)
-    slope = sp.factor(sp.diff(w * k_b / (k_b + k_a), k_b))
-    slope_positive = prove(slope > 0, positive(slope))
-    dmu_dr = sp.diff(ctx.premises.mu_from_r, s.r_hat)
-    ends = [ctx.number(dmu_dr.subs(s.r_hat, ctx.number(sp.Symbol(bound, real=True)))) for bound in ("r_min", "r_max")]
-    pole = ctx.number(sp.solve(sp.fraction(sp.together(ctx.premises.mu_from_r))[1], s.r_hat)[0])
+    slope, slope_positive = _stiffness_slope()
+    dmu_dr, pole_expression = _mu_of_r_slope_and_pole(ctx.premises.mu_from_r)
+    ends = [ctx.number(dmu_dr.subs(s.r_hat, sp.Symbol(bound, real=True))) for bound in ("r_min", "r_max")]
+    pole = ctx.number(pole_expression)
     r_min, r_max = ctx.values_derived("r_min"), ctx.values_derived("r_max")
     monotone = all(x < 0 for x in ends) and not (r_min <= pole <= r_max)
     self_lock = check_no_self_locking(ctx)
@@ -275,6 +273,21 @@ def check_projection(ctx: AuditContext) -> Verdict:
                        f"{ends[0]:.4g}, {ends[1]:.4g}, pole of mu(r) at r = {pole:.4g} outside [{r_min:.4g}, "
                        f"{r_max:.4g}]; {self_lock.detail}",
                    sp.latex(sp.Eq(sp.Symbol(r"\partial r / \partial k_b"), slope)))
+
+
+@cache
+def _stiffness_slope() -> tuple[sp.Expr, ProofResult]:
+    """(31): dr/dk_b of r = w k_b / (k_b + k_a) and its z3 proof of positivity (hardware-independent, once)."""
+    k_b, w = sp.Symbol("k_b", real=True), sp.Symbol("w", real=True)
+    k_a = sp.Symbol("k_a", real=True)
+    slope = sp.factor(sp.diff(w * k_b / (k_b + k_a), k_b))
+    return slope, prove(slope > 0, positive(slope))
+
+
+@cache
+def _mu_of_r_slope_and_pole(mu_from_r: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
+    """dmu/dr of the premise mu(r) (25) and the r of its pole (the root of its denominator), derived once each."""
+    return sp.diff(mu_from_r, s.r_hat), sp.solve(sp.fraction(sp.together(mu_from_r))[1], s.r_hat)[0]
 
 
 def check_mu_hat_rate(ctx: AuditContext) -> Verdict:
@@ -408,6 +421,7 @@ def check_theorem2_chain(ctx: AuditContext) -> Verdict:
                    r"\dot W \le -(K - \tfrac12) z^2 - (\tfrac{1}{\tau_q} - \tfrac{c_3^2}{2} - c_4)\tilde d_l^2")
 
 
+@cache
 def invariant_tau_q_star() -> sp.Expr:
     """tau_q* in the hardware's units. W = V + (gamma/2) d^2 (gamma in J/V^2 makes W an energy), (53) as
     |z'| <= c1 |z| + (p / J_bar) |d| (J_bar kept), Young with weight a = K:
@@ -420,6 +434,14 @@ def invariant_tau_q_star() -> sp.Expr:
     (best,) = [g for g in sp.solve(sp.diff(margin, gamma), gamma) if g.is_positive]
     tau_star = sp.solve(margin.subs(gamma, best), sp.Symbol("tau_q", positive=True))[0]
     return sp.simplify(tau_star)
+
+
+@cache
+def _c2_at_tau_q_star() -> sp.Expr:
+    """The c2 at which tau_q* of :func:`invariant_tau_q_star` equals tau_q: the largest |dd_l/dz| (48) allows."""
+    tau_q, c2 = sp.Symbol("tau_q", positive=True), sp.Symbol("c2", positive=True)
+    (limit,) = sp.solve(sp.Eq(invariant_tau_q_star(), tau_q), c2)
+    return limit
 
 
 def theorem2_estimates(ctx: AuditContext) -> dict[str, float]:
@@ -441,8 +463,8 @@ def check_tau_q(ctx: AuditContext) -> Verdict:
     value = float(tau_star.subs({sp.Symbol(k, positive=True): val for k, val in est.items()}))
     tau_q = ctx.values["tau_q"]
     ok = 0 < tau_q < value
-    c2_limit = float(sp.solve(sp.Eq(tau_star.subs({sp.Symbol(k, positive=True): val for k, val in est.items()
-                                                    if k != "c2"}), tau_q), sp.Symbol("c2", positive=True))[0])
+    numbers = {sp.Symbol(k, positive=True): val for k, val in est.items() if k != "c2"}
+    c2_limit = float(_c2_at_tau_q_star().subs(numbers).subs(sp.Symbol("tau_q", positive=True), tau_q))
     return Verdict(ok, f"tau_q = {tau_q:.4g} s < tau_q* = {value:.4g} s (invariant form, estimates c1 = "
                        f"{est['c1']:.4g} 1/s, c2 = {est['c2']:.4g} V s/rad); the condition holds while "
                        f"|dd_l/dz| < {c2_limit:.4g} V s/rad",
