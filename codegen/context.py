@@ -6,6 +6,7 @@ The context is plain data (strings, numbers, lists), so it can be hashed and dum
 
 from __future__ import annotations
 
+import copy
 from importlib import metadata
 from typing import Any
 
@@ -13,6 +14,7 @@ import mpmath
 import sympy as sp
 
 from seca.derivation import exports
+from seca.derivation.cache import derived
 from seca.derivation.controller import STATE_COMMIT
 from seca.hardware import FIELDS, Hardware, gain_fields
 from seca.validation import ValidationReport
@@ -176,14 +178,26 @@ def _monitor_rows(c_printer: CPrinter, py_printer: NumpyPrinter) -> list[dict[st
     return rows
 
 
-def build_context(hardware: Hardware, report: ValidationReport, precision: str) -> dict[str, Any]:
-    """Everything the templates need, as plain data."""
+@derived
+def printed_relations(precision: str) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[dict[str, Any]]]:
+    """The static functions, the stages of the step and the monitors, CSE'd and printed as C and NumPy text.
+
+    Independent of the hardware (its numbers are parameters), so derived once and kept in the derivation cache
+    (:mod:`seca.derivation.cache`); :func:`build_context` takes a copy.
+    """
     names = frozenset(exports.parameter_symbols())
     config = CConfig(precision=precision, params=names)
     c_printer = CPrinter(config)
     py_printer = NumpyPrinter(names)
     functions = [_function_row(f, c_printer, py_printer, config) for f in exports.static_functions()]
-    stages = _stage_rows(c_printer, py_printer)
+    return functions, _stage_rows(c_printer, py_printer), _monitor_rows(c_printer, py_printer)
+
+
+def build_context(hardware: Hardware, report: ValidationReport, precision: str) -> dict[str, Any]:
+    """Everything the templates need, as plain data."""
+    names = frozenset(exports.parameter_symbols())
+    config = CConfig(precision=precision, params=names)
+    functions, stages, monitors = copy.deepcopy(printed_relations(precision))
     labels = ([f["equations"] for f in functions] + [c.equations for c in exports.derived_constants()]
               + [stage["equations"] for stage in stages])
     return {
@@ -198,7 +212,7 @@ def build_context(hardware: Hardware, report: ValidationReport, precision: str) 
         "parameters": _parameter_rows(hardware, config),
         "functions": functions,
         "stages": stages,
-        "monitors": _monitor_rows(c_printer, py_printer),
+        "monitors": monitors,
         "state_fields": list(controller_state_fields()),
         "state_descriptions": {name: f"{text} [{unit}]" for name, (unit, text) in
                                controller_state_descriptions().items()},

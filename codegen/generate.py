@@ -50,7 +50,10 @@ def generate_files(hardware_path: str | Path, precision: str = "double", unaudit
 def generate(hardware_path: str | Path, out_dir: str | Path, precision: str = "double",
              unaudited: bool = False) -> Generation:
     """Generate into ``out_dir``; on any refusal the folder is left exactly as it was."""
+    from seca.derivation import cache
+
     check_output_folder(Path(out_dir))
     generation = generate_files(hardware_path, precision, unaudited)
     write_folder(Path(out_dir), generation.files)
+    cache.save()  # the hardware-independent derivation, for the next run (seca.derivation.cache)
     return generation

@@ -51,12 +51,12 @@ convex set, which never increases the distance to the true parameter).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
 
 import sympy as sp
 
 from . import friction_estimate, reduction
 from . import symbols as s
+from .cache import derived
 from .gains import gain_symbol
 
 
@@ -113,7 +113,7 @@ def printed_saturation(x: sp.Expr) -> sp.Expr:
     return sp.Piecewise((x / sigma, sp.Abs(x) <= sigma), (x / (sp.Abs(x) + delta), True))
 
 
-@cache
+@derived
 def open_loop_error_system(sgn: sp.Expr = s_omega, regressor: sp.Expr = theta_c) -> sp.Expr:
     """J_bar dz/dt, eq (22), from (18) with d = d_h + d_l (19e) and theta_m'' = d omega / dt.
 
@@ -134,7 +134,7 @@ def estimated_error_system(sgn: sp.Expr = s_omega, regressor: sp.Expr = theta_c)
         {r_true: r_hat, phi1_true: phi1_hat, phi2_true: phi2_hat, phi0_true: phi0_hat, d_h: 0, d_l: d_hat})
 
 
-@cache
+@derived
 def control_law() -> sp.Expr:
     """u of (23)-(24): the solution of estimated (22) = -K z - M sat(z), z given by (21).
 
@@ -146,7 +146,7 @@ def control_law() -> sp.Expr:
     return sp.expand(law)
 
 
-@cache
+@derived
 def closed_loop() -> sp.Expr:
     """J_bar dz/dt under the control law, eq (27): estimation errors times regressors - K z - M sat - p d terms."""
     return sp.expand(open_loop_error_system().subs(u, control_law()))
@@ -168,7 +168,7 @@ def adaptation_rates() -> dict[str, sp.Expr]:
     return dict(_adaptation_rates())
 
 
-@cache
+@derived
 def _adaptation_rates() -> tuple[tuple[str, sp.Expr], ...]:
     """:func:`adaptation_rates`, derived once, as an immutable tuple of (estimate, rate)."""
     rates = {name: _real(f"{name}_rate") for name in ("r_hat", "phi1_hat", "phi2_hat", "phi0_hat")}
@@ -206,7 +206,7 @@ def dob_attribution_rates() -> dict[str, sp.Expr]:
 
 # --- discretization -----------------------------------------------------------------------------------------
 
-@cache
+@derived
 def zoh_first_order_step() -> sp.Expr:
     """Exact ZOH step of tau x' = v - x over one sample: x(T) = x0 + (1 - exp(-T / tau)) (v - x0), by dsolve."""
     time, tau, v, x0 = sp.Symbol("time", positive=True), sp.Symbol("tau", positive=True), _real("v"), _real("x0")
@@ -220,7 +220,7 @@ def zoh_coefficient(tau: sp.Expr) -> sp.Expr:
     return _zoh_coefficient().subs(sp.Symbol("tau", positive=True), tau)
 
 
-@cache
+@derived
 def _zoh_coefficient() -> sp.Expr:
     """:func:`zoh_coefficient` for the generic positive ``tau`` of :func:`zoh_first_order_step`, checked once."""
     v, x0 = _real("v"), _real("x0")
@@ -231,7 +231,7 @@ def _zoh_coefficient() -> sp.Expr:
     return coefficient
 
 
-@cache
+@derived
 def dob_alignment() -> tuple[sp.Expr, sp.Expr]:
     """The sample-level inverse the DOB uses, derived: a body J theta'' = tau under torques held over each
     sample (tau_2 over [t_k-2, t_k-1], tau_1 over [t_k-1, t_k]), with v_k = (theta_k - theta_k-1) / T_s the
@@ -303,7 +303,7 @@ STATE_COMMIT: tuple[tuple[str, str], ...] = (
 )
 
 
-@cache
+@derived
 def discrete_stages() -> tuple[Stage, ...]:
     """The discrete-time step, stage by stage; the templates add the control flow (faults, modes, variant)."""
     a_omega, a_q = _real("a_omega"), _real("a_q")
@@ -384,7 +384,7 @@ def discrete_stages() -> tuple[Stage, ...]:
     )
 
 
-@cache
+@derived
 def controller_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
     """Derived fields the step needs: (name, expression, unit, equations, description), in dependency order.
 

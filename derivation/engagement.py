@@ -8,16 +8,15 @@ theta_m) at F_n = F_nd gives the motor angle that produces F_nd; at F_nd = 0 it 
 
 from __future__ import annotations
 
-from functools import cache
-
 import sympy as sp
 
 from . import full_model as fm
 from . import reduction
 from . import symbols as s
+from .cache import derived
 
 
-@cache
+@derived
 def motor_angle_for_force() -> sp.Expr:
     """theta_md(mu, F_nd), open-position convention: the solution of (4), (9) with the gap, (12)."""
     T_a = sp.Symbol("T_a", real=True)
@@ -31,7 +30,7 @@ def motor_angle_for_force() -> sp.Expr:
     return sp.factor(solution[1])
 
 
-@cache
+@derived
 def contact_angle() -> sp.Expr:
     """The motor angle at which the disks first touch: theta_md at F_nd = 0."""
     return sp.factor(motor_angle_for_force().subs(s.F_nd, 0))

@@ -17,6 +17,7 @@ import sympy as sp
 from . import controller, engagement, friction_estimate, reduction
 from . import full_model as fm
 from . import symbols as s
+from .cache import derived
 from .gains import gain_symbols
 
 
@@ -71,13 +72,13 @@ def _const(name: str, expression: sp.Expr, unit: str, equations: str, text: str)
     return DerivedConstant(sp.Symbol(name, real=True), expression, unit, equations, text)
 
 
-@cache
+@derived
 def derived_constants() -> tuple[DerivedConstant, ...]:
     """Derived fields of ``seca_params_t``, in dependency order (each may use the ones before it)."""
     return (*_model_constants(), *(_const(*row) for row in controller.controller_constants()))
 
 
-@cache
+@derived
 def _model_constants() -> tuple[DerivedConstant, ...]:
     """The constants of the model (8), (15b), (19a)-(19d): the first of :func:`derived_constants`, which the
     physical rules of ``seca validate`` need without the controller's."""
@@ -105,7 +106,7 @@ def _mu_argument(symbol: sp.Symbol = s.mu) -> Argument:
     return Argument(symbol, "1", "disk friction coefficient", s.mu_min, s.mu_max)
 
 
-@cache
+@derived
 def static_functions() -> tuple[ExportedFunction, ...]:
     """The static relations of SPEC §3, derived in :mod:`.reduction`, :mod:`.friction_estimate`, :mod:`.engagement`."""
     r_min, r_max = (sp.Symbol(name, real=True) for name in ("r_min", "r_max"))

@@ -9,15 +9,14 @@ with the printed (43)-(44).
 
 from __future__ import annotations
 
-from functools import cache
-
 import sympy as sp
 
 from . import reduction
 from . import symbols as s
+from .cache import derived
 
 
-@cache
+@derived
 def mu_from_reaction_stiffness() -> sp.Expr:
     """mu(r_hat): the unique solution of r(mu) = r_hat, eq (25) inverted."""
     numerator, denominator = sp.fraction(sp.together(reduction.reaction_stiffness(s.mu)))
@@ -28,14 +27,14 @@ def mu_from_reaction_stiffness() -> sp.Expr:
     return sp.factor(-b / a)
 
 
-@cache
+@derived
 def mu_in_range() -> sp.Expr:
     """mu(r_hat) clamped to [mu_min, mu_max]: at r_hat = r_min or r_max the inverse's rounding may land an ulp
     outside the admissible range, where xi(mu) and Phi(mu) would refuse it; the clamp changes nothing else."""
     return sp.Min(sp.Max(mu_from_reaction_stiffness(), s.mu_min), s.mu_max)
 
 
-@cache
+@derived
 def mu_hat_rate() -> sp.Expr:
     """d mu_hat / dt for a given d r_hat / dt, as a function of mu_hat: eqs (39)-(44) by the chain rule.
 

@@ -10,11 +10,11 @@ paper's convention, kept here, counts theta_a from the contact point (F_n = k_p 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
 
 import sympy as sp
 
 from . import symbols as s
+from .cache import derived
 
 i_m = sp.Function("i_m", real=True)(s.t)
 theta_m_t = sp.Function("theta_m", real=True)(s.t)
@@ -85,7 +85,7 @@ def _vanishes(residual: sp.Expr) -> bool:
     return rational == 0 or sp.simplify(residual) == 0
 
 
-@cache
+@derived
 def full_model() -> FullModel:
     """Build (1a), (1b), (3), (5), and derive (10) from (5) with (6), (7), (9)."""
     u = s.u

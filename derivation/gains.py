@@ -28,12 +28,12 @@ stroke in ten loop time constants).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
 
 import sympy as sp
 
 from . import engagement, reduction, time_scales
 from . import symbols as s
+from .cache import derived
 
 
 @dataclass(frozen=True)
@@ -96,7 +96,7 @@ GAIN_SPECS: tuple[GainSpec, ...] = (
 )
 
 
-@cache
+@derived
 def gains() -> tuple[Gain, ...]:
     """The gains in dependency order; each default may use the hardware symbols and the gains before it."""
     model = reduction.reduced_model()

@@ -9,11 +9,11 @@ the audit's invariant form of (48), with the audit's estimates of c1, c2 (:mod:`
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
 
 import sympy as sp
 
 from . import controller as c
+from .cache import derived
 from .controller import state
 
 TRUTH_FIELDS = ("r", "phi1", "phi2", "d_l", "phi0")
@@ -70,7 +70,7 @@ def w_dot_bound() -> sp.Expr:
     return -(c.K / 2) * state("z") ** 2 - gamma * (1 / s.tau_q - inverse_tau_star) * d_tilde**2
 
 
-@cache
+@derived
 def monitor_functions() -> tuple[MonitorFunction, ...]:
     V = _on_state(c.lyapunov_V())
     d_tilde = truth("d_l") - state("d_hat")

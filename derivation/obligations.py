@@ -17,7 +17,6 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import cache
 
 import sympy as sp
 
@@ -25,6 +24,7 @@ from . import controller as c
 from . import exports, gains, time_scales
 from . import full_model as fm
 from . import symbols as s
+from .cache import derived
 from .premises import Premises
 from .proofs import ProofResult, plain, positive, prove
 
@@ -275,7 +275,7 @@ def check_projection(ctx: AuditContext) -> Verdict:
                    sp.latex(sp.Eq(sp.Symbol(r"\partial r / \partial k_b"), slope)))
 
 
-@cache
+@derived
 def _stiffness_slope() -> tuple[sp.Expr, ProofResult]:
     """(31): dr/dk_b of r = w k_b / (k_b + k_a) and its z3 proof of positivity (hardware-independent, once)."""
     k_b, w = sp.Symbol("k_b", real=True), sp.Symbol("w", real=True)
@@ -284,7 +284,7 @@ def _stiffness_slope() -> tuple[sp.Expr, ProofResult]:
     return slope, prove(slope > 0, positive(slope))
 
 
-@cache
+@derived
 def _mu_of_r_slope_and_pole(mu_from_r: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
     """dmu/dr of the premise mu(r) (25) and the r of its pole (the root of its denominator), derived once each."""
     return sp.diff(mu_from_r, s.r_hat), sp.solve(sp.fraction(sp.together(mu_from_r))[1], s.r_hat)[0]
@@ -421,7 +421,7 @@ def check_theorem2_chain(ctx: AuditContext) -> Verdict:
                    r"\dot W \le -(K - \tfrac12) z^2 - (\tfrac{1}{\tau_q} - \tfrac{c_3^2}{2} - c_4)\tilde d_l^2")
 
 
-@cache
+@derived
 def invariant_tau_q_star() -> sp.Expr:
     """tau_q* in the hardware's units. W = V + (gamma/2) d^2 (gamma in J/V^2 makes W an energy), (53) as
     |z'| <= c1 |z| + (p / J_bar) |d| (J_bar kept), Young with weight a = K:
@@ -436,7 +436,7 @@ def invariant_tau_q_star() -> sp.Expr:
     return sp.simplify(tau_star)
 
 
-@cache
+@derived
 def _c2_at_tau_q_star() -> sp.Expr:
     """The c2 at which tau_q* of :func:`invariant_tau_q_star` equals tau_q: the largest |dd_l/dz| (48) allows."""
     tau_q, c2 = sp.Symbol("tau_q", positive=True), sp.Symbol("c2", positive=True)

@@ -8,18 +8,18 @@ to break it — a wrong sign in the control law, a missing adaptation term — a
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cache
 
 import sympy as sp
 
 from . import controller, engagement, friction_estimate, reduction
 from . import full_model as fm
 from . import symbols as s
+from .cache import derived
 
 NORMAL_FORCE = sp.Symbol("F_n", positive=True)
 
 
-@cache
+@derived
 def _reduced_current() -> sp.Expr:
     """(11): the current of (1a) with L_m = 0."""
     return sp.solve(fm.full_model().motor_electrical.subs(s.L_m, 0), fm.i_m)[0]

@@ -14,15 +14,15 @@ forms are compared with these in the audit.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
 
 import sympy as sp
 
 from . import full_model as fm
 from . import symbols as s
+from .cache import derived
 
 
-@cache
+@derived
 def xi(mu: sp.Expr) -> sp.Expr:
     """xi(mu) = beta - mu R_c, eq (15b): the net wedge lever left after the clutch torque's self-energizing.
 
@@ -36,7 +36,7 @@ def xi(mu: sp.Expr) -> sp.Expr:
     return sp.expand(-rhs.diff(s.F_n))
 
 
-@cache
+@derived
 def torque_balance(mu: sp.Expr) -> sp.Eq:
     """(12): 0 = mu R_c F_n + T_a - beta F_n, the quasi-static (J_a -> 0, A2) plate equation (10), T_fa dropped (A3).
 
@@ -65,7 +65,7 @@ class StaticSolution:
     normal_force: sp.Expr  # F_n(mu, theta_m), (13) / (16a)
 
 
-@cache
+@derived
 def static_solution() -> StaticSolution:
     """Solve (9) F_n = k_p beta theta_a and (12) with T_a from (4) for (theta_a, F_n), by linear algebra.
 
@@ -83,19 +83,19 @@ def static_solution() -> StaticSolution:
     return StaticSolution(plate_angle=sp.factor(solution[0]), normal_force=sp.factor(solution[1]))
 
 
-@cache
+@derived
 def plate_angle(mu: sp.Expr, theta_m: sp.Expr) -> sp.Expr:
     """theta_a = k_a theta_m / (N_g (k_b(mu) + k_a)), eq (14), from the solution of (4), (9), (12)."""
     return static_solution().plate_angle.subs({s.mu: mu, s.theta_m: theta_m})
 
 
-@cache
+@derived
 def normal_force_gain(mu: sp.Expr) -> sp.Expr:
     """Phi(mu) = F_n / theta_m, eqs (16a)-(16b): the normal force per motor angle (from the contact point)."""
     return sp.factor(sp.cancel(static_solution().normal_force / s.theta_m)).subs(s.mu, mu)
 
 
-@cache
+@derived
 def reaction_stiffness(mu: sp.Expr) -> sp.Expr:
     """r(mu), eq (19d): the motor-side reaction T_a / N_g per motor angle, with theta_a from (14).
 
@@ -105,7 +105,7 @@ def reaction_stiffness(mu: sp.Expr) -> sp.Expr:
     return sp.factor(sp.cancel(torque_on_motor / s.theta_m)).subs(s.mu, mu)
 
 
-@cache
+@derived
 def w_definition() -> sp.Expr:
     """w = k_a / N_g**2, eq (19a): r(mu) -> w as the wedge becomes rigid (k_b -> oo); derived as that limit."""
     k_b_symbol = sp.Symbol("k_b", positive=True)
@@ -125,7 +125,7 @@ class ReducedModel:
     equation: sp.Eq  # (18) with d = 0
 
 
-@cache
+@derived
 def reduced_model() -> ReducedModel:
     """Derive (18)-(19c) from (1a), (1b), (3): A1 (L_m -> 0) and a rigid free-space transmission.
 

@@ -10,16 +10,15 @@
 
 from __future__ import annotations
 
-from functools import cache
-
 import sympy as sp
 
 from . import full_model as fm
 from . import reduction
 from . import symbols as s
+from .cache import derived
 
 
-@cache
+@derived
 def electrical_pole_rate() -> sp.Expr:
     """R_m / L_m: the decay rate of i_m in (1a) with omega_m frozen (root of L_m lambda + R_m = 0)."""
     decay = sp.Symbol("lambda_e", positive=True)
@@ -28,14 +27,14 @@ def electrical_pole_rate() -> sp.Expr:
     return root
 
 
-@cache
+@derived
 def mechanical_pole_rate() -> sp.Expr:
     """q / J_bar: the decay rate of omega_m in the free-space reduced model (18), friction linearized."""
     model = reduction.reduced_model()
     return sp.simplify(model.q / model.J_bar)
 
 
-@cache
+@derived
 def plate_mode_rate() -> sp.Expr:
     """sqrt(k_a / J_a): the plate's natural frequency on the gear-train stiffness, motor held, free space.
 

@@ -62,11 +62,14 @@ def run_audit(hardware: Hardware, premises: Premises | None = None, only_hardwar
 
 
 def audit_file(path: str | Path) -> AuditResult:
+    from seca.derivation import cache
     from seca.validation import validate
 
     hardware = load_hardware(path)
     validate(hardware).raise_for_failures()
-    return run_audit(hardware)
+    result = run_audit(hardware)
+    cache.save()  # the hardware-independent derivation, for the next run (seca.derivation.cache)
+    return result
 
 
 def as_json(result: AuditResult) -> dict[str, Any]:
