@@ -17,7 +17,6 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import cache
 
 import sympy as sp
 
@@ -276,7 +275,7 @@ def check_projection(ctx: AuditContext) -> Verdict:
                    sp.latex(sp.Eq(sp.Symbol(r"\partial r / \partial k_b"), slope)))
 
 
-@cache  # once per process, not in the saved store: loading a ProofResult would import z3 into `seca validate`
+@derived
 def _stiffness_slope() -> tuple[sp.Expr, ProofResult]:
     """(31): dr/dk_b of r = w k_b / (k_b + k_a) and its z3 proof of positivity (hardware-independent, once)."""
     k_b, w = sp.Symbol("k_b", real=True), sp.Symbol("w", real=True)

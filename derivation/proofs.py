@@ -10,9 +10,12 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import sympy as sp
-import z3
+
+if TYPE_CHECKING:  # z3 is imported by the first proof: a run that reuses saved proofs does not load it
+    import z3
 
 PROOF_TIMEOUT_MS = 20_000
 
@@ -37,6 +40,8 @@ class _Translator:
         self.variables: dict[str, z3.ArithRef] = {}
 
     def __call__(self, expr: sp.Basic) -> z3.ExprRef:
+        import z3
+
         if isinstance(expr, sp.Symbol):
             return self.variables.setdefault(expr.name, z3.Real(expr.name))
         if expr.is_Rational:
@@ -91,6 +96,8 @@ def positive(*expressions: sp.Basic) -> list[sp.Basic]:
 
 def prove(claim: sp.Basic, hypotheses: Iterable[sp.Basic] = ()) -> ProofResult:
     """Prove ``hypotheses => claim`` for all real values of the free symbols."""
+    import z3
+
     translate = _Translator()
     solver = z3.Solver()
     solver.set("timeout", PROOF_TIMEOUT_MS)
