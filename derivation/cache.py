@@ -215,7 +215,7 @@ def save() -> Path | None:
                 os.unlink(temporary)
             raise
         _remove_old_stores(path.parent)
-    except (OSError, pickle.PicklingError):
+    except (OSError, pickle.PicklingError, TypeError, AttributeError):  # unwritable, or a result pickle refuses
         return None
     _unsaved = False
     return path
