@@ -197,7 +197,8 @@ def _free_symbols(expression: sp.Expr) -> tuple[sp.Symbol, ...]:
 @cache
 def _compiled(expression: sp.Expr) -> Callable[..., object]:
     """The expression as an mpmath function of its free symbols (in :func:`_free_symbols` order)."""
-    return sp.lambdify(_free_symbols(expression), expression, modules="mpmath")
+    # docstring_limit=0: no docstring with the printed expression, which would be half of lambdify's time
+    return sp.lambdify(_free_symbols(expression), expression, modules="mpmath", docstring_limit=0)
 
 
 def _constant(symbol: sp.Symbol) -> DerivedConstant:
