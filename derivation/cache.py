@@ -167,7 +167,7 @@ def load() -> dict[tuple[str, tuple[Any, ...]], Any]:
         return {}
     try:
         with evaluate(False):  # the saved arguments are canonical already: rebuild without re-evaluating
-            store = pickle.loads(payload)
+            store = pickle.loads(payload)  # verified, from the private directory (module docstring)
     except Exception:  # an unreadable store (e.g. a class since renamed) is a cache miss, never an error
         return {}
     return store if isinstance(store, dict) else {}

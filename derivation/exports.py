@@ -165,19 +165,16 @@ def evaluate(expression: sp.Expr, values: dict[str, float], digits: int = 30) ->
 
     The expression is compiled once by ``sympy.lambdify`` to mpmath and evaluated at ``digits`` +
     :data:`GUARD_DIGITS` working digits; each derived constant it uses is evaluated the same way, from its own
-    definition, once per set of values. A value that is not a finite real number, or an expression with a symbol
-    ``values`` lacks, takes the slow path (substitution and ``evalf``), which gives the same answers as before.
+    definition, once per set of values. A value that is not a finite real number, an expression with a symbol
+    ``values`` lacks, or anything else mpmath cannot evaluate takes the slow path: substitution and ``evalf``,
+    whose answer (a complex number, ``zoo``, an expression left with a symbol) the caller then sees.
     """
     try:
         with mpmath.workdps(digits + GUARD_DIGITS):
             numbers = _numbers(_free_symbols(expression), _key(values), digits)
             return _as_float(_compiled(expression)(*numbers), digits)
-    except _NOT_A_FINITE_REAL:
+    except Exception:  # ZeroDivisionError, a complex value, a missing symbol, ...: the slow path
         return _evaluate_by_substitution(expression, values, digits)
-
-
-#: what the mpmath evaluation raises (or :func:`_as_float` raises) where the value is not a finite real number
-_NOT_A_FINITE_REAL = (ArithmeticError, ValueError, TypeError, KeyError)
 
 
 def _evaluate_by_substitution(expression: sp.Expr, values: dict[str, float], digits: int) -> sp.Float:
