@@ -38,8 +38,6 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, TypeVar
 
-from sympy.core.parameters import evaluate
-
 ENVIRONMENT_SWITCH = "SECA_DERIVATION_CACHE"
 MAGIC = b"seca derivation cache 1\n"
 #: the packages whose sources the derived objects (and what is printed from them) depend on
@@ -125,6 +123,23 @@ def cache_file() -> Path | None:
     return None if folder is None else folder / f"derivation-{derivation_key()[:32]}.pickle"
 
 
+def private_directory(name: str) -> Path | None:
+    """``<cache directory>/<name>``, created with mode 0700, for another cache of seca's (e.g. pint's parsed unit
+    definitions: ``pint.UnitRegistry(cache_folder=...)``); None unless it and the cache directory are real
+    directories of this user closed to others, or when the cache is switched off. ``name``: a plain folder name."""
+    if not name.isidentifier():
+        raise ValueError(f"not a plain folder name: {name!r}")
+    folder = cache_directory() if enabled() else None
+    if folder is None:
+        return None
+    try:
+        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+        (folder / name).mkdir(mode=0o700, exist_ok=True)
+    except OSError:
+        return None
+    return folder / name if _private_directory(folder) and _private_directory(folder / name) else None
+
+
 def _private_directory(folder: Path) -> bool:
     """A real directory (no link) of this user, closed to group and others."""
     try:
@@ -165,6 +180,8 @@ def load() -> dict[tuple[str, tuple[Any, ...]], Any]:
     payload = None if content is None else _verified_payload(content)
     if payload is None:
         return {}
+    from sympy.core.parameters import evaluate  # here: the cache directory's helpers do not need SymPy
+
     try:
         with evaluate(False):  # the saved arguments are canonical already: rebuild without re-evaluating
             store = pickle.loads(payload)  # verified, from the private directory (module docstring)

@@ -166,3 +166,14 @@ def test_key_covers_sources_and_versions() -> None:
     assert len(key) == 64 and key == cache.derivation_key()
     assert cache.SOURCE_PACKAGES == ("seca.derivation", "seca.codegen")
     assert {"sympy", "mpmath", "z3-solver"} <= set(cache.VERSIONED)
+
+
+def test_private_directory_for_other_caches(cache_home: Path) -> None:
+    """A sub-folder for another cache (pint's) is created 0700 inside the private cache directory."""
+    folder = cache.private_directory("pint")
+    assert folder == cache_home / "seca" / "pint"
+    assert oct(folder.stat().st_mode & 0o777) == "0o700"
+    (cache_home / "seca").chmod(0o755)
+    assert cache.private_directory("pint") is None
+    with pytest.raises(ValueError, match="plain folder name"):
+        cache.private_directory("../elsewhere")

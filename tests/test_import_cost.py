@@ -14,7 +14,7 @@ import pytest
 
 #: modules that must import without SymPy
 LIGHT_MODULES = ("seca.cli", "seca.hardware", "seca.audit", "seca.simulate", "seca.plant", "seca.monitor",
-                 "seca.plots", "seca.codegen.output")
+                 "seca.plots", "seca.codegen.output", "seca.derivation.cache")
 
 
 def heavy_modules_after_import(module: str) -> list[str]:
