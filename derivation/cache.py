@@ -104,12 +104,20 @@ def derivation_key() -> str:
     digest = hashlib.sha256()
     digest.update(sys.version.encode())
     for name in VERSIONED:
-        digest.update(f"{name}=={metadata.version(name)}\n".encode())
+        digest.update(f"{name}=={_version(name)}\n".encode())
     for package in SOURCE_PACKAGES:
         folder = Path(sys.modules[package].__file__).parent if package in sys.modules else _package_folder(package)
         for path in sorted(folder.glob("*.py")):
             digest.update(f"{package}/{path.name}\n".encode() + path.read_bytes())
     return digest.hexdigest()
+
+
+def _version(distribution: str) -> str:
+    """The installed version ("unknown" for a package installed without metadata, e.g. by a system package)."""
+    try:
+        return metadata.version(distribution)
+    except metadata.PackageNotFoundError:
+        return "unknown"
 
 
 def _package_folder(package: str) -> Path:
