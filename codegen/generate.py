@@ -51,7 +51,10 @@ def generate(hardware_path: str | Path, out_dir: str | Path, precision: str = "d
              unaudited: bool = False, force: bool = False) -> Generation:
     """Generate into ``out_dir``; on any refusal the folder is left exactly as it was (``force``: replace a
     folder that is not provably seca's own, see codegen/output.py)."""
+    from seca.derivation import cache
+
     check_output_folder(Path(out_dir), force)
     generation = generate_files(hardware_path, precision, unaudited)
     write_folder(Path(out_dir), generation.files, force)
+    cache.save()  # the hardware-independent derivation, for the next run (seca.derivation.cache)
     return generation

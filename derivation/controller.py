@@ -55,12 +55,12 @@ convex set, which never increases the distance to the true parameter).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
 
 import sympy as sp
 
 from . import friction_estimate, reduction
 from . import symbols as s
+from .cache import derived
 from .gains import gain_symbol
 
 
@@ -117,6 +117,7 @@ def printed_saturation(x: sp.Expr) -> sp.Expr:
     return sp.Piecewise((x / sigma, sp.Abs(x) <= sigma), (x / (sp.Abs(x) + delta), True))
 
 
+@derived
 def open_loop_error_system(sgn: sp.Expr = s_omega, regressor: sp.Expr = theta_c) -> sp.Expr:
     """J_bar dz/dt, eq (22), from (18) with d = d_h + d_l (19e) and theta_m'' = d omega / dt.
 
@@ -137,7 +138,7 @@ def estimated_error_system(sgn: sp.Expr = s_omega, regressor: sp.Expr = theta_c)
         {r_true: r_hat, phi1_true: phi1_hat, phi2_true: phi2_hat, phi0_true: phi0_hat, d_h: 0, d_l: d_hat})
 
 
-@cache
+@derived
 def control_law() -> sp.Expr:
     """u of (23)-(24): the solution of estimated (22) = -K z - M sat(z), z given by (21).
 
@@ -149,6 +150,7 @@ def control_law() -> sp.Expr:
     return sp.expand(law)
 
 
+@derived
 def closed_loop() -> sp.Expr:
     """J_bar dz/dt under the control law, eq (27): estimation errors times regressors - K z - M sat - p d terms."""
     return sp.expand(open_loop_error_system().subs(u, control_law()))
@@ -160,13 +162,19 @@ def lyapunov_V() -> sp.Expr:
             + (phi2_true - phi2_hat) ** 2 / (2 * delta_2) + (phi0_true - phi0_hat) ** 2 / (2 * delta_0))
 
 
-@cache
 def adaptation_rates() -> dict[str, sp.Expr]:
     """The rates of (30), (32), (33): the estimate rates that make dV/dt free of the estimation errors.
 
     dV/dt = z (J_bar dz/dt) - sum tilde x rate / gain along (27) with d_l = d_hat, d_h = 0; each rate is solved
-    from the coefficient of its estimation error. The result is rate = gain x regressor x z.
+    from the coefficient of its estimation error. The result is rate = gain x regressor x z. Derived once per
+    process; every call returns a new dict, so a caller may change it.
     """
+    return dict(_adaptation_rates())
+
+
+@derived
+def _adaptation_rates() -> tuple[tuple[str, sp.Expr], ...]:
+    """:func:`adaptation_rates`, derived once, as an immutable tuple of (estimate, rate)."""
     rates = {name: _real(f"{name}_rate") for name in ("r_hat", "phi1_hat", "phi2_hat", "phi0_hat")}
     estimates = {"r_hat": (r_hat, r_true, epsilon_r), "phi1_hat": (phi1_hat, phi1_true, delta_1),
                  "phi0_hat": (phi0_hat, phi0_true, delta_0),
@@ -181,7 +189,7 @@ def adaptation_rates() -> dict[str, sp.Expr]:
         coefficient = sp.expand(v_dot).coeff(true)
         (rate,) = sp.solve(coefficient, rates[name])
         solved[name] = sp.factor(rate)
-    return solved
+    return tuple(solved.items())
 
 
 def dob_attribution_rates() -> dict[str, sp.Expr]:
@@ -202,7 +210,7 @@ def dob_attribution_rates() -> dict[str, sp.Expr]:
 
 # --- discretization -----------------------------------------------------------------------------------------
 
-@cache
+@derived
 def zoh_first_order_step() -> sp.Expr:
     """Exact ZOH step of tau x' = v - x over one sample: x(T) = x0 + (1 - exp(-T / tau)) (v - x0), by dsolve."""
     time, tau, v, x0 = sp.Symbol("time", positive=True), sp.Symbol("tau", positive=True), _real("v"), _real("x0")
@@ -213,14 +221,21 @@ def zoh_first_order_step() -> sp.Expr:
 
 def zoh_coefficient(tau: sp.Expr) -> sp.Expr:
     """a = 1 - exp(-T_s / tau): the coefficient of (v - x0) in :func:`zoh_first_order_step`."""
-    generic_tau, v, x0 = sp.Symbol("tau", positive=True), _real("v"), _real("x0")
+    return _zoh_coefficient().subs(sp.Symbol("tau", positive=True), tau)
+
+
+@derived
+def _zoh_coefficient() -> sp.Expr:
+    """:func:`zoh_coefficient` for the generic positive ``tau`` of :func:`zoh_first_order_step`, checked once."""
+    v, x0 = _real("v"), _real("x0")
     step = zoh_first_order_step()
     coefficient = sp.simplify(sp.diff(step, v))
     if sp.simplify(step - (x0 + coefficient * (v - x0))) != 0:
         raise AssertionError("the ZOH step is not x0 + a (v - x0)")
-    return coefficient.subs(generic_tau, tau)
+    return coefficient
 
 
+@derived
 def dob_alignment() -> tuple[sp.Expr, sp.Expr]:
     """The sample-level inverse the DOB uses, derived: a body J theta'' = tau under torques held over each
     sample (tau_2 over [t_k-2, t_k-1], tau_1 over [t_k-1, t_k]), with v_k = (theta_k - theta_k-1) / T_s the
@@ -292,6 +307,7 @@ STATE_COMMIT: tuple[tuple[str, str], ...] = (
 )
 
 
+@derived
 def discrete_stages() -> tuple[Stage, ...]:
     """The discrete-time step, stage by stage; the templates add the control flow (faults, modes, variant)."""
     a_omega, a_q = _real("a_omega"), _real("a_q")
@@ -395,6 +411,7 @@ def reacquire_samples() -> sp.Expr:
     return 1 + sp.ceiling(3 * gain_symbol("tau_omega") / s.T_s)
 
 
+@derived
 def reacquisition_stage() -> Stage:
     """The state a re-acquisition starts from, derived from :func:`discrete_stages`: every filter of the step
     at its fixed point for the track's last sample (angle theta_track, speed v_track, the held voltage u_prev).
@@ -438,6 +455,7 @@ def reacquisition_stage() -> Stage:
                  "re-acquisition of a rejected position: every filter at its fixed point on the track")
 
 
+@derived
 def controller_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
     """Derived fields the step needs: (name, expression, unit, equations, description), in dependency order.
 
