@@ -1,13 +1,52 @@
-"""Shared fixtures: generated folders per (hardware, precision), built once per session."""
+"""Shared fixtures: generated folders per (hardware, precision), built once per session; the rules for tools
+and slow tests.
+
+- A test that needs an outside tool asks ``require_tool``: in CI (``CI=true``) a missing tool fails the test,
+  elsewhere it skips with the reason and the Debian package that has the tool (``debian-packages.txt``).
+- ``@pytest.mark.slow`` tests run only with ``--slow`` or in CI; the default run deselects them.
+"""
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 
 import pytest
 
 import support
+
+PACKAGE_LIST = Path(__file__).resolve().parent.parent / "debian-packages.txt"
+TRUE_WORDS = frozenset({"1", "true", "yes", "on"})
+
+
+def in_ci() -> bool:
+    """True when the CI environment variable says so (``CI=true``, as CI services set it)."""
+    return os.environ.get("CI", "").strip().lower() in TRUE_WORDS
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption("--slow", action="store_true", default=False,
+                     help="also run the tests marked slow (CI=true runs them too)")
+
+
+def runs_slow_tests(config: pytest.Config) -> bool:
+    return bool(config.getoption("--slow")) or in_ci()
+
+
+def pytest_report_header(config: pytest.Config) -> str:
+    if runs_slow_tests(config):
+        return "seca: running every test, the slow ones too" + (" (CI: a missing tool fails)" if in_ci() else "")
+    return "seca: slow tests deselected (--slow or CI=true runs them)"
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    if runs_slow_tests(config):
+        return
+    slow = [item for item in items if item.get_closest_marker("slow") is not None]
+    if slow:
+        config.hook.pytest_deselected(items=slow)
+        items[:] = [item for item in items if item.get_closest_marker("slow") is None]
 
 
 @pytest.fixture(scope="session")
@@ -25,8 +64,26 @@ def generated(generation_root: Path):
     return make
 
 
+def debian_package_of(tool: str, package_list: Path = PACKAGE_LIST) -> str | None:
+    """The Debian package whose line in ``debian-packages.txt`` names ``tool`` as its probe."""
+    for line in package_list.read_text(encoding="utf-8").splitlines():
+        fields = line.split()
+        if len(fields) >= 2 and not fields[0].startswith("#") and fields[1] == tool:
+            return fields[0]
+    return None
+
+
+def missing_tool_message(name: str) -> str:
+    package = debian_package_of(name)
+    where = f"Debian package {package}" if package else "not in debian-packages.txt"
+    return f"{name} is not installed ({where}; ./bootstrap test installs the listed packages)"
+
+
 def require_tool(name: str) -> str:
+    """The path of ``name`` on PATH; a missing tool fails the test in CI and skips it elsewhere."""
     path = shutil.which(name)
     if path is None:
-        pytest.skip(f"{name} is not installed (see README: apt packages)")
+        if in_ci():
+            pytest.fail(f"CI: {missing_tool_message(name)}", pytrace=False)
+        pytest.skip(missing_tool_message(name))
     return path
