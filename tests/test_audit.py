@@ -31,12 +31,12 @@ def test_every_obligation_passes_on_valid_hardware(hardware: str) -> None:
     assert failures == {}
 
 
-def premises_with(**changes: object) -> Premises:
-    return dataclasses.replace(Premises(), **changes)
-
-
 c1, c2, p_sym = (sp.Symbol(n, real=True) for n in ("c1", "c2", "p"))
-default = Premises()
+default = Premises()  # derived once: each Premises() re-derives the discrete stages
+
+
+def premises_with(**changes: object) -> Premises:
+    return dataclasses.replace(default, **changes)
 
 #: obligation id -> (what breaks its premise, premises, hardware value changes)
 BREAKS: dict[str, tuple[str, Premises | None, dict[str, float]]] = {
@@ -85,7 +85,7 @@ def test_every_obligation_has_a_break() -> None:
 def test_every_obligation_can_fail(reference_values: dict[str, float], obligation_id: str) -> None:
     reason, premises, changes = BREAKS[obligation_id]
     values = {**reference_values, **changes}
-    context = AuditContext(values, premises or Premises())
+    context = AuditContext(values, premises or default)
     (obligation,) = [o for o in OBLIGATIONS if o.id == obligation_id]
     verdict = obligation.check(context)
     assert not verdict.passed, f"{obligation_id} passed although broken by: {reason}"

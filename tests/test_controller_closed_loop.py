@@ -59,6 +59,7 @@ def engagement(module, variant: str, mu: float, params=None, disturbance: float 
 
 @pytest.mark.parametrize("where", ["low", "middle", "high"])
 @pytest.mark.parametrize("variant", ["asmc", "asmc_dob"])
+@pytest.mark.slow
 def test_mu_hat_converges_in_a_persistently_excited_engagement(any_hardware_module, variant: str,
                                                                where: str) -> None:
     """mu_hat within 5 % of the true mu after 7 s of engagement, for three true values across each hardware's

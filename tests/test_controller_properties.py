@@ -60,6 +60,7 @@ def test_numpy_controller_stays_bounded(module, inputs, mode_plan, variant) -> N
         check_state(lambda n: float(getattr(ctrl.state, n)), params)
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(inputs=sequence, mode_plan=modes)
 def test_c_controller_stays_bounded_and_equals_numpy(module, c_folder, inputs, mode_plan) -> None:

@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from seca import paths
 from seca.codegen.generate import generate_files
 
@@ -36,6 +38,7 @@ def run_generate(out: Path, hash_seed: str, precision: str) -> None:
     assert result.returncode == 0, result.stderr
 
 
+@pytest.mark.slow
 def test_two_generations_are_byte_identical(tmp_path: Path) -> None:
     """Two processes with different hash seeds (set and dict orders differ) write identical trees."""
     for precision in ("double", "float"):

@@ -412,6 +412,7 @@ def assert_refused_and_untouched(result: subprocess.CompletedProcess[str], out: 
 
 
 @pytest.mark.parametrize("refusal", REFUSALS, ids=REFUSAL_IDS)
+@pytest.mark.slow
 def test_cli_refusal_leaves_output_folder_byte_for_byte(refusal: Refusal, previous_output: Path,
                                                          tmp_path: Path) -> None:
     bad = write_hardware_file(tmp_path / "input", refusal.text)

@@ -41,6 +41,7 @@ def reference(function, params, state: dict[str, float], truth: dict[str, float]
     return mpmath.mpf(str(sp.N(function.expression.subs(values), 50)))
 
 
+@pytest.mark.slow
 def test_monitors_equal_their_symbolic_forms_in_c_and_numpy(generated, module) -> None:
     """At random states and truths, C and NumPy equal the 50-digit V, -K z^2, W and W's bound to 8 eps relative:
     V and W are sums of non-negative terms, and the bound's difference 1/tau_q - 1/tau_q* is well conditioned

@@ -177,6 +177,7 @@ def test_c_backend_equals_numpy_backend() -> None:
 
 
 @pytest.mark.parametrize("mu", [0.25, 0.33, 0.41])
+@pytest.mark.slow
 def test_mu_hat_converges_on_the_full_plant_with_the_scenario_mismatch(backend: Backend, mu: float) -> None:
     """On the full-order plant with the scenario's friction mismatch (Coulomb x1.5, static x1.3, +-20 % hysteresis,
     J_m x1.15, viscous x2), mu_hat ends within 5 % of the true mu with the DOB active (measured: 0.2-0.4 %)."""
@@ -186,6 +187,7 @@ def test_mu_hat_converges_on_the_full_plant_with_the_scenario_mismatch(backend: 
 
 
 @pytest.mark.parametrize("mu", [0.25, 0.41])
+@pytest.mark.slow
 def test_mu_hat_is_biased_without_the_friction_offset(backend: Backend, mu: float) -> None:
     """The reason for phi_0: with its adaptation off (delta_0 = delta_0_dob = 0) the hysteresis' mean torque is
     taken for r and mu_hat misses by more than 3 % (measured: 3.5-6.1 %)."""
@@ -302,6 +304,7 @@ def test_free_space_move_must_stay_short_of_contact(tmp_path: Path) -> None:
     assert "paper_stroke.toml: trajectory.stroke" in result.stderr and "free stroke" in result.stderr
 
 
+@pytest.mark.slow
 def test_identifiability_flag_is_right_both_ways(tmp_path: Path) -> None:
     """`seca simulate engagement` flags mu_hat as not identifiable when the engaged motion stays inside the friction
     band omega_eps; the flag must be right: flagged on the compact file (100 % inside, mu_hat measured 8 % off),
