@@ -1,4 +1,4 @@
-"""Render the generated files of SPEC §3 from the one context, through the jinja2 templates."""
+"""Render the generated files (docs/api.md) from the one context, through the jinja2 templates."""
 
 from __future__ import annotations
 

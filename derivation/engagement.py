@@ -1,4 +1,4 @@
-"""The desired motor angle for a desired normal force, with the free stroke (SPEC §3).
+"""The desired motor angle for a desired normal force, with the free stroke (docs/api.md).
 
 The controller measures the motor angle from the fully open position; the disks touch after the free stroke
 ``gap`` of x_p. In that convention the static equilibrium is (9) with the stroke offset,

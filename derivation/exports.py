@@ -99,7 +99,8 @@ def _mu_argument(symbol: sp.Symbol = s.mu) -> Argument:
 
 @cache
 def static_functions() -> tuple[ExportedFunction, ...]:
-    """The static relations of SPEC §3, derived in :mod:`.reduction`, :mod:`.friction_estimate`, :mod:`.engagement`."""
+    """The static relations of the API (docs/api.md), derived in :mod:`.reduction`, :mod:`.friction_estimate`,
+    :mod:`.engagement`."""
     r_min, r_max = (sp.Symbol(name, real=True) for name in ("r_min", "r_max"))
     theta = Argument(s.theta_m, "rad", "motor angle counted from the contact point (paper convention)")
     return (

@@ -1,6 +1,6 @@
 """`seca audit`: run every obligation on a hardware file, compare print and derivation, report.
 
-JSON shape (SPEC §4): ``{"obligations": [{"id", "equations", "kind", "verdict", "detail"}],
+JSON shape: ``{"obligations": [{"id", "equations", "kind", "verdict", "detail"}],
 "print_vs_derivation": [{"equation", "printed", "derived", "verdict", "note"}]}``.
 """
 

@@ -8,7 +8,22 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from seca import paths
-from seca.hardware import HardwareError
+
+
+class _VersionAction(argparse.Action):
+    """``--version``: computed only when asked (it runs git), printed, exit 0."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str = argparse.SUPPRESS, **kwargs: object) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS,
+                         help="print the versions of seca and of SymPy, CasADi, jinja2, and the git commit of a "
+                              "checkout, then exit")
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: object,
+                 option_string: str | None = None) -> None:
+        from seca.version import version_text
+
+        print(version_text(paths.REPO_ROOT))
+        parser.exit()
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -16,6 +31,7 @@ def _parser() -> argparse.ArgumentParser:
         prog="seca",
         description="Derive, check and generate C99 / NumPy code for the SECA clutch actuator (ASMC-DOB).",
     )
+    parser.add_argument("--version", action=_VersionAction)
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     hardware_help = f"hardware file (TOML); default: {paths.REFERENCE_HARDWARE.relative_to(paths.REPO_ROOT)}"
 
@@ -38,7 +54,8 @@ def _parser() -> argparse.ArgumentParser:
                     "checks on the hardware's numbers) and compare every numbered equation as printed with the "
                     "derived one. Exit 0 only when every obligation passes.")
     audit.add_argument("--hardware", type=Path, default=paths.REFERENCE_HARDWARE, help=hardware_help)
-    audit.add_argument("--json", action="store_true", help="print the result as JSON (SPEC §4) on stdout")
+    audit.add_argument("--json", action="store_true",
+                       help='print the result as JSON on stdout: {"obligations": [...], "print_vs_derivation": [...]}')
     audit.add_argument("--report", type=Path, metavar="FILE",
                        help="write a readable report: Markdown with LaTeX math (.md) or HTML with MathML (.html)")
 
@@ -58,7 +75,7 @@ def _parser() -> argparse.ArgumentParser:
                           help="check the Lyapunov bound (37) with the generated V along every run and summarize")
 
     validate = commands.add_parser(
-        "validate", help="check a hardware file against the rules of SPEC §2 and print the report",
+        "validate", help="check a hardware file against the physical rules and print the report",
         description="Parse a hardware file and evaluate every physical rule (units, positivity, mu range, "
                     "no self-locking, A1/A2 time-scale separation); exit 0 when all hold.")
     validate.add_argument("--hardware", type=Path, default=paths.REFERENCE_HARDWARE, help=hardware_help)
@@ -177,6 +194,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     from seca.audit import AuditFailedError
     from seca.codegen.output import OutputError
+    from seca.hardware import HardwareError
 
     runners = {"generate": _run_generate, "validate": _run_validate, "audit": _run_audit,
                "simulate": _run_simulate}

@@ -1,4 +1,4 @@
-"""The hardware file (TOML): parsing, unit conversion to SI and the per-key rules of SPEC §2.
+"""The hardware file (TOML): parsing, unit conversion to SI and the per-key rules (docs/hardware.md).
 
 A hardware file has the sections ``[motor]``, ``[transmission]``, ``[plate]``, ``[clutch]``, ``[drive]`` and
 ``[controller]``. Every value is an SI number or a string with a unit (``"0.3 mH"``, ``"20 deg"``) that pint

@@ -1,4 +1,4 @@
-"""The cross-key physical rules of SPEC §2, checked on a parsed hardware file before anything is generated.
+"""the cross-key physical rules (docs/hardware.md), checked on a parsed hardware file before anything is generated.
 
 Each rule is a :class:`Check` with the key it blames, the rule, the measured value and its limit; the report is
 written into the manifest and the generated headers, and :meth:`ValidationReport.raise_for_failures` refuses a
@@ -142,7 +142,7 @@ def _controller_sampling(hardware: Hardware) -> list[Check]:
 
 
 def validate(hardware: Hardware) -> ValidationReport:
-    """Evaluate every cross-key rule of SPEC §2 that does not need the controller gains."""
+    """Evaluate every cross-key rule (docs/hardware.md) that does not need the controller gains."""
     checks = _ordering(hardware)
     if all(c.passed for c in checks if c.key == "plate.alpha"):  # the wedge rules need a meaningful angle
         checks.append(_no_self_locking(hardware))
