@@ -223,3 +223,64 @@ def test_generate_refuses_a_bad_file_with_a_one_line_reason(tmp_path: Path) -> N
     assert reason.endswith("(rule: positive)")
     assert "Traceback" not in result.stderr
     assert not out.exists()
+
+
+# --- seca --version ---------------------------------------------------------------------------------------------
+
+PYPROJECT = tomllib.loads((paths.REPO_ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+
+
+def pinned_in_pyproject() -> dict[str, str]:
+    """``{name: version}`` of the ``==`` pins of pyproject.toml, read from the file, not from package metadata."""
+    pins = {}
+    for requirement in PYPROJECT["project"]["dependencies"]:
+        name, sep, version = requirement.partition("==")
+        if sep:
+            pins[name.strip()] = version.strip()
+    return pins
+
+
+def git_head() -> str | None:
+    try:
+        result = subprocess.run(["git", "-C", str(paths.REPO_ROOT), "rev-parse", "HEAD"], capture_output=True,
+                                text=True, timeout=CLI_TIMEOUT_S, check=False)
+    except OSError:
+        return None
+    return result.stdout.strip() if result.returncode == 0 else None
+
+
+def test_version_names_the_package_the_pinned_libraries_and_the_commit() -> None:
+    result = run_seca("--version")
+    assert result.returncode == 0, result.stderr
+    assert result.stderr == ""
+    lines = result.stdout.splitlines()
+    assert lines[0] == f"seca {PYPROJECT['project']['version']}"
+    pins = pinned_in_pyproject()
+    assert sorted(pins) == ["casadi", "jinja2", "sympy"]
+    assert lines[1] == ", ".join(f"{name} {pins[name]}" for name in ("sympy", "casadi", "jinja2"))
+    head = git_head()
+    if head is None:
+        assert len(lines) == 2
+    else:
+        assert lines[2:] == [f"git commit {head}"]
+
+
+def test_version_imports_neither_sympy_nor_casadi_nor_pint() -> None:
+    code = ("import sys\nfrom seca.cli import main\ntry:\n    main(['--version'])\nexcept SystemExit as e:\n"
+            "    assert e.code in (0, None), e.code\n"
+            "print(sorted({m.split('.')[0] for m in sys.modules} & {'sympy', 'casadi', 'pint', 'numpy'}))")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=CLI_TIMEOUT_S,
+                            check=False)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.splitlines()[-1] == "[]"
+
+
+def test_version_omits_the_commit_outside_a_checkout(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from seca.version import git_commit
+
+    assert git_commit(tmp_path) is None  # not a git work tree
+    assert git_commit(paths.REPO_ROOT / "seca") is None  # inside one, but not its top level
+    if git_head() is not None:
+        assert git_commit(paths.REPO_ROOT) == git_head()
+    monkeypatch.setenv("PATH", str(tmp_path))  # no git at all
+    assert git_commit(paths.REPO_ROOT) is None
