@@ -104,6 +104,7 @@ def test_cli_json_shape_and_exit_status(tmp_path) -> None:
     assert "$$" in report and all(f"`{i}`" in report for i in IDS)
 
 
+@pytest.mark.slow
 def test_cli_html_report_typesets_offline(tmp_path) -> None:
     report = tmp_path / "audit.html"
     result = subprocess.run(["seca", "audit", "--report", str(report)], capture_output=True, text=True,
