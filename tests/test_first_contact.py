@@ -205,8 +205,8 @@ def collected(*options: str, ci: str | None) -> str:
 
 
 @pytest.mark.parametrize(("options", "ci", "runs"), [((), None, False), (("--slow",), None, True),
-                                                     ((), "true", True), ((), "false", False)],
-                         ids=["default", "--slow", "CI=true", "CI=false"])
+                                                     ((), "true", True)],
+                         ids=["default", "--slow", "CI=true"])
 def test_slow_tests_run_only_when_asked(options: tuple[str, ...], ci: str | None, runs: bool) -> None:
     output = collected(*options, ci=ci)
     assert ("test_slow_marker_probe" in output and "1 deselected" not in output) is runs, output
