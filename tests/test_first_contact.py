@@ -148,10 +148,20 @@ def test_a_python_without_ensurepip_names_the_debian_package(checkout: Path, tmp
 
 # --- tools: fail in CI, skip elsewhere --------------------------------------------------------------------------
 
+def outcome_of_require_tool(name: str) -> BaseException | None:
+    """What ``require_tool`` raised: caught whatever it is, so that a skip cannot pass for this test's own skip."""
+    try:
+        require_tool(name)
+    except BaseException as raised:  # pytest's outcomes (skip, fail) derive from BaseException
+        return raised
+    return None
+
+
 def test_a_missing_tool_fails_in_ci(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("CI", "true")
-    with pytest.raises(pytest.fail.Exception, match="seca-test-no-such-tool is not installed"):
-        require_tool("seca-test-no-such-tool")
+    outcome = outcome_of_require_tool("seca-test-no-such-tool")
+    assert isinstance(outcome, pytest.fail.Exception), repr(outcome)
+    assert "seca-test-no-such-tool is not installed" in str(outcome)
 
 
 @pytest.mark.parametrize("ci", [None, "", "false"])
@@ -160,8 +170,9 @@ def test_a_missing_tool_skips_outside_ci(monkeypatch: pytest.MonkeyPatch, ci: st
         monkeypatch.delenv("CI", raising=False)
     else:
         monkeypatch.setenv("CI", ci)
-    with pytest.raises(pytest.skip.Exception, match="seca-test-no-such-tool is not installed"):
-        require_tool("seca-test-no-such-tool")
+    outcome = outcome_of_require_tool("seca-test-no-such-tool")
+    assert isinstance(outcome, pytest.skip.Exception), repr(outcome)
+    assert "seca-test-no-such-tool is not installed" in str(outcome)
 
 
 def test_a_present_tool_is_found_in_ci(monkeypatch: pytest.MonkeyPatch) -> None:
