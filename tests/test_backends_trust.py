@@ -106,10 +106,12 @@ def test_a_group_writable_file_is_refused(cache: Path) -> None:
 
 def test_a_group_writable_entry_is_replaced(cache: Path) -> None:
     cache.chmod(0o777)
-    inode = cache.stat().st_ino
-    folder = backends.generated_folder(REFERENCE)  # regenerates
-    assert folder == cache and verifies(cache)
-    assert cache.stat().st_mode & 0o777 == 0o700 and cache.stat().st_ino != inode
+    # an open descriptor keeps the old manifest's inode allocated, so a regenerated one cannot reuse its number
+    with (cache / "manifest.json").open("rb") as old_manifest:
+        folder = backends.generated_folder(REFERENCE)  # regenerates
+        assert folder == cache and verifies(cache)
+        assert cache.stat().st_mode & 0o777 == 0o700
+        assert (cache / "manifest.json").stat().st_ino != os.fstat(old_manifest.fileno()).st_ino
 
 
 def test_a_cache_owned_by_another_user_is_not_used(cache: Path, monkeypatch: pytest.MonkeyPatch) -> None:

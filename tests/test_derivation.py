@@ -171,6 +171,7 @@ def test_derived_constants_by_hand(hardware_numbers: dict) -> None:
         "phi1_min": 0, "phi1_max": 4 * (h["T_static_m"] + h["T_coulomb_a"] / h["N_g"]),
         "phi2_0": phi2_0, "phi2_min": phi2_0 / 4, "phi2_max": 4 * phi2_0,
         "phi0_max": h["T_static_m"] + h["T_coulomb_a"] / h["N_g"],
+        "reacquire_samples": 1 + mpmath.ceil(3 * h["tau_omega"] / h["T_s"]),  # three tau_omega, Sec. IV-A
     }
     c1 = (h["K_z"] + h["M_z"] / (h["sigma_z"] + h["delta_z"])) / hand["J_m_bar"]
     c2 = (h["b_viscous_m"] + h["b_viscous_a"] / h["N_g"] ** 2) / hand["p_gain"]
