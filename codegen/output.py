@@ -170,8 +170,24 @@ def _protected(out_dir: Path) -> str | None:
 
 
 def check_output_folder(out_dir: Path, force: bool = False) -> None:
-    """Raise :class:`OutputError` unless ``out_dir`` may be replaced (see the module's rules)."""
+    """Raise :class:`OutputError` unless ``out_dir`` may be replaced (see the module's rules).
+
+    Checked under the parent folder's lock when the parent exists: a concurrent run's swap would otherwise show a
+    mix of its old and new files to the check (which then calls them modified).
+    """
     out_dir = Path(out_dir).absolute()
+    if not out_dir.parent.is_dir() or os.path.islink(out_dir.parent):
+        _check_unlocked(out_dir, force)
+        return
+    try:
+        with folder_lock(out_dir.parent):
+            _check_unlocked(out_dir, force)
+    except OSError as exc:  # the parent cannot be opened for the lock
+        raise OutputError(f"{show(out_dir.parent)}: cannot lock the folder: {exc.strerror or exc}") from None
+
+
+def _check_unlocked(out_dir: Path, force: bool) -> None:
+    """The rules of :func:`check_output_folder`; the caller holds the parent's lock (or there is no parent)."""
     for ancestor in reversed(out_dir.parents):
         if os.path.lexists(ancestor) and not ancestor.is_dir():
             raise OutputError(f"{show(out_dir)}: {show(ancestor)} is not a folder")
@@ -370,7 +386,7 @@ def write_folder(out_dir: Path, files: dict[str, bytes], force: bool = False) ->
     try:
         with folder_lock(out_dir.parent):
             recover(out_dir)
-            check_output_folder(out_dir, force)  # again, under the lock: another run may have changed it
+            _check_unlocked(out_dir, force)  # again, under the lock: another run may have changed it
             _replace(out_dir, files)
     except OSError as exc:
         where = show(exc.filename) if exc.filename else show(out_dir)

@@ -40,8 +40,9 @@ from typing import Any, TypeVar
 
 ENVIRONMENT_SWITCH = "SECA_DERIVATION_CACHE"
 MAGIC = b"seca derivation cache 1\n"
-#: the packages whose sources the derived objects (and what is printed from them) depend on
-SOURCE_PACKAGES = ("seca.derivation", "seca.codegen")
+#: the packages whose sources the derived objects (and what is printed from them) depend on (the audit keeps
+#: its hardware-independent pieces in the store too)
+SOURCE_PACKAGES = ("seca.derivation", "seca.audit", "seca.codegen")
 VERSIONED = ("sympy", "mpmath", "z3-solver")
 
 F = TypeVar("F", bound=Callable[..., Any])

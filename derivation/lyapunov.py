@@ -44,7 +44,7 @@ def _on_state(expression: sp.Expr) -> sp.Expr:
 
 def theorem2_estimates() -> tuple[sp.Expr, sp.Expr]:
     """c1 = (K + M / (sigma + delta)) / J_bar and c2 = (b_m + b_a / N_g^2) / p of (53)-(54): the audit's estimates
-    (see seca.derivation.obligations.theorem2_estimates)."""
+    (see seca.audit.obligations.theorem2_estimates)."""
     from . import symbols as s
 
     c1 = (c.K + c.M / (c.sigma + c.delta)) / c.J_bar

@@ -140,13 +140,13 @@ def _monitor_line(summary: dict) -> str:
 def _run_simulate(args: argparse.Namespace) -> int:
     import json
 
-    from seca import simulate
+    from seca.simulation import simulate
 
     scenario = args.scenario or paths.REPO_ROOT / "examples" / "scenarios" / f"{args.experiment.replace('-', '_')}.toml"
     run = simulate.free_space if args.experiment == "free-space" else simulate.engagement
     document, runs = run(args.hardware, scenario, args.backend, monitor=args.monitor)
     if args.plot is not None:
-        from seca import plots
+        from seca.simulation import plots
 
         if args.experiment == "free-space":
             figures = plots.free_space_figures(runs, args.plot)

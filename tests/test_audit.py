@@ -13,10 +13,10 @@ import sympy as sp
 
 import support
 from seca import paths
+from seca.audit.obligations import OBLIGATIONS, AuditContext, run
+from seca.audit.premises import NORMAL_FORCE, Premises
 from seca.derivation import controller as c
 from seca.derivation import symbols as s
-from seca.derivation.obligations import OBLIGATIONS, AuditContext, run
-from seca.derivation.premises import NORMAL_FORCE, Premises
 from seca.hardware import load_hardware
 
 IDS = [o.id for o in OBLIGATIONS]
@@ -132,8 +132,8 @@ def test_generate_refuses_a_failing_hardware_obligation(tmp_path) -> None:
 
 
 def test_print_vs_derivation_table_is_complete_and_finds_the_misprints() -> None:
-    from seca.derivation import printed
-    from seca.derivation.print_vs_derivation import compare_all
+    from seca.audit import printed
+    from seca.audit.print_vs_derivation import compare_all
 
     rows = {row["equation"]: row for row in compare_all()}
     numbered = [f"({n})" for n in range(1, 58)]
@@ -153,8 +153,8 @@ def test_print_vs_derivation_table_is_complete_and_finds_the_misprints() -> None
 
 def test_the_comparison_can_tell_a_wrong_print_from_a_right_one() -> None:
     """A printed (16b) with k_b + k_a replaced by k_b - k_a must come out as differs."""
-    from seca.derivation import printed
-    from seca.derivation.print_vs_derivation import compare
+    from seca.audit import printed
+    from seca.audit.print_vs_derivation import compare
 
     original = printed.printed("(16b)")
     broken = dataclasses.replace(original, sympy=original.sympy.replace("k_b + k_a", "k_b - k_a"))

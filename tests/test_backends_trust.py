@@ -17,7 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from seca import backends, paths
+from seca import paths
+from seca.simulation import backends
 
 REFERENCE = paths.REFERENCE_HARDWARE
 
@@ -184,5 +185,5 @@ def run_python(code: str) -> subprocess.CompletedProcess[str]:
 
 def test_importing_the_simulator_backend_does_not_import_sympy() -> None:
     probe = "import sys, {}; print('sympy' in sys.modules)"
-    assert run_python(probe.format("seca.backends")).stdout.strip() == "False"
+    assert run_python(probe.format("seca.simulation.backends")).stdout.strip() == "False"
     assert run_python(probe.format("seca.codegen.generate")).stdout.strip() == "True"  # control

@@ -21,10 +21,10 @@ from hypothesis import HealthCheck, assume, event, example, given, settings
 from hypothesis import strategies as st
 
 import support
-from seca.backends import VARIANT_CODES
 from seca.codegen.context import CONSTANT_DIGITS, parameter_values
 from seca.derivation import exports
 from seca.hardware import HardwareError, parse_hardware
+from seca.simulation.backends import VARIANT_CODES
 from seca.validation import validate
 
 HARDWARE = "seca_reference.toml"
@@ -549,7 +549,8 @@ def test_every_reset_value_has_the_unit_of_its_field() -> None:
     (checked: theta_prev <- v_track is refused)."""
     from pint import DimensionalityError
 
-    from seca.derivation import controller, obligations
+    from seca.audit import obligations
+    from seca.derivation import controller
     from seca.hardware import unit_registry
 
     ureg = unit_registry()

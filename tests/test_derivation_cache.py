@@ -161,10 +161,10 @@ def test_switched_off(saved: Path, monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_key_covers_sources_and_versions() -> None:
-    """The store's name changes with any derivation or codegen source (here: the key is over their bytes)."""
+    """The store's name changes with any derivation, audit or codegen source (the key is over their bytes)."""
     key = cache.derivation_key()
     assert len(key) == 64 and key == cache.derivation_key()
-    assert cache.SOURCE_PACKAGES == ("seca.derivation", "seca.codegen")
+    assert cache.SOURCE_PACKAGES == ("seca.derivation", "seca.audit", "seca.codegen")
     assert {"sympy", "mpmath", "z3-solver"} <= set(cache.VERSIONED)
 
 

@@ -1,8 +1,8 @@
 """Importing the command line or the simulator does not import SymPy (issue 11: start-up cost).
 
 SymPy takes about half a second to import; the command line needs it only for the command that derives, and the
-simulator only to generate its controller (seca.backends, imported when a simulation runs). Each probe runs in a
-fresh interpreter, so modules imported by other tests do not count.
+simulator only to generate its controller (seca.simulation.backends, imported when a simulation runs). Each probe
+runs in a fresh interpreter, so modules imported by other tests do not count.
 """
 
 from __future__ import annotations
@@ -13,8 +13,9 @@ import sys
 import pytest
 
 #: modules that must import without SymPy
-LIGHT_MODULES = ("seca.cli", "seca.hardware", "seca.audit", "seca.simulate", "seca.plant", "seca.monitor",
-                 "seca.plots", "seca.codegen.output", "seca.derivation.cache")
+LIGHT_MODULES = ("seca.cli", "seca.hardware", "seca.audit", "seca.simulation", "seca.simulation.simulate",
+                 "seca.simulation.plant", "seca.simulation.monitor", "seca.simulation.plots",
+                 "seca.simulation.backends", "seca.codegen.output", "seca.derivation.cache")
 
 
 def heavy_modules_after_import(module: str) -> list[str]:

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 import support
-from seca.backends import Backend
 from seca.hardware import HardwareError, load_hardware
-from seca.plant import Plant, PlantParameters
-from seca.simulate import (
+from seca.simulation.backends import Backend
+from seca.simulation.plant import Plant, PlantParameters
+from seca.simulation.simulate import (
     IDENTIFIABLE_BAND_FRACTION,
     SETTLING_BAND,
     Run,
@@ -229,7 +229,7 @@ def test_monitor_summary_in_json_and_it_can_flag_saturation(backend: Backend) ->
     # the theorem's controllers stay within the stated slack; PD, which no Lyapunov argument covers, does not
     assert summaries["asmc_dob"]["bound_holds_within_slack_fraction"] >= 0.99
     assert summaries["pd"]["bound_holds_within_slack_fraction"] < 0.9
-    from seca.monitor import Monitor
+    from seca.simulation.monitor import Monitor
 
     monitor = Monitor(backend.module, backend.module.Truth(r=0.05, phi1=0.03, phi2=0.004), 1e-3, 12.0)
     monitor.values, monitor.bounds, monitor.z = [1.0, 1.5, 1.2], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]

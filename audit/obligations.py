@@ -20,11 +20,12 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from . import controller as c
-from . import exports, gains, time_scales
-from . import full_model as fm
-from . import symbols as s
-from .cache import derived
+from seca.derivation import controller as c
+from seca.derivation import exports, gains, time_scales
+from seca.derivation import full_model as fm
+from seca.derivation import symbols as s
+from seca.derivation.cache import derived
+
 from .premises import Premises
 from .proofs import ProofResult, plain, positive, prove
 
@@ -449,7 +450,7 @@ def theorem2_estimates(ctx: AuditContext) -> dict[str, float]:
     c1 = (K + M / (sigma + delta)) / J_bar, the closed loop's linear growth in z (boundary-layer slope included);
     c2 = (b_m + b_a / N_g^2) / p: d_l depends on z through the velocity-dependent friction the model lumps, its
     mechanical viscous part taken 100 % uncertain (the electrical damping is in the nominal model)."""
-    from .lyapunov import theorem2_estimates as estimate_expressions
+    from seca.derivation.lyapunov import theorem2_estimates as estimate_expressions
 
     premises = {c.J_bar: ctx.premises.J_bar, c.p_gain: ctx.premises.p}
     c1, c2 = (ctx.number(e.subs(premises)) for e in estimate_expressions())

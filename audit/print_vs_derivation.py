@@ -14,10 +14,11 @@ from functools import cache
 
 import sympy as sp
 
-from . import controller as c
-from . import friction_estimate, reduction
+from seca.derivation import controller as c
+from seca.derivation import friction_estimate, reduction
+from seca.derivation import symbols as s
+
 from . import printed as pr
-from . import symbols as s
 
 RENAME = {"b_viscous_m": "b_m", "lambda_z": "lam", "K_z": "K", "M_z": "M", "sigma_z": "sigma", "delta_z": "delta",
           "epsilon_r": "epsilon", "omega_hat": "omega_m", "p_gain": "p", "phi2": "phi2p", "phi2_hat": "phi2p_hat",
@@ -247,7 +248,7 @@ def law_parts(law: sp.Expr) -> dict[str, tuple[sp.Basic, str]]:
 
 def full_model_rows() -> dict[str, tuple[sp.Basic, str]]:
     """(1a), (1b), (3), (5), (10) from :mod:`.full_model`, with time derivatives renamed to the printed _dot."""
-    from . import full_model as fm
+    from seca.derivation import full_model as fm
 
     model = fm.full_model()
     namespace = pr._namespace()

@@ -11,10 +11,10 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from . import controller, engagement, friction_estimate, reduction
-from . import full_model as fm
-from . import symbols as s
-from .cache import derived
+from seca.derivation import controller, engagement, friction_estimate, reduction
+from seca.derivation import full_model as fm
+from seca.derivation import symbols as s
+from seca.derivation.cache import derived
 
 NORMAL_FORCE = sp.Symbol("F_n", positive=True)
 
@@ -55,7 +55,7 @@ class Premises:
     dob_stage: dict[str, sp.Expr] = field(default_factory=lambda: {
         name: expression for stage in controller.discrete_stages() if stage.name in ("regressors", "dob")
         for name, expression in stage.outputs})
-    #: c3, c4 of (55) in c1, c2, p (symbols of :func:`seca.derivation.obligations.theorem2_symbols`)
+    #: c3, c4 of (55) in c1, c2, p (symbols of :func:`seca.audit.obligations.theorem2_symbols`)
     c3: sp.Expr = field(default_factory=lambda: sp.Symbol("c1", real=True) * sp.Symbol("c2", real=True)
                         + sp.Symbol("p", real=True))
     c4: sp.Expr = field(default_factory=lambda: sp.Symbol("c2", real=True) * sp.Symbol("p", real=True))

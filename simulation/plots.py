@@ -9,7 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-from seca.simulate import Run
+from seca.simulation.simulate import Run
 
 LABELS = {"pd": "PD", "smc": "SMC", "asmc": "ASMC", "asmc_dob": "ASMC+DOB"}
 

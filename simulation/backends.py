@@ -37,10 +37,10 @@ _PRIVATE_FOLDERS: dict[str, Path] = {}
 
 def _generator_digest() -> str:
     """A hash of the generator's own sources: a cached generation is reused only by the same generator."""
-    from seca import codegen, derivation, templates
+    from seca import audit, codegen, derivation, templates
 
     digest = hashlib.sha256()
-    for package in (codegen, derivation, templates):
+    for package in (audit, codegen, derivation, templates):
         for path in sorted(Path(package.__file__).parent.glob("*.*")):
             if path.suffix in (".py", ".jinja"):
                 digest.update(path.name.encode() + path.read_bytes())

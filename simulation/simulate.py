@@ -1,7 +1,7 @@
 """`seca simulate`: the generated controller on the full-order plant (1)-(10), the paper's experiments.
 
 The loop per sample T_s: encoder quantization of theta_m -> controller step (generated NumPy or C) -> voltage
-(already saturated by the controller to +-V_max) held over the sample -> plant (:mod:`seca.plant`, fixed-step
+(already saturated by the controller to +-V_max) held over the sample -> plant (:mod:`seca.simulation.plant`, fixed-step
 RK4 at T_s / 20). Scenarios are TOML files (``examples/scenarios/``): trajectory, model mismatch, disturbance.
 Every logged quantity of sample k is the plant at the sample instant t_k (the one the controller's theta_md(t_k)
 refers to) and the voltage then computed and held over [t_k, t_k+1].
@@ -18,11 +18,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from seca.hardware import HardwareError
-from seca.monitor import Monitor
-from seca.plant import Plant, PlantParameters
+from seca.simulation.monitor import Monitor
+from seca.simulation.plant import Plant, PlantParameters
 
 if TYPE_CHECKING:  # the backend generates the controller (SymPy): imported when a simulation runs
-    from seca.backends import Backend
+    from seca.simulation.backends import Backend
 
 VARIANTS = ("pd", "smc", "asmc", "asmc_dob")
 #: settling band, a fraction of the move's stroke (the usual 2 % criterion)
@@ -255,7 +255,7 @@ def _time_to_stay_inside(time: np.ndarray, outside: np.ndarray, start: float, un
 
 def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
                monitor: bool = False) -> tuple[dict[str, Any], dict]:
-    from seca.backends import Backend
+    from seca.simulation.backends import Backend
 
     backend = Backend(hardware, backend_kind)
     scenario = load_scenario(scenario_path)
@@ -297,7 +297,7 @@ def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
 
 def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
                monitor: bool = False) -> tuple[dict[str, Any], dict]:
-    from seca.backends import Backend
+    from seca.simulation.backends import Backend
 
     backend = Backend(hardware, backend_kind)
     scenario = load_scenario(scenario_path)

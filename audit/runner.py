@@ -14,8 +14,8 @@ from typing import TYPE_CHECKING, Any
 from seca.hardware import Hardware, load_hardware
 
 if TYPE_CHECKING:  # the derivation (SymPy) is imported when an audit runs, not with the command line
-    from seca.derivation.obligations import Obligation, Verdict
-    from seca.derivation.premises import Premises
+    from seca.audit.obligations import Obligation, Verdict
+    from seca.audit.premises import Premises
 
 
 @dataclass(frozen=True)
@@ -48,14 +48,14 @@ def run_audit(hardware: Hardware, premises: Premises | None = None, only_hardwar
               compare_print: bool = True) -> AuditResult:
     """Run the obligations (only the hardware-dependent ones with ``only_hardware``) on ``premises`` (default: the
     derivation's, built once per process and shared with generation), and compare print and derivation."""
-    from seca.derivation.obligations import AuditContext, run
-    from seca.derivation.premises import Premises
+    from seca.audit.obligations import AuditContext, run
+    from seca.audit.premises import Premises
 
     context = AuditContext(values=hardware.values, premises=premises or Premises())
     obligations = run(context, only_hardware=only_hardware)
     comparisons: list[dict[str, str]] = []
     if compare_print:
-        from seca.derivation.print_vs_derivation import compare_all
+        from seca.audit.print_vs_derivation import compare_all
 
         comparisons = compare_all()
     return AuditResult(hardware, obligations, comparisons)
