@@ -40,7 +40,7 @@ def audit_verdict(hardware: Hardware, unaudited: bool) -> dict[str, object]:
 def generate_files(hardware_path: str | Path, precision: str = "double", unaudited: bool = False) -> Generation:
     """Load, validate and audit (raising on a broken rule or a failed obligation) and render; write nothing."""
     hardware = load_hardware(hardware_path)
-    report = validate(hardware)
+    report = validate(hardware, precision)
     report.raise_for_failures()
     context = build_context(hardware, report, precision)
     context["audit"] = audit_verdict(hardware, unaudited)

@@ -27,6 +27,7 @@ stroke in ten loop time constants).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cache
 
@@ -109,7 +110,11 @@ def gain_symbols() -> dict[str, sp.Symbol]:
 
 
 def default_values(hardware_values: dict[str, float], given: dict[str, float]) -> dict[str, float]:
-    """Every gain: the given ones, the rest from their default formulas, in order (53-bit results)."""
+    """Every gain: the given ones, the rest from their default formulas, in order (53-bit results).
+
+    A default that is not a finite real on this hardware (a division by a zero free stroke ``plate.gap``, an
+    underflow of a tiny ``lambda``, ...) is refused with a HardwareError naming the gain and its zero inputs.
+    """
     numbers = {sym: sp.Float(hardware_values[name], 30) for name, sym in s.HARDWARE_SYMBOLS.items()}
     values: dict[str, float] = {}
     for gain in gains():
@@ -117,5 +122,20 @@ def default_values(hardware_values: dict[str, float], given: dict[str, float]) -
             values[gain.field] = given[gain.field]
         else:
             value = gain.default.subs(numbers).subs({gain_symbol(k): sp.Float(v, 30) for k, v in values.items()})
-            values[gain.field] = float(sp.N(value, 30))
+            values[gain.field] = _finite_default(gain, sp.N(value, 30), {**hardware_values, **values})
     return values
+
+
+def _finite_default(gain: Gain, value: sp.Expr, inputs: dict[str, float]) -> float:
+    number = float(value) if value.is_real and value.is_finite else math.nan
+    if math.isfinite(number) and (number > 0.0 or (number == 0.0 and gain.sign == "nonnegative")):
+        return number
+    from seca.hardware import FIELDS, HardwareError
+
+    keys = {spec.field: spec.qualified_key for spec in FIELDS} | {g.field: f"controller.{g.key}" for g in gains()}
+    zeros = sorted(keys[name] for name in (str(sym) for sym in gain.default.free_symbols)
+                   if name in inputs and name in keys and inputs[name] == 0.0)
+    cause = f" ({', '.join(zeros)} = 0)" if zeros else ""
+    raise HardwareError(f"controller.{gain.key}", "finite default",
+                        f"the default {gain.description} is {number!r} on this hardware{cause}, not a finite "
+                        f"positive number; set controller.{gain.key} in the hardware file")

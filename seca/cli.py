@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from seca import paths
-from seca.hardware import HardwareError
+from seca.hardware import HardwareError, implausible_allowed
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -28,6 +28,8 @@ def _parser() -> argparse.ArgumentParser:
                           help="output folder, replaced as a whole (default: the repository's generated/)")
     generate.add_argument("--precision", choices=("double", "float"), default="double",
                           help="C real type seca_real_t (default: double)")
+    generate.add_argument("--allow-implausible", action="store_true",
+                        help="accept values outside their plausible range (docs/hardware.md) with a warning")
     generate.add_argument("--unaudited", action="store_true",
                           help="generate even when a hardware-dependent proof obligation fails; the manifest "
                                "then records the failures and the verdict 'unaudited'")
@@ -38,6 +40,8 @@ def _parser() -> argparse.ArgumentParser:
                     "checks on the hardware's numbers) and compare every numbered equation as printed with the "
                     "derived one. Exit 0 only when every obligation passes.")
     audit.add_argument("--hardware", type=Path, default=paths.REFERENCE_HARDWARE, help=hardware_help)
+    audit.add_argument("--allow-implausible", action="store_true",
+                        help="accept values outside their plausible range (docs/hardware.md) with a warning")
     audit.add_argument("--json", action="store_true", help="print the result as JSON (SPEC §4) on stdout")
     audit.add_argument("--report", type=Path, metavar="FILE",
                        help="write a readable report: Markdown with LaTeX math (.md) or HTML with MathML (.html)")
@@ -48,6 +52,8 @@ def _parser() -> argparse.ArgumentParser:
                     "free-space (Table I: PD, SMC, ASMC, ASMC+DOB) or engagement (Figs 7-9, mu_hat adaptation).")
     simulate.add_argument("experiment", choices=("free-space", "engagement"))
     simulate.add_argument("--hardware", type=Path, default=paths.REFERENCE_HARDWARE, help=hardware_help)
+    simulate.add_argument("--allow-implausible", action="store_true",
+                        help="accept values outside their plausible range (docs/hardware.md) with a warning")
     simulate.add_argument("--scenario", type=Path, default=None,
                           help="scenario file (TOML); default: examples/scenarios/<experiment>.toml")
     simulate.add_argument("--backend", choices=("numpy", "c"), default="numpy",
@@ -62,13 +68,24 @@ def _parser() -> argparse.ArgumentParser:
         description="Parse a hardware file and evaluate every physical rule (units, positivity, mu range, "
                     "no self-locking, A1/A2 time-scale separation); exit 0 when all hold.")
     validate.add_argument("--hardware", type=Path, default=paths.REFERENCE_HARDWARE, help=hardware_help)
+    validate.add_argument("--precision", choices=("double", "float"), default="double",
+                          help="check that every parameter fits this C real type (default: double)")
+    validate.add_argument("--allow-implausible", action="store_true",
+                        help="accept values outside their plausible range (docs/hardware.md) with a warning")
     return parser
 
 
 def _print_checks(report: object) -> None:
+    """One line per check: the verdict, the rule and the value in the unit the rule is stated in."""
+    warnings = report.warnings  # type: ignore[attr-defined]
     for check in report.checks:  # type: ignore[attr-defined]
-        mark = "ok  " if check.passed else "FAIL"
-        print(f"  {mark} {check.name:<28} {check.rule}  (value {check.value:.6g})")
+        mark = "ok  " if check.passed else ("warn" if check in warnings else "FAIL")
+        unit = "" if check.unit == "1" else f" {check.unit}"
+        print(f"  {mark} {check.name:<28} {check.rule}  (value {check.value:.6g}{unit}; limit {check.limit:.6g}"
+              f"{unit})")
+    for check in warnings:
+        print(f"seca: warning: {check.key}: {check.detail} (rule: {check.rule}; accepted by --allow-implausible)",
+              file=sys.stderr)
 
 
 def _run_generate(args: argparse.Namespace) -> int:
@@ -166,7 +183,7 @@ def _run_validate(args: argparse.Namespace) -> int:
     from seca.hardware import load_hardware
     from seca.validation import validate
 
-    report = validate(load_hardware(args.hardware))
+    report = validate(load_hardware(args.hardware), args.precision)
     print(f"seca validate: {args.hardware}")
     _print_checks(report)
     report.raise_for_failures()
@@ -181,9 +198,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     runners = {"generate": _run_generate, "validate": _run_validate, "audit": _run_audit,
                "simulate": _run_simulate}
     try:
-        return runners[args.command](args)
+        with implausible_allowed(args.allow_implausible):
+            return runners[args.command](args)
     except (HardwareError, OutputError, AuditFailedError) as exc:
-        print(f"seca {args.command}: error: {exc}", file=sys.stderr)
+        message = " ".join(str(exc).split())  # one line, whatever the input held
+        print(f"seca {args.command}: error: {message}", file=sys.stderr)
         return 2
 
 

@@ -14,7 +14,11 @@ from __future__ import annotations
 import difflib
 import hashlib
 import math
+import re
 import tomllib
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -104,6 +108,88 @@ def gain_fields() -> tuple[FieldSpec, ...]:
 
     return tuple(_spec("controller", g.key, g.field, g.unit, g.sign, g.key, g.equations, g.description)
                  for g in gains())
+@dataclass(frozen=True)
+class Plausible:
+    """The plausible range of a key for a TCU clutch actuator, in ``unit`` (the unit the range is stated in)."""
+
+    low: float
+    high: float
+    unit: str
+    reason: str
+
+
+def _range(low: float, high: float, unit: str, reason: str) -> Plausible:
+    return Plausible(low, high, unit, reason)
+
+
+_FRICTION_COEFFICIENT = "dry and wet clutch linings run at 0.05-0.6"
+#: Plausible range of every hardware key (docs/hardware.md gives the reasoning in full).
+PLAUSIBLE: dict[str, Plausible] = {
+    "motor.R_m": _range(1e-3, 100.0, "ohm", "DC motors of 12-48 V actuators: tens of mOhm to tens of Ohm"),
+    "motor.L_m": _range(1e-3, 100.0, "mH", "armature inductances of small DC motors: 1 uH to 100 mH"),
+    "motor.k_m": _range(1e-4, 1.0, "V*s/rad", "10-500 W actuator motors: 0.1 mV s/rad to 1 V s/rad"),
+    "motor.k_t": _range(1e-4, 1.0, "N*m/A", "equal to k_m in SI units for a DC motor"),
+    "motor.J_m": _range(1e-8, 1e-2, "kg*m**2", "rotor + worm + encoder: 0.1 g cm^2 to 100 kg cm^2"),
+    "motor.T_coulomb": _range(0.0, 1.0, "N*m", "below the stall torque of the motor (0.1-2 N m)"),
+    "motor.T_static": _range(0.0, 1.0, "N*m", "below the stall torque of the motor (0.1-2 N m)"),
+    "motor.b_viscous": _range(0.0, 1e-2, "N*m*s/rad", "bearing and brush drag, well below k_t k_m / R_m"),
+    "transmission.N_g": _range(1.0, 1e4, "1", "worm and bevel stages: a reduction of 1 to 10^4"),
+    "transmission.k_a": _range(10.0, 1e7, "N*m/rad", "shafts and gear meshes of an actuator: 10 to 10^7 N m/rad"),
+    "plate.J_a": _range(1e-5, 10.0, "kg*m**2", "an actuation plate of 0.1-5 kg at 5-30 cm radius"),
+    "plate.T_coulomb": _range(0.0, 100.0, "N*m", "bearing and seal friction of the plate"),
+    "plate.b_viscous": _range(0.0, 10.0, "N*m*s/rad", "oil drag of the plate"),
+    "plate.r_p": _range(5.0, 500.0, "mm", "inside a transmission housing: 5 mm to 0.5 m"),
+    "plate.alpha": _range(1.0, 80.0, "deg", "ramp angles of self-energizing wedges: a few to 45 deg"),
+    "plate.k_p": _range(0.01, 1e3, "kN/mm", "disk packs and plates: 10 N/mm to 1000 kN/mm"),
+    "plate.gap": _range(0.1, 20.0, "mm", "a released clutch needs clearance against drag torque; a few mm"),
+    "clutch.R_c": _range(10.0, 500.0, "mm", "effective radii of vehicle clutches: 1-50 cm"),
+    "clutch.mu_min": _range(0.01, 1.0, "1", _FRICTION_COEFFICIENT),
+    "clutch.mu_max": _range(0.01, 1.0, "1", _FRICTION_COEFFICIENT),
+    "clutch.mu_0": _range(0.01, 1.0, "1", _FRICTION_COEFFICIENT),
+    "drive.V_max": _range(1.0, 100.0, "V", "vehicle supplies: 12, 24 and 48 V boards"),
+    "drive.encoder_resolution": _range(1e-6, 0.1, "rad", "encoders and Hall sensors: 6 to 10^6 counts per turn"),
+    "controller.T_s": _range(0.01, 100.0, "ms", "TCU control loops run at 10 Hz to 100 kHz"),
+    "controller.tau_q": _range(0.1, 1000.0, "ms", "a Q filter between 0.16 Hz and 1.6 kHz"),
+}
+
+#: When set (``--allow-implausible``), a value outside its plausible range is a warning, not a refusal.
+ALLOW_IMPLAUSIBLE: ContextVar[bool] = ContextVar("seca_allow_implausible", default=False)
+
+
+@contextmanager
+def implausible_allowed(allowed: bool = True) -> Iterator[None]:
+    """Within the block, values outside their plausible range are warnings (``--allow-implausible``)."""
+    token = ALLOW_IMPLAUSIBLE.set(allowed)
+    try:
+        yield
+    finally:
+        ALLOW_IMPLAUSIBLE.reset(token)
+
+
+@cache
+def _display_factor(si_unit: str, unit: str) -> float:
+    if unit == "1":
+        return 1.0
+    return float(unit_registry().Quantity(1.0, si_unit).to(unit).magnitude)
+
+
+def in_range_unit(spec: FieldSpec, value: float) -> float:
+    """A value in SI as a number in the unit its plausible range is stated in."""
+    return value * _display_factor(spec.unit, PLAUSIBLE[spec.qualified_key].unit)
+
+
+def plausibility_error(spec: FieldSpec, value: float) -> HardwareError | None:
+    """The refusal of a value outside its plausible range, or None when it is inside."""
+    plausible = PLAUSIBLE[spec.qualified_key]
+    shown_value = in_range_unit(spec, value)
+    if plausible.low <= shown_value <= plausible.high:
+        return None
+    unit = "" if plausible.unit == "1" else f" {plausible.unit}"
+    return HardwareError(spec.qualified_key, "plausible range",
+                         f"{shown_value:.6g}{unit} is outside [{plausible.low:g}, {plausible.high:g}]{unit} "
+                         f"({plausible.reason}); pass --allow-implausible to accept it with a warning")
+
+
 REFERENCE_HARDWARE_NAME = "seca_reference.toml"
 
 
@@ -130,29 +216,127 @@ class Hardware:
         return self.values[field]
 
 
+#: A hardware file is a page of numbers (the reference is 2 KiB); anything larger is refused unread.
+MAX_FILE_BYTES = 64 * 1024
+#: The longest value string ("0.349065850398866 rad" is 21): pint's parser is quadratic in the length.
+MAX_VALUE_CHARS = 64
+#: How much of an input a refusal echoes.
+ECHO_CHARS = 60
+#: Deepest parenthesis nesting in a unit expression.
+MAX_UNIT_DEPTH = 3
+
+_NUMBER = re.compile(r"\s*([+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d{1,3})?)")
+_UNIT_TOKEN = re.compile(r"\s*(?:(?P<name>[^\W\d]\w*)|(?P<one>1)(?![\w.])|(?P<power>\*\*|\^)\s*(?P<exp>[+-]?\d)(?!\d)"
+                         r"|(?P<op>[*/()]))")
+_DECIMAL_COMMA = re.compile(r"\d,\d")
+QUANTITY_GRAMMAR = ("a decimal number (optional exponent, e.g. 4e6) and a unit of names, *, /, ** or ^ with a "
+                    "one-digit integer exponent, and parentheses, e.g. \"4 kN/mm\"")
+
+
+def shown(text: str, limit: int = ECHO_CHARS) -> str:
+    """``text`` as a refusal may echo it: printable, on one line, at most ``limit`` characters of the input."""
+    if text.isprintable() and len(text) <= limit and not text.startswith(" "):
+        return repr(text)
+    return repr(text[:limit]) + (f"... ({len(text)} characters)" if len(text) > limit else "")
+
+
+def key_text(name: str) -> str:
+    """A section or key name from the file as it may appear in a refusal's key (escaped unless a plain name)."""
+    return name if re.fullmatch(r"[A-Za-z0-9_-]{1,40}", name) else shown(name, 40)
+
+
+def _unit_tokens(unit: str) -> list[tuple[str, str]]:
+    tokens: list[tuple[str, str]] = []
+    position = 0
+    while position < len(unit.rstrip()):
+        match = _UNIT_TOKEN.match(unit, position)
+        if match is None:
+            raise ValueError(f"unexpected {shown(unit[position:].strip(), 12)}")
+        kind = match.lastgroup if match.lastgroup != "exp" else "power"
+        tokens.append((kind, match.group("exp") if kind == "power" else match.group(kind)))
+        position = match.end()
+    return tokens
+
+
+def _check_unit_expression(tokens: list[tuple[str, str]]) -> None:
+    """expr := [*|/] term ([*|/] term)*;  term := atom [(**|^) digit];  atom := name | 1 | ( expr )."""
+    depth = 0
+    expect_atom = True  # an atom (or, first of all, an operator) must come next
+    previous = ""
+    for index, (kind, text) in enumerate(tokens):
+        if text == "(":
+            depth += 1
+            if depth > MAX_UNIT_DEPTH:
+                raise ValueError(f"parentheses nested deeper than {MAX_UNIT_DEPTH}")
+            expect_atom = True
+        elif kind in ("name", "one"):
+            expect_atom = False
+        elif text == ")":
+            if expect_atom or depth == 0:
+                raise ValueError("unbalanced or empty parentheses")
+            depth -= 1
+        elif kind == "power":
+            if expect_atom or previous == "power":
+                raise ValueError("an exponent must follow a unit (one exponent per unit)")
+        elif expect_atom and index != 0:
+            raise ValueError(f"two operators in a row at {text!r}")
+        else:
+            expect_atom = True
+        previous = kind
+    if depth or (tokens and expect_atom):
+        raise ValueError("the unit expression is incomplete")
+
+
+def check_quantity_syntax(key: str, raw: str) -> None:
+    """Refuse, before pint sees it, a string that is not a number followed by a simple unit expression.
+
+    pint evaluates exact integer powers (``"9**9**9"`` runs for minutes) and parses in time quadratic in the
+    length, so only the small grammar of :data:`QUANTITY_GRAMMAR` is passed on.
+    """
+    if len(raw) > MAX_VALUE_CHARS:
+        raise HardwareError(key, "length", f"a value string has at most {MAX_VALUE_CHARS} characters, got "
+                                           f"{len(raw)}: {shown(raw)}")
+    if _DECIMAL_COMMA.search(raw):
+        raise HardwareError(key, "decimal point", f"{shown(raw)} has a decimal comma; use a decimal point "
+                                                  "(1.5, not 1,5)")
+    number = _NUMBER.match(raw)
+    try:
+        if number is None:
+            raise ValueError("it does not start with a number")
+        _check_unit_expression(_unit_tokens(raw[number.end():]))
+    except ValueError as exc:
+        raise HardwareError(key, "quantity syntax", f"cannot read {shown(raw)} as a quantity: {exc}; write "
+                                                    f"{QUANTITY_GRAMMAR}") from None
+
+
+def _string_to_si(spec: FieldSpec, raw: str) -> float:
+    key = spec.qualified_key
+    check_quantity_syntax(key, raw)
+    try:
+        quantity = unit_registry().Quantity(raw)
+    except Exception as exc:  # pint's parser raises many types (UndefinedUnitError, TokenError, ...)
+        raise HardwareError(key, "unit", f"cannot read {shown(raw)} as a quantity ({type(exc).__name__}: "
+                                         f"{shown(str(exc))})") from None
+    try:
+        return float(quantity.to(spec.unit).magnitude)
+    except pint.errors.DimensionalityError:
+        raise HardwareError(key, "unit dimension", f"{shown(raw)} has the dimension {quantity.dimensionality}, "
+                                                   f"expected that of {spec.unit}") from None
+    except (OverflowError, ZeroDivisionError, ValueError, TypeError):
+        raise HardwareError(key, "finite", f"{shown(raw)} is not a finite number in {spec.unit}") from None
+
+
 def _to_si(spec: FieldSpec, raw: Any) -> float:
     key = spec.qualified_key
     if isinstance(raw, bool) or not isinstance(raw, int | float | str):
         raise HardwareError(key, "type", f"expected a number or a string with a unit, got {type(raw).__name__}")
     if isinstance(raw, str):
-        ureg = unit_registry()
-        try:
-            quantity = ureg.Quantity(raw)
-        except Exception as exc:  # pint's parser raises many types (ZeroDivisionError, TokenError, ...)
-            raise HardwareError(key, "unit", f"cannot read {raw!r} as a quantity ({type(exc).__name__}: {exc})"
-                                ) from None
-        try:
-            value = float(quantity.to(spec.unit).magnitude)
-        except pint.errors.DimensionalityError:
-            raise HardwareError(
-                key, "unit dimension",
-                f"{raw!r} has the dimension {quantity.dimensionality}, expected that of {spec.unit}",
-            ) from None
+        value = _string_to_si(spec, raw)
     else:
         try:
             value = float(raw)
         except OverflowError:
-            raise HardwareError(key, "finite", f"must be a finite number, got an integer of {len(str(raw))} digits"
+            raise HardwareError(key, "finite", f"must be a finite number, got an integer of {raw.bit_length()} bits"
                                 ) from None
     if not math.isfinite(value):
         raise HardwareError(key, "finite", f"must be a finite number, got {value!r}")
@@ -171,23 +355,35 @@ def _suggest(word: str, candidates: list[str]) -> str:
 def _check_known_keys(document: dict[str, Any]) -> None:
     for section, table in document.items():
         if section not in SECTIONS:
-            raise HardwareError(section, "unknown key",
-                                f"unknown section [{section}]{_suggest(section, list(SECTIONS))}")
+            raise HardwareError(key_text(section), "unknown key",
+                                f"unknown section [{key_text(section)}]{_suggest(section, list(SECTIONS))}")
         if not isinstance(table, dict):
             raise HardwareError(section, "type", f"[{section}] must be a table")
         known = [spec.key for spec in (*FIELDS, *gain_fields()) if spec.section == section]
         for key in table:
             if key not in known:
-                raise HardwareError(f"{section}.{key}", "unknown key",
+                raise HardwareError(f"{section}.{key_text(key)}", "unknown key",
                                     f"unknown key in [{section}]{_suggest(key, known)} (known: {', '.join(known)})")
+
+
+def _load_toml(text: str, source_name: str) -> dict[str, Any]:
+    name = key_text(source_name) if not source_name.isprintable() else source_name
+    size = len(text.encode("utf-8", errors="surrogatepass"))
+    if size > MAX_FILE_BYTES:
+        raise HardwareError(name, "size", f"a hardware file has at most {MAX_FILE_BYTES} bytes, got {size}")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise HardwareError(name, "TOML syntax", shown(str(exc), 200)[1:-1]) from None
+    except RecursionError:
+        raise HardwareError(name, "TOML syntax", "arrays or tables nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise HardwareError(name, "TOML syntax", shown(str(exc))) from None
 
 
 def parse_hardware(text: str, source_name: str = "<string>") -> Hardware:
     """Parse a hardware TOML document; raise :class:`HardwareError` on the first broken per-key rule."""
-    try:
-        document = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise HardwareError(source_name, "TOML syntax", str(exc)) from None
+    document = _load_toml(text, source_name)
     _check_known_keys(document)
     values: dict[str, float] = {}
     for spec in FIELDS:
@@ -196,12 +392,16 @@ def parse_hardware(text: str, source_name: str = "<string>") -> Hardware:
             raise HardwareError(spec.qualified_key, "required",
                                 f"missing required key ({spec.description}, in {spec.unit})")
         values[spec.field] = _to_si(spec, table[spec.key])
+    if not ALLOW_IMPLAUSIBLE.get():
+        for spec in FIELDS:
+            if (error := plausibility_error(spec, values[spec.field])) is not None:
+                raise error
     given = {spec.field: _to_si(spec, document["controller"][spec.key]) for spec in gain_fields()
              if spec.key in document.get("controller", {})}
     from seca.derivation.gains import default_values
 
     values.update(default_values(values, given))
-    digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
+    digest = hashlib.sha256(text.encode("utf-8", errors="surrogatepass")).hexdigest()
     defaulted = tuple(spec.field for spec in gain_fields() if spec.field not in given)
     return Hardware(values=values, source_name=source_name, source_sha256=digest, defaulted=defaulted)
 
@@ -209,12 +409,18 @@ def parse_hardware(text: str, source_name: str = "<string>") -> Hardware:
 def load_hardware(path: str | Path) -> Hardware:
     """Read and parse a hardware file (per-key rules only; see :func:`seca.validation.validate`)."""
     path = Path(path)
+    shown_path = str(path) if str(path).isprintable() else shown(str(path), 200)
     try:
-        text = path.read_bytes().decode("utf-8")
+        with path.open("rb") as stream:
+            data = stream.read(MAX_FILE_BYTES + 1)
+        if len(data) > MAX_FILE_BYTES:
+            raise HardwareError(shown_path, "size", f"a hardware file has at most {MAX_FILE_BYTES} bytes")
+        text = data.decode("utf-8")
     except FileNotFoundError:
-        raise HardwareError(str(path), "exists", "hardware file not found") from None
+        raise HardwareError(shown_path, "exists", "hardware file not found") from None
     except OSError as exc:
-        raise HardwareError(str(path), "readable", f"cannot read the hardware file ({exc.strerror or exc})") from None
+        raise HardwareError(shown_path, "readable", f"cannot read the hardware file ({exc.strerror or exc})"
+                            ) from None
     except UnicodeDecodeError as exc:
-        raise HardwareError(str(path), "UTF-8", f"hardware file is not UTF-8 text ({exc})") from None
+        raise HardwareError(shown_path, "UTF-8", f"hardware file is not UTF-8 text (byte {exc.start})") from None
     return parse_hardware(text, source_name=path.name)

@@ -9,12 +9,24 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cache
 
+import numpy as np
 import sympy as sp
 
 from seca.derivation import exports, reduction, time_scales
 from seca.derivation import symbols as s
-from seca.hardware import Hardware, HardwareError
+from seca.hardware import (
+    ALLOW_IMPLAUSIBLE,
+    FIELDS,
+    PLAUSIBLE,
+    Hardware,
+    HardwareError,
+    gain_fields,
+    in_range_unit,
+    load_hardware,
+    plausibility_error,
+)
 
 #: A1 / A2: the fast time scale must be at least this factor faster than the slow one (a decade).
 TIME_SCALE_MARGIN = 0.1
@@ -24,7 +36,12 @@ Q_FILTER_SAMPLES = 5.0
 
 @dataclass(frozen=True)
 class Check:
-    """One rule evaluated on the hardware: ``passed`` when ``value`` satisfies ``rule`` against ``limit``."""
+    """One rule evaluated on the hardware: ``passed`` when ``value`` satisfies ``rule`` against ``limit``.
+
+    ``value`` and ``limit`` are in ``unit``, the unit the rule is stated in (``"1"``: a pure number).
+    ``severity`` is ``"error"`` for a physical rule and ``"implausible"`` for a plausibility range, which
+    ``--allow-implausible`` turns into a warning.
+    """
 
     name: str
     key: str
@@ -33,26 +50,45 @@ class Check:
     limit: float
     passed: bool
     detail: str
+    unit: str = "1"
+    severity: str = "error"
 
 
 @dataclass(frozen=True)
 class ValidationReport:
     checks: tuple[Check, ...]
+    allow_implausible: bool = False
+
+    def blocking(self) -> list[Check]:
+        """The failed checks that refuse the file (implausible values only when they are not allowed)."""
+        return [c for c in self.checks if not c.passed and (c.severity == "error" or not self.allow_implausible)]
+
+    @property
+    def warnings(self) -> list[Check]:
+        return [c for c in self.checks if not c.passed and c not in self.blocking()]
 
     @property
     def passed(self) -> bool:
-        return all(check.passed for check in self.checks)
+        return not self.blocking()
 
     def raise_for_failures(self) -> None:
-        for check in self.checks:
-            if not check.passed:
-                raise HardwareError(check.key, check.rule, check.detail)
+        for check in self.blocking():
+            raise HardwareError(check.key, check.rule, check.detail)
 
     def as_dict(self) -> list[dict[str, object]]:
         return [
-            {"name": c.name, "key": c.key, "rule": c.rule, "value": c.value, "limit": c.limit, "passed": c.passed}
+            {"name": c.name, "key": c.key, "rule": c.rule, "value": c.value, "limit": c.limit, "unit": c.unit,
+             "passed": c.passed}
             for c in self.checks
         ]
+
+
+def _ratio(numerator: float, denominator: float) -> float:
+    """numerator / denominator without an exception: +-inf for a zero denominator, nan for 0/0."""
+    try:
+        return numerator / denominator
+    except ZeroDivisionError:
+        return math.copysign(math.inf, numerator) if numerator else math.nan
 
 
 def numeric(expression: sp.Expr, hardware: Hardware) -> float:
@@ -65,18 +101,20 @@ def _ordering(hardware: Hardware) -> list[Check]:
     checks = []
     range_ok = v["mu_min"] < v["mu_max"]
     checks.append(Check("mu bounds", "clutch.mu_min", "mu_min < mu_max", v["mu_min"], v["mu_max"], range_ok,
-                        f"the admissible range is empty: mu_min = {v['mu_min']} >= mu_max = {v['mu_max']}"))
+                        f"the admissible range is empty: mu_min = {v['mu_min']} >= mu_max = {v['mu_max']}", "1"))
     order_ok = v["mu_min"] < v["mu_0"] < v["mu_max"]
     checks.append(Check("mu range", "clutch.mu_0", "mu_min < mu_0 < mu_max", v["mu_0"], v["mu_max"], order_ok,
                         f"need mu_min < mu_0 < mu_max, got {v['mu_min']} < {v['mu_0']} < {v['mu_max']}"))
     alpha_ok = v["alpha"] < math.pi / 2
-    checks.append(Check("wedge angle", "plate.alpha", "0 < alpha < 90 deg", v["alpha"], math.pi / 2, alpha_ok,
-                        f"the inclined surface angle must be below 90 deg, got {math.degrees(v['alpha']):.6g} deg"))
+    checks.append(Check("wedge angle", "plate.alpha", "0 < alpha < 90 deg", math.degrees(v["alpha"]), 90.0,
+                        alpha_ok,
+                        f"the inclined surface angle must be below 90 deg, got {math.degrees(v['alpha']):.6g} deg",
+                        "deg"))
     static_ok = v["T_static_m"] >= v["T_coulomb_m"]
     checks.append(Check("static friction", "motor.T_static", "T_static >= T_coulomb", v["T_static_m"],
                         v["T_coulomb_m"], static_ok,
                         f"static (breakaway) friction {v['T_static_m']} N m is below the Coulomb level "
-                        f"{v['T_coulomb_m']} N m"))
+                        f"{v['T_coulomb_m']} N m", "N*m"))
     return checks
 
 
@@ -92,7 +130,7 @@ def _no_self_locking(hardware: Hardware) -> Check:
     return Check("no self-locking", "clutch.mu_max", "xi(mu) = 2 r_p tan(alpha) - mu R_c > 0 on [mu_min, mu_max]",
                  smallest, 0.0, smallest > 0.0,
                  f"the wedge self-locks: xi(mu_max) = {smallest:.6g} m/rad <= 0; the clutch sticks for "
-                 f"mu >= 2 r_p tan(alpha) / R_c = {mu_lock:.6g} (reduce mu_max, or increase r_p or alpha)")
+                 f"mu >= 2 r_p tan(alpha) / R_c = {mu_lock:.6g} (reduce mu_max, or increase r_p or alpha)", "m/rad")
 
 
 def _time_scales(hardware: Hardware) -> list[Check]:
@@ -100,26 +138,27 @@ def _time_scales(hardware: Hardware) -> list[Check]:
     mechanical = numeric(time_scales.mechanical_pole_rate(), hardware)
     plate = numeric(time_scales.plate_mode_rate(), hardware)
     slow = max(mechanical, 1.0 / hardware["tau_q"])
-    a1 = mechanical / electrical
-    a2 = slow / plate
+    a1 = _ratio(mechanical, electrical)
+    a2 = _ratio(slow, plate)
     return [
         Check("A1 time-scale separation", "motor.L_m",
               f"(q / J_bar) / (R_m / L_m) <= {TIME_SCALE_MARGIN}", a1, TIME_SCALE_MARGIN, a1 <= TIME_SCALE_MARGIN,
-              f"A1 fails: the electrical pole R_m/L_m = {electrical:.6g} 1/s is only {1 / a1:.3g} times the "
-              f"mechanical pole q/J_bar = {mechanical:.6g} 1/s (need >= {1 / TIME_SCALE_MARGIN:g})"),
+              f"A1 fails: the electrical pole R_m/L_m = {electrical:.6g} 1/s is only {_ratio(1.0, a1):.3g} times the "
+              f"mechanical pole q/J_bar = {mechanical:.6g} 1/s (need >= {1 / TIME_SCALE_MARGIN:g})", "1"),
         Check("A2 time-scale separation", "plate.J_a",
               f"max(q / J_bar, 1 / tau_q) / sqrt(k_a / J_a) <= {TIME_SCALE_MARGIN}", a2, TIME_SCALE_MARGIN,
               a2 <= TIME_SCALE_MARGIN,
-              f"A2 fails: the plate mode sqrt(k_a/J_a) = {plate:.6g} rad/s is only {1 / a2:.3g} times the slow "
-              f"motion {slow:.6g} rad/s (need >= {1 / TIME_SCALE_MARGIN:g})"),
+              f"A2 fails: the plate mode sqrt(k_a/J_a) = {plate:.6g} rad/s is only {_ratio(1.0, a2):.3g} times the "
+              f"slow motion {slow:.6g} rad/s (need >= {1 / TIME_SCALE_MARGIN:g})", "1"),
     ]
 
 
 def _sampling(hardware: Hardware) -> Check:
-    samples = hardware["tau_q"] / hardware["T_s"]
+    samples = _ratio(hardware["tau_q"], hardware["T_s"])
     return Check("Q-filter sampling", "controller.tau_q", f"tau_q / T_s >= {Q_FILTER_SAMPLES:g}", samples,
                  Q_FILTER_SAMPLES, samples >= Q_FILTER_SAMPLES,
-                 f"the Q filter (47) spans only {samples:.3g} samples (tau_q / T_s); need >= {Q_FILTER_SAMPLES:g}")
+                 f"the Q filter (47) spans only {samples:.3g} samples (tau_q / T_s); need >= {Q_FILTER_SAMPLES:g}",
+                 "samples")
 
 
 #: the z-loop pole K / J_bar times T_s: below this the sampled loop is monotone (a fifth of the Euler limit 2)
@@ -129,24 +168,154 @@ Z_LOOP_SAMPLING = 0.4
 def _controller_sampling(hardware: Hardware) -> list[Check]:
     pole = numeric(sp.Symbol("K_z", real=True) / reduction.reduced_model().J_bar, hardware)
     per_sample = pole * hardware["T_s"]
-    filter_samples = hardware["tau_omega"] / hardware["T_s"]
+    filter_samples = _ratio(hardware["tau_omega"], hardware["T_s"])
     return [
         Check("z-loop sampling", "controller.K", f"K T_s / J_bar <= {Z_LOOP_SAMPLING:g}", per_sample,
               Z_LOOP_SAMPLING, per_sample <= Z_LOOP_SAMPLING,
               f"the z-loop pole K / J_bar = {pole:.6g} 1/s is {per_sample:.3g} per sample T_s; "
-              f"need <= {Z_LOOP_SAMPLING:g} (lower K or lambda, or sample faster)"),
+              f"need <= {Z_LOOP_SAMPLING:g} (lower K or lambda, or sample faster)", "1"),
         Check("speed filter sampling", "controller.tau_omega", "tau_omega / T_s >= 1", filter_samples, 1.0,
               filter_samples >= 1.0,
-              f"the pseudo-differentiator's time constant spans {filter_samples:.3g} samples; need >= 1"),
+              f"the pseudo-differentiator's time constant spans {filter_samples:.3g} samples; need >= 1",
+              "samples"),
     ]
 
 
-def validate(hardware: Hardware) -> ValidationReport:
-    """Evaluate every cross-key rule of SPEC §2 that does not need the controller gains."""
+#: |k_t / k_m - 1| above this is implausible: in SI units k_t = k_m for a DC motor (power balance e i = T omega);
+#: datasheet values differ by rounding and by the few per cent of manufacturing spread.
+KT_KM_TOLERANCE = 0.05
+#: The admissible friction range must be at least this wide: the projection (28) and the regressor of mu need room.
+MU_RANGE_WIDTH = 0.01
+#: Every parameter of the generated code keeps this many decades from the overflow limit and from the smallest
+#: normal number of its precision: the generated arithmetic multiplies and divides parameters with headroom.
+REPRESENTABLE_DECADES = 3.0
+FRICTION_FIELDS = ("T_coulomb_m", "T_static_m", "b_viscous_m", "T_coulomb_a", "b_viscous_a")
+
+
+def _ranges(hardware: Hardware) -> list[Check]:
+    """The plausible range of every key (seca.hardware.PLAUSIBLE), in the unit the range is stated in."""
+    checks = []
+    for spec in FIELDS:
+        plausible = PLAUSIBLE[spec.qualified_key]
+        error = plausibility_error(spec, hardware[spec.field])
+        value = in_range_unit(spec, hardware[spec.field])
+        limit = plausible.low if value < plausible.low else plausible.high
+        unit = "" if plausible.unit == "1" else f" {plausible.unit}"
+        checks.append(Check(spec.qualified_key, spec.qualified_key,
+                            f"{plausible.low:g}{unit} <= {spec.key} <= {plausible.high:g}{unit}", value, limit,
+                            error is None,
+                            str(error).removeprefix(f"{spec.qualified_key}: ").rsplit(" (rule: ", 1)[0],
+                            plausible.unit, "implausible"))
+    return checks
+
+
+def _cross_key_plausibility(hardware: Hardware) -> list[Check]:
+    v = hardware.values
+    torque_ratio = _ratio(v["k_t"], v["k_m"])
+    mismatch = abs(torque_ratio - 1.0)
+    width = v["mu_max"] - v["mu_min"]
+    friction_terms = sum(1 for field in FRICTION_FIELDS if v[field] > 0.0)
+    return [
+        Check("k_t = k_m (SI)", "motor.k_t", f"|k_t / k_m - 1| <= {KT_KM_TOLERANCE:g}", mismatch, KT_KM_TOLERANCE,
+              mismatch <= KT_KM_TOLERANCE,
+              f"k_t / k_m = {torque_ratio:.6g}, but in SI units the torque constant (N m/A) equals the back-EMF "
+              f"constant (V s/rad) of a DC motor within {100 * KT_KM_TOLERANCE:g} %; check the units of both",
+              "1", "implausible"),
+        Check("mu range width", "clutch.mu_max", f"mu_max - mu_min >= {MU_RANGE_WIDTH:g}", width, MU_RANGE_WIDTH,
+              width >= MU_RANGE_WIDTH,
+              f"the admissible friction range [mu_min, mu_max] is only {width:.3g} wide; a lining's mu varies "
+              f"by more than {MU_RANGE_WIDTH:g} with temperature and wear", "1", "implausible"),
+        Check("some friction", "motor.T_coulomb", "at least one friction term > 0", friction_terms, 1.0,
+              friction_terms >= 1,
+              "every friction term of the motor and the plate is zero; a real worm and plate have friction "
+              "(left out by mistake?)", "terms", "implausible"),
+    ]
+
+
+def _key_names() -> dict[str, str]:
+    """Parameter field -> the hardware-file key that sets it."""
+    return {spec.field: spec.qualified_key for spec in (*FIELDS, *gain_fields())}
+
+
+@cache
+def _reference_values() -> dict[str, float]:
+    from seca import paths
+
+    return dict(load_hardware(paths.REFERENCE_HARDWARE).values)
+
+
+def _distance_from_reference(field: str, value: float) -> float:
+    reference = _reference_values().get(field, value)
+    if value == reference:
+        return 0.0
+    if value == 0.0 or reference == 0.0 or not math.isfinite(value):
+        return math.inf
+    return abs(math.log10(abs(value / reference)))
+
+
+def _drivers(expression: sp.Expr, values: dict[str, float]) -> list[str]:
+    """The fields an expression depends on, the one furthest (in decades) from the reference hardware first."""
+    fields = {str(sym) for sym in exports.in_hardware_symbols(expression).free_symbols} & set(values)
+    return sorted(fields, key=lambda f: (-_distance_from_reference(f, values[f]), f))
+
+
+def _derived_values(hardware: Hardware) -> dict[str, tuple[float, exports.DerivedConstant]]:
+    values = {}
+    for constant in exports.derived_constants():
+        value = exports.evaluate(constant.expression, hardware.values)
+        number = float(value) if value.is_real and value.is_finite else math.nan
+        values[constant.name] = (number, constant)
+    return values
+
+
+def _headroom(value: float, precision: str) -> float:
+    """Decades between |value| and the nearer end of the normal range of ``precision`` (inf for 0)."""
+    if value == 0.0:
+        return math.inf
+    if not math.isfinite(value):
+        return -math.inf
+    info = np.finfo(np.float64 if precision == "double" else np.float32)
+    return min(math.log10(abs(value) / float(info.tiny)), math.log10(float(info.max) / abs(value)))
+
+
+def _representable(hardware: Hardware, precision: str) -> Check:
+    """Every hardware value, gain and derived constant of ``seca_params_t`` is finite and fits ``precision``."""
+    keys = _key_names()
+    derived = _derived_values(hardware)
+    rows = [(field, value, None) for field, value in hardware.values.items()]
+    rows += [(name, value, constant) for name, (value, constant) in derived.items()]
+    field, value, constant = min(rows, key=lambda row: _headroom(row[1], precision))
+    headroom = _headroom(value, precision)
+    rule = f"every parameter finite, >= 10^{REPRESENTABLE_DECADES:g} from the {precision} overflow and normal limits"
+    if constant is None:
+        key, what, cause = keys.get(field, field), f"{field} = {value:.6g}", ""
+    else:
+        drivers = _drivers(constant.expression, hardware.values)
+        key = keys.get(drivers[0], drivers[0]) if drivers else "-"
+        what = (f"the derived constant {field} = {value:.6g} {constant.unit} ({constant.description}, "
+                f"{constant.equations})")
+        cause = "; it is driven by " + ", ".join(f"{keys.get(d, d)} = {hardware[d]:.6g}" for d in drivers[:3])
+    return Check(f"representable in {precision}", key, rule, headroom, REPRESENTABLE_DECADES,
+                 headroom >= REPRESENTABLE_DECADES,
+                 f"{what} is not a finite {precision} at least 10^{REPRESENTABLE_DECADES:g} inside the overflow "
+                 f"and smallest-normal limits{cause}", "decades")
+
+
+def validate(hardware: Hardware, precision: str = "double", allow_implausible: bool | None = None
+             ) -> ValidationReport:
+    """Evaluate every cross-key rule, the plausibility ranges and the representability of the parameters.
+
+    One rule set for ``validate``, ``generate`` and ``audit``: a file this accepts is one that generates.
+    ``allow_implausible`` (default: :data:`seca.hardware.ALLOW_IMPLAUSIBLE`) makes plausibility a warning.
+    """
+    allowed = ALLOW_IMPLAUSIBLE.get() if allow_implausible is None else allow_implausible
     checks = _ordering(hardware)
-    if all(c.passed for c in checks if c.key == "plate.alpha"):  # the wedge rules need a meaningful angle
-        checks.append(_no_self_locking(hardware))
+    checks.extend(_ranges(hardware))
+    checks.extend(_cross_key_plausibility(hardware))
+    checks.append(_representable(hardware, precision))
+    if all(c.passed for c in checks if c.key == "plate.alpha" and c.severity == "error"):
+        checks.append(_no_self_locking(hardware))  # the wedge rules need a meaningful angle
     checks.extend(_time_scales(hardware))
     checks.append(_sampling(hardware))
     checks.extend(_controller_sampling(hardware))
-    return ValidationReport(tuple(checks))
+    return ValidationReport(tuple(checks), allowed)

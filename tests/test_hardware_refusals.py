@@ -22,7 +22,7 @@ import pytest
 
 from seca import paths
 from seca.codegen.generate import generate_files
-from seca.hardware import HardwareError, load_hardware, parse_hardware
+from seca.hardware import HardwareError, implausible_allowed, load_hardware, parse_hardware
 from seca.validation import validate
 
 REFERENCE_TEXT = paths.REFERENCE_HARDWARE.read_text(encoding="utf-8")
@@ -142,6 +142,7 @@ class Refusal:
     key: str  # the HardwareError.key expected; "{file}" stands for the bad file's name
     rule: str  # the HardwareError.rule expected
     message_fragments: tuple[str, ...] = ()  # further words the message must contain
+    allow_implausible: bool = False  # run with --allow-implausible (to reach a physical rule past a range)
 
     def expected_key(self, file_name: str) -> str:
         return self.key.replace("{file}", file_name)
@@ -189,9 +190,21 @@ REFUSALS: tuple[Refusal, ...] = (
     Refusal("mu_min above mu_max", set_value(REFERENCE_TEXT, "clutch", "mu_min", "0.5"),
             "clutch.mu_min", "mu_min < mu_max", ("0.5", "empty")),
     Refusal("wedge angle past 90 deg", set_value(REFERENCE_TEXT, "plate", "alpha", '"95 deg"'),
-            "plate.alpha", "0 < alpha < 90 deg", ("95 deg",)),
+            "plate.alpha", "plausible range", ("95 deg", "[1, 80] deg", "--allow-implausible")),
+    Refusal("wedge angle past 90 deg, implausible allowed", set_value(REFERENCE_TEXT, "plate", "alpha", '"95 deg"'),
+            "plate.alpha", "0 < alpha < 90 deg", ("95 deg",), allow_implausible=True),
     Refusal("angle as a bare number of degrees", set_value(REFERENCE_TEXT, "plate", "alpha", "20"),
-            "plate.alpha", "0 < alpha < 90 deg"),
+            "plate.alpha", "plausible range", ("1145.92 deg",)),
+    Refusal("angle as a bare number of degrees, implausible allowed",
+            set_value(REFERENCE_TEXT, "plate", "alpha", "20"), "plate.alpha", "0 < alpha < 90 deg",
+            allow_implausible=True),
+    Refusal("decimal comma", set_value(REFERENCE_TEXT, "plate", "gap", '"2,5 mm"'), "plate.gap", "decimal point",
+            ("use a decimal point",)),
+    Refusal("exponent tower", set_value(REFERENCE_TEXT, "controller", "T_s", '"9**9**9 s"'), "controller.T_s",
+            "quantity syntax", ("9**9**9",)),
+    Refusal("torque constant a hundredth of the back-EMF constant",
+            set_value(REFERENCE_TEXT, "motor", "k_t", "0.0005"), "motor.k_t", "|k_t / k_m - 1| <= 0.05",
+            ("k_t / k_m = 0.01",)),
     Refusal("static friction below Coulomb", set_value(REFERENCE_TEXT, "motor", "T_static", "0.01"),
             "motor.T_static", "T_static >= T_coulomb", ("Coulomb",)),
     Refusal("boolean value", set_value(REFERENCE_TEXT, "motor", "R_m", "true"), "motor.R_m", "type", ("bool",)),
@@ -239,7 +252,7 @@ def test_the_reference_file_itself_is_accepted() -> None:
 
 def test_at_least_fourteen_distinct_refusals() -> None:
     assert len(REFUSALS) >= 14
-    assert len({refusal.text for refusal in REFUSALS}) == len(REFUSALS)
+    assert len({(refusal.text, refusal.allow_implausible) for refusal in REFUSALS}) == len(REFUSALS)
     assert all(refusal.text != REFERENCE_TEXT for refusal in REFUSALS)
 
 
@@ -248,7 +261,7 @@ def test_at_least_fourteen_distinct_refusals() -> None:
 @pytest.mark.parametrize("refusal", REFUSALS, ids=REFUSAL_IDS)
 def test_generate_files_refuses_naming_key_and_rule(refusal: Refusal, tmp_path: Path) -> None:
     bad = write_hardware_file(tmp_path, refusal.text)
-    with pytest.raises(HardwareError) as caught:
+    with pytest.raises(HardwareError) as caught, implausible_allowed(refusal.allow_implausible):
         generate_files(bad)
     error = caught.value
     assert error.key == refusal.expected_key(bad.name)
@@ -416,7 +429,8 @@ def test_cli_refusal_leaves_output_folder_byte_for_byte(refusal: Refusal, previo
                                                          tmp_path: Path) -> None:
     bad = write_hardware_file(tmp_path / "input", refusal.text)
     before = folder_state(previous_output)
-    result = run_seca("generate", "--hardware", bad, "--out", previous_output)
+    flags = ("--allow-implausible",) if refusal.allow_implausible else ()
+    result = run_seca("generate", *flags, "--hardware", bad, "--out", previous_output)
     assert_refused_and_untouched(result, previous_output, before, f"error: {refusal.expected_key(bad.name)}: ")
     assert result.stdout == ""
 
