@@ -33,6 +33,7 @@ class HardwareError(ValueError):
     def __init__(self, key: str, rule: str, detail: str) -> None:
         self.key = key
         self.rule = rule
+        self.detail = detail
         super().__init__(f"{key}: {detail} (rule: {rule})")
 
 
@@ -400,10 +401,29 @@ def parse_hardware(text: str, source_name: str = "<string>") -> Hardware:
              if spec.key in document.get("controller", {})}
     from seca.derivation.gains import default_values
 
-    values.update(default_values(values, given))
+    try:
+        values.update(default_values(values, given))
+    except HardwareError as error:
+        raise _default_refusal(error, {**values, **given}) from None
     digest = hashlib.sha256(text.encode("utf-8", errors="surrogatepass")).hexdigest()
     defaulted = tuple(spec.field for spec in gain_fields() if spec.field not in given)
     return Hardware(values=values, source_name=source_name, source_sha256=digest, defaulted=defaulted)
+
+
+def _default_refusal(error: HardwareError, values: dict[str, float]) -> HardwareError:
+    """A gain default that is not finite: blame a broken cross-key rule if there is one, else say which key is
+    furthest from the reference hardware (the likely cause)."""
+    from seca.validation import distance_from_reference, ordering_error
+
+    broken = ordering_error(values)
+    if broken is not None:
+        return broken
+    specs = [spec for spec in (*FIELDS, *gain_fields()) if spec.field in values]
+    spec = max(specs, key=lambda spec: distance_from_reference(spec.field, values[spec.field]))
+    if distance_from_reference(spec.field, values[spec.field]) < 1.0:
+        return error
+    return HardwareError(error.key, error.rule, f"{error.detail}; the value furthest from the reference hardware is "
+                                                f"{spec.qualified_key} = {values[spec.field]:.6g} {spec.unit}")
 
 
 def load_hardware(path: str | Path) -> Hardware:

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 from functools import cache
 
+import mpmath
 import numpy as np
 import sympy as sp
 
@@ -91,13 +92,29 @@ def _ratio(numerator: float, denominator: float) -> float:
         return math.copysign(math.inf, numerator) if numerator else math.nan
 
 
+@cache
+def _compiled(expression: sp.Expr) -> tuple[tuple[str, ...], object]:
+    """An expression in hardware symbols only, as an mpmath function of the fields it uses (built once)."""
+    full = exports.in_hardware_symbols(expression)
+    arguments = tuple(sorted(full.free_symbols, key=str))
+    return tuple(map(str, arguments)), sp.lambdify(arguments, full, "mpmath")
+
+
 def numeric(expression: sp.Expr, hardware: Hardware) -> float:
-    """Evaluate an expression of hardware symbols and derived constants on the hardware (53 bits, from 30 digits)."""
-    return float(exports.evaluate(expression, hardware.values))
+    """Evaluate an expression of hardware symbols and derived constants on the hardware (53 bits, from 30 digits).
+
+    Never raises: a division by zero, a complex or otherwise non-real result is nan (and fails its rule).
+    """
+    names, function = _compiled(expression)
+    with mpmath.workdps(30):
+        try:
+            result = function(*(mpmath.mpf(hardware.values[name]) for name in names))  # type: ignore[operator]
+        except (ZeroDivisionError, ValueError, OverflowError):
+            return math.nan
+    return float(result) if isinstance(result, mpmath.mpf | int | float) else math.nan
 
 
-def _ordering(hardware: Hardware) -> list[Check]:
-    v = hardware.values
+def _ordering(v: dict[str, float]) -> list[Check]:
     checks = []
     range_ok = v["mu_min"] < v["mu_max"]
     checks.append(Check("mu bounds", "clutch.mu_min", "mu_min < mu_max", v["mu_min"], v["mu_max"], range_ok,
@@ -118,12 +135,21 @@ def _ordering(hardware: Hardware) -> list[Check]:
     return checks
 
 
-def _no_self_locking(hardware: Hardware) -> Check:
-    """xi(mu) > 0 on [mu_min, mu_max]: xi is affine in mu (checked), so its minimum is at an end point."""
+@cache
+def _model_expressions() -> dict[str, sp.Expr]:
+    """The symbolic quantities the rules evaluate (derived once per process)."""
     xi = reduction.xi(s.mu)
     if sp.diff(xi, s.mu, 2) != 0:
         raise AssertionError("xi(mu) is not affine in mu; the end-point argument does not apply")
-    ends = [numeric(xi.subs(s.mu, bound), hardware) for bound in (s.mu_min, s.mu_max)]
+    return {"xi(mu_min)": xi.subs(s.mu, s.mu_min), "xi(mu_max)": xi.subs(s.mu, s.mu_max),
+            "electrical": time_scales.electrical_pole_rate(), "mechanical": time_scales.mechanical_pole_rate(),
+            "plate": time_scales.plate_mode_rate(), "J_bar": reduction.reduced_model().J_bar}
+
+
+def _no_self_locking(hardware: Hardware) -> Check:
+    """xi(mu) > 0 on [mu_min, mu_max] (15b): xi is affine in mu (checked), so its minimum is at an end point."""
+    model = _model_expressions()
+    ends = [numeric(model[end], hardware) for end in ("xi(mu_min)", "xi(mu_max)")]
     smallest = min(ends)
     beta = numeric(s.beta, hardware)
     mu_lock = beta / hardware["R_c"]
@@ -134,9 +160,8 @@ def _no_self_locking(hardware: Hardware) -> Check:
 
 
 def _time_scales(hardware: Hardware) -> list[Check]:
-    electrical = numeric(time_scales.electrical_pole_rate(), hardware)
-    mechanical = numeric(time_scales.mechanical_pole_rate(), hardware)
-    plate = numeric(time_scales.plate_mode_rate(), hardware)
+    electrical, mechanical, plate = (numeric(_model_expressions()[name], hardware)
+                                     for name in ("electrical", "mechanical", "plate"))
     slow = max(mechanical, 1.0 / hardware["tau_q"])
     a1 = _ratio(mechanical, electrical)
     a2 = _ratio(slow, plate)
@@ -166,7 +191,7 @@ Z_LOOP_SAMPLING = 0.4
 
 
 def _controller_sampling(hardware: Hardware) -> list[Check]:
-    pole = numeric(sp.Symbol("K_z", real=True) / reduction.reduced_model().J_bar, hardware)
+    pole = numeric(sp.Symbol("K_z", real=True) / _model_expressions()["J_bar"], hardware)
     per_sample = pole * hardware["T_s"]
     filter_samples = _ratio(hardware["tau_omega"], hardware["T_s"])
     return [
@@ -244,27 +269,54 @@ def _reference_values() -> dict[str, float]:
     return dict(load_hardware(paths.REFERENCE_HARDWARE).values)
 
 
-def _distance_from_reference(field: str, value: float) -> float:
+def distance_from_reference(field: str, value: float) -> float:
+    """Decades between a field's value and the reference hardware's (inf when exactly one of them is 0)."""
     reference = _reference_values().get(field, value)
     if value == reference:
         return 0.0
     if value == 0.0 or reference == 0.0 or not math.isfinite(value):
         return math.inf
-    return abs(math.log10(abs(value / reference)))
+    return abs(math.log10(abs(value)) - math.log10(abs(reference)))
+
+
+def ordering_error(values: dict[str, float]) -> HardwareError | None:
+    """The first broken ordering rule (mu bounds, alpha, T_static >= T_coulomb) of the hardware keys, if any."""
+    for check in _ordering(values):
+        if not check.passed:
+            return HardwareError(check.key, check.rule, check.detail)
+    return None
 
 
 def _drivers(expression: sp.Expr, values: dict[str, float]) -> list[str]:
     """The fields an expression depends on, the one furthest (in decades) from the reference hardware first."""
     fields = {str(sym) for sym in exports.in_hardware_symbols(expression).free_symbols} & set(values)
-    return sorted(fields, key=lambda f: (-_distance_from_reference(f, values[f]), f))
+    return sorted(fields, key=lambda f: (-distance_from_reference(f, values[f]), f))
+
+
+@cache
+def _derived_functions() -> tuple[tuple[exports.DerivedConstant, tuple[str, ...], object], ...]:
+    """Each derived constant as an mpmath function of the fields and the constants before it (built once)."""
+    rows = []
+    for constant in exports.derived_constants():
+        arguments = tuple(sorted(constant.expression.free_symbols, key=str))
+        function = sp.lambdify(arguments, constant.expression, "mpmath")
+        rows.append((constant, tuple(map(str, arguments)), function))
+    return tuple(rows)
 
 
 def _derived_values(hardware: Hardware) -> dict[str, tuple[float, exports.DerivedConstant]]:
+    """Every derived constant at 30 digits, in dependency order; nan where it is not a finite real."""
+    known: dict[str, mpmath.mpf] = {name: mpmath.mpf(value) for name, value in hardware.values.items()}
     values = {}
-    for constant in exports.derived_constants():
-        value = exports.evaluate(constant.expression, hardware.values)
-        number = float(value) if value.is_real and value.is_finite else math.nan
-        values[constant.name] = (number, constant)
+    with mpmath.workdps(30):
+        for constant, arguments, function in _derived_functions():
+            try:
+                result = function(*(known[name] for name in arguments))
+            except (ZeroDivisionError, ValueError, OverflowError):
+                result = mpmath.nan
+            number = float(result) if isinstance(result, mpmath.mpf | int | float) else math.nan
+            known[constant.name] = result if isinstance(result, mpmath.mpf) else mpmath.mpf(number)
+            values[constant.name] = (number, constant)
     return values
 
 
@@ -309,7 +361,7 @@ def validate(hardware: Hardware, precision: str = "double", allow_implausible: b
     ``allow_implausible`` (default: :data:`seca.hardware.ALLOW_IMPLAUSIBLE`) makes plausibility a warning.
     """
     allowed = ALLOW_IMPLAUSIBLE.get() if allow_implausible is None else allow_implausible
-    checks = _ordering(hardware)
+    checks = _ordering(hardware.values)
     checks.extend(_ranges(hardware))
     checks.extend(_cross_key_plausibility(hardware))
     checks.append(_representable(hardware, precision))
