@@ -229,6 +229,7 @@ MAX_UNIT_DEPTH = 3
 _NUMBER = re.compile(r"\s*([+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d{1,3})?)")
 _UNIT_TOKEN = re.compile(r"\s*(?:(?P<name>[^\W\d]\w*)|(?P<one>1)(?![\w.])|(?P<power>\*\*|\^)\s*(?P<exp>[+-]?\d)(?!\d)"
                          r"|(?P<op>[*/()]))")
+_LONG_QUOTE = re.compile(r"""(['"])([^'"]{30})[^'"]+\1""")
 _DECIMAL_COMMA = re.compile(r"\d,\d")
 QUANTITY_GRAMMAR = ("a decimal number (optional exponent, e.g. 4e6) and a unit of names, *, /, ** or ^ with a "
                     "one-digit integer exponent, and parentheses, e.g. \"4 kN/mm\"")
@@ -375,7 +376,9 @@ def _load_toml(text: str, source_name: str) -> dict[str, Any]:
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise HardwareError(name, "TOML syntax", shown(str(exc), 200)[1:-1]) from None
+        # the message may quote a key of the file ("Cannot declare ('...',) twice"): cut long quotes
+        message = _LONG_QUOTE.sub(r"\1\2...\1", str(exc))
+        raise HardwareError(name, "TOML syntax", shown(message, 200)[1:-1]) from None
     except RecursionError:
         raise HardwareError(name, "TOML syntax", "arrays or tables nested too deeply") from None
     except ValueError as exc:  # e.g. an integer of more than 4300 digits

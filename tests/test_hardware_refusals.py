@@ -14,6 +14,7 @@ import re
 import shutil
 import subprocess
 import sys
+import time
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,7 +22,9 @@ from pathlib import Path
 import pytest
 
 from seca import paths
+from seca.codegen.context import derived_constant_values, parameter_values
 from seca.codegen.generate import generate_files
+from seca.codegen.output import write_folder
 from seca.hardware import HardwareError, implausible_allowed, load_hardware, parse_hardware
 from seca.validation import validate
 
@@ -481,3 +484,245 @@ def test_cli_accepts_an_empty_existing_folder(tmp_path: Path) -> None:
     assert result.returncode == 0, result.stderr
     assert (out / "manifest.json").is_file()
     assert hidden_staging_siblings(out) == []
+
+
+# --- hardware values at the trust boundary (issue 10): each reproducer of the fuzzer's findings ------------------
+
+def refusal_of(text: str, allow_implausible: bool = False, precision: str = "double") -> HardwareError | None:
+    """What `seca validate` decides: the first refusal of parse + validate, or None when the file is accepted."""
+    try:
+        with implausible_allowed(allow_implausible):
+            validate(parse_hardware(text, "hw.toml"), precision).raise_for_failures()
+    except HardwareError as error:
+        return error
+    return None
+
+
+def edited(*edits: tuple[str, str, str]) -> str:
+    text = REFERENCE_TEXT
+    for section, key, toml_value in edits:
+        text = set_value(text, section, key, toml_value)
+    return text
+
+
+QUICK_REFUSALS = (  # (edits, expected key, expected rule, a fragment of the message)
+    ((("motor", "R_m", '"10**400 ohm"'),), "motor.R_m", "quantity syntax", "10**400"),
+    ((("controller", "T_s", '"9**9**9 s"'),), "controller.T_s", "quantity syntax", "exponent"),
+    ((("motor", "R_m", '"2**2**2**2**2**2 ohm"'),), "motor.R_m", "quantity syntax", "exponent"),
+    ((("motor", "R_m", '"1 ohm**99"'),), "motor.R_m", "quantity syntax", "unexpected"),
+    ((("motor", "R_m", '"1,5 ohm"'),), "motor.R_m", "decimal point", "use a decimal point"),
+    ((("plate", "gap", '"2,5 mm"'),), "plate.gap", "decimal point", "use a decimal point"),
+    ((("plate", "r_p", '"' + "8" * 50_000 + ' mm"'),), "plate.r_p", "length", "50003 characters"),
+    ((("drive", "V_max", "[" * 1000 + "]" * 1000),), "hw.toml", "TOML syntax", "nested too deeply"),
+)
+
+
+@pytest.mark.parametrize(("edits", "key", "rule", "fragment"), QUICK_REFUSALS,
+                         ids=["power-400", "exponent-tower", "long-tower", "big-unit-power", "decimal-comma-ohm",
+                              "decimal-comma-mm", "50k-characters", "1000-deep-array"])
+def test_hostile_value_strings_are_refused_quickly_without_echoing_them(edits: tuple, key: str, rule: str,
+                                                                      fragment: str) -> None:
+    text = edited(*edits)
+    refusal_of(REFERENCE_TEXT)  # warm up: the unit registry and the gain key names are built once per process
+    start = time.perf_counter()
+    error = refusal_of(text)
+    elapsed = time.perf_counter() - start
+    assert error is not None and (error.key, error.rule) == (key, rule)
+    assert fragment in str(error)
+    assert elapsed < 0.05, f"{elapsed:.3f} s"  # before any derivation: the grammar refuses in microseconds
+    assert len(str(error)) < 400 and "\n" not in str(error)
+    assert "8" * 61 not in str(error)  # at most 60 characters of the input are echoed
+
+
+def test_a_file_over_the_size_limit_is_refused_unread(tmp_path: Path) -> None:
+    path = tmp_path / "huge.toml"
+    path.write_text(REFERENCE_TEXT + "#" * 70_000 + "\n", encoding="utf-8")
+    with pytest.raises(HardwareError) as caught:
+        load_hardware(path)
+    assert caught.value.rule == "size" and "65536 bytes" in str(caught.value)
+    assert load_hardware(paths.REFERENCE_HARDWARE).values  # control: the 2 KiB reference is read
+
+
+IMPLAUSIBLE = (  # (edits, key named by the plausibility rule) — each is accepted physics-wise but not plausible
+    ((("motor", "R_m", "1e308"),), "motor.R_m"),
+    ((("plate", "k_p", "1e308"),), "plate.k_p"),
+    ((("transmission", "N_g", "1e308"),), "transmission.N_g"),
+    ((("transmission", "N_g", "1e9"),), "transmission.N_g"),
+    ((("drive", "V_max", "1e308"),), "drive.V_max"),
+    ((("drive", "V_max", '"1 MV"'),), "drive.V_max"),
+    ((("plate", "gap", "0.0"),), "plate.gap"),
+    ((("plate", "gap", "1e-300"),), "plate.gap"),
+    ((("plate", "gap", '"1 km"'),), "plate.gap"),
+    ((("motor", "T_static", "1e308"),), "motor.T_static"),
+    ((("clutch", "R_c", "1e-308"),), "clutch.R_c"),
+    ((("drive", "encoder_resolution", "10.0"),), "drive.encoder_resolution"),
+    ((("controller", "T_s", '"1 ns"'),), "controller.T_s"),
+    ((("motor", "k_t", "0.0005"),), "motor.k_t"),
+    ((("clutch", "mu_max", repr(0.2 + 2e-16)), ("clutch", "mu_0", repr(0.2 + 1e-16))), "clutch.mu_max"),
+    (tuple((section, key, "0.0") for section, key in (("motor", "T_coulomb"), ("motor", "T_static"),
+                                                      ("motor", "b_viscous"), ("plate", "T_coulomb"),
+                                                      ("plate", "b_viscous"))), "motor.T_coulomb"),
+)
+IMPLAUSIBLE_IDS = ["R_m-1e308", "k_p-1e308", "N_g-1e308", "N_g-1e9", "V_max-1e308", "V_max-1MV", "gap-0",
+                   "gap-1e-300", "gap-1km", "T_static-1e308", "R_c-1e-308", "10-rad-per-count", "T_s-1ns",
+                   "k_t-k_m-over-100", "mu-range-2e-16", "no-friction"]
+
+
+@pytest.mark.parametrize(("edits", "key"), IMPLAUSIBLE, ids=IMPLAUSIBLE_IDS)
+def test_implausible_values_are_refused_naming_the_key(edits: tuple, key: str) -> None:
+    error = refusal_of(edited(*edits))
+    assert error is not None and error.key == key, error
+    assert "--allow-implausible" in str(error) or error.rule.startswith(("|k_t", "mu_max - mu_min", "at least"))
+
+
+@pytest.mark.parametrize(("edits", "key"), IMPLAUSIBLE, ids=IMPLAUSIBLE_IDS)
+def test_implausible_values_allowed_are_still_refused_or_finite(edits: tuple, key: str) -> None:
+    """With --allow-implausible no exception but HardwareError, and an accepted file has finite constants."""
+    for precision in ("double", "float"):
+        text = edited(*edits)
+        error = refusal_of(text, allow_implausible=True, precision=precision)
+        if error is None:
+            with implausible_allowed(True):
+                hardware = parse_hardware(text)
+            derived = derived_constant_values(hardware)
+            assert all(math.isfinite(float(value)) for value in derived.values())
+        else:
+            assert "\n" not in str(error) and error.rule != "plausible range"
+
+
+EXTREMES_ALLOWED = (  # (edits, precision, key, rule) of the issue's reproducers under --allow-implausible
+    ((("clutch", "R_c", "1e-308"),), "float", "clutch.R_c", "every parameter finite"),
+    ((("plate", "k_p", "1e308"),), "double", "plate.k_p", "every parameter finite"),
+    ((("drive", "V_max", "1e308"),), "double", "drive.V_max", "every parameter finite"),
+    ((("clutch", "R_c", "1e-40"),), "float", "clutch.R_c", "every parameter finite"),
+    ((("plate", "gap", "0.0"),), "double", "controller.epsilon", "finite default"),
+    ((("plate", "gap", "1e-300"),), "double", "controller.epsilon", "finite default"),
+    ((("motor", "T_static", "1e308"),), "double", "controller.sigma", "finite default"),
+    ((("transmission", "N_g", "1e308"),), "double", "controller.epsilon", "finite default"),
+    ((("motor", "T_coulomb", "1.0"),), "double", "motor.T_static", "T_static >= T_coulomb"),
+)
+
+
+@pytest.mark.parametrize(("edits", "precision", "key", "rule"), EXTREMES_ALLOWED,
+                         ids=["R_c-1e-308-float", "k_p-1e308", "V_max-1e308", "R_c-1e-40-float", "gap-0",
+                              "gap-1e-300", "T_static-1e308", "N_g-1e308", "T_coulomb-above-static"])
+def test_extremes_allowed_are_refused_by_the_rule_that_protects_the_code(edits: tuple, precision: str, key: str,
+                                                                        rule: str) -> None:
+    error = refusal_of(edited(*edits), allow_implausible=True, precision=precision)
+    assert error is not None and error.key == key and error.rule.startswith(rule), error
+    if rule == "finite default":  # names the cause: a zero input, or the value furthest from the reference
+        (edit,) = edits
+        assert f"{edit[0]}.{edit[1]}" in str(error)
+
+
+def test_a_tiny_given_lambda_is_refused_naming_it() -> None:
+    text = add_line(REFERENCE_TEXT, "controller", "lambda = 5e-324")
+    error = refusal_of(text, allow_implausible=True)
+    assert error is not None and error.key == "controller.K" and error.rule == "finite default"
+    assert "controller.lambda = 4.94066e-324" in str(error)
+
+
+def test_a_tiny_radius_is_representable_in_double_but_not_in_float() -> None:
+    """The representability rule depends on the precision: 1e-40 m is a normal double, below float32's range."""
+    assert refusal_of(REFERENCE_TEXT, precision="float") is None
+    tiny = edited(("clutch", "R_c", "1e-40"))
+    assert refusal_of(tiny, allow_implausible=True, precision="double") is None
+    error = refusal_of(tiny, allow_implausible=True, precision="float")
+    assert error is not None and error.key == "clutch.R_c" and error.rule.startswith("every parameter finite")
+
+
+def test_validate_and_generate_refuse_with_the_same_key_and_rule(tmp_path: Path) -> None:
+    """One rule set: for files refused for different reasons, generate_files names what validate names."""
+    texts = [REFUSALS[0].text, edited(("drive", "V_max", "1e308")), edited(("plate", "k_p", "1e308")),
+             edited(("transmission", "N_g", "1e308")), edited(("plate", "gap", "0.0"))]
+    for allow in (False, True):
+        for text in texts:
+            expected = refusal_of(text, allow_implausible=allow)
+            assert expected is not None
+            with pytest.raises(HardwareError) as caught, implausible_allowed(allow):
+                generate_files(write_hardware_file(tmp_path, text))
+            assert (caught.value.key, caught.value.rule) == (expected.key, expected.rule)
+
+
+# --- accepted files at the edges of the plausible ranges compile warning-free (double and float) ---------------
+
+EDGE_FILES = {
+    "stiff": ((("plate", "k_p", "1e9"), ("transmission", "k_a", "1e7"), ("transmission", "N_g", "1e4")), False),
+    "fast": ((("controller", "T_s", "1e-5"), ("drive", "encoder_resolution", "1e-6"), ("motor", "L_m", "1e-6"),
+              ("plate", "J_a", "1e-5")), False),
+    "large": ((("plate", "r_p", "0.5"), ("plate", "gap", "0.02"), ("drive", "V_max", "100.0"),
+               ("motor", "R_m", "100.0"), ("plate", "b_viscous", "10.0"), ("plate", "T_coulomb", "100.0")), False),
+    "small": ((("motor", "T_coulomb", "0.0"), ("plate", "T_coulomb", "0.0"), ("plate", "b_viscous", "0.0"),
+               ("clutch", "R_c", "0.01"), ("clutch", "mu_min", "0.01"), ("plate", "gap", "1e-4"),
+               ("transmission", "N_g", "1.0")), False),
+    "heavy rotor, allowed": ((("motor", "J_m", "1e30"),), True),
+    "tiny clutch, allowed": ((("clutch", "R_c", "1e-30"),), True),
+}
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+@pytest.mark.parametrize("name", list(EDGE_FILES), ids=[n.replace(" ", "-").replace(",", "") for n in EDGE_FILES])
+def test_edge_files_generate_finite_constants_and_compile_with_strict_flags(name: str, precision: str,
+                                                                             tmp_path: Path) -> None:
+    from conftest import require_tool
+    from support import compile_shared
+
+    require_tool("gcc")
+    edits, allow = EDGE_FILES[name]
+    path = write_hardware_file(tmp_path, edited(*edits))
+    with implausible_allowed(allow):
+        generation = generate_files(path, precision, unaudited=True)
+    assert generation.report.passed
+    assert bool(generation.report.warnings) == allow
+    values = parameter_values(generation.hardware)
+    assert all(math.isfinite(value) for value in values.values())
+    write_folder(tmp_path / "out", generation.files)
+    compile_shared(tmp_path / "out" / "c")
+
+
+# --- the command line: one line, exit 2, the same decision in validate, generate and audit; units printed -------
+
+def test_cli_validate_prints_each_value_in_the_unit_of_its_rule() -> None:
+    result = run_seca("validate")
+    assert result.returncode == 0, result.stderr
+    lines = {line.split()[1]: line for line in result.stdout.splitlines()[1:] if line.startswith("  ok")}
+    assert "(value 20 deg; limit 90 deg)" in result.stdout  # alpha in the rule's degrees, not 0.349 rad
+    assert "value 2 mm; limit 20 mm" in lines["plate.gap"]
+    assert "value 16 samples; limit 5 samples" in result.stdout
+    assert re.search(r"representable in double .*decades", result.stdout)
+
+
+def test_cli_allow_implausible_turns_a_range_into_a_warning(tmp_path: Path) -> None:
+    path = write_hardware_file(tmp_path, edited(("drive", "V_max", '"150 V"')))
+    refused = run_seca("validate", "--hardware", path)
+    assert refused.returncode == 2 and refused.stderr.count("\n") == 1
+    assert refused.stderr.startswith("seca validate: error: drive.V_max: 150 V is outside [1, 100] V")
+    allowed = run_seca("validate", "--allow-implausible", "--hardware", path)
+    assert allowed.returncode == 0, allowed.stderr
+    assert re.search(r"warn drive\.V_max +1 V <= V_max <= 100 V +\(value 150 V; limit 100 V\)", allowed.stdout)
+    assert "seca: warning: drive.V_max:" in allowed.stderr
+
+
+@pytest.mark.parametrize("command", ["validate", "audit", "generate"])
+def test_cli_commands_refuse_a_hostile_file_in_one_line(command: str, tmp_path: Path) -> None:
+    """A key with a newline, a 50 kB value: one escaped line of stderr, exit 2, for every command alike."""
+    text = add_line(REFERENCE_TEXT, "motor", '"R_m\\nFAKE: injected" = 1.0')
+    path = write_hardware_file(tmp_path, text)
+    extra = ("--out", tmp_path / "out") if command == "generate" else ()
+    result = run_seca(command, "--hardware", path, *extra)
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr
+    assert result.stderr.startswith(f"seca {command}: error: motor.'R_m\\nFAKE: injected': unknown key")
+    long_value = write_hardware_file(tmp_path / "long", edited(("plate", "r_p", '"' + "8" * 50_000 + ' mm"')))
+    result = run_seca(command, "--hardware", long_value, *extra)
+    assert result.returncode == 2 and len(result.stderr) < 400 and "plate.r_p" in result.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_cli_audit_validates_first(tmp_path: Path) -> None:
+    """`seca audit` refuses an implausible file before any obligation, with validate's key and rule."""
+    path = write_hardware_file(tmp_path, edited(("transmission", "N_g", "1e9")))
+    result = run_seca("audit", "--hardware", path)
+    assert result.returncode == 2 and result.stdout == ""
+    assert result.stderr.startswith("seca audit: error: transmission.N_g: ")
+    assert "(rule: plausible range)" in result.stderr
