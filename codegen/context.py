@@ -206,6 +206,7 @@ def build_context(hardware: Hardware, report: ValidationReport, precision: str) 
         "committed": ["u_star", *(local for _, local in STATE_COMMIT)],
         "equations": ", ".join(sorted_equation_labels(labels)),
         "checks": [
-            {"name": c.name, "rule": c.rule, "value": f"{c.value:.6g}", "passed": c.passed} for c in report.checks
+            {"name": c.name, "rule": c.rule, "value": f"{c.value:.6g}{'' if c.unit == '1' else ' ' + c.unit}",
+             "passed": c.passed} for c in report.checks
         ],
     }
