@@ -81,8 +81,7 @@ def _print_checks(report: object) -> None:
     for check in report.checks:  # type: ignore[attr-defined]
         mark = "ok  " if check.passed else ("warn" if check in warnings else "FAIL")
         unit = "" if check.unit == "1" else f" {check.unit}"
-        print(f"  {mark} {check.name:<28} {check.rule}  (value {check.value:.6g}{unit}; limit {check.limit:.6g}"
-              f"{unit})")
+        print(f"  {mark} {check.name:<28} {check.rule}  (value {check.value:.6g}{unit})")
     for check in warnings:
         print(f"seca: warning: {check.key}: {check.detail} (rule: {check.rule}; accepted by --allow-implausible)",
               file=sys.stderr)

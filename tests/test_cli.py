@@ -77,7 +77,8 @@ def test_hand_computed_ratios_of_the_reference_file() -> None:
         (("--help",), ("usage: seca", "generate", "validate", "SECA"), ()),
         (("generate", "--help"), ("usage: seca generate", "--hardware", "--out", "--precision", "double", "float",
                                   "manifest.json"), ()),
-        (("validate", "--help"), ("usage: seca validate", "--hardware", "self-locking"), ("--out", "--precision")),
+        (("validate", "--help"), ("usage: seca validate", "--hardware", "self-locking", "--allow-implausible"),
+         ("--out",)),
     ],
     ids=["seca", "generate", "validate"],
 )

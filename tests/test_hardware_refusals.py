@@ -686,9 +686,9 @@ def test_cli_validate_prints_each_value_in_the_unit_of_its_rule() -> None:
     result = run_seca("validate")
     assert result.returncode == 0, result.stderr
     lines = {line.split()[1]: line for line in result.stdout.splitlines()[1:] if line.startswith("  ok")}
-    assert "(value 20 deg; limit 90 deg)" in result.stdout  # alpha in the rule's degrees, not 0.349 rad
-    assert "value 2 mm; limit 20 mm" in lines["plate.gap"]
-    assert "value 16 samples; limit 5 samples" in result.stdout
+    assert "0 < alpha < 90 deg  (value 20 deg)" in result.stdout  # alpha in the rule's degrees, not 0.349 rad
+    assert "0.1 mm <= gap <= 20 mm  (value 2 mm)" in lines["plate.gap"]
+    assert "tau_q / T_s >= 5  (value 16 samples)" in result.stdout
     assert re.search(r"representable in double .*decades", result.stdout)
 
 
@@ -699,7 +699,7 @@ def test_cli_allow_implausible_turns_a_range_into_a_warning(tmp_path: Path) -> N
     assert refused.stderr.startswith("seca validate: error: drive.V_max: 150 V is outside [1, 100] V")
     allowed = run_seca("validate", "--allow-implausible", "--hardware", path)
     assert allowed.returncode == 0, allowed.stderr
-    assert re.search(r"warn drive\.V_max +1 V <= V_max <= 100 V +\(value 150 V; limit 100 V\)", allowed.stdout)
+    assert re.search(r"warn drive\.V_max +1 V <= V_max <= 100 V +\(value 150 V\)", allowed.stdout)
     assert "seca: warning: drive.V_max:" in allowed.stderr
 
 
