@@ -234,6 +234,34 @@ def _ranges(hardware: Hardware) -> list[Check]:
     return checks
 
 
+#: A given gain more than this factor from the default its hardware implies is implausible (a unit slip).
+GAIN_DECADES = 3.0
+
+
+def _gain_ranges(hardware: Hardware) -> list[Check]:
+    """Each gain given in [controller] lies within GAIN_DECADES decades of its hardware-derived default."""
+    from seca.derivation.gains import default_values
+
+    given = {spec.field: hardware[spec.field] for spec in gain_fields() if spec.field not in hardware.defaulted}
+    checks = []
+    for spec in gain_fields():
+        value = given.get(spec.field)
+        if value is None or value == 0.0:  # a default, or a DOB term switched off
+            continue
+        try:
+            default = default_values(hardware.values, {k: v for k, v in given.items() if k != spec.field})
+        except HardwareError:  # no finite default on this hardware to compare with
+            continue
+        decades = abs(math.log10(value) - math.log10(default[spec.field]))
+        checks.append(Check(f"controller.{spec.key}", f"controller.{spec.key}",
+                            f"within 10^{GAIN_DECADES:g} of the default", decades, GAIN_DECADES,
+                            decades <= GAIN_DECADES,
+                            f"{value:.6g} {spec.unit} is {decades:.3g} decades from the default "
+                            f"{default[spec.field]:.6g} {spec.unit} this hardware implies (a unit slip?); pass "
+                            "--allow-implausible to accept it with a warning", "decades", "implausible"))
+    return checks
+
+
 def _cross_key_plausibility(hardware: Hardware) -> list[Check]:
     v = hardware.values
     torque_ratio = _ratio(v["k_t"], v["k_m"])
@@ -363,6 +391,7 @@ def validate(hardware: Hardware, precision: str = "double", allow_implausible: b
     allowed = ALLOW_IMPLAUSIBLE.get() if allow_implausible is None else allow_implausible
     checks = _ordering(hardware.values)
     checks.extend(_ranges(hardware))
+    checks.extend(_gain_ranges(hardware))
     checks.extend(_cross_key_plausibility(hardware))
     checks.append(_representable(hardware, precision))
     if all(c.passed for c in checks if c.key == "plate.alpha" and c.severity == "error"):

@@ -726,3 +726,14 @@ def test_cli_audit_validates_first(tmp_path: Path) -> None:
     assert result.returncode == 2 and result.stdout == ""
     assert result.stderr.startswith("seca audit: error: transmission.N_g: ")
     assert "(rule: plausible range)" in result.stderr
+
+
+def test_a_given_gain_far_from_its_default_is_implausible() -> None:
+    """K = 5000 N m s/rad is 5.5 decades above K = 4 lambda J_bar = 0.016 of the reference; 0.05 N m is fine."""
+    far = add_line(REFERENCE_TEXT, "controller", 'K = "5000 N m s/rad"')
+    error = refusal_of(far)
+    assert error is not None and error.key == "controller.K" and "5.49 decades" in str(error)
+    allowed = refusal_of(far, allow_implausible=True)  # past the warning, the sampled z-loop rule refuses it
+    assert allowed is not None and (allowed.key, allowed.rule) == ("controller.K", "K T_s / J_bar <= 0.4")
+    assert refusal_of(add_line(REFERENCE_TEXT, "controller", "M = 0.05")) is None
+    assert refusal_of(add_line(REFERENCE_TEXT, "controller", "epsilon_dob = 0")) is None  # 0 switches the term off
