@@ -1,12 +1,15 @@
-"""The hardware file (TOML): parsing, unit conversion to SI and the per-key rules of SPEC §2.
+"""The hardware file (TOML): parsing, unit conversion to SI and the per-key rules (docs/hardware.md).
 
 A hardware file has the sections ``[motor]``, ``[transmission]``, ``[plate]``, ``[clutch]``, ``[drive]`` and
 ``[controller]``. Every value is an SI number or a string with a unit (``"0.3 mH"``, ``"20 deg"``) that pint
-converts to SI; a unit of the wrong dimension, an unknown key, a missing key, a non-finite or non-positive value
-is refused with a :class:`HardwareError` naming the key and the rule.
+converts to SI once the string has passed a small grammar (:func:`check_quantity_syntax`: no exponent towers, no
+decimal commas, at most :data:`MAX_VALUE_CHARS` characters). A file over :data:`MAX_FILE_BYTES`, a unit of the
+wrong dimension, an unknown key, a missing key, a non-finite or non-positive value, or a value outside its
+plausible range (:data:`PLAUSIBLE`, unless ``--allow-implausible``: :func:`implausible_allowed`) is refused with
+a :class:`HardwareError` naming the key and the rule, echoing at most :data:`ECHO_CHARS` characters of input.
 
-The cross-key physical rules (no self-locking, the A1/A2 time-scale separations, ...) need the derived model and
-live in :mod:`seca.validation`.
+The cross-key physical rules (no self-locking, the A1/A2 time-scale separations, the representability of every
+derived constant, ...) need the derived model and live in :mod:`seca.validation`.
 """
 
 from __future__ import annotations
@@ -226,9 +229,9 @@ ECHO_CHARS = 60
 #: Deepest parenthesis nesting in a unit expression.
 MAX_UNIT_DEPTH = 3
 
-_NUMBER = re.compile(r"\s*([+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d{1,3})?)")
-_UNIT_TOKEN = re.compile(r"\s*(?:(?P<name>[^\W\d]\w*)|(?P<one>1)(?![\w.])|(?P<power>\*\*|\^)\s*(?P<exp>[+-]?\d)(?!\d)"
-                         r"|(?P<op>[*/()]))")
+_NUMBER = re.compile(r"\s*([+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]{1,3})?)")
+_UNIT_TOKEN = re.compile(r"\s*(?:(?P<name>[^\W\d]\w*)|(?P<one>1)(?![\w.])"
+                         r"|(?P<power>\*\*|\^)\s*(?P<exp>[+-]?[0-9])(?![0-9])|(?P<op>[*/()]))")
 _LONG_QUOTE = re.compile(r"""(['"])([^'"]{30})[^'"]+\1""")
 _DECIMAL_COMMA = re.compile(r"\d,\d")
 QUANTITY_GRAMMAR = ("a decimal number (optional exponent, e.g. 4e6) and a unit of names, *, /, ** or ^ with a "
@@ -237,8 +240,6 @@ QUANTITY_GRAMMAR = ("a decimal number (optional exponent, e.g. 4e6) and a unit o
 
 def shown(text: str, limit: int = ECHO_CHARS) -> str:
     """``text`` as a refusal may echo it: printable, on one line, at most ``limit`` characters of the input."""
-    if text.isprintable() and len(text) <= limit and not text.startswith(" "):
-        return repr(text)
     return repr(text[:limit]) + (f"... ({len(text)} characters)" if len(text) > limit else "")
 
 
