@@ -64,9 +64,10 @@ def _parser() -> argparse.ArgumentParser:
                           help="check the Lyapunov bound (37) with the generated V along every run and summarize")
 
     validate = commands.add_parser(
-        "validate", help="check a hardware file against the rules of SPEC §2 and print the report",
+        "validate", help="check a hardware file against the rules of docs/hardware.md and print the report",
         description="Parse a hardware file and evaluate every physical rule (units, positivity, mu range, "
-                    "no self-locking, A1/A2 time-scale separation); exit 0 when all hold.")
+                    "no self-locking, A1/A2 time-scale separation), the plausible range of every key and the "
+                    "representability of every generated constant (docs/hardware.md); exit 0 when all hold.")
     validate.add_argument("--hardware", type=Path, default=paths.REFERENCE_HARDWARE, help=hardware_help)
     validate.add_argument("--precision", choices=("double", "float"), default="double",
                           help="check that every parameter fits this C real type (default: double)")

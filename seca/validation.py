@@ -1,8 +1,13 @@
-"""The cross-key physical rules of SPEC §2, checked on a parsed hardware file before anything is generated.
+"""The cross-key rules of the hardware file (docs/hardware.md), checked before anything is generated.
 
-Each rule is a :class:`Check` with the key it blames, the rule, the measured value and its limit; the report is
-written into the manifest and the generated headers, and :meth:`ValidationReport.raise_for_failures` refuses a
-file that breaks one (with a :class:`~seca.hardware.HardwareError` naming the key and the rule).
+Each rule is a :class:`Check` with the key it blames, the rule, the measured value and its limit in the unit the
+rule is stated in; the report is written into the manifest and the generated headers, and
+:meth:`ValidationReport.raise_for_failures` refuses a file that breaks one (with a
+:class:`~seca.hardware.HardwareError` naming the key and the rule). Physical rules (the mu ordering, no
+self-locking (15b), A1/A2, the sampling rules) and the representability of every parameter in the target
+precision always refuse; the plausibility rules (ranges, k_t = k_m, the width of the mu range, some friction, a
+given gain near its default) are warnings under ``--allow-implausible``. ``validate``, ``generate`` and
+``audit`` all decide with :func:`validate`.
 """
 
 from __future__ import annotations
