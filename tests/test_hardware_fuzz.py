@@ -124,9 +124,10 @@ mutations = st.one_of(
     st.builds(lambda sk, f: Mutation("scale", *sk, repr(f)), st.sampled_from(KEYS), st.floats(0.3, 3.0)),
     st.builds(lambda k, v: Mutation("gain", "controller", k, v), st.sampled_from(GAIN_KEYS), values),
     st.builds(lambda sk: Mutation("remove", *sk, ""), st.sampled_from(KEYS)),
-    st.builds(lambda s, k, v: Mutation("extra key", s, k, v), st.sampled_from(("motor", "plate", "controller")),
-              texts.filter(bool), values),
-    st.builds(lambda k, v: Mutation("extra section", "", k, v), texts.filter(bool), values),
+    st.one_of(  # one branch for both, so that unknown names are not most of the examples
+        st.builds(lambda s, k, v: Mutation("extra key", s, k, v), st.sampled_from(("motor", "plate", "controller")),
+                  texts.filter(bool), values),
+        st.builds(lambda k, v: Mutation("extra section", "", k, v), texts.filter(bool), values)),
 )
 
 
@@ -230,3 +231,17 @@ def test_generate_files_at_and_beyond_the_range_edges_generates_or_refuses(
     source = generation.files["c/seca_controller.c"].decode()
     literals = [line for line in source.splitlines() if NON_FINITE_LITERAL.search(line) and "NAN)" not in line]
     assert literals == []
+
+
+def test_the_independent_check_can_fail() -> None:
+    """Controls: the property's check rejects a NaN derived constant and a float-subnormal value, not the reference."""
+    reference = parse_hardware(REFERENCE_TEXT)
+    assert_finite_and_representable(reference, float_passed=True)
+    no_viscous = Hardware({**reference.values, "b_viscous_m": 0.0, "b_viscous_a": 0.0}, "x", "0")  # gamma_w = NaN
+    with pytest.raises(AssertionError, match="non-finite gamma_w"):
+        assert_finite_and_representable(no_viscous, float_passed=False)
+    tiny = Hardware({**reference.values, "R_c": 1e-308}, "x", "0")
+    assert_finite_and_representable(tiny, float_passed=False)
+    with pytest.raises(AssertionError, match="accepted for float with R_c"):
+        assert_finite_and_representable(tiny, float_passed=True)
+    assert long_inputs([Mutation("set", "motor", "R_m", '"' + "8" * 100 + '"')]) != []
