@@ -737,3 +737,21 @@ def test_a_given_gain_far_from_its_default_is_implausible() -> None:
     assert allowed is not None and (allowed.key, allowed.rule) == ("controller.K", "K T_s / J_bar <= 0.4")
     assert refusal_of(add_line(REFERENCE_TEXT, "controller", "M = 0.05")) is None
     assert refusal_of(add_line(REFERENCE_TEXT, "controller", "epsilon_dob = 0")) is None  # 0 switches the term off
+
+
+def test_no_free_stroke_generates_when_the_stroke_scaled_gains_are_given(tmp_path: Path) -> None:
+    """gap = 0 (implausible: no clearance) has no default for the four gains scaled by the free stroke; with
+    them given and --allow-implausible it generates C that compiles."""
+    from conftest import require_tool
+    from support import compile_shared
+
+    require_tool("gcc")
+    text = edited(("plate", "gap", "0.0"))
+    assert refusal_of(text, allow_implausible=True).rule == "finite default"
+    for line in ("epsilon = 1e-3", "delta_2 = 1e-5", "epsilon_dob = 0", "delta_2_dob = 0"):
+        text = add_line(text, "controller", line)
+    with implausible_allowed(True):
+        generation = generate_files(write_hardware_file(tmp_path, text), "double", unaudited=True)
+    assert [check.key for check in generation.report.warnings] == ["plate.gap"]
+    write_folder(tmp_path / "out", generation.files)
+    compile_shared(tmp_path / "out" / "c")
