@@ -26,6 +26,12 @@ class _VersionAction(argparse.Action):
         parser.exit()
 
 
+def shown(value: object) -> str:
+    """Text from outside (a file name, a path, a message quoting input) as one printable terminal line: every
+    non-printable character (newline, escape sequences, bidi controls) written as its Python escape."""
+    return "".join(ch if ch.isprintable() else ascii(ch)[1:-1] for ch in str(value))
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="seca",
@@ -112,10 +118,10 @@ def _run_generate(args: argparse.Namespace) -> int:
     from seca.codegen.generate import generate
 
     generation = generate(args.hardware, args.out, args.precision, unaudited=args.unaudited, force=args.force)
-    print(f"seca generate: {args.hardware.name} -> {args.out} ({args.precision})")
+    print(f"seca generate: {shown(args.hardware.name)} -> {shown(args.out)} ({args.precision})")
     _print_checks(generation.report)
     for path in sorted(generation.files):
-        print(f"  wrote {args.out / path}")
+        print(f"  wrote {shown(args.out / path)}")
     return 0
 
 
@@ -132,14 +138,14 @@ def _run_audit(args: argparse.Namespace) -> int:
         sys.stdout.write(dumps(result))
     else:
         failed = result.failures
-        print(f"seca audit: {args.hardware.name}: {len(result.obligations) - len(failed)} of "
+        print(f"seca audit: {shown(args.hardware.name)}: {len(result.obligations) - len(failed)} of "
               f"{len(result.obligations)} obligations pass" + (f"; FAILED: {', '.join(failed)}" if failed else ""))
         for obligation, verdict in result.obligations:
             print(f"  {'ok  ' if verdict.passed else 'FAIL'} {obligation.id:<28} {obligation.equations}")
         differs = sum(1 for row in result.comparisons if row["verdict"] == "differs")
         print(f"  print vs derivation: {differs} of {len(result.comparisons)} equations differ")
         if args.report is not None:
-            print(f"  report: {args.report}")
+            print(f"  report: {shown(args.report)}")
     if not result.passed:
         print(f"seca audit: error: obligations failed: {', '.join(result.failures)}", file=sys.stderr)
         return 1
@@ -175,7 +181,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
     if args.json:
         sys.stdout.write(json.dumps(document, indent=2) + "\n")
     elif args.experiment == "free-space":
-        print(f"seca simulate free-space: {args.hardware.name}, backend {args.backend}")
+        print(f"seca simulate free-space: {shown(args.hardware.name)}, backend {args.backend}")
         for name, row in document["controllers"].items():
             settle = "-" if row["settling_s"] is None else f"{row['settling_s']:.3f} s"
             print(f"  {name:<9} rms {row['rms_mm']:.4f} mm  max {row['max_mm']:.4f} mm  settling {settle}  "
@@ -185,7 +191,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
         for name, summary in document.get("monitor", {}).items():
             print(f"  monitor {name:<9} {_monitor_line(summary)}")
     else:
-        print(f"seca simulate engagement: {args.hardware.name}, backend {args.backend}")
+        print(f"seca simulate engagement: {shown(args.hardware.name)}, backend {args.backend}")
         for row in document["runs"]:
             print(f"  mu {row['mu_true']:.3f}: mu_hat {row['mu_hat_final']:.4f} ({row['mu_error_percent']:.1f} %), "
                   f"force rms error {row['normal_force_rms_error_N']:.0f} N")
@@ -204,7 +210,7 @@ def _run_validate(args: argparse.Namespace) -> int:
     from seca.validation import validate
 
     report = validate(load_hardware(args.hardware), args.precision)
-    print(f"seca validate: {args.hardware}")
+    print(f"seca validate: {shown(args.hardware)}")
     _print_checks(report)
     report.raise_for_failures()
     return 0
@@ -222,7 +228,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         with implausible_allowed(args.allow_implausible):
             return runners[args.command](args)
     except (HardwareError, OutputError, AuditFailedError) as exc:
-        message = " ".join(str(exc).split())  # one line, whatever the input held
+        message = shown(" ".join(str(exc).split()))  # one printable line, whatever the input held
         print(f"seca {args.command}: error: {message}", file=sys.stderr)
         return 2
     except OSError as exc:  # a file seca writes or reads outside the checked paths: one line, never a traceback

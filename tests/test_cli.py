@@ -285,3 +285,21 @@ def test_version_omits_the_commit_outside_a_checkout(tmp_path: Path, monkeypatch
         assert git_commit(paths.REPO_ROOT) == git_head()
     monkeypatch.setenv("PATH", str(tmp_path))  # no git at all
     assert git_commit(paths.REPO_ROOT) is None
+
+
+HOSTILE_TERMINAL_NAME = "hw\x1b[2J\x1b]0;owned\x07\u202eevil\nsecond line.toml"
+
+
+def test_a_hostile_file_name_reaches_the_terminal_as_one_printable_line(tmp_path: Path) -> None:
+    """Names are echoed with every non-printable character escaped (cli.shown): no escape sequence, bidi control
+    or newline reaches the terminal, on success (stdout) or refusal (stderr)."""
+    good = tmp_path / HOSTILE_TERMINAL_NAME
+    good.write_bytes(paths.REFERENCE_HARDWARE.read_bytes())
+    accepted = run_seca("validate", "--hardware", good)
+    missing = run_seca("validate", "--hardware", tmp_path / ("missing" + HOSTILE_TERMINAL_NAME))
+    assert accepted.returncode == 0 and missing.returncode == 2
+    header = accepted.stdout.splitlines()[0]
+    assert header.startswith("seca validate: ") and "\\x1b[2J" in header and "\\u202e" in header
+    assert len(missing.stderr.splitlines()) == 1 and "\\nsecond line" in missing.stderr
+    for text in (accepted.stdout, missing.stderr):
+        assert "\x1b" not in text and "\u202e" not in text and "\x07" not in text
