@@ -115,7 +115,7 @@ def _print_checks(report: object) -> None:
 
 
 def _run_generate(args: argparse.Namespace) -> int:
-    from seca.codegen.generate import generate
+    from seca.pipeline import generate
 
     generation = generate(args.hardware, args.out, args.precision, unaudited=args.unaudited, force=args.force)
     print(f"seca generate: {shown(args.hardware.name)} -> {shown(args.out)} ({args.precision})")

@@ -37,10 +37,11 @@ _PRIVATE_FOLDERS: dict[str, Path] = {}
 
 def _generator_digest() -> str:
     """A hash of the generator's own sources: a cached generation is reused only by the same generator."""
+    import seca
     from seca import audit, codegen, derivation, templates
 
     digest = hashlib.sha256()
-    for package in (audit, codegen, derivation, templates):
+    for package in (seca, audit, codegen, derivation, templates):  # seca: the pipeline, hardware rules, validation
         for path in sorted(Path(package.__file__).parent.glob("*.*")):
             if path.suffix in (".py", ".jinja"):
                 digest.update(path.name.encode() + path.read_bytes())
@@ -166,7 +167,7 @@ def _write_private(folder: Path, files: dict[str, bytes]) -> None:
 
 
 def _generate(hardware_path: Path, precision: str) -> dict[str, bytes]:
-    from seca.codegen.generate import generate_files  # SymPy only when a generation is needed
+    from seca.pipeline import generate_files  # SymPy only when a generation is needed
 
     return generate_files(hardware_path, precision).files
 

@@ -17,10 +17,10 @@ import sympy as sp
 
 from seca import paths
 from seca.codegen.context import derived_constant_values
-from seca.codegen.generate import generate_files
 from seca.codegen.output import write_folder
 from seca.derivation import exports
 from seca.hardware import load_hardware
+from seca.pipeline import generate_files
 from seca.simulation.backends import CController as BackendCController
 
 HARDWARE_DIR = paths.REPO_ROOT / "examples" / "hardware"

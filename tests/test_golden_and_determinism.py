@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from seca import paths
-from seca.codegen.generate import generate_files
+from seca.pipeline import generate_files
 
 REFRESH = "seca generate   # regenerates generated/ for examples/hardware/seca_reference.toml"
 

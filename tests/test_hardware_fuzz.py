@@ -34,7 +34,6 @@ from hypothesis import strategies as st
 from test_hardware_refusals import REFERENCE, REFERENCE_TEXT, add_line, remove_key, set_value
 
 from seca.codegen.context import derived_constant_values
-from seca.codegen.generate import generate_files
 from seca.hardware import (
     FIELDS,
     PLAUSIBLE,
@@ -44,6 +43,7 @@ from seca.hardware import (
     in_range_unit,
     parse_hardware,
 )
+from seca.pipeline import generate_files
 from seca.validation import validate
 
 #: wall time allowed for one file (parse + validate in double and float); typical is 0.2-0.3 s

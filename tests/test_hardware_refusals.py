@@ -23,9 +23,9 @@ import pytest
 
 from seca import paths
 from seca.codegen.context import derived_constant_values, parameter_values
-from seca.codegen.generate import generate_files
 from seca.codegen.output import write_folder
 from seca.hardware import HardwareError, implausible_allowed, load_hardware, parse_hardware
+from seca.pipeline import generate_files
 from seca.validation import validate
 
 REFERENCE_TEXT = paths.REFERENCE_HARDWARE.read_text(encoding="utf-8")

@@ -1,16 +1,19 @@
-"""`seca generate`: hardware file -> validated hardware -> context -> rendered files -> atomic write."""
+"""`seca generate`, composed at the top of the pipeline: hardware file -> validated hardware (seca.hardware,
+seca.validation) -> the audit gate (seca.audit) -> context and rendered files (seca.codegen) -> atomic write.
+
+Nothing below imports this module: codegen renders what it is given and knows nothing of the audit's checks.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
 
+from seca.codegen.context import build_context
+from seca.codegen.output import check_output_folder, write_folder
+from seca.codegen.render import render_files
 from seca.hardware import Hardware, load_hardware
 from seca.validation import ValidationReport, validate
-
-from .context import build_context
-from .output import check_output_folder, write_folder
-from .render import render_files
 
 
 @dataclass(frozen=True)
