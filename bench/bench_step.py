@@ -1,0 +1,376 @@
+"""Benchmark and processor-in-the-loop (PIL) harness for ``seca_ctrl_step``.
+
+One recorded input sequence drives every build. It comes from a closed-loop run of the generated NumPy controller
+on the reduced plant (18) (tests/reduced_plant.py): approach (mode APPROACH), the contact point (SLIP_READY), then
+an engagement (ENGAGE) with a varying force demand, per sample T_s the measured theta_m, the reference theta_md,
+dtheta_md, ddtheta_md of (21) and the mode; a NaN sample and an encoder jump are injected so that the rejection
+paths run too. The inputs are stored as C99 hexadecimal literals, exact in the build's precision.
+
+- ``host``: the generated C built with gcc for the machine running this script;
+- ``target``: the float C cross-compiled for Cortex-M4F (arm-none-eabi-gcc, FPv4-SP, hard-float ABI, newlib with
+  semihosting) and run in ``qemu-system-arm -M mps2-an386``; semihosting prints the results;
+- instruction counts on the target: qemu translates one instruction per block (``-singlestep``) and logs each
+  executed block (``-d exec,nochain``); the instructions of ``seca_ctrl_step`` and its callees (libm's fminf,
+  fmaxf, ...) between two marker calls are one step's count (qemu 7.2 of Debian 12 ships no TCG plugins, and the
+  DWT cycle counter is not emulated);
+- the CasADi baseline (CodeGenerator of the same stage expressions) on x86 with callgrind and ns per step.
+
+Every build prints, per sample, the bytes of u, of mu_hat and the status, so results compare bit for bit.
+
+    python bench/bench_step.py [--samples 3000] [--no-target] [--no-casadi]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import shutil
+import struct
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+REFERENCE = REPO / "examples" / "hardware" / "seca_reference.toml"
+CORTEX_M4F = ("-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard")
+#: the flags that make host and target agree bit for bit: ISO C99 (no GNU extensions), no contraction of a*b+c
+#: into a fused multiply-add (the M4F has VFMA; x86-64 without -mfma has none), no fast-math
+EXACT_FLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math")
+STRICT = ("-Wall", "-Wextra", "-Werror", "-pedantic", "-Wdouble-promotion")
+QEMU = ("qemu-system-arm", "-M", "mps2-an386", "-cpu", "cortex-m4", "-nographic", "-semihosting")
+MODES = {"approach": 0, "slip_ready": 1, "engage": 2}
+
+# --- the recorded sequence ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Sequence:
+    """Per sample k: theta_m, theta_md, dtheta_md, ddtheta_md (rad, rad/s, rad/s^2) and the mode (0, 1, 2)."""
+
+    theta_m: np.ndarray
+    theta_md: np.ndarray
+    dtheta_md: np.ndarray
+    ddtheta_md: np.ndarray
+    mode: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.mode)
+
+
+def record_sequence(module, samples: int = 3000) -> Sequence:
+    """Closed loop of the NumPy controller ``module`` on the reduced plant (18): approach until 0.5 s, slip-ready
+    until 1 s, then ENGAGE with F_nd = 1500 + 800 sin(2 pi 1.5 t) N through (16b)/(19d) at mu_hat.
+
+    A NaN angle at 40 % and a one-sample spike of 3 jump_max at 70 % of the run exercise the rejection paths."""
+    sys.path.insert(0, str(REPO / "tests"))
+    from reduced_plant import ReducedPlant, SecondOrderReference
+
+    p = module.DEFAULT_PARAMS
+    mu = 0.5 * (p.mu_min + p.mu_max)
+    plant = ReducedPlant(p, mu=mu, phi1=1.5 * p.phi1_0, phi2=1.3 * p.phi2_0, r=float(module.reaction_stiffness(mu)))
+    controller = module.Controller(params=p)
+    reference = SecondOrderReference(30.0, p.T_s)
+    rows = []
+    for k in range(samples):
+        t = k * p.T_s
+        mode = MODES["approach"] if t < 0.5 else MODES["slip_ready"] if t < 1.0 else MODES["engage"]
+        controller.set_mode(mode)
+        force = 1500.0 + 800.0 * math.sin(2 * math.pi * 1.5 * t)
+        target = (float(module.motor_angle_for_force(float(controller.mu_hat), force)) if t >= 1.0
+                  else float(p.theta_m_contact) * min(1.0, t / 0.5))
+        theta_md, dtheta_md, ddtheta_md = reference.next(target)
+        theta_m = plant.measure()
+        if k == int(0.4 * samples):
+            theta_m = math.nan
+        elif k == int(0.7 * samples):
+            theta_m += 3.0 * p.jump_max
+        plant.advance(float(controller.step(theta_m, theta_md, dtheta_md, ddtheta_md)))
+        rows.append((theta_m, theta_md, dtheta_md, ddtheta_md, mode))
+    columns = np.array(rows).T
+    return Sequence(*columns[:4], columns[4].astype(int))
+
+
+def c_literal(value: float, precision: str) -> str:
+    """``value`` rounded to the build's precision, as an exact C99 hexadecimal literal (NaN as 0.0/0.0)."""
+    if math.isnan(value):
+        return "((seca_real_t)NAN)"
+    if precision == "float":
+        return float(np.float32(value)).hex() + "F"
+    return float(value).hex()
+
+
+def inputs_header(sequence: Sequence, precision: str) -> str:
+    """The sequence as a C header of const arrays (``pil_inputs.h``)."""
+    lines = ["/* recorded input sequence of bench/bench_step.py */", f"#define SECA_PIL_SAMPLES {len(sequence)}"]
+    for name in ("theta_m", "theta_md", "dtheta_md", "ddtheta_md"):
+        values = ", ".join(c_literal(float(v), precision) for v in getattr(sequence, name))
+        lines.append(f"static const seca_real_t pil_{name}[SECA_PIL_SAMPLES] = {{{values}}};")
+    lines.append(f"static const unsigned char pil_mode[SECA_PIL_SAMPLES] = {{{', '.join(map(str, sequence.mode))}}};")
+    return "\n".join(lines) + "\n"
+
+
+DRIVER = r"""/* PIL driver: the recorded sequence through seca_ctrl_step, results as bytes (bench/bench_step.py). */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include "seca_controller.h"
+#include "pil_inputs.h"
+
+static seca_ctrl_t controller;
+
+static void print_bytes(seca_real_t x) {
+    unsigned char b[sizeof x];
+    size_t i;
+    memcpy(b, &x, sizeof x);
+    for (i = sizeof x; i > 0U; --i) {
+        printf("%02x", (unsigned int)b[i - 1U]);
+    }
+}
+
+#ifdef SECA_PIL_COUNT
+/* the instructions between the two markers, outside main and the markers, are one step's */
+__attribute__((noinline)) void seca_pil_begin(void);
+__attribute__((noinline)) void seca_pil_end(void);
+__attribute__((noinline)) void seca_pil_begin(void) { __asm__ volatile(""); }
+__attribute__((noinline)) void seca_pil_end(void) { __asm__ volatile(""); }
+#endif
+
+int main(void) {
+    int k;
+    static seca_real_t u[SECA_PIL_SAMPLES];
+    const seca_params_t *p = &seca_params_default;
+    seca_ctrl_init(&controller, p);
+    for (k = 0; k < SECA_PIL_SAMPLES; ++k) {
+        seca_ctrl_set_mode(&controller, (seca_mode_t)pil_mode[k]);
+#ifdef SECA_PIL_COUNT
+        seca_pil_begin();
+#endif
+        u[k] = seca_ctrl_step(&controller, p, pil_theta_m[k], pil_theta_md[k], pil_dtheta_md[k], pil_ddtheta_md[k]);
+#ifdef SECA_PIL_COUNT
+        seca_pil_end();
+#else
+        print_bytes(u[k]);
+        printf(" ");
+        print_bytes(seca_ctrl_mu_hat(&controller));
+        printf(" %u\n", (unsigned int)seca_ctrl_status(&controller));
+#endif
+    }
+#ifdef SECA_PIL_COUNT
+    print_bytes(u[SECA_PIL_SAMPLES - 1]);
+    printf("\n");
+#endif
+    printf("end %d\n", SECA_PIL_SAMPLES);
+    return 0;
+}
+"""
+
+STARTUP = r"""/* Cortex-M4F reset for qemu mps2-an386: vector table at 0, FPU on, then newlib's crt0 (rdimon). */
+extern void _start(void);
+extern void seca_pil_stack_top(void); /* not a function: the linker script sets it to the top of the RAM */
+void seca_pil_reset(void);
+void seca_pil_fault(void);
+void seca_pil_reset(void) {
+    *(volatile unsigned long *)0xE000ED88UL |= 0xFUL << 20; /* CPACR: CP10, CP11 full access */
+    __asm__ volatile("dsb\n\tisb");
+    _start();
+}
+void seca_pil_fault(void) { /* semihosting SYS_EXIT, ADP_Stopped_RunTimeError: qemu exits with status 1 */
+    __asm__ volatile("movs r0, #0x18\n\tldr r1, =0x20023\n\tbkpt 0xab");
+    for (;;) {}
+}
+__attribute__((section(".vectors"), used)) static void (*const vectors[16])(void) = {
+    seca_pil_stack_top, seca_pil_reset, seca_pil_fault, seca_pil_fault, seca_pil_fault, seca_pil_fault,
+    seca_pil_fault, 0, 0, 0, 0, seca_pil_fault, seca_pil_fault, 0, seca_pil_fault, seca_pil_fault};
+"""
+
+LINKER_SCRIPT = """/* mps2-an386: 4 MiB SRAM at 0 (code, vector table first), 4 MiB at 0x20000000 (data, stack) */
+MEMORY { CODE (rx) : ORIGIN = 0x00000000, LENGTH = 4M
+         RAM (rwx) : ORIGIN = 0x20000000, LENGTH = 4M }
+ENTRY(seca_pil_reset)
+SECTIONS {
+  .text : { KEEP(*(.vectors)) *(.text*) KEEP(*(.init)) KEEP(*(.fini)) *(.rodata*)
+            . = ALIGN(4); __preinit_array_start = .; KEEP(*(.preinit_array)) __preinit_array_end = .;
+            __init_array_start = .; KEEP(*(SORT(.init_array.*))) KEEP(*(.init_array)) __init_array_end = .;
+            __fini_array_start = .; KEEP(*(SORT(.fini_array.*))) KEEP(*(.fini_array)) __fini_array_end = .;
+            *(.eh_frame) } > CODE
+  .ARM.exidx : { __exidx_start = .; *(.ARM.exidx* .gnu.linkonce.armexidx.*) __exidx_end = .; } > CODE
+  .data : { *(.data*) } > RAM
+  .bss : { __bss_start__ = .; *(.bss*) *(COMMON) . = ALIGN(4); __bss_end__ = .; } > RAM
+  end = .; __end__ = .; PROVIDE(_end = .);
+  __stack = ORIGIN(RAM) + LENGTH(RAM);
+  seca_pil_stack_top = __stack;
+}
+"""
+
+
+def write_driver(folder: Path, sequence: Sequence, precision: str) -> Path:
+    """The driver, the inputs header, the startup file and the linker script in ``folder``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "pil_inputs.h").write_text(inputs_header(sequence, precision), encoding="ascii")
+    (folder / "pil_main.c").write_text(DRIVER, encoding="ascii")
+    (folder / "pil_startup.c").write_text(STARTUP, encoding="ascii")
+    (folder / "pil.ld").write_text(LINKER_SCRIPT, encoding="ascii")
+    return folder
+
+
+def _run(command: list[str], **kwargs) -> subprocess.CompletedProcess:
+    result = subprocess.run(command, capture_output=True, text=True, check=False, **kwargs)
+    if result.returncode != 0:
+        raise RuntimeError(f"{' '.join(command)} failed ({result.returncode}):\n{result.stdout}\n{result.stderr}")
+    return result
+
+
+def build_host(c_dir: Path, driver: Path, output: Path, flags: tuple[str, ...] = EXACT_FLAGS) -> Path:
+    """The driver and the generated C for this machine (gcc)."""
+    _run(["gcc", *flags, *STRICT, "-I", str(c_dir), "-I", str(driver), str(driver / "pil_main.c"),
+          str(c_dir / "seca_controller.c"), "-lm", "-o", str(output)])
+    return output
+
+
+def build_target(c_dir: Path, driver: Path, output: Path, flags: tuple[str, ...] = EXACT_FLAGS,
+                 count: bool = False) -> Path:
+    """The driver and the generated C for Cortex-M4F, linked with newlib and rdimon (semihosting)."""
+    _run(["arm-none-eabi-gcc", *CORTEX_M4F, *flags, *STRICT, *(("-DSECA_PIL_COUNT",) if count else ()),
+          "-I", str(c_dir), "-I", str(driver), "--specs=rdimon.specs", "-T", str(driver / "pil.ld"),
+          str(driver / "pil_startup.c"), str(driver / "pil_main.c"), str(c_dir / "seca_controller.c"), "-lm",
+          "-o", str(output)])
+    return output
+
+
+def run_host(binary: Path) -> list[str]:
+    return _checked_lines(_run([str(binary)], timeout=120).stdout)
+
+
+def run_target(image: Path, timeout: float = 300.0) -> list[str]:
+    """The image in qemu; its semihosting output, one line per sample."""
+    return _checked_lines(_run([*QEMU, "-kernel", str(image)], timeout=timeout).stdout)
+
+
+def _checked_lines(text: str) -> list[str]:
+    lines = text.splitlines()
+    if not lines or not re.fullmatch(r"end \d+", lines[-1]) or int(lines[-1].split()[1]) != len(lines) - 1:
+        raise RuntimeError(f"incomplete output ({len(lines)} lines; last: {lines[-1:]!r})")
+    return lines[:-1]
+
+
+def decode(lines: list[str], precision: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """u, mu_hat (as numbers) and the status per sample from the printed bytes."""
+    code = ">f" if precision == "float" else ">d"
+    u, mu_hat, status = [], [], []
+    for line in lines:
+        first, second, third = line.split()
+        u.append(struct.unpack(code, bytes.fromhex(first))[0])
+        mu_hat.append(struct.unpack(code, bytes.fromhex(second))[0])
+        status.append(int(third))
+    return np.array(u), np.array(mu_hat), np.array(status)
+
+
+# --- instructions per step on the target -------------------------------------------------------------------------
+
+TRACE_LINE = re.compile(r"^Trace \d+: 0x[0-9a-f]+ \[[0-9a-f]+/([0-9a-f]+)/[0-9a-f]+/[0-9a-f]+\] (\S*)")
+
+
+def count_target_instructions(image: Path, timeout: float = 600.0) -> list[int]:
+    """Instructions executed per ``seca_ctrl_step`` call (its callees included, the caller's argument set-up
+    and branch excluded) on the emulated Cortex-M4, from qemu's execution log with one instruction per block."""
+    with tempfile.TemporaryDirectory() as scratch:
+        log = Path(scratch) / "exec.log"
+        _run([*QEMU, "-kernel", str(image), "-singlestep", "-d", "exec,nochain", "-D", str(log)], timeout=timeout)
+        counts: list[int] = []
+        inside, count = False, 0
+        with log.open(encoding="ascii", errors="replace") as trace:
+            for line in trace:
+                match = TRACE_LINE.match(line)
+                if match is None:
+                    continue
+                symbol = match.group(2)
+                if symbol == "seca_pil_begin":
+                    inside, count = True, 0
+                elif symbol == "seca_pil_end":
+                    if inside:
+                        counts.append(count)
+                    inside = False
+                elif inside and symbol != "main":
+                    count += 1
+    return counts
+
+
+def symbol_sizes(nm: str, obj: Path) -> dict[str, int]:
+    """Code size of each function in ``obj`` (nm --size)."""
+    output = _run([nm, "--size-sort", "-S", str(obj)]).stdout
+    return {fields[3]: int(fields[1], 16) for fields in (line.split() for line in output.splitlines())
+            if len(fields) == 4 and fields[2] in "tT"}
+
+
+def target_footprint(c_dir: Path, scratch: Path, optimization: str = "-O2") -> dict[str, object]:
+    """``seca_ctrl_step`` on Cortex-M4F: code bytes (nm), its own stack frame and the deepest path through its
+    callees in the translation unit (gcc -fstack-usage, -fcallgraph-info=su)."""
+    obj = scratch / "seca_controller.o"
+    _run(["arm-none-eabi-gcc", *CORTEX_M4F, "-std=c99", optimization, "-ffp-contract=off", *STRICT,
+          "-fstack-usage", "-I", str(c_dir), "-c", str(c_dir / "seca_controller.c"), "-o", str(obj)], cwd=scratch)
+    sizes = symbol_sizes("arm-none-eabi-nm", obj)
+    stack = {}
+    for line in (scratch / "seca_controller.su").read_text().splitlines():
+        where, size, kind = line.split("\t")
+        stack[where.rsplit(":", 1)[-1]] = (int(size), kind)
+    text = _run(["arm-none-eabi-size", str(obj)]).stdout.splitlines()[1].split()
+    return {"step_code": sizes.get("seca_ctrl_step"), "step_stack": stack.get("seca_ctrl_step"),
+            "object_text": int(text[0]), "functions": sizes, "stacks": stack}
+
+
+# --- command line ------------------------------------------------------------------------------------------------
+
+
+def generate(folder: Path, precision: str) -> Path:
+    """``seca generate`` of the reference hardware into ``folder``; the C folder."""
+    seca = shutil.which("seca") or str(Path(sys.executable).with_name("seca"))
+    _run([seca, "generate", "--hardware", str(REFERENCE), "--out", str(folder), "--precision", precision])
+    return folder
+
+
+def load_numpy(folder: Path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("seca_bench_controller", folder / "numpy" / "seca_controller.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def pil_report(scratch: Path, samples: int) -> None:
+    """Host float vs Cortex-M4F float on the recorded sequence, instructions per step, code and stack."""
+    double = generate(scratch / "double", "double")
+    folder = generate(scratch / "float", "float") / "c"
+    sequence = record_sequence(load_numpy(double), samples)
+    driver = write_driver(scratch / "driver-float", sequence, "float")
+    host = run_host(build_host(folder, driver, scratch / "host-float"))
+    target = run_target(build_target(folder, driver, scratch / "target.elf"))
+    same = sum(a == b for a, b in zip(host, target, strict=True))
+    print(f"PIL: {same} of {len(host)} samples bit-identical (u, mu_hat, status), host x86-64 vs qemu Cortex-M4F")
+    counts = count_target_instructions(build_target(folder, driver, scratch / "count.elf", count=True))
+    print(f"M4F instructions per step: mean {np.mean(counts):.1f}, min {min(counts)}, max {max(counts)} "
+          f"({len(counts)} steps)")
+    footprint = target_footprint(folder, scratch)
+    print(f"M4F seca_ctrl_step: {footprint['step_code']} B code, stack frame {footprint['step_stack']}; "
+          f"object .text {footprint['object_text']} B")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--samples", type=int, default=3000)
+    parser.add_argument("--no-target", action="store_true", help="skip qemu")
+    arguments = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory() as scratch:
+        if not arguments.no_target:
+            pil_report(Path(scratch), arguments.samples)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
