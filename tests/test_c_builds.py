@@ -112,45 +112,110 @@ def test_c_domain_violations_return_nan(generated, precision: str) -> None:
     assert math.isfinite(library.call("plate_angle", 0.3, 0.0))
 
 
-def test_cmake_add_subdirectory_builds_and_runs(generated, tmp_path: Path) -> None:
-    cmake = require_tool("cmake")
-    folder = generated("seca_reference.toml", "double") / "c"
+def documented_add_subdirectory(cmake_lists: Path, folder: Path) -> str:
+    """The add_subdirectory call the generated CMakeLists.txt's comment tells a user to write, for ``folder``."""
+    match = re.search(r"^#\s+(add_subdirectory\(path/to/this/folder[^)]*\))$", cmake_lists.read_text(), re.M)
+    assert match, "the CMakeLists.txt comment shows no add_subdirectory call"
+    return match.group(1).replace("path/to/this/folder", f'"{folder}"')
+
+
+def cmake_project(tmp_path: Path, folder: Path, add_subdirectory: str) -> tuple[Path, Path]:
     project = tmp_path / "firmware"
     project.mkdir()
     (project / "CMakeLists.txt").write_text(
         "cmake_minimum_required(VERSION 3.13)\nproject(firmware C)\n"
-        f'add_subdirectory("{folder}" seca)\n'
+        f"{add_subdirectory}\n"
         "add_executable(app main.c)\ntarget_link_libraries(app PRIVATE seca_controller)\n"
     )
     (project / "main.c").write_text(
         '#include <stdio.h>\n#include "seca_controller.h"\n'
-        'int main(void) { printf("%.17g\\n", seca_xi(&seca_params_default, 0.3)); return 0; }\n'
+        'int main(void) { int unused; printf("%.17g\\n", seca_xi(&seca_params_default, 0.3)); return 0; }\n'
     )
-    build = tmp_path / "build"
-    for command in ([cmake, "-S", str(project), "-B", str(build)], [cmake, "--build", str(build)]):
+    return project, tmp_path / "build"
+
+
+def test_cmake_add_subdirectory_as_documented_builds_and_runs(generated, tmp_path: Path) -> None:
+    """The comment's add_subdirectory form works for a folder outside the user's project, and the library's
+    -Werror does not reach the user's target (its main.c has an unused variable)."""
+    cmake = require_tool("cmake")
+    folder = generated("seca_reference.toml", "double") / "c"
+    assert not folder.is_relative_to(tmp_path)
+    project, build = cmake_project(tmp_path, folder, documented_add_subdirectory(folder / "CMakeLists.txt", folder))
+    for command in ([cmake, "-S", str(project), "-B", str(build)], [cmake, "--build", str(build), "--verbose"]):
         result = subprocess.run(command, capture_output=True, text=True, check=False)
         assert result.returncode == 0, result.stdout + result.stderr
+    app_compile = [line for line in result.stdout.splitlines() if "main.c" in line and " -c " in line]
+    library_compile = [line for line in result.stdout.splitlines() if "seca_controller.c" in line and " -c " in line]
+    assert app_compile and "-Werror" not in app_compile[0] and "-Werror" in library_compile[0]
     printed = float(subprocess.run([str(build / "app")], capture_output=True, text=True, check=True).stdout)
     params = support.load_module(folder.parent / "numpy" / "seca_controller.py").DEFAULT_PARAMS
     hand = 2 * params.r_p * math.tan(params.alpha) - 0.3 * params.R_c  # (15b) by hand
     assert printed == pytest.approx(hand, rel=1e-14)
 
 
-def test_make_fragment_builds(generated, tmp_path: Path) -> None:
-    make = require_tool("make")
+def test_cmake_one_argument_add_subdirectory_fails_outside_the_project(generated, tmp_path: Path) -> None:
+    """Why the comment documents two arguments: the one-argument form is refused for an outside folder."""
+    cmake = require_tool("cmake")
+    folder = generated("seca_reference.toml", "double") / "c"
+    project, build = cmake_project(tmp_path, folder, f'add_subdirectory("{folder}")')
+    result = subprocess.run([cmake, "-S", str(project), "-B", str(build)], capture_output=True, text=True,
+                            check=False)
+    assert result.returncode != 0 and "binary directory must be explicitly" in " ".join(result.stderr.split())
+
+
+MAKEFILE = """include {folder}/seca_controller.mk
+CFLAGS := -O2 -Wall -Wextra
+CPPFLAGS += $(SECA_CONTROLLER_CPPFLAGS)
+app: main.o $(SECA_CONTROLLER_OBJS)
+\t$(CC) $(LDFLAGS) $^ $(SECA_CONTROLLER_LDLIBS) -o $@
+"""
+#: the user's own file: compiles, with a warning (an unused variable), which must not become an error
+USER_MAIN = ('#include "seca_controller.h"\n'
+             "int main(void) { int unused; return seca_xi(&seca_params_default, 0.3F) > 0.0F ? 0 : 1; }\n")
+
+
+def run_make(tmp_path: Path, makefile: str, *arguments: str) -> subprocess.CompletedProcess:
+    folder_holder = tmp_path / "user"
+    folder_holder.mkdir(exist_ok=True)
+    (folder_holder / "main.c").write_text(USER_MAIN)
+    (folder_holder / "Makefile").write_text(makefile)
+    return subprocess.run([require_tool("make"), "-C", str(folder_holder), *arguments], capture_output=True,
+                          text=True, check=False)
+
+
+def test_make_fragment_flags_apply_to_the_library_only(generated, tmp_path: Path) -> None:
+    """As the fragment's comment says: the default goal stays the user's `app`, the user's main.c (a warning)
+    builds without -Werror, the library object with the user's CFLAGS and its own strict ones, outside the
+    generated folder."""
     folder = generated("seca_reference.toml", "float") / "c"
-    (tmp_path / "main.c").write_text(
-        '#include "seca_controller.h"\nint main(void) { return seca_xi(&seca_params_default, 0.3F) > 0.0F ? 0 : 1; }\n'
-    )
-    (tmp_path / "Makefile").write_text(
-        f"include {folder}/seca_controller.mk\n"
-        "app: main.c $(SECA_CONTROLLER_SRCS) $(SECA_CONTROLLER_HDRS)\n"
-        "\t$(CC) $(SECA_CONTROLLER_CPPFLAGS) $(SECA_CONTROLLER_CFLAGS) main.c $(SECA_CONTROLLER_SRCS) -o $@ "
-        "$(SECA_CONTROLLER_LDLIBS)\n"
-    )
-    result = subprocess.run([make, "-C", str(tmp_path), "app"], capture_output=True, text=True, check=False)
+    before = sorted(path.name for path in folder.iterdir())
+    result = run_make(tmp_path, MAKEFILE.format(folder=folder))
     assert result.returncode == 0, result.stdout + result.stderr
-    assert subprocess.run([str(tmp_path / "app")], check=False).returncode == 0
+    commands = result.stdout.splitlines()
+    user = next(line for line in commands if "main.c" in line and " -c " in line)
+    library = next(line for line in commands if "seca_controller.c" in line)
+    assert "-Werror" not in user and "-std=c99" not in user and "-I" in user
+    assert "-O2" in library and "-Werror" in library and "-pedantic" in library
+    assert "unused" in result.stderr, "the user's warning is reported, not an error"
+    assert subprocess.run([str(tmp_path / "user" / "app")], check=False).returncode == 0
+    assert (tmp_path / "user" / "build" / "seca_controller" / "seca_controller.o").is_file()
+    assert sorted(path.name for path in folder.iterdir()) == before
+
+
+def test_make_fragment_strict_flags_catch_a_warning_in_the_library(generated, tmp_path: Path) -> None:
+    """The library's own -Werror is real (a warning in its source fails its build) and
+    SECA_CONTROLLER_WERROR=0 turns it off."""
+    original = generated("seca_reference.toml", "float") / "c"
+    folder = tmp_path / "c"
+    folder.mkdir()
+    for name in ("seca_controller.c", "seca_controller.h", "seca_controller.mk"):
+        (folder / name).write_text((original / name).read_text())
+    with (folder / "seca_controller.c").open("a") as source:
+        source.write("int seca_warns(void);\nint seca_warns(void) { int unused; return 0; }\n")
+    failed = run_make(tmp_path, MAKEFILE.format(folder=folder))
+    assert failed.returncode != 0 and "unused" in failed.stderr
+    passed = run_make(tmp_path, MAKEFILE.format(folder=folder), "SECA_CONTROLLER_WERROR=0")
+    assert passed.returncode == 0, passed.stdout + passed.stderr
 
 
 @pytest.mark.parametrize("precision", ["double", "float"])

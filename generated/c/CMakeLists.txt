@@ -6,8 +6,16 @@
 # Position Tracking" (SECA, ASMC-DOB); equations (2), (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
 #
 #
-# Static library `seca_controller`. Use it with add_subdirectory(path/to/this/folder) and
-# target_link_libraries(your_target PRIVATE seca_controller); cross-compile with your toolchain file.
+# Static library `seca_controller`. In your CMakeLists.txt:
+#
+#     add_subdirectory(path/to/this/folder seca_controller)
+#     target_link_libraries(your_target PRIVATE seca_controller)
+#
+# The second argument (a build folder, relative to yours) is required when this folder is not below your
+# project's source folder; with one argument CMake stops ("When specifying an out-of-tree source a binary
+# directory must be explicitly specified").
+# Cross-compile with your toolchain file. The warning flags (and -Werror, option SECA_CONTROLLER_WERROR) are
+# PRIVATE: they apply to this library's sources only, never to the targets that link it.
 cmake_minimum_required(VERSION 3.13)
 project(seca_controller LANGUAGES C)
 

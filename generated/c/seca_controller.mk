@@ -6,12 +6,33 @@
 # Position Tracking" (SECA, ASMC-DOB); equations (2), (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
 #
 #
-# Make fragment: `include path/to/seca_controller.mk`, then add $(SECA_CONTROLLER_SRCS) to your sources,
-# $(SECA_CONTROLLER_CPPFLAGS) to CPPFLAGS, $(SECA_CONTROLLER_CFLAGS) to CFLAGS, $(SECA_CONTROLLER_LDLIBS) to LDLIBS.
+# Make fragment. Use it as:
+#
+#     include path/to/seca_controller.mk
+#     app: main.o $(SECA_CONTROLLER_OBJS)
+#             $(CC) $(LDFLAGS) $^ $(SECA_CONTROLLER_LDLIBS) -o $@
+#     CPPFLAGS += $(SECA_CONTROLLER_CPPFLAGS)
+#
+# The library's objects $(SECA_CONTROLLER_OBJS) are built by the rule below, in $(SECA_CONTROLLER_BUILD_DIR)
+# (default build/seca_controller, relative to the directory make runs in; never inside this folder), with your
+# CC, CPPFLAGS and CFLAGS (target, optimization) followed by $(SECA_CONTROLLER_OWN_CFLAGS): C99 and strict
+# warnings as errors apply to these sources only. Do not add $(SECA_CONTROLLER_OWN_CFLAGS) to your own CFLAGS.
+# `make SECA_CONTROLLER_WERROR=0` keeps the warnings but not -Werror. Including this file does not change the
+# default goal. To build the sources yourself instead, use $(SECA_CONTROLLER_SRCS) and the same flags.
 SECA_CONTROLLER_DIR := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
 SECA_CONTROLLER_SRCS := $(SECA_CONTROLLER_DIR)/seca_controller.c
 SECA_CONTROLLER_HDRS := $(SECA_CONTROLLER_DIR)/seca_controller.h
 SECA_CONTROLLER_CPPFLAGS := -I$(SECA_CONTROLLER_DIR)
-SECA_CONTROLLER_CFLAGS := -std=c99 -Wall -Wextra -Werror -pedantic -Wdouble-promotion
+SECA_CONTROLLER_WERROR ?= 1
+SECA_CONTROLLER_OWN_CFLAGS := -std=c99 -Wall -Wextra -pedantic -Wdouble-promotion $(if $(filter 1,$(SECA_CONTROLLER_WERROR)),-Werror)
+SECA_CONTROLLER_BUILD_DIR ?= build/seca_controller
+SECA_CONTROLLER_OBJS := $(SECA_CONTROLLER_BUILD_DIR)/seca_controller.o
 SECA_CONTROLLER_LDLIBS := -lm
 SECA_CONTROLLER_PRECISION := double
+
+seca_controller_saved_goal := $(.DEFAULT_GOAL)
+$(SECA_CONTROLLER_OBJS): $(SECA_CONTROLLER_BUILD_DIR)/%.o: $(SECA_CONTROLLER_DIR)/%.c $(SECA_CONTROLLER_HDRS) | $(SECA_CONTROLLER_BUILD_DIR)
+	$(CC) $(CPPFLAGS) $(SECA_CONTROLLER_CPPFLAGS) $(CFLAGS) $(SECA_CONTROLLER_OWN_CFLAGS) -c $< -o $@
+$(SECA_CONTROLLER_BUILD_DIR):
+	mkdir -p $@
+.DEFAULT_GOAL := $(seca_controller_saved_goal)
