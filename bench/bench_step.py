@@ -115,6 +115,10 @@ def inputs_header(sequence: Sequence, precision: str) -> str:
 
 
 DRIVER = r"""/* PIL driver: the recorded sequence through seca_ctrl_step, results as bytes (bench/bench_step.py). */
+#ifdef SECA_PIL_TIME
+#define _POSIX_C_SOURCE 199309L
+#include <time.h>
+#endif
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -132,6 +136,21 @@ static void print_bytes(seca_real_t x) {
     }
 }
 
+
+#ifdef SECA_PIL_TIME
+#define SECA_PIL_QUIET 1
+static double seca_pil_now(void) {
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return (double)now.tv_sec * 1e9 + (double)now.tv_nsec;
+}
+#endif
+#ifdef SECA_PIL_COUNT
+#define SECA_PIL_QUIET 1
+#endif
+#ifndef SECA_PIL_REPEAT
+#define SECA_PIL_REPEAT 1
+#endif
 #ifdef SECA_PIL_COUNT
 /* the instructions between the two markers, outside main and the markers, are one step's */
 __attribute__((noinline)) void seca_pil_begin(void);
@@ -141,26 +160,36 @@ __attribute__((noinline)) void seca_pil_end(void) { __asm__ volatile(""); }
 #endif
 
 int main(void) {
-    int k;
+    int k, r;
     static seca_real_t u[SECA_PIL_SAMPLES];
     const seca_params_t *p = &seca_params_default;
-    seca_ctrl_init(&controller, p);
-    for (k = 0; k < SECA_PIL_SAMPLES; ++k) {
-        seca_ctrl_set_mode(&controller, (seca_mode_t)pil_mode[k]);
-#ifdef SECA_PIL_COUNT
-        seca_pil_begin();
+#ifdef SECA_PIL_TIME
+    const double start = seca_pil_now();
 #endif
-        u[k] = seca_ctrl_step(&controller, p, pil_theta_m[k], pil_theta_md[k], pil_dtheta_md[k], pil_ddtheta_md[k]);
+    for (r = 0; r < SECA_PIL_REPEAT; ++r) {
+        seca_ctrl_init(&controller, p);
+        for (k = 0; k < SECA_PIL_SAMPLES; ++k) {
+            seca_ctrl_set_mode(&controller, (seca_mode_t)pil_mode[k]);
 #ifdef SECA_PIL_COUNT
-        seca_pil_end();
-#else
-        print_bytes(u[k]);
-        printf(" ");
-        print_bytes(seca_ctrl_mu_hat(&controller));
-        printf(" %u\n", (unsigned int)seca_ctrl_status(&controller));
+            seca_pil_begin();
 #endif
+            u[k] = seca_ctrl_step(&controller, p, pil_theta_m[k], pil_theta_md[k], pil_dtheta_md[k],
+                                  pil_ddtheta_md[k]);
+#ifdef SECA_PIL_COUNT
+            seca_pil_end();
+#endif
+#ifndef SECA_PIL_QUIET
+            print_bytes(u[k]);
+            printf(" ");
+            print_bytes(seca_ctrl_mu_hat(&controller));
+            printf(" %u\n", (unsigned int)seca_ctrl_status(&controller));
+#endif
+        }
     }
-#ifdef SECA_PIL_COUNT
+#ifdef SECA_PIL_TIME
+    printf("ns %.3f\n", (seca_pil_now() - start) / ((double)SECA_PIL_REPEAT * SECA_PIL_SAMPLES));
+#endif
+#ifdef SECA_PIL_QUIET
     print_bytes(u[SECA_PIL_SAMPLES - 1]);
     printf("\n");
 #endif
@@ -323,6 +352,271 @@ def target_footprint(c_dir: Path, scratch: Path, optimization: str = "-O2") -> d
             "object_text": int(text[0]), "functions": sizes, "stacks": stack}
 
 
+# --- the CasADi baseline ----------------------------------------------------------------------------------------
+
+#: the controller state the baseline carries, in the order of its state vector (the fields of seca_ctrl_t the step
+#: reads or writes, fault_count and started as reals); the re-acquisition's track is not modelled
+BASELINE_STATE = ("theta_prev", "omega_hat", "r_hat", "mu_hat", "phi1_hat", "phi2_hat", "phi0_hat", "d_hat",
+                  "omega_f", "g_f", "theta_c_f", "s_omega_f", "u_prev", "u_prev2", "u_path", "theta_c_path", "v_prev",
+                  "s_omega_path", "z", "fault_count", "started")
+#: state field -> the stage output that replaces it after a good sample (as in the C template)
+BASELINE_UPDATE = {"theta_prev": "theta_m", "omega_hat": "omega_hat", "r_hat": "r_hat_new", "mu_hat": "mu_hat_new",
+                   "phi1_hat": "phi1_hat_new", "phi2_hat": "phi2_hat_new", "phi0_hat": "phi0_hat_new",
+                   "d_hat": "d_hat_new", "omega_f": "omega_f_new", "g_f": "g_f_new", "theta_c_f": "theta_c_f_new",
+                   "s_omega_f": "s_omega_f_new", "u_prev": "u", "u_prev2": "u_prev_held", "u_path": "u_path_new",
+                   "theta_c_path": "theta_c_path_new", "v_prev": "v_raw", "s_omega_path": "s_omega_path_new",
+                   "z": "z"}
+#: the values whose finiteness the step checks before it commits a sample (the C template's list)
+BASELINE_FINITE = ("u_star", "theta_m", "omega_hat", "r_hat_new", "mu_hat_new", "phi1_hat_new", "phi2_hat_new",
+                   "phi0_hat_new", "d_hat_new", "omega_f_new", "g_f_new", "theta_c_f_new", "s_omega_f_new", "u",
+                   "u_prev_held", "u_path_new", "theta_c_path_new", "v_raw", "s_omega_path_new", "z")
+BASELINE_INPUTS = ("theta_m", "theta_md", "dtheta_md", "ddtheta_md", "mode")
+BASELINE_FLAGS = ("model_on", "dob_on", "adapt_on")  # per-controller constants of the variant, in the p vector
+COUNTER_MAX = 65535.0
+
+
+def sympy_to_casadi(expr, env: dict):
+    """A SymPy expression of the derivation as a CasADi SX: + * ** abs Max Min Piecewise and relations map to
+    their CasADi operations (fmax, fmin, if_else), symbols to ``env``."""
+    import casadi as ca
+    import sympy as sp
+
+    def walk(e):
+        if e.is_Symbol:
+            return env[e.name]
+        if e is sp.true:
+            return ca.SX(1)
+        if e.is_Number:
+            return ca.SX(float(e))
+        args = [walk(a) for a in e.args] if not isinstance(e, sp.Piecewise) else None
+        if isinstance(e, sp.Add):
+            return _reduce(args, lambda a, b: a + b)
+        if isinstance(e, sp.Mul):
+            return _reduce(args, lambda a, b: a * b)
+        if isinstance(e, sp.Pow):
+            return args[0] ** args[1]
+        if isinstance(e, sp.Abs):
+            return ca.fabs(args[0])
+        if isinstance(e, sp.Max):
+            return _reduce(args, ca.fmax)
+        if isinstance(e, sp.Min):
+            return _reduce(args, ca.fmin)
+        relations = {sp.GreaterThan: lambda a, b: a >= b, sp.StrictGreaterThan: lambda a, b: a > b,
+                     sp.LessThan: lambda a, b: a <= b, sp.StrictLessThan: lambda a, b: a < b}
+        if type(e) in relations:
+            return relations[type(e)](*args)
+        if isinstance(e, sp.Piecewise):
+            result = None
+            for value, condition in reversed(e.args):
+                branch = walk(value)
+                result = branch if result is None or condition is sp.true else ca.if_else(walk(condition), branch,
+                                                                                         result)
+            return result
+        raise NotImplementedError(f"no CasADi form for {type(e).__name__}: {e}")
+
+    return walk(expr)
+
+
+def _reduce(values: list, operation):
+    result = values[0]
+    for value in values[1:]:
+        result = operation(result, value)
+    return result
+
+
+def baseline_function(name: str = "seca_casadi_step"):
+    """The step as one CasADi Function (inputs x = theta_m, theta_md, dtheta_md, ddtheta_md, mode; state s; the
+    parameters p) -> (u, s_new, status, mu_hat): the stages of seca.derivation.controller.discrete_stages()
+    translated to SX, with the C template's guards as if_else: non-finite input, the jump rule
+    |theta_m - theta_prev| <= jump_max (fault_count + 1), non-finite results; a rejected sample keeps the state
+    and holds u_prev for fault_hold_samples samples, then 0 V (status 1 HOLDING, 2 OPEN)."""
+    import casadi as ca
+
+    from seca.derivation import controller
+
+    stages = controller.discrete_stages()
+    parameters = sorted({symbol.name for stage in stages for _, expr in stage.outputs for symbol in expr.free_symbols}
+                        - {n for stage in stages for n, _ in stage.outputs} - set(BASELINE_INPUTS)
+                        - {f"state_{field}" for field in BASELINE_STATE}
+                        - {"model_on", "dob_on", "adapt_gate", "engage_gate", "offset_gate", "elapsed"})
+    parameters += ["jump_max", "fault_hold_samples", *BASELINE_FLAGS]
+    x, s, p = ca.SX.sym("x", len(BASELINE_INPUTS)), ca.SX.sym("s", len(BASELINE_STATE)), ca.SX.sym("p", len(parameters))
+    env = {n: x[i] for i, n in enumerate(BASELINE_INPUTS)} | {n: p[i] for i, n in enumerate(parameters)}
+    state = {n: s[i] for i, n in enumerate(BASELINE_STATE)}
+    finite = _reduce([ca.fabs(x[i]) < ca.inf for i in range(4)], ca.logic_and)
+    theta_prev = ca.if_else(state["started"] > 0, state["theta_prev"], env["theta_m"])
+    env |= {f"state_{n}": v for n, v in state.items()} | {"state_theta_prev": theta_prev}
+    env["elapsed"] = state["fault_count"] + 1
+    for stage in stages:
+        for output, expr in stage.outputs:
+            env[output] = sympy_to_casadi(expr, env)
+            if output == "u":
+                gate = ca.if_else(ca.logic_and(env["adapt_on"] > 0, env["u_star"] == env["u"]), 1, 0)
+                env["adapt_gate"] = gate
+                env["engage_gate"] = ca.if_else(env["mode"] == 2, gate, 0)
+                env["offset_gate"] = ca.if_else(env["mode"] == 1, gate, 0)
+    jump = ca.logic_not(ca.fabs(env["theta_m"] - theta_prev) <= env["jump_max"] * env["elapsed"])
+    good = ca.logic_and(ca.logic_and(finite, ca.logic_not(jump)),
+                        _reduce([ca.fabs(env[n]) < ca.inf for n in BASELINE_FINITE], ca.logic_and))
+    faults = ca.fmin(state["fault_count"] + 1, COUNTER_MAX)
+    opened = faults > env["fault_hold_samples"]
+    held = ca.if_else(opened, 0, state["u_prev"])
+    rejected = dict(state, fault_count=faults, u_prev=held,
+                    theta_prev=ca.if_else(finite, theta_prev, state["theta_prev"]))
+    accepted = {n: env[BASELINE_UPDATE[n]] for n in BASELINE_UPDATE} | {"fault_count": ca.SX(0), "started": ca.SX(1)}
+    new_state = ca.vertcat(*[ca.if_else(good, accepted[n], rejected[n]) for n in BASELINE_STATE])
+    u = ca.if_else(good, env["u"], held)
+    status = ca.if_else(good, 0, ca.if_else(opened, 2, 1))
+    mu_hat = ca.if_else(good, env["mu_hat_new"], state["mu_hat"])
+    function = ca.Function(name, [x, s, p], [u, new_state, status, mu_hat], ["x", "s", "p"],
+                           ["u", "s_new", "status", "mu_hat"])
+    return function, parameters
+
+
+def write_baseline(folder: Path, precision: str) -> Path:
+    """CasADi's CodeGenerator C of the baseline (casadi_real = the precision) and a driver like pil_main.c."""
+    import casadi as ca
+
+    function, parameters = baseline_function()
+    real = "float" if precision == "float" else "double"
+    generator = ca.CodeGenerator("seca_casadi_step.c", {"casadi_real": real, "casadi_int": "int",
+                                                         "with_header": True})
+    generator.add(function)
+    generator.generate(str(folder) + "/")
+    fields = ", ".join(f"(casadi_real)(p->{n})" if n not in BASELINE_FLAGS else "1" for n in parameters)
+    state = ", ".join(f"(casadi_real)c.{n}" for n in BASELINE_STATE)
+    (folder / "casadi_main.c").write_text(CASADI_DRIVER.replace("@PARAMS@", fields).replace("@STATE@", state)
+                                          .replace("@NS@", str(len(BASELINE_STATE))), encoding="ascii")
+    return folder
+
+
+CASADI_DRIVER = r"""/* the recorded sequence through CasADi's step (bench/bench_step.py) */
+#ifdef SECA_PIL_TIME
+#define _POSIX_C_SOURCE 199309L
+#include <time.h>
+#endif
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include "seca_controller.h"
+#include "seca_casadi_step.h"
+#include "pil_inputs.h"
+
+static void print_bytes(casadi_real x) {
+    unsigned char b[sizeof x];
+    size_t i;
+    memcpy(b, &x, sizeof x);
+    for (i = sizeof x; i > 0U; --i) {
+        printf("%02x", (unsigned int)b[i - 1U]);
+    }
+}
+
+
+#ifdef SECA_PIL_TIME
+#define SECA_PIL_QUIET 1
+static double seca_pil_now(void) {
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return (double)now.tv_sec * 1e9 + (double)now.tv_nsec;
+}
+#endif
+#ifdef SECA_PIL_COUNT
+#define SECA_PIL_QUIET 1
+#endif
+#ifndef SECA_PIL_REPEAT
+#define SECA_PIL_REPEAT 1
+#endif
+#ifdef SECA_PIL_COUNT
+__attribute__((noinline)) void seca_pil_begin(void);
+__attribute__((noinline)) void seca_pil_end(void);
+__attribute__((noinline)) void seca_pil_begin(void) { __asm__ volatile(""); }
+__attribute__((noinline)) void seca_pil_end(void) { __asm__ volatile(""); }
+#endif
+
+int main(void) {
+    const seca_params_t *p = &seca_params_default;
+    const casadi_real params[] = {@PARAMS@};
+    seca_ctrl_t c;
+    casadi_real s[2][@NS@], x[5], u, status, mu_hat;
+    const casadi_real *arg[3];
+    casadi_real *res[4];
+    int k, r, which = 0;
+#ifdef SECA_PIL_TIME
+    const double start = seca_pil_now();
+#endif
+    seca_ctrl_init(&c, p);
+    for (r = 0; r < SECA_PIL_REPEAT; ++r) {
+        const casadi_real initial[@NS@] = {@STATE@};
+        memcpy(s[which], initial, sizeof initial);
+        for (k = 0; k < SECA_PIL_SAMPLES; ++k) {
+            x[0] = pil_theta_m[k]; x[1] = pil_theta_md[k]; x[2] = pil_dtheta_md[k]; x[3] = pil_ddtheta_md[k];
+            x[4] = (casadi_real)pil_mode[k];
+            arg[0] = x; arg[1] = s[which]; arg[2] = params;
+            res[0] = &u; res[1] = s[1 - which]; res[2] = &status; res[3] = &mu_hat;
+#ifdef SECA_PIL_COUNT
+            seca_pil_begin();
+#endif
+            seca_casadi_step(arg, res, 0, 0, 0);
+#ifdef SECA_PIL_COUNT
+            seca_pil_end();
+#endif
+#ifndef SECA_PIL_QUIET
+            print_bytes(u);
+            printf(" ");
+            print_bytes(mu_hat);
+            printf(" %u\n", (unsigned int)status);
+#endif
+            which = 1 - which;
+        }
+    }
+#ifdef SECA_PIL_TIME
+    printf("ns %.3f\n", (seca_pil_now() - start) / ((double)SECA_PIL_REPEAT * SECA_PIL_SAMPLES));
+#endif
+#ifdef SECA_PIL_QUIET
+    print_bytes(u);
+    printf("\n");
+#endif
+    printf("end %d\n", SECA_PIL_SAMPLES);
+    return 0;
+}
+"""
+
+
+def build_casadi(c_dir: Path, driver: Path, baseline: Path, output: Path, target: bool = False,
+                 count: bool = False, flags: tuple[str, ...] = EXACT_FLAGS) -> Path:
+    """The CasADi driver and step (CasADi's code is not held to seca's warning flags) with seca's parameters."""
+    compiler = ["arm-none-eabi-gcc", *CORTEX_M4F] if target else ["gcc"]
+    link = ["--specs=rdimon.specs", "-T", str(driver / "pil.ld"), str(driver / "pil_startup.c")] if target else []
+    _run([*compiler, *flags, *(("-DSECA_PIL_COUNT",) if count else ()), "-I", str(c_dir), "-I", str(driver),
+          "-I", str(baseline), *link, str(baseline / "casadi_main.c"), str(baseline / "seca_casadi_step.c"),
+          str(c_dir / "seca_controller.c"), "-lm", "-o", str(output)])
+    return output
+
+
+# --- x86 measurements -------------------------------------------------------------------------------------------
+
+
+def callgrind_per_call(binary: Path, function: str, calls: int) -> float:
+    """Instructions (callgrind Ir) per call of ``function``, its callees included (--toggle-collect)."""
+    with tempfile.TemporaryDirectory() as scratch:
+        out = Path(scratch) / "callgrind.out"
+        _run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", f"--toggle-collect={function}",
+              str(binary)], timeout=600)
+        totals = re.search(r"^(?:summary|totals): (\d+)", out.read_text(), re.M)
+    if totals is None:
+        raise RuntimeError(f"no callgrind totals for {function}")
+    return int(totals.group(1)) / calls
+
+
+def ns_per_step(binary: Path) -> float:
+    """Wall time per step of a SECA_PIL_TIME build (the sequence repeated), the best of three runs."""
+    times = []
+    for _ in range(3):
+        line = next(li for li in _run([str(binary)], timeout=600).stdout.splitlines() if li.startswith("ns "))
+        times.append(float(line.split()[1]))
+    return min(times)
+
+
 # --- command line ------------------------------------------------------------------------------------------------
 
 
@@ -343,32 +637,83 @@ def load_numpy(folder: Path):
     return module
 
 
-def pil_report(scratch: Path, samples: int) -> None:
-    """Host float vs Cortex-M4F float on the recorded sequence, instructions per step, code and stack."""
+def pil_report(scratch: Path, samples: int, target: bool, casadi: bool) -> None:
+    """Host float vs Cortex-M4F float on the recorded sequence; seca against the CasADi baseline on x86
+    (callgrind, ns) and on the target (qemu instruction counts, code size, stack)."""
     double = generate(scratch / "double", "double")
-    folder = generate(scratch / "float", "float") / "c"
+    generate(scratch / "float", "float")
     sequence = record_sequence(load_numpy(double), samples)
-    driver = write_driver(scratch / "driver-float", sequence, "float")
-    host = run_host(build_host(folder, driver, scratch / "host-float"))
-    target = run_target(build_target(folder, driver, scratch / "target.elf"))
+    rows = []
+    for precision in ("double", "float"):
+        c_dir = scratch / precision / "c"
+        driver = write_driver(scratch / f"driver-{precision}", sequence, precision)
+        host = run_host(build_host(c_dir, driver, scratch / f"host-{precision}"))
+        seca_ir = callgrind_per_call(scratch / f"host-{precision}", "seca_ctrl_step", samples)
+        seca_ns = ns_per_step(build_host(c_dir, driver, scratch / f"time-{precision}",
+                                         (*EXACT_FLAGS, "-DSECA_PIL_TIME", "-DSECA_PIL_REPEAT=200")))
+        row = {"precision": precision, "seca_ir": seca_ir, "seca_ns": seca_ns}
+        if casadi:
+            baseline = write_baseline(scratch / f"casadi-{precision}", precision)
+            results = run_host(build_casadi(c_dir, driver, baseline, scratch / f"casadi-{precision}.bin"))
+            (u, mu, status), (u_c, mu_c, status_c) = decode(host, precision), decode(results, precision)
+            row |= {"same_status": bool(np.all(status == status_c)), "max_du": float(np.max(np.abs(u - u_c))),
+                    "max_dmu": float(np.max(np.abs(mu - mu_c))),
+                    "casadi_ir": callgrind_per_call(scratch / f"casadi-{precision}.bin", "seca_casadi_step", samples),
+                    "casadi_ns": ns_per_step(build_casadi(c_dir, driver, baseline, scratch / f"ctime-{precision}",
+                                                          flags=(*EXACT_FLAGS, "-DSECA_PIL_TIME",
+                                                                 "-DSECA_PIL_REPEAT=200")))}
+        rows.append(row)
+    for row in rows:
+        line = f"x86-64 -O2 {row['precision']:6s}: seca {row['seca_ir']:.0f} instructions/step, {row['seca_ns']:.1f} ns"
+        if casadi:
+            line += (f"; CasADi {row['casadi_ir']:.0f}, {row['casadi_ns']:.1f} ns; ratio seca/CasADi "
+                     f"{row['seca_ir'] / row['casadi_ir']:.2f} (instructions, goal <= 0.5), "
+                     f"{row['seca_ns'] / row['casadi_ns']:.2f} (ns); same status {row['same_status']}, "
+                     f"max |du| {row['max_du']:.2g} V, max |dmu_hat| {row['max_dmu']:.2g}")
+        print(line)
+    if target:
+        target_report(scratch, sequence, casadi)
+
+
+def target_report(scratch: Path, sequence: Sequence, casadi: bool) -> None:
+    """Cortex-M4F (qemu): bit-exactness of the float build, instructions per step, code and stack."""
+    c_dir, driver = scratch / "float" / "c", scratch / "driver-float"
+    host = run_host(scratch / "host-float")
+    target = run_target(build_target(c_dir, driver, scratch / "target.elf"))
     same = sum(a == b for a, b in zip(host, target, strict=True))
-    print(f"PIL: {same} of {len(host)} samples bit-identical (u, mu_hat, status), host x86-64 vs qemu Cortex-M4F")
-    counts = count_target_instructions(build_target(folder, driver, scratch / "count.elf", count=True))
-    print(f"M4F instructions per step: mean {np.mean(counts):.1f}, min {min(counts)}, max {max(counts)} "
-          f"({len(counts)} steps)")
-    footprint = target_footprint(folder, scratch)
-    print(f"M4F seca_ctrl_step: {footprint['step_code']} B code, stack frame {footprint['step_stack']}; "
-          f"object .text {footprint['object_text']} B")
+    print(f"PIL: {same} of {len(host)} samples bit-identical (u, mu_hat, status), x86-64 float vs qemu Cortex-M4F")
+    counts = count_target_instructions(build_target(c_dir, driver, scratch / "count.elf", count=True))
+    print(f"M4F -O2 float: seca {np.mean(counts):.1f} instructions/step (min {min(counts)}, max {max(counts)})")
+    footprint = target_footprint(c_dir, scratch)
+    small = target_footprint(c_dir, scratch, "-Os")
+    print(f"M4F seca_ctrl_step: {footprint['step_code']} B code (-Os {small['step_code']} B, goal <= 1536), "
+          f"stack frame {footprint['step_stack'][0]} B (-Os {small['step_stack'][0]} B, goal <= 128)")
+    if casadi:
+        baseline = scratch / "casadi-float"
+        image = build_casadi(c_dir, driver, baseline, scratch / "casadi-count.elf", target=True, count=True)
+        casadi_counts = count_target_instructions(image)
+        print(f"M4F -O2 float: CasADi {np.mean(casadi_counts):.1f} instructions/step; ratio seca/CasADi "
+              f"{np.mean(counts) / np.mean(casadi_counts):.2f}")
+        obj = scratch / "casadi.o"
+        _run(["arm-none-eabi-gcc", *CORTEX_M4F, *EXACT_FLAGS, "-fstack-usage", "-c",
+              str(baseline / "seca_casadi_step.c"), "-o", str(obj)], cwd=scratch)
+        sizes = symbol_sizes("arm-none-eabi-nm", obj)
+        frames = {line.split("\t")[0].rsplit(":", 1)[-1]: int(line.split("\t")[1])
+                  for line in (scratch / "casadi.su").read_text().splitlines()}
+        print(f"M4F CasADi seca_casadi_step (casadi_f0 inlined): {sizes.get('seca_casadi_step')} B code, "
+              f"stack frame {frames.get('seca_casadi_step')} B; ratio seca/CasADi code "
+              f"{footprint['step_code'] / sizes['seca_casadi_step']:.2f}, stack "
+              f"{footprint['step_stack'][0] / frames['seca_casadi_step']:.2f}")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--samples", type=int, default=3000)
-    parser.add_argument("--no-target", action="store_true", help="skip qemu")
+    parser.add_argument("--no-target", action="store_true", help="skip the Cortex-M4F part (qemu)")
+    parser.add_argument("--no-casadi", action="store_true", help="skip the CasADi baseline")
     arguments = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as scratch:
-        if not arguments.no_target:
-            pil_report(Path(scratch), arguments.samples)
+        pil_report(Path(scratch), arguments.samples, not arguments.no_target, not arguments.no_casadi)
     return 0
 
 
