@@ -110,3 +110,40 @@ def test_step_code_size_and_stack_on_the_target(generated, tmp_path: Path) -> No
     assert 0 < footprint["step_code"] < footprint["object_text"]
     frame, kind = footprint["step_stack"]
     assert kind == "static" and 0 < frame < 1024
+
+
+#: largest |u_seca - u_CasADi| on the recorded sequence: the two evaluate the same expressions in different
+#: operation orders, and the filters and adaptation carry the rounding differences from sample to sample
+BASELINE_TOLERANCE_V = {"double": 1e-9, "float": 1e-3}
+
+
+def casadi_results(generated, driver, precision: str, scratch: Path, perturb: str | None = None):
+    """(u, mu_hat, status) of seca's C and of the CasADi baseline on the recorded sequence."""
+    sequence = driver[2]
+    folder = bench.write_driver(scratch / "driver", sequence, precision)
+    baseline = bench.write_baseline(scratch / "casadi", precision)
+    if perturb:
+        main = baseline / "casadi_main.c"
+        main.write_text(main.read_text().replace(f"(casadi_real)(p->{perturb})", f"(casadi_real)(1.01 * p->{perturb})"))
+    c_dir = generated("seca_reference.toml", precision) / "c"
+    host = bench.run_host(bench.build_host(c_dir, folder, scratch / "host"))
+    casadi = bench.run_host(bench.build_casadi(c_dir, folder, baseline, scratch / "casadi.bin"))
+    return bench.decode(host, precision), bench.decode(casadi, precision)
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_casadi_baseline_gives_the_same_results(generated, driver, precision: str, tmp_path: Path) -> None:
+    """The benchmark's baseline (CasADi's CodeGenerator of the same stage expressions and guards) computes what
+    seca's C computes on the recorded sequence: the same status per sample, u within rounding."""
+    require_tool("gcc")
+    (u, mu_hat, status), (u_c, mu_hat_c, status_c) = casadi_results(generated, driver, precision, tmp_path)
+    assert np.array_equal(status, status_c)
+    assert np.max(np.abs(u - u_c)) <= BASELINE_TOLERANCE_V[precision]
+    assert np.max(np.abs(mu_hat - mu_hat_c)) <= BASELINE_TOLERANCE_V[precision]
+
+
+def test_casadi_baseline_comparison_can_fail(generated, driver, tmp_path: Path) -> None:
+    """A baseline with the feedback gain K off by 1 % is caught by the same tolerance."""
+    require_tool("gcc")
+    (u, _, _), (u_c, _, _) = casadi_results(generated, driver, "double", tmp_path, perturb="K_z")
+    assert np.max(np.abs(u - u_c)) > 1e3 * BASELINE_TOLERANCE_V["double"]
