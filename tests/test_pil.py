@@ -147,3 +147,13 @@ def test_casadi_baseline_comparison_can_fail(generated, driver, tmp_path: Path) 
     require_tool("gcc")
     (u, _, _), (u_c, _, _) = casadi_results(generated, driver, "double", tmp_path, perturb="K_z")
     assert np.max(np.abs(u - u_c)) > 1e3 * BASELINE_TOLERANCE_V["double"]
+
+
+def test_callgrind_counts_instructions_per_step(driver, tmp_path: Path) -> None:
+    """The benchmark's x86 measure: callgrind's inclusive count of seca_ctrl_step over the sequence, per call,
+    is of the order of the target's count; a function never called counts nothing (the toggle is real)."""
+    require_tool("valgrind")
+    c_dir, folder, _ = driver
+    binary = bench.build_host(c_dir, folder, tmp_path / "host", (*bench.EXACT_FLAGS, "-DSECA_PIL_COUNT"))
+    assert 200 < bench.callgrind_per_call(binary, "seca_ctrl_step", SAMPLES) < 5000
+    assert bench.callgrind_per_call(binary, "seca_lyapunov_V", SAMPLES) == 0
