@@ -304,12 +304,22 @@ def decode(lines: list[str], precision: str) -> tuple[np.ndarray, np.ndarray, np
 TRACE_LINE = re.compile(r"^Trace \d+: 0x[0-9a-f]+ \[[0-9a-f]+/([0-9a-f]+)/[0-9a-f]+/[0-9a-f]+\] (\S*)")
 
 
+def one_instruction_per_block() -> tuple[str, ...]:
+    """qemu's option for one guest instruction per translated block: ``-singlestep`` up to 8.0 (Debian 12 has
+    7.2), ``-accel tcg,one-insn-per-tb=on`` from 8.1 on."""
+    version = re.search(r"version (\d+)\.(\d+)", _run([QEMU[0], "--version"]).stdout)
+    if version and (int(version.group(1)), int(version.group(2))) >= (8, 1):
+        return ("-accel", "tcg,one-insn-per-tb=on")
+    return ("-singlestep",)
+
+
 def count_target_instructions(image: Path, timeout: float = 600.0) -> list[int]:
     """Instructions executed per ``seca_ctrl_step`` call (its callees included, the caller's argument set-up
     and branch excluded) on the emulated Cortex-M4, from qemu's execution log with one instruction per block."""
     with tempfile.TemporaryDirectory() as scratch:
         log = Path(scratch) / "exec.log"
-        _run([*QEMU, "-kernel", str(image), "-singlestep", "-d", "exec,nochain", "-D", str(log)], timeout=timeout)
+        _run([*QEMU, "-kernel", str(image), *one_instruction_per_block(), "-d", "exec,nochain", "-D", str(log)],
+             timeout=timeout)
         counts: list[int] = []
         inside, count = False, 0
         with log.open(encoding="ascii", errors="replace") as trace:
@@ -706,15 +716,38 @@ def target_report(scratch: Path, sequence: Sequence, casadi: bool) -> None:
               f"{footprint['step_stack'][0] / frames['seca_casadi_step']:.2f}")
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """Bad arguments: one line naming the argument and the rule, exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"bench_step: {message}\n")
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--samples", type=int, default=3000)
+    parser = OneLineParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--samples", type=sample_count, default=3000,
+                        help="length of the recorded sequence (100 to 100000 samples of T_s)")
     parser.add_argument("--no-target", action="store_true", help="skip the Cortex-M4F part (qemu)")
     parser.add_argument("--no-casadi", action="store_true", help="skip the CasADi baseline")
     arguments = parser.parse_args(argv)
-    with tempfile.TemporaryDirectory() as scratch:
-        pil_report(Path(scratch), arguments.samples, not arguments.no_target, not arguments.no_casadi)
+    try:
+        with tempfile.TemporaryDirectory() as scratch:
+            pil_report(Path(scratch), arguments.samples, not arguments.no_target, not arguments.no_casadi)
+    except (RuntimeError, OSError, subprocess.TimeoutExpired) as error:
+        print(f"bench_step: {str(error).splitlines()[0]}", file=sys.stderr)
+        return 1
     return 0
+
+
+def sample_count(text: str) -> int:
+    """--samples: an integer from 100 (the injected faults need room) to 100000."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 100 <= value <= 100_000:
+        raise argparse.ArgumentTypeError(f"{value} is outside 100..100000")
+    return value
 
 
 if __name__ == "__main__":
