@@ -107,3 +107,17 @@ def test_misra_check_can_fail(generated, tmp_path: Path) -> None:
     found = misra_findings(copy)
     assert found[("14.4", "seca_injected")] == 1 and found[("15.5", "seca_injected")] == 1
     assert ("14.4", "seca_injected") not in documented_deviations()
+
+
+def rule_key(key: tuple[str, str]) -> tuple[int, int, str]:
+    major, minor = key[0].split(".")
+    return int(major), int(minor), key[1]
+
+
+if __name__ == "__main__":  # the findings of a generated C file as rows of docs/misra.md (reason, guard to fill)
+    import sys
+
+    permitted = documented_deviations()
+    for key, count in sorted(misra_findings(Path(sys.argv[1])).items(), key=lambda item: rule_key(item[0])):
+        category = permitted.get(key, ("?",))[0]
+        print(f"| {key[0]} | {category} | `{key[1]}` | {count} | | |")
