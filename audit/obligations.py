@@ -21,15 +21,18 @@ from dataclasses import dataclass, field
 import sympy as sp
 
 from seca.derivation import controller as c
-from seca.derivation import exports, gains, time_scales
+from seca.derivation import exports, friction_estimate, gains, reduction, time_scales
 from seca.derivation import full_model as fm
 from seca.derivation import symbols as s
 from seca.derivation.cache import derived
 
+from . import independent, singular_perturbation
 from .premises import Premises
-from .proofs import ProofResult, plain, positive, prove
+from .premises import _reduced_current as _reduced_current_premise
+from .proofs import ProofResult, plain, prove
 
 KINDS = ("identity", "inequality", "limit", "numeric", "units")
+STATUSES = ("proved", "evidenced", "not covered")
 #: the reduced model must follow the full one within this fraction of the motion on the hardware itself
 TRAJECTORY_TOLERANCE = 0.01
 
@@ -65,6 +68,15 @@ class Obligation:
     title: str
     check: Callable[[AuditContext], Verdict]
     hardware: bool = False  # depends on the hardware's numbers (run by `seca generate` too)
+    #: what the generated code computes (route A) and the independent derivation it is compared with (route B)
+    route_a: str = ""
+    route_b: str = ""
+    #: "proved" (identically, or for all reals, or exactly on the hardware's numbers under stated hypotheses),
+    #: "evidenced" (numbers, trajectories, estimates: evidence, not proof), "not covered"
+    status: str = "proved"
+    #: the callables of each route (the registry test checks that they differ and that neither calls the other)
+    calls_a: tuple[Callable[..., object], ...] = ()
+    calls_b: tuple[Callable[..., object], ...] = ()
 
 
 def is_zero(expression: sp.Expr) -> bool:
@@ -80,9 +92,10 @@ def identity(name: str, residual: sp.Expr, derived: sp.Expr) -> Verdict:
 # --- section II: the model and its reduction -------------------------------------------------------------------
 
 def check_wedge_torque(ctx: AuditContext) -> Verdict:
-    """(5) -> (10): the premise wedge term equals 2 r_p F_p sin(alpha) with F_p of (7), beta of (8)."""
+    """(5) -> (10): the premise wedge term (route A) equals 2 r_p F_p sin(alpha) with F_p of (7) written out in
+    the audit (route B), with beta of (8)."""
     F = sp.Symbol("F_n", positive=True)
-    residual = fm.self_energizing_torque_printed(F) - ctx.premises.wedge_term.subs(s.beta, fm.beta_definition())
+    residual = independent.wedge_term_from_geometry(F) - ctx.premises.wedge_term.subs(s.beta, fm.beta_definition())
     return identity("2 r_p F_p sin(alpha) = beta F_n with (7), (8)", residual,
                     sp.Eq(sp.Symbol("T_w"), ctx.premises.wedge_term))
 
@@ -110,9 +123,10 @@ def check_static_relations(ctx: AuditContext) -> Verdict:
 
 
 def check_reaction_stiffness(ctx: AuditContext) -> Verdict:
-    """(19d): r(mu) theta_m is the gear-train torque T_a / N_g of (1b) with theta_a from (14)."""
+    """(19d): the premise r(mu) (route A) is the gear-train torque T_a / N_g per motor angle on the slow manifold
+    of (10), derived in the audit (route B)."""
     pr = ctx.premises
-    residual = pr.reaction_stiffness * s.theta_m - fm.transmission_torque(s.theta_m, pr.plate_angle) / s.N_g
+    residual = pr.reaction_stiffness - independent.reaction_stiffness_from_layer()
     return identity("r theta_m = T_a / N_g", residual, sp.Eq(sp.Symbol("r"), pr.reaction_stiffness))
 
 
@@ -135,32 +149,34 @@ def check_reduced_constants(ctx: AuditContext) -> Verdict:
 
 
 def check_a1_limit(ctx: AuditContext) -> Verdict:
-    """A1: (1a) as L_m -> 0 is a singularly perturbed fast subsystem; its boundary layer is stable and its
-    slow manifold is (11)."""
-    model = fm.full_model()
-    fast_pole = -time_scales.electrical_pole_rate()
-    # the slow manifold: (1a) at L_m di/dt = 0 must hold on the premise current
-    residual = model.motor_electrical.lhs.subs(s.L_m, 0).subs(fm.i_m, ctx.premises.reduced_current) - s.u
-    hand = ctx.premises.reduced_current
-    if not (is_zero(residual) and sp.limit(fast_pole, s.L_m, 0, "+") == -sp.oo):
-        return Verdict(False, f"premise current {hand} is not the slow manifold of (1a) (residual "
-                              f"{sp.simplify(residual)}), or the fast pole {fast_pole} does not -> -oo")
-    return Verdict(True, "boundary layer di/dt = -(R_m/L_m) i is stable, pole -> -oo as L_m -> 0; slow manifold "
-                         "i_m = (u - k_m omega_m)/R_m (11)", sp.latex(sp.Eq(sp.Symbol("i_m"), hand)))
+    """A1: (1a) solved as an ODE (dsolve, route B) for constant u, omega from any i(0); as L_m -> 0+ at t > 0 the
+    solution is the premise current (11) of the reduced model (route A), and its rate R_m / L_m -> oo."""
+    limit, rate = independent.a1_current_limit()
+    premise = ctx.premises.reduced_current.subs(fm.omega_m_t, sp.Symbol("omega_m", real=True))
+    residual = limit - premise
+    fast = sp.limit(rate, s.L_m, 0, "+") == sp.oo
+    if not (is_zero(residual) and fast):
+        return Verdict(False, f"lim L_m->0 of the solution of (1a) is {limit}, the premise current is {premise} "
+                              f"(residual {sp.simplify(residual)}); boundary-layer rate {rate} -> oo: {fast}")
+    return Verdict(True, f"i(t) of (1a) by dsolve tends to (u - k_m omega_m)/R_m as L_m -> 0+ (any i(0), t > 0), "
+                         f"decay rate {rate} -> oo: the premise current (11)",
+                   sp.latex(sp.Eq(sp.Symbol("i_m"), premise)))
 
 
 def check_a2_limit(ctx: AuditContext) -> Verdict:
-    """A2: the plate equation (10) as J_a -> 0: the boundary layer's stiffness k_a + k_b(mu) must be positive
-    (it is when xi > 0: no self-locking is the stability of this layer) and the slow manifold is (14)."""
-    xi_value = sp.Symbol("xi_value", real=True)
-    stiffness = plain(s.k_a + xi_value * s.k_p * s.beta)
-    layer_stable = prove(stiffness > 0, positive(stiffness))
-    xi_is_premise = is_zero(ctx.premises.xi - (s.beta - s.mu * s.R_c))
-    if not (layer_stable.proved and xi_is_premise):
-        return Verdict(False, f"plate boundary layer k_a + xi k_p beta > 0 for xi > 0: {layer_stable.describe()}; "
-                              f"xi premise {ctx.premises.xi}")
-    return Verdict(True, "J_a theta_a'' = -(k_a + k_b) theta_a + k_a theta_m / N_g: stable for xi > 0 "
-                         f"(k_b = xi k_p beta; {layer_stable.describe()}), slow manifold theta_a of (14)",
+    """A2: the plate equation (10) of the full model as J_a -> 0 (route B: its stiffness -d rhs/d theta_a and the
+    root of rhs = 0): the stiffness is k_a + xi k_p beta with the premise xi, and the slow manifold is the premise
+    theta_a (14) (route A). The layer's stability (stiffness > 0) follows from xi > 0, a condition on the hardware
+    checked by static.no_self_locking (a positive sum is not proved here again)."""
+    stiffness, manifold = independent.plate_layer()
+    residuals = {"stiffness k_a + xi k_p beta": stiffness - (s.k_a + ctx.premises.xi * s.k_p * s.beta),
+                 "slow manifold (14)": manifold - ctx.premises.plate_angle}
+    for name, residual in residuals.items():
+        if not is_zero(residual):
+            return Verdict(False, f"A2 {name}: residual {sp.simplify(residual)} (from (10): {stiffness}, "
+                                  f"{manifold})")
+    return Verdict(True, f"(10) with J_a -> 0: J_a theta_a'' = -({stiffness}) theta_a + ..., stiffness "
+                         "k_a + xi k_p beta (stable where xi > 0: static.no_self_locking), slow manifold = (14)",
                    sp.latex(sp.Eq(sp.Symbol(r"\theta_a"), ctx.premises.plate_angle)))
 
 
@@ -185,47 +201,91 @@ def check_no_self_locking(ctx: AuditContext) -> Verdict:
     return Verdict(ok, f"xi(mu_max) = {xi_low:.6g} m/rad, xi(mu_min) = {xi_high:.6g} m/rad (xi affine in mu)")
 
 
+# --- route A: the generated step, read back as continuous-time expressions -----------------------------------
+
+def generated_outputs(ctx: AuditContext) -> dict[str, sp.Expr]:
+    """Route A: every local of the discrete step as generated (the stages codegen prints), by name."""
+    return {name: expression for stage in ctx.premises.discrete_stages for name, expression in stage.outputs}
+
+
+def _on_continuous(expression: sp.Expr) -> sp.Expr:
+    """A generated expression with its state fields and this sample's new filter values read as the continuous
+    signals of the proofs (state_r_hat -> r_hat, d_hat_new -> d_hat, theta_c_f_new -> theta_c_f, ...)."""
+    names = {sym.name for sym in expression.free_symbols}
+    mapping = {sp.Symbol(n, real=True): sp.Symbol(n[len("state_"):], real=True) for n in names
+               if n.startswith("state_")}
+    mapping.update({sp.Symbol(n, real=True): sp.Symbol(n[:-len("_new")], real=True) for n in names
+                    if n.endswith("_new")})
+    return expression.xreplace(mapping)
+
+
+def generated_law(ctx: AuditContext) -> sp.Expr:
+    """Route A: u* of the generated control stage (model on, below the voltage limit), with the composite DOB
+    term's d_hat and phi0_hat as generated; domega_mr and z replaced by their generated stages."""
+    out = generated_outputs(ctx)
+    law = _on_continuous(out["u_star"]).subs(sp.Symbol("model_on", real=True), 1)
+    return law.subs(sp.Symbol("domega_mr", real=True), out["domega_mr"])
+
+
+def _euler_argument(update: sp.Expr, estimate: str) -> sp.Expr:
+    """The argument of the projection Min(Max(x, lower), upper) of a generated update: the Euler step x."""
+    candidates = [a for a in sp.preorder_traversal(update) if isinstance(a, sp.Expr) and not isinstance(
+        a, (sp.Min, sp.Max)) and a.has(sp.Symbol(f"state_{estimate}", real=True)) and a.has(s.T_s)]
+    if not candidates:
+        raise ValueError(f"the generated update of {estimate} has no Euler step: {update}")
+    return candidates[0]
+
+
+def generated_rates(ctx: AuditContext, composite: bool = True) -> dict[str, sp.Expr]:
+    """Route A: d(estimate)/dt of each generated update: the Euler step's T_s coefficient, gates open;
+    without ``composite`` the DOB attribution gains are 0 (the paper's laws (30), (32), (33))."""
+    out = generated_outputs(ctx)
+    gates = {sp.Symbol(g, real=True): 1 for g in ("engage_gate", "adapt_gate", "offset_gate")}
+    rates = {}
+    for name in independent.ESTIMATES:
+        step = _euler_argument(out[f"{name}_new"], name)
+        rate = _on_continuous(sp.diff(step, s.T_s)).subs(gates)
+        if not composite:
+            rate = rate.subs({sp.Symbol(g, real=True): 0 for g in independent.DOB_GAINS.values()})
+        rates[name] = sp.expand(rate)
+    return rates
+
+
+def _closed_loop_b(ctx: AuditContext) -> sp.Expr:
+    """J_bar z' with z' differentiated from the generated z (route B) under the generated law (route A)."""
+    z_rate = independent.error_rate_by_differentiation(generated_outputs(ctx)["z"])
+    return sp.expand(c.J_bar * z_rate.subs(s.u, generated_law(ctx)))
+
+
 # --- section III: error system, control law, adaptation --------------------------------------------------------
 
 def check_error_system(ctx: AuditContext) -> Verdict:
-    """(21)-(22): J_bar dz/dt with z = de + lambda e and omega' from the reduced model (18)."""
-    plant = (c.p_gain * (c.u + c.d_h + c.d_l) - c.phi2_true * c.omega - c.phi1_true * c.s_omega - c.phi0_true
-             - c.r_true * c.theta_c) / c.J_bar  # (18) with the friction offset, solved for omega'
-    z_dot = c.domega_mr - plant  # dz/dt = d/dt (dtheta_md + lambda e) - omega' = domega_mr - omega'
-    residual = ctx.premises.error_system - c.J_bar * z_dot
-    return identity("J_bar z' = phi1 sgn + phi2' omega + r theta_c + J_bar domega_mr - p (u + d)", residual,
-                    sp.Eq(sp.Symbol(r"\bar{J}_m \dot z"), ctx.premises.error_system))
-
-
-def _closed_loop(ctx: AuditContext) -> sp.Expr:
-    return sp.expand(ctx.premises.error_system.subs(c.u, ctx.premises.control_law))
+    """(21)-(22): the error system the law is solved from, with the generated domega_mr (route A), equals
+    J_bar dz/dt obtained by differentiating the generated z along the reduced model (18) (route B)."""
+    out = generated_outputs(ctx)
+    premise = ctx.premises.error_system.subs(c.domega_mr, out["domega_mr"])
+    derived = c.J_bar * independent.error_rate_by_differentiation(out["z"])
+    return identity("J_bar z' = phi1 sgn + phi2' omega + phi0 + r theta_c + J_bar domega_mr - p (u + d)",
+                    premise - derived, sp.Eq(sp.Symbol(r"\bar{J}_m \dot z"), ctx.premises.error_system))
 
 
 def check_control_law(ctx: AuditContext) -> Verdict:
-    """(23)-(27): under the law, the error system is the estimation errors times their regressors, -K z - M sat,
-    and -p (d_l - d_hat) - p d_h."""
+    """(23)-(27): the generated u* (route A) substituted into dz/dt differentiated from the model (route B) gives
+    (27): the estimation errors times their regressors, -K z - M sat(z), -p (d_l - d_hat) - p d_h."""
     target = ((c.phi1_true - c.phi1_hat) * c.s_omega + (c.phi2_true - c.phi2_hat) * c.omega
               + (c.r_true - c.r_hat) * c.theta_c + (c.phi0_true - c.phi0_hat) - c.K * c.z - c.M * c.sat_z
               - c.p_gain * (c.d_l - c.d_hat) - c.p_gain * c.d_h)
-    return identity("closed loop (27)", _closed_loop(ctx) - target, sp.Eq(sp.Symbol("u"), ctx.premises.control_law))
-
-
-def _v_dot(ctx: AuditContext) -> sp.Expr:
-    rates = ctx.premises.adaptation_rates
-    z_dot = _closed_loop(ctx).subs(c.d_l, c.d_hat) / c.J_bar
-    v = c.lyapunov_V()
-    v_dot = sp.diff(v, c.z) * z_dot
-    for estimate, name in ((c.r_hat, "r_hat"), (c.phi1_hat, "phi1_hat"), (c.phi2_hat, "phi2_hat"),
-                           (c.phi0_hat, "phi0_hat")):
-        v_dot += sp.diff(v, estimate) * rates[name]
-    return sp.expand(v_dot)
+    return identity("closed loop (27)", _closed_loop_b(ctx) - target, sp.Eq(sp.Symbol("u"), generated_law(ctx)))
 
 
 def check_adaptation_identity(ctx: AuditContext) -> Verdict:
-    """(34)-(36): with (30), (32), (33), dV/dt has no estimation-error terms: -K z^2 - M z sat(z) - p d_h z."""
-    residual = _v_dot(ctx) - (-c.K * c.z**2 - c.M * c.z * c.sat_z - c.p_gain * c.d_h * c.z)
-    return identity("dV/dt = -K z^2 - M z sat(z) - p d_h z", residual,
-                    sp.Eq(sp.Symbol(r"\dot V"), -c.K * c.z**2 - c.M * c.z * c.sat_z - c.p_gain * c.d_h * c.z))
+    """(34)-(36): V of (34) (written in the audit) differentiated along the closed loop of the generated law and
+    the generated rates with the DOB attribution gains at 0 (the paper's (30), (32), (33)), d_l = d_hat: dV/dt has
+    no estimation-error terms, -K z^2 - M z sat(z) - p d_h z. The composite term: theorem1.composite."""
+    z_rate = _closed_loop_b(ctx).subs(c.d_l, c.d_hat) / c.J_bar
+    v_dot = independent.lyapunov_rate(z_rate, generated_rates(ctx, composite=False))
+    claim = -c.K * c.z**2 - c.M * c.z * c.sat_z - c.p_gain * c.d_h * c.z
+    return identity("dV/dt = -K z^2 - M z sat(z) - p d_h z", v_dot - claim, sp.Eq(sp.Symbol(r"\dot V"), claim))
 
 
 def check_theorem1_inequality(ctx: AuditContext) -> Verdict:
@@ -251,38 +311,35 @@ def check_theorem1_inequality(ctx: AuditContext) -> Verdict:
 
 
 def check_switching_gain(ctx: AuditContext) -> Verdict:
-    estimate = ctx.number(gains.high_frequency_disturbance())
-    M = ctx.values["M_z"]
-    ok = estimate <= M
-    return Verdict(ok, f"M = {M:.4g} N m >= |p d_h| ~ {estimate:.4g} N m (estimate: stiction excess + armature lag"
-                       f", seca.derivation.gains.high_frequency_disturbance)")
+    """(36): M as generated (route A) against the worst case of |p d_h| over the admissible set (route B): the
+    largest residual of the hardware's friction (2) against the lumped (17) over sliding speeds and break-away
+    levels in [T_coulomb, T_static], plus the armature-lag torque of (1a) by dsolve for the command slope
+    lambda V_max (hypothesis: the command changes no faster)."""
+    v = ctx.values
+    friction = independent.worst_friction_residual(v)
+    lag = ctx.number(independent.armature_lag_torque().subs(sp.Symbol("ramp", positive=True),
+                                                             sp.Symbol("lambda_z", real=True) * s.V_max))
+    worst = friction + lag
+    M = v["M_z"]
+    return Verdict(worst <= M, f"M = {M:.4g} N m >= worst |p d_h| = {worst:.4g} N m (friction residual over the "
+                               f"admissible set {friction:.4g} N m + armature lag {lag:.4g} N m at du/dt = "
+                               f"lambda V_max)")
 
 
 def check_projection(ctx: AuditContext) -> Verdict:
-    """(30)-(31): dr/dk_b > 0 for all positive k_a, k_b, w (z3), and dmu/dr < 0 on [r_min, r_max] (mu(r) is a
-    Moebius function: its derivative keeps its sign between the end points unless the pole lies between them),
-    so r_hat in [r(mu_max), r(mu_min)] keeps mu_hat in [mu_min, mu_max], where xi > 0 on the hardware."""
-    slope, slope_positive = _stiffness_slope()
+    """(30)-(31): r(mu) is monotone on [mu_min, mu_max] (its derivative keeps its sign at both ends and mu(r) has
+    no pole in [r_min, r_max]: a Moebius function), so r_hat in [r(mu_max), r(mu_min)] keeps mu_hat in
+    [mu_min, mu_max], where xi > 0 on the hardware."""
     dmu_dr, pole_expression = _mu_of_r_slope_and_pole(ctx.premises.mu_from_r)
     ends = [ctx.number(dmu_dr.subs(s.r_hat, sp.Symbol(bound, real=True))) for bound in ("r_min", "r_max")]
     pole = ctx.number(pole_expression)
     r_min, r_max = ctx.values_derived("r_min"), ctx.values_derived("r_max")
     monotone = all(x < 0 for x in ends) and not (r_min <= pole <= r_max)
     self_lock = check_no_self_locking(ctx)
-    ok = slope_positive.proved and monotone and self_lock.passed
-    return Verdict(ok, f"(31) dr/dk_b = {slope}: {slope_positive.describe()}; dmu/dr at r_min, r_max = "
-                       f"{ends[0]:.4g}, {ends[1]:.4g}, pole of mu(r) at r = {pole:.4g} outside [{r_min:.4g}, "
-                       f"{r_max:.4g}]; {self_lock.detail}",
-                   sp.latex(sp.Eq(sp.Symbol(r"\partial r / \partial k_b"), slope)))
-
-
-@derived
-def _stiffness_slope() -> tuple[sp.Expr, ProofResult]:
-    """(31): dr/dk_b of r = w k_b / (k_b + k_a) and its z3 proof of positivity (hardware-independent, once)."""
-    k_b, w = sp.Symbol("k_b", real=True), sp.Symbol("w", real=True)
-    k_a = sp.Symbol("k_a", real=True)
-    slope = sp.factor(sp.diff(w * k_b / (k_b + k_a), k_b))
-    return slope, prove(slope > 0, positive(slope))
+    ok = monotone and self_lock.passed
+    return Verdict(ok, f"dmu/dr at r_min, r_max = {ends[0]:.4g}, {ends[1]:.4g}, pole of mu(r) at r = {pole:.4g} "
+                       f"outside [{r_min:.4g}, {r_max:.4g}]; {self_lock.detail}",
+                   sp.latex(sp.Eq(sp.Symbol(r"\hat\mu"), ctx.premises.mu_from_r)))
 
 
 @derived
@@ -292,33 +349,43 @@ def _mu_of_r_slope_and_pole(mu_from_r: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
 
 
 def check_mu_hat_rate(ctx: AuditContext) -> Verdict:
-    """(39)-(44): with mu_hat(t) following the premise rate, d/dt r(mu_hat) equals d r_hat/dt (chain rule)."""
-    r = ctx.premises.reaction_stiffness
+    """(39)-(44): with mu_hat(t) following the premise rate (route A), d/dt r(mu_hat) equals d r_hat/dt, with
+    r(mu) derived from (10) in the audit (route B, chain rule)."""
+    r = independent.reaction_stiffness_from_layer()
     residual = sp.diff(r, s.mu).subs(s.mu, s.mu_hat) * ctx.premises.mu_hat_rate - s.r_hat_rate
     return identity("r'(mu_hat) mu_hat_dot = r_hat_dot", residual,
                     sp.Eq(sp.Symbol(r"\dot{\hat\mu}"), ctx.premises.mu_hat_rate))
 
 
 def check_mu_inverse(ctx: AuditContext) -> Verdict:
-    residual = ctx.premises.mu_from_r.subs(s.r_hat, ctx.premises.reaction_stiffness) - s.mu
+    """(25): the premise mu(r) (route A) inverts r(mu) of (10) derived in the audit (route B)."""
+    residual = ctx.premises.mu_from_r.subs(s.r_hat, independent.reaction_stiffness_from_layer()) - s.mu
     return identity("mu(r(mu)) = mu", residual, sp.Eq(sp.Symbol(r"\hat\mu"), ctx.premises.mu_from_r))
 
 
 def check_dob(ctx: AuditContext) -> Verdict:
-    """(45)-(47): Q(s) = 1/(tau_q s + 1) has unit DC gain, the realization Q s omega = (omega - Q omega)/tau_q is
-    an identity of transfer functions, the DOB from theta is proper, and its ZOH discretization is exact."""
-    sv, tau = sp.Symbol("s"), sp.Symbol("tau_q", positive=True)
-    Q = 1 / (tau * sv + 1)
-    identity_ok = is_zero(Q * sv - (1 - Q) / tau)
+    """(45)-(47): the generated Q-filter (route A: a_q as printed, and the stage x + a_q (v - x)) against the
+    continuous Q(s) = 1/(tau_q s + 1) discretized by the matrix exponential (route B); Q(0) = 1 and properness
+    from the state-space realization's transfer function."""
+    out = generated_outputs(ctx)
+    a_q = sp.Symbol("a_q", real=True)
+    structure = [name for name, state_name, signal in (
+        ("omega_f_new", "omega_f", c.omega), ("theta_c_f_new", "theta_c_f", sp.Symbol("theta_c_path_new", real=True)),
+        ("s_omega_f_new", "s_omega_f", sp.Symbol("s_omega_path_new", real=True)))
+        if not is_zero(out[name] - (c.state(state_name) + a_q * (signal - c.state(state_name))))]
+    coefficient = ctx.number(ctx.premises.q_filter_coefficient)
+    A_d, B_d = independent.zoh_by_matrix_exponential(ctx.values["tau_q"], ctx.values["T_s"])
+    error = max(abs(B_d - coefficient), abs(A_d - (1 - coefficient)))
+    Q = independent.q_transfer_function()
+    sv = sp.Symbol("s")
     dc_gain = sp.limit(Q, sv, 0)
-    from_speed = Q * sv  # acceleration part of Q P_n^-1 from the measured (backward-difference) speed
-    numerator, denominator = sp.fraction(sp.together(from_speed))
+    numerator, denominator = sp.fraction(sp.together(Q * sv))
     proper = sp.degree(numerator, sv) <= sp.degree(denominator, sv)
-    zoh = is_zero(ctx.premises.q_filter_coefficient.subs(s.tau_q, tau) - c.zoh_coefficient(tau))
-    ok = identity_ok and dc_gain == 1 and proper and zoh
-    return Verdict(ok, f"Q(0) = {dc_gain}; Q s = (1 - Q)/tau_q: {identity_ok}; Q P_n^-1 from the measured "
-                       f"speed proper: {proper}; ZOH coefficient 1 - exp(-T_s/tau_q): {zoh}",
-                   sp.latex(sp.Eq(sp.Symbol("Q"), Q)))
+    ok = not structure and error <= 1e-12 and dc_gain == 1 and proper
+    return Verdict(ok, f"generated a_q = {coefficient:.15g}, exp([[A, B], [0, 0]] T_s) gives B_d = {B_d:.15g}, "
+                       f"A_d = {A_d:.15g} (difference {error:.2g}, need <= 1e-12); stages x + a_q (v - x): "
+                       f"{'yes' if not structure else 'NOT ' + ', '.join(structure)}; Q(0) = {dc_gain}; "
+                       f"Q s proper: {proper}", sp.latex(sp.Eq(sp.Symbol("Q"), Q)))
 
 
 def _required_dob_stage() -> dict[str, sp.Expr]:
@@ -378,6 +445,135 @@ def check_dob_alignment(ctx: AuditContext) -> Verdict:
                        f"DOB stage has the required paths"
                    + (f" except: {'; '.join(problems)}" if problems else " (speed, input, acceleration, viscous, "
                       "contact, friction sign, and the commits of their states)"), sp.latex(derived))
+
+
+def _composite_symbols() -> dict[str, sp.Symbol]:
+    return {n: sp.Symbol(n, real=True) for n in ("z", "w", "K", "M", "kappa", "p", "d_h", "d_l", "sat")}
+
+
+def composite_form() -> sp.Expr:
+    """The theorem's dV/dt in (z, w): -K z^2 - M z sat - p d_h z - z w - kappa w (w - p d_l)."""
+    v = _composite_symbols()
+    z, w = v["z"], v["w"]
+    return (-v["K"] * z**2 - v["M"] * z * v["sat"] - v["p"] * v["d_h"] * z - z * w
+            - v["kappa"] * w * (w - v["p"] * v["d_l"]))
+
+
+def composite_proofs() -> tuple[ProofResult, ProofResult, ProofResult]:
+    """z3, for all reals: (i) d_l = 0, |p d_h| <= M, z sat = |z|, 4 K kappa > 1: dV/dt <= -(K - 1/(4 kappa)) z^2;
+    (ii) any d_l, 2 K kappa > 1: dV/dt <= -(K - 1/(2 kappa)) z^2 + kappa p^2 d_l^2 / 2; (iii) without the
+    composite term (kappa = 0) no bound -c z^2 holds (a counterexample is expected)."""
+    v = _composite_symbols()
+    z, K, kappa, p = v["z"], v["K"], v["kappa"], v["p"]
+    form = composite_form()
+    common = [K > 0, kappa > 0, p > 0, sp.Abs(p * v["d_h"]) <= v["M"], sp.Eq(z * v["sat"], sp.Abs(z))]
+    exact = prove(kappa * form.subs(v["d_l"], 0) <= -(K * kappa - sp.Rational(1, 4)) * z**2,
+                  [*common, 4 * K * kappa > 1])
+    bounded = prove(kappa * form <= -(K * kappa - sp.Rational(1, 2)) * z**2 + kappa**2 * p**2 * v["d_l"] ** 2 / 2,
+                    [*common, 2 * K * kappa > 1])
+    plain_law = prove(form.subs({kappa: 0, v["d_l"]: 0}) <= -K * z**2 / 2, [K > 0, p > 0, *common[3:]])
+    return exact, bounded, plain_law
+
+
+def check_composite(ctx: AuditContext) -> Verdict:
+    """Theorem 1 for the law seca generates (composite adaptation). Route A: the generated u* and rates (z-driven
+    + DOB-driven terms, phi0_hat included). Route B: V of (34) differentiated along the reduced model with the
+    DOB at its quasi-static value d_hat = d_l - w / p, w = Y . theta_tilde (hypotheses H1: Q = 1 in the band, the
+    Q-filtered regressors equal Y; H2: every DOB gain is kappa x its adaptation gain). Under H1, H2 dV/dt is
+    identically composite_form(); z3 bounds it. H2 and 4 K kappa > 1 are checked on the hardware's gains."""
+    v = _composite_symbols()
+    kappa = sp.Symbol("kappa", real=True)
+    w = independent.parameter_error_regression()
+    quasi_static = {c.d_hat: c.d_l - w / c.p_gain, **{sp.Symbol(f, real=True): independent.regressor(n)
+                    for n, f in independent.FILTERED.items() if f}}
+    ratios = {sp.Symbol(g, real=True): kappa * sp.Symbol(independent.GAINS[n], real=True)
+              for n, g in independent.DOB_GAINS.items()}
+    z_rate = _closed_loop_b(ctx).subs(quasi_static) / c.J_bar
+    rates = {n: r.subs(quasi_static).subs(ratios) for n, r in generated_rates(ctx).items()}
+    v_dot = independent.lyapunov_rate(z_rate, rates)
+    target = composite_form().subs({v["z"]: c.z, v["w"]: w, v["K"]: c.K, v["M"]: c.M, v["p"]: c.p_gain,
+                                    v["d_h"]: c.d_h, v["d_l"]: c.d_l, v["sat"]: c.sat_z})
+    identity_ok = is_zero(v_dot - target)
+    exact, bounded, plain_law = composite_proofs()
+    values = ctx.values
+    gains_ratio = [values[g] / values[independent.GAINS[n]] for n, g in independent.DOB_GAINS.items()]
+    equal = max(gains_ratio) - min(gains_ratio) <= 1e-9 * max(abs(x) for x in gains_ratio) if any(
+        gains_ratio) else False
+    k_value = gains_ratio[0] if equal else float("nan")
+    margin = 4 * values["K_z"] * k_value
+    ok = identity_ok and exact.proved and bounded.proved and not plain_law.proved and equal and margin > 1
+    detail = (f"dV/dt of the generated law under H1, H2 = -K z^2 - M z sat - p d_h z - z w - kappa w (w - p d_l): "
+              f"{identity_ok}; with d_l = 0, |p d_h| <= M, 4 K kappa > 1: dV/dt <= -(K - 1/(4 kappa)) z^2 "
+              f"{exact.describe()}; any d_l, 2 K kappa > 1: dV/dt <= -(K - 1/(2 kappa)) z^2 + kappa p^2 d_l^2/2 "
+              f"{bounded.describe()}; without the composite term: {plain_law.describe()}; on this hardware "
+              f"DOB gain / adaptation gain = {', '.join(f'{x:.6g}' for x in gains_ratio)} (H2 "
+              f"{'holds' if equal else 'FAILS: the ratios differ or are 0, the proof does not apply'}), "
+              f"4 K kappa = {margin:.4g} (need > 1)")
+    return Verdict(ok, detail, sp.latex(sp.Eq(sp.Symbol(r"\dot V"), target.subs(w, sp.Symbol("w")))))
+
+
+def projection_lemma(update: sp.Expr, step: sp.Expr, lower: sp.Expr, upper: sp.Expr) -> ProofResult:
+    """z3: for the generated projected update P(x) and any true value theta in [lower, upper], (P(x) - theta)^2
+    <= (x - theta)^2: the projection never increases V's term (theta - estimate)^2 / (2 gain)."""
+    x, truth = sp.Symbol("x_step", real=True), sp.Symbol("theta_true", real=True)
+    projected = plain(update.xreplace({step: x}))
+    lo, hi = plain(lower), plain(upper)
+    return prove((projected - truth) ** 2 <= (x - truth) ** 2, [lo <= truth, truth <= hi])
+
+
+def _true_parameter_ranges(ctx: AuditContext) -> dict[str, tuple[float, float]]:
+    """Route B: the range of each true parameter on the hardware: r(mu) over [mu_min, mu_max] from the plate
+    layer of (10) (r theta_m = T_a / N_g), phi1 between the lumped Coulomb and break-away levels, phi2' = q + b_a /
+    N_g^2 from (1a), (1b), phi0 = 0 (the hardware's friction levels are symmetric)."""
+    v = ctx.values
+    _, manifold = independent.plate_layer()
+    r_of_mu = fm.transmission_torque(s.theta_m, manifold) / (s.N_g * s.theta_m)
+    r_values = [ctx.number(sp.cancel(r_of_mu).subs(s.mu, s.mu_min)), ctx.number(sp.cancel(r_of_mu).subs(s.mu,
+                                                                                                        s.mu_max))]
+    plate = v["T_coulomb_a"] / v["N_g"]
+    phi2 = v["k_t"] * v["k_m"] / v["R_m"] + v["b_viscous_m"] + v["b_viscous_a"] / v["N_g"] ** 2
+    return {"r_hat": (min(r_values), max(r_values)),
+            "phi1_hat": (v["T_coulomb_m"] + plate, v["T_static_m"] + plate),
+            "phi2_hat": (phi2, phi2), "phi0_hat": (0.0, 0.0)}
+
+
+def check_projection_lemma(ctx: AuditContext) -> Verdict:
+    """The projection of every generated update (route A: Min(Max(x, lower), upper) as generated) never
+    increases V (z3, route B: the lemma for all reals with theta in [lower, upper]); and on the hardware every
+    true parameter lies inside its generated bounds, the lemma's hypothesis."""
+    out = generated_outputs(ctx)
+    constants = {k[0]: k[1] for k in ctx.premises.controller_constants}
+    problems, notes = [], []
+    ranges = _true_parameter_ranges(ctx)
+    for name in independent.ESTIMATES:
+        update = out[f"{name}_new"]
+        step = _euler_argument(update, name)
+        bounds = sorted((a for a in update.atoms(sp.Symbol) if a.name.endswith(("_min", "_max"))), key=str)
+        lower, upper = ((b for b in bounds if b.name.endswith("_min")), (b for b in bounds if b.name.endswith(
+            "_max")))
+        lo, hi = next(lower, None), next(upper, None)
+        lo_expr = -hi if name == "phi0_hat" else lo
+        if hi is None or lo_expr is None:
+            problems.append(f"{name}: no projection bounds in {update}")
+            continue
+        proof = projection_lemma(update, step, lo_expr, hi)
+        if not proof.proved:
+            problems.append(f"{name}: {proof.describe()}")
+        numbers = {k: ctx.number(constants[b.name]) if b.name in constants else ctx.values_derived(b.name)
+                   for k, b in (("lo", lo if lo is not None else hi), ("hi", hi))}
+        low = -numbers["hi"] if name == "phi0_hat" else numbers["lo"]
+        truth_low, truth_high = ranges[name]
+        slack = 1e-12 * max(abs(low), abs(numbers["hi"]), 1e-300)  # r_min, r_max are r(mu) at the ends
+        inside = low - slack <= truth_low and truth_high <= numbers["hi"] + slack
+        notes.append(f"{name} true [{truth_low:.4g}, {truth_high:.4g}] in [{low:.4g}, {numbers['hi']:.4g}]")
+        if not inside:
+            problems.append(f"{name}: true range [{truth_low:.4g}, {truth_high:.4g}] outside the generated bounds "
+                            f"[{low:.4g}, {numbers['hi']:.4g}]")
+    if problems:
+        return Verdict(False, "; ".join(problems))
+    return Verdict(True, "(P(x) - theta)^2 <= (x - theta)^2 for the generated projection of r_hat, phi1_hat, "
+                         "phi2_hat, phi0_hat (z3, for all reals, theta in the bounds); " + "; ".join(notes),
+                   r"(P(x) - \theta)^2 \le (x - \theta)^2")
 
 
 # --- Theorem 2 --------------------------------------------------------------------------------------------------
@@ -446,29 +642,34 @@ def _c2_at_tau_q_star() -> sp.Expr:
 
 
 def theorem2_estimates(ctx: AuditContext) -> dict[str, float]:
-    """c1, c2 of (53)-(54) over the operating envelope (estimates, labelled):
-    c1 = (K + M / (sigma + delta)) / J_bar, the closed loop's linear growth in z (boundary-layer slope included);
-    c2 = (b_m + b_a / N_g^2) / p: d_l depends on z through the velocity-dependent friction the model lumps, its
-    mechanical viscous part taken 100 % uncertain (the electrical damping is in the nominal model)."""
-    from seca.derivation.lyapunov import theorem2_estimates as estimate_expressions
-
-    premises = {c.J_bar: ctx.premises.J_bar, c.p_gain: ctx.premises.p}
-    c1, c2 = (ctx.number(e.subs(premises)) for e in estimate_expressions())
-    return {"c1": c1, "c2": c2, "p": ctx.number(ctx.premises.p), "J_bar": ctx.number(ctx.premises.J_bar),
-            "K": ctx.values["K_z"]}
+    """c1, c2 of (53)-(54) over the operating envelope: c1 = (K + M / (sigma + delta)) / J_bar, the closed loop's
+    linear growth in z (boundary-layer slope included); c2 = |dT_f/domega| / p from the hardware's friction model
+    (2) in slip, differentiated (route B), the viscous coefficients taken 100 % uncertain (hypothesis)."""
+    values = ctx.values
+    J_bar, p = ctx.number(ctx.premises.J_bar), ctx.number(ctx.premises.p)
+    c1 = (values["K_z"] + values["M_z"] / (values["sigma_z"] + values["delta_z"])) / J_bar
+    c2 = ctx.number(independent.friction_speed_slope()) / p
+    return {"c1": c1, "c2": c2, "p": p, "J_bar": J_bar, "K": values["K_z"]}
 
 
 def check_tau_q(ctx: AuditContext) -> Verdict:
+    """(48): the generated tau_q (route A) below tau_q* with c2 derived from the friction model (route B); and the
+    generated weight gamma_w of W equals p / (c1 c2) with that c2."""
     est = theorem2_estimates(ctx)
     tau_star = invariant_tau_q_star()
     value = float(tau_star.subs({sp.Symbol(k, positive=True): val for k, val in est.items()}))
     tau_q = ctx.values["tau_q"]
-    ok = 0 < tau_q < value
+    constants = {k[0]: k[1] for k in ctx.premises.controller_constants}
+    gamma = ctx.number(constants["gamma_w"].subs({c.J_bar: ctx.premises.J_bar, c.p_gain: ctx.premises.p}))
+    gamma_b = est["p"] / (est["c1"] * est["c2"])
+    gamma_ok = abs(gamma - gamma_b) <= 1e-9 * abs(gamma_b)
+    ok = 0 < tau_q < value and gamma_ok
     numbers = {sp.Symbol(k, positive=True): val for k, val in est.items() if k != "c2"}
     c2_limit = float(_c2_at_tau_q_star().subs(numbers).subs(sp.Symbol("tau_q", positive=True), tau_q))
-    return Verdict(ok, f"tau_q = {tau_q:.4g} s < tau_q* = {value:.4g} s (invariant form, estimates c1 = "
-                       f"{est['c1']:.4g} 1/s, c2 = {est['c2']:.4g} V s/rad); the condition holds while "
-                       f"|dd_l/dz| < {c2_limit:.4g} V s/rad",
+    return Verdict(ok, f"tau_q = {tau_q:.4g} s < tau_q* = {value:.4g} s (invariant form, c1 = {est['c1']:.4g} 1/s, "
+                       f"c2 = |dT_f/domega| / p = {est['c2']:.4g} V s/rad from the friction model); the condition "
+                       f"holds while |dd_l/dz| < {c2_limit:.4g} V s/rad; generated gamma_w = {gamma:.6g}, p/(c1 c2) "
+                       f"= {gamma_b:.6g}: {'equal' if gamma_ok else 'DIFFERENT'}",
                    sp.latex(sp.Eq(sp.Symbol(r"\tau_q^*"), tau_star)))
 
 
@@ -672,54 +873,133 @@ def check_trajectories(ctx: AuditContext) -> Verdict:
                        f"{100 * relative:.3g} % of the motion, need <= {100 * TRAJECTORY_TOLERANCE:g} %)")
 
 
+def _ob(id: str, equations: str, kind: str, title: str, check: Callable[[AuditContext], Verdict],
+        routes: tuple[str, str], calls: tuple[tuple[Callable[..., object], ...], tuple[Callable[..., object], ...]],
+        hardware: bool = False, status: str = "proved") -> Obligation:
+    return Obligation(id, equations, kind, title, check, hardware, routes[0], routes[1], status, calls[0], calls[1])
+
+
+_PREMISE = "the premise seca.derivation generates from"
 OBLIGATIONS: tuple[Obligation, ...] = (
-    Obligation("model.wedge_torque", "(5), (7), (8), (10)", "identity", "wedge term of (5) is beta F_n",
-               check_wedge_torque),
-    Obligation("reduction.a1_limit", "(1a), (11)", "limit", "A1: L_m -> 0 gives (11)", check_a1_limit),
-    Obligation("reduction.a2_limit", "(10), (12), (14)", "limit", "A2: J_a -> 0 gives (12), (14)", check_a2_limit),
-    Obligation("reduction.time_scales", "A1, A2", "numeric", "time-scale separation of the hardware",
-               check_time_scales, hardware=True),
-    Obligation("reduction.trajectories", "(1)-(10), (18)", "numeric",
-               "full and reduced trajectories converge as L_m, J_a -> 0", check_trajectories, hardware=True),
-    Obligation("static.relations", "(13)-(16b)", "identity", "plate angle, normal force, Phi", check_static_relations),
-    Obligation("static.reaction_stiffness", "(19d)", "identity", "r(mu) from the gear-train torque",
-               check_reaction_stiffness),
-    Obligation("reduced.constants", "(19a)-(19c)", "identity", "J_bar, p, q", check_reduced_constants),
-    Obligation("static.no_self_locking", "(15b), P_mu", "numeric", "xi(mu) > 0 on [mu_min, mu_max]",
-               check_no_self_locking, hardware=True),
-    Obligation("error.system", "(21)-(22)", "identity", "open-loop error system", check_error_system),
-    Obligation("control.closed_loop", "(23)-(27)", "identity", "closed loop under the control law",
-               check_control_law),
-    Obligation("theorem1.identity", "(34)-(36), (30), (32), (33)", "identity",
-               "dV/dt free of estimation errors under the adaptation laws", check_adaptation_identity),
-    Obligation("theorem1.inequality", "(36)-(37)", "inequality", "dV/dt <= -K z^2 for |p d_h| <= M",
-               check_theorem1_inequality),
-    Obligation("theorem1.switching_gain", "(36)", "numeric", "M >= |p d_h| (estimate)", check_switching_gain,
-               hardware=True),
-    Obligation("adaptation.projection", "(30)-(31)", "inequality", "projection keeps xi(mu_hat) > 0",
-               check_projection, hardware=True),
-    Obligation("mu_hat.rate", "(39)-(44)", "identity", "mu_hat law by the chain rule", check_mu_hat_rate),
-    Obligation("mu_hat.inverse", "(25)", "identity", "mu_hat from r_hat inverts (25)", check_mu_inverse),
-    Obligation("dob.filter", "(45)-(47)", "identity", "DOB: unit DC gain, proper realization, exact ZOH",
-               check_dob),
-    Obligation("dob.sample_alignment", "(45)-(47)", "identity",
-               "DOB: input and speed paths aligned at the sample level (ZOH, backward difference)",
-               check_dob_alignment),
-    Obligation("theorem2.young", "(53)-(56)", "inequality", "the bounds (55)-(56), c3 corrected",
-               check_theorem2_young),
-    Obligation("theorem2.chain", "(56)-(57), (48)", "inequality", "negative definiteness under (48)",
-               check_theorem2_chain),
-    Obligation("theorem2.units", "(48), (50)", "units", "K > 1/2 is not unit-invariant; tau_q* is",
-               check_units_of_48),
-    Obligation("theorem2.tau_q", "(48)", "numeric", "tau_q < tau_q* in the hardware's units (estimates)",
-               check_tau_q, hardware=True),
-    Obligation("units.exports", "(14)-(44)", "units", "generated relations are dimensionally consistent",
-               check_units_of_exports),
-    Obligation("units.controller", "(23)-(33), (46)", "units", "control law and adaptation laws are consistent",
-               check_units_of_controller),
-    Obligation("units.discrete_step", "(21)-(47)", "units",
-               "the generated step: every local and every state field in its documented unit",
-               check_units_of_discrete_step),
+    _ob("model.wedge_torque", "(5), (7), (8), (10)", "identity", "wedge term of (5) is beta F_n", check_wedge_torque,
+        (f"{_PREMISE}: beta F_n", "2 r_p F_p sin(alpha) with F_p = F_n / cos(alpha) (7), beta (8), written out"),
+        ((fm.self_energizing_torque,), (independent.wedge_term_from_geometry,))),
+    _ob("reduction.a1_limit", "(1a), (11)", "limit", "A1: L_m -> 0 gives (11)", check_a1_limit,
+        ("the current (11) of the reduced model", "(1a) solved by dsolve, limit L_m -> 0+ at t > 0"),
+        ((_reduced_current_premise,),
+         (independent.a1_current_limit,))),
+    _ob("reduction.a2_limit", "(10), (12), (14)", "limit", "A2: J_a -> 0 gives (12), (14)", check_a2_limit,
+        ("xi (15b) and theta_a (14) of the derivation", "(10) of the full model: stiffness -d rhs/d theta_a, root"),
+        ((reduction.xi, reduction.plate_angle), (independent.plate_layer,))),
+    _ob("reduction.time_scales", "A1, A2", "numeric", "time-scale separation of the hardware", check_time_scales,
+        ("the hardware's numbers and the generated tau_q", "pole rates R_m/L_m, q/J_bar, sqrt(k_a/J_a), margin"),
+        ((), (time_scales.electrical_pole_rate, time_scales.mechanical_pole_rate, time_scales.plate_mode_rate)),
+        hardware=True, status="evidenced"),
+    _ob("reduction.trajectories", "(1)-(10), (18)", "numeric",
+        "full and reduced trajectories converge as L_m, J_a -> 0", check_trajectories,
+        ("the reduced model (18) with the generated J_bar, p, q", "the full model (1a), (1b), (3), (4) by CVODES"),
+        ((reduction.reduced_model,), (singular_perturbation.full_trajectory,)), hardware=True, status="evidenced"),
+    _ob("static.relations", "(13)-(16b)", "identity", "plate angle, normal force, Phi", check_static_relations,
+        (f"{_PREMISE}: theta_a (14), Phi (16)", "(9) and (12) with (4) as residuals"),
+        ((reduction.plate_angle, reduction.normal_force_gain), (fm.normal_force, fm.transmission_torque))),
+    _ob("static.reaction_stiffness", "(19d)", "identity", "r(mu) from the gear-train torque",
+        check_reaction_stiffness, (f"{_PREMISE}: r(mu) (19d)", "T_a / N_g on the slow manifold of (10)"),
+        ((reduction.reaction_stiffness,), (independent.reaction_stiffness_from_layer,))),
+    _ob("reduced.constants", "(19a)-(19c)", "identity", "J_bar, p, q", check_reduced_constants,
+        ("J_bar, p, q of the reduced model", "kinetic energy and the steady torque-speed line"),
+        ((reduction.reduced_model,), (check_reduced_constants,))),
+    _ob("static.no_self_locking", "(15b), P_mu", "numeric", "xi(mu) > 0 on [mu_min, mu_max]",
+        check_no_self_locking, ("xi(mu) as generated, at mu_min and mu_max", "the condition xi > 0 (xi affine)"),
+        ((reduction.xi,), ()), hardware=True),
+    _ob("error.system", "(21)-(22)", "identity", "open-loop error system", check_error_system,
+        ("the error system the law is solved from, with the generated domega_mr",
+         "d/dt of the generated z along the reduced model (18)"),
+        ((c.open_loop_error_system, generated_outputs),
+         (independent.error_rate_by_differentiation, independent.reduced_acceleration))),
+    _ob("control.closed_loop", "(23)-(27)", "identity", "closed loop under the generated law", check_control_law,
+        ("u* of the generated control stage (composite DOB term, phi0_hat)",
+         "dz/dt differentiated from the model with u = u*, compared with (27)"),
+        ((generated_law, generated_outputs), (independent.error_rate_by_differentiation,))),
+    _ob("theorem1.identity", "(34)-(36), (30), (32), (33)", "identity",
+        "dV/dt free of estimation errors under the generated laws (DOB attribution 0)", check_adaptation_identity,
+        ("the generated u* and the generated Euler rates, DOB gains 0",
+         "V (34) differentiated along the closed loop derived from the model"),
+        ((generated_law, generated_rates), (independent.lyapunov_rate, independent.lyapunov_function))),
+    _ob("theorem1.composite", "(34)-(37), (46)", "inequality",
+        "Theorem 1 for the composite (z- and DOB-driven) adaptation as generated", check_composite,
+        ("the generated u* and rates with the composite DOB terms and phi0_hat",
+         "V (34) along the model, DOB quasi-static (H1), gains proportional (H2); z3 bounds"),
+        ((generated_law, generated_rates), (independent.lyapunov_rate, independent.parameter_error_regression,
+                                            composite_proofs)), hardware=True),
+    _ob("theorem1.inequality", "(36)-(37)", "inequality", "dV/dt <= -K z^2 for |p d_h| <= M",
+        check_theorem1_inequality, ("the generated saturation (29)", "z3: the bound for all reals, with the band"),
+        ((c.saturation,), (prove,))),
+    _ob("theorem1.switching_gain", "(36)", "numeric", "M >= worst |p d_h| over the admissible set",
+        check_switching_gain, ("M as generated (the gain of the step)",
+                               "max |friction (2) - (17)| over speeds and break-away levels + lag of (1a)"),
+        ((gains.gains,), (independent.worst_friction_residual, independent.armature_lag_torque)), hardware=True,
+        status="evidenced"),
+    _ob("adaptation.projection", "(30)-(31)", "numeric", "r_hat's bounds keep mu_hat in range, xi(mu_hat) > 0",
+        check_projection, ("mu(r) as generated, r_min, r_max", "sign of dmu/dr at the bounds, pole of mu(r)"),
+        ((friction_estimate.mu_from_reaction_stiffness,), (_mu_of_r_slope_and_pole,)), hardware=True),
+    _ob("adaptation.projection_lemma", "(30), (32), (33)", "inequality",
+        "the generated projection never increases V; true parameters inside the bounds", check_projection_lemma,
+        ("Min(Max(x, lower), upper) of each generated update, the generated bounds",
+         "z3: (P(x) - theta)^2 <= (x - theta)^2; true ranges from the friction values and (10)"),
+        ((generated_outputs,), (projection_lemma, _true_parameter_ranges)), hardware=True),
+    _ob("mu_hat.rate", "(39)-(44)", "identity", "mu_hat law by the chain rule", check_mu_hat_rate,
+        (f"{_PREMISE}: d mu_hat/dt", "chain rule on r(mu) derived from (10)"),
+        ((friction_estimate.mu_hat_rate,), (independent.reaction_stiffness_from_layer,))),
+    _ob("mu_hat.inverse", "(25)", "identity", "mu_hat from r_hat inverts (25)", check_mu_inverse,
+        (f"{_PREMISE}: mu(r_hat)", "r(mu) derived from (10), composed"),
+        ((friction_estimate.mu_from_reaction_stiffness,), (independent.reaction_stiffness_from_layer,))),
+    _ob("dob.filter", "(45)-(47)", "identity", "DOB: generated Q coefficient = matrix-exponential ZOH, Q(0) = 1",
+        check_dob, ("a_q as printed and the generated Q stages x + a_q (v - x)",
+                    "exp([[A, B], [0, 0]] T_s) of Q's realization; Q(s) = C (sI - A)^-1 B"),
+        ((c.controller_constants, generated_outputs),
+         (independent.zoh_by_matrix_exponential, independent.q_transfer_function))),
+    _ob("dob.sample_alignment", "(45)-(47)", "identity",
+        "DOB: input and speed paths aligned at the sample level (ZOH, backward difference)", check_dob_alignment,
+        ("the generated DOB stage and state commits", "the stage written out in the audit; J dv/dt by dsolve"),
+        ((c.discrete_stages,), (_required_dob_stage, c.dob_alignment))),
+    _ob("theorem2.young", "(53)-(56)", "inequality", "the bounds (55)-(56), c3 corrected", check_theorem2_young,
+        ("c3, c4 as seca uses them", "z3: (51), (53), (54) bounded for all reals"), ((Premises,), (prove,))),
+    _ob("theorem2.chain", "(56)-(57), (48)", "inequality", "negative definiteness under (48)", check_theorem2_chain,
+        ("Young's weight as seca uses it", "z3: the quadratic bound for all reals"), ((Premises,), (prove,))),
+    _ob("theorem2.units", "(48), (50)", "units", "K > 1/2 is not unit-invariant; tau_q* is", check_units_of_48,
+        ("p, J_bar of the derivation", "pint on tau_q* derived by optimizing gamma"),
+        ((reduction.reduced_model,), (invariant_tau_q_star, _quantity))),
+    _ob("theorem2.tau_q", "(48)", "numeric", "tau_q < tau_q* with c2 from the friction model", check_tau_q,
+        ("tau_q and gamma_w as generated", "tau_q* with c2 = |dT_f/domega| / p differentiated from (2)"),
+        ((c.controller_constants,), (independent.friction_speed_slope, invariant_tau_q_star)), hardware=True,
+        status="evidenced"),
+    _ob("units.exports", "(14)-(44)", "units", "generated relations are dimensionally consistent",
+        check_units_of_exports, ("the derived relations", "pint on the hardware units"),
+        ((reduction.xi, reduction.reaction_stiffness), (_quantity,))),
+    _ob("units.controller", "(23)-(33), (46)", "units", "control law and adaptation laws are consistent",
+        check_units_of_controller, ("the law, rates and DOB terms", "pint on the hardware units"),
+        ((c.control_law, c.adaptation_rates, c.dob_attribution_rates), (_quantity,))),
+    _ob("units.discrete_step", "(21)-(47)", "units",
+        "the generated step: every local and every state field in its documented unit",
+        check_units_of_discrete_step, ("the generated stages and the header's units", "pint, branch by branch"),
+        ((c.discrete_stages,), (_pint_value,))),
+)
+
+#: what the audit does not prove, with the evidence that exists instead
+NOT_PROVED: tuple[tuple[str, str], ...] = (
+    ("mode switching (APPROACH, SLIP-READY, ENGAGE) and the adaptation gates",
+     "V is not shown to decrease across a mode change; evidence: the simulator's Lyapunov monitor "
+     "(seca.simulation.monitor) on the scenarios"),
+    ("phi0_hat gating (adapted in SLIP-READY only) and the freeze while the voltage saturates",
+     "theorem1.composite holds with every gate open; frozen estimates keep V's parameter part constant, but the "
+     "switching itself is not proved; evidence: the Lyapunov monitor"),
+    ("the discrete-time step (forward Euler at T_s, the ZOH DOB, the backward-difference speed)",
+     "the continuous-time proofs apply to the sampled loop only as T_s -> 0; evidence: the simulator's "
+     "Lyapunov monitor and the closed-loop tests"),
+    ("H1: the DOB at its quasi-static value (Q = 1 in the band, Q-filtered regressors equal to the regressors)",
+     "a hypothesis of theorem1.composite; evidence: the simulator (the DOB's estimate against the truth)"),
+    ("the friction inside the stick band |omega| < omega_eps and the voltage clamp of u and d_hat",
+     "outside the admissible set of theorem1.switching_gain; evidence: the simulator"),
 )
 
 

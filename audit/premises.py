@@ -44,7 +44,11 @@ class Premises:
     adaptation_rates: dict[str, sp.Expr] = field(default_factory=controller.adaptation_rates)
     saturation: sp.Expr = field(default_factory=lambda: controller.saturation(controller.z))
     dob_attribution: dict[str, sp.Expr] = field(default_factory=controller.dob_attribution_rates)
-    q_filter_coefficient: sp.Expr = field(default_factory=lambda: controller.zoh_coefficient(s.tau_q))
+    #: the derived constants of the step as generated: (name, expression, unit, equations, description)
+    controller_constants: tuple = field(default_factory=controller.controller_constants)
+    #: the Q-filter's coefficient a_q as codegen prints it (the constant of controller_constants)
+    q_filter_coefficient: sp.Expr = field(default_factory=lambda: dict(
+        (k[0], k[1]) for k in controller.controller_constants())["a_q"])
     #: the discrete step as generated, and the unit and meaning of each state field
     discrete_stages: tuple = field(default_factory=controller.discrete_stages)
     state_descriptions: dict[str, tuple[str, str]] = field(default_factory=lambda: dict(

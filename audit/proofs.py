@@ -2,7 +2,7 @@
 
 :func:`prove` negates the claim and asks z3 for a model: ``unsat`` proves the claim for every real assignment
 satisfying the hypotheses; ``sat`` gives a counterexample. SymPy expressions are translated structurally
-(+, *, integer powers, Abs, rational constants, relations, And/Or/Not); anything else is refused rather than
+(+, *, integer powers, Abs, Min, Max, rational constants, relations, And/Or/Not); anything else is refused rather than
 approximated.
 """
 
@@ -58,6 +58,13 @@ class _Translator:
         if isinstance(expr, sp.Abs):
             inner = self(expr.args[0])
             return z3.If(inner >= 0, inner, -inner)
+        if isinstance(expr, (sp.Min, sp.Max)):
+            result = self(expr.args[0])
+            for argument in expr.args[1:]:
+                value = self(argument)
+                result = z3.If(value < result, value, result) if isinstance(expr, sp.Min) else z3.If(
+                    value > result, value, result)
+            return result
         if isinstance(expr, sp.Piecewise):
             *pieces, (last, condition) = expr.args
             if condition != sp.true:

@@ -1,6 +1,7 @@
 """`seca audit`: run every obligation on a hardware file, compare print and derivation, report.
 
-JSON shape: ``{"obligations": [{"id", "equations", "kind", "verdict", "detail"}],
+JSON shape: ``{"obligations": [{"id", "equations", "kind", "title", "status", "route_a", "route_b", "verdict",
+"detail"}], "not_proved": [{"part", "evidence"}],
 "print_vs_derivation": [{"equation", "printed", "derived", "verdict", "note"}]}``.
 """
 
@@ -77,12 +78,20 @@ def as_json(result: AuditResult) -> dict[str, Any]:
         "hardware": {"name": result.hardware.source_name, "sha256": result.hardware.source_sha256},
         "passed": result.passed,
         "obligations": [
-            {"id": o.id, "equations": o.equations, "kind": o.kind, "title": o.title,
-             "verdict": "pass" if v.passed else "fail", "detail": v.detail}
+            {"id": o.id, "equations": o.equations, "kind": o.kind, "title": o.title, "status": o.status,
+             "route_a": o.route_a, "route_b": o.route_b, "verdict": "pass" if v.passed else "fail", "detail": v.detail}
             for o, v in result.obligations
         ],
+        "not_proved": [{"part": part, "evidence": evidence} for part, evidence in not_proved()],
         "print_vs_derivation": result.comparisons,
     }
+
+
+def not_proved() -> tuple[tuple[str, str], ...]:
+    """What the audit does not prove, with the evidence that exists instead (seca.audit.obligations.NOT_PROVED)."""
+    from seca.audit.obligations import NOT_PROVED
+
+    return NOT_PROVED
 
 
 def dumps(result: AuditResult) -> str:

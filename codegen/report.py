@@ -15,6 +15,7 @@ from markupsafe import Markup
 from sympy.printing.mathml import mathml
 
 from seca.audit import AuditResult
+from seca.audit.runner import not_proved
 
 from .context import generator_version
 from .render import template_environment
@@ -46,6 +47,8 @@ def _cell(text: str) -> str:
 def report_context(result: AuditResult) -> dict[str, Any]:
     obligations = [
         {"id": o.id, "equations": o.equations, "kind": o.kind, "title": o.title, "passed": v.passed,
+         "status": o.status, "route_a": o.route_a, "route_b": o.route_b, "route_a_cell": _cell(o.route_a),
+         "route_b_cell": _cell(o.route_b),
          "detail": v.detail, "latex": _latex(v.derivation), "mathml": _mathml(v.derivation)}
         for o, v in result.obligations
     ]
@@ -65,6 +68,7 @@ def report_context(result: AuditResult) -> dict[str, Any]:
         "passed": result.passed,
         "n_passed": sum(1 for o in obligations if o["passed"]),
         "obligations": obligations,
+        "not_proved": [{"part": part, "evidence": evidence} for part, evidence in not_proved()],
         "comparisons": comparisons,
         "n_differs": sum(1 for row in comparisons if row["verdict"] == "differs"),
     }

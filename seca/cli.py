@@ -135,7 +135,12 @@ def _run_audit(args: argparse.Namespace) -> int:
         print(f"seca audit: {args.hardware.name}: {len(result.obligations) - len(failed)} of "
               f"{len(result.obligations)} obligations pass" + (f"; FAILED: {', '.join(failed)}" if failed else ""))
         for obligation, verdict in result.obligations:
-            print(f"  {'ok  ' if verdict.passed else 'FAIL'} {obligation.id:<28} {obligation.equations}")
+            print(f"  {'ok  ' if verdict.passed else 'FAIL'} {obligation.id:<28} {obligation.status:<10} "
+                  f"{obligation.equations}: {obligation.route_a} vs {obligation.route_b}")
+        from seca.audit.runner import not_proved
+
+        for part, evidence in not_proved():
+            print(f"  not proved: {part} ({evidence})")
         differs = sum(1 for row in result.comparisons if row["verdict"] == "differs")
         print(f"  print vs derivation: {differs} of {len(result.comparisons)} equations differ")
         if args.report is not None:
