@@ -181,3 +181,10 @@ def reaction_stiffness_from_layer() -> sp.Expr:
     _, manifold = plate_layer()
     torque = s.k_a * (s.theta_m / s.N_g - manifold) / s.N_g
     return sp.cancel(torque / s.theta_m)
+
+
+def static_residuals(theta_a: sp.Expr, force: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
+    """The residuals of (9) F_n = k_p beta theta_a and of (12) beta F_n = T_a + mu R_c F_n with (4) written out,
+    for a plate angle and a normal force (of theta_m)."""
+    transmission = s.k_a * (s.theta_m / s.N_g - theta_a)
+    return force - s.k_p * s.beta * theta_a, s.beta * force - transmission - s.mu * s.R_c * force

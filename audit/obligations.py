@@ -103,12 +103,8 @@ def check_wedge_torque(ctx: AuditContext) -> Verdict:
 def _static_balance(ctx: AuditContext) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
     """Residuals of (9), (12) with (4) for the premise plate angle and normal force."""
     pr = ctx.premises
-    theta_a = pr.plate_angle
-    force = pr.normal_force_gain * s.theta_m
-    T_a = fm.transmission_torque(s.theta_m, theta_a)
-    return (force - fm.normal_force(theta_a),  # (9)
-            s.beta * force - T_a - s.mu * s.R_c * force,  # (12)
-            pr.xi - (s.beta - s.mu * s.R_c))
+    nine, twelve = independent.static_residuals(pr.plate_angle, pr.normal_force_gain * s.theta_m)
+    return nine, twelve, pr.xi - (s.beta - s.mu * s.R_c)
 
 
 def check_static_relations(ctx: AuditContext) -> Verdict:
@@ -900,8 +896,8 @@ OBLIGATIONS: tuple[Obligation, ...] = (
         ("the reduced model (18) with the generated J_bar, p, q", "the full model (1a), (1b), (3), (4) by CVODES"),
         ((reduction.reduced_model,), (singular_perturbation.full_trajectory,)), hardware=True, status="evidenced"),
     _ob("static.relations", "(13)-(16b)", "identity", "plate angle, normal force, Phi", check_static_relations,
-        (f"{_PREMISE}: theta_a (14), Phi (16)", "(9) and (12) with (4) as residuals"),
-        ((reduction.plate_angle, reduction.normal_force_gain), (fm.normal_force, fm.transmission_torque))),
+        (f"{_PREMISE}: theta_a (14), Phi (16)", "(9) and (12) with (4) written out, as residuals"),
+        ((reduction.plate_angle, reduction.normal_force_gain), (independent.static_residuals,))),
     _ob("static.reaction_stiffness", "(19d)", "identity", "r(mu) from the gear-train torque",
         check_reaction_stiffness, (f"{_PREMISE}: r(mu) (19d)", "T_a / N_g on the slow manifold of (10)"),
         ((reduction.reaction_stiffness,), (independent.reaction_stiffness_from_layer,))),

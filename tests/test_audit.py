@@ -41,6 +41,14 @@ default = Premises()  # derived once: each Premises() re-derives the discrete st
 def premises_with(**changes: object) -> Premises:
     return dataclasses.replace(default, **changes)
 
+def _stage_with(name: str, change) -> Premises:
+    """The default premises with one local of the generated step changed."""
+    stages = tuple(dataclasses.replace(stage, outputs=tuple((local, change(e) if local == name else e)
+                                                            for local, e in stage.outputs))
+                   for stage in default.discrete_stages)
+    return premises_with(discrete_stages=stages)
+
+
 #: obligation id -> (what breaks its premise, premises, hardware value changes)
 BREAKS: dict[str, tuple[str, Premises | None, dict[str, float]]] = {
     "model.wedge_torque": ("wedge term 2 beta F_n", premises_with(wedge_term=2 * s.beta * NORMAL_FORCE), {}),
@@ -54,10 +62,14 @@ BREAKS: dict[str, tuple[str, Premises | None, dict[str, float]]] = {
     "static.no_self_locking": ("self-locking wedge, mu_max = 0.6", None, {"mu_max": 0.6}),
     "error.system": ("wrong sign of r theta_c",
                      premises_with(error_system=default.error_system - 2 * c.r_true * c.theta_c), {}),
-    "control.closed_loop": ("wrong sign of K z", premises_with(
-        control_law=default.control_law - 2 * c.K * c.z / c.p_gain), {}),
-    "theorem1.identity": ("missing adaptation term of r_hat", premises_with(
-        adaptation_rates={**default.adaptation_rates, "r_hat": sp.Integer(0)}), {}),
+    "control.closed_loop": ("wrong sign of K z in the generated u*", _stage_with(
+        "u_star", lambda e: e.subs(c.K, -c.K)), {}),
+    "theorem1.identity": ("missing adaptation term of r_hat in the generated step", _stage_with(
+        "r_hat_new", lambda e: e.subs(sp.Symbol("epsilon_r", real=True), 0)), {}),
+    "theorem1.composite": ("the DOB attribution of r_hat off (H2 broken)", None, {"epsilon_dob": 0.0}),
+    "adaptation.projection_lemma": ("phi2_hat's generated upper bound below the true phi2'", premises_with(
+        controller_constants=tuple((k[0], k[1] / 8, *k[2:]) if k[0] == "phi2_max" else k
+                                   for k in default.controller_constants)), {}),
     "theorem1.inequality": ("saturation of the wrong sign", premises_with(saturation=-default.saturation), {}),
     "theorem1.switching_gain": ("M < |p d_h|", None, {"M_z": 0.01}),
     "adaptation.projection": ("self-locking wedge", None, {"mu_max": 0.6}),
