@@ -137,7 +137,8 @@ def test_generate_refuses_a_failing_hardware_obligation(tmp_path) -> None:
     bad = tmp_path / "slow_q.toml"
     bad.write_text(text)
     out = tmp_path / "out"
-    result = subprocess.run(["seca", "generate", "--hardware", str(bad), "--out", str(out)], capture_output=True,
+    result = subprocess.run(["seca", "generate", "--hardware", str(bad), "--out", str(out), "--allow-implausible"],
+                            capture_output=True,
                             text=True, timeout=300, check=False)
     assert result.returncode == 2 and not out.exists()
     assert "theorem2.tau_q" in result.stderr.splitlines()[0]
@@ -179,7 +180,8 @@ def test_generate_unaudited_marks_the_manifest(tmp_path) -> None:
     bad = tmp_path / "slow_q.toml"
     bad.write_text(text)
     out = tmp_path / "out"
-    result = subprocess.run(["seca", "generate", "--hardware", str(bad), "--out", str(out), "--unaudited"],
+    result = subprocess.run(["seca", "generate", "--hardware", str(bad), "--out", str(out), "--unaudited",
+                             "--allow-implausible"],
                             capture_output=True, text=True, timeout=300, check=False)
     assert result.returncode == 0, result.stderr
     manifest = json.loads((out / "manifest.json").read_text())
@@ -195,7 +197,8 @@ def test_generate_unaudited_marks_every_generated_file(tmp_path) -> None:
     bad = tmp_path / "slow_q.toml"
     bad.write_text(text.replace("tau_q = 0.016", "tau_q = 5.0"))
     seca = str(Path(sys.executable).with_name("seca")) if Path(sys.executable).with_name("seca").exists() else "seca"
-    result = subprocess.run([seca, "generate", "--hardware", str(bad), "--out", str(tmp_path / "out"), "--unaudited"],
+    result = subprocess.run([seca, "generate", "--hardware", str(bad), "--out", str(tmp_path / "out"), "--unaudited",
+                             "--allow-implausible"],
                             capture_output=True, text=True, timeout=300, check=False)
     assert result.returncode == 0, result.stderr
     out = tmp_path / "out"
