@@ -291,19 +291,31 @@ def check_theorem1_inequality(ctx: AuditContext) -> Verdict:
     z, D, K, M, delta, sigma = (sp.Symbol(n, real=True) for n in ("z", "D", "K", "M", "delta", "sigma"))
     v_dot_sign = -K * z**2 - M * sp.Abs(z) - D * z
     sign_law = prove(v_dot_sign <= -K * z**2, [sp.Abs(D) <= M])
-    sat = ctx.premises.saturation.subs({c.z: z, c.sigma: sigma, c.delta: delta})
+    sat = generated_outputs(ctx)["sat_z"].subs({c.z: z, c.sigma: sigma, c.delta: delta})  # as generated
     v_dot_sat = -K * z**2 - M * z * sat - D * z
     band = [sp.Abs(z) * M >= sp.Abs(D) * (sigma + delta), sp.Abs(z) * (M - sp.Abs(D)) >= sp.Abs(D) * delta]
     sat_law = prove(v_dot_sat <= -K * z**2, [sp.Abs(D) < M, delta > 0, sigma > 0, *band])
     no_band = prove(v_dot_sat <= -K * z**2, [sp.Abs(D) < M, delta > 0, sigma > 0])
-    D_value = ctx.number(gains.high_frequency_disturbance())
+    D_value = worst_high_frequency_torque(ctx)
     v = ctx.values
     z_star = max(D_value * (v["sigma_z"] + v["delta_z"]) / v["M_z"], D_value * v["delta_z"] / (v["M_z"] - D_value))
     ok = sign_law.proved and sat_law.proved and not no_band.proved
     detail = (f"sign law: {sign_law.describe()}; boundary layer (29) for |z| >= z* = max(D (sigma + delta) / M, "
               f"D delta / (M - D)), D = |p d_h|: {sat_law.describe()}; inside the band: {no_band.describe()}; "
-              f"on this hardware z* ~ {z_star:.3g} rad/s (ultimate bound of z, with the estimate of |p d_h|)")
+              f"on this hardware z* ~ {z_star:.3g} rad/s (ultimate bound of z, with the worst |p d_h| of "
+              f"theorem1.switching_gain)")
     return Verdict(ok, detail, r"\dot V \le -K z^2")
+
+
+def _lag_torque(ctx: AuditContext) -> float:
+    """The armature-lag torque of (1a) (dsolve, route B) for the command slope lambda V_max."""
+    return ctx.number(independent.armature_lag_torque().subs(sp.Symbol("ramp", positive=True),
+                                                              sp.Symbol("lambda_z", real=True) * s.V_max))
+
+
+def worst_high_frequency_torque(ctx: AuditContext) -> float:
+    """Route B's worst |p d_h| over the admissible set: friction residual plus armature lag (N m)."""
+    return independent.worst_friction_residual(ctx.values) + _lag_torque(ctx)
 
 
 def check_switching_gain(ctx: AuditContext) -> Verdict:
@@ -313,8 +325,7 @@ def check_switching_gain(ctx: AuditContext) -> Verdict:
     lambda V_max (hypothesis: the command changes no faster)."""
     v = ctx.values
     friction = independent.worst_friction_residual(v)
-    lag = ctx.number(independent.armature_lag_torque().subs(sp.Symbol("ramp", positive=True),
-                                                             sp.Symbol("lambda_z", real=True) * s.V_max))
+    lag = _lag_torque(ctx)
     worst = friction + lag
     M = v["M_z"]
     return Verdict(worst <= M, f"M = {M:.4g} N m >= worst |p d_h| = {worst:.4g} N m (friction residual over the "
@@ -505,7 +516,7 @@ def check_composite(ctx: AuditContext) -> Verdict:
               f"DOB gain / adaptation gain = {', '.join(f'{x:.6g}' for x in gains_ratio)} (H2 "
               f"{'holds' if equal else 'FAILS: the ratios differ or are 0, the proof does not apply'}), "
               f"4 K kappa = {margin:.4g} (need > 1)")
-    return Verdict(ok, detail, sp.latex(sp.Eq(sp.Symbol(r"\dot V"), target.subs(w, sp.Symbol("w")))))
+    return Verdict(ok, detail, sp.latex(sp.Eq(sp.Symbol(r"\dot V"), composite_form())))
 
 
 def projection_lemma(update: sp.Expr, step: sp.Expr, lower: sp.Expr, upper: sp.Expr) -> ProofResult:
@@ -928,8 +939,8 @@ OBLIGATIONS: tuple[Obligation, ...] = (
         ((generated_law, generated_rates), (independent.lyapunov_rate, independent.parameter_error_regression,
                                             composite_proofs)), hardware=True),
     _ob("theorem1.inequality", "(36)-(37)", "inequality", "dV/dt <= -K z^2 for |p d_h| <= M",
-        check_theorem1_inequality, ("the generated saturation (29)", "z3: the bound for all reals, with the band"),
-        ((c.saturation,), (prove,))),
+        check_theorem1_inequality, ("the generated sat(z) stage (29)", "z3: the bound for all reals, with the band"),
+        ((generated_outputs,), (prove,))),
     _ob("theorem1.switching_gain", "(36)", "numeric", "M >= worst |p d_h| over the admissible set",
         check_switching_gain, ("M as generated (the gain of the step)",
                                "max |friction (2) - (17)| over speeds and break-away levels + lag of (1a)"),

@@ -70,7 +70,7 @@ BREAKS: dict[str, tuple[str, Premises | None, dict[str, float]]] = {
     "adaptation.projection_lemma": ("phi2_hat's generated upper bound below the true phi2'", premises_with(
         controller_constants=tuple((k[0], k[1] / 8, *k[2:]) if k[0] == "phi2_max" else k
                                    for k in default.controller_constants)), {}),
-    "theorem1.inequality": ("saturation of the wrong sign", premises_with(saturation=-default.saturation), {}),
+    "theorem1.inequality": ("generated saturation of the wrong sign", _stage_with("sat_z", lambda e: -e), {}),
     "theorem1.switching_gain": ("M < |p d_h|", None, {"M_z": 0.01}),
     "adaptation.projection": ("self-locking wedge", None, {"mu_max": 0.6}),
     "mu_hat.rate": ("mu_hat rate of the wrong sign", premises_with(mu_hat_rate=-default.mu_hat_rate), {}),

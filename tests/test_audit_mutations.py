@@ -97,6 +97,8 @@ MUTATIONS: dict[str, tuple[Callable[[Premises], Premises], dict[str, float], set
     "a factor 2 on K in the generated law": (
         lambda p: with_output(p, "u_star", lambda e: e.subs(c.K, 2 * c.K)), {},
         {"control.closed_loop", "theorem1.identity", "theorem1.composite"}),
+    "the generated sat(z) of the wrong sign": (
+        lambda p: with_output(p, "sat_z", lambda e: -e), {}, {"theorem1.inequality"}),
     "a factor 2 in the printed Q coefficient a_q": (
         lambda p: dataclasses.replace(p, q_filter_coefficient=2 * p.q_filter_coefficient), {}, {"dob.filter"}),
     "the Euler coefficient T_s / tau_q for the ZOH one": (
