@@ -114,9 +114,13 @@ def test_cli_json_shape_and_exit_status(tmp_path) -> None:
     document = json.loads(result.stdout)
     assert set(document) >= {"obligations", "print_vs_derivation"}
     for row in document["obligations"]:
-        assert set(row) >= {"id", "equations", "kind", "verdict", "detail"} and row["verdict"] == "pass"
+        assert set(row) >= {"id", "equations", "kind", "verdict", "detail", "route_a", "route_b", "status"}
+        assert row["verdict"] == "pass" and row["route_a"] != row["route_b"]
+        assert row["status"] in ("proved", "evidenced", "not covered")
+    assert document["not_proved"] and all(set(row) == {"part", "evidence"} for row in document["not_proved"])
     report = (tmp_path / "audit.md").read_text()
     assert "$$" in report and all(f"`{i}`" in report for i in IDS)
+    assert "route B (independent)" in report and "Not proved" in report
 
 
 @pytest.mark.slow
