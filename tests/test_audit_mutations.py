@@ -150,23 +150,38 @@ def _called_names(function: Callable[..., object]) -> set[str]:
     return names
 
 
-@pytest.mark.parametrize("obligation", OBLIGATIONS, ids=[o.id for o in OBLIGATIONS])
-def test_route_a_and_route_b_are_different_code_paths(obligation: Obligation) -> None:
-    assert obligation.route_a and obligation.route_b and obligation.status in STATUSES
-    assert obligation.calls_b or obligation.id in CONDITIONS, "route B has no callable"
+def route_conflicts(obligation: Obligation) -> list[str]:
+    """Why route A and route B of an obligation are not different code paths (empty when they are)."""
+    problems = []
+    if not obligation.route_a or not obligation.route_b or obligation.status not in STATUSES:
+        problems.append("routes or status not stated")
+    if not obligation.calls_b and obligation.id not in CONDITIONS:
+        problems.append("route B has no callable")
     route_a = {inspect.unwrap(f) for f in obligation.calls_a}
     route_b = {inspect.unwrap(f) for f in obligation.calls_b}
-    assert not route_a & route_b, "the same function on both sides"
-    for fa in route_a:
-        assert not {fb.__name__ for fb in route_b} & _called_names(fa), f"{fa.__name__} calls route B"
-    for fb in route_b:
-        assert not {fa.__name__ for fa in route_a} & _called_names(fb), f"{fb.__name__} calls route A"
+    if route_a & route_b:
+        problems.append("the same function on both sides")
+    for mine, other, side in ((route_a, route_b, "A"), (route_b, route_a, "B")):
+        for function in mine:
+            called = {f.__name__ for f in other} & _called_names(function)
+            if called:
+                problems.append(f"route {side}'s {function.__name__} calls {sorted(called)}")
+    return problems
+
+
+@pytest.mark.parametrize("obligation", OBLIGATIONS, ids=[o.id for o in OBLIGATIONS])
+def test_route_a_and_route_b_are_different_code_paths(obligation: Obligation) -> None:
+    assert route_conflicts(obligation) == []
 
 
 def test_the_code_path_check_can_fail() -> None:
-    """A route-B function that calls route A is caught: independent.reaction_stiffness_from_layer calls
-    plate_layer, so declaring plate_layer on the other side must be flagged."""
-    assert "plate_layer" in _called_names(independent.reaction_stiffness_from_layer)
+    """Declared routes that share a function, or where one calls the other, are caught."""
+    (template,) = [o for o in OBLIGATIONS if o.id == "static.reaction_stiffness"]
+    calls_other = dataclasses.replace(template, calls_a=(independent.reaction_stiffness_from_layer,),
+                                      calls_b=(independent.plate_layer,))
+    same = dataclasses.replace(template, calls_b=template.calls_a)
+    unstated = dataclasses.replace(template, route_b="")
+    assert all(route_conflicts(o) for o in (calls_other, same, unstated))
 
 
 def test_route_b_never_imports_the_generated_side() -> None:
