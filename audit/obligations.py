@@ -275,13 +275,25 @@ def check_control_law(ctx: AuditContext) -> Verdict:
 
 
 def check_adaptation_identity(ctx: AuditContext) -> Verdict:
-    """(34)-(36): V of (34) (written in the audit) differentiated along the closed loop of the generated law and
-    the generated rates with the DOB attribution gains at 0 (the paper's (30), (32), (33)), d_l = d_hat: dV/dt has
-    no estimation-error terms, -K z^2 - M z sat(z) - p d_h z. The composite term: theorem1.composite."""
+    """(34)-(36): V of (34) (written in the audit) differentiated along the closed loop of the generated law
+    (route B), d_l = d_hat. With the generated rates and the DOB attribution gains at 0 (the paper's (30), (32),
+    (33)) dV/dt has no estimation-error terms: -K z^2 - M z sat(z) - p d_h z. With the composite terms as
+    generated it has exactly one more: p d_hat sum_i (gamma_d,i / gamma_i) theta_tilde_i Q[Y_i] (the DOB-driven
+    part, whose sign theorem1.composite settles)."""
     z_rate = _closed_loop_b(ctx).subs(c.d_l, c.d_hat) / c.J_bar
-    v_dot = independent.lyapunov_rate(z_rate, generated_rates(ctx, composite=False))
     claim = -c.K * c.z**2 - c.M * c.z * c.sat_z - c.p_gain * c.d_h * c.z
-    return identity("dV/dt = -K z^2 - M z sat(z) - p d_h z", v_dot - claim, sp.Eq(sp.Symbol(r"\dot V"), claim))
+    plain_law = independent.lyapunov_rate(z_rate, generated_rates(ctx, composite=False)) - claim
+    composite_term = c.p_gain * c.d_hat * sum(
+        sp.Symbol(independent.DOB_GAINS[n], real=True) / sp.Symbol(independent.GAINS[n], real=True)
+        * (sp.Symbol(independent.TRUE[n], real=True) - sp.Symbol(n, real=True)) * independent.regressor(n, True)
+        for n in independent.ESTIMATES)
+    full_law = independent.lyapunov_rate(z_rate, generated_rates(ctx)) - claim - composite_term
+    for name, residual in (("paper's law (DOB gains 0)", plain_law), ("generated composite law", full_law)):
+        if not is_zero(residual):
+            return Verdict(False, f"{name}: dV/dt - (-K z^2 - M z sat(z) - p d_h z) leaves {sp.factor(residual)}")
+    return Verdict(True, "dV/dt = -K z^2 - M z sat(z) - p d_h z for the paper's law; the generated composite law "
+                         "adds exactly p d_hat sum (gamma_d,i / gamma_i) theta_tilde_i Q[Y_i]",
+                   sp.latex(sp.Eq(sp.Symbol(r"\dot V"), claim)))
 
 
 def check_theorem1_inequality(ctx: AuditContext) -> Verdict:

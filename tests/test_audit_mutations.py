@@ -90,7 +90,7 @@ MUTATIONS: dict[str, tuple[Callable[[Premises], Premises], dict[str, float], set
         {"theorem1.identity", "theorem1.composite"}),
     "sign of phi1_hat's composite (DOB) term": (
         lambda p: with_output(p, "phi1_hat_new", lambda e: e.subs(real("delta_1_dob"), -real("delta_1_dob"))),
-        {}, {"theorem1.composite"}),
+        {}, {"theorem1.identity", "theorem1.composite"}),
     "phi0_hat's rate missing (the law without the offset adaptation)": (
         lambda p: with_output(p, "phi0_hat_new", lambda e: e.subs(real("delta_0"), 0)), {},
         {"theorem1.identity", "theorem1.composite"}),
