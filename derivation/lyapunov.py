@@ -43,8 +43,9 @@ def _on_state(expression: sp.Expr) -> sp.Expr:
 
 
 def theorem2_estimates() -> tuple[sp.Expr, sp.Expr]:
-    """c1 = (K + M / (sigma + delta)) / J_bar and c2 = (b_m + b_a / N_g^2) / p of (53)-(54): the audit's estimates
-    (see seca.audit.obligations.theorem2_estimates)."""
+    """c1 = (K + M / (sigma + delta)) / J_bar and c2 = (b_m + b_a / N_g^2) / p of (53)-(54), the estimates gamma_w
+    is printed from; the audit (theorem2.tau_q) derives c2 independently as |dT_f/domega| / p of the friction
+    model (2) and checks that the generated gamma_w equals p / (c1 c2)."""
     from . import symbols as s
 
     c1 = (c.K + c.M / (c.sigma + c.delta)) / c.J_bar
