@@ -10,9 +10,13 @@ are expanded and the printed-only notation of :data:`.printed.READINGS` is read;
 
 from __future__ import annotations
 
+import dataclasses
+import re
 from functools import cache
+from typing import Any
 
 import sympy as sp
+from sympy.core.function import AppliedUndef
 
 from seca.derivation import controller as c
 from seca.derivation import friction_estimate, reduction
@@ -23,6 +27,12 @@ from . import printed as pr
 RENAME = {"b_viscous_m": "b_m", "lambda_z": "lam", "K_z": "K", "M_z": "M", "sigma_z": "sigma", "delta_z": "delta",
           "epsilon_r": "epsilon", "omega_hat": "omega_m", "p_gain": "p", "phi2": "phi2p", "phi2_hat": "phi2p_hat",
           "theta_c": "theta_m", "domega_mr": "omega_mr_dot", "d_hat": "d_hat", "r_hat_rate": "r_hat_dot"}
+
+
+def paper_law(expression: sp.Expr) -> sp.Expr:
+    """The paper's law, as (18)-(27) state it: seca's friction offset phi0 (true value and estimate phi0_hat) is
+    not in the paper, so it is set to zero (listed in :data:`EXTENSIONS`)."""
+    return expression.subs({c.phi0_true: 0, c.phi0_hat: 0})
 
 
 def N(name: str) -> sp.Symbol:
@@ -71,13 +81,20 @@ def derived_relations() -> dict[str, tuple[sp.Basic | None, str]]:
     r_at_hat = to_printed(reduction.reaction_stiffness(s.mu_hat))
     T_a = N("k_a") * (N("theta_m") / N("N_g") - N("theta_a"))
     mu_rate = to_printed(friction_estimate.mu_hat_rate())
-    law = to_printed(c.control_law())
-    closed = to_printed(c.closed_loop().subs({c.r_true: N("r"), c.phi1_true: N("phi1")}))
+    law = to_printed(paper_law(c.control_law()))
+    closed = to_printed(paper_law(c.closed_loop()).subs({c.r_true: N("r"), c.phi1_true: N("phi1")}))
     rates = {k: to_printed(v) for k, v in c.adaptation_rates().items()}
     sgn = pr._namespace()["sgn"]
     z, d_tilde = N("z"), N("d_l_tilde")
     p, c1, c2 = N("p"), N("c1"), N("c2")
     c3_derived = c1 * c2 + p
+    # (27) / J_bar: the coefficient of d_l (d_tilde_l = d_l - d_hat) in dz/dt, sign dropped for (53)
+    d_gain = sp.Abs(sp.expand(closed / N("J_m_bar")).coeff(N("d_l")))
+    d_gain = d_gain.subs(sp.Abs(N("p") / N("J_m_bar")), N("p") / N("J_m_bar"))  # p, J_bar > 0
+    # dV/dt along (27) with the rates of (30), (32), (33) (the estimation errors cancel), d_l = d_hat + d_tilde_l
+    v_dot = sp.expand(z * closed.subs({N("r"): N("r_hat"), N("phi1"): N("phi1_hat"), N("phi2p"): N("phi2p_hat"),
+                                       N("d_l"): N("d_hat") + d_tilde})).subs(z * sgn(z), sp.Abs(z))
+    w_dot = v_dot + d_tilde * (-d_tilde / N("tau_q") + N("dd_l_dz") * N("z_dot"))  # (50) with (49)
     rows: dict[str, tuple[sp.Basic | None, str]] = {
         **full_model_rows(),
         "(4)": (_eq("T_a", T_a), "model"),
@@ -104,7 +121,8 @@ def derived_relations() -> dict[str, tuple[sp.Basic | None, str]]:
         "(21)": (_eq("z", N("e_m_dot") + N("lam") * N("e_m")), "definition"),
         "(22) omega_mr_dot": (_eq("omega_mr_dot", N("theta_md_ddot") + N("lam") * N("e_m_dot")),
                               "d/dt (dtheta_md + lambda e_m)"),
-        "(22)": (_eq(N("J_m_bar") * N("z_dot"), to_printed(c.open_loop_error_system())), "(18) in dz/dt"),
+        "(22)": (_eq(N("J_m_bar") * N("z_dot"), to_printed(paper_law(c.open_loop_error_system()))),
+                 "(18) in dz/dt"),
         "(23)": (_eq("u", (N("u_r") + N("M") * sgn(z)) / p + N("u_d")), "the solved law grouped as (24a)-(24e)"),
         **law_parts(law),
         "(25)": (_eq("r_hat", r_at_hat), "(19d) at mu_hat"),
@@ -129,17 +147,50 @@ def derived_relations() -> dict[str, tuple[sp.Basic | None, str]]:
         "(43)": (_eq("mu_hat_dot", mu_rate), "(39)-(42) solved"),
         "(44)": (_eq("mu_hat_dot", mu_rate), "(43) with (41)"),
         "(47)": (_eq(N("tau_q") * N("d_l_hat_dot"), -N("d_hat") + N("d_l")), "Q(s) = 1/(tau_q s + 1)"),
-        "(51)": (_eq("W_dot", -N("K") * z**2 - N("p") * d_tilde * z - d_tilde**2 / N("tau_q")
-                     + N("dd_l_dz") * d_tilde * N("z_dot")), "(37) and (49) in dW/dt"),
-        "(53)": (N("z_dot") <= c1 * sp.Abs(z) + p / N("J_m_bar") * sp.Abs(d_tilde), "from (27) / J_bar"),
+        "(51)": (N("W_dot") <= w_dot.subs({N("d_h"): 0, N("M"): 0}),
+                 "dW/dt along (27) with (30), (32), (33), (49); the dropped -p d_h z - M|z| is <= 0 for M >= |p d_h|"),
+        "(53)": (sp.Abs(N("z_dot")) <= c1 * sp.Abs(z) + d_gain * sp.Abs(d_tilde),
+                 "|d_tilde_l coefficient| of (27) / J_bar (the paper's c_1 |z| kept)"),
         "(55)": (N("W_dot") <= -N("K") * z**2 - d_tilde**2 / N("tau_q") + N("c3") * sp.Abs(z) * sp.Abs(d_tilde)
                  + N("c4") * d_tilde**2, "with c3 = c1 c2 + p"),
         "(57) c3": (_eq("c3", c3_derived), "-p d z <= +p |z||d|"),
-        "(57) c4": (_eq("c4", c2 * p), "c2 p |d|^2"),
-        "(48)": (None, "K > 0 and tau_q < tau_q* = 1/(c2 p/J_bar + 2 p c1 c2/K) in the invariant form"),
+        "(57) c4": (_eq("c4", c2 * d_gain), "c2 times the d_tilde_l coefficient of (53), from (27)"),
         **proof_rows(),
     }
+    rows.update(derived_steps(rows, closed, r_at_hat, T_a))
     return rows
+
+
+def derived_steps(rows: dict[str, tuple[sp.Basic | None, str]], closed: sp.Expr, r_at_hat: sp.Expr,
+                  T_a: sp.Expr) -> dict[str, tuple[sp.Basic, str]]:
+    """Rows derived by SymPy from rows derived before: the limits (11), (12), their solution (13), the rate
+    chain (31), (39), (40), (42) from (19d) at mu_hat and (26), and dV/dt (36) along the paper's (27)."""
+    sgn = pr._namespace()["sgn"]
+    z = N("z")
+    electrical, wedge = rows["(1a)"][0], rows["(10)"][0]
+    limit_12 = sp.Eq(0, wedge.rhs.subs(pr._namespace()["T_fa"](N("omega_a")), 0))  # J_a -> 0, T_fa dropped
+    (F_n,) = sp.solve(limit_12.subs(N("T_a"), T_a), N("F_n"))
+    k_b_hat = expand_definitions(N("k_b_hat"))
+    (mu_of_k_b,) = sp.solve(sp.Eq(N("k_b_hat"), k_b_hat), N("mu_hat"))
+    r_of_k_b = sp.simplify(expand_definitions(r_at_hat).subs(N("mu_hat"), mu_of_k_b))
+    rate_39 = sp.factor(sp.diff(r_of_k_b, N("k_b_hat"))) * N("k_b_hat_dot")
+    (rate_40,) = sp.solve(sp.Eq(N("r_hat_dot"), rate_39), N("k_b_hat_dot"))
+    tilde = {"r": ("r_hat", "r_tilde", "epsilon"), "phi1": ("phi1_hat", "phi1_tilde", "delta_1"),
+             "phi2p": ("phi2p_hat", "phi2p_tilde", "delta_2")}
+    errors = {N(true): N(hat) + N(err) for true, (hat, err, _) in tilde.items()}
+    line1 = sp.expand(z * closed.subs(errors).subs(N("d_l"), N("d_hat"))) - sum(
+        N(err) * N(hat + "_dot") / N(gain) for hat, err, gain in tilde.values())  # d_l = 0: d_tilde_l = 0
+    return {
+        "(11)": (electrical.subs(N("L_m"), 0), "(1a) at L_m = 0"),
+        "(12)": (limit_12, "(10) at J_a = 0, T_fa dropped"),
+        "(13)": (_eq("F_n", F_n), "(12) with (4) solved for F_n"),
+        "(31)": (_eq("dr_hat_dk_b_hat", sp.factor(sp.diff(r_of_k_b, N("k_b_hat")))), "d/dk_b of (19d) at mu_hat"),
+        "(39)": (_eq("r_hat_dot", rate_39), "chain rule on (19d) at mu_hat, written in k_b_hat"),
+        "(40)": (_eq("k_b_hat_dot", rate_40), "(39) solved for the rate"),
+        "(42)": (_eq("k_b_hat_dot", sp.diff(k_b_hat, N("mu_hat")) * N("mu_hat_dot")), "d/dt of (26) with (15b)"),
+        "(36) line 1": (_eq("V_dot", line1), "(35) along the paper's (27) with d_l = 0"),
+        "(36)": (_eq("V_dot", line1.subs(z * sgn(z), sp.Abs(z))), "(36) line 1 with z sgn(z) = |z|"),
+    }
 
 
 def proof_rows() -> dict[str, tuple[sp.Basic, str]]:
@@ -161,6 +212,8 @@ def proof_rows() -> dict[str, tuple[sp.Basic, str]]:
         V_dot = V_dot.subs(sp.Function(t + "_f")(time), N(t))
     V_dot = V_dot.subs(sp.Function("zf")(time), z)
     regressors = {"r": N("theta_m"), "phi1": sgn(omega), "phi2p": omega}
+    young = -K * z**2 - d**2 / tau + z**2 / 2 + c3**2 / 2 * d**2 + c4 * d**2  # (55) with Young's inequality
+    bound57 = sp.collect(sp.expand(young), [z**2, d**2])
     line1 = z * (sum(N(t) * regressors[k] for k, (t, _, _, _) in tilde.items()) - K * z - p * N("d_h")
                  - N("M") * sgn(z)) - sum(N(t) * N(hat + "_dot") / N(g) for t, _, hat, g in tilde.values())
     return {
@@ -184,8 +237,6 @@ def proof_rows() -> dict[str, tuple[sp.Basic, str]]:
                  "0); seca projects by clamping onto the box of bounds"),
         "(32)": (_eq("phi1_hat_dot", proj(N("delta_1") * sgn(omega) * z)), "cancels phi1_tilde in dV/dt"),
         "(33)": (_eq("phi2p_hat_dot", proj(N("delta_2") * omega * z)), "cancels phi2p_tilde in dV/dt"),
-        "(32) initial": (_eq("phi1_hat_0", sp.Symbol("phi1_0", real=True)),
-                         "seca starts phi1_hat at phi1_0 = T_cm + T_ca / N_g (f_s is undefined in the paper)"),
         "(34)": (_eq("V", V), "definition"),
         "(35)": (_eq("V_dot", V_dot), "d/dt of (34)"),
         "(36) line 1": (_eq("V_dot", line1), "(35) with (27)"),
@@ -210,8 +261,10 @@ def proof_rows() -> dict[str, tuple[sp.Basic, str]]:
                         "(51) with (53), (54)"),
         "(56)": (N("W_dot") <= -K * z**2 - d**2 / tau + z**2 / 2 + c3**2 / 2 * d**2 + c4 * d**2,
                  "Young: c3 |z||d| <= z^2/2 + c3^2 d^2/2"),
-        "(57)": (N("W_dot") <= -(K - sp.Rational(1, 2)) * z**2 - (1 / tau - c3**2 / 2 - c4) * d**2, "(56) collected"),
-        "(48) tau_q_star": (_eq("tau_q_star", 1 / (c3**2 / 2 + c4)), "(57), the paper's normalization"),
+        "(57)": (N("W_dot") <= bound57, "(56) collected in z^2 and d_tilde_l^2"),
+        "(48)": (-bound57.coeff(z, 2) > 0, "the z^2 coefficient of (57) negative"),
+        "(48) tau_q_star": (_eq("tau_q_star", sp.solve(bound57.coeff(d, 2), tau)[0]),
+                            "the tau_q at which the d_tilde_l^2 coefficient of (57) vanishes"),
     }
 
 
@@ -305,38 +358,220 @@ def _defined_symbol(relation: sp.Basic) -> frozenset[str]:
     return frozenset({lhs.name}) if isinstance(lhs, sp.Symbol) else frozenset()
 
 
-def compare(equation: pr.PrintedEquation) -> dict[str, str]:
-    printed_relation = pr.parse(equation, reading=True)
+#: Verdict categories: ``same``; ``notation`` (same content in other symbols: :data:`.printed.READINGS` and a row's
+#: ``readings``); ``extraction damage`` (a lost dot, bar or absolute value or a misread letter of the PDF's text
+#: extraction, the row's ``damage``: one policy for every row); ``misprint`` (mathematically wrong after notation
+#: and extraction are read); ``not compared`` (a set, a statement, or nothing the model determines).
+CATEGORIES: tuple[str, ...] = ("same", "notation", "extraction damage", "misprint", "not compared")
+
+#: Rows whose derived side is computed (from the derivation modules, or by SymPy from rows derived before it);
+#: every other compared row compares the print with a relation typed here as the model or a definition states it.
+DERIVED: frozenset[str] = frozenset({
+    "(1a)", "(1b)", "(3)", "(5)", "(10)", "(11)", "(12)", "(13)", "(14)", "(15b)", "(16b)", "(19a)", "(19b)",
+    "(19c)", "(19d)", "(22)", "(24b)", "(24c)", "(24d)", "(24e)", "(25)", "(27)", "(30)", "(31)", "(35)",
+    "(36) line 1", "(36)", "(39)", "(40)", "(42)", "(43)", "(44)", "(48)", "(48) tau_q_star", "(51)", "(53)",
+    "(57)", "(57) c4",
+})
+
+#: What seca's law adds to the paper's: not compared with the print (the print does not have it), listed here.
+EXTENSIONS: tuple[dict[str, str], ...] = (
+    {"equations": "(22), (24b), (27)", "extension": "friction offset phi0_hat",
+     "note": "seca adds phi0_hat (the mean of the +/- Coulomb levels of (2)) to (22)/(24b)/(27): not in the paper; "
+             "the comparison uses the paper's law without it"},
+    {"equations": "(30), (32), (33)", "extension": "composite DOB term in the adaptation",
+     "note": "seca adds gain x Q[regressor] x (-p d_hat) to the rates of (30), (32), (33) (composite adaptation): "
+             "not in the paper; the comparison uses the paper's z-driven rates"},
+    {"equations": "(32) initial", "extension": "phi1_hat(0) = T_cm + T_ca / N_g",
+     "note": "the paper starts phi1_hat at an undefined f_s; seca starts it at the lumped Coulomb friction"},
+    {"equations": "(29)", "extension": "continuous boundary layer",
+     "note": "seca uses z / (sigma + delta) inside |z| <= sigma (continuous); the printed z / sigma jumps at sigma"},
+    {"equations": "Proj, (30)-(33)", "extension": "projection by clamping",
+     "note": "seca clamps each estimate onto a box of bounds after the step; the print states a gradient projection"},
+)
+
+
+def _apply(text: str, pairs: tuple[tuple[str, str], ...], reverse: bool = False) -> str:
+    """Replace each pair's first text by its second (its second by its first with ``reverse``)."""
+    for first, second in pairs:
+        text = text.replace(second, first) if reverse else text.replace(first, second)
+    return text
+
+
+def readings_of(equation: pr.PrintedEquation) -> tuple[sp.Basic | None, sp.Basic | None, sp.Basic | None]:
+    """(the print as extracted, read literally; with its notation read; with its extraction damage repaired too)."""
+    if equation.sympy is None:
+        return None, None, None
+    extracted = dataclasses.replace(equation, sympy=_apply(equation.sympy, equation.damage))
+    literal = pr.parse(extracted)
+    noted = pr.parse(dataclasses.replace(extracted, sympy=_apply(extracted.sympy or "", equation.readings)),
+                     reading=True)
+    repaired = noted if not equation.damage else pr.parse(
+        dataclasses.replace(equation, sympy=_apply(equation.sympy, equation.readings)), reading=True)
+    return literal, noted, repaired
+
+
+# --- witnesses: a stated point where the residuals are not proportional ------------------------------------------
+
+def _numeric(expression: sp.Basic) -> sp.Basic:
+    """Undefined functions as numbers: sgn as sign, every other applied function as a symbol of its own."""
+    expression = expression.replace(lambda e: isinstance(e, sp.Limit), lambda e: e.args[0])
+    return expression.replace(
+        lambda e: isinstance(e, AppliedUndef),
+        lambda e: sp.sign(e.args[0]) if e.func.__name__ == "sgn" else sp.Symbol(f"{e}", real=True))
+
+
+def _point(symbols: list[sp.Symbol], shift: int) -> dict[sp.Symbol, sp.Rational]:
+    """A deterministic rational point: the i-th symbol (by name) takes prime(i + 1 + shift) / (i + 2)."""
+    ordered = sorted(symbols, key=lambda x: x.name)
+    return {x: sp.Rational(sp.prime(i + 1 + shift), i + 2) for i, x in enumerate(ordered)}
+
+
+def residual_witness(printed_relation: sp.Basic, derived_relation: sp.Basic,
+                     keep: frozenset[str] = frozenset()) -> dict[str, Any] | None:
+    """Points P0, P1 and k = printed/derived residual at P0 with printed - k derived != 0 at P1 (the residuals are
+    not proportional); for a relation printed "=" where the derivation gives an inequality, the residual of the
+    printed equation against the exact value the derivation bounds. None if none of the tried points shows it."""
+    a = _numeric(expand_definitions(_residual(printed_relation), keep))
+    b = _numeric(expand_definitions(_residual(derived_relation), keep))
+    symbols = sorted(a.free_symbols | b.free_symbols, key=lambda x: x.name)
+    for shift in range(6):
+        p0, p1 = _point(symbols, shift), _point(symbols, shift + 7)
+        b0 = b.subs(p0)
+        if not b0.is_Number or b0 == 0:
+            continue
+        k = a.subs(p0) / b0
+        value = sp.simplify(a.subs(p1) - k * b.subs(p1))
+        if value.is_Number and value != 0:
+            return {"P0": {x.name: str(v) for x, v in p0.items()}, "P1": {x.name: str(v) for x, v in p1.items()},
+                    "k": str(k), "value": str(value)}
+    return None
+
+
+def describe_witness(witness: dict[str, Any] | None, how: str) -> str:
+    if witness is None:
+        return how
+    point = ", ".join(f"{name}={value}" for name, value in witness["P1"].items())
+    return (f"{how}: printed residual - k x derived residual = {witness['value']} != 0 at P1 ({point}), "
+            f"k = {witness['k']} from P0")
+
+
+def _exact_witness(label: str, printed_relation: sp.Basic) -> dict[str, Any] | None:
+    """(51): the print says "=", the derivation only "<=": the exact dW/dt minus the printed right side."""
+    exact = derived_exact().get(label)
+    if exact is None:
+        return None
+    return residual_witness(sp.Eq(N("W_dot"), exact), sp.Eq(N("W_dot"), printed_relation.rhs))
+
+
+@cache
+def derived_exact() -> dict[str, sp.Expr]:
+    """The exact value a derived inequality bounds, where the print states it as an equation."""
+    closed = to_printed(paper_law(c.closed_loop()).subs({c.r_true: N("r"), c.phi1_true: N("phi1")}))
+    z, d = N("z"), N("d_l_tilde")
+    sgn = pr._namespace()["sgn"]
+    v_dot = sp.expand(z * closed.subs({N("r"): N("r_hat"), N("phi1"): N("phi1_hat"), N("phi2p"): N("phi2p_hat"),
+                                       N("d_l"): N("d_hat") + d})).subs(z * sgn(z), sp.Abs(z))
+    return {"(51)": v_dot + d * (-d / N("tau_q") + N("dd_l_dz") * N("z_dot"))}
+
+
+def _categorize(equation: pr.PrintedEquation, derived: sp.Basic) -> tuple[str, str, dict[str, Any] | None]:
+    """(category, how the category was decided, witness) of a printed relation against the derived one."""
+    literal, noted, repaired = readings_of(equation)
+    keep = _defined_symbol(repaired)
+    if same(literal, derived, keep):
+        return "same", "", None
+    if noted != literal and same(noted, derived, keep):
+        return "notation", "the print read literally differs; with its notation read it is the derived relation", \
+            residual_witness(literal, derived, keep) if literal.rel_op == derived.rel_op else None
+    if repaired != noted and same(repaired, derived, keep):
+        return "extraction damage", "the print as extracted differs; repaired it is the derived relation", \
+            residual_witness(noted, derived, keep)
+    if repaired.rel_op != derived.rel_op:
+        return "misprint", f"printed '{repaired.rel_op}' where the derivation gives '{derived.rel_op}'", \
+            _exact_witness(equation.label, repaired) or residual_witness(repaired, derived, keep)
+    return "misprint", "repaired and read, the print still differs", residual_witness(repaired, derived, keep)
+
+
+def compare(equation: pr.PrintedEquation) -> dict[str, Any]:
+    """One row: SPEC's keys (equation, printed, derived, verdict, note) and category, witness, derived_from_model.
+
+    ``verdict`` is ``differs`` for a misprint, ``same`` for same, notation and extraction damage (the content is
+    the derived one), ``not compared`` otherwise; ``category`` says which.
+    """
     derived, how = derived_relations().get(equation.label, (None, ""))
-    row = {"equation": equation.label, "printed": equation.latex, "printed_latex": equation.latex}
+    row: dict[str, Any] = {"equation": equation.label, "printed": equation.latex, "printed_latex": equation.latex}
     note = equation.note
     if equation.extraction:
         note = f"{note} [extraction repaired: {equation.extraction}]".strip()
-    if printed_relation is None or derived is None:
-        verdict = "differs" if equation.label == "(48)" else "not compared"
+    if equation.sympy is None or derived is None:
         derived_text = how or "not restated by the derivation (see the note)"
-        row.update(derived=derived_text, derived_latex=r"\text{" + derived_text.replace("_", r"\_") + "}",
-                   verdict=verdict, note=note)
+        row.update(derived=derived_text, derived_text=derived_text, verdict="not compared", note=note,
+                   category="not compared", witness="", derived_from_model=False)
         return row
-    keep = _defined_symbol(printed_relation)
-    verdict = "same" if same(printed_relation, derived, keep) else "differs"
-    row.update(derived=str(derived), derived_latex=sp.latex(derived), verdict=verdict,
-               note=f"derived: {how}. {note}".strip(), printed_mathml=_mathml(printed_relation),
-               derived_mathml=_mathml(derived))
+    category, decided, witness = _categorize(equation, derived)
+    verdict = {"same": "same", "notation": "same", "extraction damage": "same", "misprint": "differs"}[category]
+    row.update(derived=str(derived), derived_latex=latex(derived), verdict=verdict,
+               note=f"derived: {how}. {note}".strip(), category=category,
+               witness=describe_witness(witness, decided) if category != "same" else "",
+               witness_point=witness or {}, derived_from_model=equation.label in DERIVED)
     return row
 
 
-def _mathml(relation: sp.Basic) -> str:
-    from sympy.printing.mathml import mathml
-
-    try:
-        body = mathml(relation, printer="presentation")
-    except Exception:  # a construct SymPy's MathML printer lacks: fall back to the text form
-        return f"<code>{relation}</code>"
-    return f'<math xmlns="http://www.w3.org/1998/Math/MathML">{body}</math>'
-
+_GREEK = frozenset({"alpha", "beta", "gamma", "delta", "epsilon", "zeta", "eta", "theta", "kappa", "lambda", "mu",
+                    "xi", "pi", "rho", "sigma", "tau", "phi", "chi", "psi", "omega", "Phi", "Omega"})
+_ACCENTS = ("dot", "ddot", "hat", "bar", "tilde")
+_SPECIAL = {"lam": r"\lambda", "epsilon": r"\varepsilon", "dd_l_dz": r"\frac{\partial d_l}{\partial z}",
+            "grad_kappa": r"\nabla\kappa", "tau_q_star": r"\tau_q^{*}", "dr_hat_dk_b_hat":
+            r"\frac{\partial \hat{r}}{\partial \hat{k}_b}", "sat_z": r"\operatorname{sat}(z)",
+            "s_omega": r"\operatorname{sgn}(\omega)"}
 
 
-def compare_all() -> list[dict[str, str]]:
+def symbol_latex(name: str) -> str:
+    """A symbol name as a reader writes it: ``omega_m_dot`` -> \\dot{\\omega}_{m}, ``J_m_bar`` -> \\bar{J}_{m},
+    ``phi2p_hat`` -> \\hat{\\phi}'_{2}, ``d_l_tilde_dot`` -> \\dot{\\tilde{d}}_{l}, ``c1`` -> c_{1}."""
+    if name in _SPECIAL:
+        return _SPECIAL[name]
+    parts = name.split("_")
+    suffix = ""
+    if len(parts) > 1 and parts[-1] in ("0", "new"):  # initial values and next-step states: X(0), X^+
+        suffix = "(0)" if parts.pop() == "0" else "^{+}"
+    accents: list[str] = []
+    while len(parts) > 1 and parts[-1] in _ACCENTS:
+        accents.insert(0, parts.pop())
+    base, subscripts = parts[0], parts[1:]
+    prime = ""
+    match = re.fullmatch(r"([A-Za-z]+?)(\d+)(p?)", base)
+    if match and match.group(1) in _GREEK | {"c", "u"} | set("abcdefghijklmnopqrstuvwxyz"):
+        base, subscripts, prime = match.group(1), [match.group(2), *subscripts], "'" if match.group(3) else ""
+    body = "\\" + base if base in _GREEK else base
+    for accent in accents:
+        body = f"\\{accent}{{{body}}}"
+    sub = "_{" + ",".join(subscripts).replace(",", "") + "}" if subscripts else ""
+    return body + prime + sub + suffix
+
+
+def latex(expression: sp.Basic) -> str:
+    """LaTeX of a SymPy expression with every symbol as :func:`symbol_latex` writes it (sgn, sat upright)."""
+    names = {x: symbol_latex(x.name) for x in expression.free_symbols if isinstance(x, sp.Symbol)}
+    text = sp.latex(expression, symbol_names=names)
+    return re.sub(r"\\operatorname\{(sgn|sat|Proj)\}|\\(?:mathrm|text)\{(sgn|sat|Proj)\}|\b(sgn|sat|Proj)\b",
+                  lambda m: r"\operatorname{" + (m.group(1) or m.group(2) or m.group(3)) + "}", text)
+
+
+PUBLIC_KEYS: tuple[str, ...] = ("equation", "printed", "derived", "verdict", "note", "category", "witness",
+                                "derived_from_model")
+
+
+def public_row(row: dict[str, Any]) -> dict[str, Any]:
+    """The JSON form of a row: SPEC's keys and category, witness, derived_from_model."""
+    return {key: row[key] for key in PUBLIC_KEYS}
+
+
+def compare_all() -> list[dict[str, Any]]:
     """One row per printed equation of sections II-III (every label of :mod:`.printed`)."""
     return [compare(equation) for equation in pr.PRINTED]
+
+
+def counts(rows: list[dict[str, Any]]) -> dict[str, int]:
+    """Rows per category, in :data:`CATEGORIES` order."""
+    return {category: sum(1 for row in rows if row["category"] == category) for category in CATEGORIES}

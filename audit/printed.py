@@ -85,6 +85,12 @@ class PrintedEquation:
     kind: str  # "definition", "equation", "inequality", "law", "set", "limit"
     extraction: str  # "" or what the text extraction damaged and how it was repaired
     note: str  # what a reviewer should know: suspected misprints of the paper, ambiguity
+    #: (repaired, as extracted) text replacements that turn ``sympy`` back into the print as the extraction gave it
+    #: (a lost dot, bar or absolute value, a misread letter): the audit scores such a row "extraction damage"
+    damage: tuple[tuple[str, str], ...] = ()
+    #: (printed, meant) text replacements for this row's notation (same content, other symbols), beside the
+    #: global :data:`READINGS`: the audit scores a row that needs them "notation"
+    readings: tuple[tuple[str, str], ...] = ()
 
 
 # --- names used in the sympy strings --------------------------------------------------------------------------
@@ -131,6 +137,9 @@ EXTRA_SYMBOLS: dict[str, str] = {
     "phi1_hat_0": "phi_hat_1(0), (32)",
     "phi2p_hat_0": "phi_hat_2'(0), (33)",
     "d_hat_0": "d_hat_l(0), (47)",
+    "N_q": "the extraction's N_q of (14), a misread N_g (extraction damage)",
+    "k_n": "the extraction's k_n of (44), a misread k_p (extraction damage)",
+    "tau_a": "the extraction's tau_a of (56), a misread tau_q (extraction damage)",
 }
 
 #: Functions the print needs beyond the project's list.
@@ -156,10 +165,11 @@ FUNCTION_NAMES: tuple[str, ...] = LISTED_FUNCTIONS + tuple(EXTRA_FUNCTIONS)
 
 
 def _eq(
-    label: str, section: str, kind: str, latex: str, sympy: str | None, note: str = "", extraction: str = ""
+    label: str, section: str, kind: str, latex: str, sympy: str | None, note: str = "", extraction: str = "",
+    damage: tuple[tuple[str, str], ...] = (), readings: tuple[tuple[str, str], ...] = (),
 ) -> PrintedEquation:
     return PrintedEquation(label=label, section=section, latex=latex, sympy=sympy, kind=kind,
-                           extraction=extraction, note=note)
+                           extraction=extraction, note=note, damage=damage, readings=readings)
 
 
 # --- the printed equations, in paper order ---------------------------------------------------------------------
@@ -222,7 +232,8 @@ _II_A: tuple[PrintedEquation, ...] = (
         "Eq(J_a*omega_a_dot, mu*R_c*F_n + T_a - beta*F_n - T_fa(omega_a, z_a))",
         "Follows from (5)-(8): 2 r_p F_p sin(alpha) = 2 r_p tan(alpha) F_n = beta F_n. The friction gains a second "
         "argument z_a here (T_fa(omega_a) in (3) and (5)); z_a is not defined (presumably a dynamic-friction "
-        "state as in [31]). Notational inconsistency of the paper, kept."),
+        "state as in [31]). Notation: T_fa(omega_a, z_a) is read as the T_fa(omega_a) of (3), (5) (same content).",
+        readings=(("T_fa(omega_a, z_a)", "T_fa(omega_a)"),)),
 )
 
 _II_B: tuple[PrintedEquation, ...] = (
@@ -246,7 +257,8 @@ _II_B: tuple[PrintedEquation, ...] = (
         "Eq(theta_a, k_a/(N_g*(k_b + k_a))*theta_m)",
         "Consistent with (9), (13) and (15a).",
         "The extraction prints N_q in the denominator. The paper defines no N_q; the gear ratio N_g appears in "
-        "(13), (16b) and (19), and a g read as q is a glyph confusion of the conversion. Repaired to N_g."),
+        "(13), (16b) and (19), and a g read as q is a glyph confusion of the conversion. Repaired to N_g.",
+        damage=(("N_g*", "N_q*"),)),
     _eq("(15a)", "II-B", "definition",
         r"k_b(\mu) \triangleq \xi(\mu)(2r_pk_p \tan \alpha) = \xi(\mu)k_p\beta",
         "Eq(k_b, xi*k_p*beta)",
@@ -344,13 +356,14 @@ _III_A: tuple[PrintedEquation, ...] = (
         "(an operator name 'sgn' is not the kind of thing the conversion drops, and (24d), (36) have it). "
         "Otherwise (22) follows from (18), (19e), (21): J_bar z_dot = J_bar omega_mr_dot - J_bar omega_m_dot."),
     _eq("(22) omega_mr_dot", "III-A", "definition",
-        r"\dot{\omega}_{mr} := \theta_{md} + \lambda \dot{e}_m",
-        "Eq(omega_mr_dot, theta_md + lam*e_m_dot)",
-        "Misprint of the paper (as the project reads the print): the reference acceleration is "
-        "theta_md_ddot + lambda e_m_dot (the derivative of (21) with e_m_dot = theta_md_dot - omega_m). A lost "
-        "double dot is also the conversion's usual failure (Theorem 1 prints theta_md_dot twice where the second is "
-        "theta_md_ddot), but unlike (30), (42), (47) nothing in the words at this place names the quantity, so the "
-        "print is kept; if the PDF has the dots this entry turns 'same'."),
+        r"\dot{\omega}_{mr} := \ddot{\theta}_{md} + \lambda \dot{e}_m",
+        "Eq(omega_mr_dot, theta_md_ddot + lam*e_m_dot)",
+        "The reference acceleration: d/dt of omega_mr = theta_md_dot + lambda e_m.",
+        extraction="The extraction prints theta_md for the reference acceleration: a lost double dot (the "
+                   "derivative of (21) with e_m_dot = theta_md_dot - omega_m is theta_md_ddot + lambda e_m_dot; "
+                   "Theorem 1 loses the same double dot). Repaired to \\ddot{\\theta}_{md} by the audit's one "
+                   "policy: a lost dot, bar or absolute value is extraction damage.",
+        damage=(("theta_md_ddot", "theta_md"),)),
     _eq("(22) phi2p", "III-A", "definition",
         r"\phi'_2 = \phi_2 + q",
         "Eq(phi2p, phi2 + q)",
@@ -367,11 +380,14 @@ _III_B: tuple[PrintedEquation, ...] = (
         r"u_r = u_0 + u_{a1} + u_{a2}",
         "Eq(u_r, u_0 + u_a1 + u_a2)"),
     _eq("(24b)", "III-B", "law",
-        r"u_0 = Kz + J_m \dot{\omega}_{mr}",
-        "Eq(u_0, K*z + J_m*omega_mr_dot)",
-        "Misprint of the paper: J_m where (22) needs J_bar_m to cancel J_bar_m omega_mr_dot and give (27) "
-        "(with J_m a residual (J_bar_m - J_m) omega_mr_dot stays in the closed loop). The bar is a separate "
-        "accent the conversion renders elsewhere on this page; read as printed."),
+        r"u_0 = Kz + \bar{J}_m \dot{\omega}_{mr}",
+        "Eq(u_0, K*z + J_m_bar*omega_mr_dot)",
+        "The model-based part of the law; (27) needs J_bar_m here.",
+        extraction="The extraction prints J_m where (22) needs J_bar_m to cancel J_bar_m omega_mr_dot and give "
+                   "(27) (with J_m a residual (J_bar_m - J_m) omega_mr_dot stays in the closed loop): a lost bar, "
+                   "repaired to \\bar{J}_m by the audit's one policy (a lost dot, bar or absolute value is "
+                   "extraction damage).",
+        damage=(("J_m_bar", "J_m"),)),
     _eq("(24c)", "III-B", "law",
         r"u_{a1} = \hat{r}\theta_m",
         "Eq(u_a1, r_hat*theta_m)",
@@ -483,7 +499,8 @@ _III_C: tuple[PrintedEquation, ...] = (
         "The extraction prints the left side as \\hat{r} (no dot); the paper's words 'The adaptive law of "
         "\\hat{r}', the initial condition printed with it, and (36)/(39) (which use the rate) name it the rate: "
         "repaired to \\dot{\\hat{r}}. The initial condition is extracted as '(0) = r_0' with its \\hat{r} lost; "
-        "see '(30) initial'."),
+        "see '(30) initial'.",
+        damage=(("Eq(r_hat_dot,", "Eq(r_hat,"),)),
     _eq("(30) initial", "III-C", "law",
         r"\hat{r}(0) = r_0",
         "Eq(r_hat_0, r_0)",
@@ -509,7 +526,8 @@ _III_C: tuple[PrintedEquation, ...] = (
         r"\hat{\phi}_1(0) = f_s",
         "Eq(phi1_hat_0, f_s)",
         "Part of display (32). f_s is not defined in the paper (presumably the static friction torque, the "
-        "T_fsm of (2) seen at the motor shaft)."),
+        "T_fsm of (2) seen at the motor shaft). Not compared: the model does not determine an initial value; "
+        "seca's choice phi1_hat(0) = T_cm + T_ca / N_g is listed among seca's extensions."),
     _eq("(33)", "III-C", "law",
         r"\dot{\hat{\phi}}_2' = \operatorname{Proj}\left(\delta_2 \dot{\theta}_m z\right)",
         "Eq(phi2p_hat_dot, Proj(delta_2*omega_m*z))",
@@ -602,7 +620,8 @@ _III_C: tuple[PrintedEquation, ...] = (
         "Correct: the time derivative of (41) with (15b).",
         "The extraction prints the left side as \\hat{k}_b (no dot). The paper's words 'The estimated parameter "
         "of k_b and its time derivative are (41), (42)' and 'Combining (40) and (42)' name it the rate; "
-        "repaired to \\dot{\\hat{k}}_b."),
+        "repaired to \\dot{\\hat{k}}_b.",
+        damage=(("Eq(k_b_hat_dot,", "Eq(k_b_hat,"),)),
     _eq("(43)", "III-C", "equation",
         r"\dot{\hat{\mu}} = -\frac{(\hat{k}_b + k_a)^2}{wk_a k_p R_c \beta} \dot{\hat{r}}",
         "Eq(mu_hat_dot, -(k_b_hat + k_a)**2/(w*k_a*k_p*R_c*beta)*r_hat_dot)",
@@ -613,7 +632,8 @@ _III_C: tuple[PrintedEquation, ...] = (
         "(43) with (41) substituted; correct. xi(mu_hat) is written xi_hat.",
         "The extraction prints k_n in the denominator. The paper defines no k_n; the same denominator in (43), one "
         "line above, has k_p, and (44) is (43) with (41) substituted: a p misread as n by the conversion. "
-        "Repaired to k_p."),
+        "Repaired to k_p.",
+        damage=(("w*k_a*k_p*R_c", "w*k_a*k_n*R_c"),)),
 )
 
 _III_D: tuple[PrintedEquation, ...] = (
@@ -636,7 +656,8 @@ _III_D: tuple[PrintedEquation, ...] = (
         "d_l_hat_dot.",
         "The extraction prints the left side as \\tau_q \\hat{d}_l (no dot), which would be an algebraic "
         "relation. The paper's words give the filter an initial condition (printed with it) and call tau_q 'a "
-        "time constant of (47)', and (49) differentiates through it: repaired to \\tau_q \\dot{\\hat{d}}_l."),
+        "time constant of (47)', and (49) differentiates through it: repaired to \\tau_q \\dot{\\hat{d}}_l.",
+        damage=(("tau_q*d_l_hat_dot", "tau_q*d_hat"),)),
     _eq("(47) initial", "III-D", "law",
         r"\hat{d}_l(0) = 0",
         "Eq(d_hat_0, 0)",
@@ -673,12 +694,12 @@ _III_D: tuple[PrintedEquation, ...] = (
         "Eq(W, V + d_l_tilde**2/2)",
         "Adds an energy (V) and a squared voltage: see the unit note of (48)."),
     _eq("(51) line 1", "III-D", "equation",
-        r"\dot{W}(z,\tilde{d}_l) = \dot{V}(z,\tilde{r},\tilde{\phi}_1,\tilde{\phi}_2') + \tilde{d}_l \tilde{d}_l",
-        "Eq(W_dot, V_dot + d_l_tilde*d_l_tilde)",
-        "First line of display (51). The last term should be d_tilde_l d_tilde_l_dot (derivative of d_tilde_l^2/2). "
-        "A lost dot is the conversion's usual failure, but the words here name only the whole ('the time "
-        "derivative of (50)'), so the extracted reading is kept: misprint or extraction, undecided. sympy "
-        "collapses it to d_l_tilde**2."),
+        r"\dot{W}(z,\tilde{d}_l) = \dot{V}(z,\tilde{r},\tilde{\phi}_1,\tilde{\phi}_2') + \tilde{d}_l \dot{\tilde{d}}_l",
+        "Eq(W_dot, V_dot + d_l_tilde*d_l_tilde_dot)",
+        "First line of display (51): d/dt of (50).",
+        extraction="The extraction prints d_tilde_l d_tilde_l: a lost dot (the derivative of d_tilde_l^2/2 is "
+                   "d_tilde_l d_tilde_l_dot), repaired as in (42) and (47).",
+        damage=(("d_l_tilde*d_l_tilde_dot", "d_l_tilde*d_l_tilde"),)),
     _eq("(51)", "III-D", "equation",
         r"\dot{W}(z,\tilde{d}_l) = -Kz^2 - p\tilde{d}_l z - \frac{1}{\tau_q} \tilde{d}_l^2"
         r" + \frac{\partial d_l(z)}{\partial z} \tilde{d}\dot{z}",
@@ -693,21 +714,29 @@ _III_D: tuple[PrintedEquation, ...] = (
         "(presumably {W <= c}). The preceding argument ('the actuator is initially at rest, so d_tilde_l(0) = 0 "
         "with z(0) = 0') does not establish the inclusion for arbitrary compact sets."),
     _eq("(53)", "III-D", "inequality",
-        r"\dot{z} \le c_1 |z| + p |\tilde{d}_l|",
-        "z_dot <= c1*Abs(z) + p*Abs(d_l_tilde)",
-        "Misprint of the paper: (55) uses it as a bound on |z_dot|, so the left side should be |z_dot|. By (27) "
-        "the d_tilde_l coefficient of z_dot is p/J_bar_m, not p (unless J_bar_m is absorbed, which the explicit "
+        r"|\dot{z}| \le c_1 |z| + p |\tilde{d}_l|",
+        "Abs(z_dot) <= c1*Abs(z) + p*Abs(d_l_tilde)",
+        "(55) uses it as a bound on |z_dot| (the lost absolute value: see extraction). Misprint of the paper: by "
+        "(27) the d_tilde_l coefficient of z_dot is p/J_bar_m, not p (unless J_bar_m is absorbed, which the explicit "
         "p rules out). The other terms of (27) (r_tilde theta_m, friction errors) do not vanish with z, so a "
-        "bound by c_1|z| alone is not justified by the text."),
+        "bound by c_1|z| alone is not justified by the text.",
+        extraction="The extraction prints z_dot on the left where (55) uses a bound on |z_dot|: a lost absolute "
+                   "value, repaired (the p for p/J_bar_m stays: a misprint).",
+        damage=(("Abs(z_dot)", "z_dot"),)),
     _eq("(54)", "III-D", "inequality",
         r"\left|\frac{\partial d_l(z)}{\partial z}\right| \le c_2",
         "Abs(dd_l_dz) <= c2"),
     _eq("(55) line 1", "III-D", "inequality",
         r"\dot{W}(z,\tilde{d}_l) \leq -Kz^2 - p\tilde{d}_l z - \frac{1}{\tau_q} \tilde{d}_l^2"
-        r" + \tilde{d}_l \left| \frac{\partial d_l(z)}{\partial z} \right| \left[c_1 |z| + p |\tilde{d}_l| \right]",
-        "W_dot <= -K*z**2 - p*d_l_tilde*z - d_l_tilde**2/tau_q + d_l_tilde*Abs(dd_l_dz)*(c1*Abs(z) + p*Abs(d_l_tilde))",
-        "First line of display (55), from (51) with (53), (54). Misprint of the paper: d_tilde_l multiplies the "
-        "bound without absolute value; the step needs |d_tilde_l| (false for d_tilde_l < 0 as printed)."),
+        r"+ \left|\tilde{d}_l\right| \left| \frac{\partial d_l(z)}{\partial z} \right| \left[c_1 |z| + p "
+        r"|\tilde{d}_l| \right]",
+        "W_dot <= -K*z**2 - p*d_l_tilde*z - d_l_tilde**2/tau_q + Abs(d_l_tilde)*Abs(dd_l_dz)*(c1*Abs(z) + "
+        "p*Abs(d_l_tilde))",
+        "First line of display (55), from (51) with (53), (54); inherits the p of (53) where (27) gives "
+        "p/J_bar_m.",
+        extraction="The extraction prints d_tilde_l outside an absolute value where the step from (51) needs "
+                   "|d_tilde_l|: a lost absolute value, repaired (the p for p/J_bar_m of (53) stays: a misprint).",
+        damage=(("Abs(d_l_tilde)*Abs(dd_l_dz)", "d_l_tilde*Abs(dd_l_dz)"),)),
     _eq("(55)", "III-D", "inequality",
         r"\dot{W}(z,\tilde{d}_l) \leq -Kz^2 - \frac{1}{\tau_q} \tilde{d}_l^2 + c_3 |z| |\tilde{d}_l|"
         r" + c_4 \tilde{d}_l^2",
@@ -724,7 +753,8 @@ _III_D: tuple[PrintedEquation, ...] = (
         "(48) enters.",
         "The extraction prints 1/\\tau_a in the second term. The paper defines no tau_a; the same term in (55) and "
         "(57), one line away, has tau_q: a q misread as a by the conversion (cf. N_q for N_g in (14)). "
-        "Repaired to \\tau_q."),
+        "Repaired to \\tau_q.",
+        damage=(("d_l_tilde**2/tau_q + z**2/2", "d_l_tilde**2/tau_a + z**2/2"),)),
     _eq("(57)", "III-D", "inequality",
         r"\dot{W}(z,\tilde{d}_l) \leq -\left(K - \frac{1}{2}\right)z^2"
         r" - \left(\frac{1}{\tau_q} - \frac{c_3^2}{2} - c_4\right)\tilde{d}_l^2",
@@ -740,7 +770,9 @@ _III_D: tuple[PrintedEquation, ...] = (
     _eq("(57) c4", "III-D", "definition",
         r"c_4 = c_2p",
         "Eq(c4, c2*p)",
-        "From the 'where' clause after (57); correct (from |dd_l/dz| p d_tilde_l^2 <= c_2 p d_tilde_l^2)."),
+        "From the 'where' clause after (57): |dd_l/dz| times the d_tilde_l coefficient of (53). With the p of the "
+        "printed (53) it is c_2 p; with the p/J_bar_m that (27) gives it is c_2 p / J_bar_m (misprint, a "
+        "consequence of (53))."),
     _eq("(57) c1c2", "III-D", "inequality",
         r"c_1c_2 > p",
         "c1*c2 > p",
