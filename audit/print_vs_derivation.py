@@ -376,8 +376,8 @@ DERIVED: frozenset[str] = frozenset({
 #: What seca's law adds to the paper's: not compared with the print (the print does not have it), listed here.
 EXTENSIONS: tuple[dict[str, str], ...] = (
     {"equations": "(22), (24b), (27)", "extension": "friction offset phi0_hat",
-     "note": "seca adds phi0_hat (the mean of the +/- Coulomb levels of (2)) to (22)/(24b)/(27): not in the paper; "
-             "the comparison uses the paper's law without it"},
+     "note": "seca adds phi0_hat to (22)/(24b)/(27): not in the paper (phi0_hat estimates the mean of the +/- "
+             "Coulomb levels of (2)); the comparison uses the paper's law without it"},
     {"equations": "(30), (32), (33)", "extension": "composite DOB term in the adaptation",
      "note": "seca adds gain x Q[regressor] x (-p d_hat) to the rates of (30), (32), (33) (composite adaptation): "
              "not in the paper; the comparison uses the paper's z-driven rates"},
@@ -460,7 +460,7 @@ def _exact_witness(label: str, printed_relation: sp.Basic) -> dict[str, Any] | N
     exact = derived_exact().get(label)
     if exact is None:
         return None
-    return residual_witness(sp.Eq(N("W_dot"), exact), sp.Eq(N("W_dot"), printed_relation.rhs))
+    return residual_witness(sp.Eq(N("W_dot"), printed_relation.rhs), sp.Eq(N("W_dot"), exact))
 
 
 @cache
@@ -506,7 +506,7 @@ def compare(equation: pr.PrintedEquation) -> dict[str, Any]:
     if equation.sympy is None or derived is None:
         derived_text = how or "not restated by the derivation (see the note)"
         row.update(derived=derived_text, derived_text=derived_text, verdict="not compared", note=note,
-                   category="not compared", witness="", derived_from_model=False)
+                   category="not compared", witness="", witness_point={}, derived_from_model=False)
         return row
     category, decided, witness = _categorize(equation, derived)
     verdict = {"same": "same", "notation": "same", "extraction damage": "same", "misprint": "differs"}[category]
