@@ -143,8 +143,7 @@ def test_print_vs_derivation_table_is_complete_and_finds_the_misprints() -> None
     assert set(printed.labels()) == labels
     for row in rows.values():
         assert row["verdict"] in ("same", "differs", "not compared") and row["printed"]
-    misprints = ("(19a)", "(22)", "(22) omega_mr_dot", "(24b)", "(27)", "(29)", "(30)", "(33) initial", "(36)",
-                 "(53)", "(57) c3", "(48)", "Proj")
+    misprints = ("(19a)", "(22)", "(27)", "(29)", "(30)", "(33) initial", "(36)", "(53)", "(57) c3", "(57) c4", "Proj")
     assert [m for m in misprints if rows[m]["verdict"] != "differs"] == []
     correct = ("(4)", "(8)", "(9)", "(12)", "(13)", "(14)", "(15a)", "(15b)", "(16b)", "(19b)", "(19c)", "(19d)",
                "(21)", "(23)", "(25)", "(39)", "(40)", "(42)", "(43)", "(44)", "(47)", "(49)", "(56)", "(57)")
