@@ -542,7 +542,7 @@ _III_C: tuple[PrintedEquation, ...] = (
         "Eq(Limit(theta_m, t, oo), 0)",
         "The claim of Theorem 1 (unnumbered). As printed it reads theta_m -> 0: the intended claim is the "
         "tracking error theta_tilde_m = e_m -> 0 (Theorem 2 prints theta_tilde_m). A tilde lost by the conversion "
-        "is possible, but the extraction of this display shows no trace of \\tilde (where Theorem 2's shows "
+        "is possible, but the extraction of this display shows no trace of a tilde accent (where Theorem 2's shows "
         "'ilde{'), so theta_m is kept. The hypotheses list 'theta_md, theta_md_dot, theta_md_dot in L_inf' in "
         "the extraction: the repeated item is most likely theta_md_ddot with a dot lost (outside this claim, "
         "recorded here only). 'd_l = 0' and 'A1-A4' are assumed.",
@@ -671,8 +671,8 @@ _III_D: tuple[PrintedEquation, ...] = (
         "and Omega_d_tilde vs Omega_d_tilde_l. The proof concludes only W_dot <= 0 on a level set, from which "
         "the convergence of mu_tilde and d_tilde_l does not follow without further argument.",
         "Extracted as '$ilde{ heta}_m o 0, \\quad ilde{\\mu} o 0, \\quad ext{and} \\quad ilde{d}_l o 0 \\quad "
-        "ext{as} \\quad t o \\infty$': TeX words starting with \\t were eaten (\\tilde -> 'ilde', \\theta -> "
-        "' heta', \\to -> ' o', \\text -> 'ext'); repaired."),
+        "ext{as} \\quad t o \\infty$': TeX words starting with \\t were eaten (tilde -> 'ilde', theta -> ' heta', "
+        "to -> ' o', text -> 'ext'); repaired."),
     _eq("(48)", "III-D", "inequality",
         r"K > \frac{1}{2}",
         "K > 1/2",
