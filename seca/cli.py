@@ -137,7 +137,10 @@ def _run_audit(args: argparse.Namespace) -> int:
         for obligation, verdict in result.obligations:
             print(f"  {'ok  ' if verdict.passed else 'FAIL'} {obligation.id:<28} {obligation.equations}")
         differs = sum(1 for row in result.comparisons if row["verdict"] == "differs")
-        print(f"  print vs derivation: {differs} of {len(result.comparisons)} equations differ")
+        kinds = {k: sum(1 for row in result.comparisons if row.get("category") == k)
+                 for k in ("extraction damage", "notation", "not compared")}
+        print(f"  print vs derivation: {differs} of {len(result.comparisons)} equations differ (misprints); "
+              + ", ".join(f"{n} {k}" for k, n in kinds.items()))
         if args.report is not None:
             print(f"  report: {args.report}")
     if not result.passed:
