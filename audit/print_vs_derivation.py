@@ -158,7 +158,61 @@ def derived_relations() -> dict[str, tuple[sp.Basic | None, str]]:
         **proof_rows(),
     }
     rows.update(derived_steps(rows, closed, r_at_hat, T_a))
+    rows.update(proof_steps(rows, rates))
     return rows
+
+
+def _time_derivative(expression: sp.Expr, names: dict[str, str]) -> sp.Expr:
+    """d/dt of ``expression`` whose symbols ``names`` vary in time (name -> the printed name of its rate)."""
+    time = sp.Symbol("time")
+    moving = {N(name): sp.Function(f"{name}_of_t")(time) for name in names}
+    rate = sp.diff(expression.subs(moving), time)
+    for name, f in moving.items():
+        rate = rate.subs(sp.Derivative(f, time), N(names[name.name]))
+    return rate.subs({f: name for name, f in moving.items()})
+
+
+def proof_steps(rows: dict[str, tuple[sp.Basic | None, str]], rates: dict[str, sp.Expr]
+                ) -> dict[str, tuple[sp.Basic, str]]:
+    """Rows of the error system and of the proofs derived from the rows before them: the rates of (20), (22),
+    the error identity (20), the adaptation laws (32), (33), the sign of (31), (37) from (36), (49) from (47),
+    (51) line 1 from (50), the bound (55) line 1 from (51), (53), (54), and c_3 of (57) read off it."""
+    ns = pr._namespace()
+    proj = ns["Proj"]
+    z, d, c2 = N("z"), N("d_l_tilde"), N("c2")
+    e_m = rows["(20) e_m"][0].rhs
+    omega_mr = N("theta_md_dot") + N("lam") * N("e_m")  # (21): z = omega_mr - omega_m
+    (d_hat_rate,) = sp.solve(rows["(47)"][0], N("d_l_hat_dot"))
+    d_l_rate = N("dd_l_dz") * N("z_dot")  # d_l(z): its rate through z
+    d_rate = (d_l_rate - d_hat_rate).subs(N("d_l"), N("d_hat") + d)
+    w_dot = _time_derivative(rows["(50)"][0].rhs, {"V": "V_dot", "d_l_tilde": "d_l_tilde_dot"})
+    v36 = rows["(36)"][0].rhs
+    bound37 = v36.subs({N(t): 0 for t in ("r_tilde", "phi1_tilde", "phi2p_tilde")}).subs({N("M"): 0, N("d_h"): 0})
+    bound51 = rows["(51)"][0].rhs
+    z_dot_bound = rows["(53)"][0].rhs  # |z_dot| <= c1 |z| + p/J_bar |d_tilde_l|
+    cross = N("dd_l_dz") * d * N("z_dot")
+    bound55 = (sp.expand(bound51) - sp.expand(cross) + sp.Abs(d) * sp.Abs(N("dd_l_dz")) * z_dot_bound)
+    young_input = sp.expand(bound55.subs(sp.Abs(N("dd_l_dz")), c2)
+                            .subs(-N("p") * d * z, N("p") * sp.Abs(z) * sp.Abs(d)))
+    c3 = sp.factor(young_input.coeff(sp.Abs(z) * sp.Abs(d)))
+    return {
+        "(20) e_m_dot": (_eq("e_m_dot", _time_derivative(e_m, {"theta_md": "theta_md_dot", "theta_m": "omega_m"})),
+                         "d/dt of (20) e_m"),
+        "(22) omega_mr_dot": (_eq("omega_mr_dot", _time_derivative(omega_mr, {"theta_md_dot": "theta_md_ddot",
+                                                                              "e_m": "e_m_dot"})),
+                              "d/dt of omega_mr = theta_md_dot + lambda e_m"),
+        "(20)": (_eq("e_m", sp.solve(sp.Eq(N("e_f"), (N("F_nd") - N("F_n")).subs(
+            {N("F_nd"): N("Phi") * N("theta_md"), N("F_n"): N("Phi") * N("theta_m")})).subs(
+            N("theta_md"), N("e_m") + N("theta_m")), N("e_m"))[0]), "(16a) at theta_md and theta_m"),
+        "(32)": (_eq("phi1_hat_dot", proj(rates["phi1_hat"])), "the rate that cancels phi1_tilde in dV/dt"),
+        "(33)": (_eq("phi2p_hat_dot", proj(rates["phi2_hat"])), "the rate that cancels phi2p_tilde in dV/dt"),
+        "(31) sign": (rows["(31)"][0].rhs > 0, "the sign of (31)"),
+        "(37)": (N("V_dot") <= bound37, "(36) with the brackets zeroed by (30), (32), (33); -p d_h z - M|z| <= 0"),
+        "(49)": (_eq("d_l_tilde_dot", d_rate), "d/dt (d_l(z) - d_hat) with (47)"),
+        "(51) line 1": (_eq("W_dot", w_dot), "d/dt of (50)"),
+        "(55) line 1": (N("W_dot") <= bound55, "(51) with dd_l/dz d z_dot <= |dd_l/dz| |d| |z_dot| and (53)"),
+        "(57) c3": (_eq("c3", c3), "the |z||d_tilde_l| coefficient of (55) line 1 with (54), -p d z <= p |z||d|"),
+    }
 
 
 def derived_steps(rows: dict[str, tuple[sp.Basic | None, str]], closed: sp.Expr, r_at_hat: sp.Expr,
@@ -368,9 +422,21 @@ CATEGORIES: tuple[str, ...] = ("same", "notation", "extraction damage", "misprin
 #: every other compared row compares the print with a relation typed here as the model or a definition states it.
 DERIVED: frozenset[str] = frozenset({
     "(1a)", "(1b)", "(3)", "(5)", "(10)", "(11)", "(12)", "(13)", "(14)", "(15b)", "(16b)", "(19a)", "(19b)",
+    "(20) e_m_dot", "(22) omega_mr_dot", "(20)", "(32)", "(33)", "(31) sign", "(37)", "(49)", "(51) line 1",
+    "(55) line 1", "(57) c3",
     "(19c)", "(19d)", "(22)", "(24b)", "(24c)", "(24d)", "(24e)", "(25)", "(27)", "(30)", "(31)", "(35)",
     "(36) line 1", "(36)", "(39)", "(40)", "(42)", "(43)", "(44)", "(48)", "(48) tau_q_star", "(51)", "(53)",
     "(57)", "(57) c4",
+})
+
+#: Rows the model does not determine: definitions, the model's own statements, assumptions, initial values; their
+#: derived side is the definition as stated (``derived_kind`` "definition"). Every other row not in
+#: :data:`DERIVED` is "retyped": the model determines it, and the comparison uses a relation typed here.
+DEFINITIONS: frozenset[str] = frozenset({
+    "(4)", "(6)", "(7)", "(8) x_p", "(8)", "(9)", "(15a)", "(16a)", "(17)", "(19a) w", "(19e)", "(20) e_f",
+    "(20) e_m", "(21)", "(22) phi2p", "(26)", "(27) r_tilde", "(27) phi1_tilde", "(27) phi2p_tilde",
+    "(27) d_l_tilde", "(29)", "Proj", "(30) initial", "(34)", "(36) M", "(41)", "(46)", "(47) initial", "(50)",
+    "(54)",
 })
 
 #: What seca's law adds to the paper's: not compared with the print (the print does not have it), listed here.
@@ -451,8 +517,7 @@ def describe_witness(witness: dict[str, Any] | None, how: str) -> str:
     if witness is None:
         return how
     point = ", ".join(f"{name}={value}" for name, value in witness["P1"].items())
-    return (f"{how}: printed residual - k x derived residual = {witness['value']} != 0 at P1 ({point}), "
-            f"k = {witness['k']} from P0")
+    return f"{how}; printed - k derived = {witness['value']} != 0 at P1 = ({point}), k = {witness['k']} from P0"
 
 
 def _exact_witness(label: str, printed_relation: sp.Basic) -> dict[str, Any] | None:
@@ -481,15 +546,15 @@ def _categorize(equation: pr.PrintedEquation, derived: sp.Basic) -> tuple[str, s
     if same(literal, derived, keep):
         return "same", "", None
     if noted != literal and same(noted, derived, keep):
-        return "notation", "the print read literally differs; with its notation read it is the derived relation", \
+        return "notation", "read literally it differs, its notation read it is the derived relation", \
             residual_witness(literal, derived, keep) if literal.rel_op == derived.rel_op else None
     if repaired != noted and same(repaired, derived, keep):
-        return "extraction damage", "the print as extracted differs; repaired it is the derived relation", \
+        return "extraction damage", "as extracted it differs, repaired it is the derived relation", \
             residual_witness(noted, derived, keep)
     if repaired.rel_op != derived.rel_op:
         return "misprint", f"printed '{repaired.rel_op}' where the derivation gives '{derived.rel_op}'", \
             _exact_witness(equation.label, repaired) or residual_witness(repaired, derived, keep)
-    return "misprint", "repaired and read, the print still differs", residual_witness(repaired, derived, keep)
+    return "misprint", "repaired and read, it still differs", residual_witness(repaired, derived, keep)
 
 
 def compare(equation: pr.PrintedEquation) -> dict[str, Any]:
@@ -506,14 +571,17 @@ def compare(equation: pr.PrintedEquation) -> dict[str, Any]:
     if equation.sympy is None or derived is None:
         derived_text = how or "not restated by the derivation (see the note)"
         row.update(derived=derived_text, derived_text=derived_text, verdict="not compared", note=note,
-                   category="not compared", witness="", witness_point={}, derived_from_model=False)
+                   category="not compared", witness="", witness_point={}, derived_from_model=False,
+                   derived_kind="")
         return row
     category, decided, witness = _categorize(equation, derived)
     verdict = {"same": "same", "notation": "same", "extraction damage": "same", "misprint": "differs"}[category]
     row.update(derived=str(derived), derived_latex=latex(derived), verdict=verdict,
                note=f"derived: {how}. {note}".strip(), category=category,
                witness=describe_witness(witness, decided) if category != "same" else "",
-               witness_point=witness or {}, derived_from_model=equation.label in DERIVED)
+               witness_point=witness or {}, derived_from_model=equation.label in DERIVED,
+               derived_kind="derived" if equation.label in DERIVED else
+               "definition" if equation.label in DEFINITIONS else "retyped")
     return row
 
 
@@ -533,7 +601,7 @@ def symbol_latex(name: str) -> str:
         return _SPECIAL[name]
     parts = name.split("_")
     suffix = ""
-    if len(parts) > 1 and parts[-1] in ("0", "new"):  # initial values and next-step states: X(0), X^+
+    if len(parts) > 2 and parts[-1] in ("0", "new") and parts[-2] in _ACCENTS:  # X_hat(0), X_hat^+
         suffix = "(0)" if parts.pop() == "0" else "^{+}"
     accents: list[str] = []
     while len(parts) > 1 and parts[-1] in _ACCENTS:

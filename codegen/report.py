@@ -166,7 +166,8 @@ def _comparison(row: dict[str, Any]) -> dict[str, Any]:
                 note_html=note_html(row["note"]),
                 printed_mathml=mathml(printed_latex, wrap=True), derived_mathml=mathml(derived_latex, wrap=True),
                 derived_text="" if derived_latex else row["derived"],
-                from_model="yes" if row.get("derived_from_model") else "no",
+                from_model="yes" if row.get("derived_from_model") else
+                f"no ({row['derived_kind']})" if row.get("derived_kind") else "no",
                 css=category.replace(" ", "-"))
 
 
@@ -189,6 +190,7 @@ def report_context(result: AuditResult) -> dict[str, Any]:
         "categories": [{"name": c, "count": counts[c], "text": t} for c, t in CATEGORY_TEXT.items()],
         "n_compared": len(compared),
         "n_derived": sum(1 for row in compared if row.get("derived_from_model")),
+        "n_definitions": sum(1 for row in compared if row.get("derived_kind") == "definition"),
         "n_differs": sum(1 for row in comparisons if row["verdict"] == "differs"),
         "extensions": EXTENSIONS,
     }
