@@ -1,11 +1,16 @@
-"""Print vs derivation: every numbered equation as printed (:mod:`.printed`) against the derived relation.
+"""Print vs derivation: every numbered equation as printed (:mod:`.printed`) against the paper's own law.
 
-The derived side is taken from the derivation modules (reduction, controller, friction_estimate) and renamed to
-the printed names; only the model's definitions ((4), (6)-(9), (15), (19e), the error definitions (20)-(21)) are
-written here, as the model states them. A printed relation is ``same`` when its residual equals the derived
-residual up to a nonzero constant factor after the model's definitions (k_b, xi, w, tan(alpha) = beta / (2 r_p))
-are expanded and the printed-only notation of :data:`.printed.READINGS` is read; ``differs`` otherwise, and
-``not symbolic`` where the print is a set, a statement or a piecewise law the derivation does not restate.
+The derived side is the paper's law as the paper states it, taken from the derivation modules (reduction,
+controller, friction_estimate, full_model) without seca's extensions (phi0_hat, the composite DOB term; listed in
+:data:`EXTENSIONS`), renamed to the printed names, or computed by SymPy from rows derived before it
+(:func:`derived_steps`, :func:`proof_steps`); definitions, model statements and assumptions are written as stated
+(:data:`DEFINITIONS`). Two residuals are the same relation when they are equal up to a nonzero constant factor
+(a positive one for inequalities) after the model's definitions (k_b, xi, w, tan(alpha) = beta / (2 r_p)) are
+expanded. Each row gets a category (:data:`CATEGORIES`): ``same`` as extracted; ``notation`` once the printed
+notation (:data:`.printed.READINGS`, the row's ``readings``) is read; ``extraction damage`` once the row's
+``damage`` (a lost dot, bar or absolute value, a misread letter) is repaired; ``misprint`` otherwise, each
+non-same row with a witness (:func:`residual_witness`); ``not compared`` where the print is a set, a statement,
+or nothing the model determines.
 """
 
 from __future__ import annotations

@@ -10,15 +10,16 @@ Convention.
 - **Misprints of the paper are kept.** A misprint is what a careful reader of the PDF would also see: a wrong
   factor, a wrong sign, a dropped operator, a relation that does not follow. It is transcribed as printed and
   explained in ``note``.
-- **Extraction damage is repaired** and recorded in ``extraction``. The source is a PDF-to-text conversion that
-  writes LaTeX; its failures are of a few recognisable kinds, and only those are repaired: (i) TeX control words
-  beginning with ``\\t`` eaten as a tab escape (``heta_m o 0`` for ``\\theta_m \\to 0``, ``ilde``, ``ext``);
-  (ii) a letter misread where the paper defines no symbol of the misread name and its own neighbouring equations
-  print the right one (``N_q``, ``k_n``, ``\\tau_a``); (iii) a lost accent where the paper's own words at that place
-  name the quantity (``its time derivative`` for (42), ``the adaptive law`` with an initial condition for (30), the
-  filter ``time constant`` and initial condition of (47)). Where a suspicious spot could be either a lost
-  character or the paper's misprint and the text does not settle it, the extracted reading is **kept** and the
-  note says so: a spurious ``differs`` in the audit, explained, is preferred to a misprint hidden by a guess.
+- **Extraction damage is repaired**, by one policy for every row, and recorded twice: in ``extraction`` (what the
+  text extraction damaged, in words) and in ``damage`` (text replacements that give the sympy string as
+  extracted), so that the audit scores the extracted print and its repair ("extraction damage") instead of
+  repairing it silently. The source is a PDF-to-text conversion that writes LaTeX; the damage it does is of a few
+  recognisable kinds: (i) TeX control words beginning with ``\\t`` eaten as a tab escape (``heta_m o 0`` for
+  ``\\theta_m \\to 0``, ``ilde``, ``ext``); (ii) a letter misread where the paper defines no symbol of the misread
+  name and its own neighbouring equations print the right one (``N_q``, ``k_n``, ``\\tau_a``); (iii) a lost dot,
+  bar or absolute value ((22) omega_mr_dot, (24b), (30), (42), (47), (51) line 1, (53), (55) line 1). A row
+  still wrong after the repair is a misprint.
+- **Notation** (same content, other symbols) is read by :data:`READINGS` and a row's ``readings``.
 - Sympy strings: ``Eq(lhs, rhs)`` or an inequality. A printed chain ``a = b = c`` is held as ``Eq(a, c)`` (the
   last member; the intermediate ones are in ``latex``); a display whose number stands on its second line has its
   first line as a separate entry ``"(36) line 1"``. Functions of mu are written by their names (``k_b``, ``xi``,
@@ -30,8 +31,8 @@ Convention.
 Misprints found (details in each note). Model: (19a) reflects the plate inertia as J_a/N_g instead of J_a/N_g^2;
 (17) is followed by "sigma_0 and sigma_1" while the equation has sigma_2; (2) is self-referential (its stick
 branches test |T_fm| and return T_fm sgn(T_m), with T_m undefined). Error system and law: (22) prints phi_1 omega_m
-without sgn and the reference acceleration as theta_md (not its second derivative); (23) is introduced as "the
-control law (22)"; (24b) has J_m where the cancellation needs J_bar_m; the prose swaps the roles of u_a1 and u_a2;
+without sgn; (23) is introduced as "the
+control law (22)"; the prose swaps the roles of u_a1 and u_a2;
 (25) mixes k_b(mu_hat) and k_hat_b in one fraction; (27) has +p d_h (the substitution gives -p d_h) and, in this
 print, a stray q_tilde theta_m term, no sgn/derivative on theta_m and no tildes on phi_1, phi_2' (kept, possibly
 extraction). Adaptation: (29) is discontinuous at |z| = sigma (1 inside, sigma/(sigma+delta) outside); the
@@ -41,8 +42,8 @@ with kappa "in R^p"; P_mu_hat is called closed but defined by a strict inequalit
 although phi_2' = phi_2 + q; (35) squares the derivatives (1/delta_i) phi_tilde_dot^2 instead of phi_tilde
 phi_tilde_dot; (36) changes the sign of p d_h between its two lines and prints r_dot, phi_dot (no hats) and
 phi_tilde_2 [theta_m z ...] in its last bracket. Theorem 2: (51) writes "=" where V_dot <= -K z^2 only gives
-"<=", and d_tilde_l d_tilde_l for d_tilde_l d_tilde_l_dot; (53) bounds z_dot, not |z_dot|, with p where (27) gives
-p/J_bar_m; (55) keeps d_tilde_l outside the absolute value and defines c_3 = c_1 c_2 - p, whereas bounding
+"<="; (53) bounds with p where (27) gives p/J_bar_m, and so (55) line 1 and c_4 = c_2 p (c_2 p / J_bar_m);
+(55) defines c_3 = c_1 c_2 - p, whereas bounding
 -p d_tilde_l z needs +p |z||d_tilde_l|, i.e. c_3 = c_1 c_2 + p (the printed "c_1 c_2 > p" is then beside the
 point); the conditions (48) K > 1/2 and tau_q* mix the units of V (energy) and of d_tilde_l^2 (volts^2) and are not
 invariant under a change of units.
