@@ -557,7 +557,8 @@ def _categorize(equation: pr.PrintedEquation, derived: sp.Basic) -> tuple[str, s
         return "extraction damage", "as extracted it differs, repaired it is the derived relation", \
             residual_witness(noted, derived, keep)
     if repaired.rel_op != derived.rel_op:
-        return "misprint", f"printed '{repaired.rel_op}' where the derivation gives '{derived.rel_op}'", \
+        shown = {"==": "=", "<=": "<=", ">=": ">=", "<": "<", ">": ">"}
+        return "misprint", f"printed '{shown[repaired.rel_op]}' where the derivation gives '{shown[derived.rel_op]}'", \
             _exact_witness(equation.label, repaired) or residual_witness(repaired, derived, keep)
     return "misprint", "repaired and read, it still differs", residual_witness(repaired, derived, keep)
 
