@@ -200,6 +200,11 @@ def proof_steps(rows: dict[str, tuple[sp.Basic | None, str]], rates: dict[str, s
     young_input = sp.expand(bound55.subs(sp.Abs(N("dd_l_dz")), c2)
                             .subs(-N("p") * d * z, N("p") * sp.Abs(z) * sp.Abs(d)))
     c3 = sp.factor(young_input.coeff(sp.Abs(z) * sp.Abs(d)))
+    c4 = rows["(57) c4"][0].rhs
+    cross_term, square = sp.Abs(z) * sp.Abs(d), d**2
+    bound_55 = sp.expand(young_input - c3 * cross_term + N("c3") * cross_term - c4 * square + N("c4") * square)
+    bound_56 = bound_55.subs(N("c3") * cross_term, z**2 / 2 + N("c3") ** 2 * square / 2)  # Young's inequality
+    bound_57 = sp.collect(sp.expand(bound_56), [z**2, d**2])
     return {
         "(20) e_m_dot": (_eq("e_m_dot", _time_derivative(e_m, {"theta_md": "theta_md_dot", "theta_m": "omega_m"})),
                          "d/dt of (20) e_m"),
@@ -217,6 +222,12 @@ def proof_steps(rows: dict[str, tuple[sp.Basic | None, str]], rates: dict[str, s
         "(51) line 1": (_eq("W_dot", w_dot), "d/dt of (50)"),
         "(55) line 1": (N("W_dot") <= bound55, "(51) with dd_l/dz d z_dot <= |dd_l/dz| |d| |z_dot| and (53)"),
         "(57) c3": (_eq("c3", c3), "the |z||d_tilde_l| coefficient of (55) line 1 with (54), -p d z <= p |z||d|"),
+        "(55)": (N("W_dot") <= bound_55, "(55) line 1 with (54) and -p d z <= p |z||d|, in c_3, c_4 of (57)"),
+        "(56)": (N("W_dot") <= bound_56, "(55) with Young's inequality c_3 |z||d| <= z^2/2 + c_3^2 d^2/2"),
+        "(57)": (N("W_dot") <= bound_57, "(56) collected in z^2 and d_tilde_l^2"),
+        "(48)": (-bound_57.coeff(z, 2) > 0, "the z^2 coefficient of (57) negative"),
+        "(48) tau_q_star": (_eq("tau_q_star", sp.solve(bound_57.coeff(d, 2), N("tau_q"))[0]),
+                            "the tau_q at which the d_tilde_l^2 coefficient of (57) vanishes"),
     }
 
 
@@ -257,7 +268,7 @@ def proof_rows() -> dict[str, tuple[sp.Basic, str]]:
     ns = pr._namespace()
     sgn, proj, T_f, Q = ns["sgn"], ns["Proj"], ns["T_f"], ns["Q"]
     z, d, omega = N("z"), N("d_l_tilde"), N("omega_m")
-    K, p, tau, c1, c2, c3, c4 = (N(n) for n in ("K", "p", "tau_q", "c1", "c2", "c3", "c4"))
+    K, p, tau, c1, c2 = (N(n) for n in ("K", "p", "tau_q", "c1", "c2"))
     tilde = {"r": ("r_tilde", "r", "r_hat", "epsilon"), "phi1": ("phi1_tilde", "phi1", "phi1_hat", "delta_1"),
              "phi2p": ("phi2p_tilde", "phi2p", "phi2p_hat", "delta_2")}
     V = N("J_m_bar") * z**2 / 2 + sum(N(t) ** 2 / (2 * N(g)) for t, _, _, g in tilde.values())
@@ -271,8 +282,6 @@ def proof_rows() -> dict[str, tuple[sp.Basic, str]]:
         V_dot = V_dot.subs(sp.Function(t + "_f")(time), N(t))
     V_dot = V_dot.subs(sp.Function("zf")(time), z)
     regressors = {"r": N("theta_m"), "phi1": sgn(omega), "phi2p": omega}
-    young = -K * z**2 - d**2 / tau + z**2 / 2 + c3**2 / 2 * d**2 + c4 * d**2  # (55) with Young's inequality
-    bound57 = sp.collect(sp.expand(young), [z**2, d**2])
     line1 = z * (sum(N(t) * regressors[k] for k, (t, _, _, _) in tilde.items()) - K * z - p * N("d_h")
                  - N("M") * sgn(z)) - sum(N(t) * N(hat + "_dot") / N(g) for t, _, hat, g in tilde.values())
     return {
@@ -318,12 +327,6 @@ def proof_rows() -> dict[str, tuple[sp.Basic, str]]:
         "(55) line 1": (N("W_dot") <= -K * z**2 - p * d * z - d**2 / tau
                         + sp.Abs(d) * sp.Abs(N("dd_l_dz")) * (c1 * sp.Abs(z) + p / N("J_m_bar") * sp.Abs(d)),
                         "(51) with (53), (54)"),
-        "(56)": (N("W_dot") <= -K * z**2 - d**2 / tau + z**2 / 2 + c3**2 / 2 * d**2 + c4 * d**2,
-                 "Young: c3 |z||d| <= z^2/2 + c3^2 d^2/2"),
-        "(57)": (N("W_dot") <= bound57, "(56) collected in z^2 and d_tilde_l^2"),
-        "(48)": (-bound57.coeff(z, 2) > 0, "the z^2 coefficient of (57) negative"),
-        "(48) tau_q_star": (_eq("tau_q_star", sp.solve(bound57.coeff(d, 2), tau)[0]),
-                            "the tau_q at which the d_tilde_l^2 coefficient of (57) vanishes"),
     }
 
 
@@ -428,7 +431,7 @@ CATEGORIES: tuple[str, ...] = ("same", "notation", "extraction damage", "misprin
 DERIVED: frozenset[str] = frozenset({
     "(1a)", "(1b)", "(3)", "(5)", "(10)", "(11)", "(12)", "(13)", "(14)", "(15b)", "(16b)", "(19a)", "(19b)",
     "(20) e_m_dot", "(22) omega_mr_dot", "(20)", "(32)", "(33)", "(31) sign", "(37)", "(49)", "(51) line 1",
-    "(55) line 1", "(57) c3",
+    "(55) line 1", "(57) c3", "(55)", "(56)",
     "(19c)", "(19d)", "(22)", "(24b)", "(24c)", "(24d)", "(24e)", "(25)", "(27)", "(30)", "(31)", "(35)",
     "(36) line 1", "(36)", "(39)", "(40)", "(42)", "(43)", "(44)", "(48)", "(48) tau_q_star", "(51)", "(53)",
     "(57)", "(57) c4",

@@ -183,11 +183,11 @@ def test_json_rows_keep_spec_keys_and_count_derived_rows() -> None:
     assert sum(tally.values()) == len(table)
     compared = [row for row in table.values() if row["category"] != "not compared"]
     derived = sum(1 for row in compared if row["derived_from_model"])
-    assert derived >= 49, derived  # (1a)-(57): the rows whose derived side is computed, not typed
+    assert derived >= 51, derived  # (1a)-(57): the rows whose derived side is computed, not typed
     kinds = {row["derived_kind"] for row in compared}
     assert kinds == {"derived", "definition", "retyped"}
     retyped = [row["equation"] for row in compared if row["derived_kind"] == "retyped"]
-    assert len(retyped) <= 10, retyped
+    assert len(retyped) <= 8, retyped
     assert all(row["derived_from_model"] == (row["derived_kind"] == "derived") for row in compared)
 
 
