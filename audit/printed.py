@@ -10,15 +10,16 @@ Convention.
 - **Misprints of the paper are kept.** A misprint is what a careful reader of the PDF would also see: a wrong
   factor, a wrong sign, a dropped operator, a relation that does not follow. It is transcribed as printed and
   explained in ``note``.
-- **Extraction damage is repaired** and recorded in ``extraction``. The source is a PDF-to-text conversion that
-  writes LaTeX; its failures are of a few recognisable kinds, and only those are repaired: (i) TeX control words
-  beginning with ``\\t`` eaten as a tab escape (``heta_m o 0`` for ``\\theta_m \\to 0``, ``ilde``, ``ext``);
-  (ii) a letter misread where the paper defines no symbol of the misread name and its own neighbouring equations
-  print the right one (``N_q``, ``k_n``, ``\\tau_a``); (iii) a lost accent where the paper's own words at that place
-  name the quantity (``its time derivative`` for (42), ``the adaptive law`` with an initial condition for (30), the
-  filter ``time constant`` and initial condition of (47)). Where a suspicious spot could be either a lost
-  character or the paper's misprint and the text does not settle it, the extracted reading is **kept** and the
-  note says so: a spurious ``differs`` in the audit, explained, is preferred to a misprint hidden by a guess.
+- **Extraction damage is repaired**, by one policy for every row, and recorded twice: in ``extraction`` (what the
+  text extraction damaged, in words) and in ``damage`` (text replacements that give the sympy string as
+  extracted), so that the audit scores the extracted print and its repair ("extraction damage") instead of
+  repairing it silently. The source is a PDF-to-text conversion that writes LaTeX; the damage it does is of a few
+  recognisable kinds: (i) TeX control words beginning with ``\\t`` eaten as a tab escape (``heta_m o 0`` for
+  ``\\theta_m \\to 0``, ``ilde``, ``ext``); (ii) a letter misread where the paper defines no symbol of the misread
+  name and its own neighbouring equations print the right one (``N_q``, ``k_n``, ``\\tau_a``); (iii) a lost dot,
+  bar or absolute value ((22) omega_mr_dot, (24b), (30), (42), (47), (51) line 1, (53), (55) line 1). A row
+  still wrong after the repair is a misprint.
+- **Notation** (same content, other symbols) is read by :data:`READINGS` and a row's ``readings``.
 - Sympy strings: ``Eq(lhs, rhs)`` or an inequality. A printed chain ``a = b = c`` is held as ``Eq(a, c)`` (the
   last member; the intermediate ones are in ``latex``); a display whose number stands on its second line has its
   first line as a separate entry ``"(36) line 1"``. Functions of mu are written by their names (``k_b``, ``xi``,
@@ -30,8 +31,8 @@ Convention.
 Misprints found (details in each note). Model: (19a) reflects the plate inertia as J_a/N_g instead of J_a/N_g^2;
 (17) is followed by "sigma_0 and sigma_1" while the equation has sigma_2; (2) is self-referential (its stick
 branches test |T_fm| and return T_fm sgn(T_m), with T_m undefined). Error system and law: (22) prints phi_1 omega_m
-without sgn and the reference acceleration as theta_md (not its second derivative); (23) is introduced as "the
-control law (22)"; (24b) has J_m where the cancellation needs J_bar_m; the prose swaps the roles of u_a1 and u_a2;
+without sgn; (23) is introduced as "the
+control law (22)"; the prose swaps the roles of u_a1 and u_a2;
 (25) mixes k_b(mu_hat) and k_hat_b in one fraction; (27) has +p d_h (the substitution gives -p d_h) and, in this
 print, a stray q_tilde theta_m term, no sgn/derivative on theta_m and no tildes on phi_1, phi_2' (kept, possibly
 extraction). Adaptation: (29) is discontinuous at |z| = sigma (1 inside, sigma/(sigma+delta) outside); the
@@ -41,8 +42,8 @@ with kappa "in R^p"; P_mu_hat is called closed but defined by a strict inequalit
 although phi_2' = phi_2 + q; (35) squares the derivatives (1/delta_i) phi_tilde_dot^2 instead of phi_tilde
 phi_tilde_dot; (36) changes the sign of p d_h between its two lines and prints r_dot, phi_dot (no hats) and
 phi_tilde_2 [theta_m z ...] in its last bracket. Theorem 2: (51) writes "=" where V_dot <= -K z^2 only gives
-"<=", and d_tilde_l d_tilde_l for d_tilde_l d_tilde_l_dot; (53) bounds z_dot, not |z_dot|, with p where (27) gives
-p/J_bar_m; (55) keeps d_tilde_l outside the absolute value and defines c_3 = c_1 c_2 - p, whereas bounding
+"<="; (53) bounds with p where (27) gives p/J_bar_m, and so (55) line 1 and c_4 = c_2 p (c_2 p / J_bar_m);
+(55) defines c_3 = c_1 c_2 - p, whereas bounding
 -p d_tilde_l z needs +p |z||d_tilde_l|, i.e. c_3 = c_1 c_2 + p (the printed "c_1 c_2 > p" is then beside the
 point); the conditions (48) K > 1/2 and tau_q* mix the units of V (energy) and of d_tilde_l^2 (volts^2) and are not
 invariant under a change of units.
@@ -85,6 +86,12 @@ class PrintedEquation:
     kind: str  # "definition", "equation", "inequality", "law", "set", "limit"
     extraction: str  # "" or what the text extraction damaged and how it was repaired
     note: str  # what a reviewer should know: suspected misprints of the paper, ambiguity
+    #: (repaired, as extracted) text replacements that turn ``sympy`` back into the print as the extraction gave it
+    #: (a lost dot, bar or absolute value, a misread letter): the audit scores such a row "extraction damage"
+    damage: tuple[tuple[str, str], ...] = ()
+    #: (printed, meant) text replacements for this row's notation (same content, other symbols), beside the
+    #: global :data:`READINGS`: the audit scores a row that needs them "notation"
+    readings: tuple[tuple[str, str], ...] = ()
 
 
 # --- names used in the sympy strings --------------------------------------------------------------------------
@@ -131,6 +138,9 @@ EXTRA_SYMBOLS: dict[str, str] = {
     "phi1_hat_0": "phi_hat_1(0), (32)",
     "phi2p_hat_0": "phi_hat_2'(0), (33)",
     "d_hat_0": "d_hat_l(0), (47)",
+    "N_q": "the extraction's N_q of (14), a misread N_g (extraction damage)",
+    "k_n": "the extraction's k_n of (44), a misread k_p (extraction damage)",
+    "tau_a": "the extraction's tau_a of (56), a misread tau_q (extraction damage)",
 }
 
 #: Functions the print needs beyond the project's list.
@@ -156,10 +166,11 @@ FUNCTION_NAMES: tuple[str, ...] = LISTED_FUNCTIONS + tuple(EXTRA_FUNCTIONS)
 
 
 def _eq(
-    label: str, section: str, kind: str, latex: str, sympy: str | None, note: str = "", extraction: str = ""
+    label: str, section: str, kind: str, latex: str, sympy: str | None, note: str = "", extraction: str = "",
+    damage: tuple[tuple[str, str], ...] = (), readings: tuple[tuple[str, str], ...] = (),
 ) -> PrintedEquation:
     return PrintedEquation(label=label, section=section, latex=latex, sympy=sympy, kind=kind,
-                           extraction=extraction, note=note)
+                           extraction=extraction, note=note, damage=damage, readings=readings)
 
 
 # --- the printed equations, in paper order ---------------------------------------------------------------------
@@ -222,7 +233,8 @@ _II_A: tuple[PrintedEquation, ...] = (
         "Eq(J_a*omega_a_dot, mu*R_c*F_n + T_a - beta*F_n - T_fa(omega_a, z_a))",
         "Follows from (5)-(8): 2 r_p F_p sin(alpha) = 2 r_p tan(alpha) F_n = beta F_n. The friction gains a second "
         "argument z_a here (T_fa(omega_a) in (3) and (5)); z_a is not defined (presumably a dynamic-friction "
-        "state as in [31]). Notational inconsistency of the paper, kept."),
+        "state as in [31]). Notation: T_fa(omega_a, z_a) is read as the T_fa(omega_a) of (3), (5) (same content).",
+        readings=(("T_fa(omega_a, z_a)", "T_fa(omega_a)"),)),
 )
 
 _II_B: tuple[PrintedEquation, ...] = (
@@ -246,7 +258,8 @@ _II_B: tuple[PrintedEquation, ...] = (
         "Eq(theta_a, k_a/(N_g*(k_b + k_a))*theta_m)",
         "Consistent with (9), (13) and (15a).",
         "The extraction prints N_q in the denominator. The paper defines no N_q; the gear ratio N_g appears in "
-        "(13), (16b) and (19), and a g read as q is a glyph confusion of the conversion. Repaired to N_g."),
+        "(13), (16b) and (19), and a g read as q is a glyph confusion of the conversion. Repaired to N_g.",
+        damage=(("N_g*", "N_q*"),)),
     _eq("(15a)", "II-B", "definition",
         r"k_b(\mu) \triangleq \xi(\mu)(2r_pk_p \tan \alpha) = \xi(\mu)k_p\beta",
         "Eq(k_b, xi*k_p*beta)",
@@ -344,13 +357,14 @@ _III_A: tuple[PrintedEquation, ...] = (
         "(an operator name 'sgn' is not the kind of thing the conversion drops, and (24d), (36) have it). "
         "Otherwise (22) follows from (18), (19e), (21): J_bar z_dot = J_bar omega_mr_dot - J_bar omega_m_dot."),
     _eq("(22) omega_mr_dot", "III-A", "definition",
-        r"\dot{\omega}_{mr} := \theta_{md} + \lambda \dot{e}_m",
-        "Eq(omega_mr_dot, theta_md + lam*e_m_dot)",
-        "Misprint of the paper (as the project reads the print): the reference acceleration is "
-        "theta_md_ddot + lambda e_m_dot (the derivative of (21) with e_m_dot = theta_md_dot - omega_m). A lost "
-        "double dot is also the conversion's usual failure (Theorem 1 prints theta_md_dot twice where the second is "
-        "theta_md_ddot), but unlike (30), (42), (47) nothing in the words at this place names the quantity, so the "
-        "print is kept; if the PDF has the dots this entry turns 'same'."),
+        r"\dot{\omega}_{mr} := \ddot{\theta}_{md} + \lambda \dot{e}_m",
+        "Eq(omega_mr_dot, theta_md_ddot + lam*e_m_dot)",
+        "The reference acceleration: d/dt of omega_mr = theta_md_dot + lambda e_m.",
+        extraction="The extraction prints theta_md for the reference acceleration: a lost double dot (the "
+                   "derivative of (21) with e_m_dot = theta_md_dot - omega_m is theta_md_ddot + lambda e_m_dot; "
+                   "Theorem 1 loses the same double dot). Repaired to \\ddot{\\theta}_{md} by the audit's one "
+                   "policy: a lost dot, bar or absolute value is extraction damage.",
+        damage=(("theta_md_ddot", "theta_md"),)),
     _eq("(22) phi2p", "III-A", "definition",
         r"\phi'_2 = \phi_2 + q",
         "Eq(phi2p, phi2 + q)",
@@ -367,11 +381,14 @@ _III_B: tuple[PrintedEquation, ...] = (
         r"u_r = u_0 + u_{a1} + u_{a2}",
         "Eq(u_r, u_0 + u_a1 + u_a2)"),
     _eq("(24b)", "III-B", "law",
-        r"u_0 = Kz + J_m \dot{\omega}_{mr}",
-        "Eq(u_0, K*z + J_m*omega_mr_dot)",
-        "Misprint of the paper: J_m where (22) needs J_bar_m to cancel J_bar_m omega_mr_dot and give (27) "
-        "(with J_m a residual (J_bar_m - J_m) omega_mr_dot stays in the closed loop). The bar is a separate "
-        "accent the conversion renders elsewhere on this page; read as printed."),
+        r"u_0 = Kz + \bar{J}_m \dot{\omega}_{mr}",
+        "Eq(u_0, K*z + J_m_bar*omega_mr_dot)",
+        "The model-based part of the law; (27) needs J_bar_m here.",
+        extraction="The extraction prints J_m where (22) needs J_bar_m to cancel J_bar_m omega_mr_dot and give "
+                   "(27) (with J_m a residual (J_bar_m - J_m) omega_mr_dot stays in the closed loop): a lost bar, "
+                   "repaired to \\bar{J}_m by the audit's one policy (a lost dot, bar or absolute value is "
+                   "extraction damage).",
+        damage=(("J_m_bar", "J_m"),)),
     _eq("(24c)", "III-B", "law",
         r"u_{a1} = \hat{r}\theta_m",
         "Eq(u_a1, r_hat*theta_m)",
@@ -483,7 +500,8 @@ _III_C: tuple[PrintedEquation, ...] = (
         "The extraction prints the left side as \\hat{r} (no dot); the paper's words 'The adaptive law of "
         "\\hat{r}', the initial condition printed with it, and (36)/(39) (which use the rate) name it the rate: "
         "repaired to \\dot{\\hat{r}}. The initial condition is extracted as '(0) = r_0' with its \\hat{r} lost; "
-        "see '(30) initial'."),
+        "see '(30) initial'.",
+        damage=(("Eq(r_hat_dot,", "Eq(r_hat,"),)),
     _eq("(30) initial", "III-C", "law",
         r"\hat{r}(0) = r_0",
         "Eq(r_hat_0, r_0)",
@@ -509,7 +527,8 @@ _III_C: tuple[PrintedEquation, ...] = (
         r"\hat{\phi}_1(0) = f_s",
         "Eq(phi1_hat_0, f_s)",
         "Part of display (32). f_s is not defined in the paper (presumably the static friction torque, the "
-        "T_fsm of (2) seen at the motor shaft)."),
+        "T_fsm of (2) seen at the motor shaft). Not compared: the model does not determine an initial value; "
+        "seca's choice phi1_hat(0) = T_cm + T_ca / N_g is listed among seca's extensions."),
     _eq("(33)", "III-C", "law",
         r"\dot{\hat{\phi}}_2' = \operatorname{Proj}\left(\delta_2 \dot{\theta}_m z\right)",
         "Eq(phi2p_hat_dot, Proj(delta_2*omega_m*z))",
@@ -524,7 +543,7 @@ _III_C: tuple[PrintedEquation, ...] = (
         "Eq(Limit(theta_m, t, oo), 0)",
         "The claim of Theorem 1 (unnumbered). As printed it reads theta_m -> 0: the intended claim is the "
         "tracking error theta_tilde_m = e_m -> 0 (Theorem 2 prints theta_tilde_m). A tilde lost by the conversion "
-        "is possible, but the extraction of this display shows no trace of \\tilde (where Theorem 2's shows "
+        "is possible, but the extraction of this display shows no trace of a tilde accent (where Theorem 2's shows "
         "'ilde{'), so theta_m is kept. The hypotheses list 'theta_md, theta_md_dot, theta_md_dot in L_inf' in "
         "the extraction: the repeated item is most likely theta_md_ddot with a dot lost (outside this claim, "
         "recorded here only). 'd_l = 0' and 'A1-A4' are assumed.",
@@ -602,7 +621,8 @@ _III_C: tuple[PrintedEquation, ...] = (
         "Correct: the time derivative of (41) with (15b).",
         "The extraction prints the left side as \\hat{k}_b (no dot). The paper's words 'The estimated parameter "
         "of k_b and its time derivative are (41), (42)' and 'Combining (40) and (42)' name it the rate; "
-        "repaired to \\dot{\\hat{k}}_b."),
+        "repaired to \\dot{\\hat{k}}_b.",
+        damage=(("Eq(k_b_hat_dot,", "Eq(k_b_hat,"),)),
     _eq("(43)", "III-C", "equation",
         r"\dot{\hat{\mu}} = -\frac{(\hat{k}_b + k_a)^2}{wk_a k_p R_c \beta} \dot{\hat{r}}",
         "Eq(mu_hat_dot, -(k_b_hat + k_a)**2/(w*k_a*k_p*R_c*beta)*r_hat_dot)",
@@ -613,7 +633,8 @@ _III_C: tuple[PrintedEquation, ...] = (
         "(43) with (41) substituted; correct. xi(mu_hat) is written xi_hat.",
         "The extraction prints k_n in the denominator. The paper defines no k_n; the same denominator in (43), one "
         "line above, has k_p, and (44) is (43) with (41) substituted: a p misread as n by the conversion. "
-        "Repaired to k_p."),
+        "Repaired to k_p.",
+        damage=(("w*k_a*k_p*R_c", "w*k_a*k_n*R_c"),)),
 )
 
 _III_D: tuple[PrintedEquation, ...] = (
@@ -636,7 +657,8 @@ _III_D: tuple[PrintedEquation, ...] = (
         "d_l_hat_dot.",
         "The extraction prints the left side as \\tau_q \\hat{d}_l (no dot), which would be an algebraic "
         "relation. The paper's words give the filter an initial condition (printed with it) and call tau_q 'a "
-        "time constant of (47)', and (49) differentiates through it: repaired to \\tau_q \\dot{\\hat{d}}_l."),
+        "time constant of (47)', and (49) differentiates through it: repaired to \\tau_q \\dot{\\hat{d}}_l.",
+        damage=(("tau_q*d_l_hat_dot", "tau_q*d_hat"),)),
     _eq("(47) initial", "III-D", "law",
         r"\hat{d}_l(0) = 0",
         "Eq(d_hat_0, 0)",
@@ -650,8 +672,8 @@ _III_D: tuple[PrintedEquation, ...] = (
         "and Omega_d_tilde vs Omega_d_tilde_l. The proof concludes only W_dot <= 0 on a level set, from which "
         "the convergence of mu_tilde and d_tilde_l does not follow without further argument.",
         "Extracted as '$ilde{ heta}_m o 0, \\quad ilde{\\mu} o 0, \\quad ext{and} \\quad ilde{d}_l o 0 \\quad "
-        "ext{as} \\quad t o \\infty$': TeX words starting with \\t were eaten (\\tilde -> 'ilde', \\theta -> "
-        "' heta', \\to -> ' o', \\text -> 'ext'); repaired."),
+        "ext{as} \\quad t o \\infty$': TeX words starting with \\t were eaten (tilde -> 'ilde', theta -> ' heta', "
+        "to -> ' o', text -> 'ext'); repaired."),
     _eq("(48)", "III-D", "inequality",
         r"K > \frac{1}{2}",
         "K > 1/2",
@@ -673,12 +695,12 @@ _III_D: tuple[PrintedEquation, ...] = (
         "Eq(W, V + d_l_tilde**2/2)",
         "Adds an energy (V) and a squared voltage: see the unit note of (48)."),
     _eq("(51) line 1", "III-D", "equation",
-        r"\dot{W}(z,\tilde{d}_l) = \dot{V}(z,\tilde{r},\tilde{\phi}_1,\tilde{\phi}_2') + \tilde{d}_l \tilde{d}_l",
-        "Eq(W_dot, V_dot + d_l_tilde*d_l_tilde)",
-        "First line of display (51). The last term should be d_tilde_l d_tilde_l_dot (derivative of d_tilde_l^2/2). "
-        "A lost dot is the conversion's usual failure, but the words here name only the whole ('the time "
-        "derivative of (50)'), so the extracted reading is kept: misprint or extraction, undecided. sympy "
-        "collapses it to d_l_tilde**2."),
+        r"\dot{W}(z,\tilde{d}_l) = \dot{V}(z,\tilde{r},\tilde{\phi}_1,\tilde{\phi}_2') + \tilde{d}_l \dot{\tilde{d}}_l",
+        "Eq(W_dot, V_dot + d_l_tilde*d_l_tilde_dot)",
+        "First line of display (51): d/dt of (50).",
+        extraction="The extraction prints d_tilde_l d_tilde_l: a lost dot (the derivative of d_tilde_l^2/2 is "
+                   "d_tilde_l d_tilde_l_dot), repaired as in (42) and (47).",
+        damage=(("d_l_tilde*d_l_tilde_dot", "d_l_tilde*d_l_tilde"),)),
     _eq("(51)", "III-D", "equation",
         r"\dot{W}(z,\tilde{d}_l) = -Kz^2 - p\tilde{d}_l z - \frac{1}{\tau_q} \tilde{d}_l^2"
         r" + \frac{\partial d_l(z)}{\partial z} \tilde{d}\dot{z}",
@@ -693,21 +715,29 @@ _III_D: tuple[PrintedEquation, ...] = (
         "(presumably {W <= c}). The preceding argument ('the actuator is initially at rest, so d_tilde_l(0) = 0 "
         "with z(0) = 0') does not establish the inclusion for arbitrary compact sets."),
     _eq("(53)", "III-D", "inequality",
-        r"\dot{z} \le c_1 |z| + p |\tilde{d}_l|",
-        "z_dot <= c1*Abs(z) + p*Abs(d_l_tilde)",
-        "Misprint of the paper: (55) uses it as a bound on |z_dot|, so the left side should be |z_dot|. By (27) "
-        "the d_tilde_l coefficient of z_dot is p/J_bar_m, not p (unless J_bar_m is absorbed, which the explicit "
+        r"|\dot{z}| \le c_1 |z| + p |\tilde{d}_l|",
+        "Abs(z_dot) <= c1*Abs(z) + p*Abs(d_l_tilde)",
+        "(55) uses it as a bound on |z_dot| (the lost absolute value: see extraction). Misprint of the paper: by "
+        "(27) the d_tilde_l coefficient of z_dot is p/J_bar_m, not p (unless J_bar_m is absorbed, which the explicit "
         "p rules out). The other terms of (27) (r_tilde theta_m, friction errors) do not vanish with z, so a "
-        "bound by c_1|z| alone is not justified by the text."),
+        "bound by c_1|z| alone is not justified by the text.",
+        extraction="The extraction prints z_dot on the left where (55) uses a bound on |z_dot|: a lost absolute "
+                   "value, repaired (the p for p/J_bar_m stays: a misprint).",
+        damage=(("Abs(z_dot)", "z_dot"),)),
     _eq("(54)", "III-D", "inequality",
         r"\left|\frac{\partial d_l(z)}{\partial z}\right| \le c_2",
         "Abs(dd_l_dz) <= c2"),
     _eq("(55) line 1", "III-D", "inequality",
         r"\dot{W}(z,\tilde{d}_l) \leq -Kz^2 - p\tilde{d}_l z - \frac{1}{\tau_q} \tilde{d}_l^2"
-        r" + \tilde{d}_l \left| \frac{\partial d_l(z)}{\partial z} \right| \left[c_1 |z| + p |\tilde{d}_l| \right]",
-        "W_dot <= -K*z**2 - p*d_l_tilde*z - d_l_tilde**2/tau_q + d_l_tilde*Abs(dd_l_dz)*(c1*Abs(z) + p*Abs(d_l_tilde))",
-        "First line of display (55), from (51) with (53), (54). Misprint of the paper: d_tilde_l multiplies the "
-        "bound without absolute value; the step needs |d_tilde_l| (false for d_tilde_l < 0 as printed)."),
+        r"+ \left|\tilde{d}_l\right| \left| \frac{\partial d_l(z)}{\partial z} \right| \left[c_1 |z| + p "
+        r"|\tilde{d}_l| \right]",
+        "W_dot <= -K*z**2 - p*d_l_tilde*z - d_l_tilde**2/tau_q + Abs(d_l_tilde)*Abs(dd_l_dz)*(c1*Abs(z) + "
+        "p*Abs(d_l_tilde))",
+        "First line of display (55), from (51) with (53), (54); inherits the p of (53) where (27) gives "
+        "p/J_bar_m.",
+        extraction="The extraction prints d_tilde_l outside an absolute value where the step from (51) needs "
+                   "|d_tilde_l|: a lost absolute value, repaired (the p for p/J_bar_m of (53) stays: a misprint).",
+        damage=(("Abs(d_l_tilde)*Abs(dd_l_dz)", "d_l_tilde*Abs(dd_l_dz)"),)),
     _eq("(55)", "III-D", "inequality",
         r"\dot{W}(z,\tilde{d}_l) \leq -Kz^2 - \frac{1}{\tau_q} \tilde{d}_l^2 + c_3 |z| |\tilde{d}_l|"
         r" + c_4 \tilde{d}_l^2",
@@ -724,7 +754,8 @@ _III_D: tuple[PrintedEquation, ...] = (
         "(48) enters.",
         "The extraction prints 1/\\tau_a in the second term. The paper defines no tau_a; the same term in (55) and "
         "(57), one line away, has tau_q: a q misread as a by the conversion (cf. N_q for N_g in (14)). "
-        "Repaired to \\tau_q."),
+        "Repaired to \\tau_q.",
+        damage=(("d_l_tilde**2/tau_q + z**2/2", "d_l_tilde**2/tau_a + z**2/2"),)),
     _eq("(57)", "III-D", "inequality",
         r"\dot{W}(z,\tilde{d}_l) \leq -\left(K - \frac{1}{2}\right)z^2"
         r" - \left(\frac{1}{\tau_q} - \frac{c_3^2}{2} - c_4\right)\tilde{d}_l^2",
@@ -740,7 +771,9 @@ _III_D: tuple[PrintedEquation, ...] = (
     _eq("(57) c4", "III-D", "definition",
         r"c_4 = c_2p",
         "Eq(c4, c2*p)",
-        "From the 'where' clause after (57); correct (from |dd_l/dz| p d_tilde_l^2 <= c_2 p d_tilde_l^2)."),
+        "From the 'where' clause after (57): |dd_l/dz| times the d_tilde_l coefficient of (53). With the p of the "
+        "printed (53) it is c_2 p; with the p/J_bar_m that (27) gives it is c_2 p / J_bar_m (misprint, a "
+        "consequence of (53))."),
     _eq("(57) c1c2", "III-D", "inequality",
         r"c_1c_2 > p",
         "c1*c2 > p",

@@ -120,7 +120,7 @@ def test_cli_json_shape_and_exit_status(tmp_path) -> None:
     assert document["not_proved"] and all(set(row) == {"part", "evidence"} for row in document["not_proved"])
     report = (tmp_path / "audit.md").read_text()
     assert "$$" in report and all(f"`{i}`" in report for i in IDS)
-    assert "route B (independent)" in report and "Not proved" in report
+    assert "routes compared" in report and "A: " in report and "Not proved" in report
 
 
 @pytest.mark.slow
@@ -161,8 +161,7 @@ def test_print_vs_derivation_table_is_complete_and_finds_the_misprints() -> None
     assert set(printed.labels()) == labels
     for row in rows.values():
         assert row["verdict"] in ("same", "differs", "not compared") and row["printed"]
-    misprints = ("(19a)", "(22)", "(22) omega_mr_dot", "(24b)", "(27)", "(29)", "(30)", "(33) initial", "(36)",
-                 "(53)", "(57) c3", "(48)", "Proj")
+    misprints = ("(19a)", "(22)", "(27)", "(29)", "(30)", "(33) initial", "(36)", "(53)", "(57) c3", "(57) c4", "Proj")
     assert [m for m in misprints if rows[m]["verdict"] != "differs"] == []
     correct = ("(4)", "(8)", "(9)", "(12)", "(13)", "(14)", "(15a)", "(15b)", "(16b)", "(19b)", "(19c)", "(19d)",
                "(21)", "(23)", "(25)", "(39)", "(40)", "(42)", "(43)", "(44)", "(47)", "(49)", "(56)", "(57)")
