@@ -69,8 +69,11 @@ def _parser() -> argparse.ArgumentParser:
     simulate = commands.add_parser(
         "simulate", help="run the generated controller on the full-order plant (the paper's experiments)",
         description="Simulate the full-order plant (1)-(10) with the generated controller in the loop: "
-                    "free-space (Table I: PD, SMC, ASMC, ASMC+DOB) or engagement (Figs 7-9, mu_hat adaptation).")
-    simulate.add_argument("experiment", choices=("free-space", "engagement"))
+                    "free-space (Table I: PD, PD+FF, SMC, ASMC, ASMC+DOB) or engagement (Figs 7-9, mu_hat adaptation).")
+    simulate.add_argument("experiment", choices=("free-space", "engagement", "tune"),
+                          help="free-space (Table I), engagement (Figs 7-9), or tune: every free-space controller "
+                               "tuned by the same search under the same bandwidth and voltage bounds, then "
+                               "evaluated on the scenario's trajectory over mismatch draws (numpy backend)")
     simulate.add_argument("--hardware", type=Path, default=paths.REFERENCE_HARDWARE, help=hardware_help)
     simulate.add_argument("--allow-implausible", action="store_true",
                         help="accept values outside their plausible range (docs/hardware.md) with a warning")
@@ -79,9 +82,14 @@ def _parser() -> argparse.ArgumentParser:
     simulate.add_argument("--backend", choices=("numpy", "c"), default="numpy",
                           help="run the generated NumPy module or the generated C (compiled on the fly)")
     simulate.add_argument("--json", action="store_true", help="print the results as JSON")
-    simulate.add_argument("--plot", type=Path, metavar="DIR", help="write the figures as PNG into DIR")
+    simulate.add_argument("--plot", type=Path, metavar="DIR",
+                          help="write the figures (the paper's Figs 6, 8, 9) as PNG, SVG and PDF into DIR")
     simulate.add_argument("--monitor", action="store_true",
                           help="check the Lyapunov bound (37) with the generated V along every run and summarize")
+    simulate.add_argument("--gains", type=Path, metavar="FILE", default=Path("seca-tuned-gains.json"),
+                          help="tune: the tuned gains (JSON), reused when it matches the hardware, scenario and "
+                               "procedure, written otherwise (default: seca-tuned-gains.json)")
+    simulate.add_argument("--retune", action="store_true", help="tune: search again even if FILE matches")
 
     validate = commands.add_parser(
         "validate", help="check a hardware file against the rules of docs/hardware.md and print the report",
@@ -154,11 +162,50 @@ def _monitor_line(summary: dict) -> str:
             + (f"; violations: {causes}" if causes else ""))
 
 
+def _print_tuning(document: dict) -> None:
+    from seca.codegen.output import show
+
+    procedure = document["procedure"]
+    print(f"seca simulate tune: {show(Path(document['hardware']).name)}, gains in {show(document['gains_file'])}")
+    print(f"  bound: fastest nominal pole <= {procedure['bandwidth_bound_rad_s']:.0f} rad/s, peak |u| <= "
+          f"{procedure['voltage_budget_V']:.2f} V; {procedure['evaluations_per_gain']} evaluations per gain")
+    for label, key in (("tuned", "evaluation_tuned"), ("default gains", "evaluation_default")):
+        evaluation = document[key]
+        print(f"  {label}: stroke rms (mm), the scenario and {evaluation['draws']} mismatch draws (mean [min, max])")
+        for name, row in evaluation["spread"].items():
+            nominal = evaluation["nominal"][name]
+            print(f"    {name:<9} {nominal['rms_mm']:.4f}  {row['rms_mm_mean']:.4f} [{row['rms_mm_min']:.4f}, "
+                  f"{row['rms_mm_max']:.4f}]  peak {row['peak_voltage_max']:.2f} V")
+        for ordering, count in evaluation["orderings_rms"].items():
+            print(f"    ordering {ordering}: {count} of {evaluation['draws'] + 1}")
+
+
+def _run_tune(args: argparse.Namespace) -> int:
+    import json
+
+    from seca.simulation import tuning
+
+    scenario = args.scenario or paths.REPO_ROOT / "examples" / "scenarios" / "free_space.toml"
+    document, runs = tuning.tune_command(args.hardware, scenario, args.gains, retune=args.retune)
+    if args.plot is not None:
+        from seca.simulation import plots
+
+        document["figures"] = [str(f) for f in plots.free_space_figures(runs, args.plot, document["V_max"],
+                                                                        "fig6_free_space_tuned")]
+    if args.json:
+        sys.stdout.write(json.dumps(document, indent=2) + "\n")
+    else:
+        _print_tuning(document)
+    return 0
+
+
 def _run_simulate(args: argparse.Namespace) -> int:
     import json
 
     from seca.simulation import simulate
 
+    if args.experiment == "tune":
+        return _run_tune(args)
     scenario = args.scenario or paths.REPO_ROOT / "examples" / "scenarios" / f"{args.experiment.replace('-', '_')}.toml"
     run = simulate.free_space if args.experiment == "free-space" else simulate.engagement
     document, runs = run(args.hardware, scenario, args.backend, monitor=args.monitor)
@@ -166,10 +213,12 @@ def _run_simulate(args: argparse.Namespace) -> int:
         from seca.simulation import plots
 
         if args.experiment == "free-space":
-            figures = plots.free_space_figures(runs, args.plot)
+            figures = plots.free_space_figures(runs, args.plot, document["V_max"])
         else:
+            trajectory = simulate.load_scenario(scenario)["trajectory"]
+            modes = {"SLIP-READY": trajectory["approach_end"], "ENGAGE": trajectory["engage_start"]}
             figures = plots.engagement_figures(runs, {f"mu={r['mu_true']}": r["mu_true"] for r in document["runs"]},
-                                               args.plot)
+                                               args.plot, document["V_max"], modes)
         figures += plots.lyapunov_figures(runs, args.plot)
         document["figures"] = [str(f) for f in figures]
     if args.json:

@@ -13,6 +13,7 @@ import sys
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -25,6 +26,9 @@ if TYPE_CHECKING:  # the backend generates the controller (SymPy): imported when
     from seca.simulation.backends import Backend
 
 VARIANTS = ("pd", "smc", "asmc", "asmc_dob")
+#: the free-space (Table I) controllers: the generated variants and a PD with model feedforward (not generated,
+#: :class:`FeedforwardPD`), what a practitioner would use
+FREE_SPACE_CONTROLLERS = ("pd", "pd_ff", "smc", "asmc", "asmc_dob")
 #: settling band, a fraction of the move's stroke (the usual 2 % criterion)
 SETTLING_BAND = 0.02
 MODE_SLIP_READY, MODE_ENGAGE = 1, 2
@@ -184,12 +188,57 @@ def make_monitor(backend: Backend, plant: PlantParameters, mu: float) -> Monitor
     return Monitor(backend.module, truth, p.T_s, p.V_max, slack)
 
 
+class FeedforwardPD:
+    """PD with model feedforward, the practitioner's controller of Table I: **not generated**, Python only.
+
+    p u = J_bar ddtheta_md + phi_2(0) dtheta_md + phi_1(0) s(dtheta_md) + K z, saturated to +-V_max, with
+    z = de + lambda e (21), J_bar (19a), p (19b), phi_2(0) = q + b_a / N_g^2 and phi_1(0) = T_cm + T_ca / N_g the
+    nominal damping and Coulomb friction of (22), s(w) = w / max(omega_eps, |w|) the regressor of (24d) on the
+    *desired* speed. The speed estimate is the generated controller's: the backward difference through the ZOH
+    low-pass a_omega (Sec. IV-A). No adaptation, no switching term, no DOB.
+    """
+
+    def __init__(self, params: object) -> None:
+        self.params = params
+        self.theta_prev: float | None = None
+        self.omega_hat = 0.0
+        self.mu_hat = float(params.mu_0)
+        self.state = SimpleNamespace(phi1_hat=float(params.phi1_0), phi2_hat=float(params.phi2_0), z=0.0)
+
+    def set_mode(self, mode: int) -> None:
+        """Modes do not change this controller (free space only)."""
+
+    def step(self, theta_m: float, theta_md: float, dtheta_md: float, ddtheta_md: float) -> float:
+        p = self.params
+        speed = 0.0 if self.theta_prev is None else (theta_m - self.theta_prev) / p.T_s
+        self.theta_prev = theta_m
+        self.omega_hat += p.a_omega * (speed - self.omega_hat)
+        z = dtheta_md - self.omega_hat + p.lambda_z * (theta_md - theta_m)
+        self.state.z = z
+        feedforward = (p.J_m_bar * ddtheta_md + p.phi2_0 * dtheta_md
+                       + p.phi1_0 * dtheta_md / max(p.omega_eps, abs(dtheta_md)))
+        return float(np.clip((feedforward + p.K_z * z) / p.p_gain, -p.V_max, p.V_max))
+
+
+def make_controller(backend: Backend, variant: str, params: object | None = None) -> object:
+    """The controller ``variant`` of :data:`FREE_SPACE_CONTROLLERS`; ``params`` (a ``Params`` of the generated
+    module, e.g. tuned gains by :func:`dataclasses.replace`) runs the generated NumPy controller with them."""
+    if variant == "pd_ff":
+        return FeedforwardPD(backend.params if params is None else params)
+    if params is None:
+        return backend.controller(variant)
+    if backend.kind != "numpy":
+        raise ValueError("gains other than the generated defaults run on the numpy backend only")
+    return backend.module.Controller(params=params, variant=variant)
+
+
 def simulate_free_space(backend: Backend, scenario: dict[str, Any], variant: str,
-                        monitor: Monitor | None = None) -> Run:
+                        monitor: Monitor | None = None, params: object | None = None) -> Run:
+    """One free-space run of ``variant`` (generated defaults, or ``params``) on the scenario's trajectory."""
     p = backend.params
     t, theta_md, dtheta_md, ddtheta_md = free_space_reference(p, scenario["trajectory"])
     plant = Plant(plant_parameters(p, scenario.get("mismatch", {}), mu=p.mu_0))
-    controller = backend.controller(variant)
+    controller = make_controller(backend, variant, params)
     disturbance = scenario.get("disturbance", {})
     return _loop(backend, plant, controller, t, theta_md, dtheta_md, ddtheta_md, disturbance,
                  label=f"free-space {variant}", monitor=monitor)
@@ -253,6 +302,23 @@ def _time_to_stay_inside(time: np.ndarray, outside: np.ndarray, start: float, un
     return float(time[last + 1] - start) if last + 1 < len(time) and window[last + 1] else None
 
 
+def free_space_metrics(run: Run, trajectory: dict[str, Any], move_stroke: float) -> dict[str, Any]:
+    """Table I's metrics of one run: stroke error rms / max (mm), settling time, peak voltage, encoder side."""
+    error = run.stroke_error
+    # the error the encoder sees, theta_md - theta_m, in stroke units beta / N_g: without the transmission's
+    # wind-up (plate friction over k_a), which no motor-side controller observes
+    motor_error = run.stroke_desired - run.motor_stroke
+    return {
+        "rms_mm": float(np.sqrt(np.mean(error**2)) * 1e3),
+        "max_mm": float(np.max(np.abs(error)) * 1e3),
+        "settling_s": settling_time(run, trajectory["move_start"], trajectory.get("sine_start", run.time[-1]),
+                                    move_stroke, SETTLING_BAND * move_stroke),
+        "peak_voltage": float(np.max(np.abs(run.voltage))),
+        "motor_rms_mm": float(np.sqrt(np.mean(motor_error**2)) * 1e3),
+        "motor_max_mm": float(np.max(np.abs(motor_error)) * 1e3),
+    }
+
+
 def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
                monitor: bool = False) -> tuple[dict[str, Any], dict]:
     from seca.simulation.backends import Backend
@@ -265,27 +331,13 @@ def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
     truth_plant = plant_parameters(p, scenario.get("mismatch", {}), mu=p.mu_0) if monitor else None
     monitors: dict[str, Monitor] = {}
     runs = {}
-    for variant in VARIANTS:
-        if truth_plant is not None:
+    for variant in FREE_SPACE_CONTROLLERS:
+        if truth_plant is not None and variant in VARIANTS:  # the monitor reads the generated controller's V
             monitors[variant] = make_monitor(backend, truth_plant, p.mu_0)
         runs[variant] = simulate_free_space(backend, scenario, variant, monitors.get(variant))
-    results = {}
-    for variant, run in runs.items():
-        error = run.stroke_error
-        # the error the encoder sees, theta_md - theta_m, in stroke units beta / N_g: without the transmission's
-        # wind-up (plate friction over k_a), which no motor-side controller observes
-        motor_error = run.stroke_desired - run.motor_stroke
-        results[variant] = {
-            "rms_mm": float(np.sqrt(np.mean(error**2)) * 1e3),
-            "max_mm": float(np.max(np.abs(error)) * 1e3),
-            "settling_s": settling_time(run, trajectory["move_start"], trajectory.get("sine_start", run.time[-1]),
-                                        move_stroke, SETTLING_BAND * move_stroke),
-            "peak_voltage": float(np.max(np.abs(run.voltage))),
-            "motor_rms_mm": float(np.sqrt(np.mean(motor_error**2)) * 1e3),
-            "motor_max_mm": float(np.max(np.abs(motor_error)) * 1e3),
-        }
+    results = {variant: free_space_metrics(run, trajectory, move_stroke) for variant, run in runs.items()}
     document = {"scenario": str(scenario_path), "hardware": str(hardware), "backend": backend_kind,
-                "controllers": results,
+                "V_max": float(p.V_max), "controllers": results,
                 "ordering_rms": " > ".join(sorted(results, key=lambda v: -results[v]["rms_mm"])),
                 "ordering_max": " > ".join(sorted(results, key=lambda v: -results[v]["max_mm"]))}
     if monitor:
@@ -332,7 +384,8 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
             "mu_identifiable": in_band <= IDENTIFIABLE_BAND_FRACTION,
             **({"monitor": watcher.summary(run.time)} if watcher is not None else {}),
         })
-    document = {"scenario": str(scenario_path), "hardware": str(hardware), "backend": backend_kind, "runs": rows}
+    document = {"scenario": str(scenario_path), "hardware": str(hardware), "backend": backend_kind,
+                "V_max": float(backend.params.V_max), "runs": rows}
     if len(rows) == 1:
         document.update(rows[0])
     return document, runs

@@ -209,7 +209,7 @@ def test_cli_writes_json_and_figures(tmp_path: Path) -> None:
                             capture_output=True, text=True, timeout=300, check=False)
     assert result.returncode == 0, result.stderr
     document = json.loads(result.stdout)
-    assert set(document["controllers"]) == {"pd", "smc", "asmc", "asmc_dob"}
+    assert set(document["controllers"]) == {"pd", "pd_ff", "smc", "asmc", "asmc_dob"}
     for row in document["controllers"].values():
         assert {"rms_mm", "max_mm"} <= set(row)
     for figure in document["figures"]:
