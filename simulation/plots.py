@@ -57,7 +57,7 @@ def _mark_modes(axes: Sequence[Axes], modes: dict[str, float] | None) -> None:
         for index, axis in enumerate(axes):
             axis.axvline(time, color="0.45", linestyle="-.", linewidth=0.8)
             if index == 0:
-                axis.annotate(name, (time, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -10),
+                axis.annotate(name, (time, 0.0), xycoords=("data", "axes fraction"), xytext=(3, 4),
                               textcoords="offset points", fontsize=7, color="0.3")
 
 
@@ -72,7 +72,7 @@ def _finish(figure: Figure, axes: Sequence[Axes], title: str, columns: int) -> N
                 labels.append(label)
     figure.suptitle(title)
     figure.legend(handles, labels, loc="lower center", ncol=columns, frameon=False)
-    figure.tight_layout(rect=(0.0, 0.05 + 0.025 * ((len(labels) - 1) // columns), 1.0, 1.0))
+    figure.tight_layout(rect=(0.0, 0.03 + 0.02 * ((len(labels) - 1) // columns), 1.0, 1.0))
 
 
 def free_space_figures(runs: dict[str, Run], folder: Path, v_max: float | None = None,
@@ -131,7 +131,7 @@ def _engagement_figure(run: Run, folder: Path, name: str, key: str, v_max: float
         figure, axes = plt.subplots(3, 2, figsize=(9.0, 8.0))
         (position, force), (slip, contact), (voltage, speed) = axes
         _position_lines(position, run)
-        force.plot(run.time, run.force_desired, "k--", label=r"desired $F_{nd}$")
+        force.plot(run.time, run.force_desired, color="darkred", linestyle="--", label=r"desired $F_{nd}$")
         force.plot(run.time, run.normal_force, color="tab:red", label=r"normal force $F_n$")
         times = dict(modes or {})
         slip_start, engage = times.get("SLIP-READY", run.time[0]), times.get("ENGAGE", run.time[-1])
@@ -163,8 +163,8 @@ def _adaptation_figure(run: Run, mu: float, folder: Path, name: str, key: str,
                        modes: dict[str, float] | None) -> list[Path]:
     with plt.rc_context(STYLE):
         figure, axes = plt.subplots(3, 1, figsize=(7.0, 7.0), sharex=True)
-        axes[0].plot(run.time, run.mu_hat, color="tab:blue", label=r"estimate")
-        axes[0].axhline(mu, color="k", linestyle="--", label=r"true value")
+        axes[0].plot(run.time, run.mu_hat, color="tab:blue", label=r"estimate $\hat\mu$")
+        axes[0].axhline(mu, color="k", linestyle="--", label=r"true $\mu$")
         axes[1].plot(run.time, run.phi1_hat, color="tab:blue")
         axes[2].plot(run.time, run.phi2_hat, color="tab:blue")
         axes[0].set_ylabel(r"(a) $\hat\mu$ (-)")
