@@ -53,12 +53,12 @@ def _voltage_limits(axis: Axes, v_max: float | None) -> None:
 
 def _mark_modes(axes: Sequence[Axes], modes: dict[str, float] | None) -> None:
     """A vertical line at each mode change on every axis, named on the first."""
-    for name, time in (modes or {}).items():
+    for order, (name, time) in enumerate((modes or {}).items()):
         for index, axis in enumerate(axes):
             axis.axvline(time, color="0.45", linestyle="-.", linewidth=0.8)
-            if index == 0:
-                axis.annotate(name, (time, 0.0), xycoords=("data", "axes fraction"), xytext=(3, 4),
-                              textcoords="offset points", fontsize=7, color="0.3")
+            if index == 0:  # above the frame, clear of the curves; staggered when close in time
+                axis.annotate(name, (time, 1.0), xycoords=("data", "axes fraction"), xytext=(0, 2 + 8 * (order % 2)),
+                              textcoords="offset points", fontsize=7, color="0.3", ha="center", va="bottom")
 
 
 def _finish(figure: Figure, axes: Sequence[Axes], title: str, columns: int) -> None:
