@@ -185,6 +185,11 @@ def _run_tune(args: argparse.Namespace) -> int:
 
     from seca.simulation import tuning
 
+    if args.backend != "numpy":
+        from seca.hardware import HardwareError
+
+        raise HardwareError("--backend", "numpy for tune", "the tuned gains run in the generated NumPy controller "
+                            "(its Params); run seca simulate free-space --backend c for the generated C")
     scenario = args.scenario or paths.REPO_ROOT / "examples" / "scenarios" / "free_space.toml"
     document, runs = tuning.tune_command(args.hardware, scenario, args.gains, retune=args.retune)
     if args.plot is not None:

@@ -178,3 +178,10 @@ def test_bandwidth_bound_is_the_stated_rule(module) -> None:
     p = module.DEFAULT_PARAMS
     assert tuning.bandwidth_bound(p) == pytest.approx(min(250.0, math.sqrt(15000.0 / 0.02) / 4))
     assert tuning.fastest_pole(p, "asmc_dob") <= tuning.bandwidth_bound(p)
+
+
+def test_cli_tune_refuses_the_c_backend_in_one_line() -> None:
+    result = subprocess.run(["seca", "simulate", "tune", "--backend", "c"], capture_output=True, text=True,
+                            timeout=120, check=False)
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1 and "--backend" in result.stderr and "Traceback" not in result.stderr
