@@ -178,6 +178,9 @@ def _print_tuning(document: dict) -> None:
                   f"{row['rms_mm_max']:.4f}]  peak {row['peak_voltage_max']:.2f} V")
         for ordering, count in evaluation["orderings_rms"].items():
             print(f"    ordering {ordering}: {count} of {evaluation['draws'] + 1}")
+    for name, row in document["tuned"].items():
+        if not row.get("within_bounds", True):
+            print(f"  warning: no gains of {name} met the bandwidth and voltage bounds; its defaults are reported")
 
 
 def _run_tune(args: argparse.Namespace) -> int:

@@ -204,12 +204,13 @@ def tune_controller(backend: Any, scenario: dict[str, Any], variant: str, budget
         minimize(cost, start, method="Nelder-Mead", bounds=[(-bound, bound)] * n,
                  options={"maxfev": remaining, "initial_simplex": simplex, "xatol": 1e-3, "fatol": 1e-7})
     default = history[0]
-    feasible = [entry for entry in history if entry["feasible"]] or [default]
-    best = min(feasible, key=lambda entry: entry["rms_mm"])
+    feasible = [entry for entry in history if entry["feasible"]]
+    best = min(feasible or [default], key=lambda entry: entry["rms_mm"])
     params = tuned_params(backend.params, best["multipliers"])
+    # within_bounds False: no candidate, the defaults included, met both bounds; the defaults are kept
     return {"multipliers": best["multipliers"], "gains": gain_values(params), "tuning_rms_mm": best["rms_mm"],
             "tuning_peak_voltage": best["peak_voltage"], "fastest_pole": best["fastest_pole"],
-            "default_tuning_rms_mm": default["rms_mm"], "runs": len(history)}
+            "default_tuning_rms_mm": default["rms_mm"], "runs": len(history), "within_bounds": bool(feasible)}
 
 
 #: the Params fields :func:`tuned_params` changes, as written to the gains file

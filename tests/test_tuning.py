@@ -185,3 +185,15 @@ def test_cli_tune_refuses_the_c_backend_in_one_line() -> None:
                             timeout=120, check=False)
     assert result.returncode == 2
     assert result.stderr.count("\n") == 1 and "--backend" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_tuning_is_deterministic_and_the_voltage_budget_binds(backend: Backend) -> None:
+    """The same inputs give the same document; a budget below the defaults' peak voltage leaves no candidate
+    within bounds, which the result says (the check can fail: with the usual budget it is within bounds)."""
+    scenario = load_scenario(SCENARIO) | {"tuning": TINY}
+    first = tuning.tune(backend, scenario, ("pd",))
+    assert tuning.tune(backend, scenario, ("pd",)) == first
+    assert first["controllers"]["pd"]["within_bounds"]
+    starved = load_scenario(SCENARIO) | {"tuning": TINY | {"voltage_budget_fraction": 0.01}}
+    row = tuning.tune(backend, starved, ("pd",))["controllers"]["pd"]
+    assert not row["within_bounds"] and row["multipliers"] == {"lambda": 1.0, "K": 1.0}
