@@ -227,6 +227,9 @@ def _run_simulate(args: argparse.Namespace) -> int:
             modes = {"SLIP-READY": trajectory["approach_end"], "ENGAGE": trajectory["engage_start"]}
             figures = plots.engagement_figures(runs, {f"mu={r['mu_true']}": r["mu_true"] for r in document["runs"]},
                                                args.plot, document["V_max"], modes)
+            middle = document["runs"][len(document["runs"]) // 2]["mu_true"]  # Fig. 7 at one true mu
+            plain = simulate.engagement_without_adaptation(args.hardware, scenario, middle)
+            figures += plots.without_adaptation_figure(plain, f"mu={middle}", args.plot, document["V_max"], modes)
         figures += plots.lyapunov_figures(runs, args.plot)
         document["figures"] = [str(f) for f in figures]
     if args.json:

@@ -125,8 +125,16 @@ def _window(run: Run, start: float, stop: float) -> slice:
     return slice(int(indices[0]), int(indices[-1]) + 1) if len(indices) else slice(None)
 
 
+def without_adaptation_figure(run: Run, key: str, folder: Path, v_max: float | None = None,
+                              modes: dict[str, float] | None = None) -> list[Path]:
+    """Fig. 7: the engagement without adaptation (SMC, r_hat = r(mu_0)), in Fig. 8's layout."""
+    suffix = key.replace("=", "_").replace(".", "p")
+    title = f"Engagement without adaptation (SMC, $\\hat\\mu$ held at $\\mu_0$), true {_mu_text(key)} (cf. Fig. 7)"
+    return _engagement_figure(run, folder, f"fig7_without_adaptation_{suffix}", key, v_max, modes, title)
+
+
 def _engagement_figure(run: Run, folder: Path, name: str, key: str, v_max: float | None,
-                       modes: dict[str, float] | None) -> list[Path]:
+                       modes: dict[str, float] | None, title: str | None = None) -> list[Path]:
     with plt.rc_context(STYLE):
         figure, axes = plt.subplots(3, 2, figsize=(9.0, 8.0))
         (position, force), (slip, contact), (voltage, speed) = axes
@@ -150,8 +158,8 @@ def _engagement_figure(run: Run, folder: Path, name: str, key: str, v_max: float
             axis.set_xlabel(r"time $t$ (s)")
         _mark_modes([position, force, voltage, speed], modes)
         _mark_modes([contact], {k: v for k, v in times.items() if k == "ENGAGE"})
-        _finish(figure, list(axes.flat), f"Engagement with ASMC-DOB, true {_mu_text(key)} (cf. the paper's Fig. 8)",
-                3)
+        _finish(figure, list(axes.flat),
+                title or f"Engagement with ASMC-DOB, true {_mu_text(key)} (cf. the paper's Fig. 8)", 3)
         return save(figure, folder, name)
 
 

@@ -391,6 +391,14 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
     return document, runs
 
 
+def engagement_without_adaptation(hardware: Path, scenario_path: Path, mu: float) -> Run:
+    """The paper's Fig. 7 run: the engagement scenario with SMC, the same z loop with the estimates held at their
+    initial values (r_hat = r(mu_0), so Phi(mu_0) in (16)) and no DOB; one true mu."""
+    from seca.simulation.backends import Backend
+
+    return simulate_engagement(Backend(hardware, "numpy"), load_scenario(scenario_path), mu, variant="smc")
+
+
 def true_friction_coefficients(params: object, truth: dict[str, Any], source: str) -> list[float]:
     """The true mu values of an engagement scenario: ``truth.mu`` (absolute) or ``truth.mu_fraction`` (fractions
     of the hardware's [mu_min, mu_max], so one scenario fits any hardware); mu_0 if neither is given."""
@@ -460,7 +468,8 @@ def _mu_settling(run: Run, mu: float, start: float) -> float | None:
 
 
 def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
-                        monitor: Monitor | None = None) -> Run:
+                        monitor: Monitor | None = None,
+                        variant: str = "asmc_dob") -> Run:
     p = backend.params
     module = backend.module
     traj = scenario["trajectory"]
@@ -470,7 +479,7 @@ def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
     force = mean_force + variation * np.sin(2 * np.pi * traj["force_frequency"] * t)
     force = np.where(t >= traj["engage_start"], force, 0.0)
     plant = Plant(plant_parameters(p, scenario.get("mismatch", {}), mu=mu))
-    controller = backend.controller("asmc_dob")
+    controller = backend.controller(variant)  # "smc": the paper's Fig. 7, without adaptation
     wn = traj["reference_bandwidth"]
     filtered = np.zeros(3)
     ready = traj["slip_ready_fraction"] * p.theta_m_contact

@@ -91,3 +91,11 @@ def test_vector_files_are_byte_identical_across_writes(tmp_path: Path) -> None:
     for extension in plots.FORMATS:
         name = f"fig6_free_space.{extension}"
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), extension
+
+
+def test_fig7_without_adaptation_in_fig8_layout(tmp_path: Path, figures: list) -> None:
+    paths = plots.without_adaptation_figure(_run(), "mu=0.33", tmp_path, V_MAX, MODES)
+    assert [p.name for p in paths] == [f"fig7_without_adaptation_mu_0p33.{e}" for e in plots.FORMATS]
+    (figure,) = figures
+    assert "without adaptation" in figure._suptitle.get_text() and len(figure.legends) == 1
+    assert _lines_at(figure.axes[4], -V_MAX, True)
