@@ -9,6 +9,7 @@ refers to) and the voltage then computed and held over [t_k, t_k+1].
 
 from __future__ import annotations
 
+import math
 import sys
 import tomllib
 from dataclasses import dataclass
@@ -19,7 +20,7 @@ import numpy as np
 
 from seca.hardware import HardwareError
 from seca.simulation.monitor import Monitor
-from seca.simulation.plant import Plant, PlantParameters
+from seca.simulation.plant import Plant, PlantParameters, friction_coefficient
 
 if TYPE_CHECKING:  # the backend generates the controller (SymPy): imported when a simulation runs
     from seca.simulation.backends import Backend
@@ -41,8 +42,10 @@ def load_scenario(path: Path) -> dict[str, Any]:
         raise HardwareError(str(path), "scenario", f"cannot read the scenario ({exc})") from None
 
 
-def plant_parameters(params: object, mismatch: dict[str, float], mu: float, substeps: int = 20) -> PlantParameters:
-    """The true plant: the hardware's values with the scenario's mismatch applied."""
+def plant_parameters(params: object, mismatch: dict[str, float], mu: float, substeps: int = 20,
+                     effects: dict[str, Any] | None = None, source: str = "scenario") -> PlantParameters:
+    """The true plant: the hardware's values with the scenario's mismatch and its ``[plant]`` effects applied
+    (:func:`plant_effects`; none when ``effects`` is None or empty: the paper's model (1)-(10))."""
     p = params
     coulomb = mismatch.get("coulomb_factor", 1.0)
     static_over_coulomb = mismatch.get("static_factor", p.T_static_m / max(p.T_coulomb_m, 1e-12))
@@ -58,7 +61,80 @@ def plant_parameters(params: object, mismatch: dict[str, float], mu: float, subs
     }
     values["omega_stick_m"] = stick_band(values["T_static_m"], values["J_m"], p.T_s)
     values["omega_stick_a"] = stick_band(values["T_static_a"], values["J_a"], p.T_s)
-    return PlantParameters(values, substeps, p.T_s)
+    options = plant_effects(p, effects or {}, source)
+    values.update(options.pop("values"))
+    return PlantParameters(values, substeps, p.T_s, **options)
+
+
+#: the scenario's ``[plant]`` keys: (lowest, highest) admissible value, and the value that switches the effect off
+PLANT_KEYS: dict[str, tuple[float, float, float]] = {
+    "delay": (0.0, 1.0, 0.0),  # of T_s: u_k applied from t_k + delay T_s
+    "pwm_bits": (0.0, 16.0, 0.0),  # duty resolution (bits) of V_max; 0: a continuous voltage
+    "pwm_frequency": (1.0, 1e6, 20e3),  # Hz
+    "dead_time": (0.0, 1e-5, 0.0),  # s, per switching edge of each H-bridge leg
+    "current_limit_fraction": (0.0, math.inf, math.inf),  # of the stall current V_max / R_m
+    "copper_coefficient": (0.0, 0.01, 0.0),  # 1/K, R_m(T_w) = R_m (1 + alpha (T_w - 25 C))
+    "winding_temperature": (-40.0, 180.0, 25.0),  # deg C at t = 0
+    "ambient_temperature": (-40.0, 150.0, 25.0),  # deg C
+    "winding_heat_capacity": (1e-3, 1e5, 30.0),  # J/K
+    "winding_thermal_resistance": (1e-3, 1e3, 3.0),  # K/W, winding to ambient
+    "backlash_deg": (0.0, 5.0, 0.0),  # full width of the dead band, plate-side angle
+    "gear_efficiency_forward": (0.05, 1.0, 1.0),  # the motor drives the load
+    "gear_efficiency_back": (0.05, 1.0, 1.0),  # the load drives the motor back
+    "cushion_progression": (0.0, 0.95, 0.0),  # c of F_n = k_p d (1 - c + c d / d_c)
+    "cushion_compression_fraction": (1e-3, 10.0, 0.25),  # d_c, of the free stroke
+    "end_stop_stiffness_factor": (0.0, 1e3, 0.0),  # k_stop, of k_p
+    "solid_compression_fraction": (1e-3, 10.0, 1.0),  # d_solid, of the free stroke
+    "kiss_point_offset_fraction": (-0.5, 0.5, 0.0),  # the true free stroke is gap (1 + this)
+    "slip_speed_start": (0.0, 1e4, 0.0),  # rad/s at ENGAGE
+    "slip_speed_end": (0.0, 1e4, 0.0),  # rad/s at the end of the run (linear in between)
+    "slip_speed_reference": (0.0, 1e4, 0.0),  # rad/s where mu is the run's rated value
+    "mu_slip_gradient": (-0.1, 0.1, 0.0),  # 1/(rad/s), relative
+    "mu_temperature_gradient": (-0.1, 0.1, 0.0),  # 1/K, relative, around 25 C
+    "clutch_heat_capacity": (1.0, 1e6, 500.0),  # J/K, the lining and plates (adiabatic over the run)
+}
+
+
+def plant_effects(params: object, effects: dict[str, Any], source: str = "scenario") -> dict[str, Any]:
+    """The ``[plant]`` table as plant values and loop options, each checked (one line naming the key)."""
+    settings = {name: off for name, (_, _, off) in PLANT_KEYS.items()}
+    for name, value in effects.items():
+        if name not in PLANT_KEYS:
+            raise HardwareError(f"{source}: plant.{name}", "a known plant effect",
+                                f"unknown key (known: {', '.join(PLANT_KEYS)})")
+        low, high, _ = PLANT_KEYS[name]
+        if isinstance(value, bool) or not isinstance(value, int | float) or not low <= value <= high:
+            raise HardwareError(f"{source}: plant.{name}", f"a number in [{low:g}, {high:g}]", f"got {value!r}")
+        settings[name] = float(value)
+    p = params
+    stall = p.V_max / p.R_m
+    values = {
+        "V_deadtime": 2.0 * settings["dead_time"] * settings["pwm_frequency"] * p.V_max,
+        "i_deadtime": 0.01 * stall, "i_max": settings["current_limit_fraction"] * stall,
+        "tau_current": p.T_s / 10, "alpha_cu": settings["copper_coefficient"], "T_ref": 25.0,
+        "T_ambient": settings["ambient_temperature"], "C_winding": settings["winding_heat_capacity"],
+        "R_thermal": settings["winding_thermal_resistance"],
+        "backlash": math.radians(settings["backlash_deg"]),
+        "gear_forward_loss": 1.0 / settings["gear_efficiency_forward"] - 1.0,
+        "gear_back_loss": 1.0 - settings["gear_efficiency_back"],
+        "cushion_progression": settings["cushion_progression"],
+        "cushion_compression": settings["cushion_compression_fraction"] * p.gap,
+        "k_stop": settings["end_stop_stiffness_factor"] * p.k_p,
+        "solid_compression": settings["solid_compression_fraction"] * p.gap,
+        "gap": p.gap * (1.0 + settings["kiss_point_offset_fraction"]),
+    }
+    if math.isinf(values["i_max"]):
+        values["i_max"] = math.inf
+    return {"values": values, "delay_fraction": settings["delay"],
+            "pwm_levels": int(2 ** round(settings["pwm_bits"])) if settings["pwm_bits"] else 0, "V_bus": p.V_max,
+            "initial_temperature": settings["winding_temperature"]}
+
+
+def clutch_settings(effects: dict[str, Any]) -> dict[str, float]:
+    """The slip-speed profile and the mu(slip, T) law of the ``[plant]`` table (zero effect when absent)."""
+    return {name: float(effects.get(name, PLANT_KEYS[name][2])) for name in
+            ("slip_speed_start", "slip_speed_end", "slip_speed_reference", "mu_slip_gradient",
+             "mu_temperature_gradient", "clutch_heat_capacity")}
 
 
 #: the Karnopp band is the speed change static friction gives in T_s / STICK_BAND_DIVISIONS (twice it)
@@ -147,6 +223,10 @@ class Run:
     normal_force: np.ndarray
     force_desired: np.ndarray
     lyapunov: tuple[np.ndarray, np.ndarray] | None = None  # V(k) and -K z_k^2 with --monitor
+    applied_voltage: np.ndarray | None = None  # the voltage the winding's driver applied from t_k (delay, PWM)
+    current: np.ndarray | None = None  # i_m(t_k)
+    winding_temperature: np.ndarray | None = None  # T_w(t_k), deg C
+    mu_true: np.ndarray | None = None  # the clutch's true mu over the run (slip speed, temperature)
     stroke_per_motor_angle: float = 0.0  # beta / N_g (m/rad): the motor angle as stroke, rigid gear train
 
     @property
@@ -188,7 +268,7 @@ def simulate_free_space(backend: Backend, scenario: dict[str, Any], variant: str
                         monitor: Monitor | None = None) -> Run:
     p = backend.params
     t, theta_md, dtheta_md, ddtheta_md = free_space_reference(p, scenario["trajectory"])
-    plant = Plant(plant_parameters(p, scenario.get("mismatch", {}), mu=p.mu_0))
+    plant = Plant(plant_parameters(p, scenario.get("mismatch", {}), mu=p.mu_0, effects=scenario.get("plant", {})))
     controller = backend.controller(variant)
     disturbance = scenario.get("disturbance", {})
     return _loop(backend, plant, controller, t, theta_md, dtheta_md, ddtheta_md, disturbance,
@@ -198,12 +278,12 @@ def simulate_free_space(backend: Backend, scenario: dict[str, Any], variant: str
 def _loop(backend: Backend, plant: Plant, controller: object, t: np.ndarray, theta_md: np.ndarray,
           dtheta_md: np.ndarray, ddtheta_md: np.ndarray, disturbance: dict[str, float], label: str,
           force_desired: np.ndarray | None = None, engage_at: float | None = None, slip_ready_at: float | None = None,
-          reference_update: Any = None, monitor: Any = None) -> Run:
+          reference_update: Any = None, monitor: Any = None, plant_update: Any = None) -> Run:
     p = backend.params
     n = len(t)
     log = {name: np.zeros(n) for name in ("theta_m", "omega_m", "stroke", "voltage", "mu_hat", "phi1_hat",
-                                          "phi2_hat", "normal_force", "theta_md")}
-    d_index = list(plant.parameters.values).index("d_torque")
+                                          "phi2_hat", "normal_force", "theta_md", "applied", "current",
+                                          "winding", "mu_true")}
     mode = 0
     for k in range(n):
         if slip_ready_at is not None and t[k] >= slip_ready_at:
@@ -212,7 +292,8 @@ def _loop(backend: Backend, plant: Plant, controller: object, t: np.ndarray, the
             mode = MODE_ENGAGE
         if mode:
             controller.set_mode(mode)
-        plant._vector[d_index] = disturbance.get("torque", 0.0) if t[k] >= disturbance.get("start", 0.0) else 0.0
+        plant.set("d_torque", disturbance.get("torque", 0.0) if t[k] >= disturbance.get("start", 0.0) else 0.0)
+        log["mu_true"][k] = plant.parameters.values["mu"] if plant_update is None else plant_update(k, plant)
         reference = (theta_md[k], dtheta_md[k], ddtheta_md[k]) if reference_update is None else \
             reference_update(k, controller)
         measured = round(plant.theta_m / p.encoder_resolution) * p.encoder_resolution
@@ -220,10 +301,13 @@ def _loop(backend: Backend, plant: Plant, controller: object, t: np.ndarray, the
         # the plant at the sample instant t_k, where the controller compares theta_m with theta_md(t_k)
         log["theta_md"][k] = reference[0]
         log["theta_m"][k], log["omega_m"][k] = plant.theta_m, plant.state[2]
-        log["stroke"][k], log["voltage"][k], log["normal_force"][k] = plant.stroke, u, plant.normal_force
+        force = plant.normal_force
+        log["stroke"][k], log["voltage"][k], log["normal_force"][k] = plant.stroke, u, force
+        log["current"][k], log["winding"][k] = plant.state[0], plant.state[5]
         if monitor is not None:
-            monitor.record(controller, u, plant.normal_force > 0.0, mode)
+            monitor.record(controller, u, force > 0.0, mode)
         plant.advance(u)
+        log["applied"][k] = plant.applied
         log["mu_hat"][k] = float(controller.mu_hat)
         log["phi1_hat"][k], log["phi2_hat"][k] = _field(controller, "phi1_hat"), _field(controller, "phi2_hat")
         if k % 500 == 0:
@@ -233,7 +317,9 @@ def _loop(backend: Backend, plant: Plant, controller: object, t: np.ndarray, the
     stroke_desired = p.beta * log["theta_md"] / p.N_g
     return Run(t, log["theta_m"], log["theta_md"], log["omega_m"], log["stroke"], stroke_desired, log["voltage"],
                log["mu_hat"], log["phi1_hat"], log["phi2_hat"], log["normal_force"],
-               np.zeros(n) if force_desired is None else force_desired, stroke_per_motor_angle=p.beta / p.N_g)
+               np.zeros(n) if force_desired is None else force_desired, stroke_per_motor_angle=p.beta / p.N_g,
+               applied_voltage=log["applied"], current=log["current"], winding_temperature=log["winding"],
+               mu_true=log["mu_true"])
 
 
 def settling_time(run: Run, start: float, until: float, target: float, band: float) -> float | None:
@@ -262,7 +348,8 @@ def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
     trajectory = scenario["trajectory"]
     p = backend.params
     move_stroke = p.beta * move_height(p, trajectory, scenario_path.name) / p.N_g  # refuses before any run
-    truth_plant = plant_parameters(p, scenario.get("mismatch", {}), mu=p.mu_0) if monitor else None
+    truth_plant = plant_parameters(p, scenario.get("mismatch", {}), mu=p.mu_0,
+                                   effects=scenario.get("plant", {})) if monitor else None
     monitors: dict[str, Monitor] = {}
     runs = {}
     for variant in VARIANTS:
@@ -308,7 +395,8 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
     runs = {}
     rows = []
     for mu in mus:
-        truth_plant = plant_parameters(backend.params, scenario.get("mismatch", {}), mu=float(mu))
+        truth_plant = plant_parameters(backend.params, scenario.get("mismatch", {}), mu=float(mu),
+                                       effects=scenario.get("plant", {}))
         watcher = make_monitor(backend, truth_plant, float(mu)) if monitor else None
         run = simulate_engagement(backend, scenario, float(mu), watcher)
         if watcher is not None:
@@ -323,6 +411,7 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
         rows.append({
             "mu_true": float(mu), "mu_hat_final": float(run.mu_hat[-1]),
             "mu_error_percent": float(100 * abs(run.mu_hat[-1] - mu) / mu),
+            **engagement_metrics(run, float(mu), backend.params.R_c, engaged),
             "normal_force_rms_error_N": float(np.sqrt(np.mean(force_error[engaged] ** 2))),
             "settling_s": _mu_settling(run, float(mu), traj["engage_start"]),
             # mu_hat is identified from sliding motion: inside |omega| < omega_eps the friction regressor is
@@ -336,6 +425,27 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
     if len(rows) == 1:
         document.update(rows[0])
     return document, runs
+
+
+def engagement_metrics(run: Run, mu: float, clutch_radius: float, engaged: np.ndarray) -> dict[str, float]:
+    """What the user asked for, over the second half of ENGAGE: the normal force against the requested F_nd, the
+    clutch torque T_c = mu(t) R_c F_n (6) against T_c,d = mu R_c F_nd at the run's rated mu (the torque a clutch
+    of the rated mu gives under the requested force: the paper's objective), and mu_hat against the true mu at the
+    end (which slip speed and temperature move away from the rated value)."""
+    mu_true = run.mu_true if run.mu_true is not None else np.full(len(run.time), mu)
+    force_error = run.force_desired - run.normal_force
+    torque_desired = mu * clutch_radius * run.force_desired
+    torque_error = torque_desired - mu_true * clutch_radius * run.normal_force
+    rms = float(np.sqrt(np.mean(run.force_desired[engaged] ** 2)))
+    torque_rms = float(np.sqrt(np.mean(torque_desired[engaged] ** 2)))
+    return {
+        "requested_force_rms_error_N": float(np.sqrt(np.mean(force_error[engaged] ** 2))),
+        "requested_force_rms_error_percent": float(100 * np.sqrt(np.mean(force_error[engaged] ** 2)) / rms),
+        "clutch_torque_rms_error_Nm": float(np.sqrt(np.mean(torque_error[engaged] ** 2))),
+        "clutch_torque_rms_error_percent": float(100 * np.sqrt(np.mean(torque_error[engaged] ** 2)) / torque_rms),
+        "mu_true_final": float(mu_true[-1]),
+        "mu_hat_error_vs_final_percent": float(100 * abs(run.mu_hat[-1] - mu_true[-1]) / mu_true[-1]),
+    }
 
 
 def true_friction_coefficients(params: object, truth: dict[str, Any], source: str) -> list[float]:
@@ -416,8 +526,24 @@ def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
     mean_force, variation = force_target(backend, traj, mu)
     force = mean_force + variation * np.sin(2 * np.pi * traj["force_frequency"] * t)
     force = np.where(t >= traj["engage_start"], force, 0.0)
-    plant = Plant(plant_parameters(p, scenario.get("mismatch", {}), mu=mu))
+    effects = scenario.get("plant", {})
+    plant = Plant(plant_parameters(p, scenario.get("mismatch", {}), mu=mu, effects=effects))
     controller = backend.controller("asmc_dob")
+    clutch = clutch_settings(effects)
+    heat = [0.0]  # J dissipated in the clutch so far
+
+    def clutch_state(k: int, plant_now: Plant) -> float:
+        """The true mu at t_k: the slip speed's linear profile over ENGAGE and the lining's adiabatic heating
+        by the dissipated power T_c slip (the previous sample's), through :func:`friction_coefficient`."""
+        share = min(max((t[k] - traj["engage_start"]) / (traj["duration"] - traj["engage_start"]), 0.0), 1.0)
+        slip = clutch["slip_speed_start"] + share * (clutch["slip_speed_end"] - clutch["slip_speed_start"])
+        temperature = 25.0 + heat[0] / clutch["clutch_heat_capacity"]
+        mu_now = friction_coefficient(mu, slip, temperature, clutch["mu_slip_gradient"],
+                                      clutch["slip_speed_reference"], clutch["mu_temperature_gradient"])
+        plant_now.set("mu", mu_now)
+        heat[0] += mu_now * p.R_c * plant_now.normal_force * slip * p.T_s
+        return mu_now
+
     wn = traj["reference_bandwidth"]
     filtered = np.zeros(3)
     ready = traj["slip_ready_fraction"] * p.theta_m_contact
@@ -440,4 +566,4 @@ def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
 
     return _loop(backend, plant, controller, t, t, t, t, scenario.get("disturbance", {}), f"engagement mu={mu}",
                  force_desired=force, engage_at=traj["engage_start"], slip_ready_at=traj["approach_end"],
-                 reference_update=reference, monitor=monitor)
+                 reference_update=reference, monitor=monitor, plant_update=clutch_state)
