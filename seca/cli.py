@@ -187,8 +187,12 @@ def _run_simulate(args: argparse.Namespace) -> int:
     else:
         print(f"seca simulate engagement: {args.hardware.name}, backend {args.backend}")
         for row in document["runs"]:
-            print(f"  mu {row['mu_true']:.3f}: mu_hat {row['mu_hat_final']:.4f} ({row['mu_error_percent']:.1f} %), "
-                  f"force rms error {row['normal_force_rms_error_N']:.0f} N")
+            print(f"  mu {row['mu_true']:.3f}: mu_hat {row['mu_hat_final']:.4f} ({row['mu_error_percent']:.1f} %; "
+                  f"{row['mu_hat_error_vs_final_percent']:.1f} % off the true {row['mu_true_final']:.4f} at the end), "
+                  f"force rms error {row['requested_force_rms_error_N']:.0f} N "
+                  f"({row['requested_force_rms_error_percent']:.1f} %) against the requested F_nd, clutch torque "
+                  f"{row['clutch_torque_rms_error_Nm']:.1f} N m ({row['clutch_torque_rms_error_percent']:.1f} %), "
+                  f"{row['normal_force_rms_error_N']:.0f} N against the filtered reference")
             if not row["mu_identifiable"]:
                 print(f"    warning: the motor moves slower than the friction band omega_eps (two encoder counts "
                       f"per sample) in {100 * row['friction_band_fraction']:.0f} % of the late ENGAGE samples: "

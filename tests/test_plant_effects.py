@@ -4,6 +4,7 @@ off gives back the plant of eqs (1)-(10) bit for bit (tests/baseline_plant.py, a
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import baseline_plant
@@ -248,3 +249,49 @@ def test_shipped_scenarios_switch_each_effect_by_a_known_key() -> None:
         table = load_scenario(SCENARIOS / name)["plant"]
         assert set(table) <= set(PLANT_KEYS)
         assert table["delay"] == 1.0 and table["pwm_bits"] == 10 and table["backlash_deg"] > 0
+
+
+@pytest.mark.parametrize("delayed", [False, True])
+def test_dob_alignment_with_a_one_sample_delay(generated, delayed: bool) -> None:
+    """The DOB's alignment (controller.dob_alignment, audit dob.sample_alignment) on the reduced model with J 20 %
+    above J_bar (the setting of test_controller_closed_loop.test_dob_estimates_an_inertia_error_in_phase), with
+    u_k applied one sample late. The delay is an input disturbance d = u_k-1 - u_k the DOB cannot tell from any
+    other: d_hat still equals Q[LPF[(d_k-1 + d_k-2) / 2]] of the total (the alignment holds; measured 0.16 % rms
+    without the delay, 0.11 % with it), but against the inertia disturbance alone it is off by the delay's share
+    (measured: 0.16 % without the delay, 55 % with it)."""
+    from test_controller_closed_loop import _first_order_zoh, _InertiaMismatchPlant
+
+    module = support.load_module(generated("seca_heavy_duty.toml") / "numpy" / "seca_controller.py")
+    p0 = module.DEFAULT_PARAMS
+    p = dataclasses.replace(p0, phi1_0=0.0, delta_1=0.0, delta_2=0.0, delta_1_dob=0.0, delta_2_dob=0.0)
+    plant = _InertiaMismatchPlant(p, mu=p.mu_0, phi1=0.0, phi2=p.phi2_0, r=p.r_0, quantize=False)
+    controller = module.Controller(params=p, variant="asmc_dob")
+    n, w, amplitude = 1500, 2 * np.pi * 4.0, 0.5
+    d_hat, inertia, total = np.zeros(n), np.zeros(n), np.zeros(n)
+    held = 0.0
+    for k in range(n):
+        t = k * p.T_s
+        speed_before = plant.x[1]
+        u = float(controller.step(plant.measure(), amplitude * np.sin(w * t) ** 2, amplitude * w * np.sin(2 * w * t),
+                                  2 * amplitude * w**2 * np.cos(2 * w * t)))
+        applied = held if delayed else u
+        plant.advance(applied)
+        held = u
+        d_hat[k] = float(controller.state.d_hat)
+        inertia[k] = -plant.excess * p.J_m_bar * (plant.x[1] - speed_before) / p.T_s / p.p_gain
+        total[k] = inertia[k] + applied - u
+
+    def expected(disturbance: np.ndarray) -> np.ndarray:
+        paired = np.concatenate([[0.0, 0.0], (disturbance[1:-1] + disturbance[:-2]) / 2])
+        return _first_order_zoh(_first_order_zoh(paired, float(p.a_omega)), float(p.a_q))
+
+    late = slice(500, None)
+
+    def residual(reference: np.ndarray) -> float:
+        return float(np.sqrt(np.mean((d_hat[late] - reference[late]) ** 2) / np.mean(reference[late] ** 2)))
+
+    of_total, of_inertia = residual(expected(total)), residual(expected(inertia))
+    print(f"delay {delayed}: d_hat residual {of_total:.4f} of the total disturbance, {of_inertia:.4f} of the "
+          f"inertia disturbance alone")
+    assert of_total < 0.02
+    assert (of_inertia > 0.1) is delayed

@@ -87,14 +87,17 @@ def test_static_contact_force_is_phi_times_the_contact_angle(backend: Backend) -
     assert plant.normal_force > 100
 
 
-def test_integration_converges_with_the_step(backend: Backend) -> None:
-    """RK4 at T_s/20 against T_s/80 on a free-space move with the scenario's stick-slip friction: the sampled
+@pytest.mark.parametrize("effects", [False, True])
+def test_integration_converges_with_the_step(backend: Backend, effects: bool) -> None:
+    """RK4 at T_s/20 against T_s/80 on a free-space move with the scenario's stick-slip friction, with and without
+    its [plant] effects (backlash, dead time, gear friction, current limit: the non-smooth ones): the sampled
     angles agree to 1e-3 of the motion (Karnopp switching limits RK4 to low order at the stick transitions)."""
     p = backend.params
     scenario = load_scenario(SCENARIOS / "free_space.toml")
     runs = []
     for substeps in (20, 80):
-        plant = Plant(plant_parameters(p, scenario["mismatch"], mu=p.mu_0, substeps=substeps))
+        plant = Plant(plant_parameters(p, scenario["mismatch"], mu=p.mu_0, substeps=substeps,
+                                       effects=scenario["plant"] if effects else None))
         angles = []
         for k in range(600):
             plant.advance(4.0 * math.sin(2 * math.pi * 3 * k * p.T_s))
@@ -112,12 +115,13 @@ MAX_ERROR_MODEL_RESOLUTION = 0.02
 @pytest.mark.parametrize("hardware", support.VALID_HARDWARE)
 def test_table_1_ordering_on_every_hardware_file(hardware: str) -> None:
     """PD > SMC > ASMC > ASMC+DOB in RMS and in maximum stroke error (x_p, SPEC section 5) under the scenario's
-    fixed mismatch, with each hardware's derived gains. Measured, rms / max in mm: reference 0.045/0.089 >
-    0.016/0.024 > 0.015/0.022 > 0.012/0.021; compact 0.021/0.032 > 0.0136/0.0187 > 0.0127/0.0183 >
-    0.0112/0.0166; heavy-duty 0.063/0.144 > 0.012/0.019 > 0.0112/0.0175 > 0.0094/0.0174. On heavy-duty the max
-    errors of ASMC and ASMC+DOB are a tie at the plant model's resolution (with a 4x narrower stick band:
-    0.0172 and 0.0173): both sit on the plate's stick-slip ripple on k_a, which the motor-side loop cannot act
-    on. Strict order is asserted everywhere else, and there ASMC+DOB's max within that resolution."""
+    fixed mismatch and its [plant] effects (delay, PWM, dead time, current limit, warm winding, backlash, gear
+    efficiency, cushion, kiss point), with each hardware's derived gains. Measured, rms / max in mm: reference
+    0.070/0.122 > 0.041/0.051 > 0.039/0.050 > 0.035/0.047; compact 0.044/0.060 > 0.036/0.045 > 0.035/0.044 >
+    0.033/0.042; heavy-duty 0.096/0.190 > 0.041/0.055 > 0.040/0.053 > 0.037/0.050 (the 0.05 deg backlash is most
+    of each; without the effects, 0.0094-0.063 mm and a heavy-duty max tie of ASMC and ASMC+DOB at the plant
+    model's resolution, 0.0175 / 0.0174). Strict order is asserted except heavy-duty's last max, asserted within
+    that resolution."""
     document, _ = free_space(support.hardware_path(hardware), SCENARIOS / "free_space.toml")
     rows = [document["controllers"][v] for v in ("pd", "smc", "asmc", "asmc_dob")]
     rms, peak_error = [row["rms_mm"] for row in rows], [row["max_mm"] for row in rows]
@@ -180,8 +184,9 @@ def test_c_backend_equals_numpy_backend() -> None:
 @pytest.mark.slow
 def test_mu_hat_converges_on_the_full_plant_with_the_scenario_mismatch(backend: Backend, mu: float) -> None:
     """On the full-order plant with the scenario's friction mismatch (Coulomb x1.5, static x1.3, +-20 % hysteresis,
-    J_m x1.15, viscous x2), mu_hat ends within 5 % of the true mu with the DOB active (measured: 0.2-0.4 %)."""
-    scenario = load_scenario(SCENARIOS / "engagement.toml")
+    J_m x1.15, viscous x2), mu_hat ends within 5 % of the true mu with the DOB active (measured: 0.2-0.4 %). The
+    plant's [plant] effects are off: this is the friction mismatch alone (with them, docs/simulation.md)."""
+    scenario = dict(load_scenario(SCENARIOS / "engagement.toml"), plant={})
     run = simulate_engagement(backend, scenario, mu)
     assert abs(run.mu_hat[-1] - mu) <= 0.05 * mu
 
@@ -190,10 +195,10 @@ def test_mu_hat_converges_on_the_full_plant_with_the_scenario_mismatch(backend: 
 @pytest.mark.slow
 def test_mu_hat_is_biased_without_the_friction_offset(backend: Backend, mu: float) -> None:
     """The reason for phi_0: with its adaptation off (delta_0 = delta_0_dob = 0) the hysteresis' mean torque is
-    taken for r and mu_hat misses by more than 3 % (measured: 3.5-6.1 %)."""
+    taken for r and mu_hat misses by more than 3 % (measured: 3.5-6.1 %); the [plant] effects off."""
     import dataclasses
 
-    scenario = load_scenario(SCENARIOS / "engagement.toml")
+    scenario = dict(load_scenario(SCENARIOS / "engagement.toml"), plant={})
     original = backend.module.Controller
     params = dataclasses.replace(backend.params, delta_0=0.0, delta_0_dob=0.0)
     backend.module.Controller = lambda variant="asmc_dob": original(params=params, variant=variant)
@@ -309,9 +314,11 @@ def test_identifiability_flag_is_right_both_ways(tmp_path: Path) -> None:
     """`seca simulate engagement` flags mu_hat as not identifiable when the engaged motion stays inside the friction
     band omega_eps; the flag must be right: flagged on the compact file (100 % inside, mu_hat measured 8 % off),
     not flagged on the reference (8 % inside, 0.2 % off) where mu_hat is within 5 %. An estimator that learns
-    mu inside the band would fail this test on purpose: the flag and its threshold must then be revisited."""
-    scenario = (SCENARIOS / "engagement.toml").read_text().replace("mu_fraction = [0.2, 0.52, 0.84]",
-                                                                     "mu_fraction = [0.52]")
+    mu inside the band would fail this test on purpose: the flag and its threshold must then be revisited. The
+    flag diagnoses this one cause: the [plant] effects are off here, because with them mu_hat also misses on the
+    reference (kiss point, backlash, cushion curve: docs/simulation.md), which the flag does not claim to see."""
+    text = (SCENARIOS / "engagement.toml").read_text()
+    scenario = text[:text.index("[plant]")].replace("mu_fraction = [0.2, 0.52, 0.84]", "mu_fraction = [0.52]")
     path = tmp_path / "one_mu.toml"
     path.write_text(scenario)
     rows = {}
