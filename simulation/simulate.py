@@ -43,9 +43,11 @@ def load_scenario(path: Path) -> dict[str, Any]:
 
 
 def plant_parameters(params: object, mismatch: dict[str, float], mu: float, substeps: int = 20,
-                     effects: dict[str, Any] | None = None, source: str = "scenario") -> PlantParameters:
+                     effects: dict[str, Any] | None = None, source: str = "scenario",
+                     force_scale: float | None = None) -> PlantParameters:
     """The true plant: the hardware's values with the scenario's mismatch and its ``[plant]`` effects applied
-    (:func:`plant_effects`; none when ``effects`` is None or empty: the paper's model (1)-(10))."""
+    (:func:`plant_effects`; none when ``effects`` is None or empty: the paper's model (1)-(10)). ``force_scale``
+    (N) is the force the cushion curve's calibration point is a fraction of (:func:`force_limit` at mu_min)."""
     p = params
     coulomb = mismatch.get("coulomb_factor", 1.0)
     static_over_coulomb = mismatch.get("static_factor", p.T_static_m / max(p.T_coulomb_m, 1e-12))
@@ -61,7 +63,7 @@ def plant_parameters(params: object, mismatch: dict[str, float], mu: float, subs
     }
     values["omega_stick_m"] = stick_band(values["T_static_m"], values["J_m"], p.T_s)
     values["omega_stick_a"] = stick_band(values["T_static_a"], values["J_a"], p.T_s)
-    options = plant_effects(p, effects or {}, source)
+    options = plant_effects(p, effects or {}, source, force_scale)
     values.update(options.pop("values"))
     return PlantParameters(values, substeps, p.T_s, **options)
 
@@ -82,7 +84,7 @@ PLANT_KEYS: dict[str, tuple[float, float, float]] = {
     "gear_efficiency_forward": (0.05, 1.0, 1.0),  # the motor drives the load
     "gear_efficiency_back": (0.05, 1.0, 1.0),  # the load drives the motor back
     "cushion_progression": (0.0, 0.95, 0.0),  # c of F_n = k_p d (1 - c + c d / d_c)
-    "cushion_compression_fraction": (1e-3, 10.0, 0.25),  # d_c, of the free stroke
+    "cushion_calibration_force_fraction": (1e-3, 10.0, 0.25),  # F(d_c) = k_p d_c, of the force scale
     "end_stop_stiffness_factor": (0.0, 1e3, 0.0),  # k_stop, of k_p
     "solid_compression_fraction": (1e-3, 10.0, 1.0),  # d_solid, of the free stroke
     "kiss_point_offset_fraction": (-0.5, 0.5, 0.0),  # the true free stroke is gap (1 + this)
@@ -95,8 +97,11 @@ PLANT_KEYS: dict[str, tuple[float, float, float]] = {
 }
 
 
-def plant_effects(params: object, effects: dict[str, Any], source: str = "scenario") -> dict[str, Any]:
-    """The ``[plant]`` table as plant values and loop options, each checked (one line naming the key)."""
+def plant_effects(params: object, effects: dict[str, Any], source: str = "scenario",
+                  force_scale: float | None = None) -> dict[str, Any]:
+    """The ``[plant]`` table as plant values and loop options, each checked (one line naming the key). The cushion
+    curve's secant is the file's k_p at the force ``cushion_calibration_force_fraction`` x ``force_scale`` (the
+    force the actuator reaches at V_max with mu_min; k_p gap, the linear force of one free stroke, if None)."""
     settings = {name: off for name, (_, _, off) in PLANT_KEYS.items()}
     for name, value in effects.items():
         if name not in PLANT_KEYS:
@@ -118,7 +123,8 @@ def plant_effects(params: object, effects: dict[str, Any], source: str = "scenar
         "gear_forward_loss": 1.0 / settings["gear_efficiency_forward"] - 1.0,
         "gear_back_loss": 1.0 - settings["gear_efficiency_back"],
         "cushion_progression": settings["cushion_progression"],
-        "cushion_compression": settings["cushion_compression_fraction"] * p.gap,
+        "cushion_compression": settings["cushion_calibration_force_fraction"]
+        * (p.k_p * p.gap if force_scale is None else force_scale) / p.k_p,
         "k_stop": settings["end_stop_stiffness_factor"] * p.k_p,
         "solid_compression": settings["solid_compression_fraction"] * p.gap,
         "gap": p.gap * (1.0 + settings["kiss_point_offset_fraction"]),
@@ -268,7 +274,8 @@ def simulate_free_space(backend: Backend, scenario: dict[str, Any], variant: str
                         monitor: Monitor | None = None) -> Run:
     p = backend.params
     t, theta_md, dtheta_md, ddtheta_md = free_space_reference(p, scenario["trajectory"])
-    plant = Plant(plant_parameters(p, scenario.get("mismatch", {}), mu=p.mu_0, effects=scenario.get("plant", {})))
+    plant = Plant(plant_parameters(p, scenario.get("mismatch", {}), mu=p.mu_0, effects=scenario.get("plant", {}),
+                                   force_scale=force_limit(backend, p.mu_min)))
     controller = backend.controller(variant)
     disturbance = scenario.get("disturbance", {})
     return _loop(backend, plant, controller, t, theta_md, dtheta_md, ddtheta_md, disturbance,
@@ -348,8 +355,8 @@ def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
     trajectory = scenario["trajectory"]
     p = backend.params
     move_stroke = p.beta * move_height(p, trajectory, scenario_path.name) / p.N_g  # refuses before any run
-    truth_plant = plant_parameters(p, scenario.get("mismatch", {}), mu=p.mu_0,
-                                   effects=scenario.get("plant", {})) if monitor else None
+    truth_plant = plant_parameters(p, scenario.get("mismatch", {}), mu=p.mu_0, effects=scenario.get("plant", {}),
+                                   force_scale=force_limit(backend, p.mu_min)) if monitor else None
     monitors: dict[str, Monitor] = {}
     runs = {}
     for variant in VARIANTS:
@@ -396,7 +403,8 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
     rows = []
     for mu in mus:
         truth_plant = plant_parameters(backend.params, scenario.get("mismatch", {}), mu=float(mu),
-                                       effects=scenario.get("plant", {}))
+                                       effects=scenario.get("plant", {}),
+                                       force_scale=force_limit(backend, backend.params.mu_min))
         watcher = make_monitor(backend, truth_plant, float(mu)) if monitor else None
         run = simulate_engagement(backend, scenario, float(mu), watcher)
         if watcher is not None:
@@ -527,7 +535,8 @@ def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
     force = mean_force + variation * np.sin(2 * np.pi * traj["force_frequency"] * t)
     force = np.where(t >= traj["engage_start"], force, 0.0)
     effects = scenario.get("plant", {})
-    plant = Plant(plant_parameters(p, scenario.get("mismatch", {}), mu=mu, effects=effects))
+    plant = Plant(plant_parameters(p, scenario.get("mismatch", {}), mu=mu, effects=effects,
+                                   force_scale=force_limit(backend, p.mu_min)))
     controller = backend.controller("asmc_dob")
     clutch = clutch_settings(effects)
     heat = [0.0]  # J dissipated in the clutch so far

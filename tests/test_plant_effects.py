@@ -176,8 +176,8 @@ def test_backlash_is_a_dead_band_of_the_stated_width(params: object) -> None:
 def test_cushion_spring_force_stroke_curve_and_end_stops(params: object) -> None:
     """F_n(d) = k_p d (1 - c + c d / d_c): k_p d_c at d_c, a local stiffness k_p (1 - c) at the kiss point; past
     the solid pack d_solid the end stop adds k_stop (d - d_solid); past the open stop it pushes the plate back."""
-    effects = {"cushion_progression": 0.4, "cushion_compression_fraction": 0.25, "end_stop_stiffness_factor": 10.0,
-               "solid_compression_fraction": 1.0}
+    effects = {"cushion_progression": 0.4, "cushion_calibration_force_fraction": 0.25,
+               "end_stop_stiffness_factor": 10.0, "solid_compression_fraction": 1.0}  # no force scale: k_p gap
     plant = _frictionless(params, effects)
     d_c, k_p, gap, beta = 0.25 * params.gap, params.k_p, params.gap, params.beta
 
