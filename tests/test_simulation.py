@@ -20,6 +20,7 @@ from seca.simulation.simulate import (
     Run,
     _loop,
     engagement,
+    engagement_metrics,
     force_limit,
     force_target,
     free_space,
@@ -329,3 +330,20 @@ def test_identifiability_flag_is_right_both_ways(tmp_path: Path) -> None:
     assert reference["mu_identifiable"] and reference["mu_error_percent"] <= 5.0
     assert not compact["mu_identifiable"] and compact["mu_error_percent"] > 5.0
     assert compact["friction_band_fraction"] > IDENTIFIABLE_BAND_FRACTION >= reference["friction_band_fraction"]
+
+
+def test_engagement_metrics_judge_the_request() -> None:
+    """On a synthetic run: the force falls 100 N short of the request everywhere and the true mu is 10 % below
+    the rated 0.3, so the torque error is 0.3 R_c F_nd - 0.27 R_c (F_nd - 100), by hand."""
+    n = 100
+    time = np.arange(n) * 1e-3
+    requested = np.full(n, 1000.0)
+    zeros = np.zeros(n)
+    run = Run(time, zeros, zeros, zeros, zeros, zeros, zeros, np.full(n, 0.28), zeros, zeros, requested - 100.0,
+              requested, mu_true=np.full(n, 0.27))
+    metrics = engagement_metrics(run, 0.3, 0.1, np.ones(n, dtype=bool))
+    assert metrics["requested_force_rms_error_N"] == pytest.approx(100.0)
+    assert metrics["requested_force_rms_error_percent"] == pytest.approx(10.0)
+    assert metrics["clutch_torque_rms_error_Nm"] == pytest.approx(0.3 * 0.1 * 1000 - 0.27 * 0.1 * 900)
+    assert metrics["mu_true_final"] == pytest.approx(0.27)
+    assert metrics["mu_hat_error_vs_final_percent"] == pytest.approx(100 * 0.01 / 0.27)
