@@ -103,6 +103,8 @@ def plant_effects(params: object, effects: dict[str, Any], source: str = "scenar
     curve's secant is the file's k_p at the force ``cushion_calibration_force_fraction`` x ``force_scale`` (the
     force the actuator reaches at V_max with mu_min; k_p gap, the linear force of one free stroke, if None)."""
     settings = {name: off for name, (_, _, off) in PLANT_KEYS.items()}
+    if not isinstance(effects, dict):
+        raise HardwareError(f"{source}: plant", "a table of plant effects", f"got {effects!r}")
     for name, value in effects.items():
         if name not in PLANT_KEYS:
             raise HardwareError(f"{source}: plant.{name}", "a known plant effect",
@@ -355,6 +357,7 @@ def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
     trajectory = scenario["trajectory"]
     p = backend.params
     move_stroke = p.beta * move_height(p, trajectory, scenario_path.name) / p.N_g  # refuses before any run
+    plant_effects(p, scenario.get("plant", {}), scenario_path.name)
     truth_plant = plant_parameters(p, scenario.get("mismatch", {}), mu=p.mu_0, effects=scenario.get("plant", {}),
                                    force_scale=force_limit(backend, p.mu_min)) if monitor else None
     monitors: dict[str, Monitor] = {}
@@ -399,6 +402,7 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
     mus = true_friction_coefficients(backend.params, scenario.get("truth", {}), scenario_path.name)
     for mu in mus:  # refuse before the first run, not after the others
         force_target(backend, traj, mu, scenario_path.name)
+    plant_effects(backend.params, scenario.get("plant", {}), scenario_path.name)
     runs = {}
     rows = []
     for mu in mus:

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import subprocess
+from pathlib import Path
 
 import baseline_plant
 import numpy as np
@@ -295,3 +297,18 @@ def test_dob_alignment_with_a_one_sample_delay(generated, delayed: bool) -> None
           f"inertia disturbance alone")
     assert of_total < 0.02
     assert (of_inertia > 0.1) is delayed
+
+
+@pytest.mark.parametrize(("table", "field"), [("[plant]\ndelay = -1.0\n", "plant.delay"),
+                                              ("[plant]\nbacklash = 0.1\n", "plant.backlash"),
+                                              ("plant = 3\n", "plant")])
+def test_cli_refuses_a_bad_plant_table_in_one_line(tmp_path: Path, table: str, field: str) -> None:
+    text = (SCENARIOS / "free_space.toml").read_text()
+    path = tmp_path / "bad plant.toml"
+    path.write_text(table + text[:text.index("\n[plant]") + 1] if table.startswith("plant") else
+                    text[:text.index("\n[plant]") + 1] + table)
+    result = subprocess.run(["seca", "simulate", "free-space", "--scenario", str(path)], capture_output=True,
+                            text=True, timeout=300, check=False)
+    assert result.returncode == 2, result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and f"bad plant.toml: {field}" in result.stderr
+    assert "Traceback" not in result.stderr and result.stdout == ""

@@ -319,7 +319,7 @@ def test_identifiability_flag_is_right_both_ways(tmp_path: Path) -> None:
     flag diagnoses this one cause: the [plant] effects are off here, because with them mu_hat also misses on the
     reference (kiss point, backlash, cushion curve: docs/simulation.md), which the flag does not claim to see."""
     text = (SCENARIOS / "engagement.toml").read_text()
-    scenario = text[:text.index("[plant]")].replace("mu_fraction = [0.2, 0.52, 0.84]", "mu_fraction = [0.52]")
+    scenario = text[:text.index("\n[plant]") + 1].replace("mu_fraction = [0.2, 0.52, 0.84]", "mu_fraction = [0.52]")
     path = tmp_path / "one_mu.toml"
     path.write_text(scenario)
     rows = {}
