@@ -199,6 +199,7 @@ class Plant:
     def __post_init__(self) -> None:
         self._step = _step_function(self.parameters.substeps)
         self._vector = self.parameters.vector()
+        self._values = {**EFFECTS_OFF, **self.parameters.values}
         self._h = self.parameters.sample_time / self.parameters.substeps
         self.state = np.asarray(self.state, dtype=float)
         if len(self.state) == 6 and not self.state[5]:
@@ -252,4 +253,9 @@ class Plant:
 
     @property
     def normal_force(self) -> float:
-        return self.outputs()[1]
+        """F_n at the present state (:func:`_disk_pack_force` in floats: a CasADi call costs 100 us a sample)."""
+        v = self._values
+        d = max(0.0, v["beta"] * float(self.state[3]) - v["gap"])
+        c = v["cushion_progression"]
+        return float(v["k_p"] * d * (1 - c + c * d / v["cushion_compression"])
+                     + v["k_stop"] * max(0.0, d - v["solid_compression"]))
