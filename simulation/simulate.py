@@ -1,8 +1,10 @@
 """`seca simulate`: the generated controller on the full-order plant (1)-(10), the paper's experiments.
 
 The loop per sample T_s: encoder quantization of theta_m -> controller step (generated NumPy or C) -> voltage
-(already saturated by the controller to +-V_max) held over the sample -> plant (:mod:`seca.simulation.plant`, fixed-step
-RK4 at T_s / 20). Scenarios are TOML files (``examples/scenarios/``): trajectory, model mismatch, disturbance.
+(already saturated by the controller to +-V_max) held over the sample, PWM-quantized and, with a computation
+delay, applied from t_k + delay T_s -> plant (:mod:`seca.simulation.plant`, fixed-step RK4 at T_s / 20).
+Scenarios are TOML files (``examples/scenarios/``): trajectory, model mismatch, disturbance, and the ``[plant]``
+effects the controller's model does not have (:data:`PLANT_KEYS`).
 Every logged quantity of sample k is the plant at the sample instant t_k (the one the controller's theta_md(t_k)
 refers to) and the voltage then computed and held over [t_k, t_k+1].
 """
