@@ -15,7 +15,7 @@ import sympy as sp
 
 from seca.derivation import exports
 from seca.derivation.cache import derived
-from seca.derivation.controller import STATE_COMMIT
+from seca.derivation.controller import COUNT_CONSTANTS, STATE_COMMIT
 from seca.hardware import FIELDS, Hardware, gain_fields
 from seca.validation import ValidationReport
 
@@ -24,6 +24,8 @@ from .printers import CConfig, CPrinter, NumpyPrinter, Straightline, common_sube
 GENERATOR = "seca"
 #: Digits used to compute derived constants before rounding them to the target precision.
 CONSTANT_DIGITS = 50
+#: the largest count of samples a parameter may hold (the C counters saturate there; 16-bit unsigned int)
+COUNT_MAX = 0xFFFF
 
 
 def generator_version() -> str:
@@ -68,8 +70,14 @@ def _parameter_rows(hardware: Hardware, config: CConfig) -> list[dict[str, Any]]
         for c in exports.derived_constants()
     ]
     for row in rows:
-        row["c_value"] = config.literal(values[row["name"]])
-        row["py_value"] = repr(float(values[row["name"]]))
+        value = values[row["name"]]
+        row["count"] = row["name"] in COUNT_CONSTANTS
+        if row["count"]:  # a number of samples: an unsigned integer in C, an int in NumPy
+            if not (value == int(value) and 0 <= value <= COUNT_MAX):
+                raise ValueError(f"{row['name']}: {value!r} is not a count of samples in [0, {COUNT_MAX}]")
+            row["c_type"], row["c_value"], row["py_value"] = "unsigned int", f"{int(value)}U", str(int(value))
+        else:
+            row["c_type"], row["c_value"], row["py_value"] = "seca_real_t", config.literal(value), repr(float(value))
     return rows
 
 

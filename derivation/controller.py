@@ -320,14 +320,16 @@ def discrete_stages() -> tuple[Stage, ...]:
         """The speed estimate's low-pass (ZOH, tau_omega), also applied to the DOB's input and contact paths."""
         return state(name) + a_omega * (value - state(name))
 
+    limited = {theta_md: _real("theta_md_l"), dtheta_md: _real("dtheta_md_l"), ddtheta_md: _real("ddtheta_md_l")}
     regressors = (
+        *reference_limits(),
         ("v_raw", (s.theta_m - state("theta_prev")) / (s.T_s * elapsed)),  # mean speed over the last sample
         ("omega_hat", speed_path("omega_hat", _real("v_raw"))),
         ("theta_c", sp.Max(0, s.theta_m - theta_contact)),
         ("s_omega", omega / sp.Max(sp.Abs(omega), omega_eps)),
-        ("z", filtered_error()),
+        ("z", filtered_error().subs(limited)),
         ("sat_z", saturation(z)),
-        ("domega_mr", reference_acceleration()),
+        ("domega_mr", reference_acceleration().subs(limited)),
     )
     # The DOB inverts the reduced model at the sample level (see dob_alignment()): the change of the mean speed
     # over the last two samples is caused by the mean of the two voltages held over them, against the friction
@@ -362,7 +364,7 @@ def discrete_stages() -> tuple[Stage, ...]:
     u_star = ((K * z + model_on * model_part) / p_gain - d_hat).subs(estimates).subs(d_hat, _real("d_hat_new"))
     control = (
         ("u_star", u_star),
-        ("u", sp.Min(sp.Max(_real("u_star"), -s.V_max), s.V_max)),
+        *voltage_limits(),
     )
     rates = adaptation_rates()
     composite = dob_attribution_rates()
@@ -385,6 +387,33 @@ def discrete_stages() -> tuple[Stage, ...]:
         Stage("dob", "(45)-(47)", dob, "disturbance observer, exact ZOH Q-filter"),
         Stage("control", "(23)-(24)", control, "control law and voltage saturation"),
         Stage("adaptation", "(30), (32), (33), (44)", adaptation, "Euler step of the adaptation laws, projection"),
+    )
+
+
+def reference_limits() -> tuple[tuple[str, sp.Expr], ...]:
+    """The reference the law uses, limited (:func:`safety_constants`): theta_md to [theta_m_min, theta_md_max]
+    (the force limit), dtheta_md to the no-load speed, ddtheta_md to the stall acceleration. A reference beyond them
+    is broken (no motor follows it); the template reports the sample as DEGRADED (reason REFERENCE)."""
+    def clamp(value: sp.Expr, lower: sp.Expr, upper: sp.Expr) -> sp.Expr:
+        return sp.Min(sp.Max(value, lower), upper)
+
+    omega_max, accel_max = _real("omega_ref_max"), _real("accel_ref_max")
+    return (
+        ("theta_md_l", clamp(theta_md, _real("theta_m_min"), _real("theta_md_max"))),
+        ("dtheta_md_l", clamp(dtheta_md, -omega_max, omega_max)),
+        ("ddtheta_md_l", clamp(ddtheta_md, -accel_max, accel_max)),
+    )
+
+
+def voltage_limits() -> tuple[tuple[str, sp.Expr], ...]:
+    """u from u_star (23): saturated to +-V_max (1a), rate-limited to u_k-1 +- du_max, and cut towards a stroke
+    limit: at or beyond theta_m_max no closing voltage (u <= 0), at or below theta_m_min no opening one (u >= 0)."""
+    u_sat, u_rate, du_max = _real("u_sat"), _real("u_rate"), _real("du_max")
+    return (
+        ("u_sat", sp.Min(sp.Max(_real("u_star"), -s.V_max), s.V_max)),
+        ("u_rate", sp.Min(sp.Max(u_sat, state("u_prev") - du_max), state("u_prev") + du_max)),
+        ("u", sp.Piecewise((sp.Min(u_rate, 0), s.theta_m >= _real("theta_m_max")),
+                           (sp.Max(u_rate, 0), s.theta_m <= _real("theta_m_min")), (u_rate, True))),
     )
 
 
@@ -475,7 +504,7 @@ def controller_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
         ("jump_max", 2 * no_load_speed * s.T_s + 2 * s.encoder_resolution, "rad", "Sec. IV-A",
          "largest plausible change of the measured angle in one sample (twice the no-load speed)"),
         ("fault_hold_samples", sp.Integer(5), "1", "-",
-         "samples the last command is held on bad input before the output drops to 0 V"),
+         "samples the last command is held on bad input before the safe state (the opening voltage) starts"),
         ("reacquire_samples", reacquire_samples(), "1", "Sec. IV-A",
          "consecutive consistent samples (each within jump_max of the one before) after which a rejected "
          "position is re-acquired: 1 + ceil(3 tau_omega / T_s)"),
@@ -492,6 +521,73 @@ def controller_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
          "projection bound of the friction offset phi0_hat: the lumped static friction"),
         ("gamma_w", _gamma_w(), "J/V**2", "(50)",
          "weight of d_tilde^2 in W: p / (c1 c2), the unit-consistent form of (50) (audit estimates of c1, c2)"),
+        *safety_constants(),
+    )
+
+
+#: derived constants that count samples: ``unsigned int`` in the C parameters, ``int`` in NumPy
+COUNT_CONSTANTS: tuple[str, ...] = ("fault_hold_samples", "reacquire_samples", "frozen_samples", "open_samples")
+
+
+def safety_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
+    """The safety layer's limits (docs/controller.md, "Safety layer"), each derived from the hardware.
+
+    Symbols: p = p_gain (19b), q = q_damping (19c), J_bar = J_m_bar (19a), r_min = r(mu_max) (19d),
+    Phi(mu) (16b), tau_e = L_m / R_m (the armature's electrical time constant, (1a)), Delta = one encoder count.
+
+    - Reference limits: |dtheta_md| <= V_max p / q (the no-load speed of (18) at V_max), |ddtheta_md| <=
+      p V_max / J_bar (the stall acceleration), theta_md inside [theta_m_min, theta_md_max], theta_md_max =
+      theta_m_contact + (p V_max - phi1_0) / r_max: the force limit, the stroke V_max holds for every mu.
+    - Stroke: theta_m_min = -(theta_m_contact / 10 + 2 Delta) (past the fully open stop by a tenth of the free
+      stroke), theta_m_max = theta_m_contact + (p V_max + phi1_max) / r_min: the farthest stroke the motor can
+      push the weakest wedge reaction to at V_max (the maximum force stroke); beyond either the voltage
+      towards it is cut.
+    - Voltage rate: |u_k - u_k-1| <= V_max T_s / (T_s + tau_e): a full swing no faster than the armature current
+      can follow.
+    - Frozen encoder / stuck motor: the held voltage differs from the one held when the angle last changed by
+      more than v_frozen = 4 phi0_max / p + V_max / 32 (twice the static breakaway band of (2) at twice its
+      nominal level, plus a floor), and the count has not changed for frozen_samples = 1 + ceil((2 sqrt(2 Delta
+      J_bar / (p V_max / 32)) + 3 tau_e) / T_s) samples (twice the time the floor torque needs to move the motor
+      one count from rest, after three electrical time constants).
+    - Safe state: u = -v_open, v_open = min(V_max, 2 phi1_max / p + V_max / 4) (twice the largest friction the
+      projection admits, plus a quarter of the supply), for open_samples = ceil((theta_m_max 2 phi2_0 / (p
+      v_open) + 3 tau_e + 3 J_bar / phi2_min) / T_s) samples (the whole stroke at half the nominal no-load speed
+      under v_open, plus the electrical and slowest mechanical settling), then
+      0 V. 0 V alone is not safe: near self-locking (small xi(mu_max), (15b), hence small r_min) static friction
+      up to phi1_max holds theta_c = phi1_max / r_min, i.e. the normal force force_open_residual.
+    """
+    p, q, J_bar, r_min = (_real(n) for n in ("p_gain", "q_damping", "J_m_bar", "r_min"))
+    phi0_max, phi1_max, phi2_min, phi2_0 = (_real(n) for n in ("phi0_max", "phi1_max", "phi2_min", "phi2_0"))
+    theta_contact, theta_max, v_open = _real("theta_m_contact"), _real("theta_m_max"), _real("v_open")
+    tau_e, count = s.L_m / s.R_m, s.encoder_resolution
+    floor_torque = p * s.V_max / 32
+    return (
+        ("omega_ref_max", s.V_max * p / q, "rad/s", "(18)",
+         "reference speed limit |dtheta_md|: the no-load speed V_max p / q"),
+        ("accel_ref_max", p * s.V_max / J_bar, "rad/s**2", "(18)",
+         "reference acceleration limit |ddtheta_md|: the stall acceleration p V_max / J_bar"),
+        ("theta_m_min", -(theta_contact / 10 + 2 * count), "rad", "(9)",
+         "stroke limit past the fully open stop: below it the opening voltage is cut"),
+        ("theta_m_max", theta_contact + (p * s.V_max + phi1_max) / r_min, "rad", "(18), (19d)",
+         "maximum force stroke: the motor angle V_max reaches against the weakest reaction r_min; beyond it the "
+         "closing voltage is cut"),
+        ("theta_md_max", theta_contact + sp.Max(0, p * s.V_max - _real("phi1_0")) / _real("r_max"), "rad",
+         "(18), (19d)", "reference stroke limit (the force limit): the motor angle at which V_max holds the "
+         "stiffest reaction r_max against the nominal friction, so every admissible mu reaches it"),
+        ("du_max", s.V_max * s.T_s / (s.T_s + tau_e), "V", "(1a)",
+         "voltage-rate limit per sample, V_max T_s / (T_s + L_m / R_m)"),
+        ("v_frozen", 4 * phi0_max / p + s.V_max / 32, "V", "(2)",
+         "voltage change without a count change that marks a frozen encoder or a stuck motor"),
+        ("frozen_samples", 1 + sp.ceiling((2 * sp.sqrt(2 * count * J_bar / floor_torque) + 3 * tau_e) / s.T_s),
+         "1", "(1), (18)", "samples without a count change under v_frozen after which the fault latches"),
+        ("v_open", sp.Min(s.V_max, 2 * phi1_max / p + s.V_max / 4), "V", "(2), (15b)",
+         "magnitude of the opening voltage of the safe state"),
+        ("open_samples", sp.ceiling((theta_max * 2 * phi2_0 / (p * v_open) + 3 * tau_e + 3 * J_bar / phi2_min)
+                                    / s.T_s), "1", "(18)",
+         "samples of the opening voltage in the safe state before 0 V: the whole stroke at half the no-load speed"),
+        ("force_open_residual", reduction.normal_force_gain(s.mu_max) * phi1_max / r_min, "N", "(15b), (16b)",
+         "normal force static friction can hold at 0 V near self-locking, Phi(mu_max) phi1_max / r_min: why the "
+         "safe state opens actively"),
     )
 
 

@@ -159,6 +159,80 @@ class Run:
         return self.stroke_per_motor_angle * self.theta_m
 
 
+#: the faults a scenario's ``[fault]`` table can inject (docs/simulation.md): kind -> what it does
+FAULT_KINDS = {
+    "frozen_encoder": "the measured angle stays at its value at `start`",
+    "lost_counts": "from `start` the encoder reports `counts` counts less (negative: more)",
+    "stuck_motor": "the rotor is seized at `start` (angle held, speed 0; the current still flows)",
+    "nan_burst": "the measured angle is NaN",
+    "spike_burst": "the measured angle is offset by `magnitude` rad, alternating in sign",
+    "broken_reference": "the desired angle is NaN every second sample and `magnitude` rad off in between",
+}
+
+
+@dataclass
+class FaultInjection:
+    """A ``[fault]`` table: one fault of :data:`FAULT_KINDS` over [start, start + duration) (s)."""
+
+    kind: str
+    start: float
+    duration: float
+    counts: float = 0.0
+    magnitude: float = 0.0
+    _held: float | None = None
+
+    def active(self, time: float) -> bool:
+        return self.start <= time < self.start + self.duration
+
+    def measure(self, time: float, measured: float, resolution: float, k: int) -> float:
+        """The angle the controller is given instead of the encoder's ``measured``."""
+        if self.kind == "lost_counts" and time >= self.start:
+            return measured - self.counts * resolution
+        if not self.active(time):
+            return measured
+        if self.kind == "frozen_encoder":
+            self._held = measured if self._held is None else self._held
+            return self._held
+        if self.kind == "nan_burst":
+            return float("nan")
+        if self.kind == "spike_burst":
+            return measured + self.magnitude * (1 if k % 2 == 0 else -1)
+        return measured
+
+    def reference(self, time: float, reference: tuple[float, float, float], k: int) -> tuple[float, float, float]:
+        if self.kind != "broken_reference" or not self.active(time):
+            return reference
+        return (float("nan"), *reference[1:]) if k % 2 == 0 else (reference[0] + self.magnitude, *reference[1:])
+
+    def after_advance(self, plant: Plant, time: float) -> None:
+        """A seized rotor: its angle stays where it was at ``start``, its speed 0 (the plate relaxes through k_a)."""
+        if self.kind == "stuck_motor" and self.active(time):
+            self._held = plant.state[1] if self._held is None else self._held
+            plant.state[1], plant.state[2] = self._held, 0.0
+
+
+def fault_injection(table: dict[str, Any] | None, source: str = "scenario") -> FaultInjection | None:
+    """The scenario's ``[fault]`` table checked (one line naming the field and the rule), or None without one."""
+    if not table:
+        return None
+    kind = table.get("kind")
+    if kind not in FAULT_KINDS:
+        raise HardwareError(f"{source}: fault.kind", f"one of {', '.join(FAULT_KINDS)}", f"got {kind!r}")
+    values = {}
+    for key, default in (("start", 0.0), ("duration", float("inf")), ("counts", 0.0), ("magnitude", 0.0)):
+        value = table.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int | float) or np.isnan(value) or (
+                key != "duration" and not np.isfinite(value)) or (key in ("start", "duration") and value < 0):
+            raise HardwareError(f"{source}: fault.{key}", "a number (start, duration >= 0; counts, magnitude "
+                                                          "finite)", f"got {value!r}")
+        values[key] = float(value)
+    unknown = sorted(set(table) - {"kind", *values})
+    if unknown:
+        raise HardwareError(f"{source}: fault.{unknown[0]}", "a key of kind, start, duration, counts, magnitude",
+                            "unknown key")
+    return FaultInjection(kind, **values)
+
+
 def _progress(label: str, fraction: float) -> None:
     if sys.stderr.isatty():
         sys.stderr.write(f"\r  {label}: {100 * fraction:5.1f} %")
@@ -192,13 +266,13 @@ def simulate_free_space(backend: Backend, scenario: dict[str, Any], variant: str
     controller = backend.controller(variant)
     disturbance = scenario.get("disturbance", {})
     return _loop(backend, plant, controller, t, theta_md, dtheta_md, ddtheta_md, disturbance,
-                 label=f"free-space {variant}", monitor=monitor)
+                 label=f"free-space {variant}", monitor=monitor, fault=fault_injection(scenario.get("fault")))
 
 
 def _loop(backend: Backend, plant: Plant, controller: object, t: np.ndarray, theta_md: np.ndarray,
           dtheta_md: np.ndarray, ddtheta_md: np.ndarray, disturbance: dict[str, float], label: str,
           force_desired: np.ndarray | None = None, engage_at: float | None = None, slip_ready_at: float | None = None,
-          reference_update: Any = None, monitor: Any = None) -> Run:
+          reference_update: Any = None, monitor: Any = None, fault: FaultInjection | None = None) -> Run:
     p = backend.params
     n = len(t)
     log = {name: np.zeros(n) for name in ("theta_m", "omega_m", "stroke", "voltage", "mu_hat", "phi1_hat",
@@ -216,6 +290,9 @@ def _loop(backend: Backend, plant: Plant, controller: object, t: np.ndarray, the
         reference = (theta_md[k], dtheta_md[k], ddtheta_md[k]) if reference_update is None else \
             reference_update(k, controller)
         measured = round(plant.theta_m / p.encoder_resolution) * p.encoder_resolution
+        if fault is not None:
+            measured = fault.measure(t[k], measured, p.encoder_resolution, k)
+            reference = fault.reference(t[k], reference, k)
         u = float(controller.step(measured, *reference))
         # the plant at the sample instant t_k, where the controller compares theta_m with theta_md(t_k)
         log["theta_md"][k] = reference[0]
@@ -224,6 +301,8 @@ def _loop(backend: Backend, plant: Plant, controller: object, t: np.ndarray, the
         if monitor is not None:
             monitor.record(controller, u, plant.normal_force > 0.0, mode)
         plant.advance(u)
+        if fault is not None:
+            fault.after_advance(plant, t[k])
         log["mu_hat"][k] = float(controller.mu_hat)
         log["phi1_hat"][k], log["phi2_hat"][k] = _field(controller, "phi1_hat"), _field(controller, "phi2_hat")
         if k % 500 == 0:
@@ -440,4 +519,4 @@ def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
 
     return _loop(backend, plant, controller, t, t, t, t, scenario.get("disturbance", {}), f"engagement mu={mu}",
                  force_desired=force, engage_at=traj["engage_start"], slip_ready_at=traj["approach_end"],
-                 reference_update=reference, monitor=monitor)
+                 reference_update=reference, monitor=monitor, fault=fault_injection(scenario.get("fault")))

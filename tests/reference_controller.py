@@ -25,6 +25,12 @@ class ReferenceState:
     fault_count: int = 0
     started: bool = False
     variant: str = "asmc_dob"
+    # the safety layer (docs/controller.md, "Safety layer")
+    still_count: int = 0
+    frozen_count: int = 0
+    u_anchor: mpmath.mpf = field(default_factory=lambda: mpmath.mpf(0))
+    open_count: int = 0
+    latched: bool = False
     trace: dict[str, mpmath.mpf] = field(default_factory=dict)
 
 
@@ -45,15 +51,40 @@ class ReferenceController:
         values.update(r_hat=p["r_0"], mu_hat=p["mu_0"], phi1_hat=p["phi1_0"], phi2_hat=p["phi2_0"])
         return ReferenceState(values=values, variant=variant)
 
+    def _safe(self, st: ReferenceState) -> mpmath.mpf:
+        """The safe state: -v_open for open_samples samples, then 0 V; the motion monitor restarts."""
+        st.still_count = st.frozen_count = 0
+        st.open_count = min(st.open_count + 1, 0xFFFF)
+        st.values["u_prev"] = -self.params["v_open"] if st.open_count <= self.params["open_samples"] else mpmath.mpf(0)
+        return st.values["u_prev"]
+
     def _reject(self, st: ReferenceState) -> mpmath.mpf:
+        st.still_count = st.frozen_count = 0
         st.fault_count = min(st.fault_count + 1, 0xFFFF)
         if st.fault_count > self.params["fault_hold_samples"]:
-            st.values["u_prev"] = mpmath.mpf(0)
+            return self._safe(st)
         return st.values["u_prev"]
+
+    def _frozen(self, st: ReferenceState, theta_m: float, u: mpmath.mpf) -> bool:
+        """No count change for frozen_samples samples while the held voltage is more than v_frozen from the one
+        chosen at the first sample of the rest."""
+        if abs(mpmath.mpf(theta_m) - st.values["theta_prev"]) >= self.params["encoder_resolution"] / 2:
+            st.still_count = st.frozen_count = 0
+            return False
+        if st.still_count == 0:
+            st.u_anchor = u
+        elif abs(st.values["u_prev"] - st.u_anchor) > self.params["v_frozen"]:
+            st.frozen_count = min(st.frozen_count + 1, 0xFFFF)
+        else:
+            st.frozen_count = 0
+        st.still_count = min(st.still_count + 1, 0xFFFF)
+        return st.frozen_count >= self.params["frozen_samples"]
 
     def step(self, st: ReferenceState, theta_m: float, theta_md: float, dtheta_md: float,
              ddtheta_md: float) -> mpmath.mpf:
         inputs = [theta_m, theta_md, dtheta_md, ddtheta_md]
+        if st.latched:
+            return self._safe(st)
         if not all(mpmath.isfinite(mpmath.mpf(x)) for x in inputs):
             return self._reject(st)
         if not st.started:
@@ -84,9 +115,13 @@ class ReferenceController:
                   "z": "z"}
         if not all(mpmath.isfinite(locals_[local]) for local in ("u_star", *commit.values())):
             return self._reject(st)
+        frozen = self._frozen(st, theta_m, locals_["u"])
         for state_field, local in commit.items():
             st.values[state_field] = locals_[local]
-        st.fault_count, st.started, st.trace = 0, True, locals_
+        st.fault_count, st.started, st.trace, st.open_count = 0, True, locals_, 0
+        if frozen:
+            st.latched = True
+            return self._safe(st)
         return locals_["u"]
 
     def _value(self, name: str, locals_: dict, st: ReferenceState) -> mpmath.mpf:

@@ -64,6 +64,9 @@ def test_c_step_equals_the_50_digit_reference(generated, numpy_module, variant: 
         for name in st.values:  # start the reference from the C state
             st.values[name] = mpmath.mpf(c_ctrl.field(name))
         st.fault_count, st.started = c_ctrl.state.fault_count, bool(c_ctrl.state.started)
+        st.still_count, st.frozen_count, st.open_count = (c_ctrl.state.still_count, c_ctrl.state.frozen_count,
+                                                          c_ctrl.state.open_count)
+        st.u_anchor, st.latched = mpmath.mpf(c_ctrl.state.u_anchor), bool(c_ctrl.state.latched)
         u_c = c_ctrl.step(*row)
         u_ref = reference.step(st, *row)
         assert abs(mpmath.mpf(u_c) - u_ref) <= 2.0**-40 * params.V_max, (index, row, u_c, u_ref)
@@ -159,14 +162,16 @@ def test_float_build_tracks_the_double_build(generated, numpy_module) -> None:
 
 
 def test_constant_input_rejection_and_recovery(generated, numpy_module) -> None:
-    """A NaN holds the last command for fault_hold_samples samples, then 0 V; a good sample resumes control."""
+    """A NaN holds the last command for fault_hold_samples samples, then the safe state (-v_open for
+    open_samples samples, then 0 V); a good sample resumes control."""
     params = numpy_module.DEFAULT_PARAMS
     ctrl = numpy_module.Controller()
     for _ in range(50):
         u_last = ctrl.step(0.0, 1.0, 0.0, 0.0)
     frozen = {n: float(getattr(ctrl.state, n)) for n in ("r_hat", "phi1_hat", "phi2_hat", "d_hat", "omega_hat")}
-    held = [float(ctrl.step(math.nan, 1.0, 0.0, 0.0)) for _ in range(int(params.fault_hold_samples) + 3)]
+    held = [float(ctrl.step(math.nan, 1.0, 0.0, 0.0))
+            for _ in range(int(params.fault_hold_samples) + int(params.open_samples) + 3)]
     assert held[: int(params.fault_hold_samples)] == [float(u_last)] * int(params.fault_hold_samples)
-    assert held[-1] == 0.0
+    assert held[int(params.fault_hold_samples)] == -params.v_open and held[-1] == 0.0
     assert frozen == {n: float(getattr(ctrl.state, n)) for n in frozen}
     assert math.isfinite(float(ctrl.step(0.0, 1.0, 0.0, 0.0))) and ctrl.state.fault_count == 0

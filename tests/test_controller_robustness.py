@@ -401,21 +401,26 @@ def params_tuple(module: object, values: dict[str, float]) -> object:
 
 class CStatic:
     """seca_reaction_stiffness and seca_mu_from_reaction_stiffness of a compiled build, with a params struct
-    filled from any hardware's values (the struct is seca_real_t fields in the order of the NumPy Params)."""
+    filled from any hardware's values (the struct is the fields of the NumPy Params in order: seca_real_t, and
+    unsigned int for the counts of samples, ``counts``)."""
 
-    def __init__(self, library: Path, precision: str, field_names: tuple[str, ...]) -> None:
+    def __init__(self, library: Path, precision: str, field_names: tuple[str, ...],
+                 counts: frozenset[str] = frozenset()) -> None:
         self._lib = ctypes.CDLL(str(library))
         self.real = ctypes.c_double if precision == "double" else ctypes.c_float
         self._fields = field_names
+        self._type = type("SecaParams", (ctypes.Structure,), {"_fields_": [
+            (name, ctypes.c_uint if name in counts else self.real) for name in field_names]})
         for name in ("reaction_stiffness", "mu_from_reaction_stiffness"):
             function = getattr(self._lib, f"seca_{name}")
             function.restype = self.real
             function.argtypes = [ctypes.c_void_p, self.real]
 
-    def struct(self, values: dict[str, float]) -> ctypes.Array:
-        return (self.real * len(self._fields))(*(float(values[name]) for name in self._fields))
+    def struct(self, values: dict[str, float]) -> ctypes.Structure:
+        return self._type(*(int(values[name]) if kind is ctypes.c_uint else float(values[name])
+                            for name, kind in self._type._fields_))
 
-    def call(self, name: str, struct: ctypes.Array, argument: float) -> float:
+    def call(self, name: str, struct: ctypes.Structure, argument: float) -> float:
         return float(getattr(self._lib, f"seca_{name}")(ctypes.addressof(struct), argument))
 
 
@@ -427,8 +432,10 @@ def c_static(generated, numpy_module):
         folder = generated(HARDWARE, precision)
         header = (folder / "c" / "seca_controller.h").read_text()
         body = header.split("struct seca_params {", 1)[1].split("};", 1)[0]
-        assert tuple(re.findall(r"seca_real_t (\w+);", body)) == fields, "the struct is the Params fields in order"
-        builds[precision] = CStatic(support.compile_shared(folder / "c"), precision, fields)
+        declared = re.findall(r"(seca_real_t|unsigned int) (\w+);", body)  # counts are unsigned int
+        assert tuple(name for _, name in declared) == fields, "the struct is the Params fields in order"
+        counts = frozenset(name for kind, name in declared if kind == "unsigned int")
+        builds[precision] = CStatic(support.compile_shared(folder / "c"), precision, fields, counts)
     return builds
 
 

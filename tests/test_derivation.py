@@ -173,6 +173,25 @@ def test_derived_constants_by_hand(hardware_numbers: dict) -> None:
         "phi0_max": h["T_static_m"] + h["T_coulomb_a"] / h["N_g"],
         "reacquire_samples": 1 + mpmath.ceil(3 * h["tau_omega"] / h["T_s"]),  # three tau_omega, Sec. IV-A
     }
+    # the safety layer (docs/controller.md, "Safety layer"), each limit written out from its definition there
+    tau_e, count, p = h["L_m"] / h["R_m"], h["encoder_resolution"], hand["p_gain"]
+    theta_m_max = hand["theta_m_contact"] + (p * h["V_max"] + hand["phi1_max"]) / hand["r_min"]
+    v_open = min(h["V_max"], 2 * hand["phi1_max"] / p + h["V_max"] / 4)
+    hand |= {
+        "omega_ref_max": no_load_speed, "accel_ref_max": p * h["V_max"] / hand["J_m_bar"],
+        "theta_m_min": -(hand["theta_m_contact"] / 10 + 2 * count), "theta_m_max": theta_m_max,
+        "theta_md_max": hand["theta_m_contact"] + max(0, p * h["V_max"] - hand["phi1_0"]) / hand["r_max"],
+        "du_max": h["V_max"] * h["T_s"] / (h["T_s"] + tau_e),
+        "v_frozen": 4 * hand["phi0_max"] / p + h["V_max"] / 32,
+        "frozen_samples": 1 + mpmath.ceil((2 * mpmath.sqrt(2 * count * hand["J_m_bar"] / (p * h["V_max"] / 32))
+                                           + 3 * tau_e) / h["T_s"]),
+        "v_open": v_open,
+        "open_samples": mpmath.ceil((theta_m_max * 2 * phi2_0 / (p * v_open) + 3 * tau_e
+                                     + 3 * hand["J_m_bar"] / hand["phi2_min"]) / h["T_s"]),
+        # Phi(mu_max) = beta k_a k_p / (N_g (k_b + k_a)), (16b)
+        "force_open_residual": beta * h["k_a"] * h["k_p"] / (h["N_g"] * (k_b_max + h["k_a"])) * hand["phi1_max"]
+        / hand["r_min"],
+    }
     c1 = (h["K_z"] + h["M_z"] / (h["sigma_z"] + h["delta_z"])) / hand["J_m_bar"]
     c2 = (h["b_viscous_m"] + h["b_viscous_a"] / h["N_g"] ** 2) / hand["p_gain"]
     hand["gamma_w"] = hand["p_gain"] / (c1 * c2)  # W's weight, the unit-consistent (50)

@@ -3,11 +3,12 @@
  * Hardware: "seca_reference.toml" (sha256 62c80551faefba0b9750bf9e38441203776bd19fbd069cbaa57365ae53a783d3); audit verdict: passed.
  * Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
  * Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
- * Position Tracking" (SECA, ASMC-DOB); equations (2), (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
+ * Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (2), (4), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
  */
 #include "seca_controller.h"
 
 #include <math.h>
+#include <stddef.h>
 
 const seca_params_t seca_params_default = {
     .R_m = 0.6,
@@ -63,8 +64,8 @@ const seca_params_t seca_params_default = {
     .a_q = 0.06058693718652421,
     .omega_eps = 0.9075712110370513,
     .jump_max = 0.47975832939140417,
-    .fault_hold_samples = 5.0,
-    .reacquire_samples = 7.0,
+    .fault_hold_samples = 5U,
+    .reacquire_samples = 7U,
     .r_0 = 0.07493873744155241,
     .phi1_0 = 0.028,
     .phi1_min = 0.0,
@@ -74,6 +75,17 @@ const seca_params_t seca_params_default = {
     .phi2_max = 0.01670986666666667,
     .phi0_max = 0.033999999999999996,
     .gamma_w = 1.68405839702136,
+    .omega_ref_max = 239.42537909018355,
+    .accel_ref_max = 12450.19920318725,
+    .theta_m_min = -0.8594942647906065,
+    .theta_m_max = 36.34850190588717,
+    .theta_md_max = 19.456687868149746,
+    .du_max = 8.0,
+    .v_frozen = 2.0069999999999997,
+    .frozen_samples = 6U,
+    .v_open = 6.263999999999999,
+    .open_samples = 815U,
+    .force_open_residual = 2568.8998814504425,
 };
 
 /* xi(mu), eq. (15b); 2 operations after CSE. */
@@ -181,6 +193,12 @@ void seca_ctrl_init_variant(seca_ctrl_t *c, const seca_params_t *p, seca_variant
     c->status = (unsigned int)SECA_STATUS_OK;
     c->reacquired_count = 0U;
     c->mode_rejections = 0U;
+    c->u_anchor = 0;
+    c->still_count = 0U;
+    c->frozen_count = 0U;
+    c->open_count = 0U;
+    c->latched = 0U;
+    c->reason = (unsigned int)SECA_REASON_NONE;
 }
 
 void seca_ctrl_init(seca_ctrl_t *c, const seca_params_t *p)
@@ -221,17 +239,83 @@ seca_status_t seca_ctrl_status(const seca_ctrl_t *c)
     return (seca_status_t)c->status;
 }
 
-/* A rejected sample: keep the state, hold the last command for fault_hold_samples samples, then 0 V. */
-static seca_real_t seca_ctrl_reject(seca_ctrl_t *c, const seca_params_t *p)
+seca_reason_t seca_ctrl_reason(const seca_ctrl_t *c)
 {
-    seca_ctrl_count(&c->fault_count);
-    if ((seca_real_t)c->fault_count > p->fault_hold_samples) {
-        c->u_prev = 0;
-        c->status = (unsigned int)SECA_STATUS_OPEN;
-    } else {
-        c->status = (unsigned int)SECA_STATUS_HOLDING;
+    return (seca_reason_t)c->reason;
+}
+
+seca_health_t seca_ctrl_health(const seca_ctrl_t *c)
+{
+    if (c->latched != 0U || c->status == (unsigned int)SECA_STATUS_OPEN) {
+        return SECA_HEALTH_FAULT;
     }
+    if (c->status != (unsigned int)SECA_STATUS_OK || c->reason != (unsigned int)SECA_REASON_NONE) {
+        return SECA_HEALTH_DEGRADED;
+    }
+    return SECA_HEALTH_OK;
+}
+
+void seca_ctrl_clear_fault(seca_ctrl_t *c)
+{
+    c->latched = 0U;
+    c->fault_count = 0U;
+    c->open_count = 0U;
+    c->still_count = 0U;
+    c->frozen_count = 0U;
+    c->track_count = 0U;
+    c->started = 0;
+    c->u_prev = 0;
+    c->u_anchor = 0;
+    c->status = (unsigned int)SECA_STATUS_OK;
+    c->reason = (unsigned int)SECA_REASON_NONE;
+}
+
+/* The safe state: the opening voltage -v_open for open_samples samples, then 0 V (status OPEN). */
+static seca_real_t seca_ctrl_safe(seca_ctrl_t *c, const seca_params_t *p)
+{
+    c->still_count = 0U;
+    c->frozen_count = 0U;
+    seca_ctrl_count(&c->open_count);
+    c->u_prev = (c->open_count <= p->open_samples) ? -p->v_open : 0;
+    c->status = (unsigned int)SECA_STATUS_OPEN;
     return c->u_prev;
+}
+
+/* A rejected sample: keep the state, hold the last command for fault_hold_samples samples, then the safe
+ * state. */
+static seca_real_t seca_ctrl_reject(seca_ctrl_t *c, const seca_params_t *p, seca_reason_t reason)
+{
+    c->reason = (unsigned int)reason;
+    c->still_count = 0U; /* the plausibility of motion restarts after the fault */
+    c->frozen_count = 0U;
+    seca_ctrl_count(&c->fault_count);
+    if (c->fault_count > p->fault_hold_samples) {
+        return seca_ctrl_safe(c, p);
+    }
+    c->status = (unsigned int)SECA_STATUS_HOLDING;
+    return c->u_prev;
+}
+
+/* Plausibility of a good sample's motion: returns 1 when the count has not changed for frozen_samples samples
+ * while the held voltage differed from the one chosen at rest by more than v_frozen (frozen encoder, stuck
+ * motor). Called before the commit: c->theta_prev, c->u_prev are the last sample's. A re-acquiring sample
+ * (restart) starts a new rest. */
+static int seca_ctrl_frozen(seca_ctrl_t *c, const seca_params_t *p, seca_real_t theta_m, seca_real_t u, int restart)
+{
+    if (restart || fabs(theta_m - c->theta_prev) >= p->encoder_resolution / 2) {
+        c->still_count = 0U;
+        c->frozen_count = 0U;
+        return 0;
+    }
+    if (c->still_count == 0U) {
+        c->u_anchor = u; /* the first voltage chosen knowing the motor is at rest */
+    } else if (fabs(c->u_prev - c->u_anchor) > p->v_frozen) {
+        seca_ctrl_count(&c->frozen_count);
+    } else {
+        c->frozen_count = 0U;
+    }
+    seca_ctrl_count(&c->still_count);
+    return c->frozen_count >= p->frozen_samples;
 }
 
 /* A finite sample rejected as a jump: it extends the track when within jump_max of the track's last sample,
@@ -241,7 +325,7 @@ static int seca_ctrl_track(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
 {
     const seca_real_t change = theta_m - c->theta_track;
     if (c->track_count > 0U && fabs(change) <= p->jump_max) {
-        if ((seca_real_t)c->track_count + 1 >= p->reacquire_samples) {
+        if (c->track_count + 1U >= p->reacquire_samples) {
             return 1;
         }
         seca_ctrl_count(&c->track_count);
@@ -254,12 +338,19 @@ static int seca_ctrl_track(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
     return 0;
 }
 
-seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t theta_m, seca_real_t theta_md,
-                           seca_real_t dtheta_md, seca_real_t ddtheta_md)
+static seca_real_t seca_ctrl_update(seca_ctrl_t *c, const seca_params_t *p, seca_real_t theta_m,
+                                    seca_real_t theta_md, seca_real_t dtheta_md, seca_real_t ddtheta_md)
 {
-    if (!(isfinite(theta_m) && isfinite(theta_md) && isfinite(dtheta_md) && isfinite(ddtheta_md))) {
+    if (c->latched != 0U) {
+        return seca_ctrl_safe(c, p);
+    }
+    if (!isfinite(theta_m)) {
         c->track_count = 0U;
-        return seca_ctrl_reject(c, p);
+        return seca_ctrl_reject(c, p, SECA_REASON_MEASUREMENT);
+    }
+    if (!(isfinite(theta_md) && isfinite(dtheta_md) && isfinite(ddtheta_md))) {
+        c->track_count = 0U;
+        return seca_ctrl_reject(c, p, SECA_REASON_REFERENCE);
     }
     const seca_real_t model_on = (c->variant != SECA_VARIANT_PD) ? 1 : 0;
     const seca_real_t dob_on = (c->variant == SECA_VARIANT_ASMC_DOB) ? 1 : 0;
@@ -272,7 +363,7 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
     seca_real_t elapsed = (seca_real_t)(c->fault_count + 1U);
     if (!(fabs(theta_m - c->theta_prev) <= p->jump_max * elapsed)) {
         if (!seca_ctrl_track(c, p, theta_m)) {
-            return seca_ctrl_reject(c, p);
+            return seca_ctrl_reject(c, p, SECA_REASON_JUMP);
         }
         /* re-acquisition, eqs (46)-(47) and Sec. IV-A: every filter at its fixed point on the track,
          * printed from seca.derivation.controller.reacquisition_stage() */
@@ -311,14 +402,17 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
     }
 
     /* speed estimate, contact and friction regressors, z, eq. (21), (22) */
+    const seca_real_t theta_md_l = fmin(p->theta_md_max, fmax(p->theta_m_min, theta_md));
+    const seca_real_t dtheta_md_l = fmin(p->omega_ref_max, fmax(dtheta_md, -p->omega_ref_max));
+    const seca_real_t ddtheta_md_l = fmin(p->accel_ref_max, fmax(ddtheta_md, -p->accel_ref_max));
     const seca_real_t v_raw = (-c->theta_prev + theta_m)/(p->T_s*elapsed);
     const seca_real_t omega_hat = p->a_omega*(-c->omega_hat + v_raw) + c->omega_hat;
     const seca_real_t theta_c = fmax(0, theta_m - p->theta_m_contact);
     const seca_real_t s_omega = omega_hat/fmax(p->omega_eps, fabs(omega_hat));
-    const seca_real_t z = dtheta_md + p->lambda_z*(-theta_m + theta_md) - omega_hat;
+    const seca_real_t z = dtheta_md_l + p->lambda_z*(-theta_m + theta_md_l) - omega_hat;
     const seca_real_t sat_z_t0 = fabs(z);
     const seca_real_t sat_z = ((sat_z_t0 <= p->sigma_z) ? (z/(p->delta_z + p->sigma_z)) : (z/(p->delta_z + sat_z_t0)));
-    const seca_real_t domega_mr = ddtheta_md + p->lambda_z*(dtheta_md - omega_hat);
+    const seca_real_t domega_mr = ddtheta_md_l + p->lambda_z*(dtheta_md_l - omega_hat);
 
     /* disturbance observer, exact ZOH Q-filter, eq. (45)-(47) */
     const seca_real_t u_prev_held = c->u_prev;
@@ -335,7 +429,9 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
 
     /* control law and voltage saturation, eq. (23)-(24) */
     const seca_real_t u_star = -d_hat_new + (p->K_z*z + model_on*(p->J_m_bar*domega_mr + p->M_z*sat_z + omega_hat*c->phi2_hat + s_omega*c->phi1_hat + c->phi0_hat + c->r_hat*theta_c))/p->p_gain;
-    const seca_real_t u = fmin(p->V_max, fmax(u_star, -p->V_max));
+    const seca_real_t u_sat = fmin(p->V_max, fmax(u_star, -p->V_max));
+    const seca_real_t u_rate = fmin(p->du_max + c->u_prev, fmax(u_sat, -p->du_max + c->u_prev));
+    const seca_real_t u = ((theta_m >= p->theta_m_max) ? (fmin(0, u_rate)) : (((theta_m <= p->theta_m_min) ? (fmax(0, u_rate)) : (u_rate))));
     /* adaptation runs only for adaptive variants and only when the command is not saturated */
     const seca_real_t adapt_gate = (adapt_on > 0 && u_star == u) ? 1 : 0;
     const seca_real_t engage_gate = (c->mode == SECA_MODE_ENGAGE) ? adapt_gate : 0;
@@ -355,8 +451,9 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
             *c = before;
             c->track_count = 0U;
         }
-        return seca_ctrl_reject(c, p);
+        return seca_ctrl_reject(c, p, SECA_REASON_STATE);
     }
+    const int frozen = seca_ctrl_frozen(c, p, theta_m, u, reacquired);
     c->theta_prev = theta_m;
     c->omega_hat = omega_hat;
     c->r_hat = r_hat_new;
@@ -377,15 +474,47 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
     c->s_omega_path = s_omega_path_new;
     c->z = z;
     c->fault_count = 0U;
+    c->open_count = 0U;
     c->started = 1;
     c->track_count = 0U;
     if (reacquired) {
         seca_ctrl_count(&c->reacquired_count);
         c->status = (unsigned int)SECA_STATUS_REACQUIRED;
+        c->reason = (unsigned int)SECA_REASON_JUMP;
     } else {
         c->status = (unsigned int)SECA_STATUS_OK;
+        c->reason = (unsigned int)SECA_REASON_NONE;
+    }
+    if (theta_m >= p->theta_m_max || theta_m <= p->theta_m_min) {
+        c->reason = (unsigned int)SECA_REASON_STROKE;
+    } else if (theta_md_l < theta_md || theta_md_l > theta_md || dtheta_md_l < dtheta_md || dtheta_md_l > dtheta_md
+               || ddtheta_md_l < ddtheta_md || ddtheta_md_l > ddtheta_md) {
+        c->reason = (unsigned int)SECA_REASON_REFERENCE;
+    }
+    if (frozen) {
+        c->latched = 1U;
+        c->reason = (unsigned int)SECA_REASON_FROZEN;
+        return seca_ctrl_safe(c, p);
     }
     return u;
+}
+
+seca_real_t seca_ctrl_step_status(seca_ctrl_t *c, const seca_params_t *p, seca_real_t theta_m, seca_real_t theta_md,
+                                  seca_real_t dtheta_md, seca_real_t ddtheta_md, seca_step_status_t *out)
+{
+    const seca_real_t u = seca_ctrl_update(c, p, theta_m, theta_md, dtheta_md, ddtheta_md);
+    if (out != NULL) {
+        out->status = seca_ctrl_status(c);
+        out->health = seca_ctrl_health(c);
+        out->reason = seca_ctrl_reason(c);
+    }
+    return u;
+}
+
+seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t theta_m, seca_real_t theta_md,
+                           seca_real_t dtheta_md, seca_real_t ddtheta_md)
+{
+    return seca_ctrl_update(c, p, theta_m, theta_md, dtheta_md, ddtheta_md);
 }
 
 /* ---------------------------------------------------------------------------------------------------------

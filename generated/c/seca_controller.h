@@ -3,7 +3,7 @@
  * Hardware: "seca_reference.toml" (sha256 62c80551faefba0b9750bf9e38441203776bd19fbd069cbaa57365ae53a783d3); audit verdict: passed.
  * Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
  * Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
- * Position Tracking" (SECA, ASMC-DOB); equations (2), (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
+ * Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (2), (4), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
  */
 /**
  * @file seca_controller.h
@@ -68,6 +68,10 @@ extern "C" {
 /** Real type of every quantity: double (`seca generate --precision double`). */
 typedef double seca_real_t;
 #define SECA_PRECISION_DOUBLE 1
+/** Version of the generator that wrote this file. */
+#define SECA_VERSION "0.1.0"
+/** sha256 of the hardware file this code was generated from (hex): compare it with the file you ship. */
+#define SECA_HARDWARE_SHA256 "62c80551faefba0b9750bf9e38441203776bd19fbd069cbaa57365ae53a783d3"
 /** Verdict of the hardware-dependent proof obligations at generation: "passed" or "unaudited". */
 #define SECA_AUDIT_VERDICT "passed"
 
@@ -127,8 +131,8 @@ struct seca_params {
     seca_real_t a_q; /**< 1: ZOH coefficient of the Q-filter, (47) [derived] */
     seca_real_t omega_eps; /**< rad/s: speed below which the friction regressor sgn(omega) is linear (two encoder counts per sample), (24d), (32) [derived] */
     seca_real_t jump_max; /**< rad: largest plausible change of the measured angle in one sample (twice the no-load speed), Sec. IV-A [derived] */
-    seca_real_t fault_hold_samples; /**< 1: samples the last command is held on bad input before the output drops to 0 V, - [derived] */
-    seca_real_t reacquire_samples; /**< 1: consecutive consistent samples (each within jump_max of the one before) after which a rejected position is re-acquired: 1 + ceil(3 tau_omega / T_s), Sec. IV-A [derived] */
+    unsigned int fault_hold_samples; /**< count of samples: samples the last command is held on bad input before the safe state (the opening voltage) starts, - [derived] */
+    unsigned int reacquire_samples; /**< count of samples: consecutive consistent samples (each within jump_max of the one before) after which a rejected position is re-acquired: 1 + ceil(3 tau_omega / T_s), Sec. IV-A [derived] */
     seca_real_t r_0; /**< N*m/rad: initial r_hat = r(mu_0), (30) [derived] */
     seca_real_t phi1_0; /**< N*m: initial phi1_hat: lumped Coulomb friction T_cm + T_ca / N_g, (32) [derived] */
     seca_real_t phi1_min; /**< N*m: projection bound of phi1_hat (friction is dissipative), (32) [derived] */
@@ -138,6 +142,17 @@ struct seca_params {
     seca_real_t phi2_max; /**< N*m*s/rad: projection bound of phi2_hat, (33) [derived] */
     seca_real_t phi0_max; /**< N*m: projection bound of the friction offset phi0_hat: the lumped static friction, (2) [derived] */
     seca_real_t gamma_w; /**< J/V**2: weight of d_tilde^2 in W: p / (c1 c2), the unit-consistent form of (50) (audit estimates of c1, c2), (50) [derived] */
+    seca_real_t omega_ref_max; /**< rad/s: reference speed limit |dtheta_md|: the no-load speed V_max p / q, (18) [derived] */
+    seca_real_t accel_ref_max; /**< rad/s**2: reference acceleration limit |ddtheta_md|: the stall acceleration p V_max / J_bar, (18) [derived] */
+    seca_real_t theta_m_min; /**< rad: stroke limit past the fully open stop: below it the opening voltage is cut, (9) [derived] */
+    seca_real_t theta_m_max; /**< rad: maximum force stroke: the motor angle V_max reaches against the weakest reaction r_min; beyond it the closing voltage is cut, (18), (19d) [derived] */
+    seca_real_t theta_md_max; /**< rad: reference stroke limit (the force limit): the motor angle at which V_max holds the stiffest reaction r_max against the nominal friction, so every admissible mu reaches it, (18), (19d) [derived] */
+    seca_real_t du_max; /**< V: voltage-rate limit per sample, V_max T_s / (T_s + L_m / R_m), (1a) [derived] */
+    seca_real_t v_frozen; /**< V: voltage change without a count change that marks a frozen encoder or a stuck motor, (2) [derived] */
+    unsigned int frozen_samples; /**< count of samples: samples without a count change under v_frozen after which the fault latches, (1), (18) [derived] */
+    seca_real_t v_open; /**< V: magnitude of the opening voltage of the safe state, (2), (15b) [derived] */
+    unsigned int open_samples; /**< count of samples: samples of the opening voltage in the safe state before 0 V: the whole stroke at half the no-load speed, (18) [derived] */
+    seca_real_t force_open_residual; /**< N: normal force static friction can hold at 0 V near self-locking, Phi(mu_max) phi1_max / r_min: why the safe state opens actively, (15b), (16b) [derived] */
 };
 typedef struct seca_params seca_params_t;
 
@@ -226,9 +241,38 @@ typedef enum {
     SECA_STATUS_OK = 0,         /**< the sample was good: u is the control law's */
     SECA_STATUS_HOLDING = 1,    /**< the sample was rejected: u is the last command, held (fault_count <=
                                      fault_hold_samples) */
-    SECA_STATUS_OPEN = 2,       /**< the sample was rejected and the hold has run out: u = 0 V (clutch open) */
+    SECA_STATUS_OPEN = 2,       /**< the safe state: -v_open for open_samples samples, then 0 V. Reached when
+                                     the hold has run out, or latched by a plausibility fault */
     SECA_STATUS_REACQUIRED = 3  /**< the sample was good and re-acquired the position after a consistent track */
 } seca_status_t;
+
+/** How healthy the controller is after the last step (seca_ctrl_health()). */
+typedef enum {
+    SECA_HEALTH_OK = 0,       /**< status OK and no limit active */
+    SECA_HEALTH_DEGRADED = 1, /**< still controlling: HOLDING, REACQUIRED, or a limit active (reason says which) */
+    SECA_HEALTH_FAULT = 2     /**< the safe state (status OPEN); latched faults need seca_ctrl_clear_fault() */
+} seca_health_t;
+
+/** Why the last step was not plainly OK (seca_ctrl_reason()); SECA_REASON_NONE when it was. */
+typedef enum {
+    SECA_REASON_NONE = 0,
+    SECA_REASON_MEASUREMENT = 1, /**< theta_m not finite: rejected */
+    SECA_REASON_REFERENCE = 2,   /**< the reference not finite (rejected), or beyond its limits (limited:
+                                      theta_m_min..theta_m_max, +-omega_ref_max, +-accel_ref_max) */
+    SECA_REASON_JUMP = 3,        /**< theta_m moved more than jump_max per sample (twice the no-load speed):
+                                      rejected; with status REACQUIRED: the position was re-acquired */
+    SECA_REASON_STATE = 4,       /**< the sample would have made the state non-finite: rejected */
+    SECA_REASON_STROKE = 5,      /**< theta_m at or past a stroke limit: the voltage towards it is cut to 0 */
+    SECA_REASON_FROZEN = 6       /**< no count change for frozen_samples samples while the held voltage moved by
+                                      more than v_frozen: frozen encoder or stuck motor. Latched */
+} seca_reason_t;
+
+/** The status a step reports through seca_ctrl_step_status(). */
+typedef struct {
+    seca_status_t status;
+    seca_health_t health;
+    seca_reason_t reason;
+} seca_step_status_t;
 
 /** Controller state; a complete type so that it can be declared statically. Fields are read-only to the
  *  user (use seca_ctrl_init / seca_ctrl_set_mode / seca_ctrl_step). Counters saturate at 65535. */
@@ -262,6 +306,12 @@ struct seca_ctrl {
     unsigned int status;           /**< the seca_status_t of the last sample (SECA_STATUS_OK after init) */
     unsigned int reacquired_count; /**< re-acquisitions since init */
     unsigned int mode_rejections;  /**< seca_ctrl_set_mode / seca_ctrl_set_mode_checked calls refused */
+    seca_real_t u_anchor;          /**< voltage chosen at the first sample of the current rest (no count change) [V] */
+    unsigned int still_count;      /**< consecutive good samples without a count change */
+    unsigned int frozen_count;     /**< of them, consecutive ones whose held voltage is v_frozen from u_anchor */
+    unsigned int open_count;       /**< samples of the safe state so far (0 outside it) */
+    unsigned int latched;          /**< 1 after a latched fault (SECA_REASON_FROZEN) until seca_ctrl_clear_fault */
+    unsigned int reason;           /**< the seca_reason_t of the last sample */
 };
 typedef struct seca_ctrl seca_ctrl_t;
 
@@ -297,8 +347,19 @@ int seca_ctrl_set_mode_checked(seca_ctrl_t *c, int mode);
  */
 seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t theta_m, seca_real_t theta_md,
                            seca_real_t dtheta_md, seca_real_t ddtheta_md);
-/** What the last seca_ctrl_step did: OK, HOLDING, OPEN (rejected, 0 V) or REACQUIRED. */
+/** seca_ctrl_step, also reporting the status, health and reason of this step in *out (out may be NULL). */
+seca_real_t seca_ctrl_step_status(seca_ctrl_t *c, const seca_params_t *p, seca_real_t theta_m, seca_real_t theta_md,
+                                  seca_real_t dtheta_md, seca_real_t ddtheta_md, seca_step_status_t *out);
+/** What the last seca_ctrl_step did: OK, HOLDING, OPEN (the safe state) or REACQUIRED. */
 seca_status_t seca_ctrl_status(const seca_ctrl_t *c);
+/** OK, DEGRADED or FAULT after the last step (from the status, the reason and the latch). */
+seca_health_t seca_ctrl_health(const seca_ctrl_t *c);
+/** The reason code of the last step (SECA_REASON_NONE when it was plainly OK). */
+seca_reason_t seca_ctrl_reason(const seca_ctrl_t *c);
+/** Leave the safe state: clears the latch, the fault and plausibility counters, status and reason; the next
+ *  sample starts the controller again from its angle (as after init; the adapted estimates are kept). Call it
+ *  only once the cause is gone and the position is known again (re-homed to the fully open stop). */
+void seca_ctrl_clear_fault(seca_ctrl_t *c);
 /** The current estimate of the disk friction coefficient, mu_hat = mu(r_hat) (inverse of (25)). */
 seca_real_t seca_ctrl_mu_hat(const seca_ctrl_t *c);
 

@@ -3,7 +3,7 @@
 # Hardware: "seca_reference.toml" (sha256 62c80551faefba0b9750bf9e38441203776bd19fbd069cbaa57365ae53a783d3); audit verdict: passed.
 # Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
 # Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
-# Position Tracking" (SECA, ASMC-DOB); equations (2), (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
+# Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (2), (4), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
 #
 """SECA static relations (paper section II) for NumPy: every function broadcasts over arrays.
 
@@ -84,8 +84,8 @@ class Params:
     a_q: float  # 1: ZOH coefficient of the Q-filter, (47) [derived]
     omega_eps: float  # rad/s: speed below which the friction regressor sgn(omega) is linear (two encoder counts per sample), (24d), (32) [derived]
     jump_max: float  # rad: largest plausible change of the measured angle in one sample (twice the no-load speed), Sec. IV-A [derived]
-    fault_hold_samples: float  # 1: samples the last command is held on bad input before the output drops to 0 V, - [derived]
-    reacquire_samples: float  # 1: consecutive consistent samples (each within jump_max of the one before) after which a rejected position is re-acquired: 1 + ceil(3 tau_omega / T_s), Sec. IV-A [derived]
+    fault_hold_samples: int  # 1: samples the last command is held on bad input before the safe state (the opening voltage) starts, - [derived]
+    reacquire_samples: int  # 1: consecutive consistent samples (each within jump_max of the one before) after which a rejected position is re-acquired: 1 + ceil(3 tau_omega / T_s), Sec. IV-A [derived]
     r_0: float  # N*m/rad: initial r_hat = r(mu_0), (30) [derived]
     phi1_0: float  # N*m: initial phi1_hat: lumped Coulomb friction T_cm + T_ca / N_g, (32) [derived]
     phi1_min: float  # N*m: projection bound of phi1_hat (friction is dissipative), (32) [derived]
@@ -95,6 +95,17 @@ class Params:
     phi2_max: float  # N*m*s/rad: projection bound of phi2_hat, (33) [derived]
     phi0_max: float  # N*m: projection bound of the friction offset phi0_hat: the lumped static friction, (2) [derived]
     gamma_w: float  # J/V**2: weight of d_tilde^2 in W: p / (c1 c2), the unit-consistent form of (50) (audit estimates of c1, c2), (50) [derived]
+    omega_ref_max: float  # rad/s: reference speed limit |dtheta_md|: the no-load speed V_max p / q, (18) [derived]
+    accel_ref_max: float  # rad/s**2: reference acceleration limit |ddtheta_md|: the stall acceleration p V_max / J_bar, (18) [derived]
+    theta_m_min: float  # rad: stroke limit past the fully open stop: below it the opening voltage is cut, (9) [derived]
+    theta_m_max: float  # rad: maximum force stroke: the motor angle V_max reaches against the weakest reaction r_min; beyond it the closing voltage is cut, (18), (19d) [derived]
+    theta_md_max: float  # rad: reference stroke limit (the force limit): the motor angle at which V_max holds the stiffest reaction r_max against the nominal friction, so every admissible mu reaches it, (18), (19d) [derived]
+    du_max: float  # V: voltage-rate limit per sample, V_max T_s / (T_s + L_m / R_m), (1a) [derived]
+    v_frozen: float  # V: voltage change without a count change that marks a frozen encoder or a stuck motor, (2) [derived]
+    frozen_samples: int  # 1: samples without a count change under v_frozen after which the fault latches, (1), (18) [derived]
+    v_open: float  # V: magnitude of the opening voltage of the safe state, (2), (15b) [derived]
+    open_samples: int  # 1: samples of the opening voltage in the safe state before 0 V: the whole stroke at half the no-load speed, (18) [derived]
+    force_open_residual: float  # N: normal force static friction can hold at 0 V near self-locking, Phi(mu_max) phi1_max / r_min: why the safe state opens actively, (15b), (16b) [derived]
 
 DEFAULT_PARAMS = Params(
     R_m=0.6,
@@ -150,8 +161,8 @@ DEFAULT_PARAMS = Params(
     a_q=0.06058693718652421,
     omega_eps=0.9075712110370513,
     jump_max=0.47975832939140417,
-    fault_hold_samples=5.0,
-    reacquire_samples=7.0,
+    fault_hold_samples=5,
+    reacquire_samples=7,
     r_0=0.07493873744155241,
     phi1_0=0.028,
     phi1_min=0.0,
@@ -161,6 +172,17 @@ DEFAULT_PARAMS = Params(
     phi2_max=0.01670986666666667,
     phi0_max=0.033999999999999996,
     gamma_w=1.68405839702136,
+    omega_ref_max=239.42537909018355,
+    accel_ref_max=12450.19920318725,
+    theta_m_min=-0.8594942647906065,
+    theta_m_max=36.34850190588717,
+    theta_md_max=19.456687868149746,
+    du_max=8.0,
+    v_frozen=2.0069999999999997,
+    frozen_samples=6,
+    v_open=6.263999999999999,
+    open_samples=815,
+    force_open_residual=2568.8998814504425,
 )
 
 
@@ -264,6 +286,9 @@ def motor_angle_for_force(mu, F_nd, params=DEFAULT_PARAMS):
 
 MODE_APPROACH, MODE_SLIP_READY, MODE_ENGAGE = 0, 1, 2
 STATUS_OK, STATUS_HOLDING, STATUS_OPEN, STATUS_REACQUIRED = 0, 1, 2, 3
+HEALTH_OK, HEALTH_DEGRADED, HEALTH_FAULT = 0, 1, 2
+(REASON_NONE, REASON_MEASUREMENT, REASON_REFERENCE, REASON_JUMP, REASON_STATE, REASON_STROKE,
+ REASON_FROZEN) = range(7)
 VARIANTS = {"asmc_dob": 0, "asmc": 1, "smc": 2, "pd": 3}
 _STATE_FIELDS = ("theta_prev", "omega_hat", "r_hat", "mu_hat", "phi1_hat", "phi2_hat", "phi0_hat", "d_hat", "omega_f", "g_f", "theta_c_f", "s_omega_f", "u_prev", "u_prev2", "u_path", "theta_c_path", "v_prev", "s_omega_path", "z", )
 _REACQUIRED_FIELDS = ("theta_prev", "v_prev", "omega_hat", "u_prev2", "u_path", "theta_c_path", "s_omega_path", "omega_f", "g_f", "theta_c_f", "s_omega_f", "d_hat", )
@@ -312,6 +337,12 @@ class _State:
     - ``track_count``: length of the current track of consistent rejected samples (0: none)
     - ``status``: what the last sample did, ``STATUS_OK``, ``STATUS_HOLDING``, ``STATUS_OPEN``, ``STATUS_REACQUIRED``
     - ``reacquired_count``: re-acquisitions since construction
+    - ``u_anchor``: voltage chosen at the first sample of the current rest (no count change) [V]
+    - ``still_count``: consecutive good samples without a count change
+    - ``frozen_count``: of them, consecutive ones whose held voltage is v_frozen from ``u_anchor``
+    - ``open_count``: samples of the safe state so far (0 outside it)
+    - ``latched``: 1 after a latched fault (``REASON_FROZEN``) until ``clear_fault``
+    - ``reason``: the ``REASON_*`` code of the last sample
 
     Counters saturate at 65535, as in C.
     """
@@ -330,6 +361,9 @@ class _State:
         self.track_count = np.zeros(shape, dtype=np.int64)
         self.status = np.full(shape, STATUS_OK, dtype=np.int64)
         self.reacquired_count = np.zeros(shape, dtype=np.int64)
+        self.u_anchor = np.zeros(shape)
+        for name in ("still_count", "frozen_count", "open_count", "latched", "reason"):
+            setattr(self, name, np.zeros(shape, dtype=np.int64))
 
 
 class Controller:
@@ -371,16 +405,70 @@ class Controller:
         return self.state.status[()]
 
     @property
+    def health(self):
+        """HEALTH_OK, HEALTH_DEGRADED (HOLDING, REACQUIRED or a limit active) or HEALTH_FAULT (the safe state)."""
+        st = self.state
+        fault = (st.latched != 0) | (st.status == STATUS_OPEN)
+        degraded = (st.status != STATUS_OK) | (st.reason != REASON_NONE)
+        return np.where(fault, HEALTH_FAULT, np.where(degraded, HEALTH_DEGRADED, HEALTH_OK))[()]
+
+    @property
+    def reason(self):
+        """The REASON_* code of the last ``step`` (REASON_NONE when it was plainly OK)."""
+        return self.state.reason[()]
+
+    def clear_fault(self):
+        """Leave the safe state (C seca_ctrl_clear_fault): clears the latch, the fault and plausibility counters,
+        status and reason; the next sample starts the controller from its angle, the estimates are kept."""
+        st = self.state
+        for name in ("latched", "fault_count", "open_count", "still_count", "frozen_count", "track_count",
+                     "reason"):
+            setattr(st, name, np.zeros(self._shape, dtype=np.int64))
+        st.started = np.zeros(self._shape, dtype=bool)
+        st.u_prev = np.zeros(self._shape)
+        st.u_anchor = np.zeros(self._shape)
+        st.status = np.full(self._shape, STATUS_OK, dtype=np.int64)
+
+    @property
     def mu_hat(self):
         """The estimate of the disk friction coefficient, mu(r_hat) (inverse of (25))."""
         return self.state.mu_hat[()]
 
-    def _reject(self, rejected):
+    def _safe(self, entering):
+        """The safe state (C seca_ctrl_safe): -v_open for open_samples samples, then 0 V; status OPEN."""
         st, params = self.state, self.params
+        st.still_count = np.where(entering, 0, st.still_count)
+        st.frozen_count = np.where(entering, 0, st.frozen_count)
+        st.open_count = np.where(entering, np.minimum(st.open_count + 1, _COUNTER_MAX), st.open_count)
+        opening = np.where(st.open_count <= params.open_samples, -params.v_open, 0.0)
+        st.u_prev = np.where(entering, opening, st.u_prev)
+        st.status = np.where(entering, STATUS_OPEN, st.status)
+
+    def _reject(self, rejected, reason):
+        st, params = self.state, self.params
+        st.reason = np.where(rejected, reason, st.reason)
+        st.still_count = np.where(rejected, 0, st.still_count)  # the plausibility of motion restarts after it
+        st.frozen_count = np.where(rejected, 0, st.frozen_count)
         st.fault_count = np.where(rejected, np.minimum(st.fault_count + 1, _COUNTER_MAX), st.fault_count)
         opened = rejected & (st.fault_count > params.fault_hold_samples)
-        st.u_prev = np.where(opened, 0.0, st.u_prev)
-        st.status = np.where(opened, STATUS_OPEN, np.where(rejected, STATUS_HOLDING, st.status))
+        self._safe(opened)
+        st.status = np.where(rejected & ~opened, STATUS_HOLDING, st.status)
+
+    def _frozen(self, good, theta_m, u, restart):
+        """Plausibility of the good samples' motion (C seca_ctrl_frozen), before the commit: the samples whose
+        count has not changed for frozen_samples samples while the held voltage moved by more than v_frozen."""
+        st, params = self.state, self.params
+        moved = good & (restart | (np.abs(theta_m - st.theta_prev) >= params.encoder_resolution / 2))
+        still = good & ~moved
+        first = still & (st.still_count == 0)
+        counting = still & ~first
+        away = np.abs(st.u_prev - st.u_anchor) > params.v_frozen
+        st.u_anchor = np.where(first, u, st.u_anchor)
+        st.frozen_count = np.where(moved, 0, np.where(counting, np.where(
+            away, np.minimum(st.frozen_count + 1, _COUNTER_MAX), 0), st.frozen_count))
+        st.still_count = np.where(moved, 0, np.where(still, np.minimum(st.still_count + 1, _COUNTER_MAX),
+                                                     st.still_count))
+        return good & (st.frozen_count >= params.frozen_samples)
 
     def _input(self, value, name):
         """A step argument as a float64 array of the batch shape, or TypeError / ValueError naming it."""
@@ -414,8 +502,11 @@ class Controller:
         dob_on = 1.0 if variant == VARIANTS["asmc_dob"] else 0.0
         adapt_on = variant in (VARIANTS["asmc_dob"], VARIANTS["asmc"])
         with np.errstate(all="ignore"):
-            finite = np.isfinite(theta_m) & np.isfinite(theta_md) & np.isfinite(dtheta_md) & np.isfinite(ddtheta_md)
-            st.track_count = np.where(finite, st.track_count, 0)
+            latched = st.latched != 0  # in the safe state until clear_fault: no input is looked at
+            finite_m = np.isfinite(theta_m)
+            finite_ref = np.isfinite(theta_md) & np.isfinite(dtheta_md) & np.isfinite(ddtheta_md)
+            finite = finite_m & finite_ref & ~latched
+            st.track_count = np.where(finite | latched, st.track_count, 0)
             st.theta_prev = np.where(~st.started & finite, theta_m, st.theta_prev)
             elapsed = (st.fault_count + 1).astype(np.float64)
             jump = finite & ~(np.abs(theta_m - st.theta_prev) <= params.jump_max * elapsed)
@@ -455,14 +546,17 @@ class Controller:
             good = finite & (~jump | reacquired)
 
             # speed estimate, contact and friction regressors, z, eq. (21), (22)
+            theta_md_l = np.fmin(params.theta_md_max, np.fmax(params.theta_m_min, theta_md))
+            dtheta_md_l = np.fmin(params.omega_ref_max, np.fmax(dtheta_md, -params.omega_ref_max))
+            ddtheta_md_l = np.fmin(params.accel_ref_max, np.fmax(ddtheta_md, -params.accel_ref_max))
             v_raw = (-st.theta_prev + theta_m)/(params.T_s*elapsed)
             omega_hat = params.a_omega*(-st.omega_hat + v_raw) + st.omega_hat
             theta_c = np.fmax(0, theta_m - params.theta_m_contact)
             s_omega = omega_hat/np.fmax(params.omega_eps, abs(omega_hat))
-            z = dtheta_md + params.lambda_z*(-theta_m + theta_md) - omega_hat
+            z = dtheta_md_l + params.lambda_z*(-theta_m + theta_md_l) - omega_hat
             sat_z_t0 = abs(z)
             sat_z = np.where(np.less_equal(sat_z_t0, params.sigma_z), z/(params.delta_z + params.sigma_z), z/(params.delta_z + sat_z_t0))
-            domega_mr = ddtheta_md + params.lambda_z*(dtheta_md - omega_hat)
+            domega_mr = ddtheta_md_l + params.lambda_z*(dtheta_md_l - omega_hat)
 
             # disturbance observer, exact ZOH Q-filter, eq. (45)-(47)
             u_prev_held = st.u_prev
@@ -479,7 +573,9 @@ class Controller:
 
             # control law and voltage saturation, eq. (23)-(24)
             u_star = -d_hat_new + (params.K_z*z + model_on*(params.J_m_bar*domega_mr + params.M_z*sat_z + omega_hat*st.phi2_hat + s_omega*st.phi1_hat + st.phi0_hat + st.r_hat*theta_c))/params.p_gain
-            u = np.fmin(params.V_max, np.fmax(u_star, -params.V_max))
+            u_sat = np.fmin(params.V_max, np.fmax(u_star, -params.V_max))
+            u_rate = np.fmin(params.du_max + st.u_prev, np.fmax(u_sat, -params.du_max + st.u_prev))
+            u = np.where(np.greater_equal(theta_m, params.theta_m_max), np.fmin(0, u_rate), np.where(np.less_equal(theta_m, params.theta_m_min), np.fmax(0, u_rate), u_rate))
             adapt_gate = np.where(adapt_on & (u_star == u), 1.0, 0.0)
             engage_gate = np.where(self.mode == MODE_ENGAGE, adapt_gate, 0.0)
             offset_gate = np.where(self.mode == MODE_SLIP_READY, adapt_gate, 0.0)
@@ -499,7 +595,10 @@ class Controller:
         for name, value in before.items():
             setattr(st, name, np.where(undone, value, getattr(st, name)))
         st.track_count = np.where(undone, 0, st.track_count)
-        self._reject(~good)
+        bad_reason = np.where(~finite_m, REASON_MEASUREMENT, np.where(~finite_ref, REASON_REFERENCE, np.where(
+            jump & ~reacquired, REASON_JUMP, REASON_STATE)))
+        self._reject(~good & ~latched, bad_reason)
+        frozen = self._frozen(good, theta_m, u, reacquired)
         st.theta_prev = np.where(good, theta_m, st.theta_prev)
         st.omega_hat = np.where(good, omega_hat, st.omega_hat)
         st.r_hat = np.where(good, r_hat_new, st.r_hat)
@@ -526,7 +625,16 @@ class Controller:
         st.reacquired_count = np.where(reacquired, np.minimum(st.reacquired_count + 1, _COUNTER_MAX),
                                        st.reacquired_count)
         st.status = np.where(reacquired, STATUS_REACQUIRED, np.where(good, STATUS_OK, st.status))
-        return np.where(good, u, st.u_prev)[()]
+        stroke = (theta_m >= params.theta_m_max) | (theta_m <= params.theta_m_min)
+        limited = (theta_md_l != theta_md) | (dtheta_md_l != dtheta_md) | (ddtheta_md_l != ddtheta_md)
+        reason = np.where(stroke, REASON_STROKE, np.where(limited, REASON_REFERENCE, np.where(
+            reacquired, REASON_JUMP, REASON_NONE)))
+        st.reason = np.where(good, reason, st.reason)
+        st.open_count = np.where(good, 0, st.open_count)
+        st.latched = np.where(frozen, 1, st.latched)
+        st.reason = np.where(frozen, REASON_FROZEN, st.reason)
+        self._safe(frozen | latched)
+        return np.where(good & ~frozen, u, st.u_prev)[()]
 
 
 # ---------------------------------------------------------------------------------------------------------------
