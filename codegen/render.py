@@ -16,6 +16,7 @@ TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
 #: output path -> template name
 OUTPUTS: dict[str, str] = {
     "c/seca_controller.h": "seca_controller.h.jinja",
+    "c/seca_monitors.h": "seca_monitors.h.jinja",
     "c/seca_controller.c": "seca_controller.c.jinja",
     "c/CMakeLists.txt": "CMakeLists.txt.jinja",
     "c/seca_controller.mk": "seca_controller.mk.jinja",

@@ -284,7 +284,7 @@ def build_c_library(folder: Path, precision: str = "double") -> Path:
         if recorded is not None and os.path.isfile(library) and not os.path.islink(library) \
                 and _file_sha256(library) == recorded:
             return library
-        for source in ("c/seca_controller.c", "c/seca_controller.h"):
+        for source in ("c/seca_controller.c", "c/seca_controller.h", "c/seca_monitors.h"):
             verified_bytes(folder, source)
         handle, temporary = tempfile.mkstemp(prefix=".build-", suffix=".so", dir=folder / "c")
         os.close(handle)

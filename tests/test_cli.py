@@ -17,8 +17,8 @@ from seca import paths
 
 CLI_TIMEOUT_S = 120
 REFERENCE = tomllib.loads(paths.REFERENCE_HARDWARE.read_text(encoding="utf-8"))
-GENERATED_FILES = ("manifest.json", "c/seca_controller.h", "c/seca_controller.c", "c/CMakeLists.txt",
-                   "c/seca_controller.mk", "numpy/seca_controller.py")
+GENERATED_FILES = ("manifest.json", "c/seca_controller.h", "c/seca_monitors.h", "c/seca_controller.c",
+                   "c/CMakeLists.txt", "c/seca_controller.mk", "numpy/seca_controller.py")
 
 
 def seca_executable() -> str:

@@ -267,16 +267,19 @@ def c_names_in_api_doc() -> set[str]:
 
 
 def declared_in_header() -> set[str]:
-    header = (paths.GENERATED_DIR / "c" / "seca_controller.h").read_text(encoding="utf-8")
-    functions = set(re.findall(r"^(?:seca_real_t|void)\s+(seca_[A-Za-z0-9_]+)\(", header, re.MULTILINE))
+    """The public names of the generated headers (the controller's and the monitors')."""
+    header = "".join((paths.GENERATED_DIR / "c" / name).read_text(encoding="utf-8")
+                     for name in ("seca_controller.h", "seca_monitors.h"))
+    functions = set(re.findall(r"^(?:seca_real_t|void|seca_[a-z]+_t|int)\s+(seca_[A-Za-z0-9_]+)\(", header,
+                               re.MULTILINE))
     types = set(re.findall(r"\b(seca_[a-z0-9_]+_t);", header))  # the name a typedef ends with
-    enumerators = set(re.findall(r"\b(SECA_(?:MODE|VARIANT)_[A-Z_]+)\b", header))
+    enumerators = set(re.findall(r"\b(SECA_(?:MODE|VARIANT|STATUS|HEALTH|REASON)_[A-Z_]+)\b", header))
     return functions | types | enumerators | {"seca_params_default"}
 
 
 def test_api_doc_names_are_declared_in_the_generated_header() -> None:
     c_dir = paths.GENERATED_DIR / "c"
-    header = (c_dir / "seca_controller.h").read_text(encoding="utf-8")
+    header = "".join((c_dir / name).read_text(encoding="utf-8") for name in ("seca_controller.h", "seca_monitors.h"))
     make_fragment = (c_dir / "seca_controller.mk").read_text(encoding="utf-8")
     documented = c_names_in_api_doc() - {"seca_controller"}  # the library target and file names
     make_variables = {name for name in documented if name.startswith("SECA_CONTROLLER_")}

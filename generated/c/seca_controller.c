@@ -6,6 +6,7 @@
  * Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (2), (4), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
  */
 #include "seca_controller.h"
+#include "seca_monitors.h"
 
 #include <math.h>
 #include <stddef.h>

@@ -7,7 +7,8 @@
  */
 /**
  * @file seca_controller.h
- * @brief SECA static relations (paper Sec. II), the ASMC-DOB controller (Sec. III) and its Lyapunov monitors;
+ * @brief SECA static relations (paper Sec. II) and the ASMC-DOB controller (Sec. III) with its safety layer
+ *        (the Lyapunov monitors of the proofs are in seca_monitors.h, for simulation and bench use);
  *        C99, no heap, no recursion, no globals but const data.
  *
  * Angles are motor-shaft radians. The static relations (14), (16b), (19d) use the paper's convention, where
@@ -16,6 +17,23 @@
  *
  * Admissible arguments: each function states its domain. Outside it, or for a non-finite argument, the
  * function returns NaN (quiet) and computes nothing else: a caller checks with isnan().
+ *
+ * For the firmware (a worked example: examples/firmware/ in the seca repository):
+ *   - Reentrancy: no global or static mutable data. All state is in the seca_ctrl_t the caller owns: one
+ *     seca_ctrl_t per controlled actuator; a given seca_ctrl_t must be used by one context at a time (call
+ *     seca_ctrl_step from one ISR or one task, never from two concurrently, and do not read its fields from
+ *     another context while a step runs). Distinct seca_ctrl_t may be stepped concurrently.
+ *   - Rate: call seca_ctrl_step exactly once per sample T_s = 0.001 s (seca_params_t.T_s),
+ *     with the angle sampled at that instant; every filter and limit is discretized for that rate.
+ *   - Parameters: pass the same seca_params_t (seca_params_default, or a copy of it) to seca_ctrl_init and to
+ *     every seca_ctrl_step of that controller; never edit a derived field on its own (regenerate instead).
+ *   - Modes (seca_ctrl_set_mode, any time between steps; u stays continuous): APPROACH from init while the plate
+ *     moves from the fully open position to short of contact; SLIP_READY once the reference holds short of
+ *     contact (theta_md < theta_m_contact, where the friction offset adapts); ENGAGE when the force target
+ *     starts (theta_md at or beyond theta_m_contact, where r_hat and mu_hat adapt). Back to APPROACH (or
+ *     SLIP_READY) when the clutch is to open again: set the mode before the reference leaves contact.
+ *   - Units: SI throughout; angles in rad on the motor shaft, speeds rad/s, accelerations rad/s^2, voltages V.
+ *   - Counts of samples are unsigned int (fault_hold_samples, reacquire_samples, frozen_samples, open_samples).
  *
  * Hardware checks passed at generation:
  *   - mu bounds: mu_min < mu_max (value 0.2)
@@ -274,8 +292,9 @@ typedef struct {
     seca_reason_t reason;
 } seca_step_status_t;
 
-/** Controller state; a complete type so that it can be declared statically. Fields are read-only to the
- *  user (use seca_ctrl_init / seca_ctrl_set_mode / seca_ctrl_step). Counters saturate at 65535. */
+/** Controller state; a complete type so that it can be declared statically (no heap). Private to the
+ *  controller: write it only through seca_ctrl_init / seca_ctrl_set_mode / seca_ctrl_step / seca_ctrl_clear_fault;
+ *  read the status through seca_ctrl_status / seca_ctrl_health / seca_ctrl_reason. Counters saturate at 65535. */
 struct seca_ctrl {
     seca_real_t theta_prev; /**< motor angle of the last good sample, theta_m(t_k-1) [rad] */
     seca_real_t omega_hat; /**< speed estimate: backward difference through the tau_omega low-pass [rad/s] */
@@ -326,15 +345,31 @@ void seca_ctrl_set_mode(seca_ctrl_t *c, seca_mode_t mode);
  *  (mode unchanged, mode_rejections incremented). */
 int seca_ctrl_set_mode_checked(seca_ctrl_t *c, int mode);
 /**
- * @brief One sample of the controller.
- * @param theta_m measured motor angle (rad, from the fully open position, free stroke included)
- * @param theta_md, dtheta_md, ddtheta_md desired motor angle (same convention), speed, acceleration
- * @return the motor voltage u, saturated to +-V_max.
+ * @brief One sample of the controller; call once per T_s (see the file comment for context and rate).
+ * @param c the controller state (seca_ctrl_init first); one context at a time
+ * @param p the parameters given to seca_ctrl_init
+ * @param theta_m measured motor angle [rad], from the fully open position (free stroke included)
+ * @param theta_md desired motor angle [rad], same convention
+ * @param dtheta_md its time derivative [rad/s]
+ * @param ddtheta_md its second time derivative [rad/s^2]
+ * @return the motor voltage u [V], |u| <= V_max. The status of the step: seca_ctrl_status(),
+ *         seca_ctrl_health(), seca_ctrl_reason(), or use seca_ctrl_step_status().
+ *
+ * Safety layer (limits derived from the hardware file, fields of seca_params_t): the reference is limited to
+ * [theta_m_min, theta_md_max] (the force limit), |dtheta_md| <= omega_ref_max, |ddtheta_md| <= accel_ref_max
+ * (DEGRADED, SECA_REASON_REFERENCE); the voltage changes by at most du_max per sample; at theta_m >= theta_m_max
+ * (the maximum force stroke) no closing voltage, at theta_m <= theta_m_min no opening one (DEGRADED,
+ * SECA_REASON_STROKE). When the count has not changed for frozen_samples samples while the held voltage moved
+ * more than v_frozen away from the one chosen at rest (a frozen encoder or a stuck motor), the fault latches
+ * (SECA_REASON_FROZEN). The safe state (status OPEN, health FAULT) drives the plate open actively: u = -v_open
+ * for open_samples samples, then 0 V (0 V alone leaves up to force_open_residual N of normal force near
+ * self-locking). A latched fault stays until seca_ctrl_clear_fault(); the safe state reached by a burst of
+ * rejected samples ends at the next good sample.
  *
  * Bad input (a non-finite argument, a change of theta_m beyond jump_max per elapsed sample, or any value that
  * would make the state non-finite) is rejected: the state is left untouched, the last command is held for
- * fault_hold_samples samples, then the output is 0 V until a good sample arrives. Every estimate stays inside
- * its projection bounds and |u| <= V_max whatever the input sequence.
+ * fault_hold_samples samples (HOLDING), then the safe state (OPEN) until a good sample arrives. Every estimate
+ * stays inside its projection bounds and |u| <= V_max whatever the input sequence.
  *
  * Recovery: finite samples rejected as jumps form a track while each is within jump_max of the one before.
  * The sample that makes the track reacquire_samples long (N = 1 + ceil(3 tau_omega / T_s), a field of
@@ -362,23 +397,6 @@ seca_reason_t seca_ctrl_reason(const seca_ctrl_t *c);
 void seca_ctrl_clear_fault(seca_ctrl_t *c);
 /** The current estimate of the disk friction coefficient, mu_hat = mu(r_hat) (inverse of (25)). */
 seca_real_t seca_ctrl_mu_hat(const seca_ctrl_t *c);
-
-/* ---------------------------------------------------------------------------------------------------------
- * Lyapunov monitors: the functions of the proofs, for a simulation or bench where the truth is known.
- * --------------------------------------------------------------------------------------------------------- */
-
-/** True values, known only in simulation: r (19d), phi_1, phi_2' = phi_2 + q (22), d_l (19e), and the friction
- *  offset phi_0 (the mean of the +/- Coulomb levels of (2)), SI units. */
-typedef struct { seca_real_t r, phi1, phi2, d_l, phi0; } seca_truth_t;
-
-/** V = J_bar z^2/2 + (r - r_hat)^2/(2 epsilon) + (phi1 - phi1_hat)^2/(2 delta_1) + (phi2' - phi2_hat)^2/(2 delta_2) + (phi0 - phi0_hat)^2/(2 delta_0), at the last sample's z and the current estimates; eq. (34). 23 operations after CSE. */
-seca_real_t seca_lyapunov_V(const seca_params_t *p, const seca_ctrl_t *c, const seca_truth_t *t);
-/** the right-hand side -K z^2 of (37): dV/dt <= -K z^2 along the continuous-time loop; eq. (37). 3 operations after CSE. */
-seca_real_t seca_lyapunov_V_bound(const seca_params_t *p, const seca_ctrl_t *c);
-/** W = V + (gamma/2) (d_l - d_hat)^2, the unit-consistent form of (50); eq. (50). 28 operations after CSE. */
-seca_real_t seca_lyapunov_W(const seca_params_t *p, const seca_ctrl_t *c, const seca_truth_t *t);
-/** -(K/2) z^2 - gamma (1/tau_q - 1/tau_q*) (d_l - d_hat)^2: the bound of (57) on dW/dt in the unit-invariant form (negative for tau_q < tau_q*); eq. (57). 22 operations after CSE. */
-seca_real_t seca_lyapunov_W_bound(const seca_params_t *p, const seca_ctrl_t *c, const seca_truth_t *t);
 
 #ifdef __cplusplus
 }
