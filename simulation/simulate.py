@@ -159,7 +159,7 @@ class Run:
         return self.stroke_per_motor_angle * self.theta_m
 
 
-#: the faults a scenario's ``[fault]`` table can inject (docs/simulation.md): kind -> what it does
+#: the faults a scenario's ``[fault]`` table can inject (docs/controller.md, "Safety layer"): kind -> what it does
 FAULT_KINDS = {
     "frozen_encoder": "the measured angle stays at its value at `start`",
     "lost_counts": "from `start` the encoder reports `counts` counts less (negative: more)",
@@ -341,6 +341,7 @@ def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
     trajectory = scenario["trajectory"]
     p = backend.params
     move_stroke = p.beta * move_height(p, trajectory, scenario_path.name) / p.N_g  # refuses before any run
+    fault_injection(scenario.get("fault"), scenario_path.name)
     truth_plant = plant_parameters(p, scenario.get("mismatch", {}), mu=p.mu_0) if monitor else None
     monitors: dict[str, Monitor] = {}
     runs = {}
@@ -382,6 +383,7 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
     scenario = load_scenario(scenario_path)
     traj = scenario["trajectory"]
     mus = true_friction_coefficients(backend.params, scenario.get("truth", {}), scenario_path.name)
+    fault_injection(scenario.get("fault"), scenario_path.name)  # refuses a bad [fault] table before any run
     for mu in mus:  # refuse before the first run, not after the others
         force_target(backend, traj, mu, scenario_path.name)
     runs = {}
