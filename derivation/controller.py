@@ -525,6 +525,9 @@ def controller_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
     )
 
 
+#: the largest count of samples the safety layer's windows take: one below the saturation of the C counters
+#: (65535), so that a saturated counter still ends its window
+COUNT_LIMIT = 0xFFFE
 #: derived constants that count samples: ``unsigned int`` in the C parameters, ``int`` in NumPy
 COUNT_CONSTANTS: tuple[str, ...] = ("fault_hold_samples", "reacquire_samples", "frozen_samples", "open_samples")
 
@@ -544,11 +547,12 @@ def safety_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
       towards it is cut.
     - Voltage rate: |u_k - u_k-1| <= V_max T_s / (T_s + tau_e): a full swing no faster than the armature current
       can follow.
-    - Frozen encoder / stuck motor: the held voltage differs from the one held when the angle last changed by
-      more than v_frozen = 4 phi0_max / p + V_max / 32 (twice the static breakaway band of (2) at twice its
-      nominal level, plus a floor), and the count has not changed for frozen_samples = 1 + ceil((2 sqrt(2 Delta
-      J_bar / (p V_max / 32)) + 3 tau_e) / T_s) samples (twice the time the floor torque needs to move the motor
-      one count from rest, after three electrical time constants).
+    - Frozen encoder / stuck motor: the held voltage differs from the one chosen at the first sample of the rest
+      (no count change) by more than v_frozen = 4 phi0_max / p + V_max / 32 (twice the static breakaway band of
+      (2) at twice its nominal level, plus a floor), and the count has not changed for frozen_samples = 1 +
+      ceil((2 sqrt(2 Delta J_bar / (p V_max / 32)) + 3 tau_e) / T_s) samples (twice the time the floor torque
+      needs to move the motor one count from rest, after three electrical time constants); at most COUNT_LIMIT,
+      as open_samples.
     - Safe state: u = -v_open, v_open = min(V_max, 2 phi1_max / p + V_max / 4) (twice the largest friction the
       projection admits, plus a quarter of the supply), for open_samples = ceil((theta_m_max 2 phi2_0 / (p
       v_open) + 3 tau_e + 3 J_bar / phi2_min) / T_s) samples (the whole stroke at half the nominal no-load speed
@@ -578,12 +582,13 @@ def safety_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
          "voltage-rate limit per sample, V_max T_s / (T_s + L_m / R_m)"),
         ("v_frozen", 4 * phi0_max / p + s.V_max / 32, "V", "(2)",
          "voltage change without a count change that marks a frozen encoder or a stuck motor"),
-        ("frozen_samples", 1 + sp.ceiling((2 * sp.sqrt(2 * count * J_bar / floor_torque) + 3 * tau_e) / s.T_s),
-         "1", "(1), (18)", "samples without a count change under v_frozen after which the fault latches"),
+        ("frozen_samples", sp.Min(1 + sp.ceiling((2 * sp.sqrt(2 * count * J_bar / floor_torque) + 3 * tau_e) / s.T_s),
+                                  COUNT_LIMIT), "1", "(1), (18)",
+         "samples without a count change under v_frozen after which the fault latches"),
         ("v_open", sp.Min(s.V_max, 2 * phi1_max / p + s.V_max / 4), "V", "(2), (15b)",
          "magnitude of the opening voltage of the safe state"),
-        ("open_samples", sp.ceiling((theta_max * 2 * phi2_0 / (p * v_open) + 3 * tau_e + 3 * J_bar / phi2_min)
-                                    / s.T_s), "1", "(18)",
+        ("open_samples", sp.Min(sp.ceiling((theta_max * 2 * phi2_0 / (p * v_open) + 3 * tau_e + 3 * J_bar / phi2_min)
+                                           / s.T_s), COUNT_LIMIT), "1", "(18)",
          "samples of the opening voltage in the safe state before 0 V: the whole stroke at half the no-load speed"),
         ("force_open_residual", reduction.normal_force_gain(s.mu_max) * phi1_max / r_min, "N", "(15b), (16b)",
          "normal force static friction can hold at 0 V near self-locking, Phi(mu_max) phi1_max / r_min: why the "

@@ -183,11 +183,11 @@ def test_derived_constants_by_hand(hardware_numbers: dict) -> None:
         "theta_md_max": hand["theta_m_contact"] + max(0, p * h["V_max"] - hand["phi1_0"]) / hand["r_max"],
         "du_max": h["V_max"] * h["T_s"] / (h["T_s"] + tau_e),
         "v_frozen": 4 * hand["phi0_max"] / p + h["V_max"] / 32,
-        "frozen_samples": 1 + mpmath.ceil((2 * mpmath.sqrt(2 * count * hand["J_m_bar"] / (p * h["V_max"] / 32))
-                                           + 3 * tau_e) / h["T_s"]),
+        "frozen_samples": min(0xFFFE, 1 + mpmath.ceil(
+            (2 * mpmath.sqrt(2 * count * hand["J_m_bar"] / (p * h["V_max"] / 32)) + 3 * tau_e) / h["T_s"])),
         "v_open": v_open,
-        "open_samples": mpmath.ceil((theta_m_max * 2 * phi2_0 / (p * v_open) + 3 * tau_e
-                                     + 3 * hand["J_m_bar"] / hand["phi2_min"]) / h["T_s"]),
+        "open_samples": min(0xFFFE, mpmath.ceil((theta_m_max * 2 * phi2_0 / (p * v_open) + 3 * tau_e
+                                                 + 3 * hand["J_m_bar"] / hand["phi2_min"]) / h["T_s"])),
         # Phi(mu_max) = beta k_a k_p / (N_g (k_b + k_a)), (16b)
         "force_open_residual": beta * h["k_a"] * h["k_p"] / (h["N_g"] * (k_b_max + h["k_a"])) * hand["phi1_max"]
         / hand["r_min"],
