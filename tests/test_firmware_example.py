@@ -45,3 +45,21 @@ def test_the_example_links_for_cortex_m4f_in_single_precision(generated, tmp_pat
                              check=True).stdout
     assert re.search(r"\bseca_app_step\b", symbols) and re.search(r"\bseca_ctrl_step_status\b", symbols)
     assert not re.search(r"\b__aeabi_d(add|sub|mul|div)\b", symbols), "the float build computes in double"
+
+
+def test_the_header_states_what_a_firmware_engineer_needs() -> None:
+    """Reentrancy, the call rate, the parameters rule, the mode rules, the unit of every step argument, the status
+    entry points; and the monitors in their own header, not in the production one."""
+    folder = support.paths.REPO_ROOT / "generated" / "c"
+    header = (folder / "seca_controller.h").read_text(encoding="utf-8")
+    for phrase in ("Reentrancy: no global or static mutable data", "one context at a time",
+                   "call seca_ctrl_step exactly once per sample T_s", "pass the same seca_params_t",
+                   "APPROACH from init", "SLIP_READY once", "ENGAGE when", "@param theta_m measured motor angle [rad]",
+                   "@param dtheta_md its time derivative [rad/s]", "@param ddtheta_md its second time derivative "
+                   "[rad/s^2]", "seca_ctrl_step_status(", "seca_ctrl_clear_fault(", "#define SECA_VERSION ",
+                   "#define SECA_HARDWARE_SHA256 "):
+        assert phrase in header, phrase
+    assert "seca_truth_t" not in header and "seca_lyapunov" not in header
+    monitors = (folder / "seca_monitors.h").read_text(encoding="utf-8")
+    assert '#include "seca_controller.h"' in monitors and "seca_truth_t;" in monitors
+    assert "seca_lyapunov_W_bound(" in monitors
