@@ -434,7 +434,7 @@ static seca_real_t seca_ctrl_update(seca_ctrl_t *c, const seca_params_t *p, seca
     const seca_real_t u_rate = fmin(p->du_max + c->u_prev, fmax(u_sat, -p->du_max + c->u_prev));
     const seca_real_t u = ((theta_m >= p->theta_m_max) ? (fmin(0, u_rate)) : (((theta_m <= p->theta_m_min) ? (fmax(0, u_rate)) : (u_rate))));
     /* adaptation runs only for adaptive variants and only when the command is not saturated */
-    const seca_real_t adapt_gate = (adapt_on > 0 && u_star == u) ? 1 : 0;
+    const seca_real_t adapt_gate = (adapt_on > 0 && !(u_star < u) && !(u_star > u)) ? 1 : 0; /* u_star == u, without -Wfloat-equal */
     const seca_real_t engage_gate = (c->mode == SECA_MODE_ENGAGE) ? adapt_gate : 0;
     const seca_real_t offset_gate = (c->mode == SECA_MODE_SLIP_READY) ? adapt_gate : 0;
 
