@@ -3,11 +3,12 @@
  * Hardware: "seca_reference.toml" (sha256 62c80551faefba0b9750bf9e38441203776bd19fbd069cbaa57365ae53a783d3); audit verdict: passed.
  * Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
  * Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
- * Position Tracking" (SECA, ASMC-DOB); equations (2), (4), (8), (9), (12), (14), (15b), (16b), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
+ * Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (2), (4), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
  */
 /**
  * @file seca_controller.h
- * @brief SECA static relations (paper Sec. II), the ASMC-DOB controller (Sec. III) and its Lyapunov monitors;
+ * @brief SECA static relations (paper Sec. II) and the ASMC-DOB controller (Sec. III) with its safety layer
+ *        (the Lyapunov monitors of the proofs are in seca_monitors.h, for simulation and bench use);
  *        C99, no heap, no recursion, no globals but const data.
  *
  * Angles are motor-shaft radians. The static relations (14), (16b), (19d) use the paper's convention, where
@@ -16,6 +17,23 @@
  *
  * Admissible arguments: each function states its domain. Outside it, or for a non-finite argument, the
  * function returns NaN (quiet) and computes nothing else: a caller checks with isnan().
+ *
+ * For the firmware (a worked example: examples/firmware/ in the seca repository):
+ *   - Reentrancy: no global or static mutable data. All state is in the seca_ctrl_t the caller owns: one
+ *     seca_ctrl_t per controlled actuator; a given seca_ctrl_t must be used by one context at a time (call
+ *     seca_ctrl_step from one ISR or one task, never from two concurrently, and do not read its fields from
+ *     another context while a step runs). Distinct seca_ctrl_t may be stepped concurrently.
+ *   - Rate: call seca_ctrl_step exactly once per sample T_s = 0.001 s (seca_params_t.T_s),
+ *     with the angle sampled at that instant; every filter and limit is discretized for that rate.
+ *   - Parameters: pass the same seca_params_t (seca_params_default, or a copy of it) to seca_ctrl_init and to
+ *     every seca_ctrl_step of that controller; never edit a derived field on its own (regenerate instead).
+ *   - Modes (seca_ctrl_set_mode, any time between steps; u stays continuous): APPROACH from init while the plate
+ *     moves from the fully open position to short of contact; SLIP_READY once the reference holds short of
+ *     contact (theta_md < theta_m_contact, where the friction offset adapts); ENGAGE when the force target
+ *     starts (theta_md at or beyond theta_m_contact, where r_hat and mu_hat adapt). Back to APPROACH (or
+ *     SLIP_READY) when the clutch is to open again: set the mode before the reference leaves contact.
+ *   - Units: SI throughout; angles in rad on the motor shaft, speeds rad/s, accelerations rad/s^2, voltages V.
+ *   - Counts of samples are unsigned int (fault_hold_samples, reacquire_samples, frozen_samples, open_samples).
  *
  * Hardware checks passed at generation:
  *   - mu bounds: mu_min < mu_max (value 0.2)
@@ -68,6 +86,10 @@ extern "C" {
 /** Real type of every quantity: double (`seca generate --precision double`). */
 typedef double seca_real_t;
 #define SECA_PRECISION_DOUBLE 1
+/** Version of the generator that wrote this file. */
+#define SECA_VERSION "0.1.0"
+/** sha256 of the hardware file this code was generated from (hex): compare it with the file you ship. */
+#define SECA_HARDWARE_SHA256 "62c80551faefba0b9750bf9e38441203776bd19fbd069cbaa57365ae53a783d3"
 /** Verdict of the hardware-dependent proof obligations at generation: "passed" or "unaudited". */
 #define SECA_AUDIT_VERDICT "passed"
 
@@ -127,8 +149,8 @@ struct seca_params {
     seca_real_t a_q; /**< 1: ZOH coefficient of the Q-filter, (47) [derived] */
     seca_real_t omega_eps; /**< rad/s: speed below which the friction regressor sgn(omega) is linear (two encoder counts per sample), (24d), (32) [derived] */
     seca_real_t jump_max; /**< rad: largest plausible change of the measured angle in one sample (twice the no-load speed), Sec. IV-A [derived] */
-    seca_real_t fault_hold_samples; /**< 1: samples the last command is held on bad input before the output drops to 0 V, - [derived] */
-    seca_real_t reacquire_samples; /**< 1: consecutive consistent samples (each within jump_max of the one before) after which a rejected position is re-acquired: 1 + ceil(3 tau_omega / T_s), Sec. IV-A [derived] */
+    unsigned int fault_hold_samples; /**< count of samples: samples the last command is held on bad input before the safe state (the opening voltage) starts, - [derived] */
+    unsigned int reacquire_samples; /**< count of samples: consecutive consistent samples (each within jump_max of the one before) after which a rejected position is re-acquired: 1 + ceil(3 tau_omega / T_s), Sec. IV-A [derived] */
     seca_real_t r_0; /**< N*m/rad: initial r_hat = r(mu_0), (30) [derived] */
     seca_real_t phi1_0; /**< N*m: initial phi1_hat: lumped Coulomb friction T_cm + T_ca / N_g, (32) [derived] */
     seca_real_t phi1_min; /**< N*m: projection bound of phi1_hat (friction is dissipative), (32) [derived] */
@@ -138,6 +160,17 @@ struct seca_params {
     seca_real_t phi2_max; /**< N*m*s/rad: projection bound of phi2_hat, (33) [derived] */
     seca_real_t phi0_max; /**< N*m: projection bound of the friction offset phi0_hat: the lumped static friction, (2) [derived] */
     seca_real_t gamma_w; /**< J/V**2: weight of d_tilde^2 in W: p / (c1 c2), the unit-consistent form of (50) (audit estimates of c1, c2), (50) [derived] */
+    seca_real_t omega_ref_max; /**< rad/s: reference speed limit |dtheta_md|: the no-load speed V_max p / q, (18) [derived] */
+    seca_real_t accel_ref_max; /**< rad/s**2: reference acceleration limit |ddtheta_md|: the stall acceleration p V_max / J_bar, (18) [derived] */
+    seca_real_t theta_m_min; /**< rad: stroke limit past the fully open stop: below it the opening voltage is cut, (9) [derived] */
+    seca_real_t theta_m_max; /**< rad: maximum force stroke: the motor angle V_max reaches against the weakest reaction r_min; beyond it the closing voltage is cut, (18), (19d) [derived] */
+    seca_real_t theta_md_max; /**< rad: reference stroke limit (the force limit): the motor angle at which V_max holds the stiffest reaction r_max against the nominal friction, so every admissible mu reaches it, (18), (19d) [derived] */
+    seca_real_t du_max; /**< V: voltage-rate limit per sample, V_max T_s / (T_s + L_m / R_m), (1a) [derived] */
+    seca_real_t v_frozen; /**< V: voltage change without a count change that marks a frozen encoder or a stuck motor, (2) [derived] */
+    unsigned int frozen_samples; /**< count of samples: samples without a count change under v_frozen after which the fault latches, (1), (18) [derived] */
+    seca_real_t v_open; /**< V: magnitude of the opening voltage of the safe state, (2), (15b) [derived] */
+    unsigned int open_samples; /**< count of samples: samples of the opening voltage in the safe state before 0 V: the whole stroke at half the no-load speed, (18) [derived] */
+    seca_real_t force_open_residual; /**< N: normal force static friction can hold at 0 V near self-locking, Phi(mu_max) phi1_max / r_min: why the safe state opens actively, (15b), (16b) [derived] */
 };
 typedef struct seca_params seca_params_t;
 
@@ -226,12 +259,42 @@ typedef enum {
     SECA_STATUS_OK = 0,         /**< the sample was good: u is the control law's */
     SECA_STATUS_HOLDING = 1,    /**< the sample was rejected: u is the last command, held (fault_count <=
                                      fault_hold_samples) */
-    SECA_STATUS_OPEN = 2,       /**< the sample was rejected and the hold has run out: u = 0 V (clutch open) */
+    SECA_STATUS_OPEN = 2,       /**< the safe state: -v_open for open_samples samples, then 0 V. Reached when
+                                     the hold has run out, or latched by a plausibility fault */
     SECA_STATUS_REACQUIRED = 3  /**< the sample was good and re-acquired the position after a consistent track */
 } seca_status_t;
 
-/** Controller state; a complete type so that it can be declared statically. Fields are read-only to the
- *  user (use seca_ctrl_init / seca_ctrl_set_mode / seca_ctrl_step). Counters saturate at 65535. */
+/** How healthy the controller is after the last step (seca_ctrl_health()). */
+typedef enum {
+    SECA_HEALTH_OK = 0,       /**< status OK and no limit active */
+    SECA_HEALTH_DEGRADED = 1, /**< still controlling: HOLDING, REACQUIRED, or a limit active (reason says which) */
+    SECA_HEALTH_FAULT = 2     /**< the safe state (status OPEN); latched faults need seca_ctrl_clear_fault() */
+} seca_health_t;
+
+/** Why the last step was not plainly OK (seca_ctrl_reason()); SECA_REASON_NONE when it was. */
+typedef enum {
+    SECA_REASON_NONE = 0,
+    SECA_REASON_MEASUREMENT = 1, /**< theta_m not finite: rejected */
+    SECA_REASON_REFERENCE = 2,   /**< the reference not finite (rejected), or beyond its limits (limited:
+                                      theta_m_min..theta_m_max, +-omega_ref_max, +-accel_ref_max) */
+    SECA_REASON_JUMP = 3,        /**< theta_m moved more than jump_max per sample (twice the no-load speed):
+                                      rejected; with status REACQUIRED: the position was re-acquired */
+    SECA_REASON_STATE = 4,       /**< the sample would have made the state non-finite: rejected */
+    SECA_REASON_STROKE = 5,      /**< theta_m at or past a stroke limit: the voltage towards it is cut to 0 */
+    SECA_REASON_FROZEN = 6       /**< no count change for frozen_samples samples while the held voltage moved by
+                                      more than v_frozen: frozen encoder or stuck motor. Latched */
+} seca_reason_t;
+
+/** The status a step reports through seca_ctrl_step_status(). */
+typedef struct {
+    seca_status_t status;
+    seca_health_t health;
+    seca_reason_t reason;
+} seca_step_status_t;
+
+/** Controller state; a complete type so that it can be declared statically (no heap). Private to the
+ *  controller: write it only through seca_ctrl_init / seca_ctrl_set_mode / seca_ctrl_step / seca_ctrl_clear_fault;
+ *  read the status through seca_ctrl_status / seca_ctrl_health / seca_ctrl_reason. Counters saturate at 65535. */
 struct seca_ctrl {
     seca_real_t theta_prev; /**< motor angle of the last good sample, theta_m(t_k-1) [rad] */
     seca_real_t omega_hat; /**< speed estimate: backward difference through the tau_omega low-pass [rad/s] */
@@ -262,6 +325,12 @@ struct seca_ctrl {
     unsigned int status;           /**< the seca_status_t of the last sample (SECA_STATUS_OK after init) */
     unsigned int reacquired_count; /**< re-acquisitions since init */
     unsigned int mode_rejections;  /**< seca_ctrl_set_mode / seca_ctrl_set_mode_checked calls refused */
+    seca_real_t u_anchor;          /**< voltage chosen at the first sample of the current rest (no count change) [V] */
+    unsigned int still_count;      /**< consecutive good samples without a count change */
+    unsigned int frozen_count;     /**< of them, consecutive ones whose held voltage is v_frozen from u_anchor */
+    unsigned int open_count;       /**< samples of the safe state so far (0 outside it) */
+    unsigned int latched;          /**< 1 after a latched fault (SECA_REASON_FROZEN) until seca_ctrl_clear_fault */
+    unsigned int reason;           /**< the seca_reason_t of the last sample */
 };
 typedef struct seca_ctrl seca_ctrl_t;
 
@@ -276,15 +345,31 @@ void seca_ctrl_set_mode(seca_ctrl_t *c, seca_mode_t mode);
  *  (mode unchanged, mode_rejections incremented). */
 int seca_ctrl_set_mode_checked(seca_ctrl_t *c, int mode);
 /**
- * @brief One sample of the controller.
- * @param theta_m measured motor angle (rad, from the fully open position, free stroke included)
- * @param theta_md, dtheta_md, ddtheta_md desired motor angle (same convention), speed, acceleration
- * @return the motor voltage u, saturated to +-V_max.
+ * @brief One sample of the controller; call once per T_s (see the file comment for context and rate).
+ * @param c the controller state (seca_ctrl_init first); one context at a time
+ * @param p the parameters given to seca_ctrl_init
+ * @param theta_m measured motor angle [rad], from the fully open position (free stroke included)
+ * @param theta_md desired motor angle [rad], same convention
+ * @param dtheta_md its time derivative [rad/s]
+ * @param ddtheta_md its second time derivative [rad/s^2]
+ * @return the motor voltage u [V], |u| <= V_max. The status of the step: seca_ctrl_status(),
+ *         seca_ctrl_health(), seca_ctrl_reason(), or use seca_ctrl_step_status().
+ *
+ * Safety layer (limits derived from the hardware file, fields of seca_params_t): the reference is limited to
+ * [theta_m_min, theta_md_max] (the force limit), |dtheta_md| <= omega_ref_max, |ddtheta_md| <= accel_ref_max
+ * (DEGRADED, SECA_REASON_REFERENCE); the voltage changes by at most du_max per sample; at theta_m >= theta_m_max
+ * (the maximum force stroke) no closing voltage, at theta_m <= theta_m_min no opening one (DEGRADED,
+ * SECA_REASON_STROKE). When the count has not changed for frozen_samples samples while the held voltage moved
+ * more than v_frozen away from the one chosen at rest (a frozen encoder or a stuck motor), the fault latches
+ * (SECA_REASON_FROZEN). The safe state (status OPEN, health FAULT) drives the plate open actively: u = -v_open
+ * for open_samples samples, then 0 V (0 V alone leaves up to force_open_residual N of normal force near
+ * self-locking). A latched fault stays until seca_ctrl_clear_fault(); the safe state reached by a burst of
+ * rejected samples ends at the next good sample.
  *
  * Bad input (a non-finite argument, a change of theta_m beyond jump_max per elapsed sample, or any value that
  * would make the state non-finite) is rejected: the state is left untouched, the last command is held for
- * fault_hold_samples samples, then the output is 0 V until a good sample arrives. Every estimate stays inside
- * its projection bounds and |u| <= V_max whatever the input sequence.
+ * fault_hold_samples samples (HOLDING), then the safe state (OPEN) until a good sample arrives. Every estimate
+ * stays inside its projection bounds and |u| <= V_max whatever the input sequence.
  *
  * Recovery: finite samples rejected as jumps form a track while each is within jump_max of the one before.
  * The sample that makes the track reacquire_samples long (N = 1 + ceil(3 tau_omega / T_s), a field of
@@ -297,27 +382,21 @@ int seca_ctrl_set_mode_checked(seca_ctrl_t *c, int mode);
  */
 seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t theta_m, seca_real_t theta_md,
                            seca_real_t dtheta_md, seca_real_t ddtheta_md);
-/** What the last seca_ctrl_step did: OK, HOLDING, OPEN (rejected, 0 V) or REACQUIRED. */
+/** seca_ctrl_step, also reporting the status, health and reason of this step in *out (out may be NULL). */
+seca_real_t seca_ctrl_step_status(seca_ctrl_t *c, const seca_params_t *p, seca_real_t theta_m, seca_real_t theta_md,
+                                  seca_real_t dtheta_md, seca_real_t ddtheta_md, seca_step_status_t *out);
+/** What the last seca_ctrl_step did: OK, HOLDING, OPEN (the safe state) or REACQUIRED. */
 seca_status_t seca_ctrl_status(const seca_ctrl_t *c);
+/** OK, DEGRADED or FAULT after the last step (from the status, the reason and the latch). */
+seca_health_t seca_ctrl_health(const seca_ctrl_t *c);
+/** The reason code of the last step (SECA_REASON_NONE when it was plainly OK). */
+seca_reason_t seca_ctrl_reason(const seca_ctrl_t *c);
+/** Leave the safe state: clears the latch, the fault and plausibility counters, status and reason; the next
+ *  sample starts the controller again from its angle (as after init; the adapted estimates are kept). Call it
+ *  only once the cause is gone and the position is known again (re-homed to the fully open stop). */
+void seca_ctrl_clear_fault(seca_ctrl_t *c);
 /** The current estimate of the disk friction coefficient, mu_hat = mu(r_hat) (inverse of (25)). */
 seca_real_t seca_ctrl_mu_hat(const seca_ctrl_t *c);
-
-/* ---------------------------------------------------------------------------------------------------------
- * Lyapunov monitors: the functions of the proofs, for a simulation or bench where the truth is known.
- * --------------------------------------------------------------------------------------------------------- */
-
-/** True values, known only in simulation: r (19d), phi_1, phi_2' = phi_2 + q (22), d_l (19e), and the friction
- *  offset phi_0 (the mean of the +/- Coulomb levels of (2)), SI units. */
-typedef struct { seca_real_t r, phi1, phi2, d_l, phi0; } seca_truth_t;
-
-/** V = J_bar z^2/2 + (r - r_hat)^2/(2 epsilon) + (phi1 - phi1_hat)^2/(2 delta_1) + (phi2' - phi2_hat)^2/(2 delta_2) + (phi0 - phi0_hat)^2/(2 delta_0), at the last sample's z and the current estimates; eq. (34). 23 operations after CSE. */
-seca_real_t seca_lyapunov_V(const seca_params_t *p, const seca_ctrl_t *c, const seca_truth_t *t);
-/** the right-hand side -K z^2 of (37): dV/dt <= -K z^2 along the continuous-time loop; eq. (37). 3 operations after CSE. */
-seca_real_t seca_lyapunov_V_bound(const seca_params_t *p, const seca_ctrl_t *c);
-/** W = V + (gamma/2) (d_l - d_hat)^2, the unit-consistent form of (50); eq. (50). 28 operations after CSE. */
-seca_real_t seca_lyapunov_W(const seca_params_t *p, const seca_ctrl_t *c, const seca_truth_t *t);
-/** -(K/2) z^2 - gamma (1/tau_q - 1/tau_q*) (d_l - d_hat)^2: the bound of (57) on dW/dt in the unit-invariant form (negative for tau_q < tau_q*); eq. (57). 22 operations after CSE. */
-seca_real_t seca_lyapunov_W_bound(const seca_params_t *p, const seca_ctrl_t *c, const seca_truth_t *t);
 
 #ifdef __cplusplus
 }
