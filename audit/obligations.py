@@ -199,9 +199,17 @@ def check_no_self_locking(ctx: AuditContext) -> Verdict:
 
 # --- route A: the generated step, read back as continuous-time expressions -----------------------------------
 
+#: the safety layer's limited reference (controller.reference_limits) read as the reference itself: the proofs
+#: hold for a reference inside its limits; outside them the sample is DEGRADED, listed under NOT_PROVED
+_REFERENCE_INSIDE_LIMITS = {sp.Symbol(f"{name}_l", real=True): sp.Symbol(name, real=True)
+                            for name in ("theta_md", "dtheta_md", "ddtheta_md")}
+
+
 def generated_outputs(ctx: AuditContext) -> dict[str, sp.Expr]:
-    """Route A: every local of the discrete step as generated (the stages codegen prints), by name."""
-    return {name: expression for stage in ctx.premises.discrete_stages for name, expression in stage.outputs}
+    """Route A: every local of the discrete step as generated (the stages codegen prints), by name, with the
+    reference inside its limits (:data:`_REFERENCE_INSIDE_LIMITS`)."""
+    return {name: expression.xreplace(_REFERENCE_INSIDE_LIMITS)
+            for stage in ctx.premises.discrete_stages for name, expression in stage.outputs}
 
 
 def _on_continuous(expression: sp.Expr) -> sp.Expr:
@@ -1020,6 +1028,9 @@ NOT_PROVED: tuple[tuple[str, str], ...] = (
      "a hypothesis of theorem1.composite; evidence: the simulator (the DOB's estimate against the truth)"),
     ("the friction inside the stick band |omega| < omega_eps and the voltage clamp of u and d_hat",
      "outside the admissible set of theorem1.switching_gain; evidence: the simulator"),
+    ("the safety layer: the reference limits, the voltage-rate limit, the stroke cut-off and the opening safe state",
+     "the proofs take the reference inside its limits and u = u_star; a limited, rate-limited or safe-state sample is "
+     "outside them; evidence: the fault-injection tests (tests/test_safety.py) and the simulator"),
 )
 
 
