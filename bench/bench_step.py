@@ -346,6 +346,12 @@ def symbol_sizes(nm: str, obj: Path) -> dict[str, int]:
             if len(fields) == 4 and fields[2] in "tT"}
 
 
+#: the functions one seca_ctrl_step can run (the static helpers of the generated step included; inlined ones are
+#: simply absent from the object)
+STEP_CALL_TREE = ("seca_ctrl_step", "seca_ctrl_update", "seca_ctrl_safe", "seca_ctrl_reject", "seca_ctrl_frozen",
+                  "seca_ctrl_track", "seca_ctrl_count")
+
+
 def target_footprint(c_dir: Path, scratch: Path, optimization: str = "-O2") -> dict[str, object]:
     """``seca_ctrl_step`` on Cortex-M4F: code bytes (nm), its own stack frame and the deepest path through its
     callees in the translation unit (gcc -fstack-usage, -fcallgraph-info=su)."""
@@ -358,8 +364,13 @@ def target_footprint(c_dir: Path, scratch: Path, optimization: str = "-O2") -> d
         where, size, kind = line.split("\t")
         stack[where.rsplit(":", 1)[-1]] = (int(size), kind)
     text = _run(["arm-none-eabi-size", str(obj)]).stdout.splitlines()[1].split()
-    return {"step_code": sizes.get("seca_ctrl_step"), "step_stack": stack.get("seca_ctrl_step"),
-            "object_text": int(text[0]), "functions": sizes, "stacks": stack}
+    tree = [name for name in STEP_CALL_TREE if name in sizes]
+    frames = [stack[name] for name in tree if name in stack]
+    kind = "static" if all(k == "static" for _, k in frames) else "dynamic"
+    # code: every function a step can run (seca_ctrl_step tail-calls the static seca_ctrl_update since the safety
+    # layer); stack: the sum of their frames, an upper bound on the deepest path (no recursion)
+    return {"step_code": sum(sizes[name] for name in tree), "step_stack": (sum(f for f, _ in frames), kind),
+            "step_functions": tree, "object_text": int(text[0]), "functions": sizes, "stacks": stack}
 
 
 # --- the CasADi baseline ----------------------------------------------------------------------------------------

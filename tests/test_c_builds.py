@@ -208,7 +208,7 @@ def test_make_fragment_strict_flags_catch_a_warning_in_the_library(generated, tm
     original = generated("seca_reference.toml", "float") / "c"
     folder = tmp_path / "c"
     folder.mkdir()
-    for name in ("seca_controller.c", "seca_controller.h", "seca_controller.mk"):
+    for name in ("seca_controller.c", "seca_controller.h", "seca_monitors.h", "seca_controller.mk"):
         (folder / name).write_text((original / name).read_text())
     with (folder / "seca_controller.c").open("a") as source:
         source.write("int seca_warns(void);\nint seca_warns(void) { int unused; return 0; }\n")

@@ -21,7 +21,7 @@
 # default goal. To build the sources yourself instead, use $(SECA_CONTROLLER_SRCS) and the same flags.
 SECA_CONTROLLER_DIR := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
 SECA_CONTROLLER_SRCS := $(SECA_CONTROLLER_DIR)/seca_controller.c
-SECA_CONTROLLER_HDRS := $(SECA_CONTROLLER_DIR)/seca_controller.h
+SECA_CONTROLLER_HDRS := $(SECA_CONTROLLER_DIR)/seca_controller.h $(SECA_CONTROLLER_DIR)/seca_monitors.h
 SECA_CONTROLLER_CPPFLAGS := -I$(SECA_CONTROLLER_DIR)
 SECA_CONTROLLER_WERROR ?= 1
 SECA_CONTROLLER_OWN_CFLAGS := -std=c99 -Wall -Wextra -pedantic -Wdouble-promotion $(if $(filter 1,$(SECA_CONTROLLER_WERROR)),-Werror)
