@@ -12,6 +12,7 @@ import sympy as sp
 
 from seca.derivation import full_model as fm
 from seca.derivation import symbols as s
+from seca.derivation.cache import derived  # memoization only (once per process, kept between runs)
 
 
 def real(name: str) -> sp.Symbol:
@@ -39,6 +40,7 @@ def wedge_term_from_geometry(normal_force: sp.Expr) -> sp.Expr:
     return 2 * s.r_p * normal_force / sp.cos(s.alpha) * sp.sin(s.alpha)
 
 
+@derived
 def a1_current_limit() -> tuple[sp.Expr, sp.Expr]:
     """(1a) solved as an ODE (dsolve) for a constant voltage and speed from i(0) = i0, then L_m -> 0+ at t > 0:
     the current the reduced model may use (A1). Returns (limit current, the exponent's rate of the solution)."""
@@ -51,6 +53,7 @@ def a1_current_limit() -> tuple[sp.Expr, sp.Expr]:
     return limit.subs({volt: s.u, speed: real("omega_m")}), sp.simplify(rate)
 
 
+@derived
 def armature_lag_torque() -> sp.Expr:
     """The torque error k_t (i_reduced - i) of A1 for a voltage ramp u = a t at rest (dsolve of (1a)), as t -> oo:
     k_t a L_m / R_m^2, the lag torque for a command slope a."""
@@ -61,6 +64,7 @@ def armature_lag_torque() -> sp.Expr:
     return sp.limit(s.k_t * (slope * time / s.R_m - solution), time, sp.oo)
 
 
+@derived
 def plate_layer() -> tuple[sp.Expr, sp.Expr]:
     """A2 from (10) of the full model: the boundary layer's stiffness -d(rhs)/d theta_a (friction dropped, A3)
     and the slow manifold theta_a solving rhs = 0. Returns (stiffness, theta_a on the manifold)."""
@@ -73,6 +77,7 @@ def plate_layer() -> tuple[sp.Expr, sp.Expr]:
     return stiffness, manifold
 
 
+@derived
 def reduced_acceleration() -> sp.Expr:
     """omega' of the reduced model (18), with the friction offset phi0, solved from J_bar omega' = p (u + d)
     - phi2' omega - phi1 sgn - phi0 - r theta_c (the model the generated law inverts)."""
@@ -84,6 +89,7 @@ def reduced_acceleration() -> sp.Expr:
     return solution
 
 
+@derived
 def error_rate_by_differentiation(z_definition: sp.Expr) -> sp.Expr:
     """dz/dt of the generated z (a function of theta_m, omega_hat, theta_md, dtheta_md) along time, with
     d omega / dt of the reduced model (18) and the reference's second derivative ddtheta_md."""
@@ -97,6 +103,7 @@ def error_rate_by_differentiation(z_definition: sp.Expr) -> sp.Expr:
                                 theta: s.theta_m, reference: real("theta_md")}))
 
 
+@derived
 def lyapunov_function() -> sp.Expr:
     """V of (34) with the offset term: J_bar z^2 / 2 + sum (true - estimate)^2 / (2 gain)."""
     v = real("J_m_bar") * real("z") ** 2 / 2
@@ -130,6 +137,7 @@ def zoh_by_matrix_exponential(tau: float, sample: float) -> tuple[float, float]:
     return float(exponential[0, 0].subs(numbers)), float(exponential[0, 1].subs(numbers))
 
 
+@derived
 def q_transfer_function() -> sp.Expr:
     """Q(s) = C (s I - A)^-1 B of the realization above (A = -1/tau, B = 1/tau, C = 1)."""
     sv, tau = sp.Symbol("s"), sp.Symbol("tau_q", positive=True)
@@ -167,6 +175,7 @@ def worst_friction_residual(values: dict[str, float], speeds: int = 41, levels: 
     return worst
 
 
+@derived
 def friction_speed_slope() -> sp.Expr:
     """|d T_f / d omega| of the hardware friction (2) in slip (motor + plate through N_g), by differentiation."""
     speed = sp.Symbol("omega_s", positive=True)
@@ -175,6 +184,7 @@ def friction_speed_slope() -> sp.Expr:
     return sp.diff(friction, speed)
 
 
+@derived
 def reaction_stiffness_from_layer() -> sp.Expr:
     """r(mu) from (10) directly: the gear-train torque T_a / N_g of (4) on the plate layer's slow manifold, per
     motor angle."""

@@ -161,8 +161,12 @@ def default_values(hardware_values: dict[str, float], given: dict[str, float]) -
         if gain.field in given:
             values[gain.field] = given[gain.field]
         else:
-            value = gain.default.subs(numbers).subs({gain_symbol(k): sp.Float(v, 30) for k, v in values.items()})
-            values[gain.field] = _finite_default(gain, sp.N(value, 30), {**hardware_values, **values})
+            given_numbers = {gain_symbol(k): sp.Float(v, 30) for k, v in values.items()}
+            try:
+                value = gain.default.evalf(30, subs={**numbers, **given_numbers})  # one evaluation, not two subs
+            except (ZeroDivisionError, OverflowError, ValueError):  # a zero or extreme input: substitute exactly
+                value = sp.N(gain.default.subs(numbers).subs(given_numbers), 30)
+            values[gain.field] = _finite_default(gain, value, {**hardware_values, **values})
     return values
 
 

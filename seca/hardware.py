@@ -202,8 +202,13 @@ REFERENCE_HARDWARE_NAME = "seca_reference.toml"
 
 @cache
 def unit_registry() -> pint.UnitRegistry:
-    """The one pint registry (building it costs ~0.3 s)."""
-    return pint.UnitRegistry()
+    """The one pint registry. Parsing pint's unit definitions costs about 0.5 s; pint keeps them parsed in a
+    cache folder, here only in seca's private cache (owner and 0700 mode checked, seca.derivation.cache), and
+    builds the registry from its text files where that folder is not private (or the cache is switched off)."""
+    from seca.derivation.cache import private_directory
+
+    folder = private_directory("pint")
+    return pint.UnitRegistry(cache_folder=folder) if folder is not None else pint.UnitRegistry()
 
 
 @dataclass(frozen=True)

@@ -189,7 +189,8 @@ def test_route_b_never_imports_the_generated_side() -> None:
     tree = ast.parse(inspect.getsource(independent))
     imported = {alias.name for node in ast.walk(tree) if isinstance(node, ast.ImportFrom | ast.Import)
                 for alias in node.names}
-    assert imported == {"annotations", "sympy", "full_model", "symbols"}
+    # `derived` is the derivation cache's memo decorator: it computes nothing and shares no derivation code
+    assert imported == {"annotations", "sympy", "full_model", "symbols", "derived"}
 
 
 def _hardware_with(tmp_path, replacement: str):
