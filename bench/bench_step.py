@@ -114,20 +114,9 @@ def inputs_header(sequence: Sequence, precision: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-DRIVER = r"""/* PIL driver: the recorded sequence through seca_ctrl_step, results as bytes (bench/bench_step.py). */
-#ifdef SECA_PIL_TIME
-#define _POSIX_C_SOURCE 199309L
-#include <time.h>
-#endif
-#include <math.h>
-#include <stdio.h>
-#include <string.h>
-#include "seca_controller.h"
-#include "pil_inputs.h"
-
-static seca_ctrl_t controller;
-
-static void print_bytes(seca_real_t x) {
+#: what both drivers (seca's step and the CasADi baseline) share: the byte printer, the timing and counting
+#: switches and the markers between which one step's instructions are counted
+DRIVER_COMMON = r"""static void print_bytes(@REAL@ x) {
     unsigned char b[sizeof x];
     size_t i;
     memcpy(b, &x, sizeof x);
@@ -158,7 +147,23 @@ __attribute__((noinline)) void seca_pil_end(void);
 __attribute__((noinline)) void seca_pil_begin(void) { __asm__ volatile(""); }
 __attribute__((noinline)) void seca_pil_end(void) { __asm__ volatile(""); }
 #endif
+"""
 
+
+DRIVER = r"""/* PIL driver: the recorded sequence through seca_ctrl_step, results as bytes (bench/bench_step.py). */
+#ifdef SECA_PIL_TIME
+#define _POSIX_C_SOURCE 199309L
+#include <time.h>
+#endif
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include "seca_controller.h"
+#include "pil_inputs.h"
+
+static seca_ctrl_t controller;
+
+""" + DRIVER_COMMON.replace("@REAL@", "seca_real_t") + r"""
 int main(void) {
     int k, r;
     static seca_real_t u[SECA_PIL_SAMPLES];
@@ -523,37 +528,7 @@ CASADI_DRIVER = r"""/* the recorded sequence through CasADi's step (bench/bench_
 #include "seca_casadi_step.h"
 #include "pil_inputs.h"
 
-static void print_bytes(casadi_real x) {
-    unsigned char b[sizeof x];
-    size_t i;
-    memcpy(b, &x, sizeof x);
-    for (i = sizeof x; i > 0U; --i) {
-        printf("%02x", (unsigned int)b[i - 1U]);
-    }
-}
-
-
-#ifdef SECA_PIL_TIME
-#define SECA_PIL_QUIET 1
-static double seca_pil_now(void) {
-    struct timespec now;
-    clock_gettime(CLOCK_MONOTONIC, &now);
-    return (double)now.tv_sec * 1e9 + (double)now.tv_nsec;
-}
-#endif
-#ifdef SECA_PIL_COUNT
-#define SECA_PIL_QUIET 1
-#endif
-#ifndef SECA_PIL_REPEAT
-#define SECA_PIL_REPEAT 1
-#endif
-#ifdef SECA_PIL_COUNT
-__attribute__((noinline)) void seca_pil_begin(void);
-__attribute__((noinline)) void seca_pil_end(void);
-__attribute__((noinline)) void seca_pil_begin(void) { __asm__ volatile(""); }
-__attribute__((noinline)) void seca_pil_end(void) { __asm__ volatile(""); }
-#endif
-
+""" + DRIVER_COMMON.replace("@REAL@", "casadi_real") + r"""
 int main(void) {
     const seca_params_t *p = &seca_params_default;
     const casadi_real params[] = {@PARAMS@};
