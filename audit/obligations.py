@@ -502,12 +502,23 @@ def composite_proofs() -> tuple[ProofResult, ProofResult, ProofResult]:
     return exact, bounded, plain_law
 
 
-def check_composite(ctx: AuditContext) -> Verdict:
-    """Theorem 1 for the law seca generates (composite adaptation). Route A: the generated u* and rates (z-driven
-    + DOB-driven terms, phi0_hat included). Route B: V of (34) differentiated along the reduced model with the
-    DOB at its quasi-static value d_hat = d_l - w / p, w = Y . theta_tilde (hypotheses H1: Q = 1 in the band, the
-    Q-filtered regressors equal Y; H2: every DOB gain is kappa x its adaptation gain). Under H1, H2 dV/dt is
-    identically composite_form(); z3 bounds it. H2 and 4 K kappa > 1 are checked on the hardware's gains."""
+@dataclass(frozen=True)
+class _StagesOnly:
+    """An audit context that holds nothing but the generated stages (what route A of the identity reads)."""
+
+    discrete_stages: tuple
+
+    @property
+    def premises(self) -> _StagesOnly:
+        return self
+
+
+@derived
+def composite_identity_holds(stages: tuple) -> bool:
+    """The hardware-independent part of :func:`check_composite`: dV/dt of the generated law (route A, the given
+    stages) under H1, H2 equals composite_form() (route B). Derived once per set of stages (a mutated stage is
+    another key)."""
+    ctx = _StagesOnly(stages)
     v = _composite_symbols()
     kappa = sp.Symbol("kappa", real=True)
     w = independent.parameter_error_regression()
@@ -521,6 +532,16 @@ def check_composite(ctx: AuditContext) -> Verdict:
     target = composite_form().subs({v["z"]: c.z, v["w"]: w, v["K"]: c.K, v["M"]: c.M, v["p"]: c.p_gain,
                                     v["d_h"]: c.d_h, v["d_l"]: c.d_l, v["sat"]: c.sat_z})
     identity_ok = is_zero(v_dot - target)
+    return identity_ok
+
+
+def check_composite(ctx: AuditContext) -> Verdict:
+    """Theorem 1 for the law seca generates (composite adaptation). Route A: the generated u* and rates (z-driven
+    + DOB-driven terms, phi0_hat included). Route B: V of (34) differentiated along the reduced model with the
+    DOB at its quasi-static value d_hat = d_l - w / p, w = Y . theta_tilde (hypotheses H1: Q = 1 in the band, the
+    Q-filtered regressors equal Y; H2: every DOB gain is kappa x its adaptation gain). Under H1, H2 dV/dt is
+    identically composite_form(); z3 bounds it. H2 and 4 K kappa > 1 are checked on the hardware's gains."""
+    identity_ok = composite_identity_holds(tuple(ctx.premises.discrete_stages))
     exact, bounded, plain_law = composite_proofs()
     values = ctx.values
     gains_ratio = [values[g] / values[independent.GAINS[n]] for n, g in independent.DOB_GAINS.items()]
