@@ -280,7 +280,9 @@ def build_c_library(folder: Path, precision: str = "double") -> Path:
         raise RuntimeError("the C backend needs a C compiler (cc or gcc) on PATH")
     relative = f"c/libseca_controller_{precision}.so"
     library = folder / relative
-    with folder_lock(folder):
+    # the lock generated_folder verifies and replaces entries under (the cache root, the entry's parent): a build's
+    # temporary .so inside the entry must not be seen by another process's verification as an unexpected file
+    with folder_lock(folder.parent):
         recorded = _libraries(folder).get(relative)
         if recorded is not None and os.path.isfile(library) and not os.path.islink(library) \
                 and _file_sha256(library) == recorded:
