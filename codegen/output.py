@@ -45,10 +45,10 @@ class OutputError(RuntimeError):
     """The output folder cannot be (re)written safely; the message is one line."""
 
 
-def show(path: object) -> str:
-    """A path for a one-line message: control characters and non-printables escaped as in a Python literal."""
-    text = str(path)
-    return text if text.isprintable() else ascii(text)[1:-1]
+def show(value: object) -> str:
+    """Text from outside (a path, a file name, a message quoting input) as one printable line: every non-printable
+    character (newline, escape sequences, bidi controls) written as its Python escape, the rest kept as it is."""
+    return "".join(ch if ch.isprintable() else ascii(ch)[1:-1] for ch in str(value))
 
 
 def _umask() -> int:

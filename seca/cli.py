@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from seca import paths
+from seca.codegen.output import show  # one printable line for outside text (stdlib only)
 
 
 class _VersionAction(argparse.Action):
@@ -24,12 +25,6 @@ class _VersionAction(argparse.Action):
 
         print(version_text(paths.REPO_ROOT))
         parser.exit()
-
-
-def shown(value: object) -> str:
-    """Text from outside (a file name, a path, a message quoting input) as one printable terminal line: every
-    non-printable character (newline, escape sequences, bidi controls) written as its Python escape."""
-    return "".join(ch if ch.isprintable() else ascii(ch)[1:-1] for ch in str(value))
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -126,10 +121,10 @@ def _run_generate(args: argparse.Namespace) -> int:
     from seca.pipeline import generate
 
     generation = generate(args.hardware, args.out, args.precision, unaudited=args.unaudited, force=args.force)
-    print(f"seca generate: {shown(args.hardware.name)} -> {shown(args.out)} ({args.precision})")
+    print(f"seca generate: {show(args.hardware.name)} -> {show(args.out)} ({args.precision})")
     _print_checks(generation.report)
     for path in sorted(generation.files):
-        print(f"  wrote {shown(args.out / path)}")
+        print(f"  wrote {show(args.out / path)}")
     return 0
 
 
@@ -146,7 +141,7 @@ def _run_audit(args: argparse.Namespace) -> int:
         sys.stdout.write(dumps(result))
     else:
         failed = result.failures
-        print(f"seca audit: {shown(args.hardware.name)}: {len(result.obligations) - len(failed)} of "
+        print(f"seca audit: {show(args.hardware.name)}: {len(result.obligations) - len(failed)} of "
               f"{len(result.obligations)} obligations pass" + (f"; FAILED: {', '.join(failed)}" if failed else ""))
         for obligation, verdict in result.obligations:
             print(f"  {'ok  ' if verdict.passed else 'FAIL'} {obligation.id:<28} {obligation.status:<10} "
@@ -161,7 +156,7 @@ def _run_audit(args: argparse.Namespace) -> int:
         print(f"  print vs derivation: {differs} of {len(result.comparisons)} equations differ (misprints); "
               + ", ".join(f"{n} {k}" for k, n in kinds.items()))
         if args.report is not None:
-            print(f"  report: {shown(args.report)}")
+            print(f"  report: {show(args.report)}")
     if not result.passed:
         print(f"seca audit: error: obligations failed: {', '.join(result.failures)}", file=sys.stderr)
         return 1
@@ -177,8 +172,6 @@ def _monitor_line(summary: dict) -> str:
 
 
 def _print_tuning(document: dict) -> None:
-    from seca.codegen.output import show
-
     procedure = document["procedure"]
     print(f"seca simulate tune: {show(Path(document['hardware']).name)}, gains in {show(document['gains_file'])}")
     print(f"  bound: fastest nominal pole <= {procedure['bandwidth_bound_rad_s']:.0f} rad/s, peak |u| <= "
@@ -249,7 +242,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
     if args.json:
         sys.stdout.write(json.dumps(document, indent=2) + "\n")
     elif args.experiment == "free-space":
-        print(f"seca simulate free-space: {shown(args.hardware.name)}, backend {args.backend}")
+        print(f"seca simulate free-space: {show(args.hardware.name)}, backend {args.backend}")
         for name, row in document["controllers"].items():
             settle = "-" if row["settling_s"] is None else f"{row['settling_s']:.3f} s"
             print(f"  {name:<9} rms {row['rms_mm']:.4f} mm  max {row['max_mm']:.4f} mm  settling {settle}  "
@@ -259,7 +252,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
         for name, summary in document.get("monitor", {}).items():
             print(f"  monitor {name:<9} {_monitor_line(summary)}")
     else:
-        print(f"seca simulate engagement: {shown(args.hardware.name)}, backend {args.backend}")
+        print(f"seca simulate engagement: {show(args.hardware.name)}, backend {args.backend}")
         for row in document["runs"]:
             print(f"  mu {row['mu_true']:.3f}: mu_hat {row['mu_hat_final']:.4f} ({row['mu_error_percent']:.1f} %; "
                   f"{row['mu_hat_error_vs_final_percent']:.1f} % off the true {row['mu_true_final']:.4f} at the end), "
@@ -282,7 +275,7 @@ def _run_validate(args: argparse.Namespace) -> int:
     from seca.validation import validate
 
     report = validate(load_hardware(args.hardware), args.precision)
-    print(f"seca validate: {shown(args.hardware)}")
+    print(f"seca validate: {show(args.hardware)}")
     _print_checks(report)
     report.raise_for_failures()
     return 0
@@ -300,12 +293,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         with implausible_allowed(args.allow_implausible):
             return runners[args.command](args)
     except (HardwareError, OutputError, AuditFailedError) as exc:
-        message = shown(" ".join(str(exc).split()))  # one printable line, whatever the input held
+        message = show(" ".join(str(exc).split()))  # one printable line, whatever the input held
         print(f"seca {args.command}: error: {message}", file=sys.stderr)
         return 2
     except OSError as exc:  # a file seca writes or reads outside the checked paths: one line, never a traceback
-        from seca.codegen.output import show
-
         where = show(exc.filename) if exc.filename else "output"
         print(f"seca {args.command}: error: {where}: {exc.strerror or exc}", file=sys.stderr)
         return 2
