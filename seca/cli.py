@@ -1,4 +1,4 @@
-"""The `seca` command line: `seca generate`, `seca audit`, `seca validate`."""
+"""The `seca` command line: `seca generate`, `seca audit`, `seca validate`, `seca simulate`, `seca identify`."""
 
 from __future__ import annotations
 
@@ -102,7 +102,51 @@ def _parser() -> argparse.ArgumentParser:
                           help="check that every parameter fits this C real type (default: double)")
     validate.add_argument("--allow-implausible", action="store_true",
                         help="accept values outside their plausible range (docs/hardware.md) with a warning")
+    _identify_parser(commands, hardware_help)
     return parser
+
+
+def _identify_parser(commands: argparse._SubParsersAction, hardware_help: str) -> None:
+    """`seca identify plan | rig` (issue 16); `fit` is added beside them (the fit's own parser)."""
+    identify = commands.add_parser(
+        "identify", help="measure the hardware file on a rig: plan the experiments, run them on a virtual rig, fit",
+        description="Identification of the hardware file from rig logs: `plan` derives the excitation "
+                    "experiments from a draft hardware file (CSV and C arrays with their safety limits), `rig` runs "
+                    "a plan on seca's full-order plant of a 'true' hardware file and writes the logs a real rig "
+                    "would (a rehearsal of the workflow).")
+    steps = identify.add_subparsers(dest="identify_command", required=True, metavar="STEP")
+    plan = steps.add_parser(
+        "plan", help="derive the experiments from a draft hardware file",
+        description="Write a plan folder: plan.json (every experiment's purpose, the parameters it informs, its "
+                    "duration, limits and conditions), one <name>.csv of time_s,voltage_v per experiment, and "
+                    "seca_experiments.h/.c (the voltages as C99 arrays, the limits, the abort check "
+                    "seca_exp_limits_ok). The draft may be 30 %% off; the experiments stay inside their windows.")
+    plan.add_argument("--hardware", type=Path, default=paths.REFERENCE_HARDWARE, help="the draft " + hardware_help)
+    plan.add_argument("--out", type=Path, required=True, help="plan folder, replaced as a whole (only when empty "
+                                                              "or seca's own)")
+    plan.add_argument("--force", action="store_true", help="replace the plan folder even when it holds files seca "
+                                                           "did not write")
+    plan.add_argument("--allow-implausible", action="store_true",
+                      help="accept values outside their plausible range (docs/hardware.md) with a warning")
+    rig = steps.add_parser(
+        "rig", help="run a plan on a virtual rig (seca's full-order plant) and write the logs",
+        description="Run every experiment of a plan open-loop on the full-order plant of a 'true' hardware file "
+                    "(with the plant effects of docs/identify.md), with encoder quantization, noisy current and "
+                    "force, and the plan's abort limits applied as the firmware would; write the log folder "
+                    "(plan.json, one log per experiment, rig.json). Deterministic for a seed.")
+    rig.add_argument("--hardware", type=Path, default=paths.REFERENCE_HARDWARE, help="the true " + hardware_help)
+    rig.add_argument("--plan", type=Path, required=True, help="plan folder written by seca identify plan")
+    rig.add_argument("--out", type=Path, required=True, help="log folder, replaced as a whole (only when empty "
+                                                             "or seca's own)")
+    rig.add_argument("--seed", type=int, default=0, help="seed of the measurement noise (default: 0)")
+    rig.add_argument("--format", choices=("csv", "parquet"), default="csv", help="log file format (default: csv)")
+    rig.add_argument("--no-current", action="store_true", help="do not log the winding current")
+    rig.add_argument("--no-force-sensor", action="store_true", help="do not log the normal force")
+    rig.add_argument("--force", action="store_true", help="replace the log folder even when it holds files seca "
+                                                          "did not write")
+    rig.add_argument("--allow-implausible", action="store_true",
+                     help="accept values outside their plausible range (docs/hardware.md) with a warning")
+    # `seca identify fit` goes here (its parser and _run_identify_fit)
 
 
 def _print_checks(report: object) -> None:
@@ -281,6 +325,51 @@ def _run_validate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_identify_plan(args: argparse.Namespace) -> int:
+    from seca.identification.experiments import plan_from_hardware, write_plan
+
+    plan = plan_from_hardware(args.hardware)
+    files = write_plan(plan, args.out, force=args.force)
+    model = plan.model
+    print(f"seca identify plan: {show(args.hardware.name)} -> {show(args.out)}: {len(plan.experiments)} experiments "
+          f"at T_s = {model.T_s:g} s, sized for the draft 30 % off either way")
+    for e in plan.experiments:
+        limits = e.limits
+        force = "" if limits.force_n is None else f", |F_n| <= {limits.force_n:.0f} N if measured"
+        print(f"  {e.name:<11} {e.duration:6.2f} s  {e.purpose}")
+        print(f"  {'':<11} informs {', '.join(e.informs)}; limits |u| <= {limits.voltage_v:.3g} V, counts in "
+              f"[{limits.counts_min}, {limits.counts_max}] from the start at "
+              f"{e.conditions['start_counts_from_open_stop']} counts from the open stop{force}")
+    from seca.identification.experiments import identifiability
+
+    for line in identifiability(model):
+        print(f"  note: {line}")
+    for name in sorted(files):
+        print(f"  wrote {show(args.out / name)}")
+    return 0
+
+
+def _run_identify_rig(args: argparse.Namespace) -> int:
+    from seca.identification.rig import RigNoise, run_rig
+
+    noise = RigNoise(log_current=not args.no_current, log_force=not args.no_force_sensor)
+    runs = run_rig(args.plan, args.hardware, args.out, seed=args.seed, noise=noise, log_format=args.format,
+                   force=args.force)
+    print(f"seca identify rig: {show(args.hardware.name)}, plan {show(args.plan)} -> {show(args.out)} "
+          f"(seed {args.seed})")
+    for name, run in runs.items():
+        counts = run.columns["encoder_counts"]
+        status = "ran to the end" if run.aborted_at is None else \
+            f"ABORTED at sample {run.aborted_at} ({run.reason}; 0 V, log ends there)"
+        print(f"  {name:<11} {len(counts)} samples, counts {counts.min()}..{counts.max()}: {status}")
+    return 0
+
+
+def _run_identify(args: argparse.Namespace) -> int:
+    runners = {"plan": _run_identify_plan, "rig": _run_identify_rig}  # "fit": added with its parser
+    return runners[args.identify_command](args)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     from seca.audit import AuditFailedError
@@ -288,7 +377,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from seca.hardware import HardwareError, implausible_allowed
 
     runners = {"generate": _run_generate, "validate": _run_validate, "audit": _run_audit,
-               "simulate": _run_simulate}
+               "simulate": _run_simulate, "identify": _run_identify}
     try:
         with implausible_allowed(args.allow_implausible):
             return runners[args.command](args)

@@ -1,0 +1,297 @@
+"""The log folder: what a rig writes and ``seca identify fit`` reads.
+
+A log folder holds ``plan.json`` (copied from the plan folder) and, per experiment run, ``<name>.csv`` or
+``<name>.parquet`` with the columns ``time_s``, ``voltage_v``, ``encoder_counts`` (integers: the motor encoder,
+``encoder_resolution`` rad per count, 0 at the start position) and optionally ``current_a`` and ``force_n``.
+An experiment may be missing (not run); one that the firmware aborted ends early (at the first sample outside
+its window, commanded 0 V). Everything read is outside input: a refusal is one :class:`IdentificationError`
+naming the file, the column and the rule (missing or unknown column, not a finite number, time not starting at
+0, not increasing, not one sample T_s apart, values too large, more rows than planned, a wrong plan, an
+unknown experiment), with any text from the folder escaped.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+import re
+import stat
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from seca.identification import IdentificationError
+from seca.identification.experiments import PLAN_FILE, read_plan
+
+REQUIRED = ("time_s", "voltage_v", "encoder_counts")
+OPTIONAL = ("current_a", "force_n")
+#: files of a log folder that are not experiments
+KNOWN_FILES = frozenset({PLAN_FILE, "manifest.json", "rig.json"})
+LOG_SUFFIXES = (".csv", ".parquet")
+#: the largest log file read (a 200 000-sample CSV with every column is about 10 MB)
+MAX_LOG_BYTES = 64 * 1024 * 1024
+#: a sample's time may be off its grid point k T_s by this fraction of T_s (timestamps of a sampled loop)
+TIME_TOLERANCE = 0.01
+#: the largest magnitudes accepted: beyond them a value is a unit slip or a corrupt file
+MAX_CURRENT_A = 1e4
+MAX_FORCE_N = 1e7
+_DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]{1,3})?")
+_INTEGER = re.compile(r"[+-]?[0-9]{1,10}")
+
+
+@dataclass(frozen=True)
+class Log:
+    """One experiment's log: arrays over its samples, with the experiment's entry of plan.json."""
+
+    name: str
+    entry: dict[str, Any]
+    time: np.ndarray
+    voltage: np.ndarray
+    counts: np.ndarray  # int64, relative to the start position
+    current: np.ndarray | None
+    force: np.ndarray | None
+    sample_time: float
+    resolution: float  # rad per count
+
+    @property
+    def angle(self) -> np.ndarray:
+        """The motor angle from the start position (rad): counts times the encoder resolution."""
+        return self.counts * self.resolution
+
+    @property
+    def aborted(self) -> bool:
+        """The firmware ended the experiment early: fewer rows than planned, or the last outside the window."""
+        limits = self.entry["limits"]
+        last = int(self.counts[-1])
+        return len(self.time) < self.entry["samples"] or not limits["counts_min"] <= last <= limits["counts_max"]
+
+
+def _error(where: str, rule: str, detail: str) -> IdentificationError:
+    from seca.codegen.output import show
+
+    return IdentificationError(show(where), rule, detail)
+
+
+def _shown(text: str) -> str:
+    from seca.hardware import shown
+
+    return shown(text, 40)
+
+
+def read_logs(folder: Path) -> dict[str, Log]:
+    """Every log of ``folder`` by experiment name (plan order), each checked against its plan entry."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise _error(str(folder), "a folder", "the log folder does not exist or is not a folder")
+    plan = read_plan(folder)
+    entries = {entry["name"]: entry for entry in plan["experiments"]}
+    found: dict[str, Path] = {}
+    for name in sorted(os.listdir(folder)):
+        path = folder / name
+        stem, suffix = os.path.splitext(name)
+        if name in KNOWN_FILES or suffix not in LOG_SUFFIXES:
+            continue
+        if stem not in entries:
+            raise _error(str(path), "a known experiment",
+                         f"{_shown(stem)} is not an experiment of plan.json (known: {', '.join(entries)})")
+        if stem in found:
+            raise _error(str(path), "one log per experiment", f"both {found[stem].name} and {name}")
+        found[stem] = path
+    if not found:
+        raise _error(str(folder), "logs present", f"no <experiment>.csv or .parquet (plan.json lists "
+                                                  f"{', '.join(entries)})")
+    return {name: _read_one(found[name], entries[name], plan) for name in entries if name in found}
+
+
+def _read_bytes(path: Path) -> bytes:
+    try:
+        info = os.lstat(path)
+        if not stat.S_ISREG(info.st_mode):
+            raise _error(str(path), "a regular file", "a symlink or not a regular file")
+        if info.st_size > MAX_LOG_BYTES:
+            raise _error(str(path), "size", f"a log file has at most {MAX_LOG_BYTES} bytes, got {info.st_size}")
+        with open(path, "rb") as stream:
+            data = stream.read(MAX_LOG_BYTES + 1)
+    except OSError as exc:
+        raise _error(str(path), "readable", f"cannot read it ({exc.strerror or exc})") from None
+    if len(data) > MAX_LOG_BYTES:
+        raise _error(str(path), "size", f"a log file has at most {MAX_LOG_BYTES} bytes")
+    return data
+
+
+def _check_header(path: Path, header: list[str], required: tuple[str, ...], optional: tuple[str, ...]) -> None:
+    import difflib
+
+    known = (*required, *optional)
+    for column in header:
+        if column not in known:
+            close = difflib.get_close_matches(column, known, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise _error(f"{path}: {_shown(column)}", "a known column",
+                         f"unknown column (known: {', '.join(known)}){hint}")
+        if header.count(column) > 1:
+            raise _error(f"{path}: {column}", "one column each", "the column appears twice")
+    for column in required:
+        if column not in header:
+            raise _error(f"{path}: {column}", "required column", f"missing (the header is {_shown(','.join(header))})")
+
+
+def read_csv_columns(path: Path, data: bytes, required: tuple[str, ...], optional: tuple[str, ...],
+                     integer: tuple[str, ...] = (), max_rows: int | None = None) -> dict[str, np.ndarray]:
+    """The columns of a CSV file (header row, then numbers), every field a finite decimal number (``integer``
+    columns: integers of at most 10 digits); one refusal naming the file, the row and the column otherwise."""
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise _error(str(path), "UTF-8", f"not UTF-8 text (byte {exc.start})") from None
+    rows = csv.reader(io.StringIO(text, newline=""))
+    try:
+        header = [cell.strip() for cell in next(rows)]
+    except StopIteration:
+        raise _error(str(path), "a header row", "the file is empty") from None
+    except csv.Error as exc:
+        raise _error(str(path), "CSV", _shown(str(exc))) from None
+    _check_header(path, header, required, optional)
+    columns: list[list[float]] = [[] for _ in header]
+    try:
+        for number, row in enumerate(rows, start=2):
+            if max_rows is not None and number - 1 > max_rows:
+                raise _error(str(path), "too large", f"more than the plan's {max_rows} samples")
+            if len(row) != len(header):
+                raise _error(f"{path}: row {number}", "one field per column",
+                             f"{len(row)} fields, the header has {len(header)}")
+            for index, cell in enumerate(row):
+                columns[index].append(_cell(path, number, header[index], cell.strip(), header[index] in integer))
+    except csv.Error as exc:
+        raise _error(str(path), "CSV", _shown(str(exc))) from None
+    if not columns[0]:
+        raise _error(str(path), "at least one sample", "the file has a header and no rows")
+    return {name: np.array(values, dtype=np.int64 if name in integer else float)
+            for name, values in zip(header, columns, strict=True)}
+
+
+def _cell(path: Path, row: int, column: str, cell: str, integer: bool) -> float:
+    if integer:
+        if not _INTEGER.fullmatch(cell):
+            raise _error(f"{path}: row {row}, {column}", "an integer (at most 10 digits)", f"got {_shown(cell)}")
+        return int(cell)
+    if not _DECIMAL.fullmatch(cell):
+        raise _error(f"{path}: row {row}, {column}", "a finite decimal number", f"got {_shown(cell)}")
+    value = float(cell)
+    if not math.isfinite(value):
+        raise _error(f"{path}: row {row}, {column}", "a finite decimal number", f"{_shown(cell)} overflows")
+    return value
+
+
+def _read_parquet(path: Path, data: bytes, max_rows: int) -> dict[str, np.ndarray]:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        parquet = pq.ParquetFile(pa.BufferReader(data))
+        if parquet.metadata.num_rows > max_rows:
+            raise _error(str(path), "too large", f"{parquet.metadata.num_rows} rows, more than the plan's {max_rows}")
+        table = parquet.read()
+    except (pa.ArrowException, OSError, ValueError) as exc:
+        raise _error(str(path), "Parquet", f"cannot read it ({type(exc).__name__})") from None
+    _check_header(path, list(table.column_names), REQUIRED, OPTIONAL)
+    columns: dict[str, np.ndarray] = {}
+    for name in table.column_names:
+        kind = table.schema.field(name).type
+        if name == "encoder_counts" and not pa.types.is_integer(kind):
+            raise _error(f"{path}: {name}", "an integer column", f"the column's type is {_shown(str(kind))}")
+        if not (pa.types.is_integer(kind) or pa.types.is_floating(kind)):
+            raise _error(f"{path}: {name}", "a numeric column", f"the column's type is {_shown(str(kind))}")
+        column = table.column(name)
+        if column.null_count:
+            raise _error(f"{path}: {name}", "no missing values", f"{column.null_count} null values")
+        values = column.to_numpy()
+        columns[name] = values.astype(np.int64) if name == "encoder_counts" else values.astype(float)
+    if not len(columns["time_s"]):
+        raise _error(str(path), "at least one sample", "the table has no rows")
+    return columns
+
+
+def _read_one(path: Path, entry: dict[str, Any], plan: dict[str, Any]) -> Log:
+    data = _read_bytes(path)
+    samples = int(entry["samples"])
+    if path.suffix == ".csv":
+        columns = read_csv_columns(path, data, REQUIRED, OPTIONAL, integer=("encoder_counts",), max_rows=samples)
+    else:
+        columns = _read_parquet(path, data, samples)
+    sample_time = float(plan["sample_time_s"])
+    _check_columns(path, columns, entry, sample_time)
+    return Log(name=entry["name"], entry=entry, time=columns["time_s"], voltage=columns["voltage_v"],
+               counts=columns["encoder_counts"], current=columns.get("current_a"), force=columns.get("force_n"),
+               sample_time=sample_time, resolution=float(plan["encoder_resolution_rad"]))
+
+
+def _first(mask: np.ndarray) -> int:
+    return int(np.flatnonzero(mask)[0])
+
+
+def _check_columns(path: Path, columns: dict[str, np.ndarray], entry: dict[str, Any], sample_time: float) -> None:
+    """The rules on the values: finite, time from 0 on the T_s grid, counts inside the window but for an abort
+    at the last sample, voltages within the experiment's bound, currents and forces of plausible size."""
+    for name, values in columns.items():
+        if not np.all(np.isfinite(values)):
+            raise _error(f"{path}: {name}", "finite numbers", f"row {_first(~np.isfinite(values)) + 2} is not finite")
+    time = columns["time_s"]
+    if abs(time[0]) > TIME_TOLERANCE * sample_time:
+        raise _error(f"{path}: time_s", "starts at 0", f"the first sample is at {time[0]:.6g} s")
+    steps = np.diff(time)
+    if np.any(steps <= 0):
+        raise _error(f"{path}: time_s", "strictly increasing", f"row {_first(steps <= 0) + 3} is not after the last")
+    off = np.abs(time - np.arange(len(time)) * sample_time) > TIME_TOLERANCE * sample_time
+    if np.any(off):
+        k = _first(off)
+        raise _error(f"{path}: time_s", f"one sample every T_s = {sample_time:.6g} s",
+                     f"row {k + 2} is at {time[k]:.9g} s, not {k * sample_time:.9g} s (uneven time)")
+    limits = entry["limits"]
+    counts = columns["encoder_counts"]
+    if counts[0] != 0:
+        raise _error(f"{path}: encoder_counts", "0 at the start position", f"the first sample is {counts[0]}")
+    outside = (counts < limits["counts_min"]) | (counts > limits["counts_max"])
+    if np.any(outside[:-1]):
+        k = _first(outside[:-1])
+        raise _error(f"{path}: encoder_counts", "inside the window but for an abort at the last sample",
+                     f"row {k + 2} has {counts[k]} counts outside [{limits['counts_min']}, {limits['counts_max']}] "
+                     f"and the log goes on (the firmware ends an experiment at the first sample outside)")
+    voltage = columns["voltage_v"]
+    bound = float(limits["voltage_v"]) * (1 + 1e-9) + 1e-12
+    if np.any(np.abs(voltage) > bound):
+        k = _first(np.abs(voltage) > bound)
+        raise _error(f"{path}: voltage_v", "too large: within the experiment's voltage bound",
+                     f"row {k + 2} has {voltage[k]:.6g} V, the bound is {limits['voltage_v']:.6g} V")
+    for name, largest in (("current_a", MAX_CURRENT_A), ("force_n", MAX_FORCE_N)):
+        if name in columns and np.any(np.abs(columns[name]) > largest):
+            k = _first(np.abs(columns[name]) > largest)
+            raise _error(f"{path}: {name}", f"too large: |value| <= {largest:g}", f"row {k + 2} has "
+                                                                                   f"{columns[name][k]:.6g}")
+
+
+def log_csv_text(columns: dict[str, np.ndarray]) -> str:
+    """A log as CSV, the columns in the order given: time .9g, voltage exact, counts integer, the rest .9g."""
+    names = list(columns)
+    lines = [",".join(names)]
+    formats = {"time_s": "{:.9g}", "voltage_v": "{!r}", "encoder_counts": "{:d}"}
+    cells = [[formats.get(name, "{:.9g}").format(int(v) if name == "encoder_counts" else float(v))
+              for v in columns[name]] for name in names]
+    lines += [",".join(row) for row in zip(*cells, strict=True)]
+    return "\n".join(lines) + "\n"
+
+
+def log_parquet_bytes(columns: dict[str, np.ndarray]) -> bytes:
+    """A log as Parquet (int64 counts, float64 otherwise), without statistics or timestamps that vary."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    arrays = {name: pa.array(np.asarray(v, dtype=np.int64 if name == "encoder_counts" else float))
+              for name, v in columns.items()}
+    sink = pa.BufferOutputStream()
+    pq.write_table(pa.table(arrays), sink, write_statistics=False)
+    return sink.getvalue().to_pybytes()
