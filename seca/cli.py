@@ -146,7 +146,25 @@ def _identify_parser(commands: argparse._SubParsersAction, hardware_help: str) -
                                                           "did not write")
     rig.add_argument("--allow-implausible", action="store_true",
                      help="accept values outside their plausible range (docs/hardware.md) with a warning")
-    # `seca identify fit` goes here (its parser and _run_identify_fit)
+    fit = steps.add_parser(
+        "fit", help="fit the hardware file's values to rig logs, with uncertainties",
+        description="Fit the draft's motor, friction, disk-pack and free-stroke values to the logs by "
+                    "simulation-error minimization on the full-order plant (1)-(10); write the draft's text with "
+                    "each identified value replaced and commented (estimate +- 1 sigma, from which experiments; "
+                    "'not identified' values keep the draft's), and a fit report (Markdown, HTML, residual PNGs).")
+    fit.add_argument("--hardware", type=Path, default=paths.REFERENCE_HARDWARE, help="the draft " + hardware_help)
+    fit.add_argument("--logs", type=Path, required=True, help="log folder (plan.json and one log per experiment)")
+    fit.add_argument("--out", type=Path, required=True, help="the identified hardware file (TOML) to write")
+    fit.add_argument("--report", type=Path, metavar="DIR",
+                     help="write the report as DIR/report.md, report.html and PNGs (default: beside --out, named "
+                          "after it)")
+    fit.add_argument("--bootstrap", type=int, default=0, metavar="N",
+                     help="also estimate sigma by N refits on block-resampled residuals (default: 0, none)")
+    fit.add_argument("--seed", type=int, default=0, help="seed of the bootstrap (default: 0)")
+    fit.add_argument("--substeps", type=int, default=20,
+                     help="RK4 steps per sample of the fit's plant (default: 20, the simulator's and the rig's)")
+    fit.add_argument("--allow-implausible", action="store_true",
+                     help="accept values outside their plausible range (docs/hardware.md) with a warning")
 
 
 def _print_checks(report: object) -> None:
@@ -365,8 +383,16 @@ def _run_identify_rig(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_identify_fit(args: argparse.Namespace) -> int:
+    from seca.identification.fit import run_fit
+
+    for line in run_fit(args.hardware, args.logs, args.out, args.report, args.bootstrap, args.seed, args.substeps):
+        print(line)
+    return 0
+
+
 def _run_identify(args: argparse.Namespace) -> int:
-    runners = {"plan": _run_identify_plan, "rig": _run_identify_rig}  # "fit": added with its parser
+    runners = {"plan": _run_identify_plan, "rig": _run_identify_rig, "fit": _run_identify_fit}
     return runners[args.identify_command](args)
 
 

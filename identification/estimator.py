@@ -1,0 +1,159 @@
+"""The estimator of ``seca identify fit``: simulation-error minimization on the full-order model.
+
+minimize over theta  sum_e sum_c sum_k ((y_eck - yhat_eck(theta)) / sigma_ec)^2
+
+with y the logged channels (encoder counts, optionally current and force) of experiment e, yhat the simulation
+of :mod:`.model` (the whole experiment from rest under the logged voltage: an output-error model, no
+prediction from measured states), theta the log-factors of the draft's values. SciPy's trust-region reflective
+``least_squares`` with the exact Jacobian, theta bounded to a factor :data:`BOUND_FACTOR` of the draft.
+Stages: (1) which parameters the experiments can identify, from the Jacobian at the draft with the stated
+prior noise levels (:data:`PRIOR_SIGMA`); (2) the fit with those weights; (3) sigma_ec from the residuals and
+the fit again; (4) identifiability checked again at the optimum (parameters that fail are held and (3) repeats).
+The bootstrap (:func:`bootstrap`) refits on the simulated outputs plus residuals resampled in blocks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .model import ExperimentModel
+from .uncertainty import IDENTIFIABLE_RELATIVE_SIGMA, covariance, unidentifiable
+
+#: every log-factor stays within ln(1/10) .. ln(10): a value within a factor of 10 of the draft
+BOUND_FACTOR = 10.0
+#: the noise levels assumed before any residual is seen (stage 1): an encoder count, 10 mA, 10 N
+PRIOR_SIGMA = {"encoder": 1.0, "current": 0.01, "force": 10.0}
+#: the block length of the residual bootstrap (samples): keeps the residuals' correlation over 50 ms at 1 kHz
+BLOCK_SAMPLES = 50
+#: fewer residual samples than this per channel leave its noise level at the prior
+_MIN_SAMPLES = 10
+
+
+@dataclass
+class Fit:
+    """The optimum: log-factors of the free fields, their covariance, the channels' noise levels and residuals."""
+
+    fields: tuple[str, ...]  # the fitted (free) fields
+    theta: np.ndarray
+    cov: np.ndarray
+    sigma: dict[tuple[str, str], float]  # (experiment, channel) -> noise level
+    residuals: dict[tuple[str, str], np.ndarray]  # measured - simulated, in the channel's unit
+    held: dict[str, float] = field(default_factory=dict)  # field -> relative sigma when it was held
+    jacobian: np.ndarray | None = None  # weighted, at the optimum
+    evaluations: int = 0
+    bootstrap_theta: np.ndarray | None = None  # replicates x fields
+
+
+class Problem:
+    """The stacked weighted residuals of every experiment as a function of the free log-factors."""
+
+    def __init__(self, models: list[ExperimentModel], fields: tuple[str, ...],
+                 sigma: dict[tuple[str, str], float], targets: dict[tuple[str, str], np.ndarray] | None = None):
+        self.models, self.fields, self.sigma = models, fields, sigma
+        self.targets = targets or {(m.record.name, c): m.record.measured(c) for m in models
+                                   for c in m.record.channels()}
+        self.evaluations = 0
+
+    def channel_keys(self) -> list[tuple[str, str]]:
+        return [(m.record.name, c) for m in self.models for c in m.record.channels()]
+
+    def split(self, theta: np.ndarray) -> dict[tuple[str, str], np.ndarray]:
+        """measured - simulated per (experiment, channel), unweighted."""
+        result = {}
+        for model in self.models:
+            predicted = model.simulate(self.fields, theta)
+            for channel, values in predicted.items():
+                result[(model.record.name, channel)] = self.targets[(model.record.name, channel)] - values
+        return result
+
+    def residual(self, theta: np.ndarray) -> np.ndarray:
+        self.evaluations += 1
+        split = self.split(theta)
+        return np.concatenate([split[key] / self.sigma[key] for key in self.channel_keys()])
+
+    def jacobian(self, theta: np.ndarray) -> np.ndarray:
+        blocks = []
+        for model in self.models:
+            _, derivatives = model.sensitivities(self.fields, theta)
+            for channel in model.record.channels():
+                blocks.append(-derivatives[channel] / self.sigma[(model.record.name, channel)])
+        return np.vstack(blocks)
+
+
+def _solve(problem: Problem, start: np.ndarray) -> np.ndarray:
+    if not problem.fields:
+        return start
+    bound = np.log(BOUND_FACTOR)
+    result = least_squares(problem.residual, np.clip(start, -bound, bound), jac=problem.jacobian, method="trf",
+                           bounds=(-bound, bound), x_scale=1.0, xtol=1e-8, ftol=1e-10, gtol=1e-10, max_nfev=60)
+    return result.x
+
+
+def noise_levels(residuals: dict[tuple[str, str], np.ndarray], parameters: int) -> dict[tuple[str, str], float]:
+    """s_c^2 = RSS_c / (n_c - n_p n_c / n) per (experiment, channel): the degrees of freedom shared by count."""
+    total = sum(len(r) for r in residuals.values())
+    levels = {}
+    for key, values in residuals.items():
+        n = len(values)
+        dof = n - parameters * n / total
+        levels[key] = float(np.sqrt(np.sum(values**2) / dof)) if n >= _MIN_SAMPLES and dof > 0 else \
+            PRIOR_SIGMA[key[1]]
+        levels[key] = max(levels[key], 1e-6 * PRIOR_SIGMA[key[1]])
+    return levels
+
+
+def _restricted(theta: np.ndarray, fields: tuple[str, ...], keep: tuple[str, ...]) -> np.ndarray:
+    return np.array([theta[fields.index(f)] for f in keep])
+
+
+def estimate(models: list[ExperimentModel], fields: tuple[str, ...],
+             threshold: float = IDENTIFIABLE_RELATIVE_SIGMA) -> Fit:
+    """Stages (1)-(4) of the module's docstring; ``fields`` are the candidates (draft values not 0)."""
+    prior = {(m.record.name, c): PRIOR_SIGMA[c] for m in models for c in m.record.channels()}
+    screen = Problem(models, fields, prior)
+    held = unidentifiable(screen.jacobian(np.zeros(len(fields))), fields, threshold)
+    free = tuple(f for f in fields if f not in held)
+    problem = Problem(models, free, prior)
+    theta = _solve(problem, np.zeros(len(free)))
+    evaluations = problem.evaluations
+    for _ in range(len(fields) + 1):
+        sigma = noise_levels(Problem(models, free, problem.sigma).split(theta), len(free))
+        problem = Problem(models, free, sigma)
+        theta = _solve(problem, theta)
+        evaluations += problem.evaluations
+        jacobian = problem.jacobian(theta)
+        more = unidentifiable(jacobian, free, threshold)
+        if not more:
+            break
+        held.update(more)
+        keep = tuple(f for f in free if f not in more)
+        theta, free = _restricted(theta, free, keep), keep
+    residuals = problem.split(theta)
+    return Fit(free, theta, covariance(jacobian), noise_levels(residuals, len(free)), residuals, held, jacobian,
+               evaluations)
+
+
+def _block_resample(values: np.ndarray, rng: np.random.Generator, block: int) -> np.ndarray:
+    n = len(values)
+    if n <= block:
+        return values[rng.integers(0, n, n)]
+    starts = rng.integers(0, n - block + 1, int(np.ceil(n / block)))
+    return np.concatenate([values[s:s + block] for s in starts])[:n]
+
+
+def bootstrap(models: list[ExperimentModel], fit: Fit, replicates: int, seed: int,
+              block: int = BLOCK_SAMPLES) -> np.ndarray:
+    """Moving-block residual bootstrap: per replicate, the simulated outputs at the optimum plus each channel's
+    residuals resampled in blocks of ``block`` samples, refitted from the optimum with the same weights and the
+    same free fields. Returns the replicates' log-factors (replicates x fields); seeded, so deterministic."""
+    rng = np.random.default_rng(seed)
+    base = Problem(models, fit.fields, fit.sigma)
+    simulated = {key: base.targets[key] - fit.residuals[key] for key in base.channel_keys()}
+    rows = []
+    for _ in range(replicates):
+        targets = {key: simulated[key] + _block_resample(fit.residuals[key], rng, block) for key in base.channel_keys()}
+        rows.append(_solve(Problem(models, fit.fields, fit.sigma, targets), fit.theta))
+    return np.array(rows).reshape(replicates, len(fit.fields))

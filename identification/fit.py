@@ -1,0 +1,195 @@
+"""``seca identify fit --hardware draft.toml --logs logs/ --out identified.toml``: the hardware file, measured.
+
+The pipeline: the log folder (:func:`seca.identification.logs.read_logs`, hostile input refused) -> one
+:class:`.model.Record` per experiment (the plan's start position and mu) -> the estimator (:mod:`.estimator`:
+simulation-error minimization on the full-order plant, secant Jacobian) -> the uncertainty (:mod:`.uncertainty`:
+sigma^2 (J^T J)^-1, correlations, identifiability; optionally the block bootstrap) -> the identified hardware
+file and the report (:mod:`.writer`).
+
+What the model lacks (the rig's effects, docs/identify.md) is not fitted: it shows as a stated bias. The progressive
+disk pack makes the fitted k_p the best straight line (secant) over the force ramp's compressions; the winding's
+temperature makes R_m the mean over the experiments' temperatures (the log does not hold the winding's
+temperature); dead time, backlash and the gear efficiency go into the friction levels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from seca.identification import IdentificationError
+
+from .estimator import Fit, bootstrap, estimate
+from .model import BY_DESIGN, FIT_KEYS, TIED, ExperimentModel, Record, scaled_values
+
+
+@dataclass
+class Estimate:
+    """One hardware value after the fit: identified (estimate, sigma) or held at the draft (``held`` says why)."""
+
+    key: str
+    field: str
+    draft: float
+    value: float
+    sigma: float | None  # 1 sigma, in SI; None when held
+    sigma_bootstrap: float | None = None
+    held: str | None = None  # why it kept the draft's value
+    follows: str | None = None  # a tied value: the field it follows
+
+
+@dataclass
+class FitResult:
+    draft_values: dict[str, float]
+    records: list[Record]
+    fit: Fit
+    estimates: dict[str, Estimate]  # by field
+    rms: dict[tuple[str, str], float]  # (experiment, channel) -> rms residual (counts, A, N)
+    derived: dict[str, tuple[float, float]]  # lumped parameters of the reduced model: (value, sigma)
+
+    @property
+    def values(self) -> dict[str, float]:
+        return {**self.draft_values, **{f: e.value for f, e in self.estimates.items()}}
+
+
+def records_from_logs(logs: dict[str, Any]) -> list[Record]:
+    """The logs as records: the start angle from the plan's counts from the open stop, mu from its conditions."""
+    records = []
+    for name, log in logs.items():
+        conditions = log.entry.get("conditions", {})
+        start = float(conditions.get("start_counts_from_open_stop", 0)) * log.resolution
+        if len(log.voltage) < 2:
+            raise IdentificationError(f"{name}", "at least 2 samples", "the log holds fewer than 2 rows")
+        records.append(Record(name, log.sample_time, np.asarray(log.voltage, float), np.asarray(log.counts, float),
+                              start, float(conditions.get("mu", 0.0)),
+                              None if log.current is None else np.asarray(log.current, float),
+                              None if log.force is None else np.asarray(log.force, float)))
+    if not records:
+        raise IdentificationError("--logs", "at least one experiment's log", "the log folder holds no log")
+    return records
+
+
+def _derived(values: dict[str, float], fields: tuple[str, ...], cov: np.ndarray) -> dict[str, tuple[float, float]]:
+    """The lumped parameters of the reduced model (19): p = k_t/R_m (19b), J_bar = J_m + J_a/N_g^2 (19a),
+    phi_1 = T_cm + T_ca/N_g and q = k_t k_m/R_m + b_m + b_a/N_g^2 (19c), with sigma by the delta method
+    (numerical gradient in the log-factors; the held values count as exact)."""
+    def lumps(v: dict[str, float]) -> np.ndarray:
+        n = v["N_g"]
+        return np.array([v["k_t"] / v["R_m"], v["J_m"] + v["J_a"] / n**2, v["T_coulomb_m"] + v["T_coulomb_a"] / n,
+                         v["k_t"] * v["k_m"] / v["R_m"] + v["b_viscous_m"] + v["b_viscous_a"] / n**2])
+
+    centre = lumps(values)
+    gradient = np.zeros((4, len(fields)))
+    for j, field in enumerate(fields):
+        moved = dict(values)
+        moved[field] = values[field] * np.exp(1e-6)
+        for tied, follows in TIED.items():
+            if follows == field:
+                moved[tied] = values[tied] * np.exp(1e-6)
+        gradient[:, j] = (lumps(moved) - centre) / 1e-6
+    finite = np.where(np.isfinite(cov), cov, 0.0)
+    sigma = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", gradient, finite, gradient), 0.0))
+    names = ("p = k_t/R_m (N m/V)", "J_bar = J_m + J_a/N_g^2 (kg m^2)", "phi_1 = T_cm + T_ca/N_g (N m)",
+             "q = k_t k_m/R_m + b_m + b_a/N_g^2 (N m s/rad)")
+    return {name: (float(c), float(s)) for name, c, s in zip(names, centre, sigma, strict=True)}
+
+
+def summarize(draft: dict[str, float], records: list[Record], fit: Fit, candidates: tuple[str, ...],
+              keys: dict[str, str]) -> FitResult:
+    values = scaled_values(draft, fit.fields, fit.theta)
+    sigma_theta = np.sqrt(np.diag(fit.cov))
+    boot = None if fit.bootstrap_theta is None else np.std(fit.bootstrap_theta, axis=0, ddof=1)
+    estimates: dict[str, Estimate] = {}
+    for key, field in FIT_KEYS:
+        if field in fit.fields:
+            j = fit.fields.index(field)
+            estimates[field] = Estimate(key, field, draft[field], values[field], values[field] * sigma_theta[j],
+                                        None if boot is None else values[field] * float(boot[j]))
+        elif field in BY_DESIGN:
+            estimates[field] = Estimate(key, field, draft[field], draft[field], None, held=BY_DESIGN[field])
+        elif field not in candidates:
+            estimates[field] = Estimate(key, field, draft[field], draft[field], None,
+                                        held="the draft's value is 0 (a log-factor of 0 does not exist)")
+        else:
+            relative = fit.held.get(field, np.inf)
+            shown = "infinite" if not np.isfinite(relative) else f"{100 * relative:.0f} %"
+            estimates[field] = Estimate(key, field, draft[field], draft[field], None,
+                                        held=f"relative sigma {shown} (> 25 %) from these logs")
+    for tied, follows in TIED.items():
+        base = estimates[follows]
+        ratio = base.value / base.draft
+        estimates[tied] = Estimate(keys[tied], tied, draft[tied], draft[tied] * ratio,
+                                   None if base.sigma is None else draft[tied] * ratio * base.sigma / base.value,
+                                   held=base.held, follows=follows)
+    rms = {key: float(np.sqrt(np.mean(r**2))) for key, r in fit.residuals.items()}
+    return FitResult(draft, records, fit, estimates, rms, _derived(values, fit.fields, fit.cov))
+
+
+def fit_records(draft: dict[str, float], records: list[Record], resolution: float, substeps: int = 20,
+                replicates: int = 0, seed: int = 0) -> FitResult:
+    """Fit the candidates of :data:`FIT_KEYS` whose draft value is not 0 to the records."""
+    from seca.hardware import FIELDS
+
+    keys = {spec.field: spec.qualified_key for spec in FIELDS}
+    candidates = tuple(field for _, field in FIT_KEYS if draft[field] != 0.0 and field not in BY_DESIGN)
+    models = [ExperimentModel(record, draft, resolution, substeps) for record in records]
+    fit = estimate(models, candidates)
+    if replicates:
+        fit.bootstrap_theta = bootstrap(models, fit, replicates, seed)
+    return summarize(draft, records, fit, candidates, keys)
+
+
+def fit_folder(draft_path: Path, logs_folder: Path, substeps: int = 20, replicates: int = 0,
+               seed: int = 0) -> tuple[FitResult, Any, str]:
+    """Read the draft and the logs, fit. Returns the result, the parsed draft and the draft's text."""
+    from seca.hardware import load_hardware
+
+    from .logs import read_logs
+
+    draft = load_hardware(draft_path)
+    text = Path(draft_path).read_text(encoding="utf-8")
+    logs = read_logs(Path(logs_folder))
+    resolution = draft["encoder_resolution"]
+    for name, log in logs.items():
+        if abs(log.resolution - resolution) > 1e-9 * resolution:
+            raise IdentificationError(f"{name}: encoder_resolution", "the draft's encoder resolution",
+                                      f"the plan's encoder has {log.resolution:g} rad per count, the draft "
+                                      f"{resolution:g}")
+    result = fit_records(dict(draft.values), records_from_logs(logs), resolution, substeps, replicates, seed)
+    return result, draft, text
+
+
+def _check_options(out: Path, replicates: int, substeps: int) -> None:
+    if not 0 <= replicates <= 1000:
+        raise IdentificationError("--bootstrap", "0 <= N <= 1000", f"got {replicates}")
+    if not 1 <= substeps <= 200:
+        raise IdentificationError("--substeps", "1 <= N <= 200", f"got {substeps}")
+    if out.is_dir():
+        from seca.codegen.output import show
+
+        raise IdentificationError(show(out), "a file", "--out names a folder; give the hardware file to write")
+
+
+def run_fit(draft_path: Path, logs_folder: Path, out: Path, report: Path | None = None, replicates: int = 0,
+            seed: int = 0, substeps: int = 20) -> list[str]:
+    """The command: fit, write (report first, the hardware file last, each atomically), return the lines to print."""
+    from seca.codegen.output import show
+
+    from .writer import write_outputs
+
+    _check_options(Path(out), replicates, substeps)
+    result, draft, text = fit_folder(draft_path, logs_folder, substeps, replicates, seed)
+    written = write_outputs(Path(out), None if report is None else Path(report), text, result)
+    lines = [f"seca identify fit: {show(draft.source_name)} + {len(result.records)} logs of {show(logs_folder)} -> "
+             f"{show(out)}"]
+    for e in result.estimates.values():
+        if e.held is None:
+            lines.append(f"  {e.key:<20} {e.value:.6g} +- {e.sigma:.2g} (1 sigma; draft {e.draft:.6g})")
+        else:
+            lines.append(f"  {e.key:<20} not identified from these logs: draft value {e.draft:.6g} kept")
+    for (name, channel), rms in result.rms.items():
+        lines.append(f"  rms residual {show(name)} {channel}: {rms:.4g}")
+    lines += [f"  wrote {show(path)}" for path in written]
+    return lines

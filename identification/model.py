@@ -1,0 +1,179 @@
+"""The model residual of ``seca identify fit``: every logged experiment simulated on seca's full-order plant.
+
+The model is the plant of :mod:`seca.simulation.plant`, eqs (1)-(10) (motor inductance (1a), Karnopp friction (2)
+on the motor and the plate, the compliant gear train (4), the plate (3)/(5), the disk pack after the free stroke
+(9) and the self-energizing torque of (10)), stepped by the same CasADi RK4 ``_step_function`` under the logged
+voltage held over each sample (zero-order hold), from rest at the experiment's start angle. The hardware file's
+values reach the plant through :func:`seca.simulation.simulate.plant_parameters` with no mismatch and no plant
+effects: the fit's model is the plant the simulator builds from a hardware file, nothing re-typed here.
+
+Outputs per sample t_k (the log's rows): the encoder angle in counts, (theta_m(t_k) - theta_m(0)) /
+encoder_resolution (the log's counts are 0 at the start); where logged, the current i_m(t_k) (A) and the normal
+force F_n(t_k) (N, the disk pack force of (9)).
+
+The fitted parameters (:data:`FIT_KEYS`) are the log-factors theta_j = ln(value_j / draft_j), all O(1).
+
+**Sensitivities.** The simulated output is not a smooth function of the parameters: the Karnopp friction of (2)
+switches between sticking and sliding at the edge of its stick band, so a small change of a parameter moves a
+switching instant by a sample and the output jumps there. The exact derivative of the RK4 step (CasADi's forward
+mode through the mapaccum'ed step was the first design) sees none of this: on a slow both-way voltage ramp of the
+reference hardware it gave |d counts / d ln T_static| = 3.8e3 (norm over the samples) where a 1 % secant gives
+1.6e4, and 4e2 against 1e4 on voltage steps; static friction acts *only* through the breakaway instants. The
+Jacobian is therefore the forward-difference secant of :data:`SECANT_STEP` (1 %) in each log-factor, one
+simulation per parameter (each a CasADi mapaccum of the step: about 25 us per sample at 20 substeps), which
+averages over the switching jumps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cache
+from types import SimpleNamespace
+
+import casadi as ca
+import numpy as np
+
+from seca.simulation.plant import PLANT_PARAMETERS, STATE_NAMES, _outputs_function, _step_function
+from seca.simulation.simulate import plant_parameters
+
+#: the candidate parameters: (hardware key, field of the parsed hardware); each is fitted unless its draft value
+#: is 0 (a log-factor of 0 does not exist) or the logs cannot identify it (:mod:`.uncertainty`)
+FIT_KEYS: tuple[tuple[str, str], ...] = (
+    ("motor.R_m", "R_m"), ("motor.k_t", "k_t"), ("motor.L_m", "L_m"), ("motor.J_m", "J_m"),
+    ("motor.T_coulomb", "T_coulomb_m"), ("motor.b_viscous", "b_viscous_m"),
+    ("transmission.k_a", "k_a"), ("plate.J_a", "J_a"), ("plate.T_coulomb", "T_coulomb_a"),
+    ("plate.b_viscous", "b_viscous_a"), ("plate.k_p", "k_p"), ("plate.gap", "gap"),
+)
+#: held at the draft's value by design, never fitted: what the plan's experiments cannot separate (the plan's
+#: identifiability notes): L_m (the electrical pole R_m/L_m lies far above the sample rate's reach), J_a (only
+#: J_bar = J_m + J_a/N_g^2 acts, J_a/N_g^2 is 0.4 % of it on the reference), k_a (in series with the disk pack,
+#: 1/r(0) = N_g^2 (1/k_a + 1/(beta^2 k_p)): k_p is fitted with the draft's k_a), the plate's Coulomb level and
+#: viscous term (with the motor's, only phi_1 = T_cm + T_ca/N_g and b_m + b_a/N_g^2 act on the motor side)
+BY_DESIGN: dict[str, str] = {
+    "L_m": "not identifiable from these experiments by design: the pole R_m/L_m is beyond the sampled motion",
+    "J_a": "not identifiable from these experiments by design: only J_m + J_a/N_g^2 acts (J_m is fitted)",
+    "k_a": "not identifiable from these experiments by design: in series with k_p (k_p is fitted with it held)",
+    "T_coulomb_a": "not identifiable from these experiments by design: only T_cm + T_ca/N_g acts (T_cm is fitted)",
+    "b_viscous_a": "not identifiable from these experiments by design: only b_m + b_a/N_g^2 acts (b_m is fitted)",
+}
+#: a value that follows a fitted one by the draft's ratio: the back-EMF constant k_m follows the torque constant
+#: k_t (equal in SI units for a DC motor, power balance e i = T omega; the hardware file's rule |k_t/k_m - 1| <= 5 %)
+#: and the static (breakaway) level T_static follows the Coulomb level by the draft's ratio: it acts only at the
+#: breakaway instants, where the simulated output jumps (see Sensitivities), and a fit of it stalled 23 % off
+#: the truth at a residual 50 times the noise (measured on the reference's steps and chirp)
+TIED: dict[str, str] = {"k_m": "k_t", "T_static_m": "T_coulomb_m"}
+#: the output channels: the encoder (counts), the current (A), the normal force (N)
+CHANNELS: tuple[str, ...] = ("encoder", "current", "force")
+#: a plant value that is infinite when its effect is off (the current limit, the solid pack) enters the derivative
+#: through fmin/fmax as inf * 0 = nan; this finite stand-in is never reached
+_FINITE_INFINITY = 1e12
+#: the secant step of the sensitivities, in log-factor (1 % of each value)
+SECANT_STEP = 0.01
+
+
+@dataclass(frozen=True)
+class Record:
+    """One logged experiment as the fit reads it: arrays over the samples t_k = k T_s."""
+
+    name: str
+    sample_time: float  # s
+    voltage: np.ndarray  # V, held over [t_k, t_k+1]
+    counts: np.ndarray  # encoder counts, 0 at the start
+    start_angle: float  # theta_m(0), rad from the fully open position
+    mu: float  # the friction coefficient of (10) during the experiment (0: the disks do not slip)
+    current: np.ndarray | None = None  # A
+    force: np.ndarray | None = None  # N
+
+    def channels(self) -> tuple[str, ...]:
+        return tuple(c for c, data in zip(CHANNELS, (self.counts, self.current, self.force), strict=True)
+                     if data is not None)
+
+    def measured(self, channel: str) -> np.ndarray:
+        return {"encoder": self.counts, "current": self.current, "force": self.force}[channel]
+
+
+def hardware_namespace(values: dict[str, float], sample_time: float) -> SimpleNamespace:
+    """The values :func:`plant_parameters` reads from a parsed hardware file, with beta = 2 r_p tan(alpha) (8)."""
+    beta = 2.0 * values["r_p"] * math.tan(values["alpha"])
+    return SimpleNamespace(**{**values, "beta": beta, "T_s": sample_time})
+
+
+def plant_vector(values: dict[str, float], mu: float, sample_time: float) -> np.ndarray:
+    """The plant's parameter vector (:data:`PLANT_PARAMETERS`) for hardware values, no mismatch, no effects."""
+    vector = plant_parameters(hardware_namespace(values, sample_time), {}, mu=mu).vector()
+    vector[np.isinf(vector)] = _FINITE_INFINITY
+    return vector
+
+
+def scaled_values(draft: dict[str, float], fields: tuple[str, ...], theta: np.ndarray) -> dict[str, float]:
+    """The hardware values at the log-factors ``theta`` of ``fields``: value = draft exp(theta); a tied value
+    (:data:`TIED`) moves with the one it follows."""
+    values = dict(draft)
+    for field, factor in zip(fields, theta, strict=True):
+        values[field] = draft[field] * math.exp(factor)
+    for tied, follows in TIED.items():
+        if follows in fields:
+            values[tied] = draft[tied] * values[follows] / draft[follows]
+    return values
+
+
+@cache
+def _simulator(samples: int, substeps: int) -> ca.Function:
+    """The simulation over ``samples`` steps (the step mapaccum'ed): per sample t_k the state (6 rows) and
+    (T_a, F_n, winding voltage) (3 rows)."""
+    run = _step_function(substeps).mapaccum("seca_identify_run", samples)
+    x0, u = ca.MX.sym("x0", len(STATE_NAMES)), ca.MX.sym("u", 1, samples)
+    h, par = ca.MX.sym("h"), ca.MX.sym("par", len(PLANT_PARAMETERS))
+    after = run(x0, u, ca.repmat(h, 1, samples), ca.repmat(par, 1, samples))
+    states = ca.horzcat(x0, after[:, :-1])  # the state at t_k: x0, then after k steps
+    outputs = _outputs_function().map(samples)(states, u, ca.repmat(par, 1, samples))
+    return ca.Function("seca_identify_simulate", [x0, u, h, par], [ca.vertcat(states, *outputs)])
+
+
+#: rows of the simulator's output: the six states, then T_a, F_n and the winding voltage
+_ROW = {"theta_m": 1, "current": 0, "force": 7}
+
+
+@dataclass
+class ExperimentModel:
+    """The simulated outputs of one record as functions of the log-factors (:func:`scaled_values`)."""
+
+    record: Record
+    draft: dict[str, float]
+    resolution: float  # rad per encoder count
+    substeps: int = 20
+
+    def initial_state(self, values: dict[str, float]) -> np.ndarray:
+        """At rest at the start angle: no current, the gear train untwisted, the winding at 25 deg C."""
+        start = self.record.start_angle
+        return np.array([0.0, start, 0.0, start / values["N_g"], 0.0, 25.0])
+
+    def simulate(self, fields: tuple[str, ...], theta: np.ndarray) -> dict[str, np.ndarray]:
+        """The predicted channels at ``theta``: the whole experiment from rest at its start (not restarted at
+        later rests: the gear train holds a wind-up there that the encoder does not see, 2 N m of plate friction
+        over k_a is 70 counts on the reference)."""
+        values = scaled_values(self.draft, fields, theta)
+        vector = plant_vector(values, self.record.mu, self.record.sample_time)
+        simulate = _simulator(len(self.record.voltage), self.substeps)
+        rows = np.asarray(simulate(self.initial_state(values), self.record.voltage[None, :],
+                                   self.record.sample_time / self.substeps, vector))
+        result = {"encoder": (rows[_ROW["theta_m"]] - self.record.start_angle) / self.resolution}
+        for channel in self.record.channels()[1:]:
+            result[channel] = rows[_ROW[channel]]
+        return result
+
+    def sensitivities(self, fields: tuple[str, ...], theta: np.ndarray,
+                      step: float = SECANT_STEP) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """The predicted channels and their secant derivatives by the log-factors (N x n per channel): central
+        differences of +-``step`` in each log-factor (module docstring: why not the step's exact derivative)."""
+        centre = self.simulate(fields, theta)
+        columns: dict[str, list[np.ndarray]] = {channel: [] for channel in centre}
+        for j in range(len(fields)):
+            up, down = theta.copy(), theta.copy()
+            up[j] += step
+            down[j] -= step
+            upper, lower = self.simulate(fields, up), self.simulate(fields, down)
+            for channel in centre:
+                columns[channel].append((upper[channel] - lower[channel]) / (2 * step))
+        return centre, {c: np.column_stack(v) if v else np.zeros((len(centre[c]), 0)) for c, v in columns.items()}

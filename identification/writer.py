@@ -1,0 +1,226 @@
+"""The writer of ``seca identify fit``: the identified hardware file and the fit report.
+
+The hardware file is the draft's text with each identified value replaced (an SI number, 7 significant digits) and
+its comment replaced by ``# identified: estimate +- sigma unit (1 sigma), from <experiments>; draft <value>``; a
+value the logs do not identify keeps the draft's text and gets ``# not identified from these logs: draft value
+kept (<why>)``. Everything else of the draft (other keys, comments, the gains) stays byte for byte. The result is
+parsed again (:func:`seca.hardware.parse_hardware`) and must hold exactly the identified values. Experiment names
+in comments and in the report are outside input: ASCII literals (:mod:`seca.codegen.escape`).
+
+The report (Markdown and HTML, and one PNG of the residuals per experiment) holds the fit quality per experiment
+and channel (rms residual in counts, A, N), the estimates with their sigma (Jacobian, and bootstrap where run),
+the lumped parameters of the reduced model, the correlation matrix, the singular values, and what is not
+identifiable.
+"""
+
+from __future__ import annotations
+
+import io
+import re
+from pathlib import Path
+
+import numpy as np
+
+from seca.codegen.escape import ascii_literal, html, md_cell
+from seca.identification import IdentificationError
+
+from .fit import Estimate, FitResult
+from .uncertainty import correlation, singular_values
+
+_SECTION = re.compile(r"^\s*\[\s*([A-Za-z0-9_-]+)\s*\]\s*(?:#.*)?$")
+_KEY = re.compile(r"""^(\s*)([A-Za-z0-9_-]+)(\s*=\s*)("(?:[^"\\]|\\.)*"|'[^']*'|[^\s#]+)\s*(#.*)?$""")
+#: an experiment informs a parameter when it holds at least this share of the parameter's Fisher information
+INFORMS_SHARE = 0.05
+
+
+def informing_experiments(result: FitResult) -> dict[str, list[str]]:
+    """Per fitted field, the experiments holding >= :data:`INFORMS_SHARE` of its information sum J_w[:, j]^2."""
+    fit = result.fit
+    lengths = [(key[0], len(r)) for key, r in fit.residuals.items()]
+    shares: dict[str, list[str]] = {}
+    if fit.jacobian is None:
+        return shares
+    for j, field in enumerate(fit.fields):
+        column = fit.jacobian[:, j] ** 2
+        per: dict[str, float] = {}
+        start = 0
+        for name, n in lengths:
+            per[name] = per.get(name, 0.0) + float(np.sum(column[start:start + n]))
+            start += n
+        total = sum(per.values()) or 1.0
+        shares[field] = [name for name, value in per.items() if value / total >= INFORMS_SHARE]
+    return shares
+
+
+def _unit(key: str) -> str:
+    from seca.hardware import FIELDS
+
+    return next(spec.unit for spec in FIELDS if spec.qualified_key == key)
+
+
+def _comment(estimate: Estimate, informs: dict[str, list[str]]) -> str:
+    if estimate.held is not None:
+        return f"# not identified from these logs: draft value kept ({estimate.held})"
+    unit = _unit(estimate.key)
+    source = estimate.follows or estimate.field
+    names = ", ".join(ascii_literal(n) for n in informs.get(source, []))
+    tied = f"; follows {estimate.follows} (k_m = k_t in SI)" if estimate.follows else ""
+    boot = "" if estimate.sigma_bootstrap is None else f", bootstrap {estimate.sigma_bootstrap:.2g}"
+    return (f"# identified: {estimate.value:.7g} \u00b1 {estimate.sigma:.2g} {unit} (1\u03c3{boot}), "
+            f"from {names}{tied}; draft {estimate.draft:.7g}")
+
+
+def identified_toml(draft_text: str, result: FitResult) -> str:
+    """The draft's text with the identified values and a comment per value (module docstring)."""
+    from seca.hardware import parse_hardware
+
+    informs = informing_experiments(result)
+    by_key = {e.key: e for e in result.estimates.values()}
+    lines, section, seen = [], "", set()
+    for line in draft_text.splitlines():
+        header = _SECTION.match(line)
+        if header:
+            section = header.group(1)
+        match = _KEY.match(line) if not header else None
+        qualified = f"{section}.{match.group(2)}" if match else ""
+        if qualified in by_key:
+            estimate = by_key[qualified]
+            value = match.group(4) if estimate.held is not None else f"{estimate.value:.7g}"
+            line = f"{match.group(1)}{match.group(2)}{match.group(3)}{value}  {_comment(estimate, informs)}"
+            seen.add(qualified)
+        lines.append(line)
+    missing = sorted(set(by_key) - seen)
+    if missing:
+        raise IdentificationError(missing[0], "one `key = value` line under its [section]",
+                                  "the draft does not hold this key on a line of its own (dotted keys and inline "
+                                  "tables are not rewritten); write it as `key = value` under its section")
+    text = "\n".join(lines) + "\n"
+    parsed = parse_hardware(text, "identified.toml")
+    for estimate in by_key.values():
+        if not np.isclose(parsed[estimate.field], estimate.value, rtol=1e-6, atol=0.0):
+            raise IdentificationError(estimate.key, "the identified value", "the rewritten file does not hold it")
+    return text
+
+
+def residual_figures(result: FitResult) -> list[bytes]:
+    """One PNG per experiment: the residual of each logged channel against time."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+
+    units = {"encoder": "counts", "current": "A", "force": "N"}
+    figures = []
+    for record in result.records:
+        channels = record.channels()
+        figure, axes = plt.subplots(len(channels), 1, figsize=(7, 1.8 * len(channels) + 0.6), sharex=True,
+                                    squeeze=False)
+        time = np.arange(len(record.voltage)) * record.sample_time
+        for axis, channel in zip(axes[:, 0], channels, strict=True):
+            residual = result.fit.residuals[(record.name, channel)]
+            axis.plot(time, residual, linewidth=0.6)
+            axis.set_ylabel(f"{channel} ({units[channel]})")
+            axis.grid(True, linewidth=0.3)
+        axes[-1, 0].set_xlabel("time (s)")
+        figure.suptitle(f"measured - simulated: {ascii_literal(record.name)}", fontsize=9)
+        figure.tight_layout()
+        buffer = io.BytesIO()
+        figure.savefig(buffer, format="png", dpi=90, metadata={"Software": None})
+        plt.close(figure)
+        figures.append(buffer.getvalue())
+    return figures
+
+
+def _rows(result: FitResult) -> dict[str, list[list[str]]]:
+    """The report's tables as cells of plain text (escaped by the renderer of each language)."""
+    units = {"encoder": "counts", "current": "A", "force": "N"}
+    quality = [[name, channel, f"{rms:.4g} {units[channel]}", f"{result.fit.sigma[(name, channel)]:.4g}"]
+               for (name, channel), rms in result.rms.items()]
+    informs = informing_experiments(result)
+    estimates = []
+    for e in result.estimates.values():
+        if e.held is not None:
+            estimates.append([e.key, f"{e.draft:.6g}", "not identified: draft value kept", e.held])
+        else:
+            boot = "" if e.sigma_bootstrap is None else f" (bootstrap {e.sigma_bootstrap:.3g})"
+            source = ", ".join(ascii_literal(n) for n in informs.get(e.follows or e.field, []))
+            estimates.append([e.key, f"{e.draft:.6g}", f"{e.value:.6g} \u00b1 {e.sigma:.3g}{boot} {_unit(e.key)}",
+                              f"from {source}" + (f"; follows {e.follows}" if e.follows else "")])
+    derived = [[name, f"{value:.6g} \u00b1 {sigma:.3g}"] for name, (value, sigma) in result.derived.items()]
+    fields = result.fit.fields
+    matrix = correlation(result.fit.cov)
+    corr = [[fields[i], *(f"{matrix[i, j]:+.2f}" for j in range(len(fields)))] for i in range(len(fields))]
+    return {"quality": quality, "estimates": estimates, "derived": derived, "correlation": corr,
+            "correlation_header": ["", *fields]}
+
+
+_INTRO = ("Simulation-error fit of the full-order plant (1)-(10) to the logs, in log-factors of the draft's values; "
+          "1-sigma standard errors from the Jacobian, sigma^2 (J^T J)^-1 with one noise level per experiment and "
+          "channel estimated from its residuals (independent residuals assumed; correlated ones make them too "
+          "small). A parameter whose relative sigma exceeds 25 % keeps the draft's value.")
+
+
+def report_markdown(result: FitResult, figures: list[str]) -> str:
+    rows = _rows(result)
+    out = ["# seca identify fit: report", "", _INTRO, "", "## Fit quality per experiment", "",
+           "| experiment | channel | rms residual | noise level used |", "|---|---|---|---|"]
+    out += [f"| {md_cell(r[0])} | {r[1]} | {r[2]} | {r[3]} |" for r in rows["quality"]]
+    out += ["", "## Estimates", "", "| key | draft | estimate (1 sigma) | source |", "|---|---|---|---|"]
+    out += [f"| {r[0]} | {r[1]} | {r[2]} | {r[3].replace('|', '/')} |" for r in rows["estimates"]]
+    out += ["", "## Lumped parameters of the reduced model (19)", "", "| parameter | value (1 sigma) |", "|---|---|"]
+    out += [f"| {r[0]} | {r[1]} |" for r in rows["derived"]]
+    out += ["", "## Correlation of the estimates", "", "| " + " | ".join(rows["correlation_header"]) + " |",
+            "|" + "---|" * len(rows["correlation_header"])]
+    out += ["| " + " | ".join(r) + " |" for r in rows["correlation"]]
+    svals = ", ".join(f"{s:.3g}" for s in singular_values(result.fit.jacobian if result.fit.jacobian is not None
+                                                          else np.zeros((0, 0))))
+    out += ["", f"Singular values of the weighted Jacobian: {svals}.", "", "## Residuals", ""]
+    out += [f"![residuals {i + 1}]({name})" for i, name in enumerate(figures)]
+    return "\n".join(out) + "\n"
+
+
+def _html_table(header: list[str], rows: list[list[str]]) -> str:
+    head = "".join(f"<th>{html(h) if h else ''}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{_text(c)}</td>" for c in row) + "</tr>" for row in rows)
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+def _text(cell: str) -> str:
+    from markupsafe import escape
+
+    return str(escape(cell))
+
+
+def report_html(result: FitResult, figures: list[str]) -> str:
+    rows = _rows(result)
+    quality = [[ascii_literal(r[0]), *r[1:]] for r in rows["quality"]]
+    parts = ["<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>seca identify fit</title></head><body>",
+             "<h1>seca identify fit: report</h1>", f"<p>{_text(_INTRO)}</p>", "<h2>Fit quality per experiment</h2>",
+             _html_table(["experiment", "channel", "rms residual", "noise level used"], quality),
+             "<h2>Estimates</h2>", _html_table(["key", "draft", "estimate (1 sigma)", "source"], rows["estimates"]),
+             "<h2>Lumped parameters of the reduced model (19)</h2>",
+             _html_table(["parameter", "value (1 sigma)"], rows["derived"]),
+             "<h2>Correlation of the estimates</h2>", _html_table(rows["correlation_header"], rows["correlation"]),
+             "<h2>Residuals</h2>"]
+    parts += [f"<p><img alt=\"residuals {i + 1}\" src=\"{_text(name)}\"></p>" for i, name in enumerate(figures)]
+    return "\n".join(parts) + "\n</body></html>\n"
+
+
+def write_outputs(out: Path, report_folder: Path | None, draft_text: str, result: FitResult) -> list[Path]:
+    """Render everything in memory, then write the report files and, last, the hardware file, each atomically."""
+    from seca.codegen.output import write_file_atomically
+
+    toml = identified_toml(draft_text, result).encode("utf-8")
+    folder = out.parent if report_folder is None else report_folder
+    stem = out.stem if report_folder is None else "report"
+    pictures = residual_figures(result)
+    names = [f"{stem}-residuals-{i + 1:02d}.png" for i in range(len(pictures))]
+    files = {folder / f"{stem}.md": report_markdown(result, names).encode("utf-8"),
+             folder / f"{stem}.html": report_html(result, names).encode("utf-8")}
+    files.update({folder / name: data for name, data in zip(names, pictures, strict=True)})
+    if report_folder is not None:
+        report_folder.mkdir(parents=True, exist_ok=True)
+    for path, data in files.items():
+        write_file_atomically(path, data)
+    write_file_atomically(out, toml)
+    return [*files, out]
