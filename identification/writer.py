@@ -29,6 +29,10 @@ from .uncertainty import correlation, singular_values
 
 _SECTION = re.compile(r"^\s*\[\s*([A-Za-z0-9_-]+)\s*\]\s*(?:#.*)?$")
 _KEY = re.compile(r"""^(\s*)([A-Za-z0-9_-]+)(\s*=\s*)("(?:[^"\\]|\\.)*"|'[^']*'|[^\s#]+)\s*(#.*)?$""")
+#: why a value follows another (:data:`seca.identification.model.TIED`)
+TIE_REASONS = {"k_m": "follows motor.k_t by the draft's ratio (k_m = k_t in SI units)",
+               "T_static_m": "follows motor.T_coulomb by the draft's ratio T_static / T_coulomb (not fitted apart: "
+                             "docs/identify.md)"}
 #: an experiment informs a parameter when it holds at least this share of the parameter's Fisher information
 INFORMS_SHARE = 0.05
 
@@ -64,7 +68,7 @@ def _comment(estimate: Estimate, informs: dict[str, list[str]]) -> str:
     unit = _unit(estimate.key)
     source = estimate.follows or estimate.field
     names = ", ".join(ascii_literal(n) for n in informs.get(source, []))
-    tied = f"; follows {estimate.follows} (k_m = k_t in SI)" if estimate.follows else ""
+    tied = f"; {TIE_REASONS[estimate.field]}" if estimate.follows else ""
     boot = "" if estimate.sigma_bootstrap is None else f", bootstrap {estimate.sigma_bootstrap:.2g}"
     return (f"# identified: {estimate.value:.7g} \u00b1 {estimate.sigma:.2g} {unit} (1\u03c3{boot}), "
             f"from {names}{tied}; draft {estimate.draft:.7g}")
@@ -145,7 +149,7 @@ def _rows(result: FitResult) -> dict[str, list[list[str]]]:
             boot = "" if e.sigma_bootstrap is None else f" (bootstrap {e.sigma_bootstrap:.3g})"
             source = ", ".join(ascii_literal(n) for n in informs.get(e.follows or e.field, []))
             estimates.append([e.key, f"{e.draft:.6g}", f"{e.value:.6g} \u00b1 {e.sigma:.3g}{boot} {_unit(e.key)}",
-                              f"from {source}" + (f"; follows {e.follows}" if e.follows else "")])
+                              f"from {source}" + (f"; {TIE_REASONS[e.field]}" if e.follows else "")])
     derived = [[name, f"{value:.6g} \u00b1 {sigma:.3g}"] for name, (value, sigma) in result.derived.items()]
     fields = result.fit.fields
     matrix = correlation(result.fit.cov)

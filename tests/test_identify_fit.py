@@ -1,0 +1,190 @@
+"""`seca identify fit` (issue 16, items 2-3): the uncertainty model, the identifiability rule, the identified file,
+bad input, and known-truth fits of logs the virtual rig simulated.
+
+The truth (:data:`TRUTH_FACTORS`) differs from the draft (the reference hardware) by 20-30 % in every value the
+fit identifies; the values held by design (L_m, J_a, k_a, the plate's friction) and the static/Coulomb ratio are
+the draft's in the truth too, so the model can represent the truth exactly (docs/identify.md gives the bias when
+they differ). The rig runs with its effects off and no hysteresis (the plant of the paper's model), encoder
+quantization, current and force noise.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from seca import paths
+from seca.hardware import load_hardware, parse_hardware
+from seca.identification import IdentificationError
+from seca.identification.estimator import Fit
+from seca.identification.fit import records_from_logs, summarize
+from seca.identification.model import FIT_KEYS
+from seca.identification.uncertainty import covariance, unidentifiable
+from seca.identification.writer import identified_toml
+
+DRAFT = paths.REPO_ROOT / "examples" / "hardware" / "seca_reference.toml"
+#: the truth: the draft's values times these (the static level with the Coulomb level, k_m with k_t)
+TRUTH_FACTORS = {"R_m": 1.25, "k_t": 0.8, "k_m": 0.8, "J_m": 1.2, "T_coulomb_m": 1.3, "T_static_m": 1.3,
+                 "b_viscous_m": 0.75, "k_p": 0.75, "gap": 1.2}
+FREE_SPACE = ("steps_low", "steps_high", "chirp")
+
+
+def _seca(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run(["seca", *args], capture_output=True, text=True, check=False, cwd=cwd, timeout=900)
+
+
+# --- the uncertainty and the identifiability rule --------------------------------------------------------------
+
+def test_covariance_is_the_spread_of_linear_least_squares_estimates() -> None:
+    """(J^T J)^-1 for a unit-variance linear model against the empirical covariance of 4000 least-squares fits."""
+    rng = np.random.default_rng(3)
+    design = rng.standard_normal((60, 3)) @ np.array([[1.0, 0.5, 0.0], [0.0, 1.0, 0.3], [0.0, 0.0, 0.2]])
+    estimates = np.array([np.linalg.lstsq(design, rng.standard_normal(60), rcond=None)[0] for _ in range(4000)])
+    empirical = np.cov(estimates.T)
+    assert np.allclose(covariance(design), empirical, rtol=0.1, atol=0.1 * np.abs(empirical).max())
+
+
+def test_a_direction_in_the_null_space_is_not_identifiable() -> None:
+    """Two columns equal (R_m and k_t act only as their ratio) and one zero (no force ramp): k_t, first in the
+    order of FIX_FIRST, and k_p are held; the rest stays; and a well-conditioned Jacobian holds nothing."""
+    rng = np.random.default_rng(1)
+    base = rng.standard_normal((200, 2)) * 10.0
+    jacobian = np.column_stack([base[:, 0], base[:, 0], base[:, 1], np.zeros(200)])
+    held = unidentifiable(jacobian, ("R_m", "k_t", "J_m", "k_p"))
+    assert set(held) == {"k_t", "k_p"} and held["k_p"] == np.inf
+    assert unidentifiable(rng.standard_normal((200, 4)) * 10.0, ("R_m", "k_t", "J_m", "k_p")) == {}
+    weak = np.column_stack([base, rng.standard_normal(200) * 0.01])  # sigma 0.7 > 25 %
+    assert set(unidentifiable(weak, ("R_m", "J_m", "b_viscous_m"))) == {"b_viscous_m"}
+
+
+# --- the identified file ---------------------------------------------------------------------------------------
+
+def _synthetic_result(name: str) -> object:
+    """A FitResult of three fitted fields and one experiment named ``name`` (the writer's input, no fit run)."""
+    draft = dict(load_hardware(DRAFT).values)
+    fields = ("R_m", "k_t", "T_coulomb_m")
+    theta = np.log([1.2, 0.9, 1.1])
+    jacobian = np.eye(3) * 100.0
+    fit = Fit(fields, theta, covariance(jacobian), {(name, "encoder"): 0.3}, {(name, "encoder"): np.zeros(3)},
+              {"b_viscous_m": 0.5}, jacobian)
+    return summarize(draft, [], fit, tuple(f for _, f in FIT_KEYS), {"k_m": "motor.k_m", "T_static_m":
+                                                                       "motor.T_static"})
+
+
+def test_identified_file_replaces_each_value_and_comments_it() -> None:
+    hostile = 'x\n[motor]\nR_m = 1 # "\u202e'
+    result = _synthetic_result(hostile)
+    draft_text = DRAFT.read_text(encoding="utf-8")
+    text = identified_toml(draft_text, result)
+    assert len(text.splitlines()) == len(draft_text.splitlines())  # no line added: the name cannot break out
+    parsed = parse_hardware(text, "identified.toml")
+    draft = load_hardware(DRAFT)
+    assert parsed["R_m"] == pytest.approx(draft["R_m"] * 1.2, rel=1e-6)
+    assert parsed["k_m"] == pytest.approx(draft["k_m"] * 0.9, rel=1e-6)  # follows k_t
+    assert parsed["T_static_m"] == pytest.approx(draft["T_static_m"] * 1.1, rel=1e-6)
+    assert parsed["b_viscous_m"] == draft["b_viscous_m"]
+    lines = dict(zip(draft_text.splitlines(), text.splitlines(), strict=True))
+    r_line = next(line for line in text.splitlines() if line.startswith("R_m ="))
+    assert "# identified: 0.72 \u00b1 0.0072 ohm (1\u03c3)" in r_line and "\\x0a" in r_line and "\n" not in r_line
+    assert "\u202e" not in text
+    b_line = next(line for line in text.splitlines() if line.startswith("b_viscous ="))
+    assert b_line.startswith("b_viscous = 1.0e-5  # not identified from these logs: draft value kept")
+    rewritten = ("R_m", "k_m", "k_t", "T_static", "T_coulomb", "b_viscous", "L_m", "J_m", "k_a", "J_a", "k_p", "gap")
+    untouched = [d for d in lines if d.split("=")[0].strip() not in rewritten]
+    assert all(lines[d] == d for d in untouched)
+
+
+def test_a_draft_with_dotted_keys_is_refused_with_the_key() -> None:
+    """A valid draft that writes [motor] as dotted keys (motor.R_m = ...) is refused, naming the key."""
+    lines, in_motor = [], False
+    for line in DRAFT.read_text(encoding="utf-8").splitlines():
+        if line.startswith("["):
+            in_motor = line.startswith("[motor]")
+            if in_motor:
+                continue
+        lines.append(f"motor.{line}" if in_motor and "=" in line else line)
+    text = "\n".join(lines) + "\n"
+    assert parse_hardware(text, "dotted.toml")["R_m"] == 0.6  # a valid hardware file
+    with pytest.raises(IdentificationError, match=r"^motor\.[A-Za-z_]+: .*\(rule: one `key = value` line"):
+        identified_toml(text, _synthetic_result("steps"))
+
+
+# --- bad input -------------------------------------------------------------------------------------------------
+
+def test_bad_input_is_one_line_and_exit_2(tmp_path: Path) -> None:
+    cases = [
+        (["--logs", str(tmp_path / "missing\nfolder")], "a folder"),
+        (["--logs", str(tmp_path), "--bootstrap", "-1"], "--bootstrap"),
+        (["--logs", str(tmp_path), "--substeps", "0"], "--substeps"),
+    ]
+    for extra, text in cases:
+        out = tmp_path / "identified.toml"
+        result = _seca("identify", "fit", "--hardware", str(DRAFT), "--out", str(out), *extra)
+        assert result.returncode == 2, result.stderr
+        assert len(result.stderr.strip().splitlines()) == 1 and text in result.stderr
+        assert "Traceback" not in result.stderr and not out.exists()
+
+
+def test_records_take_the_start_and_mu_from_the_plan() -> None:
+    log = SimpleNamespace(entry={"conditions": {"start_counts_from_open_stop": 100, "mu": 0.0}}, resolution=1e-3,
+                          sample_time=1e-3, voltage=np.zeros(5), counts=np.zeros(5, dtype=np.int64), current=None,
+                          force=np.ones(5))
+    (record,) = records_from_logs({"ramp": log})
+    assert record.start_angle == pytest.approx(0.1) and record.mu == 0.0 and record.channels() == ("encoder",
+                                                                                                     "force")
+    with pytest.raises(IdentificationError, match="no log"):
+        records_from_logs({})
+
+
+# --- known truth -------------------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def rig_logs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, Path]:
+    """(plan folder, true hardware file, log folder of the free-space experiments) for seed 0."""
+    from seca.identification.experiments import plan_from_hardware, write_plan
+    from seca.identification.rig import run_rig, scaled_hardware_text
+
+    root = tmp_path_factory.mktemp("identify")
+    plan = root / "plan"
+    write_plan(plan_from_hardware(DRAFT), plan)
+    truth = root / "truth.toml"
+    truth.write_text(scaled_hardware_text(load_hardware(DRAFT).values, TRUTH_FACTORS), encoding="utf-8")
+    logs = root / "logs"
+    run_rig(plan, truth, logs, seed=0, effects={}, hysteresis=0.0)
+    subset = root / "free_space_logs"
+    subset.mkdir()
+    for name in ("plan.json", *(f"{e}.csv" for e in FREE_SPACE)):
+        shutil.copy(logs / name, subset / name)
+    return plan, truth, subset
+
+
+@pytest.mark.slow
+def test_known_truth_free_space_fit_and_the_file_generates(rig_logs: tuple[Path, Path, Path],
+                                                          tmp_path: Path) -> None:
+    """The free-space experiments (voltage pulses at two levels and the chirp, current logged): R_m, k_t, J_m and
+    the Coulomb level within 0.5 % of the truth (measured 0.00-0.06 %) from 20-30 % off; k_p and the gap, which
+    only the force ramp informs, reported as not identified and kept at the draft's values; the identified file
+    passes seca validate and seca generate unchanged, and the report is written."""
+    _, truth_path, logs = rig_logs
+    out = tmp_path / "identified.toml"
+    result = _seca("identify", "fit", "--hardware", str(DRAFT), "--logs", str(logs), "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    identified, truth, draft = load_hardware(out), load_hardware(truth_path), load_hardware(DRAFT)
+    for field in ("R_m", "k_t", "J_m", "T_coulomb_m"):
+        assert identified[field] == pytest.approx(truth[field], rel=5e-3), field
+        assert abs(identified[field] / draft[field] - 1) > 0.15  # it moved from the draft
+    text = out.read_text(encoding="utf-8")
+    for key in ("k_p", "gap"):
+        assert identified[key] == draft[key]
+        line = next(line for line in text.splitlines() if line.startswith(f"{key} ="))
+        assert "not identified from these logs: draft value kept" in line
+    assert "R_m = " in text and '# identified: ' in text
+    assert (tmp_path / "identified.md").is_file() and (tmp_path / "identified-residuals-01.png").is_file()
+    assert _seca("validate", "--hardware", str(out)).returncode == 0
+    generated = _seca("generate", "--hardware", str(out), "--out", str(tmp_path / "build"))
+    assert generated.returncode == 0, generated.stderr
