@@ -146,6 +146,12 @@ def _identify_parser(commands: argparse._SubParsersAction, hardware_help: str) -
                                                           "did not write")
     rig.add_argument("--allow-implausible", action="store_true",
                      help="accept values outside their plausible range (docs/hardware.md) with a warning")
+    check = steps.add_parser(
+        "check", help="read a log folder as the fit does and summarize it",
+        description="Read every log of a log folder against its plan.json (the rules of docs/identify.md) and "
+                    "print per experiment its samples, channels and whether the firmware aborted it.")
+    check.add_argument("--logs", type=Path, required=True, help="log folder (plan.json and <name>.csv/.parquet)")
+    check.add_argument("--allow-implausible", action="store_true", help=argparse.SUPPRESS)
     # `seca identify fit` goes here (its parser and _run_identify_fit)
 
 
@@ -365,8 +371,22 @@ def _run_identify_rig(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_identify_check(args: argparse.Namespace) -> int:
+    from seca.identification.logs import read_logs
+
+    logs = read_logs(args.logs)
+    print(f"seca identify check: {show(args.logs)}: {len(logs)} logs")
+    for name, log in logs.items():
+        channels = ", ".join(c for c, v in (("current_a", log.current), ("force_n", log.force)) if v is not None)
+        status = "ABORTED by the firmware" if log.aborted else "complete"
+        print(f"  {name:<11} {len(log.time)} of {log.entry['samples']} samples, counts {log.counts.min()}.."
+              f"{log.counts.max()}, {channels or 'no optional channels'}: {status}")
+    return 0
+
+
 def _run_identify(args: argparse.Namespace) -> int:
-    runners = {"plan": _run_identify_plan, "rig": _run_identify_rig}  # "fit": added with its parser
+    runners = {"plan": _run_identify_plan, "rig": _run_identify_rig,  # "fit": added with its parser
+               "check": _run_identify_check}
     return runners[args.identify_command](args)
 
 
