@@ -231,9 +231,10 @@ def pulses_experiment(model: DraftModel, name: str, level: float) -> Experiment:
 
 
 def chirp_experiment(model: DraftModel) -> Experiment:
-    """A logarithmic chirp u = A w(t) sin(2 pi int f): A three times the breakaway voltage, f from f_0 (where
+    """A logarithmic chirp u = A w(t) cos(2 pi int f): A three times the breakaway voltage, f from f_0 (where
     the position amplitude A / (k_m 2 pi f_0), k_m 30 % low, is the excursion budget) to 1 / (10 T_s), over the
-    drift time; w a Tukey window (a tenth at each end) so the position carries no offset."""
+    drift time; w a Tukey window (a tenth at each end). The cosine's integral, sin / omega, is centred on the
+    start (a sine's, (1 - cos) / omega, would swing twice as far one way)."""
     amplitude = float(on_grid(np.array([min(3.0 * model.breakaway_voltage, 0.5 * model.V_max)]))[0])
     f0 = amplitude / ((1 - TOLERANCE) * model.k_m * 2 * math.pi * excursion_budget(model))
     f1 = max(1.0 / (10.0 * model.T_s), 2 * f0)
@@ -246,7 +247,7 @@ def chirp_experiment(model: DraftModel) -> Experiment:
     window = np.ones(n)
     ramp = 0.5 * (1 - np.cos(np.pi * np.arange(edge) / edge))
     window[:edge], window[n - edge:] = ramp, ramp[::-1]
-    voltage = np.concatenate([np.zeros(_samples(model, PRE_ROLL_S)), amplitude * window * np.sin(phase),
+    voltage = np.concatenate([np.zeros(_samples(model, PRE_ROLL_S)), amplitude * window * np.cos(phase),
                               np.zeros(_samples(model, _rest(model)))])
     return Experiment(
         name="chirp", kind="chirp",
