@@ -595,3 +595,11 @@ def _check_experiment(entry: Any, where: str, names: set[str]) -> None:
                           f"got {_short(low)}, {_short(high)}")
     if limits.get("force_n") is not None:
         _positive(limits, "force_n", f"{where}.limits")
+    conditions = entry["conditions"]
+    start = conditions.get("start_counts_from_open_stop") if isinstance(conditions, dict) else None
+    if isinstance(start, bool) or not isinstance(start, int) or not 0 <= start < 2**31:
+        raise _plan_error(f"{where}.conditions.start_counts_from_open_stop", "an integer in [0, 2^31)",
+                          f"got {_short(start)}")
+    for key in ("kind", "purpose"):
+        if not isinstance(entry[key], str):
+            raise _plan_error(f"{where}.{key}", "a string", f"got {_short(entry[key])}")

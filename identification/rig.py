@@ -144,6 +144,10 @@ def run_experiment(plant_values: Any, entry: dict[str, Any], voltage: np.ndarray
         log["force_n"] = np.zeros(n)
     aborted, reason = None, None
     for k in range(n):
+        if not np.all(np.isfinite(plant.state)):
+            raise IdentificationError(f"rig: {entry['name']}", "a finite plant state",
+                                      f"the plant diverged at sample {k} (a true hardware file outside the "
+                                      f"rules seca validate checks?)")
         counts = math.floor((plant.theta_m - start) / resolution + 0.5)
         log["encoder_counts"][k] = counts
         force = None
@@ -176,10 +180,15 @@ def run_rig(plan_folder: Path, true_hardware: Path, out_folder: Path, seed: int 
 
     if log_format not in ("csv", "parquet"):
         raise IdentificationError("--format", "csv or parquet", f"got {log_format!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+        raise IdentificationError("--seed", "an integer in [0, 2^63)", f"got {seed!r}")
     noise = RigNoise() if noise is None else noise
     plan_folder = Path(plan_folder)
     plan = read_plan(plan_folder)
     truth = load_hardware(true_hardware)
+    from seca.validation import validate
+
+    validate(truth).raise_for_failures()  # the plant of a file outside the rules may not integrate
     plant_values = rig_plant_parameters(truth.values, effects, hysteresis)
     if abs(plant_values.sample_time - plan["sample_time_s"]) > 1e-12 * plan["sample_time_s"]:
         raise IdentificationError(f"{truth.source_name}: controller.T_s", "the plan's sample time",

@@ -314,3 +314,46 @@ def test_hostile_log_file_names_reach_the_terminal_escaped(log_folder: Path, tmp
     assert "\x1b" not in result.stderr and "\u202e" not in result.stderr
     assert "a known experiment" in result.stderr
     assert not (tmp_path / "PWNED").exists()
+
+
+def _plan_start(folder: Path) -> None:
+    document = json.loads((folder / "plan.json").read_text())
+    document["experiments"][2]["conditions"]["start_counts_from_open_stop"] = "../etc"
+    (folder / "plan.json").write_text(json.dumps(document))
+
+
+def _plan_file(folder: Path) -> None:
+    document = json.loads((folder / "plan.json").read_text())
+    document["experiments"][0]["file"] = "../../outside.csv"
+    (folder / "plan.json").write_text(json.dumps(document))
+
+
+RIG_REFUSALS = {
+    "negative seed": (None, None, ["--seed", "-1"], "--seed"),
+    "bad truth": (None, lambda p: p.write_text(REFERENCE.read_text().replace("R_m = 0.6 ", 'R_m = "0,6 ohm"')), [],
+                  "motor.R_m"),
+    "truth samples otherwise": (None, lambda p: p.write_text(REFERENCE.read_text().replace("T_s = 1.0e-3",
+                                                                                             "T_s = 0.5e-3")), [],
+                                "the plan's sample time"),
+    "hostile start": (_plan_start, None, [], "start_counts_from_open_stop"),
+    "file outside the plan": (_plan_file, None, [], "<name>.csv"),
+}
+
+
+@pytest.mark.parametrize("case", list(RIG_REFUSALS))
+def test_rig_refusals_are_one_line_and_write_nothing(plan_folder: Path, tmp_path: Path, case: str) -> None:
+    break_plan, break_truth, extra, named = RIG_REFUSALS[case]
+    plan = tmp_path / "plan"
+    shutil.copytree(plan_folder, plan)
+    if break_plan is not None:
+        break_plan(plan)
+    truth = tmp_path / "truth.toml"
+    truth.write_bytes(REFERENCE.read_bytes())
+    if break_truth is not None:
+        break_truth(truth)
+    result = seca("identify", "rig", "--hardware", str(truth), "--plan", str(plan), "--out", str(tmp_path / "logs"),
+                  *extra)
+    assert result.returncode == 2, result.stdout
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and named in lines[0] and "(rule: " in lines[0], result.stderr
+    assert not (tmp_path / "logs").exists()
