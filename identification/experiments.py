@@ -216,7 +216,11 @@ def pulses_experiment(model: DraftModel, name: str, level: float) -> Experiment:
     parts = [np.zeros(_samples(model, PRE_ROLL_S))]
     for sign in (1, -1, -1, 1):
         parts += [np.full(_samples(model, width), sign * amplitude), np.zeros(_samples(model, rest))]
-    moving = 4 * (width + rest)
+    if width < 2 * model.T_s:
+        raise IdentificationError("plate.gap", "pulses of at least two samples",
+                                  f"a pulse of {amplitude:.3g} V may last only {width:.3g} s (T_s = {model.T_s:g} s) "
+                                  f"to keep a motor with k_m 30 % low inside the free stroke's window; the free "
+                                  f"stroke is too short for open-loop experiments at this sample time")
     return Experiment(
         name=name, kind="voltage_pulses",
         purpose=f"alternating voltage pulses of {amplitude:.3g} V ({level:g} x the draft's breakaway voltage) in "
@@ -225,7 +229,7 @@ def pulses_experiment(model: DraftModel, name: str, level: float) -> Experiment:
         identifies=("J_bar/p (19a, 19b)", "q/p = k_m + b_m/p (19c)", "phi_1/p (17)"),
         voltage=on_grid(np.concatenate(parts)), limits=_free_limits(model, amplitude),
         conditions=_conditions(model, FREE_START),
-        design={"amplitude_v": amplitude, "pulse_s": width, "rest_s": rest, "moving_s": moving,
+        design={"amplitude_v": amplitude, "pulse_s": width, "rest_s": rest, "pulses": 4,
                 "excursion_bound_rad": amplitude * width / ((1 - TOLERANCE) * model.k_m),
                 "drift_time_s": drift_time(model)})
 
@@ -350,10 +354,12 @@ def identifiability(model: DraftModel) -> list[str]:
         "q/p on the draft), and k_t = k_m in SI units; R_m = k_t/p, J_bar, the friction torques and r(0) then "
         "need p, which voltage and position cannot give.",
         "Current logging (current_a, any experiment): the winding (1a) u = R_m i + L_m di/dt + k_m omega gives "
-        "R_m and k_m separately (at a stall in the force ramp R_m = u/i), so p and every torque absolute; the "
-        "winding warms while current flows (R_m +0.39 %/K).",
+        "R_m and k_m separately (at a stall in the force ramp R_m = u/i); the torques are then known relative to "
+        "k_t (J_bar/k_t, phi_1/k_t, r(0)/k_t from (1b)), and k_t = k_m in SI units (e i = T omega) makes p = "
+        "k_t/R_m and every torque absolute; the winding warms while current flows (R_m +0.39 %/K).",
         "Force logging (force_n, force ramp): F_n = Phi(0) (theta_m - theta_m,contact) (16), and r(0) = beta "
-        "Phi(0)/N_g (12), so r(0) absolute and p = r(0)/(r(0)/p).",
+        "Phi(0)/N_g (12), so r(0) absolute and p = r(0)/(r(0)/p); with current logged too, k_t = r(0)/(r(0)/k_t) "
+        "without the assumption k_t = k_m.",
         "k_p and k_a enter r(0) and Phi(0) only in series, 1/r(0) = N_g^2 (1/k_a + 1/(beta^2 k_p)): one of them "
         "comes from the draft (k_a: the plate mode sqrt(k_a/J_a) is not seen on the motor side).",
         f"J_a enters only through J_bar (J_a/N_g^2 is {100 * model.J_a_share:.2g} % of it on the draft): J_m and "
