@@ -357,3 +357,57 @@ def test_rig_refusals_are_one_line_and_write_nothing(plan_folder: Path, tmp_path
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and named in lines[0] and "(rule: " in lines[0], result.stderr
     assert not (tmp_path / "logs").exists()
+
+
+def reduced_model_angles(model, voltage: np.ndarray, damping: float, substeps: int = 50) -> np.ndarray:
+    """The reduced model (18) in free space, J_bar w' + q' w + phi_1 tanh(w / 0.01) = p u, by RK4 under ZOH:
+    the motor angle at each sample instant (an independent integration of the plan's voltages)."""
+    dt = model.T_s / substeps
+
+    def rate(x: np.ndarray, u: float) -> np.ndarray:
+        return np.array([x[1], (model.p * u - damping * x[1] - model.phi_coulomb * np.tanh(x[1] / 0.01))
+                         / model.J_bar])
+
+    x, angles = np.zeros(2), []
+    for u in voltage:
+        angles.append(x[0])
+        for _ in range(substeps):
+            k1 = rate(x, u)
+            k2 = rate(x + dt / 2 * k1, u)
+            k3 = rate(x + dt / 2 * k2, u)
+            k4 = rate(x + dt * k3, u)
+            x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return np.array(angles)
+
+
+def test_the_rig_is_the_plant_of_the_truth(plan_folder: Path) -> None:
+    """With the [plant] effects and the hysteresis off, the rig's encoder follows the reduced model (18) of the
+    truth in free space (within 8 % of the excursion: the inductance, the plate's compliance and Karnopp stiction
+    are the difference; a model with p 20 % off misses by more), and the force ramp's top force is the stall
+    relation F_n = (N_g / beta)(p U - phi_1)."""
+    import dataclasses
+
+    from seca.identification.experiments import DraftModel
+    from seca.identification.logs import read_csv_columns
+    from seca.identification.rig import rig_plant_parameters, run_experiment
+
+    values = load_hardware(REFERENCE).values
+    model = DraftModel.from_values(values)
+    plant = rig_plant_parameters(values, effects={}, hysteresis=0.0)
+    quiet = RigNoise(current_a=0.0, force_n=0.0)
+    damping = model.q + values["b_viscous_a"] / values["N_g"] ** 2
+    for entry in json.loads((plan_folder / "plan.json").read_text())["experiments"]:
+        path = plan_folder / entry["file"]
+        voltage = read_csv_columns(path, path.read_bytes(), ("time_s", "voltage_v"), ())["voltage_v"]
+        run = run_experiment(plant, entry, voltage, values["encoder_resolution"], quiet, np.random.default_rng(0))
+        if entry["kind"] in ("voltage_pulses", "chirp"):
+            rig = run.columns["encoder_counts"] * values["encoder_resolution"]
+            reduced = reduced_model_angles(model, voltage, damping)
+            assert np.max(np.abs(reduced - rig)) < 0.08 * np.max(np.abs(rig)), entry["name"]
+            wrong = reduced_model_angles(dataclasses.replace(model, p=1.2 * model.p), voltage, damping)
+            assert np.max(np.abs(wrong - rig)) > 0.08 * np.max(np.abs(rig)), entry["name"]
+        elif entry["kind"] == "force_ramp":
+            force = run.columns["force_n"]
+            top = voltage[int(np.argmax(force))]
+            stall = model.N_g / model.beta * (model.p * top - model.phi_coulomb)
+            assert force.max() == pytest.approx(stall, rel=0.02)

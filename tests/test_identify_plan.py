@@ -385,3 +385,14 @@ def test_identification_imports_without_sympy() -> None:
 def test_write_plan_returns_what_it_wrote(tmp_path: Path) -> None:
     files = write_plan(plan_from_hardware(REFERENCE), tmp_path / "plan")
     assert {name: (tmp_path / "plan" / name).read_bytes() for name in files} == files
+
+
+def test_a_free_stroke_too_short_for_pulses_is_refused(tmp_path: Path) -> None:
+    """A free stroke of 0.1 mm with a 1 ms loop leaves pulses shorter than two samples: refused, not planned."""
+    draft = tmp_path / "short.toml"
+    text = REFERENCE.read_text().replace("gap = 2.0e-3 ", "gap = 1.0e-4 ")
+    draft.write_text(text.replace("T_s = 1.0e-3 ", "T_s = 2.0e-3 ").replace("tau_q = 0.016 ", "tau_q = 0.032 "))
+    result = seca("identify", "plan", "--hardware", str(draft), "--out", str(tmp_path / "plan"))
+    assert result.returncode == 2, result.stdout
+    assert len(result.stderr.strip().splitlines()) == 1 and "pulses of at least two samples" in result.stderr
+    assert not (tmp_path / "plan").exists()
