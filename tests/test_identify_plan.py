@@ -51,11 +51,25 @@ def seca(*arguments: str, cwd: Path | None = None) -> subprocess.CompletedProces
 
 
 @pytest.fixture(scope="module")
-def plan_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def planned(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    """The reference plan folder written by the command line, and what the command printed."""
     folder = tmp_path_factory.mktemp("plan") / "plan"
     result = seca("identify", "plan", "--hardware", str(REFERENCE), "--out", str(folder))
     assert result.returncode == 0, result.stderr
-    return folder
+    return folder, result.stdout
+
+
+@pytest.fixture(scope="module")
+def plan_folder(planned: tuple[Path, str]) -> Path:
+    return planned[0]
+
+
+def test_the_command_prints_purpose_informs_and_limits(planned: tuple[Path, str]) -> None:
+    folder, stdout = planned
+    for entry in plan_document(folder)["experiments"]:
+        assert entry["purpose"] in stdout and ", ".join(entry["informs"]) in stdout
+        assert f"counts in [{entry['limits']['counts_min']}, {entry['limits']['counts_max']}]" in stdout
+    assert "note: From voltage and encoder position alone" in stdout
 
 
 def plan_document(folder: Path) -> dict:
@@ -331,20 +345,20 @@ def compiles_without_injection(folder: Path, tmp_path: Path) -> None:
     compiled = subprocess.run([gcc, *STRICT, "-c", str(folder / "seca_experiments.c"), "-o", str(obj)],
                               capture_output=True, text=True, check=False)
     assert compiled.returncode == 0, compiled.stderr
-    symbols = subprocess.run(["nm", str(obj)], capture_output=True, text=True, check=True).stdout
+    symbols = subprocess.run([require_tool("nm"), str(obj)], capture_output=True, text=True, check=True).stdout
     assert "pwn" not in symbols and "seca_experiments" in symbols
 
 
 @pytest.mark.parametrize("case", list(HOSTILE_FILE_NAMES))
-def test_hostile_draft_file_names_reach_c_json_and_terminal_escaped(tmp_path: Path, case: str) -> None:
+def test_hostile_draft_file_names_reach_c_json_and_terminal_escaped(planned: tuple[Path, str], tmp_path: Path,
+                                                                   case: str) -> None:
     name = HOSTILE_FILE_NAMES[case]
     draft = tmp_path / name
     draft.write_bytes(REFERENCE.read_bytes())
     out = tmp_path / "plan"
     result = seca("identify", "plan", "--hardware", str(draft), "--out", str(out), cwd=tmp_path)
     assert result.returncode == 0, result.stderr
-    benign = seca("identify", "plan", "--hardware", str(REFERENCE), "--out", str(tmp_path / "benign"))
-    assert len(result.stdout.splitlines()) == len(benign.stdout.splitlines())
+    assert len(result.stdout.splitlines()) == len(planned[1].splitlines())
     assert "\x1b" not in result.stdout and "\u202e" not in result.stdout
     assert json.loads((out / "plan.json").read_text())["hardware"]["name"] == name
     compiles_without_injection(out, tmp_path)
