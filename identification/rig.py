@@ -126,14 +126,23 @@ class RigRun:
     reason: str | None
 
 
+def initial_state(entry: dict[str, Any], resolution: float, gear_ratio: float) -> np.ndarray:
+    """The plant's state at an experiment's first sample (simulation/plant.py's STATE_NAMES): at rest at the
+    plan's start position, ``start_counts_from_open_stop`` counts of the true encoder from the open stop, the
+    gear train relaxed (theta_a = theta_m / N_g), no current; the winding temperature 0 means the plant's
+    initial temperature."""
+    start = entry["conditions"]["start_counts_from_open_stop"] * resolution
+    return np.array([0.0, start, 0.0, start / gear_ratio, 0.0, 0.0])
+
+
 def run_experiment(plant_values: Any, entry: dict[str, Any], voltage: np.ndarray, resolution: float,
                    noise: RigNoise, rng: np.random.Generator) -> RigRun:
     """One experiment open-loop on the plant, with the firmware's abort check every sample."""
     from seca.simulation.plant import Plant
 
-    n_g = plant_values.values["N_g"]
-    start = entry["conditions"]["start_counts_from_open_stop"] * resolution
-    plant = Plant(plant_values, state=np.array([0.0, start, 0.0, start / n_g, 0.0, 0.0]))
+    state = initial_state(entry, resolution, plant_values.values["N_g"])
+    start = state[1]
+    plant = Plant(plant_values, state=state)
     limits = entry["limits"]
     n = len(voltage)
     log = {"time_s": np.arange(n) * plant_values.sample_time, "voltage_v": np.zeros(n),

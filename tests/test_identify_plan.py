@@ -347,6 +347,8 @@ def compiles_without_injection(folder: Path, tmp_path: Path) -> None:
     assert compiled.returncode == 0, compiled.stderr
     symbols = subprocess.run([require_tool("nm"), str(obj)], capture_output=True, text=True, check=True).stdout
     assert "pwn" not in symbols and "seca_experiments" in symbols
+    undefined = subprocess.run([require_tool("nm"), "-u", str(obj)], capture_output=True, text=True, check=True)
+    assert undefined.stdout.strip() == ""  # no heap, no libc: nothing outside the file is called
 
 
 @pytest.mark.parametrize("case", list(HOSTILE_FILE_NAMES))
