@@ -193,6 +193,11 @@ def run_rig(plan_folder: Path, true_hardware: Path, out_folder: Path, seed: int 
         raise IdentificationError("--seed", "an integer in [0, 2^63)", f"got {seed!r}")
     noise = RigNoise() if noise is None else noise
     plan_folder = Path(plan_folder)
+    if Path(out_folder).resolve() == plan_folder.resolve():
+        from seca.codegen.output import show
+
+        raise IdentificationError(show(out_folder), "a folder other than the plan's",
+                                  "the logs would replace the plan folder; give another --out")
     plan = read_plan(plan_folder)
     truth = load_hardware(true_hardware)
     from seca.validation import validate

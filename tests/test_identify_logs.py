@@ -337,6 +337,7 @@ RIG_REFUSALS = {
                                 "the plan's sample time"),
     "hostile start": (_plan_start, None, [], "start_counts_from_open_stop"),
     "file outside the plan": (_plan_file, None, [], "<name>.csv"),
+    "logs over the plan": (None, None, ["--out", "PLAN"], "a folder other than the plan's"),
 }
 
 
@@ -351,8 +352,11 @@ def test_rig_refusals_are_one_line_and_write_nothing(plan_folder: Path, tmp_path
     truth.write_bytes(REFERENCE.read_bytes())
     if break_truth is not None:
         break_truth(truth)
+    extra = [str(plan) if argument == "PLAN" else argument for argument in extra]
+    before = {p.name: p.read_bytes() for p in plan.iterdir()}
     result = seca("identify", "rig", "--hardware", str(truth), "--plan", str(plan), "--out", str(tmp_path / "logs"),
                   *extra)
+    assert {p.name: p.read_bytes() for p in plan.iterdir()} == before
     assert result.returncode == 2, result.stdout
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and named in lines[0] and "(rule: " in lines[0], result.stderr
