@@ -321,7 +321,7 @@ def force_ramp_experiment(model: DraftModel) -> Experiment:
     hold = np.full(_samples(model, 0.25 * ramp_s), top)
     voltage = np.concatenate([np.zeros(_samples(model, PRE_ROLL_S)), up, hold, up[-2::-1], [0.0],
                               np.zeros(_samples(model, 0.25 * ramp_s))])
-    force_bound = 1.25 * (model.N_g / model.beta) * (1 + TOLERANCE) * model.p * top
+    force_bound = float(math.floor(1.25 * (model.N_g / model.beta) * (1 + TOLERANCE) * model.p * top))  # whole N
     contact_max = (1 + TOLERANCE) * 1.05 * model.theta_contact  # +30 %, and 5 % of kiss-point wear on top
     compression_max = force_bound * model.beta / (model.N_g * (1 - TOLERANCE) * model.r0)
     start = FORCE_START * model.theta_contact
@@ -425,12 +425,14 @@ def _rounded(value: Any) -> Any:
 
 
 def plan_document(plan: Plan) -> dict[str, Any]:
-    """plan.json: the manifest of the experiments (what the rig, the firmware and the fit read)."""
+    """plan.json: the manifest of the experiments (what the rig, the firmware and the fit read). The draft's
+    sample time, encoder resolution and V_max as given; the limits exact (integer counts, voltages on the grid,
+    the force bound in whole N, so the C holds the same numbers); derived numbers to 12 digits."""
     m = plan.model
-    return _rounded({
+    exact = {"sample_time_s": m.T_s, "encoder_resolution_rad": m.resolution, "V_max": m.V_max}  # the draft's own
+    return exact | _rounded({
         "format": PLAN_FORMAT, "format_version": PLAN_FORMAT_VERSION, "seca_version": seca_version(),
         "hardware": {"name": plan.hardware_name, "sha256": plan.hardware_sha256},
-        "sample_time_s": m.T_s, "encoder_resolution_rad": m.resolution, "V_max": m.V_max,
         "columns": {"time_s": "s from the experiment's first sample, one row per sample T_s",
                     "voltage_v": "the voltage commanded for the sample (held over it)", **CHANNELS},
         "design": {"tolerance": TOLERANCE, "hysteresis_max": HYSTERESIS_MAX, "voltage_grid_v": VOLTAGE_GRID,

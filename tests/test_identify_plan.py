@@ -106,6 +106,7 @@ def test_plan_json_describes_every_experiment(plan_folder: Path) -> None:
     hardware = load_hardware(REFERENCE)
     assert document["hardware"] == {"name": "seca_reference.toml", "sha256": hardware.source_sha256}
     assert document["sample_time_s"] == hardware["T_s"]
+    assert document["encoder_resolution_rad"] == hardware["encoder_resolution"]
     kinds = {e["kind"] for e in document["experiments"]}
     assert kinds == {"voltage_pulses", "chirp", "voltage_ramps", "force_ramp"}
     for entry in document["experiments"]:
@@ -235,7 +236,7 @@ def test_c_compiles_warning_free_and_holds_the_csv(plan_folder: Path, tmp_path: 
         if limits["force_n"] is None:
             assert float(fmax) == 0.0
         else:
-            assert float(fmax) == pytest.approx(limits["force_n"], rel=1e-6 if precision == "float" else 1e-11)
+            assert float(fmax) == limits["force_n"]  # a whole number of N: exact in float and double
         assert [float(v) for v in lines[1:]] == csv_voltages(plan_folder / entry["file"])[1]
 
 
