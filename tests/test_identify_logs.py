@@ -415,3 +415,17 @@ def test_the_rig_is_the_plant_of_the_truth(plan_folder: Path) -> None:
             top = voltage[int(np.argmax(force))]
             stall = model.N_g / model.beta * (model.p * top - model.phi_coulomb)
             assert force.max() == pytest.approx(stall, rel=0.02)
+
+
+@pytest.mark.parametrize("hardware", ["seca_compact.toml", "seca_heavy_duty.toml"])
+def test_the_other_example_files_plan_and_run_without_abort(tmp_path: Path, hardware: str) -> None:
+    """The plan fits other hardware (a 0.5 ms loop, a 24 V drive): no abort on the file itself, and every
+    experiment but heavy-duty's weakest pulses moves the motor (there the drive's dead-time loss, 0.48 V,
+    swallows most of a 0.57 V pulse: docs/identify.md)."""
+    path = REPO / "examples" / "hardware" / hardware
+    write_plan(plan_from_hardware(path), tmp_path / "plan")
+    runs = run_rig(tmp_path / "plan", path, tmp_path / "logs", seed=0)
+    for name, run in runs.items():
+        assert run.aborted_at is None, name
+        moved = np.ptp(run.columns["encoder_counts"])
+        assert moved > 20 or (hardware, name) == ("seca_heavy_duty.toml", "steps_low"), (name, moved)
