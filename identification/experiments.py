@@ -216,7 +216,11 @@ def pulses_experiment(model: DraftModel, name: str, level: float) -> Experiment:
     parts = [np.zeros(_samples(model, PRE_ROLL_S))]
     for sign in (1, -1, -1, 1):
         parts += [np.full(_samples(model, width), sign * amplitude), np.zeros(_samples(model, rest))]
-    moving = 4 * (width + rest)
+    if width < 2 * model.T_s:
+        raise IdentificationError("plate.gap", "pulses of at least two samples",
+                                  f"a pulse of {amplitude:.3g} V may last only {width:.3g} s (T_s = {model.T_s:g} s) "
+                                  f"to keep a motor with k_m 30 % low inside the free stroke's window; the free "
+                                  f"stroke is too short for open-loop experiments at this sample time")
     return Experiment(
         name=name, kind="voltage_pulses",
         purpose=f"alternating voltage pulses of {amplitude:.3g} V ({level:g} x the draft's breakaway voltage) in "
@@ -225,15 +229,16 @@ def pulses_experiment(model: DraftModel, name: str, level: float) -> Experiment:
         identifies=("J_bar/p (19a, 19b)", "q/p = k_m + b_m/p (19c)", "phi_1/p (17)"),
         voltage=on_grid(np.concatenate(parts)), limits=_free_limits(model, amplitude),
         conditions=_conditions(model, FREE_START),
-        design={"amplitude_v": amplitude, "pulse_s": width, "rest_s": rest, "moving_s": moving,
+        design={"amplitude_v": amplitude, "pulse_s": width, "rest_s": rest, "pulses": 4,
                 "excursion_bound_rad": amplitude * width / ((1 - TOLERANCE) * model.k_m),
                 "drift_time_s": drift_time(model)})
 
 
 def chirp_experiment(model: DraftModel) -> Experiment:
-    """A logarithmic chirp u = A w(t) sin(2 pi int f): A three times the breakaway voltage, f from f_0 (where
+    """A logarithmic chirp u = A w(t) cos(2 pi int f): A three times the breakaway voltage, f from f_0 (where
     the position amplitude A / (k_m 2 pi f_0), k_m 30 % low, is the excursion budget) to 1 / (10 T_s), over the
-    drift time; w a Tukey window (a tenth at each end) so the position carries no offset."""
+    drift time; w a Tukey window (a tenth at each end). The cosine's integral, sin / omega, is centred on the
+    start (a sine's, (1 - cos) / omega, would swing twice as far one way)."""
     amplitude = float(on_grid(np.array([min(3.0 * model.breakaway_voltage, 0.5 * model.V_max)]))[0])
     f0 = amplitude / ((1 - TOLERANCE) * model.k_m * 2 * math.pi * excursion_budget(model))
     f1 = max(1.0 / (10.0 * model.T_s), 2 * f0)
@@ -246,7 +251,7 @@ def chirp_experiment(model: DraftModel) -> Experiment:
     window = np.ones(n)
     ramp = 0.5 * (1 - np.cos(np.pi * np.arange(edge) / edge))
     window[:edge], window[n - edge:] = ramp, ramp[::-1]
-    voltage = np.concatenate([np.zeros(_samples(model, PRE_ROLL_S)), amplitude * window * np.sin(phase),
+    voltage = np.concatenate([np.zeros(_samples(model, PRE_ROLL_S)), amplitude * window * np.cos(phase),
                               np.zeros(_samples(model, _rest(model)))])
     return Experiment(
         name="chirp", kind="chirp",
@@ -316,7 +321,7 @@ def force_ramp_experiment(model: DraftModel) -> Experiment:
     hold = np.full(_samples(model, 0.25 * ramp_s), top)
     voltage = np.concatenate([np.zeros(_samples(model, PRE_ROLL_S)), up, hold, up[-2::-1], [0.0],
                               np.zeros(_samples(model, 0.25 * ramp_s))])
-    force_bound = 1.25 * (model.N_g / model.beta) * (1 + TOLERANCE) * model.p * top
+    force_bound = float(math.floor(1.25 * (model.N_g / model.beta) * (1 + TOLERANCE) * model.p * top))  # whole N
     contact_max = (1 + TOLERANCE) * 1.05 * model.theta_contact  # +30 %, and 5 % of kiss-point wear on top
     compression_max = force_bound * model.beta / (model.N_g * (1 - TOLERANCE) * model.r0)
     start = FORCE_START * model.theta_contact
@@ -349,10 +354,12 @@ def identifiability(model: DraftModel) -> list[str]:
         "q/p on the draft), and k_t = k_m in SI units; R_m = k_t/p, J_bar, the friction torques and r(0) then "
         "need p, which voltage and position cannot give.",
         "Current logging (current_a, any experiment): the winding (1a) u = R_m i + L_m di/dt + k_m omega gives "
-        "R_m and k_m separately (at a stall in the force ramp R_m = u/i), so p and every torque absolute; the "
-        "winding warms while current flows (R_m +0.39 %/K).",
+        "R_m and k_m separately (at a stall in the force ramp R_m = u/i); the torques are then known relative to "
+        "k_t (J_bar/k_t, phi_1/k_t, r(0)/k_t from (1b)), and k_t = k_m in SI units (e i = T omega) makes p = "
+        "k_t/R_m and every torque absolute; the winding warms while current flows (R_m +0.39 %/K).",
         "Force logging (force_n, force ramp): F_n = Phi(0) (theta_m - theta_m,contact) (16), and r(0) = beta "
-        "Phi(0)/N_g (12), so r(0) absolute and p = r(0)/(r(0)/p).",
+        "Phi(0)/N_g (12), so r(0) absolute and p = r(0)/(r(0)/p); with current logged too, k_t = r(0)/(r(0)/k_t) "
+        "without the assumption k_t = k_m.",
         "k_p and k_a enter r(0) and Phi(0) only in series, 1/r(0) = N_g^2 (1/k_a + 1/(beta^2 k_p)): one of them "
         "comes from the draft (k_a: the plate mode sqrt(k_a/J_a) is not seen on the motor side).",
         f"J_a enters only through J_bar (J_a/N_g^2 is {100 * model.J_a_share:.2g} % of it on the draft): J_m and "
@@ -418,12 +425,14 @@ def _rounded(value: Any) -> Any:
 
 
 def plan_document(plan: Plan) -> dict[str, Any]:
-    """plan.json: the manifest of the experiments (what the rig, the firmware and the fit read)."""
+    """plan.json: the manifest of the experiments (what the rig, the firmware and the fit read). The draft's
+    sample time, encoder resolution and V_max as given; the limits exact (integer counts, voltages on the grid,
+    the force bound in whole N, so the C holds the same numbers); derived numbers to 12 digits."""
     m = plan.model
-    return _rounded({
+    exact = {"sample_time_s": m.T_s, "encoder_resolution_rad": m.resolution, "V_max": m.V_max}  # the draft's own
+    return exact | _rounded({
         "format": PLAN_FORMAT, "format_version": PLAN_FORMAT_VERSION, "seca_version": seca_version(),
         "hardware": {"name": plan.hardware_name, "sha256": plan.hardware_sha256},
-        "sample_time_s": m.T_s, "encoder_resolution_rad": m.resolution, "V_max": m.V_max,
         "columns": {"time_s": "s from the experiment's first sample, one row per sample T_s",
                     "voltage_v": "the voltage commanded for the sample (held over it)", **CHANNELS},
         "design": {"tolerance": TOLERANCE, "hysteresis_max": HYSTERESIS_MAX, "voltage_grid_v": VOLTAGE_GRID,
@@ -594,3 +603,11 @@ def _check_experiment(entry: Any, where: str, names: set[str]) -> None:
                           f"got {_short(low)}, {_short(high)}")
     if limits.get("force_n") is not None:
         _positive(limits, "force_n", f"{where}.limits")
+    conditions = entry["conditions"]
+    start = conditions.get("start_counts_from_open_stop") if isinstance(conditions, dict) else None
+    if isinstance(start, bool) or not isinstance(start, int) or not 0 <= start < 2**31:
+        raise _plan_error(f"{where}.conditions.start_counts_from_open_stop", "an integer in [0, 2^31)",
+                          f"got {_short(start)}")
+    for key in ("kind", "purpose"):
+        if not isinstance(entry[key], str):
+            raise _plan_error(f"{where}.{key}", "a string", f"got {_short(entry[key])}")

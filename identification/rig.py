@@ -126,14 +126,23 @@ class RigRun:
     reason: str | None
 
 
+def initial_state(entry: dict[str, Any], resolution: float, gear_ratio: float) -> np.ndarray:
+    """The plant's state at an experiment's first sample (simulation/plant.py's STATE_NAMES): at rest at the
+    plan's start position, ``start_counts_from_open_stop`` counts of the true encoder from the open stop, the
+    gear train relaxed (theta_a = theta_m / N_g), no current; the winding temperature 0 means the plant's
+    initial temperature."""
+    start = entry["conditions"]["start_counts_from_open_stop"] * resolution
+    return np.array([0.0, start, 0.0, start / gear_ratio, 0.0, 0.0])
+
+
 def run_experiment(plant_values: Any, entry: dict[str, Any], voltage: np.ndarray, resolution: float,
                    noise: RigNoise, rng: np.random.Generator) -> RigRun:
     """One experiment open-loop on the plant, with the firmware's abort check every sample."""
     from seca.simulation.plant import Plant
 
-    n_g = plant_values.values["N_g"]
-    start = entry["conditions"]["start_counts_from_open_stop"] * resolution
-    plant = Plant(plant_values, state=np.array([0.0, start, 0.0, start / n_g, 0.0, 0.0]))
+    state = initial_state(entry, resolution, plant_values.values["N_g"])
+    start = state[1]
+    plant = Plant(plant_values, state=state)
     limits = entry["limits"]
     n = len(voltage)
     log = {"time_s": np.arange(n) * plant_values.sample_time, "voltage_v": np.zeros(n),
@@ -144,6 +153,10 @@ def run_experiment(plant_values: Any, entry: dict[str, Any], voltage: np.ndarray
         log["force_n"] = np.zeros(n)
     aborted, reason = None, None
     for k in range(n):
+        if not np.all(np.isfinite(plant.state)):
+            raise IdentificationError(f"rig: {entry['name']}", "a finite plant state",
+                                      f"the plant diverged at sample {k} (a true hardware file outside the "
+                                      f"rules seca validate checks?)")
         counts = math.floor((plant.theta_m - start) / resolution + 0.5)
         log["encoder_counts"][k] = counts
         force = None
@@ -176,10 +189,20 @@ def run_rig(plan_folder: Path, true_hardware: Path, out_folder: Path, seed: int 
 
     if log_format not in ("csv", "parquet"):
         raise IdentificationError("--format", "csv or parquet", f"got {log_format!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+        raise IdentificationError("--seed", "an integer in [0, 2^63)", f"got {seed!r}")
     noise = RigNoise() if noise is None else noise
     plan_folder = Path(plan_folder)
+    if Path(out_folder).resolve() == plan_folder.resolve():
+        from seca.codegen.output import show
+
+        raise IdentificationError(show(out_folder), "a folder other than the plan's",
+                                  "the logs would replace the plan folder; give another --out")
     plan = read_plan(plan_folder)
     truth = load_hardware(true_hardware)
+    from seca.validation import validate
+
+    validate(truth).raise_for_failures()  # the plant of a file outside the rules may not integrate
     plant_values = rig_plant_parameters(truth.values, effects, hysteresis)
     if abs(plant_values.sample_time - plan["sample_time_s"]) > 1e-12 * plan["sample_time_s"]:
         raise IdentificationError(f"{truth.source_name}: controller.T_s", "the plan's sample time",
