@@ -28,6 +28,8 @@ BOUND_FACTOR = 10.0
 PRIOR_SIGMA = {"encoder": 1.0, "current": 0.01, "force": 10.0}
 #: the block length of the residual bootstrap (samples): keeps the residuals' correlation over 50 ms at 1 kHz
 BLOCK_SAMPLES = 50
+#: the plan's kinds of experiment fitted first, alone (:func:`estimate`)
+FIRST_KINDS = ("voltage_pulses", "chirp")
 #: fewer residual samples than this per channel leave its noise level at the prior
 _MIN_SAMPLES = 10
 
@@ -111,13 +113,27 @@ def _restricted(theta: np.ndarray, fields: tuple[str, ...], keep: tuple[str, ...
 
 def estimate(models: list[ExperimentModel], fields: tuple[str, ...],
              threshold: float = IDENTIFIABLE_RELATIVE_SIGMA) -> Fit:
-    """Stages (1)-(4) of the module's docstring; ``fields`` are the candidates (draft values not 0)."""
+    """Stages (1)-(4) of the module's docstring; ``fields`` are the candidates (draft values not 0). Where the
+    logs hold both, the free-space pulses and chirp (:data:`FIRST_KINDS`) are fitted first and the fit of every
+    log starts from their optimum: from the draft, the long stick-slip ramps and the force ramp led the fit of all
+    logs at once to a local minimum (R_m, k_t, J_m 5-6 % off the truth, residuals 3-60 counts; measured)."""
+    first = [m for m in models if m.record.kind in FIRST_KINDS]
+    start: dict[str, float] = {}
+    if first and len(first) < len(models):
+        opening = _estimate(first, fields, threshold, {})
+        start = dict(zip(opening.fields, opening.theta, strict=True))
+    return _estimate(models, fields, threshold, start)
+
+
+def _estimate(models: list[ExperimentModel], fields: tuple[str, ...], threshold: float,
+              start: dict[str, float]) -> Fit:
     prior = {(m.record.name, c): PRIOR_SIGMA[c] for m in models for c in m.record.channels()}
     screen = Problem(models, fields, prior)
-    held = unidentifiable(screen.jacobian(np.zeros(len(fields))), fields, threshold)
+    at = np.array([start.get(f, 0.0) for f in fields])
+    held = unidentifiable(screen.jacobian(at), fields, threshold)
     free = tuple(f for f in fields if f not in held)
     problem = Problem(models, free, prior)
-    theta = _solve(problem, np.zeros(len(free)))
+    theta = _solve(problem, np.array([start.get(f, 0.0) for f in free]))
     evaluations = problem.evaluations
     for _ in range(len(fields) + 1):
         sigma = noise_levels(Problem(models, free, problem.sigma).split(theta), len(free))

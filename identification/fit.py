@@ -63,7 +63,7 @@ def records_from_logs(logs: dict[str, Any]) -> list[Record]:
         if len(log.voltage) < 2:
             raise IdentificationError(f"{name}", "at least 2 samples", "the log holds fewer than 2 rows")
         records.append(Record(name, log.sample_time, np.asarray(log.voltage, float), np.asarray(log.counts, float),
-                              start, float(conditions.get("mu", 0.0)),
+                              start, float(conditions.get("mu", 0.0)), str(log.entry.get("kind", "")),
                               None if log.current is None else np.asarray(log.current, float),
                               None if log.force is None else np.asarray(log.force, float)))
     if not records:

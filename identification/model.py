@@ -49,13 +49,17 @@ FIT_KEYS: tuple[tuple[str, str], ...] = (
 #: identifiability notes): L_m (the electrical pole R_m/L_m lies far above the sample rate's reach), J_a (only
 #: J_bar = J_m + J_a/N_g^2 acts, J_a/N_g^2 is 0.4 % of it on the reference), k_a (in series with the disk pack,
 #: 1/r(0) = N_g^2 (1/k_a + 1/(beta^2 k_p)): k_p is fitted with the draft's k_a), the plate's Coulomb level and
-#: viscous term (with the motor's, only phi_1 = T_cm + T_ca/N_g and b_m + b_a/N_g^2 act on the motor side)
+#: viscous term (with the motor's, only phi_1 = T_cm + T_ca/N_g and b_m + b_a/N_g^2 act on the motor side), the
+#: motor's viscous term (beside the back-EMF damping k_t k_m/R_m: fitted, it took up the switching's jumps,
+#: +153 % off the truth with a relative sigma of 0.1 %, measured on the reference's free-space experiments)
 BY_DESIGN: dict[str, str] = {
     "L_m": "not identifiable from these experiments by design: the pole R_m/L_m is beyond the sampled motion",
     "J_a": "not identifiable from these experiments by design: only J_m + J_a/N_g^2 acts (J_m is fitted)",
     "k_a": "not identifiable from these experiments by design: in series with k_p (k_p is fitted with it held)",
     "T_coulomb_a": "not identifiable from these experiments by design: only T_cm + T_ca/N_g acts (T_cm is fitted)",
-    "b_viscous_a": "not identifiable from these experiments by design: only b_m + b_a/N_g^2 acts (b_m is fitted)",
+    "b_viscous_a": "not identifiable from these experiments by design: only b_m + b_a/N_g^2 acts beside k_t k_m/R_m",
+    "b_viscous_m": "not identifiable from these experiments by design: b_m/p is 0.24 % of q/p = k_m + b_m/p on "
+                   "the reference, inside the Karnopp switching's jumps",
 }
 #: a value that follows a fitted one by the draft's ratio: the back-EMF constant k_m follows the torque constant
 #: k_t (equal in SI units for a DC motor, power balance e i = T omega; the hardware file's rule |k_t/k_m - 1| <= 5 %)
@@ -82,6 +86,7 @@ class Record:
     counts: np.ndarray  # encoder counts, 0 at the start
     start_angle: float  # theta_m(0), rad from the fully open position
     mu: float  # the friction coefficient of (10) during the experiment (0: the disks do not slip)
+    kind: str = ""  # the plan's kind of experiment (voltage_pulses, chirp, voltage_ramps, force_ramp)
     current: np.ndarray | None = None  # A
     force: np.ndarray | None = None  # N
 
