@@ -14,12 +14,13 @@ The bootstrap (:func:`bootstrap`) refits on the simulated outputs plus residuals
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import least_squares
 
-from .model import ExperimentModel
+from .model import ExperimentModel, scaled_values
 from .uncertainty import IDENTIFIABLE_RELATIVE_SIGMA, covariance, unidentifiable
 
 #: every log-factor stays within ln(1/10) .. ln(10): a value within a factor of 10 of the draft
@@ -28,6 +29,10 @@ BOUND_FACTOR = 10.0
 PRIOR_SIGMA = {"encoder": 1.0, "current": 0.01, "force": 10.0}
 #: the block length of the residual bootstrap (samples): keeps the residuals' correlation over 50 ms at 1 kHz
 BLOCK_SAMPLES = 50
+#: the restarts that measure the optimization floor (:func:`restarted`), and their spread in log-factor (2 %:
+#: twice the secant step)
+RESTARTS = 4
+RESTART_SPREAD = 0.02
 #: the plan's kinds of experiment fitted first, alone (:func:`estimate`)
 FIRST_KINDS = ("voltage_pulses", "chirp")
 #: fewer residual samples than this per channel leave its noise level at the prior
@@ -47,6 +52,18 @@ class Fit:
     jacobian: np.ndarray | None = None  # weighted, at the optimum
     evaluations: int = 0
     bootstrap_theta: np.ndarray | None = None  # replicates x fields
+    restart_sigma: np.ndarray | None = None  # the spread of the restarts' optima, per field (log-factor)
+
+    @property
+    def total_cov(self) -> np.ndarray:
+        """The Jacobian's covariance plus the restarts' variances on the diagonal."""
+        return self.cov if self.restart_sigma is None else self.cov + np.diag(self.restart_sigma**2)
+
+    @property
+    def sigma_theta(self) -> np.ndarray:
+        """The reported 1-sigma of each log-factor: the Jacobian's and the restarts' spread in quadrature."""
+        jacobian = np.sqrt(np.diag(self.cov))
+        return jacobian if self.restart_sigma is None else np.sqrt(jacobian**2 + self.restart_sigma**2)
 
 
 class Problem:
@@ -57,6 +74,7 @@ class Problem:
         self.models, self.fields, self.sigma = models, fields, sigma
         self.targets = targets or {(m.record.name, c): m.record.measured(c) for m in models
                                    for c in m.record.channels()}
+        self.weights = {(m.record.name, c): m.record.weights(c) for m in models for c in m.record.channels()}
         self.evaluations = 0
 
     def channel_keys(self) -> list[tuple[str, str]]:
@@ -74,14 +92,15 @@ class Problem:
     def residual(self, theta: np.ndarray) -> np.ndarray:
         self.evaluations += 1
         split = self.split(theta)
-        return np.concatenate([split[key] / self.sigma[key] for key in self.channel_keys()])
+        return np.concatenate([split[key] * self.weights[key] / self.sigma[key] for key in self.channel_keys()])
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
         blocks = []
         for model in self.models:
             _, derivatives = model.sensitivities(self.fields, theta)
             for channel in model.record.channels():
-                blocks.append(-derivatives[channel] / self.sigma[(model.record.name, channel)])
+                key = (model.record.name, channel)
+                blocks.append(-derivatives[channel] * (self.weights[key] / self.sigma[key])[:, None])
         return np.vstack(blocks)
 
 
@@ -94,15 +113,18 @@ def _solve(problem: Problem, start: np.ndarray) -> np.ndarray:
     return result.x
 
 
-def noise_levels(residuals: dict[tuple[str, str], np.ndarray], parameters: int) -> dict[tuple[str, str], float]:
-    """s_c^2 = RSS_c / (n_c - n_p n_c / n) per (experiment, channel): the degrees of freedom shared by count."""
-    total = sum(len(r) for r in residuals.values())
+def noise_levels(residuals: dict[tuple[str, str], np.ndarray], parameters: int,
+                 weights: dict[tuple[str, str], np.ndarray]) -> dict[tuple[str, str], float]:
+    """s_c^2 = sum w^2 r^2 / (n_c - n_p n_c / n) per (experiment, channel), n_c = sum w^2 the channel's count of
+    observations (:meth:`.model.Record.weights`): the degrees of freedom shared by count."""
+    counts = {key: float(np.sum(weights[key] ** 2)) for key in residuals}
+    total = sum(counts.values())
     levels = {}
     for key, values in residuals.items():
-        n = len(values)
+        n = counts[key]
         dof = n - parameters * n / total
-        levels[key] = float(np.sqrt(np.sum(values**2) / dof)) if n >= _MIN_SAMPLES and dof > 0 else \
-            PRIOR_SIGMA[key[1]]
+        levels[key] = float(np.sqrt(np.sum((weights[key] * values) ** 2) / dof)) \
+            if n >= _MIN_SAMPLES and dof > 0 else PRIOR_SIGMA[key[1]]
         levels[key] = max(levels[key], 1e-6 * PRIOR_SIGMA[key[1]])
     return levels
 
@@ -114,15 +136,42 @@ def _restricted(theta: np.ndarray, fields: tuple[str, ...], keep: tuple[str, ...
 def estimate(models: list[ExperimentModel], fields: tuple[str, ...],
              threshold: float = IDENTIFIABLE_RELATIVE_SIGMA) -> Fit:
     """Stages (1)-(4) of the module's docstring; ``fields`` are the candidates (draft values not 0). Where the
-    logs hold both, the free-space pulses and chirp (:data:`FIRST_KINDS`) are fitted first and the fit of every
-    log starts from their optimum: from the draft, the long stick-slip ramps and the force ramp led the fit of all
-    logs at once to a local minimum (R_m, k_t, J_m 5-6 % off the truth, residuals 3-60 counts; measured)."""
+    logs hold both, the free-space pulses and chirp (:data:`FIRST_KINDS`) are fitted first, then the values they
+    do not inform (k_p, the gap) alone on every log with theirs held, and the fit of every log starts from there:
+    from the draft, the long stick-slip ramps and the force ramp led the fit of all logs at once to a local
+    minimum (R_m, k_t, J_m 5-6 % off the truth, residuals 3-60 counts; measured)."""
     first = [m for m in models if m.record.kind in FIRST_KINDS]
     start: dict[str, float] = {}
     if first and len(first) < len(models):
         opening = _estimate(first, fields, threshold, {})
         start = dict(zip(opening.fields, opening.theta, strict=True))
-    return _estimate(models, fields, threshold, start)
+        rest = tuple(f for f in fields if f not in opening.fields)
+        if rest:  # the values the opening could not see, alone, with the opening's values held
+            moved = scaled_values(models[0].draft, opening.fields, opening.theta)
+            shifted = [dataclasses.replace(m, draft=moved) for m in models]
+            prior = {(m.record.name, c): PRIOR_SIGMA[c] for m in models for c in m.record.channels()}
+            start.update(zip(rest, _solve(Problem(shifted, rest, prior), np.zeros(len(rest))), strict=True))
+    return restarted(models, _estimate(models, fields, threshold, start))
+
+
+def restarted(models: list[ExperimentModel], fit: Fit, count: int = RESTARTS, spread: float = RESTART_SPREAD) -> Fit:
+    """The optimization floor: ``count`` fits from the optimum moved by ``spread`` (normal, seeded, in every
+    log-factor). The simulated output jumps where the friction switches, so the cost is rough on the scale of the
+    secant step and the fit stops in one of many nearby local minima (measured on the reference's free-space
+    experiments: at 0.3-0.9 % from a truth whose cost was lower, no Gauss-Newton step of 1/8 to 1 descending). The
+    lowest of the optima is the estimate; their spread is added in quadrature to the Jacobian's sigma."""
+    if not fit.fields or count < 1:
+        return fit
+    rng = np.random.default_rng(0)
+    problem = Problem(models, fit.fields, fit.sigma)
+    optima = [fit.theta] + [_solve(problem, fit.theta + spread * rng.standard_normal(len(fit.fields)))
+                            for _ in range(count)]
+    costs = [float(np.sum(problem.residual(x) ** 2)) for x in optima]
+    best = optima[int(np.argmin(costs))]
+    jacobian = problem.jacobian(best)
+    return dataclasses.replace(fit, theta=best, cov=covariance(jacobian), residuals=problem.split(best),
+                               jacobian=jacobian, restart_sigma=np.std(np.array(optima), axis=0, ddof=1),
+                               evaluations=fit.evaluations + problem.evaluations)
 
 
 def _estimate(models: list[ExperimentModel], fields: tuple[str, ...], threshold: float,
@@ -136,7 +185,8 @@ def _estimate(models: list[ExperimentModel], fields: tuple[str, ...], threshold:
     theta = _solve(problem, np.array([start.get(f, 0.0) for f in free]))
     evaluations = problem.evaluations
     for _ in range(len(fields) + 1):
-        sigma = noise_levels(Problem(models, free, problem.sigma).split(theta), len(free))
+        current = Problem(models, free, problem.sigma)
+        sigma = noise_levels(current.split(theta), len(free), current.weights)
         problem = Problem(models, free, sigma)
         theta = _solve(problem, theta)
         evaluations += problem.evaluations
@@ -148,8 +198,8 @@ def _estimate(models: list[ExperimentModel], fields: tuple[str, ...], threshold:
         keep = tuple(f for f in free if f not in more)
         theta, free = _restricted(theta, free, keep), keep
     residuals = problem.split(theta)
-    return Fit(free, theta, covariance(jacobian), noise_levels(residuals, len(free)), residuals, held, jacobian,
-               evaluations)
+    return Fit(free, theta, covariance(jacobian), noise_levels(residuals, len(free), problem.weights), residuals,
+               held, jacobian, evaluations)
 
 
 def _block_resample(values: np.ndarray, rng: np.random.Generator, block: int) -> np.ndarray:

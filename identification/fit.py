@@ -36,6 +36,7 @@ class Estimate:
     value: float
     sigma: float | None  # 1 sigma, in SI; None when held
     sigma_bootstrap: float | None = None
+    sigma_parts: tuple[float, float] | None = None  # (the Jacobian's, the restarts' spread), in SI
     held: str | None = None  # why it kept the draft's value
     follows: str | None = None  # a tied value: the field it follows
 
@@ -99,14 +100,18 @@ def _derived(values: dict[str, float], fields: tuple[str, ...], cov: np.ndarray)
 def summarize(draft: dict[str, float], records: list[Record], fit: Fit, candidates: tuple[str, ...],
               keys: dict[str, str]) -> FitResult:
     values = scaled_values(draft, fit.fields, fit.theta)
-    sigma_theta = np.sqrt(np.diag(fit.cov))
+    sigma_theta = fit.sigma_theta
     boot = None if fit.bootstrap_theta is None else np.std(fit.bootstrap_theta, axis=0, ddof=1)
+    jacobian_sigma = np.sqrt(np.diag(fit.cov))
+    restart_sigma = np.zeros(len(fit.fields)) if fit.restart_sigma is None else fit.restart_sigma
     estimates: dict[str, Estimate] = {}
     for key, field in FIT_KEYS:
         if field in fit.fields:
             j = fit.fields.index(field)
             estimates[field] = Estimate(key, field, draft[field], values[field], values[field] * sigma_theta[j],
-                                        None if boot is None else values[field] * float(boot[j]))
+                                        None if boot is None else values[field] * float(boot[j]),
+                                        (values[field] * float(jacobian_sigma[j]),
+                                         values[field] * float(restart_sigma[j])))
         elif field in BY_DESIGN:
             estimates[field] = Estimate(key, field, draft[field], draft[field], None, held=BY_DESIGN[field])
         elif field not in candidates:
@@ -124,7 +129,7 @@ def summarize(draft: dict[str, float], records: list[Record], fit: Fit, candidat
                                    None if base.sigma is None else draft[tied] * ratio * base.sigma / base.value,
                                    held=base.held, follows=follows)
     rms = {key: float(np.sqrt(np.mean(r**2))) for key, r in fit.residuals.items()}
-    return FitResult(draft, records, fit, estimates, rms, _derived(values, fit.fields, fit.cov))
+    return FitResult(draft, records, fit, estimates, rms, _derived(values, fit.fields, fit.total_cov))
 
 
 def fit_records(draft: dict[str, float], records: list[Record], resolution: float, substeps: int = 20,

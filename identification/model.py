@@ -97,6 +97,19 @@ class Record:
     def measured(self, channel: str) -> np.ndarray:
         return {"encoder": self.counts, "current": self.current, "force": self.force}[channel]
 
+    def weights(self, channel: str) -> np.ndarray:
+        """Per sample, the weight of its residual: 1, except that an encoder reading held over a run of m samples
+        (the motor at rest, or slower than a count per sample) is one observation of the quantizer, not m: each
+        of its m residuals gets 1/sqrt(m), so the run counts once in the sum of squares. Measured: with weight 1
+        the Jacobian's sigma was 10-25 times smaller than the errors over seeds (the rest periods' constant
+        quantization error taken as independent noise)."""
+        values = self.measured(channel)
+        if channel != "encoder":
+            return np.ones(len(values))
+        starts = np.flatnonzero(np.r_[True, np.diff(values) != 0])
+        lengths = np.diff(np.r_[starts, len(values)])
+        return np.repeat(1.0 / np.sqrt(lengths), lengths)
+
 
 def hardware_namespace(values: dict[str, float], sample_time: float) -> SimpleNamespace:
     """The values :func:`plant_parameters` reads from a parsed hardware file, with beta = 2 r_p tan(alpha) (8)."""

@@ -146,7 +146,11 @@ def _rows(result: FitResult) -> dict[str, list[list[str]]]:
         if e.held is not None:
             estimates.append([e.key, f"{e.draft:.6g}", "not identified: draft value kept", e.held])
         else:
-            boot = "" if e.sigma_bootstrap is None else f" (bootstrap {e.sigma_bootstrap:.3g})"
+            boot = "" if e.sigma_bootstrap is None else f"; bootstrap {e.sigma_bootstrap:.3g}"
+            if e.sigma_parts is not None:
+                boot = f" (Jacobian {e.sigma_parts[0]:.3g}, restarts {e.sigma_parts[1]:.3g}{boot})"
+            elif boot:
+                boot = f" ({boot[2:]})"
             source = ", ".join(ascii_literal(n) for n in informs.get(e.follows or e.field, []))
             estimates.append([e.key, f"{e.draft:.6g}", f"{e.value:.6g} \u00b1 {e.sigma:.3g}{boot} {_unit(e.key)}",
                               f"from {source}" + (f"; {TIE_REASONS[e.field]}" if e.follows else "")])
@@ -158,10 +162,11 @@ def _rows(result: FitResult) -> dict[str, list[list[str]]]:
             "correlation_header": ["", *fields]}
 
 
-_INTRO = ("Simulation-error fit of the full-order plant (1)-(10) to the logs, in log-factors of the draft's values; "
-          "1-sigma standard errors from the Jacobian, sigma^2 (J^T J)^-1 with one noise level per experiment and "
-          "channel estimated from its residuals (independent residuals assumed; correlated ones make them too "
-          "small). A parameter whose relative sigma exceeds 25 % keeps the draft's value.")
+_INTRO = ("Simulation-error fit of the full-order plant (1)-(10) to the logs, in log-factors of the draft's values. "
+          "1 sigma = the Jacobian's standard error, sigma^2 (J^T J)^-1 with one noise level per experiment and "
+          "channel estimated from its residuals (independent observations assumed; a held encoder reading counts "
+          "once), and the spread of the optima of 4 restarts from the optimum (the friction's switching makes the "
+          "cost rough), in quadrature. A parameter whose relative sigma exceeds 25 % keeps the draft's value.")
 
 
 def report_markdown(result: FitResult, figures: list[str]) -> str:

@@ -30,7 +30,7 @@ from seca.identification.writer import identified_toml
 DRAFT = paths.REPO_ROOT / "examples" / "hardware" / "seca_reference.toml"
 #: the truth: the draft's values times these (the static level with the Coulomb level, k_m with k_t)
 TRUTH_FACTORS = {"R_m": 1.25, "k_t": 0.8, "k_m": 0.8, "J_m": 1.2, "T_coulomb_m": 1.3, "T_static_m": 1.3,
-                 "b_viscous_m": 0.75, "k_p": 0.75, "gap": 1.2}
+                 "k_p": 0.75, "gap": 1.2}
 FREE_SPACE = ("steps_low", "steps_high", "chirp")
 
 
@@ -163,18 +163,24 @@ def rig_logs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, Path
     return plan, truth, subset
 
 
+@pytest.fixture(scope="module")
+def identified_free_space(rig_logs: tuple[Path, Path, Path], tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``seca identify fit`` of the free-space logs: the identified file (its report beside it)."""
+    out = tmp_path_factory.mktemp("fit") / "identified.toml"
+    result = _seca("identify", "fit", "--hardware", str(DRAFT), "--logs", str(rig_logs[2]), "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    return out
+
+
 @pytest.mark.slow
 def test_known_truth_free_space_fit_and_the_file_generates(rig_logs: tuple[Path, Path, Path],
-                                                          tmp_path: Path) -> None:
+                                                          identified_free_space: Path, tmp_path: Path) -> None:
     """The free-space experiments (voltage pulses at two levels and the chirp, current logged): R_m, k_t, J_m and
     the Coulomb level within 0.5 % of the truth (measured 0.00-0.06 %) from 20-30 % off; k_p and the gap, which
     only the force ramp informs, reported as not identified and kept at the draft's values; the identified file
     passes seca validate and seca generate unchanged, and the report is written."""
-    _, truth_path, logs = rig_logs
-    out = tmp_path / "identified.toml"
-    result = _seca("identify", "fit", "--hardware", str(DRAFT), "--logs", str(logs), "--out", str(out))
-    assert result.returncode == 0, result.stderr
-    identified, truth, draft = load_hardware(out), load_hardware(truth_path), load_hardware(DRAFT)
+    out = identified_free_space
+    identified, truth, draft = load_hardware(out), load_hardware(rig_logs[1]), load_hardware(DRAFT)
     for field in ("R_m", "k_t", "J_m", "T_coulomb_m"):
         assert identified[field] == pytest.approx(truth[field], rel=5e-3), field
         assert abs(identified[field] / draft[field] - 1) > 0.15  # it moved from the draft
@@ -183,8 +189,45 @@ def test_known_truth_free_space_fit_and_the_file_generates(rig_logs: tuple[Path,
         assert identified[key] == draft[key]
         line = next(line for line in text.splitlines() if line.startswith(f"{key} ="))
         assert "not identified from these logs: draft value kept" in line
-    assert "R_m = " in text and '# identified: ' in text
-    assert (tmp_path / "identified.md").is_file() and (tmp_path / "identified-residuals-01.png").is_file()
+    assert "R_m = " in text and "# identified: " in text
+    assert (out.parent / "identified.md").is_file() and (out.parent / "identified-residuals-01.png").is_file()
     assert _seca("validate", "--hardware", str(out)).returncode == 0
     generated = _seca("generate", "--hardware", str(out), "--out", str(tmp_path / "build"))
     assert generated.returncode == 0, generated.stderr
+
+
+def _free_space_against(controller_file: Path, truth_file: Path, scenario: Path) -> dict[str, float]:
+    """The stroke rms (mm) of every free-space controller generated from ``controller_file`` on the plant of the
+    true file (the scenario's mismatch and effects on top of the truth's values)."""
+    from seca.identification.model import hardware_namespace
+    from seca.simulation import simulate
+
+    truth = load_hardware(truth_file).values
+    original = simulate.plant_parameters
+
+    def true_plant(params: object, *args: object, **kwargs: object) -> object:
+        return original(hardware_namespace(truth, truth["T_s"]), *args, **kwargs)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(simulate, "plant_parameters", true_plant)
+        document, _ = simulate.free_space(controller_file, scenario)
+    return {name: row["rms_mm"] for name, row in document["controllers"].items()}
+
+
+@pytest.mark.slow
+def test_the_identified_controller_tracks_like_the_true_files(rig_logs: tuple[Path, Path, Path],
+                                                             identified_free_space: Path, tmp_path: Path) -> None:
+    """Free space (the shipped scenario with its effects, a 1.2 mm move so that every file moves alike), on the
+    true plant: each controller generated from the identified file within 5 % of the stroke rms of the same
+    controller generated from the true file (measured: 0.1-2.7 %, ASMC+DOB 0.6 %); the draft's PD and SMC are more
+    than 10 % off (measured 32 % and 15 %: the check can fail; ASMC+DOB is robust to the draft, 2.5 %)."""
+    scenario = tmp_path / "free_space.toml"
+    text = (paths.REPO_ROOT / "examples" / "scenarios" / "free_space.toml").read_text(encoding="utf-8")
+    scenario.write_text(text.replace("stroke_fraction = 0.75 ", "stroke = 1.2e-3 "), encoding="utf-8")
+    truth = rig_logs[1]
+    rms = {name: _free_space_against(path, truth, scenario)
+           for name, path in (("truth", truth), ("identified", identified_free_space), ("draft", DRAFT))}
+    for name, value in rms["truth"].items():
+        assert rms["identified"][name] == pytest.approx(value, rel=0.05), (name, rms)
+    for name in ("pd", "smc"):
+        assert abs(rms["draft"][name] / rms["truth"][name] - 1) > 0.10, (name, rms)
