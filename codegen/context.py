@@ -19,7 +19,7 @@ from seca.derivation.controller import COUNT_CONSTANTS, STATE_COMMIT
 from seca.hardware import FIELDS, Hardware, gain_fields
 from seca.validation import ValidationReport
 
-from .printers import CConfig, CPrinter, NumpyPrinter, Straightline, common_subexpressions
+from .printers import STATE_PREFIX, CConfig, CPrinter, NumpyPrinter, Straightline, common_subexpressions
 
 GENERATOR = "seca"
 #: Digits used to compute derived constants before rounding them to the target precision.
@@ -176,11 +176,29 @@ def _stage_rows(c_printer: CPrinter, py_printer: NumpyPrinter) -> list[dict[str,
 
 
 def _reacquisition_rows(c_printer: CPrinter, py_printer: NumpyPrinter) -> list[dict[str, Any]]:
-    """The state a re-acquisition resets (controller.reacquisition_stage), one CSE'd row per field."""
+    """The state a re-acquisition resets (controller.reacquisition_stage), one CSE'd row per field; ``c_local``:
+    the C step holds the field in a local ``state_<field>`` (read by the stages, or not committed), else its
+    re-acquired value is never seen (the commit replaces it, the stages do not read it) and C skips it."""
     from seca.derivation.controller import reacquisition_stage
 
-    return [{"name": name, **_printed(common_subexpressions(e, prefix=f"{name}_t"), c_printer, py_printer)}
+    held = _reacquired_locals()
+    return [{"name": name, "c_local": name in held,
+             **_printed(common_subexpressions(e, prefix=f"{name}_t"), c_printer, py_printer)}
             for name, e in reacquisition_stage().outputs]
+
+
+def _reacquired_locals() -> frozenset[str]:
+    """The re-acquired state fields the C step keeps in locals, so that a re-acquiring sample writes the state
+    only when it is accepted (no copy of the state to restore): those the stages read, and those the commit
+    does not replace."""
+    from seca.derivation import controller
+
+    read = {symbol.name[len(STATE_PREFIX):] for stage in controller.discrete_stages()
+            for _, expression in stage.outputs for symbol in expression.free_symbols
+            if symbol.name.startswith(STATE_PREFIX)}
+    committed = {field for field, _ in STATE_COMMIT}
+    return frozenset(name for name, _ in controller.reacquisition_stage().outputs
+                     if name in read or name not in committed)
 
 
 def _monitor_rows(c_printer: CPrinter, py_printer: NumpyPrinter) -> list[dict[str, Any]]:
@@ -205,9 +223,10 @@ def printed_relations(precision: str) -> tuple[list[dict[str, Any]], ...]:
     names = frozenset(exports.parameter_symbols())
     config = CConfig(precision=precision, params=names)
     c_printer = CPrinter(config)
+    stage_printer = CPrinter(CConfig(precision=precision, params=names, state_locals=_reacquired_locals()))
     py_printer = NumpyPrinter(names)
     functions = [_function_row(f, c_printer, py_printer, config) for f in exports.static_functions()]
-    return (functions, _stage_rows(c_printer, py_printer), _reacquisition_rows(c_printer, py_printer),
+    return (functions, _stage_rows(stage_printer, py_printer), _reacquisition_rows(c_printer, py_printer),
             _monitor_rows(c_printer, py_printer))
 
 

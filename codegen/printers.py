@@ -3,7 +3,9 @@
 - :class:`CPrinter` subclasses SymPy's ``C99CodePrinter``; in float precision it uses the float32 type alias, so
   every literal carries an ``F`` suffix and every math function is the ``f`` variant (``sqrtf``, ``tanf``): no
   silent promotion to double (the build uses ``-Wdouble-promotion``). Parameter fields print as ``p->name``;
-  small integer powers are expanded into products (``pow`` is slow and inexact on small targets).
+  small integer powers are expanded into products (``pow`` is slow and inexact on small targets). Max and Min
+  print as the C template's comparisons with the value of C99's ``fmax`` / ``fmin`` (:data:`C_MINMAX`), not as
+  library calls; one comparison where an argument is known not to be NaN (a literal or a parameter).
 - :class:`NumpyPrinter` prints NumPy code with parameter fields as ``params.name``.
 
 :func:`common_subexpressions` runs SymPy's CSE with deterministic numbered temporaries.
@@ -27,16 +29,27 @@ MAX_EXPANDED_POWER = 4
 STATE_PREFIX = "state_"
 TRUTH_PREFIX = "truth_"
 
+#: the C names of Max and Min: static inline comparisons defined by templates/seca_controller.c.jinja with the
+#: value C99's fmax / fmin return (a NaN argument gives the other argument, equal arguments the second, as
+#: x86-64 glibc's and newlib's do), without the call the library functions cost per use. The general form
+#: (``seca_fmax``) tests the second argument for NaN; ``_kx`` (the first argument is known not to be NaN) and
+#: ``_xk`` (the second is) need one comparison. Known not NaN: a finite literal and a field of ``p`` (or its
+#: negation): the generated parameters are finite (checked at generation) and the API takes them unedited.
+C_MINMAX = {"Max": "seca_fmax", "Min": "seca_fmin"}
+C_MINMAX_SUFFIXES = ("", "_kx", "_xk")
+
 
 @dataclass(frozen=True)
 class CConfig:
     """C backend options: ``precision`` is ``"double"`` or ``"float"``; ``params`` the field names of ``p``.
 
-    Symbols named ``state_<field>`` print as ``c-><field>`` (the controller state).
+    Symbols named ``state_<field>`` print as ``c-><field>`` (the controller state), except the fields of
+    ``state_locals``, which print as the symbol's own name ``state_<field>`` (a local copy the C step keeps).
     """
 
     precision: str
     params: frozenset[str]
+    state_locals: frozenset[str] = frozenset()
 
     def __post_init__(self) -> None:
         if self.precision not in PRECISIONS:
@@ -66,7 +79,8 @@ class CPrinter(C99CodePrinter):
         if expr.name in self._config.params:
             return f"p->{expr.name}"
         if expr.name.startswith(STATE_PREFIX):
-            return f"c->{expr.name[len(STATE_PREFIX):]}"
+            field = expr.name[len(STATE_PREFIX):]
+            return expr.name if field in self._config.state_locals else f"c->{field}"
         if expr.name.startswith(TRUTH_PREFIX):
             return f"t->{expr.name[len(TRUTH_PREFIX):]}"
         return super()._print_Symbol(expr)
@@ -75,13 +89,32 @@ class CPrinter(C99CodePrinter):
         return _nested_conditional(self, expr, "(({c}) ? ({a}) : ({b}))")
 
     def _print_Max(self, expr: sp.Max) -> str:
-        return _fold(self, expr.args, self._ns_function("fmax"))
+        return self._minmax(expr.args, C_MINMAX["Max"])
 
     def _print_Min(self, expr: sp.Min) -> str:
-        return _fold(self, expr.args, self._ns_function("fmin"))
+        return self._minmax(expr.args, C_MINMAX["Min"])
 
-    def _ns_function(self, name: str) -> str:
-        return name + ("f" if self._config.precision == "float" else "")
+    def _minmax(self, args: tuple[sp.Expr, ...], function: str) -> str:
+        """Left fold in SymPy's order, f(f(a, b), c), as :func:`_fold`; each application names the argument
+        known not to be NaN (``_xk``: the second, else ``_kx``: the first), and f(a, b) is itself never NaN
+        when a or b is not."""
+        text, known = self._print(args[0]), self._not_nan(args[0])
+        for argument in args[1:]:
+            right = self._not_nan(argument)
+            suffix = "_xk" if right else "_kx" if known else ""
+            text = f"{function}{suffix}({text}, {self._print(argument)})"
+            known = known or right
+        return text
+
+    def _not_nan(self, expr: sp.Expr) -> bool:
+        """A finite literal, a parameter field or the negation of one: never NaN."""
+        if expr.is_Number:
+            return bool(expr.is_finite)
+        if expr.is_Symbol:
+            return expr.name in self._config.params
+        if expr.is_Mul and len(expr.args) == 2 and expr.args[0] == -1:
+            return self._not_nan(expr.args[1])
+        return False
 
     def _print_Pow(self, expr: sp.Pow) -> str:
         base, exponent = expr.base, expr.exp
@@ -127,7 +160,8 @@ class NumpyPrinter(NumPyPrinter):
 
 def _fold(printer: CodePrinter, args: tuple[sp.Expr, ...], function: str) -> str:
     """Left fold of a binary function over the arguments in SymPy's order: f(f(a, b), c); the same in every
-    backend, so that NaN handling and rounding agree (fmax / np.fmax ignore a NaN operand)."""
+    backend (:meth:`CPrinter._minmax` for C), so that NaN handling and rounding agree (np.fmax and the C
+    comparisons, as C's fmax, ignore a NaN operand)."""
     text = printer._print(args[0])
     for argument in args[1:]:
         text = f"{function}({text}, {printer._print(argument)})"

@@ -11,6 +11,43 @@
 #include <math.h>
 #include <stddef.h>
 
+/* fmax and fmin as comparisons (every Max / Min of the derivation prints as these): the value C99's fmax / fmin
+ * return, a NaN argument giving the other one, without a library call per use. Each is (x > y) ? x : y or
+ * (x < y) ? x : y, which is SSE's maxsd / minsd exactly (x NaN gives y), on the arguments in an order where the
+ * NaN case comes out right: the general form tests b for NaN first; where an argument is known not to be NaN
+ * (a literal or a field of p: the parameters are finite), one comparison: _kx when a is, _xk when b is. Equal
+ * arguments (+0 and -0) give one of them; C99 leaves that sign open (glibc's fmax returns the first, newlib's
+ * the second); these comparisons give the same on every IEEE 754 machine. */
+static inline seca_real_t seca_fmax(seca_real_t a, seca_real_t b)
+{
+    return isnan(b) ? a : ((a > b) ? a : b);
+}
+
+static inline seca_real_t seca_fmin(seca_real_t a, seca_real_t b)
+{
+    return isnan(b) ? a : ((a < b) ? a : b);
+}
+
+static inline seca_real_t seca_fmax_kx(seca_real_t a, seca_real_t b)
+{
+    return (b > a) ? b : a;
+}
+
+static inline seca_real_t seca_fmin_kx(seca_real_t a, seca_real_t b)
+{
+    return (b < a) ? b : a;
+}
+
+static inline seca_real_t seca_fmax_xk(seca_real_t a, seca_real_t b)
+{
+    return (a > b) ? a : b;
+}
+
+static inline seca_real_t seca_fmin_xk(seca_real_t a, seca_real_t b)
+{
+    return (a < b) ? a : b;
+}
+
 const seca_params_t seca_params_default = {
     .R_m = 0.6,
     .L_m = 0.0003,
@@ -113,7 +150,7 @@ seca_real_t seca_reaction_stiffness(const seca_params_t *p, seca_real_t mu)
     if (!(isfinite(mu) && mu >= p->mu_min && mu <= p->mu_max)) {
         return ((double)NAN);
     }
-    return fmin(p->r_max, fmax(p->r_min, p->beta*p->k_a*p->k_p*(p->R_c*mu - p->beta)/((p->N_g*p->N_g)*(p->R_c*p->beta*p->k_p*mu - (p->beta*p->beta)*p->k_p - p->k_a))));
+    return seca_fmin_kx(p->r_max, seca_fmax_kx(p->r_min, p->beta*p->k_a*p->k_p*(p->R_c*mu - p->beta)/((p->N_g*p->N_g)*(p->R_c*p->beta*p->k_p*mu - (p->beta*p->beta)*p->k_p - p->k_a))));
 }
 
 /* theta_a(mu, theta_m), eq. (14); 11 operations after CSE. */
@@ -133,7 +170,7 @@ seca_real_t seca_mu_from_reaction_stiffness(const seca_params_t *p, seca_real_t 
     }
     const seca_real_t t0 = (p->N_g*p->N_g)*r_hat;
     const seca_real_t t1 = (p->beta*p->beta)*p->k_p;
-    return fmin(p->mu_max, fmax(p->mu_min, (p->k_a*t0 - p->k_a*t1 + t0*t1)/(p->R_c*p->beta*p->k_p*(-p->k_a + t0))));
+    return seca_fmin_kx(p->mu_max, seca_fmax_kx(p->mu_min, (p->k_a*t0 - p->k_a*t1 + t0*t1)/(p->R_c*p->beta*p->k_p*(-p->k_a + t0))));
 }
 
 /* d mu_hat / dt, eq. (39)-(44); 17 operations after CSE. */
@@ -356,60 +393,69 @@ static seca_real_t seca_ctrl_update(seca_ctrl_t *c, const seca_params_t *p, seca
     const seca_real_t model_on = (c->variant != SECA_VARIANT_PD) ? 1 : 0;
     const seca_real_t dob_on = (c->variant == SECA_VARIANT_ASMC_DOB) ? 1 : 0;
     const seca_real_t adapt_on = (c->variant == SECA_VARIANT_ASMC_DOB || c->variant == SECA_VARIANT_ASMC) ? 1 : 0;
-    const seca_ctrl_t before = *c; /* restored if a re-acquiring sample is rejected after all */
     int reacquired = 0;
     if (!c->started) {
         c->theta_prev = theta_m;
     }
+    /* the state a re-acquisition replaces, as the stages read it: a re-acquiring sample changes these locals
+     * only, so that a sample rejected after all leaves the state as it was (nothing to restore) */
+    seca_real_t state_theta_prev = c->theta_prev;
+    seca_real_t state_v_prev = c->v_prev;
+    seca_real_t state_omega_hat = c->omega_hat;
+    seca_real_t state_u_prev2 = c->u_prev2;
+    seca_real_t state_u_path = c->u_path;
+    seca_real_t state_theta_c_path = c->theta_c_path;
+    seca_real_t state_s_omega_path = c->s_omega_path;
+    seca_real_t state_omega_f = c->omega_f;
+    seca_real_t state_g_f = c->g_f;
+    seca_real_t state_theta_c_f = c->theta_c_f;
+    seca_real_t state_s_omega_f = c->s_omega_f;
     seca_real_t elapsed = (seca_real_t)(c->fault_count + 1U);
     if (!(fabs(theta_m - c->theta_prev) <= p->jump_max * elapsed)) {
         if (!seca_ctrl_track(c, p, theta_m)) {
             return seca_ctrl_reject(c, p, SECA_REASON_JUMP);
         }
         /* re-acquisition, eqs (46)-(47) and Sec. IV-A: every filter at its fixed point on the track,
-         * printed from seca.derivation.controller.reacquisition_stage() */
+         * printed from seca.derivation.controller.reacquisition_stage() into the locals above */
+        /* not computed: the stages below do not read them and an accepted sample replaces them: d_hat */
         {
             const seca_real_t theta_prev = c->theta_track;
             const seca_real_t v_prev = c->v_track;
             const seca_real_t omega_hat = c->v_track;
             const seca_real_t u_prev2 = c->u_prev;
             const seca_real_t u_path = c->u_prev;
-            const seca_real_t theta_c_path = fmax(0, c->theta_track - p->theta_m_contact);
-            const seca_real_t s_omega_path = c->v_track/fmax(p->omega_eps, fabs(c->v_track));
+            const seca_real_t theta_c_path = seca_fmax_kx(0, c->theta_track - p->theta_m_contact);
+            const seca_real_t s_omega_path = c->v_track/seca_fmax_kx(p->omega_eps, fabs(c->v_track));
             const seca_real_t omega_f = c->v_track;
             const seca_real_t g_f_t0 = (1.0/p->p_gain);
             const seca_real_t g_f_t1 = g_f_t0*c->v_track;
-            const seca_real_t g_f = g_f_t0*c->phi0_hat + g_f_t0*c->r_hat*fmax(0, c->theta_track - p->theta_m_contact) + g_f_t1*c->phi1_hat/fmax(p->omega_eps, fabs(c->v_track)) + g_f_t1*c->phi2_hat - c->u_prev;
-            const seca_real_t theta_c_f = fmax(0, c->theta_track - p->theta_m_contact);
-            const seca_real_t s_omega_f = c->v_track/fmax(p->omega_eps, fabs(c->v_track));
-            const seca_real_t d_hat_t0 = (1.0/p->p_gain);
-            const seca_real_t d_hat_t1 = d_hat_t0*c->v_track;
-            const seca_real_t d_hat = dob_on*fmin(p->V_max, fmax(-p->V_max, d_hat_t0*c->phi0_hat + d_hat_t0*c->r_hat*fmax(0, c->theta_track - p->theta_m_contact) + d_hat_t1*c->phi1_hat/fmax(p->omega_eps, fabs(c->v_track)) + d_hat_t1*c->phi2_hat - c->u_prev));
-            c->theta_prev = theta_prev;
-            c->v_prev = v_prev;
-            c->omega_hat = omega_hat;
-            c->u_prev2 = u_prev2;
-            c->u_path = u_path;
-            c->theta_c_path = theta_c_path;
-            c->s_omega_path = s_omega_path;
-            c->omega_f = omega_f;
-            c->g_f = g_f;
-            c->theta_c_f = theta_c_f;
-            c->s_omega_f = s_omega_f;
-            c->d_hat = d_hat;
+            const seca_real_t g_f = g_f_t0*c->phi0_hat + g_f_t0*c->r_hat*seca_fmax_kx(0, c->theta_track - p->theta_m_contact) + g_f_t1*c->phi1_hat/seca_fmax_kx(p->omega_eps, fabs(c->v_track)) + g_f_t1*c->phi2_hat - c->u_prev;
+            const seca_real_t theta_c_f = seca_fmax_kx(0, c->theta_track - p->theta_m_contact);
+            const seca_real_t s_omega_f = c->v_track/seca_fmax_kx(p->omega_eps, fabs(c->v_track));
+            state_theta_prev = theta_prev;
+            state_v_prev = v_prev;
+            state_omega_hat = omega_hat;
+            state_u_prev2 = u_prev2;
+            state_u_path = u_path;
+            state_theta_c_path = theta_c_path;
+            state_s_omega_path = s_omega_path;
+            state_omega_f = omega_f;
+            state_g_f = g_f;
+            state_theta_c_f = theta_c_f;
+            state_s_omega_f = s_omega_f;
         }
         elapsed = 1;
         reacquired = 1;
     }
 
     /* speed estimate, contact and friction regressors, z, eq. (21), (22) */
-    const seca_real_t theta_md_l = fmin(p->theta_md_max, fmax(p->theta_m_min, theta_md));
-    const seca_real_t dtheta_md_l = fmin(p->omega_ref_max, fmax(dtheta_md, -p->omega_ref_max));
-    const seca_real_t ddtheta_md_l = fmin(p->accel_ref_max, fmax(ddtheta_md, -p->accel_ref_max));
-    const seca_real_t v_raw = (-c->theta_prev + theta_m)/(p->T_s*elapsed);
-    const seca_real_t omega_hat = p->a_omega*(-c->omega_hat + v_raw) + c->omega_hat;
-    const seca_real_t theta_c = fmax(0, theta_m - p->theta_m_contact);
-    const seca_real_t s_omega = omega_hat/fmax(p->omega_eps, fabs(omega_hat));
+    const seca_real_t theta_md_l = seca_fmin_kx(p->theta_md_max, seca_fmax_kx(p->theta_m_min, theta_md));
+    const seca_real_t dtheta_md_l = seca_fmin_kx(p->omega_ref_max, seca_fmax_xk(dtheta_md, -p->omega_ref_max));
+    const seca_real_t ddtheta_md_l = seca_fmin_kx(p->accel_ref_max, seca_fmax_xk(ddtheta_md, -p->accel_ref_max));
+    const seca_real_t v_raw = (-state_theta_prev + theta_m)/(p->T_s*elapsed);
+    const seca_real_t omega_hat = p->a_omega*(-state_omega_hat + v_raw) + state_omega_hat;
+    const seca_real_t theta_c = seca_fmax_kx(0, theta_m - p->theta_m_contact);
+    const seca_real_t s_omega = omega_hat/seca_fmax_kx(p->omega_eps, fabs(omega_hat));
     const seca_real_t z = dtheta_md_l + p->lambda_z*(-theta_m + theta_md_l) - omega_hat;
     const seca_real_t sat_z_t0 = fabs(z);
     const seca_real_t sat_z = ((sat_z_t0 <= p->sigma_z) ? (z/(p->delta_z + p->sigma_z)) : (z/(p->delta_z + sat_z_t0)));
@@ -417,39 +463,40 @@ static seca_real_t seca_ctrl_update(seca_ctrl_t *c, const seca_params_t *p, seca
 
     /* disturbance observer, exact ZOH Q-filter, eq. (45)-(47) */
     const seca_real_t u_prev_held = c->u_prev;
-    const seca_real_t u_path_new = p->a_omega*(-c->u_path + (1.0/2.0)*c->u_prev + (1.0/2.0)*c->u_prev2) + c->u_path;
-    const seca_real_t theta_c_path_new = p->a_omega*(-c->theta_c_path + fmax(0, c->theta_prev - p->theta_m_contact)) + c->theta_c_path;
-    const seca_real_t omega_mid = (1.0/2.0)*omega_hat + (1.0/2.0)*c->omega_hat;
-    const seca_real_t s_omega_path_new_t0 = (1.0/2.0)*c->v_prev + (1.0/2.0)*v_raw;
-    const seca_real_t s_omega_path_new = p->a_omega*(s_omega_path_new_t0/fmax(p->omega_eps, fabs(s_omega_path_new_t0)) - c->s_omega_path) + c->s_omega_path;
-    const seca_real_t omega_f_new = p->a_q*(omega_hat - c->omega_f) + c->omega_f;
-    const seca_real_t g_f_new = p->a_q*(-c->g_f - u_path_new + (omega_mid*c->phi2_hat + s_omega_path_new*c->phi1_hat + c->phi0_hat + c->r_hat*theta_c_path_new)/p->p_gain) + c->g_f;
-    const seca_real_t theta_c_f_new = p->a_q*(-c->theta_c_f + theta_c_path_new) + c->theta_c_f;
-    const seca_real_t s_omega_f_new = p->a_q*(s_omega_path_new - c->s_omega_f) + c->s_omega_f;
-    const seca_real_t d_hat_new = dob_on*fmin(p->V_max, fmax(-p->V_max, p->J_m_bar*(omega_f_new - c->omega_f)/(p->T_s*p->p_gain) + g_f_new));
+    const seca_real_t u_path_new = p->a_omega*(-state_u_path + (1.0/2.0)*c->u_prev + (1.0/2.0)*state_u_prev2) + state_u_path;
+    const seca_real_t theta_c_path_new = p->a_omega*(-state_theta_c_path + seca_fmax_kx(0, state_theta_prev - p->theta_m_contact)) + state_theta_c_path;
+    const seca_real_t omega_mid = (1.0/2.0)*omega_hat + (1.0/2.0)*state_omega_hat;
+    const seca_real_t s_omega_path_new_t0 = (1.0/2.0)*state_v_prev + (1.0/2.0)*v_raw;
+    const seca_real_t s_omega_path_new = p->a_omega*(s_omega_path_new_t0/seca_fmax_kx(p->omega_eps, fabs(s_omega_path_new_t0)) - state_s_omega_path) + state_s_omega_path;
+    const seca_real_t omega_f_new = p->a_q*(omega_hat - state_omega_f) + state_omega_f;
+    const seca_real_t g_f_new = p->a_q*(-state_g_f - u_path_new + (omega_mid*c->phi2_hat + s_omega_path_new*c->phi1_hat + c->phi0_hat + c->r_hat*theta_c_path_new)/p->p_gain) + state_g_f;
+    const seca_real_t theta_c_f_new = p->a_q*(-state_theta_c_f + theta_c_path_new) + state_theta_c_f;
+    const seca_real_t s_omega_f_new = p->a_q*(s_omega_path_new - state_s_omega_f) + state_s_omega_f;
+    const seca_real_t d_hat_new = dob_on*seca_fmin_kx(p->V_max, seca_fmax_kx(-p->V_max, p->J_m_bar*(omega_f_new - state_omega_f)/(p->T_s*p->p_gain) + g_f_new));
 
     /* control law and voltage saturation, eq. (23)-(24) */
     const seca_real_t u_star = -d_hat_new + (p->K_z*z + model_on*(p->J_m_bar*domega_mr + p->M_z*sat_z + omega_hat*c->phi2_hat + s_omega*c->phi1_hat + c->phi0_hat + c->r_hat*theta_c))/p->p_gain;
-    const seca_real_t u_sat = fmin(p->V_max, fmax(u_star, -p->V_max));
-    const seca_real_t u_rate = fmin(p->du_max + c->u_prev, fmax(u_sat, -p->du_max + c->u_prev));
-    const seca_real_t u = ((theta_m >= p->theta_m_max) ? (fmin(0, u_rate)) : (((theta_m <= p->theta_m_min) ? (fmax(0, u_rate)) : (u_rate))));
+    const seca_real_t u_sat = seca_fmin_kx(p->V_max, seca_fmax_xk(u_star, -p->V_max));
+    const seca_real_t u_rate = seca_fmin(p->du_max + c->u_prev, seca_fmax(u_sat, -p->du_max + c->u_prev));
+    const seca_real_t u = ((theta_m >= p->theta_m_max) ? (seca_fmin_kx(0, u_rate)) : (((theta_m <= p->theta_m_min) ? (seca_fmax_kx(0, u_rate)) : (u_rate))));
     /* adaptation runs only for adaptive variants and only when the command is not saturated */
     const seca_real_t adapt_gate = (adapt_on > 0 && !(u_star < u) && !(u_star > u)) ? 1 : 0; /* u_star == u, without -Wfloat-equal */
     const seca_real_t engage_gate = (c->mode == SECA_MODE_ENGAGE) ? adapt_gate : 0;
     const seca_real_t offset_gate = (c->mode == SECA_MODE_SLIP_READY) ? adapt_gate : 0;
 
     /* Euler step of the adaptation laws, projection, eq. (30), (32), (33), (44) */
-    const seca_real_t r_hat_new = fmin(p->r_max, fmax(p->r_min, p->T_s*engage_gate*(-d_hat_new*p->epsilon_dob*p->p_gain*theta_c_f_new + p->epsilon_r*theta_c*z) + c->r_hat));
-    const seca_real_t phi1_hat_new = fmin(p->phi1_max, fmax(p->phi1_min, p->T_s*adapt_gate*(-d_hat_new*p->delta_1_dob*p->p_gain*s_omega_f_new + p->delta_1*s_omega*z) + c->phi1_hat));
-    const seca_real_t phi2_hat_new = fmin(p->phi2_max, fmax(p->phi2_min, p->T_s*adapt_gate*(-d_hat_new*p->delta_2_dob*omega_f_new*p->p_gain + p->delta_2*omega_hat*z) + c->phi2_hat));
-    const seca_real_t phi0_hat_new = fmin(p->phi0_max, fmax(-p->phi0_max, p->T_s*offset_gate*(-d_hat_new*p->delta_0_dob*p->p_gain + p->delta_0*z) + c->phi0_hat));
+    const seca_real_t r_hat_new = seca_fmin_kx(p->r_max, seca_fmax_kx(p->r_min, p->T_s*engage_gate*(-d_hat_new*p->epsilon_dob*p->p_gain*theta_c_f_new + p->epsilon_r*theta_c*z) + c->r_hat));
+    const seca_real_t phi1_hat_new = seca_fmin_kx(p->phi1_max, seca_fmax_kx(p->phi1_min, p->T_s*adapt_gate*(-d_hat_new*p->delta_1_dob*p->p_gain*s_omega_f_new + p->delta_1*s_omega*z) + c->phi1_hat));
+    const seca_real_t phi2_hat_new = seca_fmin_kx(p->phi2_max, seca_fmax_kx(p->phi2_min, p->T_s*adapt_gate*(-d_hat_new*p->delta_2_dob*omega_f_new*p->p_gain + p->delta_2*omega_hat*z) + c->phi2_hat));
+    const seca_real_t phi0_hat_new = seca_fmin_kx(p->phi0_max, seca_fmax_kx(-p->phi0_max, p->T_s*offset_gate*(-d_hat_new*p->delta_0_dob*p->p_gain + p->delta_0*z) + c->phi0_hat));
     const seca_real_t mu_hat_new_t0 = (p->N_g*p->N_g)*r_hat_new;
     const seca_real_t mu_hat_new_t1 = (p->beta*p->beta)*p->k_p;
-    const seca_real_t mu_hat_new = fmin(p->mu_max, fmax(p->mu_min, (p->k_a*mu_hat_new_t0 - p->k_a*mu_hat_new_t1 + mu_hat_new_t0*mu_hat_new_t1)/(p->R_c*p->beta*p->k_p*(-p->k_a + mu_hat_new_t0))));
+    const seca_real_t mu_hat_new = seca_fmin_kx(p->mu_max, seca_fmax_kx(p->mu_min, (p->k_a*mu_hat_new_t0 - p->k_a*mu_hat_new_t1 + mu_hat_new_t0*mu_hat_new_t1)/(p->R_c*p->beta*p->k_p*(-p->k_a + mu_hat_new_t0))));
 
-    if (!(isfinite(u_star) && isfinite(theta_m) && isfinite(omega_hat) && isfinite(r_hat_new) && isfinite(mu_hat_new) && isfinite(phi1_hat_new) && isfinite(phi2_hat_new) && isfinite(phi0_hat_new) && isfinite(d_hat_new) && isfinite(omega_f_new) && isfinite(g_f_new) && isfinite(theta_c_f_new) && isfinite(s_omega_f_new) && isfinite(u) && isfinite(u_prev_held) && isfinite(u_path_new) && isfinite(theta_c_path_new) && isfinite(v_raw) && isfinite(s_omega_path_new) && isfinite(z))) {
+    /* every committed value finite, in one test: x - x is +0 for a finite x and NaN for an infinite or NaN x, so
+     * the sum is finite exactly when every value is */
+    if (!isfinite((u_star - u_star) + (theta_m - theta_m) + (omega_hat - omega_hat) + (r_hat_new - r_hat_new) + (mu_hat_new - mu_hat_new) + (phi1_hat_new - phi1_hat_new) + (phi2_hat_new - phi2_hat_new) + (phi0_hat_new - phi0_hat_new) + (d_hat_new - d_hat_new) + (omega_f_new - omega_f_new) + (g_f_new - g_f_new) + (theta_c_f_new - theta_c_f_new) + (s_omega_f_new - s_omega_f_new) + (u - u) + (u_prev_held - u_prev_held) + (u_path_new - u_path_new) + (theta_c_path_new - theta_c_path_new) + (v_raw - v_raw) + (s_omega_path_new - s_omega_path_new) + (z - z))) {
         if (reacquired) {
-            *c = before;
             c->track_count = 0U;
         }
         return seca_ctrl_reject(c, p, SECA_REASON_STATE);
