@@ -386,7 +386,9 @@ static seca_real_t seca_ctrl_update(seca_ctrl_t *c, const seca_params_t *p, seca
         c->track_count = 0U;
         return seca_ctrl_reject(c, p, SECA_REASON_MEASUREMENT);
     }
-    if (!(isfinite(theta_md) && isfinite(dtheta_md) && isfinite(ddtheta_md))) {
+    /* x - x is +0 for a finite x and NaN for an infinite or NaN x, so a sum of such terms is finite exactly when
+     * every x is: one isfinite() for several values */
+    if (!isfinite((theta_md - theta_md) + (dtheta_md - dtheta_md) + (ddtheta_md - ddtheta_md))) {
         c->track_count = 0U;
         return seca_ctrl_reject(c, p, SECA_REASON_REFERENCE);
     }
@@ -493,8 +495,7 @@ static seca_real_t seca_ctrl_update(seca_ctrl_t *c, const seca_params_t *p, seca
     const seca_real_t mu_hat_new_t1 = (p->beta*p->beta)*p->k_p;
     const seca_real_t mu_hat_new = seca_fmin_kx(p->mu_max, seca_fmax_kx(p->mu_min, (p->k_a*mu_hat_new_t0 - p->k_a*mu_hat_new_t1 + mu_hat_new_t0*mu_hat_new_t1)/(p->R_c*p->beta*p->k_p*(-p->k_a + mu_hat_new_t0))));
 
-    /* every committed value finite, in one test: x - x is +0 for a finite x and NaN for an infinite or NaN x, so
-     * the sum is finite exactly when every value is */
+    /* every value a good sample commits finite, in one test (x - x, as for the reference) */
     if (!isfinite((u_star - u_star) + (theta_m - theta_m) + (omega_hat - omega_hat) + (r_hat_new - r_hat_new) + (mu_hat_new - mu_hat_new) + (phi1_hat_new - phi1_hat_new) + (phi2_hat_new - phi2_hat_new) + (phi0_hat_new - phi0_hat_new) + (d_hat_new - d_hat_new) + (omega_f_new - omega_f_new) + (g_f_new - g_f_new) + (theta_c_f_new - theta_c_f_new) + (s_omega_f_new - s_omega_f_new) + (u - u) + (u_prev_held - u_prev_held) + (u_path_new - u_path_new) + (theta_c_path_new - theta_c_path_new) + (v_raw - v_raw) + (s_omega_path_new - s_omega_path_new) + (z - z))) {
         if (reacquired) {
             c->track_count = 0U;
