@@ -10,12 +10,15 @@ paths run too. The inputs are stored as C99 hexadecimal literals, exact in the b
 - ``target``: the float C cross-compiled for Cortex-M4F (arm-none-eabi-gcc, FPv4-SP, hard-float ABI, newlib with
   semihosting) and run in ``qemu-system-arm -M mps2-an386``; semihosting prints the results;
 - instruction counts on the target: qemu translates one instruction per block (``-singlestep``) and logs each
-  executed block (``-d exec,nochain``); the instructions of ``seca_ctrl_step`` and its callees (libm's fminf,
-  fmaxf, ...) between two marker calls are one step's count (qemu 7.2 of Debian 12 ships no TCG plugins, and the
-  DWT cycle counter is not emulated);
-- the CasADi baseline (CodeGenerator of the same stage expressions) on x86 with callgrind and ns per step.
+  executed block (``-d exec,nochain``); the instructions of ``seca_ctrl_step`` and its callees (seca's step calls
+  no library function; CasADi's calls libm's fabs, fmin, fmax, ...) between two marker calls are one step's count
+  (qemu 7.2 of Debian 12 ships no TCG plugins, and the DWT cycle counter is not emulated);
+- the CasADi baseline (CodeGenerator of the same stage expressions) on x86 with callgrind and ns per step;
+- code and stack of the step on Cortex-M4F at -O2 and -Os (nm, gcc -fstack-usage).
 
-Every build prints, per sample, the bytes of u, of mu_hat and the status, so results compare bit for bit.
+Every build prints, per sample, the bytes of u, of mu_hat and the status, so results compare bit for bit. The last
+lines are the goals of issue 14 (x86 instructions <= 0.5x CasADi's; on Cortex-M4F <= 1536 B of code and <= 128 B
+of stack), each with its measured value and whether it is met.
 
     python bench/bench_step.py [--samples 3000] [--no-target] [--no-casadi]
 """
@@ -43,6 +46,8 @@ CORTEX_M4F = ("-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=ha
 EXACT_FLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math")
 STRICT = ("-Wall", "-Wextra", "-Werror", "-pedantic", "-Wdouble-promotion")
 QEMU = ("qemu-system-arm", "-M", "mps2-an386", "-cpu", "cortex-m4", "-nographic", "-semihosting")
+#: the goals of issue 14: x86 instructions per step as a fraction of CasADi's; Cortex-M4F code and stack bytes
+GOAL_RATIO, GOAL_CODE, GOAL_STACK = 0.5, 1536, 128
 MODES = {"approach": 0, "slip_ready": 1, "engage": 2}
 
 # --- the recorded sequence ---------------------------------------------------------------------------------------
@@ -667,12 +672,37 @@ def pil_report(scratch: Path, samples: int, target: bool, casadi: bool) -> None:
                      f"{row['seca_ns'] / row['casadi_ns']:.2f} (ns); same status {row['same_status']}, "
                      f"max |du| {row['max_du']:.2g} V, max |dmu_hat| {row['max_dmu']:.2g}")
         print(line)
-    if target:
-        target_report(scratch, sequence, casadi)
+    footprints = target_report(scratch, sequence, casadi) if target else {}
+    for line in goal_lines(rows if casadi else [], footprints):
+        print(line)
 
 
-def target_report(scratch: Path, sequence: Sequence, casadi: bool) -> None:
-    """Cortex-M4F (qemu): bit-exactness of the float build, instructions per step, code and stack."""
+def goal_status(value: float, goal: float, text: str) -> str:
+    """``text`` (the measured value) against an upper goal: met, or not met and by how much (percent)."""
+    if value <= goal:
+        return f"{text}: met"
+    return f"{text}: not met (+{100 * (value / goal - 1):.0f} % over)"
+
+
+def goal_lines(rows: list[dict], footprints: dict[str, dict]) -> list[str]:
+    """The goals of issue 14 with the measured values: x86 ratio per precision (with CasADi), M4F code and stack
+    per optimization level (with the target)."""
+    lines = []
+    for row in rows:
+        ratio = row["seca_ir"] / row["casadi_ir"]
+        lines.append("goal x86 instructions <= 0.5x CasADi, " + goal_status(
+            ratio, GOAL_RATIO, f"{row['precision']} {ratio:.2f}x ({row['seca_ir']:.0f} vs {row['casadi_ir']:.0f})"))
+    for optimization, footprint in footprints.items():
+        lines.append(f"goal M4F code <= {GOAL_CODE} B, " + goal_status(
+            footprint["step_code"], GOAL_CODE, f"{optimization} {footprint['step_code']} B"))
+        lines.append(f"goal M4F stack <= {GOAL_STACK} B, " + goal_status(
+            footprint["step_stack"][0], GOAL_STACK, f"{optimization} {footprint['step_stack'][0]} B"))
+    return lines
+
+
+def target_report(scratch: Path, sequence: Sequence, casadi: bool) -> dict[str, dict]:
+    """Cortex-M4F (qemu): bit-exactness of the float build, instructions per step, code and stack; returns the
+    footprints of the step at -O2 and -Os."""
     c_dir, driver = scratch / "float" / "c", scratch / "driver-float"
     host = run_host(scratch / "host-float")
     target = run_target(build_target(c_dir, driver, scratch / "target.elf"))
@@ -700,6 +730,7 @@ def target_report(scratch: Path, sequence: Sequence, casadi: bool) -> None:
               f"stack frame {frames.get('seca_casadi_step')} B; ratio seca/CasADi code "
               f"{footprint['step_code'] / sizes['seca_casadi_step']:.2f}, stack "
               f"{footprint['step_stack'][0] / frames['seca_casadi_step']:.2f}")
+    return {"-O2": footprint, "-Os": small}
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -230,3 +230,19 @@ def test_the_m4f_step_stack_is_within_the_goal(generated, tmp_path: Path, optimi
     assert kind == "static"
     assert "seca_ctrl_update" in footprint["step_functions"]
     assert stack <= STACK_GOAL, (stack, footprint["stacks"])
+
+
+def test_the_benchmark_states_each_goal_as_met_or_not() -> None:
+    bench = _bench()
+    rows = [{"precision": "double", "seca_ir": 521.0, "casadi_ir": 977.0},
+            {"precision": "float", "seca_ir": 525.0, "casadi_ir": 1340.0}]
+    footprints = {"-O2": {"step_code": 2680, "step_stack": (112, "static")},
+                  "-Os": {"step_code": 1536, "step_stack": (129, "static")}}
+    assert bench.goal_lines(rows, footprints) == [
+        "goal x86 instructions <= 0.5x CasADi, double 0.53x (521 vs 977): not met (+7 % over)",
+        "goal x86 instructions <= 0.5x CasADi, float 0.39x (525 vs 1340): met",
+        "goal M4F code <= 1536 B, -O2 2680 B: not met (+74 % over)",
+        "goal M4F stack <= 128 B, -O2 112 B: met",
+        "goal M4F code <= 1536 B, -Os 1536 B: met",
+        "goal M4F stack <= 128 B, -Os 129 B: not met (+1 % over)",
+    ]
