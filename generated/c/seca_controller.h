@@ -28,7 +28,7 @@
  *   - Parameters: pass the same seca_params_t (seca_params_default, or a copy of it) to seca_ctrl_init and to
  *     every seca_ctrl_step of that controller; never edit a derived field on its own (regenerate instead).
  *     Every field is finite (seca generate checks it); the step relies on it: its limits and projections are
- *     single comparisons against the fields (a NaN field would make them NaN and the samples be rejected).
+ *     single comparisons against the fields, equal to fmin / fmax only for a field that is not NaN.
  *   - Modes (seca_ctrl_set_mode, any time between steps; u stays continuous): APPROACH from init while the plate
  *     moves from the fully open position to short of contact; SLIP_READY once the reference holds short of
  *     contact (theta_md < theta_m_contact, where the friction offset adapts); ENGAGE when the force target
