@@ -7,7 +7,8 @@
   (the NaN test left out, or on the wrong argument) is shown to be caught.
 - A re-acquiring sample keeps the re-acquired state in locals, so one rejected after all (its stages overflow)
   leaves every field of the state as it was, without a copy of seca_ctrl_t to restore; an accepted one changes it.
-- The step calls no libm fmin / fmax and its stack on Cortex-M4F stays within the goal of issue 14 (128 B).
+- The step calls no libm fmin / fmax (gcc's assembly; the C before the levers has 36 such calls) and its stack on
+  Cortex-M4F stays within the goal of issue 14 (128 B).
 
 Instruction counts and code size are measured by bench/bench_step.py, not tested (they depend on the compiler).
 """
@@ -125,20 +126,23 @@ def test_a_wrong_comparison_is_caught(generated, tmp_path: Path, wrong: str, rig
     assert mismatches
 
 
+#: a call (or tail call) of libm's fmin / fmax in gcc's x86-64 assembly
+LIBM_MINMAX_CALL = re.compile(r"^\s+(?:call|jmp)\s+f(?:max|min)f?(?:@PLT)?\s*$", re.M)
+
+
 def test_the_step_calls_no_libm_min_max(generated, tmp_path: Path) -> None:
-    """Neither precision's object refers to fmin / fmax (a control object that calls fmax does)."""
+    """Neither precision's assembly calls fmin / fmax (a control file that calls fmax does)."""
     require_tool("gcc")
-    names = {"fmax", "fmin", "fmaxf", "fminf"}
     control = tmp_path / "control.c"
     control.write_text("#include <math.h>\ndouble f(double a, double b);\ndouble f(double a, double b) "
-                       "{ return fmax(a, b); }\n", encoding="ascii")
-    _run(["gcc", *STRICT, "-c", str(control), "-o", str(tmp_path / "control.o")])
-    assert "fmax" in _run(["nm", "-u", str(tmp_path / "control.o")]).split()
+                       "{ return fmax(a, b) + 1.0; }\n", encoding="ascii")
+    _run(["gcc", *STRICT, "-S", str(control), "-o", str(tmp_path / "control.s")])
+    assert LIBM_MINMAX_CALL.search((tmp_path / "control.s").read_text(encoding="utf-8"))
     for precision in ("double", "float"):
         c_dir = generated(HARDWARE, precision) / "c"
-        obj = tmp_path / f"seca_{precision}.o"
-        _run(["gcc", *STRICT, "-c", str(c_dir / "seca_controller.c"), "-o", str(obj)])
-        assert not names & set(_run(["nm", "-u", str(obj)]).split()), precision
+        assembly = tmp_path / f"seca_{precision}.s"
+        _run(["gcc", *STRICT, "-S", str(c_dir / "seca_controller.c"), "-o", str(assembly)])
+        assert not LIBM_MINMAX_CALL.search(assembly.read_text(encoding="utf-8")), precision
 
 
 # --- re-acquisition without a copy of the state -------------------------------------------------------------------
