@@ -386,7 +386,7 @@ static seca_real_t seca_ctrl_update(seca_ctrl_t *c, const seca_params_t *p, seca
         c->track_count = 0U;
         return seca_ctrl_reject(c, p, SECA_REASON_MEASUREMENT);
     }
-    /* x - x is +0 for a finite x and NaN for an infinite or NaN x, so a sum of such terms is finite exactly when
+    /* x - x is zero for a finite x and NaN for an infinite or NaN x, so a sum of such terms is finite exactly when
      * every x is: one isfinite() for several values */
     if (!isfinite((theta_md - theta_md) + (dtheta_md - dtheta_md) + (ddtheta_md - ddtheta_md))) {
         c->track_count = 0U;
