@@ -56,15 +56,20 @@ def plant_parameters(params: object, mismatch: dict[str, float], mu: float, subs
     (N) is the force the cushion curve's calibration point is a fraction of (:func:`force_limit` at mu_min)."""
     p = params
     coulomb = mismatch.get("coulomb_factor", 1.0)
+    # per body (a production tolerance, seca sweep): the motor's and the plate's friction levels apart
+    coulomb_m, coulomb_a = (coulomb * mismatch.get(f"{body}_friction_factor", 1.0) for body in ("motor", "plate"))
     static_over_coulomb = mismatch.get("static_factor", p.T_static_m / max(p.T_coulomb_m, 1e-12))
     viscous = mismatch.get("viscous_factor", 1.0)
+    electric = mismatch.get("k_t_factor", 1.0)  # torque and back-EMF constant together (k_t = k_m in SI)
     values = {
-        "R_m": p.R_m * mismatch.get("R_m_factor", 1.0), "L_m": p.L_m, "k_m": p.k_m, "k_t": p.k_t,
-        "J_m": p.J_m * mismatch.get("J_m_factor", 1.0),
-        "T_coulomb_m": p.T_coulomb_m * coulomb, "T_static_m": max(p.T_static_m, p.T_coulomb_m) * coulomb,
-        "b_viscous_m": p.b_viscous_m * viscous, "N_g": p.N_g, "k_a": p.k_a, "J_a": p.J_a,
-        "T_coulomb_a": p.T_coulomb_a * coulomb, "T_static_a": p.T_coulomb_a * coulomb * static_over_coulomb,
-        "b_viscous_a": p.b_viscous_a * viscous, "beta": p.beta, "k_p": p.k_p, "gap": p.gap, "R_c": p.R_c, "mu": mu,
+        "R_m": p.R_m * mismatch.get("R_m_factor", 1.0), "L_m": p.L_m * mismatch.get("L_m_factor", 1.0),
+        "k_m": p.k_m * electric, "k_t": p.k_t * electric, "J_m": p.J_m * mismatch.get("J_m_factor", 1.0),
+        "T_coulomb_m": p.T_coulomb_m * coulomb_m, "T_static_m": max(p.T_static_m, p.T_coulomb_m) * coulomb_m,
+        "b_viscous_m": p.b_viscous_m * viscous, "N_g": p.N_g, "k_a": p.k_a * mismatch.get("k_a_factor", 1.0),
+        "J_a": p.J_a * mismatch.get("J_a_factor", 1.0),
+        "T_coulomb_a": p.T_coulomb_a * coulomb_a, "T_static_a": p.T_coulomb_a * coulomb_a * static_over_coulomb,
+        "b_viscous_a": p.b_viscous_a * viscous, "beta": p.beta, "k_p": p.k_p * mismatch.get("k_p_factor", 1.0),
+        "gap": p.gap, "R_c": p.R_c, "mu": mu,
         "hysteresis": mismatch.get("hysteresis", 0.0), "d_torque": 0.0,
     }
     values["omega_stick_m"] = stick_band(values["T_static_m"], values["J_m"], p.T_s)

@@ -1,0 +1,413 @@
+"""Batched simulation of a sweep's units: N units of the full-order plant (1)-(10) integrated at once, driven by
+the batch NumPy controller (``Controller(params, batch=N)``), with the same per-sample arithmetic as the
+single-unit loop of :mod:`seca.simulation.simulate` (and so the same numbers, tested).
+
+A unit is files: :func:`single_unit_hardware` gives its hardware TOML and its scenario documents, which
+``seca simulate --hardware FILE --scenario FILE`` runs alone. Both routes here start from them:
+
+- the plant: each unit's :class:`~seca.simulation.plant.PlantParameters` come from
+  :func:`~seca.simulation.simulate.plant_parameters` on the unit's scenario, one column per unit; the RK4 step
+  (``_step_function``) is CasADi's ``Function.map(N, "serial")`` over the columns (no threads: Dask workers give
+  the parallelism); PWM quantization, the computation delay and the disturbance torque are applied per unit with
+  NumPy, as ``Plant.advance`` does for one;
+- the controller, ``mode = "shared"``: the nominal generated controller for every unit (one ``Controller``);
+  ``mode = "per_unit"`` (end-of-line calibration): each unit's controller is the generation from its *measured*
+  values, which are the drawn true values of the calibrated tolerances (an ideal measurement; the others stay
+  nominal in the unit's file). The generated NumPy code is the same text for every hardware file except
+  ``DEFAULT_PARAMS`` (its stages print ``params.<name>``), so the regeneration is the unit's ``Params`` (the
+  hardware values, the default gains and the derived constants exactly as ``seca generate`` computes them, by
+  :func:`seca.codegen.context.parameter_values`), and the batch runs one ``Controller`` whose ``Params`` fields are
+  arrays of the units' values: every stage broadcasts them.
+
+Importing this module does not import SymPy (the backend and the per-unit parameters do when a run needs them).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import tempfile
+from collections.abc import Sequence
+from functools import cache
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from seca.hardware import HardwareError
+from seca.simulation.plant import PLANT_PARAMETERS, PlantParameters, _step_function
+from seca.simulation.simulate import (
+    IDENTIFIABLE_BAND_FRACTION,
+    Run,
+    engagement_metrics,
+    fault_injection,
+    force_limit,
+    free_space_metrics,
+    free_space_reference,
+    move_height,
+    plant_parameters,
+    simulate_engagement,
+    simulate_free_space,
+)
+from seca.simulation.sweep_file import SPEC_ITEMS, TOLERANCES, SweepSpec, draw_unit
+
+#: tolerance -> the scenario's ``[mismatch]`` factor that applies it to the plant when the controller does not
+#: know it (every tolerance in "shared" mode; the uncalibrated ones in "per_unit"); ``gap`` is the kiss point,
+#: ``[plant].kiss_point_offset_fraction``
+MISMATCH_FACTORS = {"k_p": "k_p_factor", "k_a": "k_a_factor", "R_m": "R_m_factor", "k_t": "k_t_factor",
+                    "L_m": "L_m_factor", "J_m": "J_m_factor", "J_a": "J_a_factor",
+                    "friction_m": "motor_friction_factor", "friction_a": "plate_friction_factor",
+                    "viscous": "viscous_factor"}
+FREE_SPACE_METRICS = {"rms_mm": "stroke_rms_mm", "max_mm": "stroke_max_mm", "settling_s": "settling_s",
+                      "peak_voltage": "peak_voltage_v", "motor_rms_mm": "motor_rms_mm",
+                      "motor_max_mm": "motor_max_mm"}
+ENGAGEMENT_METRICS = ("force_error_rms_percent", "force_error_rms_n", "clutch_torque_error_rms_percent",
+                      "mu_hat_final", "mu_error_percent", "friction_band_fraction", "mu_identifiable")
+
+
+# --- a unit as files ------------------------------------------------------------------------------------------------
+
+def unit_scenario(spec: SweepSpec, name: str, drawn: dict[str, float]) -> dict[str, Any]:
+    """The unit's scenario document: the sweep's scenario with the unit's uncalibrated tolerances as
+    ``[mismatch]`` factors (times the scenario's own), its kiss point in ``[plant]``, the winding soaked at the
+    drawn temperature (winding and ambient, R_m(T) = R_m (1 + alpha (T - 25 C))) and, in engagement, the drawn
+    true mu as ``[truth]``."""
+    scenario = copy.deepcopy(spec.scenario_tables[name])
+    mismatch = scenario.setdefault("mismatch", {})
+    plant = scenario.setdefault("plant", {})
+    for tolerance in spec.tolerances:
+        factor = drawn[tolerance.name]
+        if tolerance.name in spec.calibrated:
+            continue
+        if tolerance.name == "gap":
+            plant["kiss_point_offset_fraction"] = (1.0 + plant.get("kiss_point_offset_fraction", 0.0)) * factor - 1.0
+        else:
+            key = MISMATCH_FACTORS[tolerance.name]
+            mismatch[key] = float(mismatch.get(key, 1.0)) * factor
+    plant["copper_coefficient"] = spec.copper_coefficient
+    plant["winding_temperature"] = drawn["temperature_c"]
+    plant["ambient_temperature"] = drawn["temperature_c"]
+    if name == "engagement":
+        scenario["truth"] = {"mu": [drawn["mu"]]}
+    return scenario
+
+
+def unit_hardware_text(spec: SweepSpec, drawn: dict[str, float]) -> str:
+    """The unit's hardware file: the nominal file's text when no tolerance is calibrated (the shared controller),
+    else the nominal document with each calibrated tolerance's keys at their measured (drawn) SI values."""
+    text = spec.hardware.read_text(encoding="utf-8")
+    if not spec.calibrated:
+        return text
+    import tomllib
+
+    import tomli_w
+
+    document = tomllib.loads(text)
+    for name in spec.calibrated:
+        for qualified in TOLERANCES[name][0]:
+            section, key = qualified.split(".")
+            document[section][key] = spec.nominal[qualified] * drawn[name]
+    return "# a unit of a seca sweep: the nominal hardware with its measured values (SI units)\n" + tomli_w.dumps(
+        document)
+
+
+def single_unit_hardware(spec: SweepSpec, index: int) -> tuple[str, dict[str, dict[str, Any]]]:
+    """Unit ``index`` as files: (hardware TOML text, {scenario name: scenario document}). Written out, they rerun
+    the unit with ``seca simulate free-space|engagement --hardware H --scenario S`` (the worst-unit table)."""
+    drawn = draw_unit(spec, index)
+    return unit_hardware_text(spec, drawn), {name: unit_scenario(spec, name, drawn) for name in spec.scenarios}
+
+
+def write_unit(spec: SweepSpec, index: int, folder: Path) -> tuple[Path, dict[str, Path]]:
+    """Write unit ``index``'s files into ``folder``: ``unit-<index>.toml`` and ``unit-<index>-<scenario>.toml``."""
+    import tomli_w
+
+    text, scenarios = single_unit_hardware(spec, index)
+    hardware = folder / f"unit-{int(index)}.toml"
+    hardware.write_text(text, encoding="utf-8")
+    paths = {}
+    for name, document in scenarios.items():
+        paths[name] = folder / f"unit-{int(index)}-{name}.toml"
+        paths[name].write_text(tomli_w.dumps(document), encoding="utf-8")
+    return hardware, paths
+
+
+# --- the controller's parameters per unit ----------------------------------------------------------------------------
+
+def unit_params(module: Any, hardware_text: str) -> Any:
+    """The ``Params`` ``seca generate`` writes into the unit's generated module, from its hardware text:
+    :func:`seca.hardware.parse_hardware` (per-key rules, default gains) and the derived constants of
+    :func:`seca.codegen.context.parameter_values`; counts as ints, as the template prints them."""
+    from seca.codegen.context import parameter_values
+    from seca.derivation.controller import COUNT_CONSTANTS
+    from seca.hardware import parse_hardware
+
+    values = parameter_values(parse_hardware(hardware_text, "unit.toml"))
+    fields = {f.name for f in dataclasses.fields(module.Params)}
+    return module.Params(**{name: int(value) if name in COUNT_CONSTANTS else float(value)
+                            for name, value in values.items() if name in fields})
+
+
+def stacked_params(module: Any, params: Sequence[Any]) -> Any:
+    """One ``Params`` whose fields are arrays over the units (the batch controller broadcasts them); the shared
+    object itself when every unit has the same."""
+    if all(p is params[0] for p in params):
+        return params[0]
+    return module.Params(**{f.name: np.array([getattr(p, f.name) for p in params])
+                            for f in dataclasses.fields(module.Params)})
+
+
+def module_view(module: Any, params: Any) -> SimpleNamespace:
+    """A backend-like view of the unit's generated module: the nominal module's functions with the unit's
+    ``Params`` as their default (what the unit's own module does), for :func:`force_limit` and the references."""
+    names = ("reaction_stiffness", "normal_force_gain", "motor_angle_for_force", "mu_from_reaction_stiffness")
+    functions = {name: _bound(getattr(module, name), params) for name in names}
+    return SimpleNamespace(params=params, module=SimpleNamespace(**functions, Params=module.Params))
+
+
+def _bound(function: Any, params: Any) -> Any:
+    def call(*arguments: Any) -> Any:
+        return function(*arguments, params=params)
+
+    return call
+
+
+# --- the batched plant ------------------------------------------------------------------------------------------------
+
+@cache
+def mapped_step(substeps: int, units: int) -> ca.Function:
+    """The RK4 step of :mod:`seca.simulation.plant` over ``units`` columns (CasADi map, serial)."""
+    return _step_function(substeps).map(units, "serial")
+
+
+@dataclasses.dataclass
+class BatchPlant:
+    """N plants (columns), each advanced exactly as ``Plant.advance`` advances one."""
+
+    parameters: list[PlantParameters]
+
+    def __post_init__(self) -> None:
+        substeps = {p.substeps for p in self.parameters}
+        if len(substeps) != 1:
+            raise ValueError("a batch integrates one number of substeps")
+        self.substeps = substeps.pop()
+        self.vectors = np.column_stack([p.vector() for p in self.parameters])
+        self.state = np.zeros((6, len(self.parameters)))
+        self.state[5] = [p.initial_temperature for p in self.parameters]
+        self.h = np.array([p.sample_time / p.substeps for p in self.parameters])
+        self.delay = np.array([p.delay_fraction for p in self.parameters])
+        self.levels = np.array([p.pwm_levels for p in self.parameters], dtype=float)
+        self.bus = np.array([p.V_bus for p in self.parameters])
+        self.beta = np.array([p.values["beta"] for p in self.parameters])
+        self.held = np.zeros(len(self.parameters))
+
+    def set(self, name: str, values: np.ndarray) -> None:
+        self.vectors[PLANT_PARAMETERS.index(name)] = values
+
+    def quantize(self, voltage: np.ndarray) -> np.ndarray:
+        """The PWM's mean voltage per unit (none where ``pwm_levels`` is 0), as ``Plant.quantize``."""
+        levels = np.where(self.levels > 0, self.levels, 1.0)
+        quantized = self.bus * np.clip(np.round(voltage / self.bus * levels), -levels, levels) / levels
+        return np.where(self.levels > 0, quantized, voltage)
+
+    def advance(self, voltage: np.ndarray) -> None:
+        """One sample T_s per unit: PWM, then the delay's held voltage and the new one, zero-order held."""
+        voltage = self.quantize(voltage)
+        immediate = self.delay <= 0.0
+        applied = np.where(immediate, voltage, self.held)
+        self._integrate(applied, np.where(immediate, 1.0, np.minimum(self.delay, 1.0)), slice(None))
+        split = np.flatnonzero(~immediate & (self.delay < 1.0))
+        if len(split):
+            self._integrate(voltage[split], 1.0 - self.delay[split], split)
+        self.held = voltage
+
+    def _integrate(self, voltage: np.ndarray, fraction: np.ndarray, columns: Any) -> None:
+        state, h, vectors = self.state[:, columns], self.h[columns] * fraction, self.vectors[:, columns]
+        step = mapped_step(self.substeps, state.shape[1])
+        self.state[:, columns] = np.asarray(step(state, voltage[None, :], h[None, :], vectors))
+
+    @property
+    def stroke(self) -> np.ndarray:
+        return self.beta * self.state[3]
+
+
+# --- free space, batched ----------------------------------------------------------------------------------------------
+
+def _free_space_setup(view: SimpleNamespace, scenario: dict[str, Any]) -> tuple[PlantParameters, tuple, float]:
+    p = view.params
+    trajectory = scenario["trajectory"]
+    move_stroke = p.beta * move_height(p, trajectory, "scenario") / p.N_g
+    if fault_injection(scenario.get("fault")) is not None:
+        raise HardwareError("scenario: fault", "no [fault] table in a sweep", "a sweep simulates healthy units")
+    plant = plant_parameters(p, scenario.get("mismatch", {}), mu=p.mu_0, effects=scenario.get("plant", {}),
+                             force_scale=force_limit(view, p.mu_min))
+    return plant, free_space_reference(p, trajectory), move_stroke
+
+
+def batch_free_space(module: Any, params: Sequence[Any], scenarios: Sequence[dict[str, Any]],
+                     variant: str) -> list[dict[str, Any]]:
+    """Table I's metrics of every unit (one row each, :func:`free_space_metrics`), the units integrated at once."""
+    setups = [_free_space_setup(module_view(module, p), s) for p, s in zip(params, scenarios, strict=True)]
+    t = setups[0][1][0]
+    if any(len(s[1][0]) != len(t) for s in setups):
+        raise ValueError("the units of a batch run the same number of samples")
+    references = [np.array([s[1][k] for s in setups]) for k in (1, 2, 3)]  # (N, n) each
+    plant = BatchPlant([s[0] for s in setups])
+    controller = module.Controller(params=stacked_params(module, params), batch=len(params), variant=variant)
+    resolution = np.array([p.encoder_resolution for p in params])
+    torque = np.array([s.get("disturbance", {}).get("torque", 0.0) for s in scenarios], dtype=float)
+    start = np.array([s.get("disturbance", {}).get("start", 0.0) for s in scenarios], dtype=float)
+    log = {name: np.zeros((len(params), len(t))) for name in ("theta_m", "stroke", "voltage")}
+    for k in range(len(t)):
+        plant.set("d_torque", np.where(t[k] >= start, torque, 0.0))
+        measured = np.round(plant.state[1] / resolution) * resolution
+        u = np.asarray(controller.step(measured, *(r[:, k] for r in references)), dtype=float)
+        log["theta_m"][:, k], log["stroke"][:, k], log["voltage"][:, k] = plant.state[1], plant.stroke, u
+        plant.advance(u)
+    rows = []
+    for i, (p, scenario) in enumerate(zip(params, scenarios, strict=True)):
+        theta_md = np.ascontiguousarray(references[0][i])
+        zero = np.zeros(len(t))
+        run = Run(t, np.ascontiguousarray(log["theta_m"][i]), theta_md, zero, np.ascontiguousarray(log["stroke"][i]),
+                  p.beta * theta_md / p.N_g, np.ascontiguousarray(log["voltage"][i]), zero, zero, zero, zero, zero,
+                  stroke_per_motor_angle=p.beta / p.N_g)
+        rows.append(free_space_metrics(run, scenario["trajectory"], setups[i][2]))
+    return rows
+
+
+# --- one unit at a time (the baseline route, and engagement) ---------------------------------------------------------
+
+def _engagement_row(backend: Any, scenario: dict[str, Any], variant: str) -> dict[str, Any]:
+    """One unit's engagement metrics at its true mu, computed as ``seca simulate engagement`` computes them."""
+    mu = float(scenario["truth"]["mu"][0])
+    traj = scenario["trajectory"]
+    run = simulate_engagement(backend, scenario, mu, variant=variant)
+    engaged = run.time >= traj["engage_start"] + 0.5 * (traj["duration"] - traj["engage_start"])
+    metrics = engagement_metrics(run, mu, backend.params.R_c, engaged)
+    in_band = float(np.mean(np.abs(run.omega_m[engaged]) < backend.params.omega_eps))
+    return {"force_error_rms_percent": metrics["requested_force_rms_error_percent"],
+            "force_error_rms_n": metrics["requested_force_rms_error_N"],
+            "clutch_torque_error_rms_percent": metrics["clutch_torque_rms_error_percent"],
+            "mu_hat_final": float(run.mu_hat[-1]), "mu_error_percent": float(100 * abs(run.mu_hat[-1] - mu) / mu),
+            "friction_band_fraction": in_band, "mu_identifiable": in_band <= IDENTIFIABLE_BAND_FRACTION}
+
+
+def _free_space_row(backend: Any, scenario: dict[str, Any], variant: str) -> dict[str, Any]:
+    p = backend.params
+    move_stroke = p.beta * move_height(p, scenario["trajectory"], "scenario") / p.N_g
+    run = simulate_free_space(backend, scenario, variant)
+    return free_space_metrics(run, scenario["trajectory"], move_stroke)
+
+
+def _unit_backend(spec: SweepSpec, text: str, nominal: Any, folder: Path) -> Any:
+    """The nominal backend when the unit's file is the nominal text, else the generation of the unit's file."""
+    from seca.simulation.backends import Backend
+
+    if not spec.calibrated:
+        return nominal
+    path = folder / "unit.toml"
+    path.write_text(text, encoding="utf-8")
+    return Backend(path, "numpy")
+
+
+def run_units_loop(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndarray]:
+    """The baseline route: each unit alone through the single-unit simulator (``simulate_free_space`` /
+    ``simulate_engagement`` on a backend generated from the unit's hardware file), sharing nothing with the batch
+    route but the plant and the controller modules and the unit's files. The same columns as :func:`run_units`."""
+    from seca.simulation.backends import Backend
+
+    nominal = Backend(spec.hardware, "numpy")
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="seca-sweep-") as folder:
+        for index in indices:
+            text, scenarios = single_unit_hardware(spec, int(index))
+            row: dict[str, Any] = {}
+            try:
+                backend = _unit_backend(spec, text, nominal, Path(folder))
+            except HardwareError:
+                rows.append(_refused_row(spec))
+                continue
+            for name in spec.scenarios:
+                route = _free_space_row if name == "free_space" else _engagement_row
+                row.update(_prefixed(name, route(backend, scenarios[name], spec.variant)))
+            rows.append({**row, "refused": False})
+    return _columns(spec, indices, rows)
+
+
+# --- the batch route --------------------------------------------------------------------------------------------------
+
+def run_units(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndarray]:
+    """Units ``indices`` of the sweep, one row each: ``unit``, the drawn parameters (:meth:`SweepSpec.
+    parameter_names`), the metrics per scenario (``free_space.stroke_rms_mm``, ``engagement.mu_error_percent``,
+    ...), ``refused`` (per_unit: the unit's measured hardware file breaks a rule of seca's, so no controller is
+    generated; its metrics are NaN and it fails), one boolean per spec item (``spec.<item>``) and ``passed``.
+    Free space is integrated as one batch; engagement runs unit by unit (the single-unit route). A unit's row does
+    not depend on the others in ``indices`` (tested)."""
+    from seca.simulation.backends import Backend
+
+    backend = Backend(spec.hardware, "numpy")
+    module = backend.module
+    cases = [single_unit_hardware(spec, int(index)) for index in indices]
+    params: list[Any] = []
+    for text, _ in cases:
+        try:
+            params.append(unit_params(module, text) if spec.calibrated else backend.params)
+        except HardwareError:
+            params.append(None)
+    good = [i for i, p in enumerate(params) if p is not None]
+    rows: list[dict[str, Any]] = [_refused_row(spec) if p is None else {"refused": False} for p in params]
+    if good and "free_space" in spec.scenarios:
+        results = batch_free_space(module, [params[i] for i in good],
+                                   [cases[i][1]["free_space"] for i in good], spec.variant)
+        for i, result in zip(good, results, strict=True):
+            rows[i].update(_prefixed("free_space", result))
+    if good and "engagement" in spec.scenarios:
+        with tempfile.TemporaryDirectory(prefix="seca-sweep-") as folder:
+            for i in good:
+                unit = _unit_backend(spec, cases[i][0], backend, Path(folder))
+                rows[i].update(_prefixed("engagement", _engagement_row(unit, cases[i][1]["engagement"],
+                                                                       spec.variant)))
+    return _columns(spec, indices, rows)
+
+
+def _prefixed(scenario: str, metrics: dict[str, Any]) -> dict[str, Any]:
+    if scenario == "free_space":
+        metrics = {FREE_SPACE_METRICS[key]: value for key, value in metrics.items() if key in FREE_SPACE_METRICS}
+    return {f"{scenario}.{key}": (math.nan if value is None else value) for key, value in metrics.items()}
+
+
+def metric_names(spec: SweepSpec) -> tuple[str, ...]:
+    """The metric columns of the sweep's scenarios, in a fixed order."""
+    names: list[str] = []
+    if "free_space" in spec.scenarios:
+        names += [f"free_space.{name}" for name in FREE_SPACE_METRICS.values()]
+    if "engagement" in spec.scenarios:
+        names += [f"engagement.{name}" for name in ENGAGEMENT_METRICS]
+    return tuple(names)
+
+
+def _refused_row(spec: SweepSpec) -> dict[str, Any]:
+    return {**{name: (False if name.endswith("identifiable") else math.nan) for name in metric_names(spec)},
+            "refused": True}
+
+
+def _columns(spec: SweepSpec, indices: Sequence[int], rows: list[dict[str, Any]]) -> dict[str, np.ndarray]:
+    """Rows to columns: unit, the draws, the metrics, refused, the spec items and passed."""
+    draws = [draw_unit(spec, int(index)) for index in indices]
+    columns: dict[str, np.ndarray] = {"unit": np.array([int(i) for i in indices], dtype=np.int64)}
+    for name in spec.parameter_names():
+        columns[name] = np.array([d[name] for d in draws], dtype=float)
+    for name in metric_names(spec):
+        kind = bool if name.endswith("identifiable") else float
+        columns[name] = np.array([row[name] for row in rows], dtype=kind)
+    columns["refused"] = np.array([row["refused"] for row in rows], dtype=bool)
+    passed = ~columns["refused"]
+    for item, limit in spec.spec.items():
+        met = columns[SPEC_ITEMS[item][1]] <= limit  # NaN (refused) is not met
+        columns[f"spec.{item}"] = met
+        passed = passed & met
+    columns["passed"] = passed
+    return columns

@@ -1,0 +1,377 @@
+"""The sweep file of `seca sweep` (TOML): a nominal hardware file, production tolerances, operating conditions and
+the spec a unit is judged against; and each unit's draw, a function of (seed, unit index) only.
+
+A unit is the nominal hardware (:mod:`seca.hardware`) with every toleranced parameter x of the model (1)-(10)
+drawn as x = x_nom (1 + d) (``relative = true``, the default) or x = x_nom + d (absolute, SI units), the deviation
+d from its distribution (normal, uniform +-, truncated normal, or a list to pick from); the winding temperature T
+(R_m(T) = R_m (1 + alpha (T - 25 C)), the copper coefficient alpha) and the clutch's friction coefficient mu of
+(6) are drawn uniformly over their ranges.
+
+Every draw is one uniform number per known parameter slot, from ``np.random.default_rng([seed, index])``, mapped
+by the inverse distribution function: a unit's values do not depend on the chunking, the worker count or on which
+other tolerances the file lists. Importing this module does not import SymPy.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from seca.codegen.output import show
+from seca.hardware import HardwareError
+
+#: the toleranced parameters a sweep may name, in their fixed order (the draw slots): name -> (hardware keys it
+#: scales, what it is). ``k_t`` scales the torque and the back-EMF constant together (one magnet and winding:
+#: k_t = k_m in SI units); the friction levels scale Coulomb and static together.
+TOLERANCES: dict[str, tuple[tuple[str, ...], str]] = {
+    "k_p": (("plate.k_p",), "disk-pack stiffness, (9)"),
+    "k_a": (("transmission.k_a",), "transmission stiffness, (4)"),
+    "gap": (("plate.gap",), "free stroke to the kiss point, (9)"),
+    "R_m": (("motor.R_m",), "winding resistance at 25 C, (1a)"),
+    "k_t": (("motor.k_t", "motor.k_m"), "torque and back-EMF constant, (1a), (1b)"),
+    "L_m": (("motor.L_m",), "winding inductance, (1a)"),
+    "J_m": (("motor.J_m",), "rotor inertia, (1b)"),
+    "J_a": (("plate.J_a",), "plate inertia, (3), (5)"),
+    "friction_m": (("motor.T_coulomb", "motor.T_static"), "motor Coulomb and static friction, (2)"),
+    "friction_a": (("plate.T_coulomb",), "plate Coulomb and static friction, (3)"),
+    "viscous": (("motor.b_viscous", "plate.b_viscous"), "viscous friction of motor and plate, (2), (3)"),
+}
+#: the draw slots after the tolerances: the winding temperature (deg C) and the friction coefficient mu
+CONDITIONS = ("temperature_c", "mu")
+DISTRIBUTIONS = ("normal", "uniform", "truncated_normal", "choice")
+MODES = ("shared", "per_unit")
+SCENARIOS = ("free_space", "engagement")
+VARIANTS = ("pd", "smc", "asmc", "asmc_dob")
+#: spec item -> (scenario it needs, the metric column it bounds, from above)
+SPEC_ITEMS: dict[str, tuple[str, str]] = {
+    "stroke_rms_max_mm": ("free_space", "free_space.stroke_rms_mm"),
+    "force_error_max_percent": ("engagement", "engagement.force_error_rms_percent"),
+    "mu_error_max_percent": ("engagement", "engagement.mu_error_percent"),
+}
+MAX_FILE_BYTES = 64 * 1024
+MAX_SAMPLES = 1_000_000
+MAX_CHOICES = 1000
+#: a relative deviation stays in (-1, 1) (a parameter keeps its sign); an absolute one is checked at run time
+MAX_RELATIVE = 0.9
+TEMPERATURE_RANGE = (-40.0, 150.0)  # deg C: the range of the scenario's [plant] winding and ambient temperature
+TOP_KEYS = {"hardware", "samples", "seed", "mode", "scenarios", "variant", "scenario", "tolerances",
+            "temperature", "mu", "spec", "per_unit"}
+SCENARIO_TABLES = ("trajectory", "mismatch", "disturbance", "plant", "truth", "fault", "tuning")
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """One toleranced parameter: the deviation d ~ ``distribution`` (relative: x = x_nom (1 + d))."""
+
+    name: str
+    distribution: str
+    relative: bool = True
+    mean: float = 0.0
+    sigma: float = 0.0
+    half_width: float = 0.0
+    low: float = -math.inf
+    high: float = math.inf
+    values: tuple[float, ...] = ()
+
+    def deviation(self, u: float) -> float:
+        """d for a uniform number u in (0, 1), by the inverse distribution function."""
+        from scipy.special import ndtr, ndtri  # the normal CDF and its inverse
+
+        if self.distribution == "normal":
+            return float(self.mean + self.sigma * ndtri(u))
+        if self.distribution == "uniform":
+            return float(self.mean + self.half_width * (2.0 * u - 1.0))
+        if self.distribution == "truncated_normal":
+            a, b = ndtr((self.low - self.mean) / self.sigma), ndtr((self.high - self.mean) / self.sigma)
+            return float(min(max(self.mean + self.sigma * ndtri(a + u * (b - a)), self.low), self.high))
+        return float(self.values[min(int(u * len(self.values)), len(self.values) - 1)])
+
+    def factor(self, u: float, nominal: float) -> float:
+        """The unit's value over the nominal one, x / x_nom."""
+        d = self.deviation(u)
+        return 1.0 + d if self.relative else (nominal + d) / nominal
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A checked sweep file. Paths are resolved against the sweep file's folder."""
+
+    source: Path
+    hardware: Path
+    samples: int
+    seed: int
+    mode: str
+    scenarios: tuple[str, ...]
+    scenario_files: dict[str, Path | None]  # None: the scenario is an inline table
+    scenario_tables: dict[str, dict[str, Any]]  # the scenario documents as loaded (read-only by convention)
+    tolerances: tuple[Tolerance, ...]
+    temperature: tuple[float, float]
+    copper_coefficient: float
+    mu: tuple[float, float]  # default: the hardware's [mu_min, mu_max]
+    spec: dict[str, float]
+    variant: str = "asmc_dob"
+    calibrated: tuple[str, ...] = field(default=())  # per_unit: the tolerances the end of line measures
+    nominal: dict[str, float] = field(default_factory=dict)  # SI values of the hardware keys, by qualified key
+
+    def parameter_names(self) -> tuple[str, ...]:
+        """The drawn columns in their fixed order: each tolerance's factor x / x_nom (the order of
+        :data:`TOLERANCES`), then ``temperature_c`` and ``mu``."""
+        listed = {t.name for t in self.tolerances}
+        return (*(name for name in TOLERANCES if name in listed), *CONDITIONS)
+
+    def tolerance(self, name: str) -> Tolerance | None:
+        return next((t for t in self.tolerances if t.name == name), None)
+
+
+def _refuse(source: str, key: str, rule: str, detail: str) -> HardwareError:
+    return HardwareError(f"{source}: {key}", rule, detail)
+
+
+def _number(source: str, key: str, value: Any, low: float = -math.inf, high: float = math.inf) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) \
+            or not low <= value <= high:
+        raise _refuse(source, key, f"a finite number in [{low:g}, {high:g}]", f"got {show(repr(value))[:60]}")
+    return float(value)
+
+
+def _integer(source: str, key: str, value: Any, low: int, high: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise _refuse(source, key, f"an integer in [{low}, {high}]", f"got {show(repr(value))[:60]}")
+    return value
+
+
+def _choice(source: str, key: str, value: Any, options: tuple[str, ...]) -> str:
+    if not isinstance(value, str) or value not in options:
+        raise _refuse(source, key, f"one of {', '.join(options)}", f"got {show(repr(value))[:60]}")
+    return value
+
+
+def _table(source: str, key: str, value: Any) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise _refuse(source, key, "a table", f"got {type(value).__name__}")
+    return value
+
+
+def _known(source: str, prefix: str, table: dict[str, Any], known: set[str] | tuple[str, ...]) -> None:
+    unknown = sorted(set(table) - set(known))
+    if unknown:
+        raise _refuse(source, f"{prefix}{show(unknown[0])[:40]}", f"a key of {', '.join(sorted(known))}",
+                      "unknown key")
+
+
+def _tolerance(source: str, name: str, table: Any) -> Tolerance:
+    key = f"tolerances.{name}"
+    table = _table(source, key, table)
+    _known(source, f"{key}.", table, ("distribution", "relative", "mean", "sigma", "half_width", "low", "high",
+                                      "values"))
+    distribution = _choice(source, f"{key}.distribution", table.get("distribution"), DISTRIBUTIONS)
+    relative = table.get("relative", True)
+    if not isinstance(relative, bool):
+        raise _refuse(source, f"{key}.relative", "true or false", f"got {show(repr(relative))[:60]}")
+    bound = MAX_RELATIVE if relative else math.inf
+    needs = {"normal": ("sigma",), "uniform": ("half_width",), "truncated_normal": ("sigma", "low", "high"),
+             "choice": ("values",)}[distribution]
+    allowed = {*needs, "distribution", "relative", *(("mean",) if distribution != "choice" else ())}
+    for extra in sorted(set(table) - allowed):
+        raise _refuse(source, f"{key}.{extra}", f"the keys of a {distribution} tolerance: {', '.join(sorted(allowed))}",
+                      "not used by this distribution")
+    for missing in needs:
+        if missing not in table:
+            raise _refuse(source, f"{key}.{missing}", f"required for a {distribution} tolerance", "missing")
+    values: dict[str, Any] = {"mean": _number(source, f"{key}.mean", table.get("mean", 0.0), -bound, bound)}
+    for width in ("sigma", "half_width"):
+        if width in table:
+            values[width] = _number(source, f"{key}.{width}", table[width], 0.0, bound)
+            if values[width] <= 0.0:
+                raise _refuse(source, f"{key}.{width}", "> 0", "a zero width draws nothing; leave the key out")
+    if distribution == "uniform" and relative and abs(values["mean"]) + values["half_width"] > bound:
+        raise _refuse(source, key, f"|mean| + half_width <= {bound:g}", "the deviation could flip the sign")
+    if distribution == "truncated_normal":
+        values["low"] = _number(source, f"{key}.low", table["low"], -bound, bound)
+        values["high"] = _number(source, f"{key}.high", table["high"], -bound, bound)
+        if not values["low"] < values["mean"] < values["high"]:
+            raise _refuse(source, f"{key}.low", "low < mean < high", f"got low {values['low']:g}, mean "
+                                                                    f"{values['mean']:g}, high {values['high']:g}")
+    if distribution == "choice":
+        raw = table["values"]
+        if not isinstance(raw, list) or not 1 <= len(raw) <= MAX_CHOICES:
+            raise _refuse(source, f"{key}.values", f"a list of 1 to {MAX_CHOICES} numbers", "got something else")
+        values["values"] = tuple(_number(source, f"{key}.values", v, -bound, bound) for v in raw)
+        del values["mean"]
+    return Tolerance(name, distribution, relative, **values)
+
+
+def _range(source: str, key: str, table: Any, low: float, high: float, extra: tuple[str, ...] = ()
+           ) -> tuple[float, float]:
+    table = _table(source, key, table)
+    _known(source, f"{key}.", table, ("low", "high", *extra))
+    for bound in ("low", "high"):
+        if bound not in table:
+            raise _refuse(source, f"{key}.{bound}", "required", "missing")
+    lower = _number(source, f"{key}.low", table["low"], low, high)
+    upper = _number(source, f"{key}.high", table["high"], low, high)
+    if lower > upper:
+        raise _refuse(source, f"{key}.low", "low <= high", f"got low {lower:g} > high {upper:g}")
+    return lower, upper
+
+
+def _scenario(source: str, folder: Path, name: str, table: Any) -> tuple[Path | None, dict[str, Any]]:
+    """A scenario: ``file = "x.toml"`` (relative to the sweep file) or inline tables; the example by default."""
+    from seca.paths import REPO_ROOT
+    from seca.simulation.simulate import load_scenario
+
+    key = f"scenario.{name}"
+    table = _table(source, key, {} if table is None else table)
+    _known(source, f"{key}.", table, ("file", *SCENARIO_TABLES))
+    if "file" in table and len(table) > 1:
+        other = sorted(set(table) - {"file"})[0]
+        raise _refuse(source, key, "a file or inline tables, not both", f"got file and {other}")
+    if "file" in table or not table:
+        raw = table.get("file", str(REPO_ROOT / "examples" / "scenarios" / f"{name}.toml"))
+        if not isinstance(raw, str) or not raw or "\x00" in raw:
+            raise _refuse(source, f"{key}.file", "a path (text)", f"got {show(repr(raw))[:60]}")
+        path = folder / raw
+        try:
+            return path, load_scenario(path)
+        except HardwareError as error:
+            raise _refuse(source, f"{key}.file", "a readable TOML scenario file, relative to the sweep file",
+                          show(error.detail)[:160]) from None
+    for sub in table:
+        _table(source, f"{key}.{sub}", table[sub])
+    if "trajectory" not in table:
+        raise _refuse(source, f"{key}.trajectory", "required in an inline scenario", "missing")
+    return None, table
+
+
+def _read(path: Path) -> tuple[str, dict[str, Any]]:
+    source = show(path.name)
+    try:
+        with Path(path).open("rb") as stream:
+            data = stream.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise HardwareError(show(path), "readable", f"cannot read the sweep file ({exc.strerror or exc})") from None
+    if len(data) > MAX_FILE_BYTES:
+        raise HardwareError(source, "size", f"a sweep file has at most {MAX_FILE_BYTES} bytes")
+    try:
+        return source, tomllib.loads(data.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise HardwareError(source, "UTF-8", f"the sweep file is not UTF-8 text (byte {exc.start})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise HardwareError(source, "TOML", f"not a TOML document ({show(exc)[:120]})") from None
+
+
+def load_sweep(path: Path) -> SweepSpec:
+    """Read and check a sweep file; raise :class:`HardwareError` (one line: the field and the rule) on the first
+    broken rule. Unknown keys are refused."""
+    path = Path(path)
+    source, document = _read(path)
+    _known(source, "", document, TOP_KEYS)
+    folder = path.parent
+    raw_hardware = document.get("hardware")
+    if not isinstance(raw_hardware, str) or not raw_hardware or "\x00" in raw_hardware:
+        raise _refuse(source, "hardware", "a path to the nominal hardware file (text)",
+                      f"got {show(repr(raw_hardware))[:60]}")
+    hardware = folder / raw_hardware
+    if not hardware.is_file():
+        raise _refuse(source, "hardware", "an existing file, relative to the sweep file", f"{show(hardware)} is "
+                                                                                         "not a file")
+    for required in ("samples", "seed"):
+        if required not in document:
+            raise _refuse(source, required, "required", "missing")
+    samples = _integer(source, "samples", document["samples"], 1, MAX_SAMPLES)
+    seed = _integer(source, "seed", document["seed"], 0, 2**63 - 1)
+    mode = _choice(source, "mode", document.get("mode", "shared"), MODES)
+    variant = _choice(source, "variant", document.get("variant", "asmc_dob"), VARIANTS)
+    names = document.get("scenarios", ["free_space"])
+    if not isinstance(names, list) or not names or len(set(map(str, names))) != len(names):
+        raise _refuse(source, "scenarios", f"a non-empty list of distinct names of {', '.join(SCENARIOS)}",
+                      f"got {show(repr(names))[:60]}")
+    scenarios = tuple(_choice(source, "scenarios", name, SCENARIOS) for name in names)
+    inline = _table(source, "scenario", document.get("scenario", {}))
+    _known(source, "scenario.", inline, scenarios)
+    loaded = {name: _scenario(source, folder, name, inline.get(name)) for name in scenarios}
+    tolerance_table = _table(source, "tolerances", document.get("tolerances", {}))
+    _known(source, "tolerances.", tolerance_table, tuple(TOLERANCES))
+    tolerances = tuple(_tolerance(source, name, tolerance_table[name]) for name in TOLERANCES
+                       if name in tolerance_table)
+    temperature_table = _table(source, "temperature", document.get("temperature", {"low": 25.0, "high": 25.0}))
+    _known(source, "temperature.", temperature_table, ("low", "high", "copper_coefficient"))
+    temperature = _range(source, "temperature", {k: v for k, v in temperature_table.items()
+                                                 if k != "copper_coefficient"}, *TEMPERATURE_RANGE)
+    copper = _number(source, "temperature.copper_coefficient", temperature_table.get("copper_coefficient", 0.0039),
+                     0.0, 0.01)
+    nominal = _nominal(source, hardware)
+    mu_range = nominal["clutch.mu_min"], nominal["clutch.mu_max"]
+    mu = _range(source, "mu", document["mu"], *mu_range) if "mu" in document else mu_range
+    spec_table = _table(source, "spec", document.get("spec", {}))
+    _known(source, "spec.", spec_table, tuple(SPEC_ITEMS))
+    spec = {}
+    for item, value in spec_table.items():
+        spec[item] = _number(source, f"spec.{item}", value, 0.0, 1e6)
+        if SPEC_ITEMS[item][0] not in scenarios:
+            raise _refuse(source, f"spec.{item}", f"needs the {SPEC_ITEMS[item][0]} scenario in `scenarios`",
+                          "its metric is not simulated")
+    calibrated = _calibrated(source, document.get("per_unit"), mode, tolerances)
+    return SweepSpec(path, hardware, samples, seed, mode, scenarios, {n: f for n, (f, _) in loaded.items()},
+                     {n: t for n, (_, t) in loaded.items()}, tolerances, temperature, copper, mu, spec, variant,
+                     calibrated, nominal)
+
+
+def _calibrated(source: str, table: Any, mode: str, tolerances: tuple[Tolerance, ...]) -> tuple[str, ...]:
+    """per_unit: the tolerances the end of line measures (``per_unit.calibrated``; default: every one)."""
+    listed = tuple(t.name for t in tolerances)
+    if table is None:
+        return listed if mode == "per_unit" else ()
+    table = _table(source, "per_unit", table)
+    _known(source, "per_unit.", table, ("calibrated",))
+    if mode != "per_unit":
+        raise _refuse(source, "per_unit", "only with mode = \"per_unit\"", "a shared controller calibrates nothing")
+    names = table.get("calibrated", list(listed))
+    if not isinstance(names, list) or not all(isinstance(n, str) and n in listed for n in names):
+        raise _refuse(source, "per_unit.calibrated", f"a list of the file's tolerances ({', '.join(listed)})",
+                      f"got {show(repr(names))[:60]}")
+    return tuple(name for name in listed if name in names)
+
+
+def _nominal(source: str, hardware: Path) -> dict[str, float]:
+    """The nominal hardware's values in SI units by qualified key (``plate.k_p``), the per-key conversion of
+    :mod:`seca.hardware` without its gain defaults (which derive, and import SymPy)."""
+    from seca.hardware import FIELDS, _to_si
+
+    try:
+        document = tomllib.loads(hardware.read_text(encoding="utf-8"))
+        return {spec.qualified_key: _to_si(spec, document[spec.section][spec.key]) for spec in FIELDS}
+    except HardwareError as error:
+        raise _refuse(source, "hardware", "a valid hardware file", str(error)) from None
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, KeyError, TypeError) as exc:
+        raise _refuse(source, "hardware", "a valid hardware file (seca validate)",
+                      f"{show(hardware.name)}: {show(type(exc).__name__)} {show(exc)[:60]}") from None
+
+
+def uniform_numbers(seed: int, index: int) -> np.ndarray:
+    """One uniform number in (0, 1) per draw slot (:data:`TOLERANCES`, then :data:`CONDITIONS`) of unit
+    ``index``: ``default_rng([seed, index])``, shifted by half a step (2^-54) off 0."""
+    if isinstance(index, bool) or not isinstance(index, int | np.integer) or index < 0:
+        raise ValueError(f"index: a unit index is an integer >= 0, got {index!r}")
+    generator = np.random.default_rng([int(seed), int(index)])
+    return generator.random(len(TOLERANCES) + len(CONDITIONS)) + 2.0**-54
+
+
+def draw_unit(spec: SweepSpec, index: int) -> dict[str, float]:
+    """Unit ``index``'s drawn values, by :meth:`SweepSpec.parameter_names`: each tolerance's factor x / x_nom
+    (of its first hardware key), ``temperature_c`` (deg C, uniform over the range) and ``mu`` (uniform). They
+    depend only on (seed, index)."""
+    u = uniform_numbers(spec.seed, index)
+    slots = {name: k for k, name in enumerate((*TOLERANCES, *CONDITIONS))}
+    drawn: dict[str, float] = {}
+    for tolerance in spec.tolerances:
+        nominal = spec.nominal[TOLERANCES[tolerance.name][0][0]]
+        drawn[tolerance.name] = tolerance.factor(float(u[slots[tolerance.name]]), nominal)
+    for name, (low, high) in (("temperature_c", spec.temperature), ("mu", spec.mu)):
+        drawn[name] = float(low + (high - low) * u[slots[name]]) if high > low else float(low)
+    return {name: drawn[name] for name in spec.parameter_names()}

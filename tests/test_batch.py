@@ -1,0 +1,163 @@
+"""Batched simulation of a sweep's units (simulation/batch.py): a unit's numbers do not depend on the batch it
+runs in, the batch equals the loop of single-unit runs, and both equal `seca simulate` on the unit's files."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from seca.paths import REPO_ROOT
+from seca.simulation.batch import run_units, run_units_loop, single_unit_hardware, write_unit
+from seca.simulation.sweep_file import load_sweep
+
+HARDWARE = REPO_ROOT / "examples" / "hardware" / "seca_reference.toml"
+FREE_SPACE = REPO_ROOT / "examples" / "scenarios" / "free_space.toml"
+#: a shorter free-space trajectory than Table I's (0.5 s: the move, then the sine starts), to keep tests short
+SHORT = {"duration": 0.5, "move_start": 0.05, "move_time": 0.2, "stroke_fraction": 0.75,
+         "sine_amplitude_fraction": 0.15, "sine_frequency": 4.0, "sine_start": 0.3, "sine_fade_in": 0.1}
+TOLERANCES = """
+[tolerances.k_p]
+distribution = "normal"
+sigma = 0.05
+[tolerances.k_a]
+distribution = "normal"
+sigma = 0.05
+[tolerances.gap]
+distribution = "truncated_normal"
+relative = false
+sigma = 5.0e-5
+low = -1.5e-4
+high = 1.5e-4
+[tolerances.R_m]
+distribution = "uniform"
+half_width = 0.08
+[tolerances.k_t]
+distribution = "normal"
+sigma = 0.03
+[tolerances.J_m]
+distribution = "normal"
+sigma = 0.05
+[tolerances.friction_m]
+distribution = "choice"
+values = [-0.3, 0.0, 0.5]
+[tolerances.friction_a]
+distribution = "normal"
+sigma = 0.2
+[temperature]
+low = -30.0
+high = 110.0
+[spec]
+stroke_rms_max_mm = 0.035
+"""
+
+
+def short_scenario() -> str:
+    """The shipped free-space scenario with the short trajectory, as inline tables of a sweep file."""
+    document = tomllib.loads(FREE_SPACE.read_text(encoding="utf-8"))
+    lines = []
+    for table in ("mismatch", "disturbance", "plant"):
+        lines.append(f"[scenario.free_space.{table}]")
+        lines += [f"{key} = {value!r}" for key, value in document[table].items()]
+    lines.append("[scenario.free_space.trajectory]")
+    lines += [f"{key} = {value!r}" for key, value in SHORT.items()]
+    return "\n".join(lines) + "\n"
+
+
+def make_sweep(folder: Path, mode: str = "shared", extra: str = "") -> Path:
+    path = folder / f"sweep-{mode}.toml"
+    path.write_text(f'hardware = "{HARDWARE}"\nsamples = 8\nseed = 11\nmode = "{mode}"\n{extra}' + TOLERANCES
+                    + short_scenario(), encoding="utf-8")
+    return path
+
+
+@pytest.fixture(scope="module")
+def spec(tmp_path_factory: pytest.TempPathFactory):
+    return load_sweep(make_sweep(tmp_path_factory.mktemp("sweep")))
+
+
+@pytest.fixture(scope="module")
+def batch(spec) -> dict[str, np.ndarray]:
+    return run_units(spec, range(8))
+
+
+def same(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> None:
+    """Bit for bit (NaN equal to NaN: a run that does not settle)."""
+    assert list(a) == list(b)
+    for name in a:
+        assert np.array_equal(a[name], b[name], equal_nan=a[name].dtype.kind == "f"), name
+
+
+def test_columns(spec, batch) -> None:
+    assert list(batch)[:1 + len(spec.parameter_names())] == ["unit", *spec.parameter_names()]
+    for name in ("free_space.stroke_rms_mm", "free_space.stroke_max_mm", "free_space.peak_voltage_v",
+                 "refused", "spec.stroke_rms_max_mm", "passed"):
+        assert len(batch[name]) == 8, name
+    assert np.array_equal(batch["unit"], np.arange(8))
+    assert np.all((batch["free_space.stroke_rms_mm"] > 0.005) & (batch["free_space.stroke_rms_mm"] < 0.1))
+    assert np.array_equal(batch["passed"], batch["free_space.stroke_rms_mm"] <= 0.035)
+    # the tolerances act: the units differ from each other
+    assert len(set(batch["free_space.stroke_rms_mm"])) == 8
+
+
+def test_batching_does_not_couple_units(spec, batch) -> None:
+    """Units 0..7 as one batch, as [0..3] + [4..7], alone and in another order: bit for bit the same rows (the
+    batch is elementwise IEEE arithmetic per column: the mapped RK4 evaluates each column by the same code)."""
+    halves = [run_units(spec, range(4)), run_units(spec, range(4, 8))]
+    same(batch, {name: np.concatenate([h[name] for h in halves]) for name in batch})
+    alone = run_units(spec, [5])
+    same({name: column[5:6] for name, column in batch.items()}, alone)
+    backwards = run_units(spec, [3, 1])
+    same({name: column[[3, 1]] for name, column in batch.items()}, backwards)
+
+
+def test_batch_equals_the_loop_of_single_unit_runs(spec, batch) -> None:
+    """The batch route against simulate_free_space unit by unit (the single-unit loop): bit for bit."""
+    same(batch, run_units_loop(spec, range(8)))
+
+
+def test_the_check_can_fail(spec, batch) -> None:
+    """The comparison sees a difference of one unit's draw: another seed gives other numbers."""
+    other = run_units(dataclasses.replace(spec, seed=12), range(2))
+    assert not np.array_equal(other["free_space.stroke_rms_mm"], batch["free_space.stroke_rms_mm"][:2])
+
+
+def test_unit_files_rerun_with_seca_simulate(spec, batch, tmp_path: Path) -> None:
+    """Unit 6 written as files and run by `seca simulate free-space --json`: the same metrics as the batch, bit
+    for bit (same plant, controller and metric code; JSON keeps a float's repr exactly)."""
+    hardware, scenarios = write_unit(spec, 6, tmp_path)
+    result = subprocess.run(["seca", "simulate", "free-space", "--hardware", str(hardware), "--scenario",
+                             str(scenarios["free_space"]), "--json"], capture_output=True, text=True, check=True)
+    document = json.loads(result.stdout)["controllers"]["asmc_dob"]
+    assert document["rms_mm"] == batch["free_space.stroke_rms_mm"][6]
+    assert document["max_mm"] == batch["free_space.stroke_max_mm"][6]
+    assert document["peak_voltage"] == batch["free_space.peak_voltage_v"][6]
+    assert document["motor_rms_mm"] == batch["free_space.motor_rms_mm"][6]
+    text, _ = single_unit_hardware(spec, 6)
+    assert text == HARDWARE.read_text(encoding="utf-8")  # shared mode: the nominal hardware file
+
+
+def test_unit_scenario_carries_the_draw(spec) -> None:
+    _, scenarios = single_unit_hardware(spec, 2)
+    from seca.simulation.sweep_file import draw_unit
+
+    drawn = draw_unit(spec, 2)
+    scenario = scenarios["free_space"]
+    assert scenario["mismatch"]["k_p_factor"] == drawn["k_p"]
+    assert scenario["mismatch"]["J_m_factor"] == 1.15 * drawn["J_m"]
+    assert scenario["plant"]["winding_temperature"] == drawn["temperature_c"]
+    assert scenario["plant"]["kiss_point_offset_fraction"] == pytest.approx(1.03 * drawn["gap"] - 1.0)
+    assert spec.scenario_tables["free_space"]["mismatch"].get("k_p_factor") is None  # the sweep's is untouched
+
+
+def test_import_does_not_import_sympy() -> None:
+    probe = ("import sys; import seca.simulation.batch, seca.simulation.sweep_file; "
+             "print('sympy' in sys.modules)")
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "False"
