@@ -42,9 +42,11 @@ from seca.simulation.plant import PLANT_PARAMETERS, PlantParameters, _step_funct
 from seca.simulation.simulate import (
     IDENTIFIABLE_BAND_FRACTION,
     Run,
+    clutch_settings,
     engagement_metrics,
     fault_injection,
     force_limit,
+    force_target,
     free_space_metrics,
     free_space_reference,
     move_height,
@@ -137,15 +139,23 @@ def write_unit(spec: SweepSpec, index: int, folder: Path) -> tuple[Path, dict[st
 
 # --- the controller's parameters per unit ----------------------------------------------------------------------------
 
-def unit_params(module: Any, hardware_text: str) -> Any:
+def unit_params(module: Any, hardware_text: str, audit: bool = True) -> Any:
     """The ``Params`` ``seca generate`` writes into the unit's generated module, from its hardware text:
-    :func:`seca.hardware.parse_hardware` (per-key rules, default gains) and the derived constants of
-    :func:`seca.codegen.context.parameter_values`; counts as ints, as the template prints them."""
+    :func:`seca.hardware.parse_hardware` (per-key rules, default gains), the physical rules of ``seca validate``,
+    with ``audit`` the hardware-dependent proof obligations (``seca generate``'s gate, about 0.2 s a unit), and the
+    derived constants of :func:`seca.codegen.context.parameter_values`; counts as ints, as the template prints
+    them. Raises :class:`HardwareError` or ``AuditFailedError`` where ``seca generate`` would refuse the unit."""
     from seca.codegen.context import parameter_values
     from seca.derivation.controller import COUNT_CONSTANTS
     from seca.hardware import parse_hardware
+    from seca.pipeline import audit_verdict
+    from seca.validation import validate
 
-    values = parameter_values(parse_hardware(hardware_text, "unit.toml"))
+    hardware = parse_hardware(hardware_text, "unit.toml")
+    validate(hardware).raise_for_failures()
+    if audit:
+        audit_verdict(hardware, unaudited=False)
+    values = parameter_values(hardware)
     fields = {f.name for f in dataclasses.fields(module.Params)}
     return module.Params(**{name: int(value) if name in COUNT_CONSTANTS else float(value)
                             for name, value in values.items() if name in fields})
@@ -177,10 +187,69 @@ def _bound(function: Any, params: Any) -> Any:
 
 # --- the batched plant ------------------------------------------------------------------------------------------------
 
+#: the flags the plant's C is compiled with: no FMA contraction and no fast-math, so that every operation is the
+#: IEEE operation CasADi's virtual machine performs, in its order (the compiled step is checked bit for bit
+#: against the virtual machine before it is used)
+PLANT_C_FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
+
+
+@cache
+def compiled_step(substeps: int) -> ca.Function:
+    """The RK4 step of :mod:`seca.simulation.plant` as C: CasADi's code generation of ``_step_function``,
+    compiled in a private temporary folder (mkdtemp, 0700, deleted once loaded) and loaded with
+    ``casadi.external``; about 3x faster than the virtual machine. Used only if it gives the virtual machine's
+    numbers bit for bit on a test batch; the virtual machine otherwise (and without a C compiler)."""
+    import os
+    import shutil
+    import subprocess
+
+    function = _step_function(substeps)
+    compiler = shutil.which("cc") or shutil.which("gcc")
+    if compiler is None or os.environ.get("SECA_SWEEP_PLANT") == "casadi":
+        return function
+    folder = tempfile.mkdtemp(prefix="seca-plant-")
+    try:
+        generator = ca.CodeGenerator("seca_plant_step.c", {"with_header": False})
+        generator.add(function)
+        generator.generate(folder + os.sep)
+        library = os.path.join(folder, "libseca_plant_step.so")
+        result = subprocess.run([compiler, *PLANT_C_FLAGS, os.path.join(folder, "seca_plant_step.c"), "-o",
+                                 library, "-lm"], capture_output=True, text=True, check=False)
+        if result.returncode != 0:
+            return function
+        compiled = ca.external(function.name(), library)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    return compiled if _agrees(compiled, function) else function
+
+
+def _agrees(compiled: ca.Function, function: ca.Function, units: int = 64) -> bool:
+    """Bit-for-bit agreement of two plant steps on a spread of states, voltages and plants (seeded)."""
+    generator = np.random.default_rng(0)
+    state = generator.normal(0.0, 1.0, (6, units)) * np.array([[5.0], [3.0], [100.0], [0.01], [0.5], [30.0]])
+    state[5] += 25.0
+    vectors = np.column_stack([PlantParameters({"R_m": 0.6, "L_m": 3e-4, "k_m": 0.05, "k_t": 0.05, "J_m": 8e-5,
+                                                "T_coulomb_m": 0.02, "T_static_m": 0.026, "b_viscous_m": 1e-5,
+                                                "N_g": 250.0, "k_a": 1.5e4, "J_a": 0.02, "T_coulomb_a": 2.0,
+                                                "T_static_a": 2.6, "b_viscous_a": 0.05, "beta": 0.058,
+                                                "k_p": 4e6, "gap": 2e-3, "R_c": 0.1, "mu": 0.3,
+                                                "hysteresis": 0.2, "omega_stick_m": 4.0, "omega_stick_a": 0.8,
+                                                "d_torque": 0.01, "V_deadtime": 0.24, "i_deadtime": 0.2,
+                                                "i_max": 15.0, "tau_current": 1e-4, "alpha_cu": 0.0039,
+                                                "backlash": 8.7e-4, "gear_forward_loss": 0.11,
+                                                "gear_back_loss": 0.2, "cushion_progression": 0.4,
+                                                "cushion_compression": 4e-4, "k_stop": 4e7,
+                                                "solid_compression": 2e-3}).vector()] * units)
+    arguments = (state, generator.uniform(-12.0, 12.0, (1, units)), np.full((1, units), 5e-5), vectors)
+    return bool(np.array_equal(np.asarray(compiled.map(units, "serial")(*arguments)),
+                               np.asarray(function.map(units, "serial")(*arguments))))
+
+
 @cache
 def mapped_step(substeps: int, units: int) -> ca.Function:
-    """The RK4 step of :mod:`seca.simulation.plant` over ``units`` columns (CasADi map, serial)."""
-    return _step_function(substeps).map(units, "serial")
+    """The RK4 step of :mod:`seca.simulation.plant` over ``units`` columns (CasADi map, serial: Dask's workers
+    are the parallelism), compiled where it can be (:func:`compiled_step`)."""
+    return compiled_step(substeps).map(units, "serial")
 
 
 @dataclasses.dataclass
@@ -278,16 +347,154 @@ def batch_free_space(module: Any, params: Sequence[Any], scenarios: Sequence[dic
     return rows
 
 
+# --- engagement, batched ------------------------------------------------------------------------------------------
+
+@dataclasses.dataclass
+class _Engagement:
+    """The per-unit inputs of an engagement batch (arrays over the units, or the trajectory they share)."""
+
+    traj: dict[str, Any]
+    t: np.ndarray
+    mu: np.ndarray
+    force: np.ndarray  # (N, n): the requested F_nd
+    plant: BatchPlant
+    clutch: dict[str, float]
+
+
+def _engagement_setup(module: Any, params: Sequence[Any], scenarios: Sequence[dict[str, Any]]) -> _Engagement:
+    traj = scenarios[0]["trajectory"]
+    if any(s["trajectory"] != traj or s.get("plant", {}).get("slip_speed_start") !=
+           scenarios[0].get("plant", {}).get("slip_speed_start") for s in scenarios):
+        raise ValueError("the units of an engagement batch share the trajectory and the slip profile")
+    t = np.arange(round(traj["duration"] / params[0].T_s)) * params[0].T_s
+    mus, forces, plants = [], [], []
+    for p, scenario in zip(params, scenarios, strict=True):
+        if abs(p.T_s - params[0].T_s) > 0 or fault_injection(scenario.get("fault")) is not None:
+            raise HardwareError("scenario", "one sample time and no [fault] table in a sweep", "units differ")
+        view = module_view(module, p)
+        mu = float(scenario["truth"]["mu"][0])
+        mean_force, variation = force_target(view, traj, mu)
+        force = mean_force + variation * np.sin(2 * np.pi * traj["force_frequency"] * t)
+        forces.append(np.where(t >= traj["engage_start"], force, 0.0))
+        plants.append(plant_parameters(p, scenario.get("mismatch", {}), mu=mu, effects=scenario.get("plant", {}),
+                                       force_scale=force_limit(view, p.mu_min)))
+        mus.append(mu)
+    return _Engagement(traj, t, np.array(mus), np.array(forces), BatchPlant(plants),
+                       clutch_settings(scenarios[0].get("plant", {})))
+
+
+def _normal_force(plant: BatchPlant) -> np.ndarray:
+    """F_n per unit, as ``Plant.normal_force`` computes it (Python's max(0, x) is x only where x > 0)."""
+    v = {name: plant.vectors[PLANT_PARAMETERS.index(name)] for name in
+         ("beta", "gap", "cushion_progression", "k_p", "cushion_compression", "k_stop", "solid_compression")}
+    d = v["beta"] * plant.state[3] - v["gap"]
+    d = np.where(d > 0.0, d, 0.0)
+    c = v["cushion_progression"]
+    solid = d - v["solid_compression"]
+    return v["k_p"] * d * (1 - c + c * d / v["cushion_compression"]) + v["k_stop"] * np.where(solid > 0.0, solid, 0.0)
+
+
+class _Reference:
+    """The engagement's desired motor angle per unit: the approach ramp, the dithered slip-ready hold, then the
+    angle of the requested force through Phi(mu_hat) (16), through the 2nd-order filter (simulate.py)."""
+
+    def __init__(self, module: Any, params: Any, setup: _Engagement) -> None:
+        self.module, self.params, self.setup = module, params, setup
+        self.filtered = np.zeros((3, len(setup.mu)))
+        self.ready = setup.traj["slip_ready_fraction"] * params.theta_m_contact
+
+    def __call__(self, k: int, mu_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        traj, p, time = self.setup.traj, self.params, self.setup.t[k]
+        wn = traj["reference_bandwidth"]
+        if time < traj["approach_end"]:
+            target = self.ready * time / traj["approach_end"]
+        elif time < traj["engage_start"]:
+            dither = traj.get("slip_ready_dither", 0.0) * p.theta_m_contact
+            phase = 2 * np.pi * traj.get("dither_frequency", 4.0) * (time - traj["approach_end"])
+            target = self.ready + dither * np.sin(phase)
+        else:
+            target = np.asarray(self.module.motor_angle_for_force(mu_hat, self.setup.force[:, k], params=p))
+        f = self.filtered
+        accel = wn**2 * (target - f[0]) - 2 * wn * f[1]
+        f[0] = f[0] + p.T_s * f[1]
+        f[1] = f[1] + p.T_s * accel
+        f[2] = accel
+        return f[0].copy(), f[1].copy(), f[2].copy()
+
+
+def _clutch(setup: _Engagement, k: int, heat: np.ndarray, params: Any) -> np.ndarray:
+    """The true mu per unit at t_k (slip profile, adiabatic heating), set in the plant; the heat advanced."""
+    traj, clutch, plant = setup.traj, setup.clutch, setup.plant
+    share = min(max((setup.t[k] - traj["engage_start"]) / (traj["duration"] - traj["engage_start"]), 0.0), 1.0)
+    slip = clutch["slip_speed_start"] + share * (clutch["slip_speed_end"] - clutch["slip_speed_start"])
+    temperature = 25.0 + heat / clutch["clutch_heat_capacity"]
+    mu_now = setup.mu * (1.0 + clutch["mu_slip_gradient"] * (slip - clutch["slip_speed_reference"])) * (
+        1.0 + clutch["mu_temperature_gradient"] * (temperature - 25.0))
+    plant.set("mu", mu_now)
+    heat += mu_now * params.R_c * _normal_force(plant) * slip * params.T_s
+    return mu_now
+
+
+def batch_engagement(module: Any, params: Sequence[Any], scenarios: Sequence[dict[str, Any]],
+                     variant: str) -> list[dict[str, Any]]:
+    """The engagement metrics of every unit (:func:`engagement_row`), the units integrated at once: the modes,
+    the reference through each unit's mu_hat, the clutch's mu(slip, T) per unit, as ``simulate_engagement``."""
+    setup = _engagement_setup(module, params, scenarios)
+    traj, t, plant = setup.traj, setup.t, setup.plant
+    stacked = stacked_params(module, params)
+    controller = module.Controller(params=stacked, batch=len(params), variant=variant)
+    reference = _Reference(module, stacked, setup)
+    resolution = np.array([p.encoder_resolution for p in params])
+    torque = np.array([s.get("disturbance", {}).get("torque", 0.0) for s in scenarios], dtype=float)
+    start = np.array([s.get("disturbance", {}).get("start", 0.0) for s in scenarios], dtype=float)
+    first = int(np.argmax(t >= traj["engage_start"] + 0.5 * (traj["duration"] - traj["engage_start"])))
+    log = {name: np.zeros((len(params), len(t) - first)) for name in ("omega_m", "normal_force", "mu_true")}
+    heat = np.zeros(len(params))
+    mode = 0
+    for k in range(len(t)):
+        mode = 2 if t[k] >= traj["engage_start"] else 1 if t[k] >= traj["approach_end"] else mode
+        if mode:
+            controller.set_mode(np.full(len(params), mode, dtype=np.int64))
+        plant.set("d_torque", np.where(t[k] >= start, torque, 0.0))
+        mu_true = _clutch(setup, k, heat, stacked)
+        target = reference(k, np.asarray(controller.mu_hat, dtype=float))
+        measured = np.round(plant.state[1] / resolution) * resolution
+        if k >= first:
+            log["omega_m"][:, k - first], log["normal_force"][:, k - first] = plant.state[2], _normal_force(plant)
+            log["mu_true"][:, k - first] = mu_true
+        plant.advance(np.asarray(controller.step(measured, *target), dtype=float))
+    mu_hat = np.asarray(controller.mu_hat, dtype=float)
+    return [_engagement_unit(log, i, setup, first, mu_hat[i], p) for i, p in enumerate(params)]
+
+
+def _engagement_unit(log: dict[str, np.ndarray], i: int, setup: _Engagement, first: int, mu_hat: float,
+                     params: Any) -> dict[str, Any]:
+    """Unit i's row from the logged second half of ENGAGE (the metrics look at nothing else)."""
+    window = len(setup.t) - first
+    zero = np.zeros(window)
+    run = Run(setup.t[first:], zero, zero, np.ascontiguousarray(log["omega_m"][i]), zero, zero, zero,
+              np.full(window, mu_hat), zero, zero, np.ascontiguousarray(log["normal_force"][i]),
+              np.ascontiguousarray(setup.force[i, first:]), mu_true=np.ascontiguousarray(log["mu_true"][i]))
+    return engagement_row(run, np.ones(window, dtype=bool), float(setup.mu[i]), params)
+
+
 # --- one unit at a time (the baseline route, and engagement) ---------------------------------------------------------
 
 def _engagement_row(backend: Any, scenario: dict[str, Any], variant: str) -> dict[str, Any]:
-    """One unit's engagement metrics at its true mu, computed as ``seca simulate engagement`` computes them."""
+    """One unit's engagement metrics at its true mu, from the single-unit ``simulate_engagement``."""
     mu = float(scenario["truth"]["mu"][0])
     traj = scenario["trajectory"]
     run = simulate_engagement(backend, scenario, mu, variant=variant)
     engaged = run.time >= traj["engage_start"] + 0.5 * (traj["duration"] - traj["engage_start"])
-    metrics = engagement_metrics(run, mu, backend.params.R_c, engaged)
-    in_band = float(np.mean(np.abs(run.omega_m[engaged]) < backend.params.omega_eps))
+    return engagement_row(run, engaged, mu, backend.params)
+
+
+def engagement_row(run: Run, engaged: np.ndarray, mu: float, params: Any) -> dict[str, Any]:
+    """The engagement metrics of ``seca simulate engagement`` over the second half of ENGAGE (``engaged``): the
+    normal force against the *requested* F_nd, the clutch torque, mu_hat at the end against the true mu of the
+    run, and whether mu_hat is identifiable (the motor outside the friction band omega_eps, simulate.py)."""
+    metrics = engagement_metrics(run, mu, params.R_c, engaged)
+    in_band = float(np.mean(np.abs(run.omega_m[engaged]) < params.omega_eps))
     return {"force_error_rms_percent": metrics["requested_force_rms_error_percent"],
             "force_error_rms_n": metrics["requested_force_rms_error_N"],
             "clutch_torque_error_rms_percent": metrics["clutch_torque_rms_error_percent"],
@@ -327,7 +534,7 @@ def run_units_loop(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndar
             row: dict[str, Any] = {}
             try:
                 backend = _unit_backend(spec, text, nominal, Path(folder))
-            except HardwareError:
+            except _refusals():
                 rows.append(_refused_row(spec))
                 continue
             for name in spec.scenarios:
@@ -344,8 +551,8 @@ def run_units(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndarray]:
     parameter_names`), the metrics per scenario (``free_space.stroke_rms_mm``, ``engagement.mu_error_percent``,
     ...), ``refused`` (per_unit: the unit's measured hardware file breaks a rule of seca's, so no controller is
     generated; its metrics are NaN and it fails), one boolean per spec item (``spec.<item>``) and ``passed``.
-    Free space is integrated as one batch; engagement runs unit by unit (the single-unit route). A unit's row does
-    not depend on the others in ``indices`` (tested)."""
+    Each scenario is integrated as one batch. A unit's row does not depend on the others in ``indices`` (tested).
+    """
     from seca.simulation.backends import Backend
 
     backend = Backend(spec.hardware, "numpy")
@@ -354,8 +561,8 @@ def run_units(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndarray]:
     params: list[Any] = []
     for text, _ in cases:
         try:
-            params.append(unit_params(module, text) if spec.calibrated else backend.params)
-        except HardwareError:
+            params.append(unit_params(module, text, spec.audit) if spec.calibrated else backend.params)
+        except _refusals():
             params.append(None)
     good = [i for i, p in enumerate(params) if p is not None]
     rows: list[dict[str, Any]] = [_refused_row(spec) if p is None else {"refused": False} for p in params]
@@ -365,12 +572,18 @@ def run_units(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndarray]:
         for i, result in zip(good, results, strict=True):
             rows[i].update(_prefixed("free_space", result))
     if good and "engagement" in spec.scenarios:
-        with tempfile.TemporaryDirectory(prefix="seca-sweep-") as folder:
-            for i in good:
-                unit = _unit_backend(spec, cases[i][0], backend, Path(folder))
-                rows[i].update(_prefixed("engagement", _engagement_row(unit, cases[i][1]["engagement"],
-                                                                       spec.variant)))
+        results = batch_engagement(module, [params[i] for i in good],
+                                   [cases[i][1]["engagement"] for i in good], spec.variant)
+        for i, result in zip(good, results, strict=True):
+            rows[i].update(_prefixed("engagement", result))
     return _columns(spec, indices, rows)
+
+
+def _refusals() -> tuple[type[Exception], ...]:
+    """What refuses a unit's generation: a broken rule, a failed proof obligation."""
+    from seca.audit import AuditFailedError
+
+    return HardwareError, AuditFailedError
 
 
 def _prefixed(scenario: str, metrics: dict[str, Any]) -> dict[str, Any]:

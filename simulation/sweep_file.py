@@ -117,6 +117,7 @@ class SweepSpec:
     variant: str = "asmc_dob"
     calibrated: tuple[str, ...] = field(default=())  # per_unit: the tolerances the end of line measures
     nominal: dict[str, float] = field(default_factory=dict)  # SI values of the hardware keys, by qualified key
+    audit: bool = True  # per_unit: each unit's generation passes the audit gate of seca generate
 
     def parameter_names(self) -> tuple[str, ...]:
         """The drawn columns in their fixed order: each tolerance's factor x / x_nom (the order of
@@ -316,26 +317,31 @@ def load_sweep(path: Path) -> SweepSpec:
         if SPEC_ITEMS[item][0] not in scenarios:
             raise _refuse(source, f"spec.{item}", f"needs the {SPEC_ITEMS[item][0]} scenario in `scenarios`",
                           "its metric is not simulated")
-    calibrated = _calibrated(source, document.get("per_unit"), mode, tolerances)
+    calibrated, audit = _calibrated(source, document.get("per_unit"), mode, tolerances)
     return SweepSpec(path, hardware, samples, seed, mode, scenarios, {n: f for n, (f, _) in loaded.items()},
                      {n: t for n, (_, t) in loaded.items()}, tolerances, temperature, copper, mu, spec, variant,
-                     calibrated, nominal)
+                     calibrated, nominal, audit)
 
 
-def _calibrated(source: str, table: Any, mode: str, tolerances: tuple[Tolerance, ...]) -> tuple[str, ...]:
-    """per_unit: the tolerances the end of line measures (``per_unit.calibrated``; default: every one)."""
+def _calibrated(source: str, table: Any, mode: str, tolerances: tuple[Tolerance, ...]
+                ) -> tuple[tuple[str, ...], bool]:
+    """per_unit: the tolerances the end of line measures (``per_unit.calibrated``; default: every one) and
+    whether each unit's generation runs the audit gate (``per_unit.audit``, default true, as seca generate)."""
     listed = tuple(t.name for t in tolerances)
     if table is None:
-        return listed if mode == "per_unit" else ()
+        return (listed if mode == "per_unit" else ()), True
     table = _table(source, "per_unit", table)
-    _known(source, "per_unit.", table, ("calibrated",))
+    _known(source, "per_unit.", table, ("calibrated", "audit"))
     if mode != "per_unit":
         raise _refuse(source, "per_unit", "only with mode = \"per_unit\"", "a shared controller calibrates nothing")
     names = table.get("calibrated", list(listed))
     if not isinstance(names, list) or not all(isinstance(n, str) and n in listed for n in names):
         raise _refuse(source, "per_unit.calibrated", f"a list of the file's tolerances ({', '.join(listed)})",
                       f"got {show(repr(names))[:60]}")
-    return tuple(name for name in listed if name in names)
+    audit = table.get("audit", True)
+    if not isinstance(audit, bool):
+        raise _refuse(source, "per_unit.audit", "true or false", f"got {show(repr(audit))[:60]}")
+    return tuple(name for name in listed if name in names), audit
 
 
 def _nominal(source: str, hardware: Path) -> dict[str, float]:

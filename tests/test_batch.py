@@ -156,6 +156,87 @@ def test_unit_scenario_carries_the_draw(spec) -> None:
     assert spec.scenario_tables["free_space"]["mismatch"].get("k_p_factor") is None  # the sweep's is untouched
 
 
+ENGAGEMENT = REPO_ROOT / "examples" / "scenarios" / "engagement.toml"
+#: a shorter engagement than the shipped 9 s (approach 0.3 s, slip-ready to 0.8 s, engage to 2.0 s)
+SHORT_ENGAGEMENT = {"duration": 2.0, "approach_end": 0.3, "engage_start": 0.8}
+
+
+def engagement_sweep(folder: Path, mode: str) -> Path:
+    document = tomllib.loads(ENGAGEMENT.read_text(encoding="utf-8"))
+    document["trajectory"].update(SHORT_ENGAGEMENT)
+    lines = []
+    for table in ("trajectory", "mismatch", "disturbance", "plant"):
+        lines.append(f"[scenario.engagement.{table}]")
+        lines += [f"{key} = {value!r}" for key, value in document[table].items()]
+    spec_items = "force_error_max_percent = 30.0\nmu_error_max_percent = 10.0"
+    path = folder / f"engagement-{mode}.toml"
+    path.write_text(f'hardware = "{HARDWARE}"\nsamples = 4\nseed = 11\nmode = "{mode}"\nscenarios = ["engagement"]\n'
+                    + TOLERANCES.replace("stroke_rms_max_mm = 0.035", spec_items) + "\n".join(lines) + "\n",
+                    encoding="utf-8")
+    return path
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["shared", "per_unit"])
+def test_engagement_batch_equals_the_loop(tmp_path: Path, mode: str) -> None:
+    """Engagement (modes, mu_hat, the reference through Phi(mu_hat), mu(slip, T) per unit) batched against the
+    single-unit simulate_engagement, shared and per-unit controllers: bit for bit."""
+    spec = load_sweep(engagement_sweep(tmp_path, mode))
+    batch = run_units(spec, range(3))
+    same(batch, run_units_loop(spec, range(3)))
+    assert np.all(batch["engagement.force_error_rms_percent"] > 1.0)
+    assert np.all((batch["engagement.mu_hat_final"] >= 0.2) & (batch["engagement.mu_hat_final"] <= 0.45))
+    spec_met = (batch["engagement.force_error_rms_percent"] <= 30.0) & (batch["engagement.mu_error_percent"] <= 10.0)
+    assert np.array_equal(batch["passed"], spec_met)
+
+
+@pytest.mark.slow
+def test_engagement_unit_files_rerun_with_seca_simulate(tmp_path: Path) -> None:
+    """A per-unit engagement unit written as files and run by `seca simulate engagement --json`: the same force
+    error, mu_hat and identifiability as the batch, bit for bit."""
+    spec = load_sweep(engagement_sweep(tmp_path, "per_unit"))
+    batch = run_units(spec, [2])
+    hardware, scenarios = write_unit(spec, 2, tmp_path)
+    result = subprocess.run(["seca", "simulate", "engagement", "--hardware", str(hardware), "--scenario",
+                             str(scenarios["engagement"]), "--json"], capture_output=True, text=True, check=True)
+    row = json.loads(result.stdout)["runs"][0]
+    assert row["requested_force_rms_error_percent"] == batch["engagement.force_error_rms_percent"][0]
+    assert row["mu_hat_final"] == batch["engagement.mu_hat_final"][0]
+    assert row["mu_error_percent"] == batch["engagement.mu_error_percent"][0]
+    assert row["mu_identifiable"] == batch["engagement.mu_identifiable"][0]
+
+
+def test_per_unit_controllers_equal_their_generation(tmp_path: Path) -> None:
+    """per_unit: the batch's array-valued Params equal each unit's own generated module (the loop generates every
+    unit's hardware file with the real pipeline), bit for bit; the unit's file holds its measured values; and the
+    shared controller gives other numbers (the check can fail)."""
+    spec = load_sweep(make_sweep(tmp_path, "per_unit"))
+    batch = run_units(spec, range(3))
+    same(batch, run_units_loop(spec, range(3)))
+    text, _ = single_unit_hardware(spec, 1)
+    from seca.simulation.sweep_file import draw_unit
+
+    assert tomllib.loads(text)["plate"]["k_p"] == 4.0e6 * draw_unit(spec, 1)["k_p"]
+    shared = run_units(dataclasses.replace(spec, mode="shared", calibrated=()), range(3))
+    assert not np.array_equal(shared["free_space.stroke_rms_mm"], batch["free_space.stroke_rms_mm"])
+
+
+def test_per_unit_refuses_a_unit_seca_generate_refuses(tmp_path: Path) -> None:
+    """A unit whose measured free stroke (0.05 mm) is below the plausible range is refused by both routes: NaN
+    metrics, refused, not passed; the other units run."""
+    path = tmp_path / "refuse.toml"
+    path.write_text(f'hardware = "{HARDWARE}"\nsamples = 4\nseed = 2\nmode = "per_unit"\n'
+                    "[tolerances.gap]\ndistribution = 'choice'\nrelative = false\nvalues = [-1.95e-3, 0.0]\n"
+                    + short_scenario(), encoding="utf-8")
+    spec = load_sweep(path)
+    batch = run_units(spec, range(4))
+    assert batch["refused"].any() and not batch["refused"].all()
+    assert np.array_equal(batch["refused"], batch["gap"] < 0.5)
+    assert np.all(np.isnan(batch["free_space.stroke_rms_mm"][batch["refused"]]))
+    assert not batch["passed"][batch["refused"]].any()
+    same(batch, run_units_loop(spec, range(4)))
+
+
 def test_import_does_not_import_sympy() -> None:
     probe = ("import sys; import seca.simulation.batch, seca.simulation.sweep_file; "
              "print('sympy' in sys.modules)")

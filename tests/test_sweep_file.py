@@ -65,6 +65,7 @@ def test_reference_sweep_loads() -> None:
     ("[spec]\nyield = 0.9\n", "spec.yield", "a key of"),
     ("[per_unit]\ncalibrated = []\n", "per_unit", "only with mode"),
     ("mode = 'per_unit'\n[per_unit]\ncalibrated = ['k_p']\n", "per_unit.calibrated", "a list of the file's"),
+    ("mode = 'per_unit'\n[per_unit]\naudit = 'no'\n", "per_unit.audit", "true or false"),
     ("[scenario.engagement]\nfile = 'x.toml'\n", "scenario.engagement", "a key of free_space"),
     ("[scenario.free_space]\nfile = 'missing.toml'\n", "scenario.free_space.file", "a readable TOML scenario"),
     ("[scenario.free_space]\nmismatch = {}\n", "scenario.free_space.trajectory", "required in an inline"),
