@@ -8,8 +8,10 @@ A unit is files: :func:`single_unit_hardware` gives its hardware TOML and its sc
 - the plant: each unit's :class:`~seca.simulation.plant.PlantParameters` come from
   :func:`~seca.simulation.simulate.plant_parameters` on the unit's scenario, one column per unit; the RK4 step
   (``_step_function``) is CasADi's ``Function.map(N, "serial")`` over the columns (no threads: Dask workers give
-  the parallelism); PWM quantization, the computation delay and the disturbance torque are applied per unit with
-  NumPy, as ``Plant.advance`` does for one;
+  the parallelism), compiled to C once per process (:func:`compiled_step`; ``SECA_SWEEP_PLANT=casadi`` keeps
+  CasADi's virtual machine, the same numbers about 1.5-3x slower); PWM quantization, the computation delay, the
+  disturbance torque and, in engagement, the clutch's mu(slip, T) and F_n are applied per unit with NumPy, as
+  ``Plant.advance`` and ``simulate_engagement`` do for one;
 - the controller, ``mode = "shared"``: the nominal generated controller for every unit (one ``Controller``);
   ``mode = "per_unit"`` (end-of-line calibration): each unit's controller is the generation from its *measured*
   values, which are the drawn true values of the calibrated tolerances (an ideal measurement; the others stay
@@ -18,6 +20,11 @@ A unit is files: :func:`single_unit_hardware` gives its hardware TOML and its sc
   hardware values, the default gains and the derived constants exactly as ``seca generate`` computes them, by
   :func:`seca.codegen.context.parameter_values`), and the batch runs one ``Controller`` whose ``Params`` fields are
   arrays of the units' values: every stage broadcasts them.
+
+Equality: the batch performs, per unit, the single-unit route's IEEE operations in its order (elementwise NumPy,
+the same CasADi expression per column, the metrics on contiguous copies of the unit's rows), so a unit's numbers
+are bit for bit those of ``seca simulate`` and of any other grouping (tested). Cost: the plant's RK4 (20
+substeps x 4 stages, about 11,700 operations a sample) is nearly all of it.
 
 Importing this module does not import SymPy (the backend and the per-unit parameters do when a run needs them).
 """

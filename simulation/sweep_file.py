@@ -268,19 +268,11 @@ def _read(path: Path) -> tuple[str, dict[str, Any]]:
 
 def load_sweep(path: Path) -> SweepSpec:
     """Read and check a sweep file; raise :class:`HardwareError` (one line: the field and the rule) on the first
-    broken rule. Unknown keys are refused."""
+    broken rule. Unknown keys are refused; sizes are limited (file, samples, list lengths)."""
     path = Path(path)
     source, document = _read(path)
     _known(source, "", document, TOP_KEYS)
-    folder = path.parent
-    raw_hardware = document.get("hardware")
-    if not isinstance(raw_hardware, str) or not raw_hardware or "\x00" in raw_hardware:
-        raise _refuse(source, "hardware", "a path to the nominal hardware file (text)",
-                      f"got {show(repr(raw_hardware))[:60]}")
-    hardware = folder / raw_hardware
-    if not hardware.is_file():
-        raise _refuse(source, "hardware", "an existing file, relative to the sweep file", f"{show(hardware)} is "
-                                                                                         "not a file")
+    hardware = _hardware_path(source, path.parent, document.get("hardware"))
     for required in ("samples", "seed"):
         if required not in document:
             raise _refuse(source, required, "required", "missing")
@@ -288,39 +280,63 @@ def load_sweep(path: Path) -> SweepSpec:
     seed = _integer(source, "seed", document["seed"], 0, 2**63 - 1)
     mode = _choice(source, "mode", document.get("mode", "shared"), MODES)
     variant = _choice(source, "variant", document.get("variant", "asmc_dob"), VARIANTS)
-    names = document.get("scenarios", ["free_space"])
-    if not isinstance(names, list) or not names or len(set(map(str, names))) != len(names):
-        raise _refuse(source, "scenarios", f"a non-empty list of distinct names of {', '.join(SCENARIOS)}",
-                      f"got {show(repr(names))[:60]}")
-    scenarios = tuple(_choice(source, "scenarios", name, SCENARIOS) for name in names)
+    scenarios = _scenario_names(source, document.get("scenarios", ["free_space"]))
     inline = _table(source, "scenario", document.get("scenario", {}))
     _known(source, "scenario.", inline, scenarios)
-    loaded = {name: _scenario(source, folder, name, inline.get(name)) for name in scenarios}
+    loaded = {name: _scenario(source, path.parent, name, inline.get(name)) for name in scenarios}
     tolerance_table = _table(source, "tolerances", document.get("tolerances", {}))
     _known(source, "tolerances.", tolerance_table, tuple(TOLERANCES))
     tolerances = tuple(_tolerance(source, name, tolerance_table[name]) for name in TOLERANCES
                        if name in tolerance_table)
-    temperature_table = _table(source, "temperature", document.get("temperature", {"low": 25.0, "high": 25.0}))
-    _known(source, "temperature.", temperature_table, ("low", "high", "copper_coefficient"))
-    temperature = _range(source, "temperature", {k: v for k, v in temperature_table.items()
-                                                 if k != "copper_coefficient"}, *TEMPERATURE_RANGE)
-    copper = _number(source, "temperature.copper_coefficient", temperature_table.get("copper_coefficient", 0.0039),
-                     0.0, 0.01)
+    temperature, copper = _temperature(source, document.get("temperature", {"low": 25.0, "high": 25.0}))
     nominal = _nominal(source, hardware)
     mu_range = nominal["clutch.mu_min"], nominal["clutch.mu_max"]
     mu = _range(source, "mu", document["mu"], *mu_range) if "mu" in document else mu_range
-    spec_table = _table(source, "spec", document.get("spec", {}))
-    _known(source, "spec.", spec_table, tuple(SPEC_ITEMS))
-    spec = {}
-    for item, value in spec_table.items():
-        spec[item] = _number(source, f"spec.{item}", value, 0.0, 1e6)
-        if SPEC_ITEMS[item][0] not in scenarios:
-            raise _refuse(source, f"spec.{item}", f"needs the {SPEC_ITEMS[item][0]} scenario in `scenarios`",
-                          "its metric is not simulated")
+    spec = _spec_items(source, document.get("spec", {}), scenarios)
     calibrated, audit = _calibrated(source, document.get("per_unit"), mode, tolerances)
     return SweepSpec(path, hardware, samples, seed, mode, scenarios, {n: f for n, (f, _) in loaded.items()},
                      {n: t for n, (_, t) in loaded.items()}, tolerances, temperature, copper, mu, spec, variant,
                      calibrated, nominal, audit)
+
+
+def _hardware_path(source: str, folder: Path, raw: Any) -> Path:
+    if not isinstance(raw, str) or not raw or "\x00" in raw:
+        raise _refuse(source, "hardware", "a path to the nominal hardware file (text)", f"got {show(repr(raw))[:60]}")
+    hardware = folder / raw
+    if not hardware.is_file():
+        raise _refuse(source, "hardware", "an existing file, relative to the sweep file",
+                      f"{show(hardware)[:160]} is not a file")
+    return hardware
+
+
+def _scenario_names(source: str, names: Any) -> tuple[str, ...]:
+    if not isinstance(names, list) or not names or len(set(map(str, names))) != len(names):
+        raise _refuse(source, "scenarios", f"a non-empty list of distinct names of {', '.join(SCENARIOS)}",
+                      f"got {show(repr(names))[:60]}")
+    return tuple(_choice(source, "scenarios", name, SCENARIOS) for name in names)
+
+
+def _temperature(source: str, table: Any) -> tuple[tuple[float, float], float]:
+    """The winding temperature range (deg C, uniform) and the copper coefficient alpha of R_m(T)."""
+    table = _table(source, "temperature", table)
+    _known(source, "temperature.", table, ("low", "high", "copper_coefficient"))
+    temperature = _range(source, "temperature", {k: v for k, v in table.items() if k != "copper_coefficient"},
+                         *TEMPERATURE_RANGE)
+    return temperature, _number(source, "temperature.copper_coefficient", table.get("copper_coefficient", 0.0039),
+                                0.0, 0.01)
+
+
+def _spec_items(source: str, table: Any, scenarios: tuple[str, ...]) -> dict[str, float]:
+    """The spec: upper bounds on metrics of the simulated scenarios (each item optional)."""
+    table = _table(source, "spec", table)
+    _known(source, "spec.", table, tuple(SPEC_ITEMS))
+    spec = {}
+    for item, value in table.items():
+        spec[item] = _number(source, f"spec.{item}", value, 0.0, 1e6)
+        if SPEC_ITEMS[item][0] not in scenarios:
+            raise _refuse(source, f"spec.{item}", f"needs the {SPEC_ITEMS[item][0]} scenario in `scenarios`",
+                          "its metric is not simulated")
+    return spec
 
 
 def _calibrated(source: str, table: Any, mode: str, tolerances: tuple[Tolerance, ...]
@@ -350,7 +366,11 @@ def _nominal(source: str, hardware: Path) -> dict[str, float]:
     from seca.hardware import FIELDS, _to_si
 
     try:
-        document = tomllib.loads(hardware.read_text(encoding="utf-8"))
+        with hardware.open("rb") as stream:
+            data = stream.read(MAX_FILE_BYTES + 1)
+        if len(data) > MAX_FILE_BYTES:
+            raise HardwareError(show(hardware.name), "size", f"a hardware file has at most {MAX_FILE_BYTES} bytes")
+        document = tomllib.loads(data.decode("utf-8"))
         return {spec.qualified_key: _to_si(spec, document[spec.section][spec.key]) for spec in FIELDS}
     except HardwareError as error:
         raise _refuse(source, "hardware", "a valid hardware file", str(error)) from None

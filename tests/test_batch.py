@@ -13,8 +13,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import require_tool
 from seca.paths import REPO_ROOT
-from seca.simulation.batch import run_units, run_units_loop, single_unit_hardware, write_unit
+from seca.simulation.batch import (
+    _agrees,
+    compiled_step,
+    run_units,
+    run_units_loop,
+    single_unit_hardware,
+    write_unit,
+)
+from seca.simulation.plant import _step_function
 from seca.simulation.sweep_file import load_sweep
 
 HARDWARE = REPO_ROOT / "examples" / "hardware" / "seca_reference.toml"
@@ -111,8 +120,8 @@ def test_batching_does_not_couple_units(spec, batch) -> None:
     batch is elementwise IEEE arithmetic per column: the mapped RK4 evaluates each column by the same code)."""
     halves = [run_units(spec, range(4)), run_units(spec, range(4, 8))]
     same(batch, {name: np.concatenate([h[name] for h in halves]) for name in batch})
-    alone = run_units(spec, [5])
-    same({name: column[5:6] for name, column in batch.items()}, alone)
+    for unit in range(8):
+        same({name: column[unit:unit + 1] for name, column in batch.items()}, run_units(spec, [unit]))
     backwards = run_units(spec, [3, 1])
     same({name: column[[3, 1]] for name, column in batch.items()}, backwards)
 
@@ -235,6 +244,16 @@ def test_per_unit_refuses_a_unit_seca_generate_refuses(tmp_path: Path) -> None:
     assert np.all(np.isnan(batch["free_space.stroke_rms_mm"][batch["refused"]]))
     assert not batch["passed"][batch["refused"]].any()
     same(batch, run_units_loop(spec, range(4)))
+
+
+def test_compiled_plant_is_the_virtual_machine_bit_for_bit() -> None:
+    """The plant's RK4 compiled from CasADi's C equals CasADi's virtual machine (the single-unit plant) bit for
+    bit on a spread of states; the check sees a different step (10 substeps instead of 20)."""
+    require_tool("gcc")
+    compiled = compiled_step(20)
+    assert compiled.class_name() == "External"
+    assert _agrees(compiled, _step_function(20), units=256)
+    assert not _agrees(compiled, _step_function(10))
 
 
 def test_import_does_not_import_sympy() -> None:

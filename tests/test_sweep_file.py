@@ -30,7 +30,7 @@ def test_reference_sweep_loads() -> None:
     assert spec.hardware.resolve() == HARDWARE.resolve()
     assert spec.parameter_names() == ("k_p", "k_a", "gap", "R_m", "k_t", "J_m", "friction_m", "friction_a",
                                       "temperature_c", "mu")
-    assert spec.spec == {"stroke_rms_max_mm": 0.045}
+    assert spec.spec == {"stroke_rms_max_mm": 0.040}
     assert spec.nominal["plate.k_p"] == 4.0e6 and spec.mu == (0.22, 0.43)
 
 
