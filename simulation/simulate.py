@@ -52,7 +52,11 @@ def plant_parameters(params: object, mismatch: dict[str, float], mu: float, subs
                      effects: dict[str, Any] | None = None, source: str = "scenario",
                      force_scale: float | None = None) -> PlantParameters:
     """The true plant: the hardware's values with the scenario's mismatch and its ``[plant]`` effects applied
-    (:func:`plant_effects`; none when ``effects`` is None or empty: the paper's model (1)-(10)). ``force_scale``
+    (:func:`plant_effects`; none when ``effects`` is None or empty: the paper's model (1)-(10)). The mismatch
+    factors (each 1 when absent): ``coulomb_factor`` (both bodies), ``static_factor`` (plate static over Coulomb),
+    ``viscous_factor``, ``R_m_factor``, ``J_m_factor``, ``hysteresis``, and per production tolerance (`seca sweep`)
+    ``motor_friction_factor``, ``plate_friction_factor``, ``k_t_factor`` (k_t and k_m), ``L_m_factor``,
+    ``k_a_factor``, ``J_a_factor``, ``k_p_factor``. ``force_scale``
     (N) is the force the cushion curve's calibration point is a fraction of (:func:`force_limit` at mu_min)."""
     p = params
     coulomb = mismatch.get("coulomb_factor", 1.0)
