@@ -74,7 +74,8 @@ FREE_SPACE_METRICS = {"rms_mm": "stroke_rms_mm", "max_mm": "stroke_max_mm", "set
                       "peak_voltage": "peak_voltage_v", "motor_rms_mm": "motor_rms_mm",
                       "motor_max_mm": "motor_max_mm"}
 ENGAGEMENT_METRICS = ("force_error_rms_percent", "force_error_rms_n", "clutch_torque_error_rms_percent",
-                      "mu_hat_final", "mu_error_percent", "friction_band_fraction", "mu_identifiable")
+                      "mu_hat_final", "mu_error_percent", "mu_bias_percent", "friction_band_fraction",
+                      "mu_identifiable")
 
 
 # --- a unit as files ------------------------------------------------------------------------------------------------
@@ -506,6 +507,7 @@ def engagement_row(run: Run, engaged: np.ndarray, mu: float, params: Any) -> dic
             "force_error_rms_n": metrics["requested_force_rms_error_N"],
             "clutch_torque_error_rms_percent": metrics["clutch_torque_rms_error_percent"],
             "mu_hat_final": float(run.mu_hat[-1]), "mu_error_percent": float(100 * abs(run.mu_hat[-1] - mu) / mu),
+            "mu_bias_percent": float(100 * (run.mu_hat[-1] - mu) / mu),  # signed: for the sensitivity ranking
             "friction_band_fraction": in_band, "mu_identifiable": in_band <= IDENTIFIABLE_BAND_FRACTION}
 
 
