@@ -62,6 +62,11 @@ TEMPERATURE_RANGE = (-40.0, 150.0)  # deg C: the range of the scenario's [plant]
 TOP_KEYS = {"hardware", "samples", "seed", "mode", "scenarios", "variant", "scenario", "tolerances",
             "temperature", "mu", "spec", "per_unit"}
 SCENARIO_TABLES = ("trajectory", "mismatch", "disturbance", "plant", "truth", "fault", "tuning")
+#: the ``[mismatch]`` keys of a scenario (simulate.plant_parameters): a sweep refuses others (a typo would be
+#: ignored by the simulator)
+MISMATCH_KEYS = ("coulomb_factor", "static_factor", "hysteresis", "J_m_factor", "R_m_factor", "viscous_factor",
+                 "motor_friction_factor", "plate_friction_factor", "k_t_factor", "L_m_factor", "k_a_factor",
+                 "J_a_factor", "k_p_factor")
 
 
 @dataclass(frozen=True)
@@ -290,6 +295,8 @@ def load_sweep(path: Path) -> SweepSpec:
                        if name in tolerance_table)
     temperature, copper = _temperature(source, document.get("temperature", {"low": 25.0, "high": 25.0}))
     nominal = _nominal(source, hardware)
+    for name, (_, table) in loaded.items():
+        _check_scenario(source, name, table, nominal)
     mu_range = nominal["clutch.mu_min"], nominal["clutch.mu_max"]
     mu = _range(source, "mu", document["mu"], *mu_range) if "mu" in document else mu_range
     spec = _spec_items(source, document.get("spec", {}), scenarios)
@@ -297,6 +304,26 @@ def load_sweep(path: Path) -> SweepSpec:
     return SweepSpec(path, hardware, samples, seed, mode, scenarios, {n: f for n, (f, _) in loaded.items()},
                      {n: t for n, (_, t) in loaded.items()}, tolerances, temperature, copper, mu, spec, variant,
                      calibrated, nominal, audit)
+
+
+def _check_scenario(source: str, name: str, scenario: dict[str, Any], nominal: dict[str, float]) -> None:
+    """What a sweep can check before any run: the mismatch keys and values, the ``[plant]`` effects (their keys
+    and ranges, simulate.plant_effects) and no ``[fault]`` (a sweep simulates healthy units)."""
+    from types import SimpleNamespace
+
+    from seca.simulation.simulate import plant_effects
+
+    key = f"scenario.{name}"
+    if scenario.get("fault"):
+        raise _refuse(source, f"{key}.fault", "no fault injection in a sweep", "a sweep simulates healthy units")
+    mismatch = _table(source, f"{key}.mismatch", scenario.get("mismatch", {}))
+    _known(source, f"{key}.mismatch.", mismatch, MISMATCH_KEYS)
+    for factor, value in mismatch.items():
+        _number(source, f"{key}.mismatch.{factor}", value, 0.0, 100.0)
+    params = SimpleNamespace(**{qualified.split(".")[1]: value for qualified, value in nominal.items()
+                                if qualified.split(".")[0] in ("drive", "controller")},
+                             R_m=nominal["motor.R_m"], k_p=nominal["plate.k_p"], gap=nominal["plate.gap"])
+    plant_effects(params, scenario.get("plant", {}), f"{source}: {key}")
 
 
 def _hardware_path(source: str, folder: Path, raw: Any) -> Path:

@@ -32,6 +32,10 @@ def test_reference_sweep_loads() -> None:
                                       "temperature_c", "mu")
     assert spec.spec == {"stroke_rms_max_mm": 0.040}
     assert spec.nominal["plate.k_p"] == 4.0e6 and spec.mu == (0.22, 0.43)
+    engagement = load_sweep(REFERENCE.with_name("reference_engagement.toml"))
+    assert engagement.scenarios == ("engagement",) and set(engagement.spec) == {"force_error_max_percent",
+                                                                              "mu_error_max_percent"}
+    assert engagement.parameter_names() == spec.parameter_names()
 
 
 @pytest.mark.parametrize(("text", "field", "rule"), [
@@ -70,6 +74,16 @@ def test_reference_sweep_loads() -> None:
     ("[scenario.free_space]\nfile = 'missing.toml'\n", "scenario.free_space.file", "a readable TOML scenario"),
     ("[scenario.free_space]\nmismatch = {}\n", "scenario.free_space.trajectory", "required in an inline"),
     ("[scenario.free_space]\nfile = 'x.toml'\nplant = {}\n", "scenario.free_space", "a file or inline tables"),
+    ("[scenario.free_space]\ntrajectory = {}\nmismatch = {coulomb_facter = 1.2}\n",
+     "scenario.free_space.mismatch.coulomb_facter", "a key of"),
+    ("[scenario.free_space]\ntrajectory = {}\nmismatch = {k_p_factor = -1.0}\n",
+     "scenario.free_space.mismatch.k_p_factor", "a finite number in [0, 100]"),
+    ("[scenario.free_space]\ntrajectory = {}\nplant = {delay = 3.0}\n", "scenario.free_space: plant.delay",
+     "a number in [0, 1]"),
+    ("[scenario.free_space]\ntrajectory = {}\nplant = {smoke = 1.0}\n", "scenario.free_space: plant.smoke",
+     "a known plant effect"),
+    ("[scenario.free_space]\ntrajectory = {}\nfault = {kind = 'nan_burst'}\n", "scenario.free_space.fault",
+     "no fault injection"),
 ])
 def test_refusals_name_the_field_and_the_rule(tmp_path: Path, text: str, field: str, rule: str) -> None:
     with pytest.raises(HardwareError) as caught:
