@@ -36,6 +36,8 @@ def test_reference_sweep_loads() -> None:
     assert engagement.scenarios == ("engagement",) and set(engagement.spec) == {"force_error_max_percent",
                                                                               "mu_error_max_percent"}
     assert engagement.parameter_names() == spec.parameter_names()
+    per_unit = load_sweep(REFERENCE.with_name("reference_per_unit.toml"))
+    assert per_unit.mode == "per_unit" and per_unit.calibrated == ("k_p", "gap", "R_m", "k_t") and per_unit.audit
 
 
 @pytest.mark.parametrize(("text", "field", "rule"), [
