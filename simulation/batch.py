@@ -7,9 +7,10 @@ A unit is files: :func:`single_unit_hardware` gives its hardware TOML and its sc
 
 - the plant: each unit's :class:`~seca.simulation.plant.PlantParameters` come from
   :func:`~seca.simulation.simulate.plant_parameters` on the unit's scenario, one column per unit; the RK4 step
-  (``_step_function``) is CasADi's ``Function.map(N, "serial")`` over the columns (no threads: Dask workers give
-  the parallelism), compiled to C once per process (:func:`compiled_step`; ``SECA_SWEEP_PLANT=casadi`` keeps
-  CasADi's virtual machine, the same numbers about 1.5-3x slower); PWM quantization, the computation delay, the
+  (``_step_function``) is CasADi's C of that function, compiled once per process for blocks of 8 units (one
+  vector register; :func:`compiled_step`, checked bit for bit against the virtual machine before use), or
+  CasADi's ``Function.map(N, "serial")`` over the columns (``SECA_SWEEP_PLANT=casadi``: the same numbers, 4x
+  slower); no threads, Dask's workers give the parallelism. PWM quantization, the computation delay, the
   disturbance torque and, in engagement, the clutch's mu(slip, T) and F_n are applied per unit with NumPy, as
   ``Plant.advance`` and ``simulate_engagement`` do for one;
 - the controller, ``mode = "shared"``: the nominal generated controller for every unit (one ``Controller``);
@@ -24,7 +25,7 @@ A unit is files: :func:`single_unit_hardware` gives its hardware TOML and its sc
 Equality: the batch performs, per unit, the single-unit route's IEEE operations in its order (elementwise NumPy,
 the same CasADi expression per column, the metrics on contiguous copies of the unit's rows), so a unit's numbers
 are bit for bit those of ``seca simulate`` and of any other grouping (tested). Cost: the plant's RK4 (20
-substeps x 4 stages, about 11,700 operations a sample) is nearly all of it.
+substeps x 4 stages, about 11,700 operations a sample) is most of it.
 
 Importing this module does not import SymPy (the backend and the per-unit parameters do when a run needs them).
 """
@@ -34,6 +35,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+import re
 import tempfile
 from collections.abc import Sequence
 from functools import cache
@@ -196,46 +198,147 @@ def _bound(function: Any, params: Any) -> Any:
 # --- the batched plant ------------------------------------------------------------------------------------------------
 
 #: the flags the plant's C is compiled with: no FMA contraction and no fast-math, so that every operation is the
-#: IEEE operation CasADi's virtual machine performs, in its order (the compiled step is checked bit for bit
-#: against the virtual machine before it is used)
-PLANT_C_FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
+#: IEEE operation CasADi's virtual machine performs, in its order (checked bit for bit before use); the host's
+#: vector instructions (the library is built per process, never moved to another machine)
+PLANT_C_FLAGS = ("-std=c99", "-O2", "-march=native", "-ffp-contract=off", "-fno-fast-math", "-fPIC", "-shared")
+#: units per vector block of the compiled plant (AVX-512: one register of doubles)
+LANES = 8
+_LANES_HEADER = """#include <math.h>
+#define LANES %d
+/* CasADi's helpers, branch-free so that a block of units vectorizes. fmax/fmin return x on a tie (+0, -0) and
+   the other argument where one is NaN: what CasADi's virtual machine returns (checked at load). */
+static double casadi_fmax(double x, double y) { return (x >= y || y != y) ? x : y; }
+static double casadi_fmin(double x, double y) { return (x <= y || y != y) ? x : y; }
+static double casadi_sq(double x) { return x * x; }
+static double casadi_fabs(double x) { return fabs(x); }
+static double casadi_sign(double x) { return x < 0 ? -1 : x > 0 ? 1 : x; }
+void seca_plant_lanes(long n, const double *in0, const double *in1, const double *in2, const double *in3,
+                      double *out0) {
+  long j0, index[LANES];
+  int l;
+"""
+
+
+def lanes_source(casadi_c: str, lanes: int = LANES) -> str:
+    """The plant step's C for blocks of ``lanes`` units: CasADi's generated statements of one unit, each variable
+    an array over the block, the statements grouped into loops over the block between the tanh calls (the
+    dead-time term; the rest vectorizes), inputs and outputs (dimension, unit) row-major over n units."""
+    body = casadi_c[casadi_c.index("static int casadi_f0("):]
+    body = body[body.index("{") + 1:body.index("  return 0;\n}")]
+    head, segments, current = [_LANES_HEADER % lanes], [], []
+
+    def close() -> None:
+        if current:
+            segments.append("    for (l = 0; l < LANES; l++) {\n" + "".join(current) + "    }\n")
+            current.clear()
+
+    for line in (raw.strip() for raw in body.splitlines()):
+        if not line:
+            continue
+        if line.startswith("casadi_real "):
+            names = [name.strip() for name in line[len("casadi_real "):].rstrip(";").split(",")]
+            head.append("  double " + ", ".join(f"{name}[LANES]" for name in names) + ";\n")
+        elif match := re.fullmatch(r"(a\d+)=arg\[(\d)\]\? arg\[\d\]\[(\d+)\] : 0;", line):
+            current.append(f"      {match[1]}[l] = in{match[2]}[{match[3]} * n + index[l]];\n")
+        elif match := re.fullmatch(r"if \(res\[0\]!=0\) res\[0\]\[(\d+)\]=(a\d+);", line):
+            close()
+            segments.append(f"    for (l = 0; l < LANES; l++) if (j0 + l < n) out0[{match[1]} * n + j0 + l] = "
+                            f"{match[2]}[l];\n")
+        elif (match := re.fullmatch(r"(a\d+)=([^;]*);", line)) and _arithmetic(match[2]):
+            statement = f"{match[1]}[l] = " + re.sub(r"\b(a\d+)\b", r"\1[l]", match[2]) + ";\n"
+            if "tanh" in statement:
+                close()
+                segments.append("    for (l = 0; l < LANES; l++) " + statement)
+            else:
+                current.append("      " + statement)
+        else:
+            raise ValueError(f"the plant's generated C has an unexpected line: {line[:80]!r}")
+    close()
+    return "".join([*head, "  for (j0 = 0; j0 < n; j0 += LANES) {\n",
+                    "    for (l = 0; l < LANES; l++) index[l] = j0 + l < n ? j0 + l : n - 1;\n", *segments,
+                    "  }\n}\n"])
+
+
+def _arithmetic(expression: str) -> bool:
+    """True for CasADi's statement right-hand sides: variables a<k>, numbers, operators and its helpers."""
+    bare = re.sub(r"\b(casadi_fmax|casadi_fmin|casadi_sq|casadi_fabs|casadi_sign|tanh)\(", "(", expression)
+    return re.fullmatch(r"(a\d+|[0-9.eE]+|[-+*/()?:<>!=,\s])*", bare) is not None
+
+
+class _LanesStep:
+    """The compiled block plant through ctypes: step(x (6, m), u (m,), h (m,), par (P, m)) -> x (6, m)."""
+
+    def __init__(self, library: Any) -> None:
+        import ctypes
+
+        self._library = library
+        self._function = library.seca_plant_lanes
+        pointer = ctypes.POINTER(ctypes.c_double)
+        self._function.argtypes = [ctypes.c_long, pointer, pointer, pointer, pointer, pointer]
+        self._pointer = pointer
+
+    def __call__(self, state: np.ndarray, voltage: np.ndarray, h: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+        arrays = [np.ascontiguousarray(a, dtype=float) for a in (state, voltage, h, vectors)]
+        out = np.empty((6, state.shape[1]))
+        self._function(state.shape[1], *(a.ctypes.data_as(self._pointer) for a in (*arrays, out)))
+        return out
+
+
+class _MappedStep:
+    """CasADi's virtual machine over the columns (``Function.map``, serial), the same call signature."""
+
+    def __init__(self, substeps: int) -> None:
+        self.substeps = substeps
+
+    def __call__(self, state: np.ndarray, voltage: np.ndarray, h: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+        step = mapped_step(self.substeps, state.shape[1])
+        return np.asarray(step(state, voltage[None, :], h[None, :], vectors))
 
 
 @cache
-def compiled_step(substeps: int) -> ca.Function:
-    """The RK4 step of :mod:`seca.simulation.plant` as C: CasADi's code generation of ``_step_function``,
-    compiled in a private temporary folder (mkdtemp, 0700, deleted once loaded) and loaded with
-    ``casadi.external``; about 3x faster than the virtual machine. Used only if it gives the virtual machine's
-    numbers bit for bit on a test batch; the virtual machine otherwise (and without a C compiler)."""
+def compiled_step(substeps: int) -> Any:
+    """The RK4 step of :mod:`seca.simulation.plant` for a batch of units: CasADi's C of ``_step_function``
+    (:func:`lanes_source`), compiled in a private temporary folder (mkdtemp, 0700, deleted once loaded) and loaded
+    with ctypes, 4x faster than CasADi's virtual machine here (AVX-512, 8 units a block). Used only if it gives
+    the virtual machine's numbers bit for bit on a test batch (:func:`_agrees`); the virtual machine otherwise,
+    without a C compiler, or with ``SECA_SWEEP_PLANT=casadi``."""
+    import ctypes
     import os
     import shutil
     import subprocess
 
-    function = _step_function(substeps)
+    machine = _MappedStep(substeps)
     compiler = shutil.which("cc") or shutil.which("gcc")
     if compiler is None or os.environ.get("SECA_SWEEP_PLANT") == "casadi":
-        return function
+        return machine
     folder = tempfile.mkdtemp(prefix="seca-plant-")
     try:
         generator = ca.CodeGenerator("seca_plant_step.c", {"with_header": False})
-        generator.add(function)
+        generator.add(_step_function(substeps))
         generator.generate(folder + os.sep)
-        library = os.path.join(folder, "libseca_plant_step.so")
-        result = subprocess.run([compiler, *PLANT_C_FLAGS, os.path.join(folder, "seca_plant_step.c"), "-o",
-                                 library, "-lm"], capture_output=True, text=True, check=False)
+        source = Path(folder) / "seca_plant_lanes.c"
+        source.write_text(lanes_source((Path(folder) / "seca_plant_step.c").read_text()), encoding="utf-8")
+        library = Path(folder) / "libseca_plant_lanes.so"
+        result = subprocess.run([compiler, *PLANT_C_FLAGS, str(source), "-o", str(library), "-lm"],
+                                capture_output=True, text=True, check=False)
         if result.returncode != 0:
-            return function
-        compiled = ca.external(function.name(), library)
+            return machine
+        compiled = _LanesStep(ctypes.CDLL(str(library)))
+    except (OSError, ValueError):
+        return machine
     finally:
         shutil.rmtree(folder, ignore_errors=True)
-    return compiled if _agrees(compiled, function) else function
+    return compiled if _agrees(compiled, machine) else machine
 
 
-def _agrees(compiled: ca.Function, function: ca.Function, units: int = 64) -> bool:
-    """Bit-for-bit agreement of two plant steps on a spread of states, voltages and plants (seeded)."""
+def _agrees(compiled: Any, machine: Any, units: int = 64) -> bool:
+    """Bit-for-bit agreement of two batch plant steps on a spread of states, voltages and plants (seeded), the
+    resting state (exact zeros: the ties of fmax/fmin and sign) included."""
     generator = np.random.default_rng(0)
     state = generator.normal(0.0, 1.0, (6, units)) * np.array([[5.0], [3.0], [100.0], [0.01], [0.5], [30.0]])
     state[5] += 25.0
+    state[:, :4] = 0.0
+    state[5, :4] = 25.0
     vectors = np.column_stack([PlantParameters({"R_m": 0.6, "L_m": 3e-4, "k_m": 0.05, "k_t": 0.05, "J_m": 8e-5,
                                                 "T_coulomb_m": 0.02, "T_static_m": 0.026, "b_viscous_m": 1e-5,
                                                 "N_g": 250.0, "k_a": 1.5e4, "J_a": 0.02, "T_coulomb_a": 2.0,
@@ -248,16 +351,18 @@ def _agrees(compiled: ca.Function, function: ca.Function, units: int = 64) -> bo
                                                 "gear_back_loss": 0.2, "cushion_progression": 0.4,
                                                 "cushion_compression": 4e-4, "k_stop": 4e7,
                                                 "solid_compression": 2e-3}).vector()] * units)
-    arguments = (state, generator.uniform(-12.0, 12.0, (1, units)), np.full((1, units), 5e-5), vectors)
-    return bool(np.array_equal(np.asarray(compiled.map(units, "serial")(*arguments)),
-                               np.asarray(function.map(units, "serial")(*arguments))))
+    voltage = generator.uniform(-12.0, 12.0, units)
+    voltage[:2] = 0.0
+    arguments = (state, voltage, np.full(units, 5e-5), vectors)
+    first, second = compiled(*arguments), machine(*arguments)
+    return bool(np.array_equal(first, second) and np.array_equal(np.signbit(first), np.signbit(second)))
 
 
 @cache
 def mapped_step(substeps: int, units: int) -> ca.Function:
-    """The RK4 step of :mod:`seca.simulation.plant` over ``units`` columns (CasADi map, serial: Dask's workers
-    are the parallelism), compiled where it can be (:func:`compiled_step`)."""
-    return compiled_step(substeps).map(units, "serial")
+    """The RK4 step of :mod:`seca.simulation.plant` over ``units`` columns in CasADi's virtual machine (map,
+    serial: Dask's workers are the parallelism)."""
+    return _step_function(substeps).map(units, "serial")
 
 
 @dataclasses.dataclass
@@ -303,8 +408,7 @@ class BatchPlant:
 
     def _integrate(self, voltage: np.ndarray, fraction: np.ndarray, columns: Any) -> None:
         state, h, vectors = self.state[:, columns], self.h[columns] * fraction, self.vectors[:, columns]
-        step = mapped_step(self.substeps, state.shape[1])
-        self.state[:, columns] = np.asarray(step(state, voltage[None, :], h[None, :], vectors))
+        self.state[:, columns] = compiled_step(self.substeps)(state, voltage, h, vectors)
 
     @property
     def stroke(self) -> np.ndarray:

@@ -17,13 +17,15 @@ from conftest import require_tool
 from seca.paths import REPO_ROOT
 from seca.simulation.batch import (
     _agrees,
+    _LanesStep,
+    _MappedStep,
     compiled_step,
+    lanes_source,
     run_units,
     run_units_loop,
     single_unit_hardware,
     write_unit,
 )
-from seca.simulation.plant import _step_function
 from seca.simulation.sweep_file import load_sweep
 
 HARDWARE = REPO_ROOT / "examples" / "hardware" / "seca_reference.toml"
@@ -247,13 +249,21 @@ def test_per_unit_refuses_a_unit_seca_generate_refuses(tmp_path: Path) -> None:
 
 
 def test_compiled_plant_is_the_virtual_machine_bit_for_bit() -> None:
-    """The plant's RK4 compiled from CasADi's C equals CasADi's virtual machine (the single-unit plant) bit for
-    bit on a spread of states; the check sees a different step (10 substeps instead of 20)."""
+    """The plant's RK4 compiled for blocks of units equals CasADi's virtual machine (the single-unit plant's
+    evaluator) bit for bit, signs of zero included, on a spread of states and at rest; the check sees a different
+    step (10 substeps instead of 20)."""
     require_tool("gcc")
     compiled = compiled_step(20)
-    assert compiled.class_name() == "External"
-    assert _agrees(compiled, _step_function(20), units=256)
-    assert not _agrees(compiled, _step_function(10))
+    assert isinstance(compiled, _LanesStep)
+    assert _agrees(compiled, _MappedStep(20), units=261)  # 261: a last block of 5 units of 8
+    assert not _agrees(compiled, _MappedStep(10))
+
+
+def test_lanes_source_refuses_unknown_statements() -> None:
+    """The block C is made from CasADi's statement forms only; another form is refused (the plant then runs on
+    the virtual machine)."""
+    with pytest.raises(ValueError, match="unexpected line"):
+        lanes_source("static int casadi_f0(const casadi_real** arg) {\n  a00=foo[1];\n  return 0;\n}\n")
 
 
 def test_import_does_not_import_sympy() -> None:
