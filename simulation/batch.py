@@ -319,9 +319,12 @@ def compiled_step(substeps: int) -> Any:
         source = Path(folder) / "seca_plant_lanes.c"
         source.write_text(lanes_source((Path(folder) / "seca_plant_step.c").read_text()), encoding="utf-8")
         library = Path(folder) / "libseca_plant_lanes.so"
-        result = subprocess.run([compiler, *PLANT_C_FLAGS, str(source), "-o", str(library), "-lm"],
-                                capture_output=True, text=True, check=False)
-        if result.returncode != 0:
+        for flags in (PLANT_C_FLAGS, tuple(flag for flag in PLANT_C_FLAGS if flag != "-march=native")):
+            result = subprocess.run([compiler, *flags, str(source), "-o", str(library), "-lm"],
+                                    capture_output=True, text=True, check=False)
+            if result.returncode == 0:
+                break
+        else:
             return machine
         compiled = _LanesStep(ctypes.CDLL(str(library)))
     except (OSError, ValueError):
