@@ -4,7 +4,9 @@ runs in, the batch equals the loop of single-unit runs, and both equal `seca sim
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
+import os
 import subprocess
 import sys
 import tomllib
@@ -257,6 +259,31 @@ def test_compiled_plant_is_the_virtual_machine_bit_for_bit() -> None:
     assert isinstance(compiled, _LanesStep)
     assert _agrees(compiled, _MappedStep(20), units=261)  # 261: a last block of 5 units of 8
     assert not _agrees(compiled, _MappedStep(10))
+
+
+@pytest.mark.slow
+def test_compiled_plant_is_cached_and_a_tampered_library_is_rebuilt(tmp_path: Path) -> None:
+    """The block plant's library is kept in seca's private cache (XDG_CACHE_HOME/seca/plant-lanes): a second
+    process loads it; one whose bytes no longer match the recorded sha256 is rebuilt, not loaded."""
+    require_tool("gcc")
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path)}
+    probe = "from seca.simulation.batch import compiled_step; print(type(compiled_step(20)).__name__)"
+
+    def run() -> str:
+        out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, check=True)
+        return out.stdout.split()[0]
+
+    assert run() == "_LanesStep"
+    folder = tmp_path / "seca" / "plant-lanes"
+    library = next(folder.glob("*.so"))
+    assert oct(library.stat().st_mode & 0o777) == "0o700" and oct(folder.stat().st_mode & 0o777) == "0o700"
+    built = library.stat().st_mtime_ns
+    assert run() == "_LanesStep" and library.stat().st_mtime_ns == built  # loaded, not rebuilt
+    with library.open("ab") as stream:
+        stream.write(b"tampered")
+    assert run() == "_LanesStep"
+    record = library.with_suffix(".sha256").read_text().strip()
+    assert hashlib.sha256(library.read_bytes()).hexdigest() == record and b"tampered" not in library.read_bytes()
 
 
 def test_lanes_source_refuses_unknown_statements() -> None:
