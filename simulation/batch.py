@@ -580,9 +580,9 @@ class _Engagement:
 
 def _engagement_setup(module: Any, params: Sequence[Any], scenarios: Sequence[dict[str, Any]]) -> _Engagement:
     traj = scenarios[0]["trajectory"]
-    if any(s["trajectory"] != traj or s.get("plant", {}).get("slip_speed_start") !=
-           scenarios[0].get("plant", {}).get("slip_speed_start") for s in scenarios):
-        raise ValueError("the units of an engagement batch share the trajectory and the slip profile")
+    clutch = clutch_settings(scenarios[0].get("plant", {}))
+    if any(s["trajectory"] != traj or clutch_settings(s.get("plant", {})) != clutch for s in scenarios):
+        raise ValueError("the units of an engagement batch share the trajectory and the clutch's mu(slip, T)")
     t = np.arange(round(traj["duration"] / params[0].T_s)) * params[0].T_s
     mus, forces, plants = [], [], []
     for p, scenario in zip(params, scenarios, strict=True):
@@ -596,8 +596,7 @@ def _engagement_setup(module: Any, params: Sequence[Any], scenarios: Sequence[di
         plants.append(plant_parameters(p, scenario.get("mismatch", {}), mu=mu, effects=scenario.get("plant", {}),
                                        force_scale=force_limit(view, p.mu_min)))
         mus.append(mu)
-    return _Engagement(traj, t, np.array(mus), np.array(forces), BatchPlant(plants),
-                       clutch_settings(scenarios[0].get("plant", {})))
+    return _Engagement(traj, t, np.array(mus), np.array(forces), BatchPlant(plants), clutch)
 
 
 def _normal_force(plant: BatchPlant) -> np.ndarray:
