@@ -242,6 +242,9 @@ def _scenario(source: str, folder: Path, name: str, table: Any) -> tuple[Path | 
         if not isinstance(raw, str) or not raw or "\x00" in raw:
             raise _refuse(source, f"{key}.file", "a path (text)", f"got {show(repr(raw))[:60]}")
         path = folder / raw
+        if path.is_file() and path.stat().st_size > MAX_FILE_BYTES:
+            raise _refuse(source, f"{key}.file", f"a scenario file of at most {MAX_FILE_BYTES} bytes",
+                          f"{show(path.name)[:60]} is larger")
         try:
             return path, load_scenario(path)
         except HardwareError as error:

@@ -121,6 +121,10 @@ def test_file_refusals_are_one_line_and_escaped(tmp_path: Path) -> None:
     big.write_text("# " + "x" * 70000, encoding="utf-8")
     with pytest.raises(HardwareError, match="at most"):
         load_sweep(big)
+    (tmp_path / "huge.toml").write_text("# " + "x" * 70000, encoding="utf-8")
+    with pytest.raises(HardwareError, match="at most") as caught:
+        load_sweep(sweep(tmp_path, "[scenario.free_space]\nfile = 'huge.toml'\n"))
+    assert caught.value.key.endswith("scenario.free_space.file")
     latin = tmp_path / "latin.toml"
     latin.write_bytes(b"seed = 1 # \xff\n")
     with pytest.raises(HardwareError, match="UTF-8"):
