@@ -15,8 +15,9 @@ A unit is files: :func:`single_unit_hardware` gives its hardware TOML and its sc
   ``Plant.advance`` and ``simulate_engagement`` do for one;
 - the controller, ``mode = "shared"``: the nominal generated controller for every unit (one ``Controller``);
   ``mode = "per_unit"`` (end-of-line calibration): each unit's controller is the generation from its *measured*
-  values, which are the drawn true values of the calibrated tolerances (an ideal measurement; the others stay
-  nominal in the unit's file). The generated NumPy code is the same text for every hardware file except
+  values: the drawn true values of the calibrated tolerances, times 1 + e with e ~ N(0, sigma) where the sweep
+  states a measurement error (``[per_unit.measurement_error]``; else an ideal measurement); the uncalibrated
+  ones stay nominal in the unit's file. The generated NumPy code is the same text for every hardware file except
   ``DEFAULT_PARAMS`` (its stages print ``params.<name>``), so the regeneration is the unit's ``Params`` (the
   hardware values, the default gains and the derived constants exactly as ``seca generate`` computes them, by
   :func:`seca.codegen.context.parameter_values`), and the batch runs one ``Controller`` whose ``Params`` fields are
@@ -91,8 +92,13 @@ def unit_scenario(spec: SweepSpec, name: str, drawn: dict[str, float]) -> dict[s
     mismatch = scenario.setdefault("mismatch", {})
     plant = scenario.setdefault("plant", {})
     for tolerance in spec.tolerances:
-        factor = drawn[tolerance.name]
-        if tolerance.name in spec.calibrated:
+        # the controller's file holds the nominal value (uncalibrated) or the measured one: the plant is the file
+        # times true / file
+        if tolerance.name not in spec.calibrated:
+            factor = drawn[tolerance.name]
+        elif tolerance.name in spec.measurement_error:
+            factor = 1.0 / drawn[f"{tolerance.name}_measurement"]
+        else:
             continue
         if tolerance.name == "gap":
             plant["kiss_point_offset_fraction"] = (1.0 + plant.get("kiss_point_offset_fraction", 0.0)) * factor - 1.0
@@ -119,9 +125,10 @@ def unit_hardware_text(spec: SweepSpec, drawn: dict[str, float]) -> str:
 
     document = tomllib.loads(text)
     for name in spec.calibrated:
+        measured = drawn[name] * drawn.get(f"{name}_measurement", 1.0)
         for qualified in TOLERANCES[name][0]:
             section, key = qualified.split(".")
-            document[section][key] = spec.nominal[qualified] * drawn[name]
+            document[section][key] = spec.nominal[qualified] * measured
     return "# a unit of a seca sweep: the nominal hardware with its measured values (SI units)\n" + tomli_w.dumps(
         document)
 

@@ -123,12 +123,15 @@ class SweepSpec:
     calibrated: tuple[str, ...] = field(default=())  # per_unit: the tolerances the end of line measures
     nominal: dict[str, float] = field(default_factory=dict)  # SI values of the hardware keys, by qualified key
     audit: bool = True  # per_unit: each unit's generation passes the audit gate of seca generate
+    measurement_error: dict[str, float] = field(default_factory=dict)  # per_unit: relative sigma by tolerance
 
     def parameter_names(self) -> tuple[str, ...]:
         """The drawn columns in their fixed order: each tolerance's factor x / x_nom (the order of
-        :data:`TOLERANCES`), then ``temperature_c`` and ``mu``."""
+        :data:`TOLERANCES`), then ``temperature_c`` and ``mu``, then (per_unit) each measurement's factor
+        x_measured / x as ``<name>_measurement``."""
         listed = {t.name for t in self.tolerances}
-        return (*(name for name in TOLERANCES if name in listed), *CONDITIONS)
+        return (*(name for name in TOLERANCES if name in listed), *CONDITIONS,
+                *(f"{name}_measurement" for name in TOLERANCES if name in self.measurement_error))
 
     def tolerance(self, name: str) -> Tolerance | None:
         return next((t for t in self.tolerances if t.name == name), None)
@@ -303,10 +306,10 @@ def load_sweep(path: Path) -> SweepSpec:
     mu_range = nominal["clutch.mu_min"], nominal["clutch.mu_max"]
     mu = _range(source, "mu", document["mu"], *mu_range) if "mu" in document else mu_range
     spec = _spec_items(source, document.get("spec", {}), scenarios)
-    calibrated, audit = _calibrated(source, document.get("per_unit"), mode, tolerances)
+    calibrated, audit, measurement = _calibrated(source, document.get("per_unit"), mode, tolerances)
     return SweepSpec(path, hardware, samples, seed, mode, scenarios, {n: f for n, (f, _) in loaded.items()},
                      {n: t for n, (_, t) in loaded.items()}, tolerances, temperature, copper, mu, spec, variant,
-                     calibrated, nominal, audit)
+                     calibrated, nominal, audit, measurement)
 
 
 def _check_scenario(source: str, name: str, scenario: dict[str, Any], nominal: dict[str, float]) -> None:
@@ -370,24 +373,31 @@ def _spec_items(source: str, table: Any, scenarios: tuple[str, ...]) -> dict[str
 
 
 def _calibrated(source: str, table: Any, mode: str, tolerances: tuple[Tolerance, ...]
-                ) -> tuple[tuple[str, ...], bool]:
-    """per_unit: the tolerances the end of line measures (``per_unit.calibrated``; default: every one) and
-    whether each unit's generation runs the audit gate (``per_unit.audit``, default true, as seca generate)."""
+                ) -> tuple[tuple[str, ...], bool, dict[str, float]]:
+    """per_unit: the tolerances the end of line measures (``per_unit.calibrated``; default: every one), whether
+    each unit's generation runs the audit gate (``per_unit.audit``, default true, as seca generate) and the
+    measurement errors (``[per_unit.measurement_error]``: a relative sigma per calibrated tolerance; none: the
+    measured value is the true one)."""
     listed = tuple(t.name for t in tolerances)
     if table is None:
-        return (listed if mode == "per_unit" else ()), True
+        return (listed if mode == "per_unit" else ()), True, {}
     table = _table(source, "per_unit", table)
-    _known(source, "per_unit.", table, ("calibrated", "audit"))
+    _known(source, "per_unit.", table, ("calibrated", "audit", "measurement_error"))
     if mode != "per_unit":
         raise _refuse(source, "per_unit", "only with mode = \"per_unit\"", "a shared controller calibrates nothing")
     names = table.get("calibrated", list(listed))
     if not isinstance(names, list) or not all(isinstance(n, str) and n in listed for n in names):
         raise _refuse(source, "per_unit.calibrated", f"a list of the file's tolerances ({', '.join(listed)})",
                       f"got {show(repr(names))[:60]}")
+    calibrated = tuple(name for name in listed if name in names)
     audit = table.get("audit", True)
     if not isinstance(audit, bool):
         raise _refuse(source, "per_unit.audit", "true or false", f"got {show(repr(audit))[:60]}")
-    return tuple(name for name in listed if name in names), audit
+    errors = _table(source, "per_unit.measurement_error", table.get("measurement_error", {}))
+    _known(source, "per_unit.measurement_error.", errors, calibrated)
+    measurement = {name: _number(source, f"per_unit.measurement_error.{name}", errors[name], 0.0, 0.3)
+                   for name in TOLERANCES if name in errors}
+    return calibrated, audit, measurement
 
 
 def _nominal(source: str, hardware: Path) -> dict[str, float]:
@@ -410,24 +420,29 @@ def _nominal(source: str, hardware: Path) -> dict[str, float]:
 
 
 def uniform_numbers(seed: int, index: int) -> np.ndarray:
-    """One uniform number in (0, 1) per draw slot (:data:`TOLERANCES`, then :data:`CONDITIONS`) of unit
-    ``index``: ``default_rng([seed, index])``, shifted by half a step (2^-54) off 0."""
+    """One uniform number in (0, 1) per draw slot (:data:`TOLERANCES`, then :data:`CONDITIONS`, then a
+    measurement error per tolerance) of unit ``index``: ``default_rng([seed, index])``, shifted by half a step
+    (2^-54) off 0. Each slot is fixed: a unit's draw of one parameter does not depend on the others listed."""
     if isinstance(index, bool) or not isinstance(index, int | np.integer) or index < 0:
         raise ValueError(f"index: a unit index is an integer >= 0, got {index!r}")
     generator = np.random.default_rng([int(seed), int(index)])
-    return generator.random(len(TOLERANCES) + len(CONDITIONS)) + 2.0**-54
+    return generator.random(2 * len(TOLERANCES) + len(CONDITIONS)) + 2.0**-54
 
 
 def draw_unit(spec: SweepSpec, index: int) -> dict[str, float]:
     """Unit ``index``'s drawn values, by :meth:`SweepSpec.parameter_names`: each tolerance's factor x / x_nom
-    (of its first hardware key), ``temperature_c`` (deg C, uniform over the range) and ``mu`` (uniform). They
-    depend only on (seed, index)."""
+    (of its first hardware key), ``temperature_c`` (deg C, uniform over the range), ``mu`` (uniform) and, per
+    unit, each calibrated value's measurement factor 1 + e, e ~ N(0, sigma). They depend only on (seed, index)."""
+    from scipy.special import ndtri
+
     u = uniform_numbers(spec.seed, index)
-    slots = {name: k for k, name in enumerate((*TOLERANCES, *CONDITIONS))}
+    slots = {name: k for k, name in enumerate((*TOLERANCES, *CONDITIONS, *(f"{n}_measurement" for n in TOLERANCES)))}
     drawn: dict[str, float] = {}
     for tolerance in spec.tolerances:
         nominal = spec.nominal[TOLERANCES[tolerance.name][0][0]]
         drawn[tolerance.name] = tolerance.factor(float(u[slots[tolerance.name]]), nominal)
     for name, (low, high) in (("temperature_c", spec.temperature), ("mu", spec.mu)):
         drawn[name] = float(low + (high - low) * u[slots[name]]) if high > low else float(low)
+    for name, sigma in spec.measurement_error.items():
+        drawn[f"{name}_measurement"] = float(1.0 + sigma * ndtri(u[slots[f"{name}_measurement"]]))
     return {name: drawn[name] for name in spec.parameter_names()}

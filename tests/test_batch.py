@@ -234,6 +234,28 @@ def test_per_unit_controllers_equal_their_generation(tmp_path: Path) -> None:
     assert not np.array_equal(shared["free_space.stroke_rms_mm"], batch["free_space.stroke_rms_mm"])
 
 
+def test_per_unit_measurement_error(tmp_path: Path) -> None:
+    """A measurement error: the unit's file holds the true value times its measurement factor, the plant stays the
+    true unit (file x true / measured), and the batch still equals the generation of each unit's file."""
+    errors = "[per_unit]\nmeasurement_error = {R_m = 0.02, gap = 0.01, k_p = 0.03}\n"
+    path = make_sweep(tmp_path, "per_unit")
+    path.write_text(path.read_text(encoding="utf-8") + errors, encoding="utf-8")
+    spec = load_sweep(path)
+    assert spec.parameter_names()[-3:] == ("k_p_measurement", "gap_measurement", "R_m_measurement")
+    from seca.simulation.sweep_file import draw_unit
+
+    drawn = draw_unit(spec, 1)
+    text, scenarios = single_unit_hardware(spec, 1)
+    assert tomllib.loads(text)["motor"]["R_m"] == 0.6 * (drawn["R_m"] * drawn["R_m_measurement"])
+    assert scenarios["free_space"]["mismatch"]["R_m_factor"] == 1.0 / drawn["R_m_measurement"]
+    assert 0.6 * drawn["R_m"] * drawn["R_m_measurement"] / drawn["R_m_measurement"] == pytest.approx(
+        0.6 * drawn["R_m"], rel=1e-15)
+    batch = run_units(spec, range(2))
+    same(batch, run_units_loop(spec, range(2)))
+    ideal = run_units(dataclasses.replace(spec, measurement_error={}), range(2))
+    assert not np.array_equal(ideal["free_space.stroke_rms_mm"], batch["free_space.stroke_rms_mm"])
+
+
 def test_per_unit_refuses_a_unit_seca_generate_refuses(tmp_path: Path) -> None:
     """A unit whose measured free stroke (0.05 mm) is below the plausible range is refused by both routes: NaN
     metrics, refused, not passed; the other units run."""

@@ -72,6 +72,10 @@ def test_reference_sweep_loads() -> None:
     ("[per_unit]\ncalibrated = []\n", "per_unit", "only with mode"),
     ("mode = 'per_unit'\n[per_unit]\ncalibrated = ['k_p']\n", "per_unit.calibrated", "a list of the file's"),
     ("mode = 'per_unit'\n[per_unit]\naudit = 'no'\n", "per_unit.audit", "true or false"),
+    ("mode = 'per_unit'\n[tolerances.k_p]\ndistribution = 'normal'\nsigma = 0.05\n[per_unit]\ncalibrated = ['k_p']\n"
+     "measurement_error = {R_m = 0.01}\n", "per_unit.measurement_error.R_m", "a key of k_p"),
+    ("mode = 'per_unit'\n[tolerances.k_p]\ndistribution = 'normal'\nsigma = 0.05\n[per_unit]\n"
+     "measurement_error = {k_p = 0.5}\n", "per_unit.measurement_error.k_p", "a finite number in [0, 0.3]"),
     ("[scenario.engagement]\nfile = 'x.toml'\n", "scenario.engagement", "a key of free_space"),
     ("[scenario.free_space]\nfile = 'missing.toml'\n", "scenario.free_space.file", "a readable TOML scenario"),
     ("[scenario.free_space]\nmismatch = {}\n", "scenario.free_space.trajectory", "required in an inline"),
@@ -140,7 +144,10 @@ def test_draws_depend_only_on_seed_and_index(tmp_path: Path) -> None:
     assert draw_unit(one, 3) == draw_unit(one, 3)
     assert draw_unit(one, 3)["k_p"] != draw_unit(one, 4)["k_p"]
     assert not np.array_equal(uniform_numbers(3, 0), uniform_numbers(4, 0))
-    assert uniform_numbers(3, 0).shape == (len(TOLERANCES) + 2,)
+    assert uniform_numbers(3, 0).shape == (2 * len(TOLERANCES) + 2,)
+    # the measurement slots come after the others: adding them did not change the earlier draws
+    prefix = np.random.default_rng([3, 0]).random(len(TOLERANCES) + 2) + 2.0**-54
+    assert np.array_equal(uniform_numbers(3, 0)[:len(TOLERANCES) + 2], prefix)
     assert np.all((uniform_numbers(3, 0) > 0) & (uniform_numbers(3, 0) < 1))
 
 
