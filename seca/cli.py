@@ -1,4 +1,4 @@
-"""The `seca` command line: `seca generate`, `seca audit`, `seca validate`."""
+"""The `seca` command line: `seca generate`, `seca audit`, `seca validate`, `seca simulate`, `seca sweep`."""
 
 from __future__ import annotations
 
@@ -92,6 +92,8 @@ def _parser() -> argparse.ArgumentParser:
                                "procedure, written otherwise (default: seca-tuned-gains.json)")
     simulate.add_argument("--retune", action="store_true", help="tune: search again even if FILE matches")
 
+    _sweep_parser(commands)
+
     validate = commands.add_parser(
         "validate", help="check a hardware file against the rules of docs/hardware.md and print the report",
         description="Parse a hardware file and evaluate every physical rule (units, positivity, mu range, "
@@ -103,6 +105,38 @@ def _parser() -> argparse.ArgumentParser:
     validate.add_argument("--allow-implausible", action="store_true",
                         help="accept values outside their plausible range (docs/hardware.md) with a warning")
     return parser
+
+
+def _sweep_parser(commands: argparse._SubParsersAction) -> None:
+    sweep = commands.add_parser(
+        "sweep", help="Monte Carlo over production tolerances: yield against a spec and which tolerance hurts most",
+        description="Draw units from the tolerances of a sweep file (TOML: the nominal hardware file, a "
+                    "distribution per parameter, scenarios, samples, seed, the spec), simulate them in batches on a "
+                    "Dask cluster (a local one by default), write each chunk of units as Parquet into the output "
+                    "folder (a rerun resumes; a folder of another sweep is refused), and summarize: percentiles, "
+                    "yield with its confidence interval, worst units, rank correlation (and Sobol indices) of each "
+                    "metric with each tolerance; summary.json, report.md, report.html and a tornado chart.")
+    sweep.add_argument("sweep", type=Path, help="the sweep file (TOML)")
+    sweep.add_argument("--out", type=Path, metavar="DIR",
+                       help="output folder for the chunks and the report (default: sweep-<file name>); written only "
+                            "when it is new, empty or this sweep's own")
+    sweep.add_argument("--workers", metavar="N", default=None,
+                       help="worker processes of the local cluster, one thread each (default: the number of cores)")
+    sweep.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on an existing Dask cluster instead (tcp://host:8786); it is left running")
+    sweep.add_argument("--chunk-size", metavar="N", default=None,
+                       help="units per task and per Parquet file (default: 200, or what the folder was started with)")
+    sweep.add_argument("--sobol", metavar="N", default=None,
+                       help="also run a Saltelli design of N base samples, N x (tolerances + 2) units, and report "
+                            "Sobol indices S1 and ST (SALib); the sweep file's [sensitivity] table can ask for it too")
+    sweep.add_argument("--unit", metavar="INDEX", default=None,
+                       help="with --export: write one unit's hardware file and scenario, and print the seca simulate "
+                            "command that reruns it (no sweep is run)")
+    sweep.add_argument("--export", type=Path, metavar="DIR", help="the folder --unit writes into")
+    sweep.add_argument("--json", action="store_true", help="print summary.json on stdout instead of the summary")
+    sweep.add_argument("--quiet", action="store_true", help="no progress line on stderr")
+    sweep.add_argument("--allow-implausible", action="store_true",
+                       help="accept hardware values outside their plausible range (docs/hardware.md) with a warning")
 
 
 def _print_checks(report: object) -> None:
@@ -270,6 +304,90 @@ def _run_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _count(option: str, text: str | None, lowest: int = 1) -> int | None:
+    """An integer option given as text: None when absent, one-line refusal (exit 2) when not an integer >= lowest."""
+    if text is None:
+        return None
+    from seca.hardware import HardwareError
+
+    try:
+        value = int(text, 10)
+    except ValueError:
+        value = None
+    if value is None or value < lowest:
+        raise HardwareError(option, f"an integer >= {lowest}", f"got {show(text)!r}")
+    return value
+
+
+def _sweep_options(args: argparse.Namespace) -> dict[str, int | None]:
+    from seca.hardware import HardwareError
+    from seca.simulation.sweep import check_scheduler
+
+    options = {"workers": _count("--workers", args.workers), "chunk_size": _count("--chunk-size", args.chunk_size),
+               "sobol": _count("--sobol", args.sobol, 2), "unit": _count("--unit", args.unit, 0)}
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler)
+        if options["workers"] is not None:
+            raise HardwareError("--workers", "not with --scheduler", "the existing cluster has its own workers")
+    if (options["unit"] is None) != (args.export is None):
+        raise HardwareError("--unit" if options["unit"] is None else "--export", "--unit and --export go together",
+                            "give both to export one unit")
+    return options
+
+
+def _run_sweep(args: argparse.Namespace) -> int:
+    import os
+
+    options = _sweep_options(args)  # before anything is read or started
+    from seca.simulation import sweep
+    from seca.simulation.sweep_file import load_sweep
+
+    spec = load_sweep(args.sweep)
+    if options["unit"] is not None:
+        return _export_unit(args, spec, options["unit"])
+    out = args.out if args.out is not None else Path(f"sweep-{args.sweep.stem}")
+    workers = options["workers"] or os.cpu_count() or 1
+    try:
+        run = sweep.run_sweep(args.sweep, spec, out, workers=workers, scheduler=args.scheduler,
+                              chunk_size=options["chunk_size"], quiet=args.quiet or args.json)
+    except KeyboardInterrupt:
+        print(f"seca sweep: interrupted; the chunks written are kept in {show(out)}: the same command resumes",
+              file=sys.stderr)
+        return 130
+    document = _sweep_document(args, spec, run, options["sobol"], workers)
+    if args.json:
+        from seca.simulation.sweep_summary import dumps
+
+        sys.stdout.write(dumps(document))
+        return 0
+    from seca.simulation.sweep_summary import terminal_lines
+
+    where = args.scheduler or f"{workers} local worker{'s' if workers != 1 else ''}"
+    print(f"seca sweep: {show(args.sweep.name)}: {document['units']} units ({len(run.computed)} chunks computed, "
+          f"{len(run.reused)} resumed) in {run.seconds:.1f} s on {show(where)} -> {show(out)}")
+    for line in terminal_lines(document):
+        print(line)
+    print(f"  report: {show(out / 'report.html')}, {show(out / 'report.md')}, {show(out / 'summary.json')}")
+    return 0
+
+
+def _sweep_document(args: argparse.Namespace, spec: object, run: object, sobol: int | None, workers: int) -> dict:
+    from seca.simulation import sweep_report, sweep_summary
+
+    document = sweep_summary.summarize(run.table, spec.parameter_names(), str(args.sweep))  # type: ignore[attr-defined]
+    sweep_report.write_report(run.folder, document)  # type: ignore[attr-defined]
+    return document
+
+
+def _export_unit(args: argparse.Namespace, spec: object, unit: int) -> int:
+    from seca.simulation.sweep import export_unit
+
+    command = export_unit(spec, unit, args.export)
+    print(f"seca sweep: unit {unit} of {show(args.sweep.name)} -> {show(args.export)}")
+    print(f"  rerun: {show(command)}")
+    return 0
+
+
 def _run_validate(args: argparse.Namespace) -> int:
     from seca.hardware import load_hardware
     from seca.validation import validate
@@ -288,7 +406,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from seca.hardware import HardwareError, implausible_allowed
 
     runners = {"generate": _run_generate, "validate": _run_validate, "audit": _run_audit,
-               "simulate": _run_simulate}
+               "simulate": _run_simulate, "sweep": _run_sweep}
     try:
         with implausible_allowed(args.allow_implausible):
             return runners[args.command](args)

@@ -1,0 +1,240 @@
+"""The answer of `seca sweep`: the distribution of every metric, the yield against the spec, the worst units and
+the sensitivity of each metric to the tolerances.
+
+The table is one row per unit (:func:`seca.simulation.sweep.read_table`): ``unit``, the drawn parameters (the
+sweep file's tolerances), the metrics ``<scenario>.<metric>_<unit>`` (floats) and the verdicts (booleans:
+``passed`` and one per spec item). Everything here is computed from that table alone:
+
+- percentiles (1, 5, 50, 95, 99) of each metric over its finite values, a histogram and the empirical CDF
+  F(x) = #{values <= x} / n at the histogram's edges; non-finite values (a unit whose run diverged) counted apart;
+- the yield k / n (overall and per spec item) with its exact (Clopper-Pearson) binomial confidence interval: a
+  yield from n units is an estimate of the production yield, and the interval says how good;
+- the worst units of each metric with their drawn parameters, and the command that reruns one;
+- a sensitivity ranking per metric: Spearman's rank correlation rho between each drawn parameter and the metric
+  over the Monte Carlo sample (monotone effects, any scale; scipy.stats.spearmanr). Sobol indices (S1, ST with
+  confidence intervals) need their own Saltelli design and are computed by :func:`sobol_indices` (SALib).
+"""
+
+from __future__ import annotations
+
+import math
+import shlex
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from seca.codegen.output import show
+
+PERCENTILES = (1, 5, 50, 95, 99)
+#: the confidence level of every interval (yield, Sobol)
+CONFIDENCE = 0.95
+HISTOGRAM_BINS = 20
+WORST_UNITS = 5
+#: the tolerances named per metric in the terminal summary
+TOP_TOLERANCES = 3
+
+Table = dict[str, np.ndarray]
+
+
+def column_kinds(table: Table, parameters: Sequence[str]) -> tuple[list[str], list[str], list[str]]:
+    """(parameters, metrics, verdicts) of the table: the drawn parameters as the sweep file names them, the
+    float columns that are not parameters, the boolean columns other than ``passed``."""
+    drawn = [p for p in parameters if p in table]
+    verdicts = [n for n, v in table.items() if np.asarray(v).dtype == bool and n != "passed"]
+    metrics = [n for n, v in table.items() if n != "unit" and n not in drawn and np.asarray(v).dtype.kind == "f"]
+    return drawn, metrics, verdicts
+
+
+# --- distributions -------------------------------------------------------------------------------------------------
+
+def distribution(values: np.ndarray, bins: int = HISTOGRAM_BINS) -> dict[str, Any]:
+    """Percentiles (linear interpolation between order statistics), mean, extremes, histogram and empirical CDF of
+    the finite values; ``nonfinite`` counts the others."""
+    values = np.asarray(values, dtype=float)
+    finite = values[np.isfinite(values)]
+    document: dict[str, Any] = {"units": int(values.size), "nonfinite": int(values.size - finite.size)}
+    if finite.size == 0:
+        return document
+    quantiles = np.percentile(finite, PERCENTILES)
+    counts, edges = np.histogram(finite, bins=bins)
+    ordered = np.sort(finite)
+    cdf = np.searchsorted(ordered, edges, side="right") / finite.size
+    document.update({
+        "percentiles": {f"p{p}": float(q) for p, q in zip(PERCENTILES, quantiles, strict=True)},
+        "mean": float(finite.mean()), "min": float(ordered[0]), "max": float(ordered[-1]),
+        "histogram": {"edges": edges.tolist(), "counts": counts.tolist()},
+        "cdf": {"x": edges.tolist(), "F": cdf.tolist()},
+    })
+    return document
+
+
+# --- yield ---------------------------------------------------------------------------------------------------------
+
+def binomial_yield(passed: np.ndarray, confidence: float = CONFIDENCE) -> dict[str, Any]:
+    """k of n units pass: the yield k/n and its exact two-sided Clopper-Pearson interval at ``confidence``."""
+    from scipy.stats import binomtest
+
+    passed = np.asarray(passed, dtype=bool)
+    units, count = int(passed.size), int(passed.sum())
+    if units == 0:
+        return {"passed": 0, "units": 0, "fraction": None, "interval": None, "confidence": confidence}
+    interval = binomtest(count, units).proportion_ci(confidence_level=confidence, method="exact")
+    return {"passed": count, "units": units, "fraction": count / units,
+            "interval": [float(interval.low), float(interval.high)], "confidence": confidence,
+            "method": "Clopper-Pearson (exact binomial)"}
+
+
+# --- sensitivity ---------------------------------------------------------------------------------------------------
+
+def rank_correlations(table: Table, parameters: Sequence[str], metric: str) -> list[dict[str, Any]]:
+    """Spearman's rho (and its p-value) of ``metric`` with each drawn parameter, over the units where the metric
+    is finite; sorted by |rho|, largest first. A parameter that does not vary (no tolerance) has rho None, last."""
+    from scipy.stats import spearmanr
+
+    y = np.asarray(table[metric], dtype=float)
+    keep = np.isfinite(y)
+    rows = []
+    for name in parameters:
+        x = np.asarray(table[name], dtype=float)[keep]
+        if x.size < 3 or np.ptp(x) == 0 or np.ptp(y[keep]) == 0:
+            rows.append({"parameter": name, "rho": None, "p_value": None})
+            continue
+        result = spearmanr(x, y[keep])
+        rows.append({"parameter": name, "rho": float(result.statistic), "p_value": float(result.pvalue)})
+    return sorted(rows, key=lambda row: (row["rho"] is None, -abs(row["rho"] or 0.0), row["parameter"]))
+
+
+def sobol_problem(names: Sequence[str], bounds: Sequence[tuple[float, float]]) -> dict[str, Any]:
+    """SALib's problem: the tolerances as uniform ranges [low, high] (a normal's +-3 sigma, a list's extremes)."""
+    return {"num_vars": len(names), "names": list(names), "bounds": [[float(a), float(b)] for a, b in bounds]}
+
+
+def sobol_design(problem: dict[str, Any], base_samples: int, seed: int) -> np.ndarray:
+    """The Saltelli design of SALib: base_samples x (D + 2) points (first and total order, no second order)."""
+    from SALib.sample import sobol
+
+    return sobol.sample(problem, base_samples, calc_second_order=False, seed=seed)
+
+
+def sobol_indices(problem: dict[str, Any], outputs: np.ndarray, seed: int,
+                  confidence: float = CONFIDENCE) -> list[dict[str, Any]]:
+    """S1 and ST of one metric over the Saltelli design (SALib's estimators, bootstrap confidence intervals),
+    sorted by ST, largest first. Points whose metric is not finite make the indices undefined: None."""
+    from SALib.analyze import sobol
+
+    outputs = np.asarray(outputs, dtype=float)
+    if not np.all(np.isfinite(outputs)) or np.ptp(outputs) == 0:
+        return [{"parameter": n, "S1": None, "S1_conf": None, "ST": None, "ST_conf": None} for n in problem["names"]]
+    result = sobol.analyze(problem, outputs, calc_second_order=False, conf_level=confidence, seed=seed,
+                           print_to_console=False)
+    rows = [{"parameter": name, "S1": float(result["S1"][i]), "S1_conf": float(result["S1_conf"][i]),
+             "ST": float(result["ST"][i]), "ST_conf": float(result["ST_conf"][i])}
+            for i, name in enumerate(problem["names"])]
+    return sorted(rows, key=lambda row: (-row["ST"], row["parameter"]))
+
+
+# --- worst units ---------------------------------------------------------------------------------------------------
+
+def rerun_command(sweep_file: str, unit: int, export: str | None = None) -> str:
+    """The shell command that writes one unit's hardware file and scenario (quoted for a POSIX shell)."""
+    export = export or f"unit-{unit}"
+    return " ".join(shlex.quote(part) for part in ("seca", "sweep", sweep_file, "--unit", str(unit), "--export",
+                                                  export))
+
+
+def worst_units(table: Table, parameters: Sequence[str], metric: str, sweep_file: str,
+                count: int = WORST_UNITS) -> list[dict[str, Any]]:
+    """The ``count`` units with the largest value of ``metric`` (a non-finite value first: a diverged run is the
+    worst), with their drawn parameters, verdict and the command that reruns each."""
+    values = np.asarray(table[metric], dtype=float)
+    key = np.where(np.isfinite(values), values, np.inf)
+    order = np.lexsort((np.asarray(table["unit"]), -key))[:count]
+    rows = []
+    for i in order:
+        unit = int(table["unit"][i])
+        rows.append({"unit": unit, "value": float(values[i]),
+                     "passed": bool(table["passed"][i]) if "passed" in table else None,
+                     "parameters": {p: float(table[p][i]) for p in parameters},
+                     "command": rerun_command(sweep_file, unit)})
+    return rows
+
+
+# --- the whole answer ----------------------------------------------------------------------------------------------
+
+def summarize(table: Table, parameters: Sequence[str], sweep_file: str) -> dict[str, Any]:
+    """The summary document (summary.json): units, yield, distributions, rank correlations, worst units."""
+    drawn, metrics, verdicts = column_kinds(table, parameters)
+    units = int(np.asarray(table["unit"]).size)
+    document: dict[str, Any] = {
+        "sweep_file": sweep_file, "units": units, "parameters": drawn, "metrics": metrics,
+        "yield": {"overall": binomial_yield(table["passed"]) if "passed" in table else None,
+                  "items": {name: binomial_yield(table[name]) for name in verdicts}},
+        "distributions": {name: distribution(table[name]) for name in metrics},
+        "sensitivity": {"method": "spearman", "metrics": {name: rank_correlations(table, drawn, name)
+                                                          for name in metrics}},
+        "worst": {name: worst_units(table, drawn, name, sweep_file) for name in metrics},
+    }
+    return document
+
+
+def _percent(fraction: float | None) -> str:
+    return "-" if fraction is None else f"{100 * fraction:.1f} %"
+
+
+def yield_text(entry: dict[str, Any] | None) -> str:
+    """``93.4 % [92.9 %, 93.9 %] (9340 of 10000)`` with the confidence level."""
+    if not entry or entry["fraction"] is None:
+        return "no units"
+    low, high = entry["interval"]
+    return (f"{_percent(entry['fraction'])} [{_percent(low)}, {_percent(high)}] at "
+            f"{100 * entry['confidence']:.0f} % confidence ({entry['passed']} of {entry['units']} units)")
+
+
+def _ranking_text(rows: list[dict[str, Any]]) -> str:
+    ranked = [r for r in rows if r["rho"] is not None][:TOP_TOLERANCES]
+    return ", ".join(f"{show(r['parameter'])} (rho {r['rho']:+.2f})" for r in ranked) or "no tolerance varies"
+
+
+def terminal_lines(document: dict[str, Any]) -> list[str]:
+    """The terminal summary: the yield (overall, per spec item), each metric's median / p95 / p99 and its three
+    most influential tolerances, the worst unit and the command to rerun it."""
+    lines = [f"  yield {yield_text(document['yield']['overall'])}"]
+    lines += [f"    {show(name)}: {yield_text(entry)}" for name, entry in document["yield"]["items"].items()]
+    for name in document["metrics"]:
+        stats = document["distributions"][name]
+        if "percentiles" not in stats:
+            lines.append(f"  {show(name)}: no finite value ({stats['nonfinite']} units)")
+            continue
+        p = stats["percentiles"]
+        extra = f", {stats['nonfinite']} not finite" if stats["nonfinite"] else ""
+        lines.append(f"  {show(name)}: p50 {p['p50']:.4g}, p95 {p['p95']:.4g}, p99 {p['p99']:.4g}, max "
+                     f"{stats['max']:.4g}{extra}")
+        lines.append(f"    ranked by |rho|: {_ranking_text(document['sensitivity']['metrics'][name])}")
+        sobol = document.get("sobol", {}).get("metrics", {}).get(name)
+        if sobol:
+            ranked = [r for r in sobol if r["ST"] is not None][:TOP_TOLERANCES]
+            lines.append("    Sobol ST: " + ", ".join(f"{show(r['parameter'])} {r['ST']:.2f}+-{r['ST_conf']:.2f}"
+                                                     for r in ranked))
+        worst = document["worst"][name][:1]
+        for row in worst:
+            lines.append(f"    worst unit {row['unit']}: {row['value']:.4g}; rerun: {show(row['command'])}")
+    return lines
+
+
+def json_ready(value: Any) -> Any:
+    """The document with every non-finite float (JSON has no NaN or infinity) as None."""
+    if isinstance(value, dict):
+        return {key: json_ready(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_ready(item) for item in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def dumps(document: dict[str, Any]) -> str:
+    """summary.json: strict JSON (no NaN), keys in the document's order, a final newline."""
+    import json
+
+    return json.dumps(json_ready(document), indent=2, allow_nan=False) + "\n"

@@ -1,0 +1,274 @@
+"""`seca sweep`'s orchestration (simulation/sweep.py): chunks on a Dask LocalCluster, Parquet per chunk, resume,
+refusals of folders that are not this sweep's, the progress line, and the command line's refusals.
+
+The chunk mechanics are checked with a tiny synthetic runner (:func:`synthetic_units`, a closed-form function of
+each unit's own random numbers, which also logs every chunk it computes), so that "the done chunks were not
+recomputed" is seen from the runner's side, not only from the orchestrator's report. The real batched simulation
+is checked in the tests at the end (marked slow).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import re
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from seca.cli import main
+from seca.codegen.output import OutputError
+from seca.simulation import sweep
+
+# --- a stand-in for the batched simulation (the tests' own; importable by the workers through sys.path) ----------
+
+
+@dataclass(frozen=True)
+class SyntheticSpec:
+    samples: int
+    seed: int
+    log: str  # a file each computed chunk appends "start stop" to
+    hardware: None = None
+
+    def parameter_names(self) -> tuple[str, ...]:
+        return ("k_p", "R_m")
+
+
+def synthetic_units(spec: SyntheticSpec, indices: np.ndarray) -> dict[str, np.ndarray]:
+    """Per unit: two normal draws from default_rng([seed, unit]) and a metric of them; the chunk is logged."""
+    draws = np.array([np.random.default_rng([spec.seed, int(i)]).normal(size=2) for i in indices]).reshape(-1, 2)
+    with open(spec.log, "a", encoding="utf-8") as stream:
+        stream.write(f"{int(indices[0])} {int(indices[-1]) + 1}\n")
+    metric = np.exp(0.3 * draws[:, 0]) + 0.01 * draws[:, 1] ** 2
+    return {"unit": np.asarray(indices, dtype=np.int64), "k_p": 1 + 0.1 * draws[:, 0], "R_m": 1 + 0.05 * draws[:, 1],
+            "free_space.stroke_rms_mm": metric, "passed": metric < 1.4}
+
+
+def logged_chunks(spec: SyntheticSpec) -> list[tuple[int, int]]:
+    if not os.path.exists(spec.log):
+        return []
+    lines = Path(spec.log).read_text(encoding="utf-8").split()
+    return sorted((int(a), int(b)) for a, b in zip(lines[::2], lines[1::2], strict=True))
+
+
+@pytest.fixture
+def sweep_file(tmp_path: Path) -> Path:
+    path = tmp_path / "small.toml"
+    path.write_text("samples = 23\nseed = 7\n", encoding="utf-8")
+    return path
+
+
+def make_spec(tmp_path: Path, samples: int = 23, seed: int = 7, name: str = "log") -> SyntheticSpec:
+    return SyntheticSpec(samples, seed, str(tmp_path / f"{name}.txt"))
+
+
+def run(sweep_path: Path, spec: SyntheticSpec, out: Path, **options) -> sweep.SweepRun:
+    options.setdefault("workers", 1)
+    return sweep.run_sweep(sweep_path, spec, out, runner=synthetic_units, quiet=True, **options)
+
+
+def assert_same_table(first: dict[str, np.ndarray], second: dict[str, np.ndarray]) -> None:
+    assert list(first) == list(second)
+    for name in first:
+        assert first[name].dtype == second[name].dtype, name
+        assert np.array_equal(first[name], second[name]), name
+
+
+# --- chunking ------------------------------------------------------------------------------------------------------
+
+def test_chunks_cover_every_unit_once_in_order() -> None:
+    assert sweep.Chunking(10, 3).ranges() == [(0, 3), (3, 6), (6, 9), (9, 10)]
+    assert sweep.Chunking(6, 3).ranges() == [(0, 3), (3, 6)]
+    assert sweep.Chunking(2, 200).ranges() == [(0, 2)]
+
+
+# --- on a LocalCluster ---------------------------------------------------------------------------------------------
+
+def test_same_table_for_one_and_two_workers_and_any_chunk_size(tmp_path: Path, sweep_file: Path) -> None:
+    spec = make_spec(tmp_path)
+    one = run(sweep_file, spec, tmp_path / "one", workers=1, chunk_size=23)
+    two = run(sweep_file, spec, tmp_path / "two", workers=2, chunk_size=4)
+    assert len(two.computed) == 6 and len(one.computed) == 1
+    assert_same_table(one.table, two.table)
+    direct = synthetic_units(spec, np.arange(23))  # the runner on every unit at once, no Dask, no Parquet
+    assert_same_table(one.table, {name: np.asarray(values) for name, values in direct.items()})
+
+
+def test_an_interrupted_sweep_resumes_without_recomputing_the_done_chunks(tmp_path: Path, sweep_file: Path) -> None:
+    spec = make_spec(tmp_path)
+    reference = run(sweep_file, make_spec(tmp_path, name="reference"), tmp_path / "reference", chunk_size=5)
+    out = tmp_path / "out"
+    written: list[int] = []
+
+    def stop_after_two(index: int) -> None:
+        written.append(index)
+        if len(written) == 2:
+            raise sweep.SweepInterrupted("test: stop after two chunks")
+
+    with pytest.raises(sweep.SweepInterrupted):
+        run(sweep_file, spec, out, chunk_size=5, on_chunk=stop_after_two)
+    done = sorted(p.name for p in (out / "chunks").iterdir())
+    assert done == [f"chunk-{i:05d}.parquet" for i in sorted(written)]
+    before = {name: (os.stat(out / "chunks" / name).st_ino, os.stat(out / "chunks" / name).st_mtime_ns)
+              for name in done}
+    computed_first = logged_chunks(spec)
+    Path(spec.log).unlink()
+
+    resumed = run(sweep_file, spec, out)  # no --chunk-size: the folder's chunking (5) is kept
+    assert resumed.reused == sorted(written)
+    assert sorted(resumed.computed) == sorted(set(range(5)) - set(written))
+    assert not set(logged_chunks(spec)) & {(5 * i, min(5 * i + 5, 23)) for i in written}  # the runner's own log
+    assert len(logged_chunks(spec)) == 3 and len(computed_first) >= 2
+    for name, stamp in before.items():  # the done chunks were not rewritten
+        assert (os.stat(out / "chunks" / name).st_ino, os.stat(out / "chunks" / name).st_mtime_ns) == stamp
+    assert_same_table(resumed.table, reference.table)
+
+
+def test_a_killed_write_is_recovered_and_recomputed(tmp_path: Path, sweep_file: Path) -> None:
+    """The two states a kill inside a chunk's write can leave: a hidden temporary, and a chunk listed as pending
+    whose rename never happened. The next run deletes the first and computes the chunk again."""
+    spec = make_spec(tmp_path)
+    out = tmp_path / "out"
+    first = run(sweep_file, spec, out, chunk_size=10)
+    manifest = json.loads((out / "manifest.json").read_text(encoding="utf-8"))
+    lost = "chunks/chunk-00001.parquet"
+    manifest["pending"] = {lost: manifest["files"].pop(lost)}
+    (out / "manifest.json").write_text(json.dumps(manifest), encoding="utf-8")
+    os.replace(out / lost, out / "chunks" / ".chunk-00001.parquet.part-abc123")
+    Path(spec.log).unlink()
+    again = run(sweep_file, spec, out)
+    assert again.computed == [1] and again.reused == [0, 2]
+    assert logged_chunks(spec) == [(10, 20)]
+    assert not (out / "chunks" / ".chunk-00001.parquet.part-abc123").exists()
+    assert_same_table(again.table, first.table)
+
+
+# --- refusals (no cluster is started: the folder is checked first) ------------------------------------------------
+
+def finished_folder(tmp_path: Path, sweep_file: Path) -> Path:
+    out = tmp_path / "out"
+    run(sweep_file, make_spec(tmp_path), out, chunk_size=12)
+    return out
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_a_folder_of_another_sweep_file_is_refused_and_left_as_it_was(tmp_path: Path, sweep_file: Path) -> None:
+    out = finished_folder(tmp_path, sweep_file)
+    before = snapshot(out)
+    other = tmp_path / "other.toml"
+    other.write_text("samples = 23\nseed = 8\n", encoding="utf-8")
+    with pytest.raises(OutputError, match="another sweep") as refusal:
+        run(other, make_spec(tmp_path, seed=8), out)
+    assert "\n" not in str(refusal.value)
+    assert snapshot(out) == before
+
+
+def test_a_foreign_chunk_is_refused_not_mixed(tmp_path: Path, sweep_file: Path) -> None:
+    """A chunk copied in from another sweep's folder is not this sweep's: unlisted (refused), or, over a listed
+    one, modified (refused)."""
+    out = finished_folder(tmp_path, sweep_file)
+    other = tmp_path / "other.toml"
+    other.write_text("samples = 23\nseed = 8\n", encoding="utf-8")
+    foreign = tmp_path / "foreign"
+    run(other, make_spec(tmp_path, seed=8, name="foreign"), foreign, chunk_size=12)
+    shutil.copy(foreign / "chunks" / "chunk-00000.parquet", out / "chunks" / "chunk-00000.parquet")
+    with pytest.raises(OutputError, match=re.escape("changed since seca wrote them: chunks/chunk-00000.parquet")):
+        run(sweep_file, make_spec(tmp_path), out)
+    shutil.copy(foreign / "chunks" / "chunk-00000.parquet", out / "chunks" / "chunk-00007.parquet")
+    with pytest.raises(OutputError, match=re.escape("did not write there: chunks/chunk-00007.parquet")):
+        run(sweep_file, make_spec(tmp_path), out)
+
+
+def test_a_folder_seca_did_not_write_is_never_touched(tmp_path: Path, sweep_file: Path) -> None:
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine", encoding="utf-8")
+    with pytest.raises(OutputError, match="not a seca sweep folder"):
+        run(sweep_file, make_spec(tmp_path), out)
+    assert snapshot(out) == {"notes.txt": b"mine"}
+    link = tmp_path / "link"
+    link.symlink_to(out)
+    with pytest.raises(OutputError, match="symlink"):
+        run(sweep_file, make_spec(tmp_path), link)
+
+
+def test_a_user_file_added_to_a_sweep_folder_is_refused(tmp_path: Path, sweep_file: Path) -> None:
+    out = finished_folder(tmp_path, sweep_file)
+    (out / "chunks" / "my-analysis.csv").write_text("1,2\n", encoding="utf-8")
+    with pytest.raises(OutputError, match=re.escape("my-analysis.csv")):
+        run(sweep_file, make_spec(tmp_path), out)
+    assert (out / "chunks" / "my-analysis.csv").read_text(encoding="utf-8") == "1,2\n"
+
+
+def test_another_chunk_size_is_refused_when_asked_for(tmp_path: Path, sweep_file: Path) -> None:
+    out = finished_folder(tmp_path, sweep_file)
+    with pytest.raises(OutputError, match="chunk_size"):
+        run(sweep_file, make_spec(tmp_path), out, chunk_size=5)
+
+
+def test_a_changed_hardware_file_makes_the_folder_another_sweeps(tmp_path: Path, sweep_file: Path) -> None:
+    """The chunks depend on the hardware file the sweep names: the manifest holds its sha256 too."""
+    hardware = tmp_path / "hw.toml"
+    hardware.write_text("a = 1\n", encoding="utf-8")
+    spec = make_spec(tmp_path)
+    identity = sweep.Identity(sweep.input_digests(sweep_file, _WithHardware(hardware)), "1", sweep.Chunking(23, 5))
+    sweep.open_folder(tmp_path / "out", identity).save_manifest()
+    hardware.write_text("a = 2\n", encoding="utf-8")
+    changed = sweep.Identity(sweep.input_digests(sweep_file, _WithHardware(hardware)), "1", sweep.Chunking(23, 5))
+    with pytest.raises(OutputError, match="hardware"):
+        sweep.open_folder(tmp_path / "out", changed)
+    del spec
+
+
+@dataclass(frozen=True)
+class _WithHardware:
+    hardware: Path
+
+
+# --- progress ------------------------------------------------------------------------------------------------------
+
+def test_progress_line_shows_units_rate_and_eta() -> None:
+    stream = io.StringIO()
+    progress = sweep.Progress(total=100, done=20, enabled=True, stream=stream)
+    progress.start -= 2.0  # 2 s ago
+    progress.advance(40)
+    line = stream.getvalue().rsplit("\r", 1)[-1]
+    assert "60/100 units (60 %)" in line
+    rate = float(line.split("units/s")[0].rsplit(",", 1)[-1])
+    assert 15.0 < rate <= 20.0  # the 40 computed units over ~2 s; the 20 resumed ones do not count
+    assert "ETA 2 s" in line or "ETA 3 s" in line
+    quiet = io.StringIO()
+    silent = sweep.Progress(total=10, done=0, enabled=False, stream=quiet)
+    silent.advance(10)
+    silent.close()
+    assert quiet.getvalue() == ""
+
+
+# --- the command line's refusals: one line, exit 2, no cluster started ---------------------------------------------
+
+@pytest.mark.parametrize(("arguments", "field"), [
+    (("--workers", "0"), "--workers"),
+    (("--workers", "two"), "--workers"),
+    (("--chunk-size", "-3"), "--chunk-size"),
+    (("--chunk-size", "1e3"), "--chunk-size"),
+    (("--sobol", "1"), "--sobol"),
+    (("--scheduler", "http://example:8786"), "--scheduler"),
+    (("--scheduler", "tcp://host:8786\n; rm -rf /"), "--scheduler"),
+    (("--scheduler", "tcp://host:8786", "--workers", "2"), "--workers"),
+    (("--unit", "3"), "--export"),
+    (("--unit", "-1", "--export", "x"), "--unit"),
+])
+def test_bad_options_are_one_line_and_exit_2(arguments: tuple[str, ...], field: str, sweep_file: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["sweep", str(sweep_file), *arguments]) == 2
+    captured = capsys.readouterr()
+    lines = captured.err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"seca sweep: error: {field}: "), captured.err
+    assert "Traceback" not in captured.err and captured.out == ""
