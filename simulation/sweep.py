@@ -112,11 +112,11 @@ class Identity:
 
 
 def input_digests(sweep_path: Path, spec: Any) -> dict[str, str]:
-    """sha256 of the sweep file and of every file it names that a unit's numbers depend on (the hardware file,
-    scenario files given as paths)."""
+    """sha256 of the sweep file and of every file it names that a unit's numbers depend on: the hardware file
+    (``spec.hardware``) and the scenario files (``spec.scenario_files``; an inline scenario is in the sweep file)."""
     digests = {"sweep": sha256_file(sweep_path)}
-    named = {"hardware": getattr(spec, "hardware", None)}
-    scenarios = getattr(spec, "scenarios", None)
+    named: dict[str, Any] = {"hardware": getattr(spec, "hardware", None)}
+    scenarios = getattr(spec, "scenario_files", None)
     if isinstance(scenarios, dict):
         named.update({f"scenario.{name}": value for name, value in scenarios.items()})
     for key, value in named.items():
