@@ -373,8 +373,12 @@ def _run_sweep(args: argparse.Namespace) -> int:
 
 def _sweep_document(args: argparse.Namespace, spec: object, run: object, sobol: int | None, workers: int) -> dict:
     from seca.simulation import sweep_report, sweep_summary
+    from seca.simulation.sweep_file import SPEC_ITEMS
 
-    document = sweep_summary.summarize(run.table, spec.parameter_names(), str(args.sweep))  # type: ignore[attr-defined]
+    limits = {SPEC_ITEMS[item][1]: limit for item, limit in spec.spec.items()}  # type: ignore[attr-defined]
+    document = sweep_summary.summarize(run.table, spec.parameter_names(), str(args.sweep),  # type: ignore[attr-defined]
+                                       limits)
+    document["mode"] = spec.mode  # type: ignore[attr-defined]
     sweep_report.write_report(run.folder, document)  # type: ignore[attr-defined]
     return document
 
@@ -382,9 +386,10 @@ def _sweep_document(args: argparse.Namespace, spec: object, run: object, sobol: 
 def _export_unit(args: argparse.Namespace, spec: object, unit: int) -> int:
     from seca.simulation.sweep import export_unit
 
-    command = export_unit(spec, unit, args.export)
-    print(f"seca sweep: unit {unit} of {show(args.sweep.name)} -> {show(args.export)}")
-    print(f"  rerun: {show(command)}")
+    commands = export_unit(spec, unit, args.export)
+    print(f"seca sweep: unit {unit} of {show(args.sweep.name)}: its hardware file and scenario in {show(args.export)}")
+    for command in commands:
+        print(f"  rerun: {show(command)}")
     return 0
 
 

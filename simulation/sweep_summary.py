@@ -39,9 +39,9 @@ Table = dict[str, np.ndarray]
 
 def column_kinds(table: Table, parameters: Sequence[str]) -> tuple[list[str], list[str], list[str]]:
     """(parameters, metrics, verdicts) of the table: the drawn parameters as the sweep file names them, the
-    float columns that are not parameters, the boolean columns other than ``passed``."""
+    float columns that are not parameters, the boolean ``spec.<item>`` columns."""
     drawn = [p for p in parameters if p in table]
-    verdicts = [n for n, v in table.items() if np.asarray(v).dtype == bool and n != "passed"]
+    verdicts = [n for n, v in table.items() if np.asarray(v).dtype == bool and n.startswith("spec.")]
     metrics = [n for n, v in table.items() if n != "unit" and n not in drawn and np.asarray(v).dtype.kind == "f"]
     return drawn, metrics, verdicts
 
@@ -162,18 +162,26 @@ def worst_units(table: Table, parameters: Sequence[str], metric: str, sweep_file
 
 # --- the whole answer ----------------------------------------------------------------------------------------------
 
-def summarize(table: Table, parameters: Sequence[str], sweep_file: str) -> dict[str, Any]:
-    """The summary document (summary.json): units, yield, distributions, rank correlations, worst units."""
+def summarize(table: Table, parameters: Sequence[str], sweep_file: str,
+              limits: dict[str, float] | None = None) -> dict[str, Any]:
+    """The summary document (summary.json): units, yield, distributions, rank correlations, worst units.
+
+    ``limits`` maps a metric to the spec's upper bound on it; the worst units are listed for those metrics (for
+    every metric when the spec bounds none: each is an error, larger is worse).
+    """
     drawn, metrics, verdicts = column_kinds(table, parameters)
     units = int(np.asarray(table["unit"]).size)
+    judged = [m for m in metrics if m in (limits or {})] or metrics
     document: dict[str, Any] = {
         "sweep_file": sweep_file, "units": units, "parameters": drawn, "metrics": metrics,
+        "limits": {m: float(v) for m, v in (limits or {}).items() if m in metrics},
+        "refused": int(np.sum(table["refused"])) if "refused" in table else 0,
         "yield": {"overall": binomial_yield(table["passed"]) if "passed" in table else None,
                   "items": {name: binomial_yield(table[name]) for name in verdicts}},
         "distributions": {name: distribution(table[name]) for name in metrics},
         "sensitivity": {"method": "spearman", "metrics": {name: rank_correlations(table, drawn, name)
                                                           for name in metrics}},
-        "worst": {name: worst_units(table, drawn, name, sweep_file) for name in metrics},
+        "worst": {name: worst_units(table, drawn, name, sweep_file) for name in judged},
     }
     return document
 
@@ -200,6 +208,9 @@ def terminal_lines(document: dict[str, Any]) -> list[str]:
     """The terminal summary: the yield (overall, per spec item), each metric's median / p95 / p99 and its three
     most influential tolerances, the worst unit and the command to rerun it."""
     lines = [f"  yield {yield_text(document['yield']['overall'])}"]
+    if document.get("refused"):
+        lines.append(f"    {document['refused']} units refused (their measured hardware file breaks a rule of "
+                     "seca's: no controller is generated; they fail)")
     lines += [f"    {show(name)}: {yield_text(entry)}" for name, entry in document["yield"]["items"].items()]
     for name in document["metrics"]:
         stats = document["distributions"][name]
@@ -208,7 +219,9 @@ def terminal_lines(document: dict[str, Any]) -> list[str]:
             continue
         p = stats["percentiles"]
         extra = f", {stats['nonfinite']} not finite" if stats["nonfinite"] else ""
-        lines.append(f"  {show(name)}: p50 {p['p50']:.4g}, p95 {p['p95']:.4g}, p99 {p['p99']:.4g}, max "
+        limit = document.get("limits", {}).get(name)
+        bound = "" if limit is None else f" (spec <= {limit:.4g})"
+        lines.append(f"  {show(name)}{bound}: p50 {p['p50']:.4g}, p95 {p['p95']:.4g}, p99 {p['p99']:.4g}, max "
                      f"{stats['max']:.4g}{extra}")
         lines.append(f"    ranked by |rho|: {_ranking_text(document['sensitivity']['metrics'][name])}")
         sobol = document.get("sobol", {}).get("metrics", {}).get(name)
@@ -216,7 +229,7 @@ def terminal_lines(document: dict[str, Any]) -> list[str]:
             ranked = [r for r in sobol if r["ST"] is not None][:TOP_TOLERANCES]
             lines.append("    Sobol ST: " + ", ".join(f"{show(r['parameter'])} {r['ST']:.2f}+-{r['ST_conf']:.2f}"
                                                      for r in ranked))
-        worst = document["worst"][name][:1]
+        worst = document["worst"].get(name, [])[:1]
         for row in worst:
             lines.append(f"    worst unit {row['unit']}: {row['value']:.4g}; rerun: {show(row['command'])}")
     return lines
