@@ -65,24 +65,25 @@ def tornado_figure(document: dict[str, Any]) -> Any:
                                     squeeze=False, layout="constrained")
         for row, name in enumerate(metrics):
             ranked = [r for r in document["sensitivity"]["metrics"][name] if r["rho"] is not None][:TORNADO_BARS]
+            empty = "no tolerance varies" if "percentiles" in document["distributions"][name] else "no finite value"
             _tornado_axis(axes[row][0], [r["parameter"] for r in ranked], [r["rho"] for r in ranked],
-                          f"{name}: Spearman rho", (-1.0, 1.0))
+                          f"{name}: Spearman rho", empty)
             if sobol:
                 rows = [r for r in sobol.get(name, []) if r["ST"] is not None][:TORNADO_BARS]
                 _sobol_axis(axes[row][1], rows, f"{name}: Sobol indices")
     return figure
 
 
-def _tornado_axis(axis: Any, labels: list[str], values: list[float], title: str, limits: tuple[float, float]) -> None:
+def _tornado_axis(axis: Any, labels: list[str], values: list[float], title: str, empty: str) -> None:
     positions = np.arange(len(labels))[::-1]
     colours = ["tab:red" if v > 0 else "tab:blue" for v in values]
     axis.barh(positions, values, color=colours)
     axis.set_yticks(positions, labels)
     axis.axvline(0.0, color="0.2", linewidth=0.8)
-    axis.set_xlim(*limits)
+    axis.set_xlim(-1.0, 1.0)
     axis.set_title(title)
     if not labels:
-        axis.text(0.5, 0.5, "no tolerance varies", transform=axis.transAxes, ha="center")
+        axis.text(0.5, 0.5, empty, transform=axis.transAxes, ha="center")
 
 
 def _sobol_axis(axis: Any, rows: list[dict[str, Any]], title: str) -> None:

@@ -75,7 +75,7 @@ def assert_same_table(first: dict[str, np.ndarray], second: dict[str, np.ndarray
     assert list(first) == list(second)
     for name in first:
         assert first[name].dtype == second[name].dtype, name
-        assert np.array_equal(first[name], second[name]), name
+        assert np.array_equal(first[name], second[name], equal_nan=first[name].dtype.kind == "f"), name
 
 
 # --- chunking ------------------------------------------------------------------------------------------------------
@@ -272,3 +272,57 @@ def test_bad_options_are_one_line_and_exit_2(arguments: tuple[str, ...], field: 
     lines = captured.err.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"seca sweep: error: {field}: "), captured.err
     assert "Traceback" not in captured.err and captured.out == ""
+
+
+# --- the real batched simulation on a LocalCluster (slow: each worker loads the generated controller) -------------
+
+@pytest.fixture(scope="module")
+def real_sweep(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """8 units of the reference hardware on a 0.5 s free-space trajectory (tests/test_batch.py's small sweep)."""
+    from test_batch import make_sweep
+
+    return make_sweep(tmp_path_factory.mktemp("real"))
+
+
+@pytest.mark.slow
+def test_real_sweep_is_the_same_for_any_workers_and_chunking(real_sweep: Path, tmp_path: Path) -> None:
+    from seca.simulation.batch import run_units
+    from seca.simulation.sweep_file import load_sweep
+
+    spec = load_sweep(real_sweep)
+    one = sweep.run_sweep(real_sweep, spec, tmp_path / "one", workers=1, chunk_size=8, quiet=True)
+    two = sweep.run_sweep(real_sweep, spec, tmp_path / "two", workers=2, chunk_size=3, quiet=True)
+    assert len(one.computed) == 1 and len(two.computed) == 3
+    direct = run_units(spec, range(8))  # in this process, one batch, no Dask, no Parquet
+    for table in (two.table, direct):
+        assert list(table) == list(one.table)
+        for name in one.table:
+            values = np.asarray(table[name])
+            assert np.array_equal(one.table[name], values, equal_nan=values.dtype.kind == "f"), name
+
+
+@pytest.mark.slow
+def test_seca_sweep_command_runs_resumes_and_exports_a_unit(real_sweep: Path, tmp_path: Path) -> None:
+    from test_cli import run_seca
+
+    out = tmp_path / "out"
+    first = run_seca("sweep", real_sweep, "--out", out, "--workers", "2", "--chunk-size", "4")
+    assert first.returncode == 0, first.stderr
+    assert "8 units (2 chunks computed, 0 resumed)" in first.stdout and "yield " in first.stdout
+    assert first.stderr == ""  # not a terminal: no progress line, and no log lines of Dask
+    for name in ("summary.json", "report.md", "report.html", "tornado.svg", "tornado.png", "distributions.svg"):
+        assert (out / name).is_file(), name
+    document = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    again = run_seca("sweep", real_sweep, "--out", out, "--json")
+    assert again.returncode == 0, again.stderr
+    assert json.loads(again.stdout) == document  # resumed: the same answer from the same chunks
+    worst = document["worst"]["free_space.stroke_rms_mm"][0]
+    export = tmp_path / "unit"
+    exported = run_seca("sweep", real_sweep, "--unit", str(worst["unit"]), "--export", export)
+    assert exported.returncode == 0, exported.stderr
+    command = exported.stdout.split("rerun: ", 1)[1].split()
+    assert command[:3] == ["seca", "simulate", "free-space"]
+    rerun = run_seca(*command[1:], "--json")
+    assert rerun.returncode == 0, rerun.stderr
+    rms = json.loads(rerun.stdout)["controllers"]["asmc_dob"]["rms_mm"]
+    assert rms == pytest.approx(worst["value"], rel=1e-12)
