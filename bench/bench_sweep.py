@@ -1,0 +1,108 @@
+"""Benchmark: `seca sweep`'s batched simulation against a loop of single-unit runs, and its scaling on Dask.
+
+Two measurements on one sweep file (default: examples/sweeps/reference.toml, its free-space scenario):
+
+1. In this process: ``batch.run_units_loop`` (each unit alone through the single-unit simulator) on a few units,
+   and ``batch.run_units`` (the units integrated at once) on more, after one warm-up call of each (the generated
+   controller loaded, CasADi's mapped step built). The rate is units x samples per second (samples: the
+   scenario's duration / T_s). Goal (issue 15): the batch >= 100x the loop.
+2. On a Dask LocalCluster of 1 and then 2 worker processes (one thread each): the same chunks of units
+   (``sweep.compute_chunk``), timed from the first submission to the last result, after every worker has run a
+   warm-up chunk. Goal: >= 1.7x from 1 to 2 workers.
+
+Not a test: the figures depend on the machine and its load (other jobs on a shared machine lower both ratios).
+
+    python bench/bench_sweep.py [--sweep FILE] [--loop-units 3] [--batch-units 200] [--dask-units 400]
+                                [--chunk-size 100]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+REFERENCE_SWEEP = REPO / "examples" / "sweeps" / "reference.toml"
+GOALS = {"batch_over_loop": 100.0, "two_over_one_worker": 1.7}
+
+
+def samples_per_unit(spec: object) -> int:
+    """Controller samples of one unit over the sweep's scenarios (duration / T_s each)."""
+    sample_time = spec.nominal["controller.T_s"]  # type: ignore[attr-defined]
+    return sum(round(spec.scenario_tables[name]["trajectory"]["duration"] / sample_time)  # type: ignore[attr-defined]
+               for name in spec.scenarios)  # type: ignore[attr-defined]
+
+
+def timed(function: object, *arguments: object) -> float:
+    start = time.perf_counter()
+    function(*arguments)  # type: ignore[operator]
+    return time.perf_counter() - start
+
+
+def in_process(spec: object, loop_units: int, batch_units: int) -> tuple[float, float]:
+    """Seconds per unit of the loop and of the batch, each after a warm-up call."""
+    from seca.simulation.batch import run_units, run_units_loop
+
+    run_units_loop(spec, [0])
+    run_units(spec, [0, 1])
+    loop = timed(run_units_loop, spec, list(range(loop_units))) / loop_units
+    batch = timed(run_units, spec, list(range(batch_units))) / batch_units
+    return loop, batch
+
+
+def on_dask(spec: object, workers: int, units: int, chunk_size: int) -> float:
+    """Seconds for ``units`` units in chunks on a LocalCluster of ``workers`` processes, warmed up."""
+    from distributed import wait
+
+    from seca.simulation import sweep
+    from seca.simulation.batch import run_units
+
+    with sweep.dask_client(workers, None) as client:
+        client.wait_for_workers(workers)
+        warm = [client.submit(sweep.compute_chunk, run_units, spec, 0, 2, workers=[address], pure=False)
+                for address in client.scheduler_info()["workers"]]
+        wait(warm)
+        start = time.perf_counter()
+        futures = [client.submit(sweep.compute_chunk, run_units, spec, begin, min(begin + chunk_size, units),
+                                 pure=False) for begin in range(0, units, chunk_size)]
+        wait(futures)
+        for future in futures:
+            future.result()
+        return time.perf_counter() - start
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--sweep", type=Path, default=REFERENCE_SWEEP)
+    parser.add_argument("--loop-units", type=int, default=3)
+    parser.add_argument("--batch-units", type=int, default=200)
+    parser.add_argument("--dask-units", type=int, default=400)
+    parser.add_argument("--chunk-size", type=int, default=100)
+    args = parser.parse_args(argv)
+    from seca.simulation.sweep_file import load_sweep
+
+    spec = load_sweep(args.sweep)
+    samples = samples_per_unit(spec)
+    print(f"bench_sweep: {args.sweep.name}, scenarios {', '.join(spec.scenarios)}, {samples} samples per unit, "
+          f"{os.cpu_count()} cores")
+    loop, batch = in_process(spec, args.loop_units, args.batch_units)
+    ratio = loop / batch
+    print(f"  loop  ({args.loop_units} units): {1 / loop:8.2f} units/s  {samples / loop:12.0f} unit-samples/s")
+    print(f"  batch ({args.batch_units} units): {1 / batch:8.2f} units/s  {samples / batch:12.0f} unit-samples/s")
+    print(f"  batch / loop: {ratio:.1f}x (goal >= {GOALS['batch_over_loop']:.0f}x: "
+          f"{'met' if ratio >= GOALS['batch_over_loop'] else 'NOT met'})")
+    one = on_dask(spec, 1, args.dask_units, args.chunk_size)
+    two = on_dask(spec, 2, args.dask_units, args.chunk_size)
+    scaling = one / two
+    print(f"  Dask, {args.dask_units} units in chunks of {args.chunk_size}: 1 worker {one:.1f} s "
+          f"({args.dask_units / one:.1f} units/s), 2 workers {two:.1f} s ({args.dask_units / two:.1f} units/s)")
+    print(f"  2 workers / 1 worker: {scaling:.2f}x (goal >= {GOALS['two_over_one_worker']}x: "
+          f"{'met' if scaling >= GOALS['two_over_one_worker'] else 'NOT met'})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
