@@ -372,13 +372,20 @@ def _run_sweep(args: argparse.Namespace) -> int:
 
 
 def _sweep_document(args: argparse.Namespace, spec: object, run: object, sobol: int | None, workers: int) -> dict:
-    from seca.simulation import sweep_report, sweep_summary
+    """The summary of the sweep's table (and of a Saltelli design with --sobol), written as the report."""
+    from seca.simulation import sweep, sweep_report, sweep_summary
     from seca.simulation.sweep_file import SPEC_ITEMS
 
     limits = {SPEC_ITEMS[item][1]: limit for item, limit in spec.spec.items()}  # type: ignore[attr-defined]
     document = sweep_summary.summarize(run.table, spec.parameter_names(), str(args.sweep),  # type: ignore[attr-defined]
                                        limits)
     document["mode"] = spec.mode  # type: ignore[attr-defined]
+    if sobol is not None:
+        from seca.simulation.sweep_sobol import sobol_analysis
+
+        with sweep.dask_client(workers, args.scheduler) as client:
+            chunk = run.folder.identity.chunking.chunk_size  # type: ignore[attr-defined]
+            document["sobol"] = sobol_analysis(spec, sobol, client, chunk)
     sweep_report.write_report(run.folder, document)  # type: ignore[attr-defined]
     return document
 

@@ -414,7 +414,7 @@ def check_scheduler(address: str) -> str:
 @contextlib.contextmanager
 def dask_client(workers: int, scheduler: str | None) -> Iterator[Any]:
     """A ``distributed.Client``: on an existing scheduler (used as it is, left running), or on a LocalCluster of
-    ``workers`` processes with one thread each, no dashboard and only errors logged (closed afterwards)."""
+    ``workers`` processes with one thread each on the loopback interface, only errors logged (closed afterwards)."""
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
@@ -428,8 +428,9 @@ def dask_client(workers: int, scheduler: str | None) -> Iterator[Any]:
             client.close()
         return
     with _quiet_dask():
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.ERROR)
+        # loopback only; the scheduler's HTTP server (health, metrics) on a free port: the default 8787 may be taken
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
         try:
             with Client(cluster) as client:
                 yield client

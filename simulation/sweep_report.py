@@ -87,14 +87,17 @@ def _tornado_axis(axis: Any, labels: list[str], values: list[float], title: str,
 
 
 def _sobol_axis(axis: Any, rows: list[dict[str, Any]], title: str) -> None:
+    axis.set_title(title)
+    axis.set_xlim(-0.1, 1.1)
+    if not rows:
+        axis.text(0.5, 0.5, "no index (a metric without finite values)", transform=axis.transAxes, ha="center")
+        return
     positions = np.arange(len(rows))[::-1]
     axis.barh(positions + 0.18, [r["ST"] for r in rows], height=0.36, xerr=[r["ST_conf"] for r in rows],
               color="tab:orange", label="ST (total)")
     axis.barh(positions - 0.18, [r["S1"] for r in rows], height=0.36, xerr=[r["S1_conf"] for r in rows],
               color="tab:green", label="S1 (first order)")
     axis.set_yticks(positions, [r["parameter"] for r in rows])
-    axis.set_xlim(-0.1, 1.1)
-    axis.set_title(title)
     axis.legend(loc="lower right")
 
 

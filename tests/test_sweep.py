@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
 import re
 import shutil
@@ -326,3 +327,32 @@ def test_seca_sweep_command_runs_resumes_and_exports_a_unit(real_sweep: Path, tm
     assert rerun.returncode == 0, rerun.stderr
     rms = json.loads(rerun.stdout)["controllers"]["asmc_dob"]["rms_mm"]
     assert rms == pytest.approx(worst["value"], rel=1e-12)
+
+
+def test_the_sobol_design_maps_uniform_numbers_as_the_draw_does(real_sweep: Path) -> None:
+    """At a unit's own uniform numbers the design's mapping gives that unit's draw (sweep_file.draw_unit)."""
+    from seca.simulation import sweep_sobol
+    from seca.simulation.sweep_file import CONDITIONS, TOLERANCES, draw_unit, load_sweep, uniform_numbers
+
+    spec = load_sweep(real_sweep)
+    names = list(spec.parameter_names())
+    slots = {name: k for k, name in enumerate((*TOLERANCES, *CONDITIONS))}
+    for index in (0, 5, 123):
+        u = uniform_numbers(spec.seed, index)
+        assert sweep_sobol.drawn_values(spec, names, np.array([u[slots[n]] for n in names])) == draw_unit(spec, index)
+    assert "mu" not in sweep_sobol.design_parameters(spec)  # free space does not depend on the clutch's mu
+
+
+@pytest.mark.slow
+def test_sobol_indices_of_a_small_design_on_the_cluster(real_sweep: Path) -> None:
+    from seca.simulation import sweep_sobol
+    from seca.simulation.sweep_file import load_sweep
+
+    spec = load_sweep(real_sweep)
+    with sweep.dask_client(2, None) as client:
+        result = sweep_sobol.sobol_analysis(spec, 4, client, chunk_size=16)
+    names = sweep_sobol.design_parameters(spec)
+    assert result["points"] == 4 * (len(names) + 2) and result["parameters"] == names
+    rows = result["metrics"]["free_space.stroke_rms_mm"]
+    assert {r["parameter"] for r in rows} == set(names)
+    assert all(math.isfinite(r["ST"]) and math.isfinite(r["ST_conf"]) for r in rows)

@@ -1,0 +1,104 @@
+"""Sobol indices of the tolerances for `seca sweep --sobol N`: a Saltelli design, run on the sweep's cluster.
+
+The design lives in the space of the draw's uniform numbers (one per toleranced parameter and per operating
+condition, as :func:`seca.simulation.sweep_file.draw_unit` uses them): SALib's Sobol-sequence sample of N base
+points in [0, 1]^D gives N (D + 2) points (first and total order), each mapped through the parameter's own inverse
+distribution function (:meth:`~seca.simulation.sweep_file.Tolerance.factor`), so the indices are those of the
+tolerances as the sweep file states them (normal, uniform, truncated, list). The points are run in chunks on the
+cluster by :func:`design_free_space` (the batched free-space route of :mod:`seca.simulation.batch`, through its
+public pieces) and analyzed by SALib (:func:`seca.simulation.sweep_summary.sobol_indices`).
+
+Covered: the free-space scenario (batched). Engagement runs unit by unit (about 20 s each): a Saltelli design of
+it is left to a cluster and not run here. The operating condition ``mu`` does not enter free space and is left
+out of the design. The design is not resumable (it is not written per chunk): it is a separate, smaller run.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from seca.simulation import sweep_summary
+
+#: keeps a uniform number off 0 and 1, where a normal's inverse distribution function is infinite
+_EDGE = 2.0**-53
+
+
+def design_parameters(spec: Any) -> list[str]:
+    """The parameters of the design: every drawn parameter that varies and that free space depends on."""
+    names = []
+    for name in spec.parameter_names():
+        if name == "mu":
+            continue
+        if name == "temperature_c" and spec.temperature[1] <= spec.temperature[0]:
+            continue
+        names.append(name)
+    return names
+
+
+def drawn_values(spec: Any, names: Sequence[str], u: np.ndarray) -> dict[str, float]:
+    """A unit's drawn values for the uniform numbers ``u`` (one per name), the others at their median: the
+    mapping of ``draw_unit`` (each tolerance's factor x / x_nom, the temperature uniform over its range)."""
+    from seca.simulation.sweep_file import TOLERANCES
+
+    given = dict(zip(names, np.clip(u, _EDGE, 1.0 - _EDGE), strict=True))
+    drawn: dict[str, float] = {}
+    for tolerance in spec.tolerances:
+        nominal = spec.nominal[TOLERANCES[tolerance.name][0][0]]
+        drawn[tolerance.name] = tolerance.factor(float(given.get(tolerance.name, 0.5)), nominal)
+    for name, (low, high) in (("temperature_c", spec.temperature), ("mu", spec.mu)):
+        drawn[name] = float(low + (high - low) * given.get(name, 0.5))
+    return drawn
+
+
+def design_free_space(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str, np.ndarray]:
+    """The free-space metrics of units with the given drawn values, integrated as one batch (the pieces of
+    ``batch.run_units``: the unit's scenario and, per_unit, its measured parameters); a unit whose measured file
+    is refused has NaN metrics."""
+    from seca.hardware import HardwareError
+    from seca.simulation import batch
+    from seca.simulation.backends import Backend
+
+    backend = Backend(spec.hardware, "numpy")
+    params: list[Any] = []
+    for drawn in draws:
+        try:
+            params.append(batch.unit_params(backend.module, batch.unit_hardware_text(spec, drawn))
+                          if spec.calibrated else backend.params)
+        except HardwareError:
+            params.append(None)
+    good = [i for i, p in enumerate(params) if p is not None]
+    rows = batch.batch_free_space(backend.module, [params[i] for i in good],
+                                  [batch.unit_scenario(spec, "free_space", draws[i]) for i in good], spec.variant)
+    columns = {f"free_space.{name}": np.full(len(draws), np.nan) for name in batch.FREE_SPACE_METRICS.values()}
+    for i, row in zip(good, rows, strict=True):
+        for key, name in batch.FREE_SPACE_METRICS.items():
+            columns[f"free_space.{name}"][i] = np.nan if row[key] is None else row[key]
+    return columns
+
+
+def _chunk(spec: Any, names: Sequence[str], points: np.ndarray) -> dict[str, np.ndarray]:
+    return design_free_space(spec, [drawn_values(spec, names, row) for row in points])
+
+
+def sobol_analysis(spec: Any, base_samples: int, client: Any, chunk_size: int) -> dict[str, Any]:
+    """Run the Saltelli design of ``base_samples`` on the Dask ``client`` in chunks and return the ``sobol``
+    section of the summary: per free-space metric S1 and ST with their confidence intervals."""
+    from seca.hardware import HardwareError
+
+    if "free_space" not in spec.scenarios:
+        raise HardwareError("--sobol", "a sweep with the free_space scenario",
+                            "the Saltelli design runs the batched free-space scenario")
+    names = design_parameters(spec)
+    problem = sweep_summary.sobol_problem(names, [(0.0, 1.0)] * len(names))
+    points = sweep_summary.sobol_design(problem, base_samples, seed=int(spec.seed) % 2**32)
+    futures = [client.submit(_chunk, spec, names, points[start:start + chunk_size], pure=False)
+               for start in range(0, len(points), chunk_size)]
+    parts = [future.result() for future in futures]
+    outputs = {name: np.concatenate([part[name] for part in parts]) for name in parts[0]}
+    return {"base_samples": base_samples, "points": len(points), "parameters": names,
+            "space": "the uniform numbers of the draw (each parameter through its own distribution)",
+            "metrics": {name: sweep_summary.sobol_indices(problem, values, seed=int(spec.seed) % 2**32)
+                        for name, values in outputs.items()}}
