@@ -127,8 +127,8 @@ def _sweep_parser(commands: argparse._SubParsersAction) -> None:
     sweep.add_argument("--chunk-size", metavar="N", default=None,
                        help="units per task and per Parquet file (default: 200, or what the folder was started with)")
     sweep.add_argument("--sobol", metavar="N", default=None,
-                       help="also run a Saltelli design of N base samples, N x (tolerances + 2) units, and report "
-                            "Sobol indices S1 and ST (SALib); the sweep file's [sensitivity] table can ask for it too")
+                       help="after the sweep, also run a Saltelli design of N base samples (N x (parameters + 2) "
+                            "units of the free-space scenario) and report Sobol indices S1 and ST (SALib)")
     sweep.add_argument("--unit", metavar="INDEX", default=None,
                        help="with --export: write one unit's hardware file and scenario, and print the seca simulate "
                             "command that reruns it (no sweep is run)")
