@@ -121,7 +121,8 @@ def _sweep_parser(commands: argparse._SubParsersAction) -> None:
                        help="output folder for the chunks and the report (default: sweep-<file name>); written only "
                             "when it is new, empty or this sweep's own")
     sweep.add_argument("--workers", metavar="N", default=None,
-                       help="worker processes of the local cluster, one thread each (default: the number of cores)")
+                       help="worker processes of the local cluster, one thread each (default: the cores this process "
+                            "may run on)")
     sweep.add_argument("--scheduler", metavar="ADDRESS",
                        help="run on an existing Dask cluster instead (tcp://host:8786); it is left running")
     sweep.add_argument("--chunk-size", metavar="N", default=None,
@@ -346,7 +347,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
     if options["unit"] is not None:
         return _export_unit(args, spec, options["unit"])
     out = args.out if args.out is not None else Path(f"sweep-{args.sweep.stem}")
-    workers = options["workers"] or os.cpu_count() or 1
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    workers = options["workers"] or cores or 1
     try:
         run = sweep.run_sweep(args.sweep, spec, out, workers=workers, scheduler=args.scheduler,
                               chunk_size=options["chunk_size"], quiet=args.quiet or args.json)
