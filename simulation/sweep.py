@@ -37,7 +37,7 @@ from typing import Any, BinaryIO, TextIO
 
 import numpy as np
 
-from seca.codegen.output import MARKER, OutputError, read_manifest, show, write_file_atomically
+from seca.codegen.output import MARKER, OutputError, read_manifest, remove_tree, show, write_file_atomically
 
 #: units per chunk (one Dask task, one Parquet file) unless --chunk-size says otherwise: large enough that the
 #: batched plant's per-call cost is spread over many units, small enough that 10^4 units give ~50 tasks to share
@@ -487,7 +487,20 @@ def run_sweep(sweep_path: Path, spec: Any, out_dir: Path, *, workers: int = 2, s
     runner = runner or default_runner()
     chunking = Chunking(int(spec.samples), chunk_size or DEFAULT_CHUNK_SIZE)
     identity = Identity(input_digests(Path(sweep_path), spec), seca_version(), chunking)
+    created = not os.path.lexists(out_dir)
     folder = open_folder(Path(out_dir), identity, chunk_size_given=chunk_size is not None)
+    try:
+        return _run_locked(folder, spec, runner, workers, scheduler, quiet, on_chunk)
+    except BaseException:
+        if created and not folder.files:  # a folder this run made and wrote no chunk into: not left behind
+            with contextlib.suppress(OSError):
+                remove_tree(folder.root)
+        raise
+
+
+def _run_locked(folder: SweepFolder, spec: Any, runner: Runner, workers: int, scheduler: str | None, quiet: bool,
+                on_chunk: Callable[[int], None] | None) -> SweepRun:
+    chunking = folder.identity.chunking
     begin = time.monotonic()
     with locked(folder.root):
         ranges = folder.identity.chunking.ranges()
@@ -506,6 +519,17 @@ def run_sweep(sweep_path: Path, spec: Any, out_dir: Path, *, workers: int = 2, s
     return SweepRun(folder, computed, sorted(done), table, time.monotonic() - begin)
 
 
+def _result(future: Any, chunk: tuple[int, int]) -> Table:
+    """A chunk's table; a worker that died or a lost connection is one line (the chunks written are kept)."""
+    from distributed import KilledWorker
+
+    try:
+        return future.result()
+    except (KilledWorker, OSError) as exc:
+        raise OutputError(f"units {chunk[0]}..{chunk[1] - 1}: the cluster lost the task ({type(exc).__name__}: "
+                          f"{show(exc)}); the chunks written are kept and the same command resumes") from None
+
+
 def _run_chunks(folder: SweepFolder, ranges: list[tuple[int, int]], todo: list[int], runner: Runner, spec: Any,
                 workers: int, scheduler: str | None, progress: Progress, computed: list[int],
                 on_chunk: Callable[[int], None] | None) -> None:
@@ -518,7 +542,7 @@ def _run_chunks(folder: SweepFolder, ranges: list[tuple[int, int]], todo: list[i
         try:
             for future in as_completed(futures):
                 index = futures[future]
-                write_chunk(folder, index, ranges[index], future.result())
+                write_chunk(folder, index, ranges[index], _result(future, ranges[index]))
                 computed.append(index)
                 progress.advance(ranges[index][1] - ranges[index][0])
                 if on_chunk is not None:

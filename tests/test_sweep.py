@@ -148,6 +148,21 @@ def test_a_killed_write_is_recovered_and_recomputed(tmp_path: Path, sweep_file: 
     assert_same_table(again.table, first.table)
 
 
+def failing_units(spec: SyntheticSpec, indices: np.ndarray) -> dict[str, np.ndarray]:
+    from seca.hardware import HardwareError
+
+    raise HardwareError("test: plant", "a test rule", "this runner always fails")
+
+
+def test_a_failed_first_run_leaves_no_folder_behind(tmp_path: Path, sweep_file: Path) -> None:
+    from seca.hardware import HardwareError
+
+    with pytest.raises(HardwareError, match="always fails"):
+        sweep.run_sweep(sweep_file, make_spec(tmp_path), tmp_path / "new", workers=1, runner=failing_units,
+                        quiet=True)
+    assert not (tmp_path / "new").exists()
+
+
 # --- refusals (no cluster is started: the folder is checked first) ------------------------------------------------
 
 def finished_folder(tmp_path: Path, sweep_file: Path) -> Path:
