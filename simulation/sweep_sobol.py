@@ -57,6 +57,7 @@ def design_free_space(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str,
     """The free-space metrics of units with the given drawn values, integrated as one batch (the pieces of
     ``batch.run_units``: the unit's scenario and, per_unit, its measured parameters); a unit whose measured file
     is refused has NaN metrics."""
+    from seca.audit import AuditFailedError
     from seca.hardware import HardwareError
     from seca.simulation import batch
     from seca.simulation.backends import Backend
@@ -65,9 +66,9 @@ def design_free_space(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str,
     params: list[Any] = []
     for drawn in draws:
         try:
-            params.append(batch.unit_params(backend.module, batch.unit_hardware_text(spec, drawn))
+            params.append(batch.unit_params(backend.module, batch.unit_hardware_text(spec, drawn), spec.audit)
                           if spec.calibrated else backend.params)
-        except HardwareError:
+        except (HardwareError, AuditFailedError):
             params.append(None)
     good = [i for i, p in enumerate(params) if p is not None]
     rows = batch.batch_free_space(backend.module, [params[i] for i in good],
