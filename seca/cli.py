@@ -336,8 +336,13 @@ def _sweep_options(args: argparse.Namespace) -> dict[str, int | None]:
     return options
 
 
+def _interrupted(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
 def _run_sweep(args: argparse.Namespace) -> int:
     import os
+    import signal
 
     options = _sweep_options(args)  # before anything is read or started
     from seca.simulation import sweep
@@ -349,6 +354,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else Path(f"sweep-{args.sweep.stem}")
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     workers = options["workers"] or cores or 1
+    previous = signal.signal(signal.SIGTERM, _interrupted)  # a kill stops the cluster as Ctrl-C does
     try:
         run = sweep.run_sweep(args.sweep, spec, out, workers=workers, scheduler=args.scheduler,
                               chunk_size=options["chunk_size"], quiet=args.quiet or args.json)
@@ -356,6 +362,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
         print(f"seca sweep: interrupted; the chunks written are kept in {show(out)}: the same command resumes",
               file=sys.stderr)
         return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     document = _sweep_document(args, spec, run, options["sobol"], workers)
     if args.json:
         from seca.simulation.sweep_summary import dumps

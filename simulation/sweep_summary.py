@@ -187,7 +187,7 @@ def summarize(table: Table, parameters: Sequence[str], sweep_file: str,
 
 
 def _percent(fraction: float | None) -> str:
-    return "-" if fraction is None else f"{100 * fraction:.1f} %"
+    return "-" if fraction is None else f"{100 * fraction:.2f} %"
 
 
 def yield_text(entry: dict[str, Any] | None) -> str:

@@ -371,3 +371,38 @@ def test_sobol_indices_of_a_small_design_on_the_cluster(real_sweep: Path) -> Non
     rows = result["metrics"]["free_space.stroke_rms_mm"]
     assert {r["parameter"] for r in rows} == set(names)
     assert all(math.isfinite(r["ST"]) and math.isfinite(r["ST_conf"]) for r in rows)
+
+
+@pytest.mark.slow
+def test_a_killed_seca_sweep_stops_its_cluster_and_resumes(real_sweep: Path, tmp_path: Path) -> None:
+    """SIGTERM after the first chunk: exit 130 with one line, no worker process left, and the rerun computes only
+    the chunks that were not written."""
+    import signal
+    import subprocess
+    import time
+
+    from test_cli import seca_executable
+
+    out = tmp_path / "out"
+    process = subprocess.Popen([seca_executable(), "sweep", str(real_sweep), "--out", str(out), "--workers", "1",
+                                "--chunk-size", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not list((out / "chunks").glob("chunk-*.parquet")):
+        time.sleep(0.2)
+    children = subprocess.run(["pgrep", "-P", str(process.pid)], capture_output=True, text=True, check=False)
+    workers = [int(pid) for pid in children.stdout.split()]
+    assert workers  # the LocalCluster's worker process
+    process.send_signal(signal.SIGTERM)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert stderr.splitlines() == [f"seca sweep: interrupted; the chunks written are kept in {out}: the same "
+                                   "command resumes"]
+    time.sleep(1.0)
+    assert [pid for pid in workers if Path(f"/proc/{pid}").exists()] == []
+    written = len(list((out / "chunks").glob("chunk-*.parquet")))
+    assert 1 <= written < 8
+    from test_cli import run_seca
+
+    again = run_seca("sweep", real_sweep, "--out", out)
+    assert again.returncode == 0, again.stderr
+    assert f"8 units ({8 - written} chunks computed, {written} resumed)" in again.stdout

@@ -138,7 +138,7 @@ def test_terminal_summary_names_the_yield_and_the_top_tolerance() -> None:
     table = synthetic_table()
     lines = summary.terminal_lines(summary.summarize(table, ["R_m", "J_m", "k_p"], "s.toml"))
     passed = int(table["passed"].sum())
-    assert lines[0].startswith(f"  yield {100 * passed / 400:.1f} %") and f"({passed} of 400 units)" in lines[0]
+    assert lines[0].startswith(f"  yield {100 * passed / 400:.2f} %") and f"({passed} of 400 units)" in lines[0]
     ranking = next(line for line in lines if "ranked by |rho|" in line)
     first = ranking.split(": ", 1)[1].split(", ")[0]
     assert first.startswith("k_p (rho +") and float(first.split("+")[1].rstrip(")")) >= 0.95
