@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import shlex
 from collections.abc import Sequence
+from pathlib import PurePath
 from typing import Any
 
 import numpy as np
@@ -173,7 +174,8 @@ def summarize(table: Table, parameters: Sequence[str], sweep_file: str,
     units = int(np.asarray(table["unit"]).size)
     judged = [m for m in metrics if m in (limits or {})] or metrics
     document: dict[str, Any] = {
-        "sweep_file": sweep_file, "units": units, "parameters": drawn, "metrics": metrics,
+        "sweep_file": sweep_file, "sweep_name": PurePath(sweep_file).name, "units": units,
+        "parameters": drawn, "metrics": metrics,
         "limits": {m: float(v) for m, v in (limits or {}).items() if m in metrics},
         "refused": int(np.sum(table["refused"])) if "refused" in table else 0,
         "yield": {"overall": binomial_yield(table["passed"]) if "passed" in table else None,
