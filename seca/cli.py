@@ -373,7 +373,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
     from seca.simulation.sweep_summary import terminal_lines
 
     where = args.scheduler or f"{workers} local worker{'s' if workers != 1 else ''}"
-    print(f"seca sweep: {show(args.sweep.name)}: {document['units']} units ({len(run.computed)} chunks computed, "
+    print(f"seca sweep: {show(args.sweep.name)}: {document['units']} units (chunks: {len(run.computed)} computed, "
           f"{len(run.reused)} resumed) in {run.seconds:.1f} s on {show(where)} -> {show(out)}")
     for line in terminal_lines(document):
         print(line)

@@ -324,7 +324,7 @@ def test_seca_sweep_command_runs_resumes_and_exports_a_unit(real_sweep: Path, tm
     out = tmp_path / "out"
     first = run_seca("sweep", real_sweep, "--out", out, "--workers", "2", "--chunk-size", "4")
     assert first.returncode == 0, first.stderr
-    assert "8 units (2 chunks computed, 0 resumed)" in first.stdout and "yield " in first.stdout
+    assert "8 units (chunks: 2 computed, 0 resumed)" in first.stdout and "yield " in first.stdout
     assert first.stderr == ""  # not a terminal: no progress line, and no log lines of Dask
     for name in ("summary.json", "report.md", "report.html", "tornado.svg", "tornado.png", "distributions.svg"):
         assert (out / name).is_file(), name
@@ -405,4 +405,4 @@ def test_a_killed_seca_sweep_stops_its_cluster_and_resumes(real_sweep: Path, tmp
 
     again = run_seca("sweep", real_sweep, "--out", out)
     assert again.returncode == 0, again.stderr
-    assert f"8 units ({8 - written} chunks computed, {written} resumed)" in again.stdout
+    assert f"8 units (chunks: {8 - written} computed, {written} resumed)" in again.stdout
