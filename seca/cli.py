@@ -128,8 +128,9 @@ def _sweep_parser(commands: argparse._SubParsersAction) -> None:
     sweep.add_argument("--chunk-size", metavar="N", default=None,
                        help="units per task and per Parquet file (default: 200, or what the folder was started with)")
     sweep.add_argument("--sobol", metavar="N", default=None,
-                       help="after the sweep, also run a Saltelli design of N base samples (N x (parameters + 2) "
-                            "units of the free-space scenario) and report Sobol indices S1 and ST (SALib)")
+                       help="after the sweep, also run a Saltelli design of N base samples, a power of 2 (N x "
+                            "(parameters + 2) units of the free-space scenario), and report Sobol indices S1 and ST "
+                            "(SALib)")
     sweep.add_argument("--unit", metavar="INDEX", default=None,
                        help="with --export: write one unit's hardware file and scenario, and print the seca simulate "
                             "command that reruns it (no sweep is run)")
@@ -326,6 +327,8 @@ def _sweep_options(args: argparse.Namespace) -> dict[str, int | None]:
 
     options = {"workers": _count("--workers", args.workers), "chunk_size": _count("--chunk-size", args.chunk_size),
                "sobol": _count("--sobol", args.sobol, 2), "unit": _count("--unit", args.unit, 0)}
+    if options["sobol"] is not None and options["sobol"] & (options["sobol"] - 1):
+        raise HardwareError("--sobol", "a power of 2 (the Sobol sequence's balance)", f"got {options['sobol']}")
     if args.scheduler is not None:
         check_scheduler(args.scheduler)
         if options["workers"] is not None:

@@ -275,6 +275,7 @@ def test_progress_line_shows_units_rate_and_eta() -> None:
     (("--chunk-size", "-3"), "--chunk-size"),
     (("--chunk-size", "1e3"), "--chunk-size"),
     (("--sobol", "1"), "--sobol"),
+    (("--sobol", "100"), "--sobol"),
     (("--scheduler", "http://example:8786"), "--scheduler"),
     (("--scheduler", "tcp://host:8786\n; rm -rf /"), "--scheduler"),
     (("--scheduler", "tcp://host:8786", "--workers", "2"), "--workers"),
