@@ -398,7 +398,9 @@ def test_a_killed_seca_sweep_stops_its_cluster_and_resumes(real_sweep: Path, tmp
     assert process.returncode == 130, stderr
     assert stderr.splitlines() == [f"seca sweep: interrupted; the chunks written are kept in {out}: the same "
                                    "command resumes"]
-    time.sleep(1.0)
+    deadline = time.monotonic() + 15  # the worker processes end with their nanny's shutdown
+    while time.monotonic() < deadline and any(Path(f"/proc/{pid}").exists() for pid in workers):
+        time.sleep(0.2)
     assert [pid for pid in workers if Path(f"/proc/{pid}").exists()] == []
     written = len(list((out / "chunks").glob("chunk-*.parquet")))
     assert 1 <= written < 8
