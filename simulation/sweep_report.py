@@ -34,10 +34,12 @@ def _pyplot() -> Any:
 
 
 def _figure_bytes(figure: Any, extension: str) -> bytes:
-    from seca.simulation.plots import _METADATA
+    """The figure as bytes; saved under the style too (the SVG hash salt is read when saving: fixed ids)."""
+    from seca.simulation.plots import _METADATA, STYLE
 
     buffer = io.BytesIO()
-    figure.savefig(buffer, format=extension, dpi=150, metadata=_METADATA[extension])
+    with _pyplot().rc_context(STYLE):
+        figure.savefig(buffer, format=extension, dpi=150, metadata=_METADATA[extension])
     return buffer.getvalue()
 
 

@@ -181,3 +181,15 @@ def test_column_kinds_split_parameters_metrics_and_verdicts() -> None:
     table = synthetic_table(units=5)
     drawn, metrics, verdicts = summary.column_kinds(table, ["k_p", "R_m", "J_m", "absent"])
     assert (drawn, metrics, verdicts) == (["k_p", "R_m", "J_m"], ["free_space.stroke_rms_mm"], ["spec.stroke"])
+
+
+def test_the_report_is_byte_identical_for_the_same_table(tmp_path: Path) -> None:
+    from seca.simulation import sweep, sweep_report
+
+    contents = []
+    for name in ("first", "second"):
+        document = summary.summarize(synthetic_table(units=60), ["k_p", "R_m", "J_m"], "s.toml")
+        folder = sweep.open_folder(tmp_path / name, sweep.Identity({"sweep": "1" * 64}, "t", sweep.Chunking(60, 60)))
+        names = sweep_report.write_report(folder, document)
+        contents.append({n: (tmp_path / name / n).read_bytes() for n in names})
+    assert contents[0] == contents[1]
