@@ -31,6 +31,8 @@ PERCENTILES = (1, 5, 50, 95, 99)
 #: the confidence level of every interval (yield, Sobol)
 CONFIDENCE = 0.95
 HISTOGRAM_BINS = 20
+#: quantile bins of a parameter for the correlation ratio eta^2 (deciles)
+CORRELATION_RATIO_BINS = 10
 WORST_UNITS = 5
 #: the tolerances named per metric in the terminal summary
 TOP_TOLERANCES = 3
@@ -90,7 +92,9 @@ def binomial_yield(passed: np.ndarray, confidence: float = CONFIDENCE) -> dict[s
 
 def rank_correlations(table: Table, parameters: Sequence[str], metric: str) -> list[dict[str, Any]]:
     """Spearman's rho (and its p-value) of ``metric`` with each drawn parameter, over the units where the metric
-    is finite; sorted by |rho|, largest first. A parameter that does not vary (no tolerance) has rho None, last."""
+    is finite, and the correlation ratio eta^2 (:func:`correlation_ratio`: rho misses an effect of both signs, as
+    of a kiss point off either way on an absolute error); sorted by |rho|, largest first. A parameter that does
+    not vary (no tolerance) has rho None, last."""
     from scipy.stats import spearmanr
 
     y = np.asarray(table[metric], dtype=float)
@@ -99,11 +103,29 @@ def rank_correlations(table: Table, parameters: Sequence[str], metric: str) -> l
     for name in parameters:
         x = np.asarray(table[name], dtype=float)[keep]
         if x.size < 3 or np.ptp(x) == 0 or np.ptp(y[keep]) == 0:
-            rows.append({"parameter": name, "rho": None, "p_value": None})
+            rows.append({"parameter": name, "rho": None, "p_value": None, "eta2": None})
             continue
         result = spearmanr(x, y[keep])
-        rows.append({"parameter": name, "rho": float(result.statistic), "p_value": float(result.pvalue)})
+        rows.append({"parameter": name, "rho": float(result.statistic), "p_value": float(result.pvalue),
+                     "eta2": correlation_ratio(x, y[keep])})
     return sorted(rows, key=lambda row: (row["rho"] is None, -abs(row["rho"] or 0.0), row["parameter"]))
+
+
+def correlation_ratio(x: np.ndarray, y: np.ndarray, bins: int = CORRELATION_RATIO_BINS) -> float | None:
+    """eta^2 = Var(E[y | x's quantile bin]) / Var(y): the share of the metric's variance explained by the parameter
+    alone, two-sided effects included (a first-order Sobol index estimated from the Monte Carlo sample; biased up
+    by about (bins - 1) / n). None when y does not vary or the sample is too small for the bins."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    total = float(np.sum((y - y.mean()) ** 2))
+    if y.size < 2 * bins or total == 0.0 or np.ptp(x) == 0:
+        return None
+    edges = np.quantile(x, np.linspace(0.0, 1.0, bins + 1))
+    group = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, bins - 1)
+    counts = np.bincount(group, minlength=bins)
+    sums = np.bincount(group, weights=y, minlength=bins)
+    used = counts > 0
+    between = float(np.sum(counts[used] * (sums[used] / counts[used] - y.mean()) ** 2))
+    return between / total
 
 
 def sobol_problem(names: Sequence[str], bounds: Sequence[tuple[float, float]]) -> dict[str, Any]:
@@ -206,6 +228,11 @@ def _ranking_text(rows: list[dict[str, Any]]) -> str:
     return ", ".join(f"{show(r['parameter'])} (rho {r['rho']:+.2f})" for r in ranked) or "no tolerance varies"
 
 
+def _eta_text(rows: list[dict[str, Any]]) -> str:
+    ranked = sorted((r for r in rows if r.get("eta2") is not None), key=lambda r: -r["eta2"])[:TOP_TOLERANCES]
+    return ", ".join(f"{show(r['parameter'])} ({r['eta2']:.2f})" for r in ranked) or "-"
+
+
 def terminal_lines(document: dict[str, Any]) -> list[str]:
     """The terminal summary: the yield (overall, per spec item), each metric's median / p95 / p99 and its three
     most influential tolerances, the worst unit and the command to rerun it."""
@@ -225,7 +252,8 @@ def terminal_lines(document: dict[str, Any]) -> list[str]:
         bound = "" if limit is None else f" (spec <= {limit:.4g})"
         lines.append(f"  {show(name)}{bound}: p50 {p['p50']:.4g}, p95 {p['p95']:.4g}, p99 {p['p99']:.4g}, max "
                      f"{stats['max']:.4g}{extra}")
-        lines.append(f"    ranked by |rho|: {_ranking_text(document['sensitivity']['metrics'][name])}")
+        rows = document["sensitivity"]["metrics"][name]
+        lines.append(f"    ranked by |rho|: {_ranking_text(rows)}; by eta^2 (both signs): {_eta_text(rows)}")
         sobol = document.get("sobol", {}).get("metrics", {}).get(name)
         if sobol:
             ranked = [r for r in sobol if r["ST"] is not None][:TOP_TOLERANCES]

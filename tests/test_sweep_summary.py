@@ -193,3 +193,21 @@ def test_the_report_is_byte_identical_for_the_same_table(tmp_path: Path) -> None
         names = sweep_report.write_report(folder, document)
         contents.append({n: (tmp_path / name / n).read_bytes() for n in names})
     assert contents[0] == contents[1]
+
+
+def test_the_correlation_ratio_sees_a_two_sided_effect_that_rho_misses() -> None:
+    """y = (x - 1)^2: |rho| is near 0, eta^2 large; eta^2 recomputed here bin by bin with plain loops."""
+    rng = np.random.default_rng(9)
+    x, noise = rng.normal(1.0, 0.1, 2000), rng.normal(1.0, 0.1, 2000)
+    y = (x - 1.0) ** 2
+    rows = {r["parameter"]: r for r in summary.rank_correlations({"x": x, "noise": noise, "y": y}, ["x", "noise"], "y")}
+    assert abs(rows["x"]["rho"]) < 0.1 and rows["x"]["eta2"] > 0.6  # deciles: the outer ones spread
+    assert rows["noise"]["eta2"] < 0.02
+    interior = [order_statistic_percentile(x, 10 * k) for k in range(1, 10)]  # the deciles
+    bins: dict[int, list[float]] = {}
+    for xi, yi in zip(x.tolist(), y.tolist(), strict=True):
+        bins.setdefault(sum(1 for e in interior if xi >= e), []).append(yi)
+    mean = sum(y.tolist()) / len(y)
+    between = sum(len(v) * (sum(v) / len(v) - mean) ** 2 for v in bins.values())
+    total = sum((yi - mean) ** 2 for yi in y.tolist())
+    assert rows["x"]["eta2"] == pytest.approx(between / total, rel=1e-9)
