@@ -253,7 +253,8 @@ def terminal_lines(document: dict[str, Any]) -> list[str]:
         lines.append(f"  {show(name)}{bound}: p50 {p['p50']:.4g}, p95 {p['p95']:.4g}, p99 {p['p99']:.4g}, max "
                      f"{stats['max']:.4g}{extra}")
         rows = document["sensitivity"]["metrics"][name]
-        lines.append(f"    ranked by |rho|: {_ranking_text(rows)}; by eta^2 (both signs): {_eta_text(rows)}")
+        lines.append(f"    ranked by |rho|: {_ranking_text(rows)}")
+        lines.append(f"    ranked by eta^2 (effects of both signs): {_eta_text(rows)}")
         sobol = document.get("sobol", {}).get("metrics", {}).get(name)
         if sobol:
             ranked = [r for r in sobol if r["ST"] is not None][:TOP_TOLERANCES]
