@@ -5,11 +5,12 @@ One concept: orchestration. What a unit is (its drawn tolerances, its batched si
 
 - splits the units 0 .. samples-1 into chunks of ``chunk_size`` consecutive indices (:class:`Chunking`);
 - runs each chunk as one task on a ``dask.distributed`` cluster: a :class:`~distributed.LocalCluster` of worker
-  processes (one thread each, no dashboard, quiet logs) or an existing scheduler (``tcp://host:8786``), unchanged;
+  processes (one thread each, on the loopback interface, quiet logs) or an existing scheduler
+  (``tcp://host:8786``), used as it is;
 - writes each finished chunk as one Parquet file ``chunks/chunk-NNNNN.parquet`` into the output folder, through
   a hidden temporary name and a rename, after listing it (with its sha256) in the folder's ``manifest.json``;
 - resumes: a rerun reuses every chunk the manifest lists with a matching sha256 when the manifest's identity (the
-  sha256 of the sweep file and of the hardware file, the seca version, the chunking) is this sweep's, and refuses a
+  sha256 of the sweep, hardware and scenario files, the seca version, the chunking) is this sweep's, and refuses a
   folder of another sweep (chunks are never mixed) or one that holds files seca did not write.
 
 A unit's draw depends only on (seed, unit index) (``draw_unit``) and the batched simulation is element-wise over

@@ -189,8 +189,8 @@ def summarize(table: Table, parameters: Sequence[str], sweep_file: str,
               limits: dict[str, float] | None = None) -> dict[str, Any]:
     """The summary document (summary.json): units, yield, distributions, rank correlations, worst units.
 
-    ``limits`` maps a metric to the spec's upper bound on it; the worst units are listed for those metrics (for
-    every metric when the spec bounds none: each is an error, larger is worse).
+    ``limits`` maps a metric to the spec's upper bound on it; the worst units (the largest values) are listed for
+    those metrics, for every metric when the spec bounds none.
     """
     drawn, metrics, verdicts = column_kinds(table, parameters)
     units = int(np.asarray(table["unit"]).size)
