@@ -129,7 +129,7 @@ def _sweep_parser(commands: argparse._SubParsersAction) -> None:
                        help="units per task and per Parquet file (default: 200, or what the folder was started with)")
     sweep.add_argument("--sobol", metavar="N", default=None,
                        help="after the sweep, also run a Saltelli design of N base samples, a power of 2 (N x "
-                            "(parameters + 2) units of the free-space scenario), and report Sobol indices S1 and ST "
+                            "(parameters + 2) units on the sweep's scenarios), and report Sobol indices S1 and ST "
                             "(SALib)")
     sweep.add_argument("--unit", metavar="INDEX", default=None,
                        help="with --export: write one unit's hardware file and scenario, and print the seca simulate "

@@ -5,12 +5,11 @@ condition, as :func:`seca.simulation.sweep_file.draw_unit` uses them): SALib's S
 points in [0, 1]^D gives N (D + 2) points (first and total order), each mapped through the parameter's own inverse
 distribution function (:meth:`~seca.simulation.sweep_file.Tolerance.factor`), so the indices are those of the
 tolerances as the sweep file states them (normal, uniform, truncated, list). The points are run in chunks on the
-cluster by :func:`design_free_space` (the batched free-space route of :mod:`seca.simulation.batch`, through its
-public pieces) and analyzed by SALib (:func:`seca.simulation.sweep_summary.sobol_indices`).
+cluster by :func:`design_units` (the batched routes of :mod:`seca.simulation.batch` for each of the sweep's
+scenarios, through their public pieces) and analyzed by SALib (:func:`seca.simulation.sweep_summary.sobol_indices`).
 
-Covered: the free-space scenario (batched). Engagement runs unit by unit (about 20 s each): a Saltelli design of
-it is left to a cluster and not run here. The operating condition ``mu`` does not enter free space and is left
-out of the design. The design is not resumable (it is not written per chunk): it is a separate, smaller run.
+The operating condition ``mu`` enters engagement only and is left out of a free-space design. The design is not
+resumable (it is not written per chunk): it is a separate, smaller run.
 """
 
 from __future__ import annotations
@@ -27,10 +26,11 @@ _EDGE = 2.0**-53
 
 
 def design_parameters(spec: Any) -> list[str]:
-    """The parameters of the design: every drawn parameter that varies and that free space depends on."""
+    """The parameters of the design: every drawn parameter that varies and that the sweep's scenarios depend on
+    (the clutch's mu enters engagement only)."""
     names = []
     for name in spec.parameter_names():
-        if name == "mu":
+        if name == "mu" and ("engagement" not in spec.scenarios or spec.mu[1] <= spec.mu[0]):
             continue
         if name == "temperature_c" and spec.temperature[1] <= spec.temperature[0]:
             continue
@@ -53,10 +53,10 @@ def drawn_values(spec: Any, names: Sequence[str], u: np.ndarray) -> dict[str, fl
     return drawn
 
 
-def design_free_space(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str, np.ndarray]:
-    """The free-space metrics of units with the given drawn values, integrated as one batch (the pieces of
-    ``batch.run_units``: the unit's scenario and, per_unit, its measured parameters); a unit whose measured file
-    is refused has NaN metrics."""
+def design_units(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str, np.ndarray]:
+    """The float metrics of every scenario of the sweep for units with the given drawn values, each scenario
+    integrated as one batch (the pieces of ``batch.run_units``: the unit's scenario and, per_unit, its measured
+    parameters); a unit whose measured file is refused has NaN metrics."""
     from seca.audit import AuditFailedError
     from seca.hardware import HardwareError
     from seca.simulation import batch
@@ -71,27 +71,30 @@ def design_free_space(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str,
         except (HardwareError, AuditFailedError):
             params.append(None)
     good = [i for i, p in enumerate(params) if p is not None]
-    rows = batch.batch_free_space(backend.module, [params[i] for i in good],
-                                  [batch.unit_scenario(spec, "free_space", draws[i]) for i in good], spec.variant)
-    columns = {f"free_space.{name}": np.full(len(draws), np.nan) for name in batch.FREE_SPACE_METRICS.values()}
-    for i, row in zip(good, rows, strict=True):
-        for key, name in batch.FREE_SPACE_METRICS.items():
-            columns[f"free_space.{name}"][i] = np.nan if row[key] is None else row[key]
+    routes = {"free_space": batch.batch_free_space, "engagement": batch.batch_engagement}
+    columns: dict[str, np.ndarray] = {}
+    for scenario in spec.scenarios:
+        rows = routes[scenario](backend.module, [params[i] for i in good],
+                                [batch.unit_scenario(spec, scenario, draws[i]) for i in good], spec.variant)
+        if scenario == "free_space":
+            rows = [{batch.FREE_SPACE_METRICS[k]: v for k, v in row.items() if k in batch.FREE_SPACE_METRICS}
+                    for row in rows]
+        for key in (rows[0] if rows else {}):
+            if all(isinstance(row[key], float | int | None) and not isinstance(row[key], bool) for row in rows):
+                column = np.full(len(draws), np.nan)
+                for i, row in zip(good, rows, strict=True):
+                    column[i] = np.nan if row[key] is None else row[key]
+                columns[f"{scenario}.{key}"] = column
     return columns
 
 
 def _chunk(spec: Any, names: Sequence[str], points: np.ndarray) -> dict[str, np.ndarray]:
-    return design_free_space(spec, [drawn_values(spec, names, row) for row in points])
+    return design_units(spec, [drawn_values(spec, names, row) for row in points])
 
 
 def sobol_analysis(spec: Any, base_samples: int, client: Any, chunk_size: int) -> dict[str, Any]:
     """Run the Saltelli design of ``base_samples`` on the Dask ``client`` in chunks and return the ``sobol``
-    section of the summary: per free-space metric S1 and ST with their confidence intervals."""
-    from seca.hardware import HardwareError
-
-    if "free_space" not in spec.scenarios:
-        raise HardwareError("--sobol", "a sweep with the free_space scenario",
-                            "the Saltelli design runs the batched free-space scenario")
+    section of the summary: per metric S1 and ST with their confidence intervals."""
     names = design_parameters(spec)
     problem = sweep_summary.sobol_problem(names, [(0.0, 1.0)] * len(names))
     points = sweep_summary.sobol_design(problem, base_samples, seed=int(spec.seed) % 2**32)

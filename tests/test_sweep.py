@@ -359,6 +359,38 @@ def test_the_sobol_design_maps_uniform_numbers_as_the_draw_does(real_sweep: Path
     assert "mu" not in sweep_sobol.design_parameters(spec)  # free space does not depend on the clutch's mu
 
 
+def design_equals_run_units(sweep_path: Path, units: list[int]) -> None:
+    """The design's route at units' own draws gives run_units' metrics for those units, bit for bit."""
+    from seca.simulation import sweep_sobol
+    from seca.simulation.batch import run_units
+    from seca.simulation.sweep_file import draw_unit, load_sweep
+
+    spec = load_sweep(sweep_path)
+    design = sweep_sobol.design_units(spec, [draw_unit(spec, i) for i in units])
+    table = run_units(spec, units)
+    assert design and set(design) <= set(table)
+    for name, values in design.items():
+        assert np.array_equal(values, table[name], equal_nan=True), name
+
+
+def test_the_design_route_equals_run_units_in_free_space(real_sweep: Path) -> None:
+    from seca.simulation import sweep_sobol
+    from seca.simulation.batch import run_units
+    from seca.simulation.sweep_file import draw_unit, load_sweep
+
+    design_equals_run_units(real_sweep, [0, 3, 6])
+    spec = load_sweep(real_sweep)  # the comparison sees another unit's draw
+    other = sweep_sobol.design_units(spec, [draw_unit(spec, 1)])["free_space.stroke_rms_mm"]
+    assert not np.array_equal(other, run_units(spec, [0])["free_space.stroke_rms_mm"])
+
+
+@pytest.mark.slow
+def test_the_design_route_equals_run_units_in_engagement() -> None:
+    from seca.paths import REPO_ROOT
+
+    design_equals_run_units(REPO_ROOT / "examples" / "sweeps" / "reference_engagement.toml", [0, 1])
+
+
 @pytest.mark.slow
 def test_sobol_indices_of_a_small_design_on_the_cluster(real_sweep: Path) -> None:
     from seca.simulation import sweep_sobol
