@@ -40,7 +40,8 @@ def design_parameters(spec: Any) -> list[str]:
 
 def drawn_values(spec: Any, names: Sequence[str], u: np.ndarray) -> dict[str, float]:
     """A unit's drawn values for the uniform numbers ``u`` (one per name), the others at their median: the
-    mapping of ``draw_unit`` (each tolerance's factor x / x_nom, the temperature uniform over its range)."""
+    mapping of ``draw_unit`` (each tolerance's factor x / x_nom, the temperature and mu uniform over their
+    ranges, per_unit each measurement's factor 1 + sigma ndtri(u))."""
     from seca.simulation.sweep_file import TOLERANCES
 
     given = dict(zip(names, np.clip(u, _EDGE, 1.0 - _EDGE), strict=True))
@@ -50,7 +51,12 @@ def drawn_values(spec: Any, names: Sequence[str], u: np.ndarray) -> dict[str, fl
         drawn[tolerance.name] = tolerance.factor(float(given.get(tolerance.name, 0.5)), nominal)
     for name, (low, high) in (("temperature_c", spec.temperature), ("mu", spec.mu)):
         drawn[name] = float(low + (high - low) * given.get(name, 0.5))
-    return drawn
+    if getattr(spec, "measurement_error", None):
+        from scipy.special import ndtri
+
+        for name, sigma in spec.measurement_error.items():
+            drawn[f"{name}_measurement"] = float(1.0 + sigma * ndtri(given.get(f"{name}_measurement", 0.5)))
+    return {name: drawn[name] for name in spec.parameter_names()}
 
 
 def design_units(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str, np.ndarray]:

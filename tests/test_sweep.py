@@ -347,16 +347,20 @@ def test_seca_sweep_command_runs_resumes_and_exports_a_unit(real_sweep: Path, tm
 
 def test_the_sobol_design_maps_uniform_numbers_as_the_draw_does(real_sweep: Path) -> None:
     """At a unit's own uniform numbers the design's mapping gives that unit's draw (sweep_file.draw_unit)."""
+    from seca.paths import REPO_ROOT
     from seca.simulation import sweep_sobol
     from seca.simulation.sweep_file import CONDITIONS, TOLERANCES, draw_unit, load_sweep, uniform_numbers
 
-    spec = load_sweep(real_sweep)
-    names = list(spec.parameter_names())
-    slots = {name: k for k, name in enumerate((*TOLERANCES, *CONDITIONS))}
-    for index in (0, 5, 123):
-        u = uniform_numbers(spec.seed, index)
-        assert sweep_sobol.drawn_values(spec, names, np.array([u[slots[n]] for n in names])) == draw_unit(spec, index)
-    assert "mu" not in sweep_sobol.design_parameters(spec)  # free space does not depend on the clutch's mu
+    slots = {name: k for k, name in enumerate((*TOLERANCES, *CONDITIONS, *(f"{n}_measurement" for n in TOLERANCES)))}
+    per_unit = load_sweep(REPO_ROOT / "examples" / "sweeps" / "reference_per_unit.toml")  # measurement errors too
+    assert any(name.endswith("_measurement") for name in per_unit.parameter_names())
+    for spec in (load_sweep(real_sweep), per_unit):
+        names = list(spec.parameter_names())
+        for index in (0, 5, 123):
+            u = uniform_numbers(spec.seed, index)
+            drawn = sweep_sobol.drawn_values(spec, names, np.array([u[slots[n]] for n in names]))
+            assert drawn == draw_unit(spec, index)
+    assert "mu" not in sweep_sobol.design_parameters(load_sweep(real_sweep))  # free space: the clutch's mu is unused
 
 
 def design_equals_run_units(sweep_path: Path, units: list[int]) -> None:
