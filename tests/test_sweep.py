@@ -410,6 +410,20 @@ def test_sobol_indices_of_a_small_design_on_the_cluster(real_sweep: Path) -> Non
     assert all(math.isfinite(r["ST"]) and math.isfinite(r["ST_conf"]) for r in rows)
 
 
+def children_of(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (from /proc: no procps needed)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                found.append(int(entry.name))
+    return found
+
+
 @pytest.mark.slow
 def test_a_killed_seca_sweep_stops_its_cluster_and_resumes(real_sweep: Path, tmp_path: Path) -> None:
     """SIGTERM after the first chunk: exit 130 with one line, no worker process left, and the rerun computes only
@@ -426,8 +440,7 @@ def test_a_killed_seca_sweep_stops_its_cluster_and_resumes(real_sweep: Path, tmp
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not list((out / "chunks").glob("chunk-*.parquet")):
         time.sleep(0.2)
-    children = subprocess.run(["pgrep", "-P", str(process.pid)], capture_output=True, text=True, check=False)
-    workers = [int(pid) for pid in children.stdout.split()]
+    workers = children_of(process.pid)
     assert workers  # the LocalCluster's worker process
     process.send_signal(signal.SIGTERM)
     _, stderr = process.communicate(timeout=60)
