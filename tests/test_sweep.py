@@ -458,3 +458,14 @@ def test_a_killed_seca_sweep_stops_its_cluster_and_resumes(real_sweep: Path, tmp
     again = run_seca("sweep", real_sweep, "--out", out)
     assert again.returncode == 0, again.stderr
     assert f"8 units (chunks: {8 - written} computed, {written} resumed)" in again.stdout
+
+
+def test_sweep_help_stands_alone(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_status:
+        main(["sweep", "--help"])
+    assert exit_status.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    for word in ("usage: seca sweep", "--workers", "--scheduler", "--chunk-size", "--sobol", "--unit", "--export",
+                 "resumes", "yield"):
+        assert word in text, word
+    assert "shared/" not in text and "SPEC.md" not in text
