@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
+from seca.identification import IdentificationError
+
 from .model import ExperimentModel, scaled_values
 from .uncertainty import IDENTIFIABLE_RELATIVE_SIGMA, covariance, unidentifiable
 
@@ -33,6 +35,8 @@ BLOCK_SAMPLES = 50
 #: twice the secant step)
 RESTARTS = 4
 RESTART_SPREAD = 0.02
+#: the weighted residual of a sample whose simulation diverged (not finite)
+DIVERGED = 1e6
 #: the plan's kinds of experiment fitted first, alone (:func:`estimate`)
 FIRST_KINDS = ("voltage_pulses", "chirp")
 #: fewer residual samples than this per channel leave its noise level at the prior
@@ -90,9 +94,12 @@ class Problem:
         return result
 
     def residual(self, theta: np.ndarray) -> np.ndarray:
+        """The weighted residuals; a simulation that diverges (not finite) gives :data:`DIVERGED` per sample, so the
+        trust region rejects the step."""
         self.evaluations += 1
         split = self.split(theta)
-        return np.concatenate([split[key] * self.weights[key] / self.sigma[key] for key in self.channel_keys()])
+        values = np.concatenate([split[key] * self.weights[key] / self.sigma[key] for key in self.channel_keys()])
+        return np.where(np.isfinite(values), values, DIVERGED)
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
         blocks = []
@@ -108,6 +115,10 @@ def _solve(problem: Problem, start: np.ndarray) -> np.ndarray:
     if not problem.fields:
         return start
     bound = np.log(BOUND_FACTOR)
+    if np.any(problem.residual(np.clip(start, -bound, bound)) == DIVERGED):
+        raise IdentificationError("--hardware", "a draft whose simulation of the logged voltages stays finite",
+                                  "the full-order plant of the draft diverges on these logs (a value far off, "
+                                  "or logs of another actuator)")
     result = least_squares(problem.residual, np.clip(start, -bound, bound), jac=problem.jacobian, method="trf",
                            bounds=(-bound, bound), x_scale=1.0, xtol=1e-8, ftol=1e-10, gtol=1e-10, max_nfev=60)
     return result.x

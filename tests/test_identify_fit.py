@@ -270,3 +270,19 @@ def test_coverage_of_the_stated_sigma_over_seeds(rig_logs: tuple[Path, Path, Pat
     assert np.mean(np.abs(z) <= 2.0) >= 0.85, z
     assert np.sqrt(np.mean(z**2)) > 0.3, z
     assert max(errors) < 3e-3, errors
+
+
+def test_the_report_goes_to_its_folder_escaped(tmp_path: Path) -> None:
+    """--report DIR: report.md and report.html there, the identified file at --out; a hostile experiment name is an
+    escaped literal in both (no raw markup, no new Markdown line)."""
+    from seca.identification.writer import write_outputs
+
+    hostile = "<script>alert(1)</script>\n# x|y"
+    out = tmp_path / "identified.toml"
+    written = write_outputs(out, tmp_path / "report", DRAFT.read_text(encoding="utf-8"), _synthetic_result(hostile))
+    assert out in written and (tmp_path / "report" / "report.md").is_file()
+    html_text = (tmp_path / "report" / "report.html").read_text(encoding="utf-8")
+    markdown = (tmp_path / "report" / "report.md").read_text(encoding="utf-8")
+    assert "<script>" not in html_text and "\\x3cscript\\x3e" in html_text
+    assert "<script>" not in markdown and "\n# x" not in markdown
+    assert parse_hardware(out.read_text(encoding="utf-8"), "identified.toml")["R_m"] == pytest.approx(0.72)
