@@ -19,9 +19,10 @@ switching instant by a sample and the output jumps there. The exact derivative o
 mode through the mapaccum'ed step was the first design) sees none of this: on a slow both-way voltage ramp of the
 reference hardware it gave |d counts / d ln T_static| = 3.8e3 (norm over the samples) where a 1 % secant gives
 1.6e4, and 4e2 against 1e4 on voltage steps; static friction acts *only* through the breakaway instants. The
-Jacobian is therefore the forward-difference secant of :data:`SECANT_STEP` (1 %) in each log-factor, one
-simulation per parameter (each a CasADi mapaccum of the step: about 25 us per sample at 20 substeps), which
-averages over the switching jumps.
+Jacobian is therefore the central-difference secant of +-:data:`SECANT_STEP` (1 %) in each log-factor, two
+simulations per parameter (each a CasADi mapaccum of the step: about 25 us per sample at 20 substeps), which
+averages over the switching jumps (forward differences stopped the fit 0.5-1 % off the truth, central ones at the
+noise level; measured on the reference's free-space experiments).
 """
 
 from __future__ import annotations

@@ -1,16 +1,17 @@
 """The uncertainty of ``seca identify fit``: standard errors, correlations and identifiability from the Jacobian.
 
-The statistical model: the weighted residual of every sample, (measured - simulated) / sigma_c, is independent
+The statistical model: the weighted residual of every sample, w (measured - simulated) / sigma_c, is independent
 and zero-mean with unit variance, where sigma_c is one noise level per experiment and channel (encoder counts,
-current, force), estimated from that channel's residuals at the optimum, s_c^2 = RSS_c / (n_c - n_p n_c / n)
-(the degrees of freedom shared out by sample count). Then, to first order in the log-factors theta,
+current, force), estimated from that channel's residuals at the optimum, s_c^2 = sum w^2 r^2 / (n_c - n_p n_c / n)
+with n_c = sum w^2 (the degrees of freedom shared out by count), and w = 1/sqrt(m) for each of m samples of one
+held encoder reading (:meth:`.model.Record.weights`), else 1. Then, to first order in the log-factors theta,
 
     Cov(theta) = (J_w^T J_w)^-1,     J_w = the Jacobian of the weighted residuals,
 
 and a value v = v_draft exp(theta) has the standard error sigma_v = v sigma_theta (the delta method). The
 quantization of the encoder (uniform, 1/12 count^2) and white noise fit that model; residuals that are
-correlated in time (a plant effect the model does not have) make these errors too small, which the block
-bootstrap of :mod:`.estimator` shows.
+correlated in time (a plant effect the model does not have) make these errors too small. The cost is also rough
+(the friction's switching): :func:`.estimator.restarted` measures that optimization floor and adds it.
 
 **Identifiability**: a parameter whose log-factor's standard error exceeds :data:`IDENTIFIABLE_RELATIVE_SIGMA`
 is not identifiable from these experiments (its direction lies near the null space of J_w: a small singular
