@@ -1,15 +1,18 @@
 """The estimator of ``seca identify fit``: simulation-error minimization on the full-order model.
 
-minimize over theta  sum_e sum_c sum_k ((y_eck - yhat_eck(theta)) / sigma_ec)^2
+minimize over theta  sum_e sum_c sum_k (w_eck (y_eck - yhat_eck(theta)) / sigma_ec)^2
 
 with y the logged channels (encoder counts, optionally current and force) of experiment e, yhat the simulation
 of :mod:`.model` (the whole experiment from rest under the logged voltage: an output-error model, no
 prediction from measured states), theta the log-factors of the draft's values. SciPy's trust-region reflective
-``least_squares`` with the exact Jacobian, theta bounded to a factor :data:`BOUND_FACTOR` of the draft.
+``least_squares`` with the secant Jacobian of :mod:`.model`, theta bounded to a factor :data:`BOUND_FACTOR` of
+the draft; w the weights of :meth:`.model.Record.weights`.
 Stages: (1) which parameters the experiments can identify, from the Jacobian at the draft with the stated
 prior noise levels (:data:`PRIOR_SIGMA`); (2) the fit with those weights; (3) sigma_ec from the residuals and
-the fit again; (4) identifiability checked again at the optimum (parameters that fail are held and (3) repeats).
-The bootstrap (:func:`bootstrap`) refits on the simulated outputs plus residuals resampled in blocks.
+the fit again; (4) identifiability checked again at the optimum (parameters that fail are held and (3) repeats);
+(5) the restarts of :func:`restarted` (the optimization floor). The free-space experiments go first
+(:func:`estimate`). The bootstrap (:func:`bootstrap`) refits on the simulated outputs plus residuals resampled
+in blocks.
 """
 
 from __future__ import annotations
