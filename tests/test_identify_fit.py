@@ -286,3 +286,17 @@ def test_the_report_goes_to_its_folder_escaped(tmp_path: Path) -> None:
     assert "<script>" not in html_text and "\\x3cscript\\x3e" in html_text
     assert "<script>" not in markdown and "\n# x" not in markdown
     assert parse_hardware(out.read_text(encoding="utf-8"), "identified.toml")["R_m"] == pytest.approx(0.72)
+
+
+def test_block_bootstrap_resamples_whole_blocks_deterministically() -> None:
+    """The residual bootstrap keeps runs of BLOCK_SAMPLES consecutive residuals (their correlation) and the same
+    seed gives the same draw."""
+    from seca.identification.estimator import _block_resample
+
+    values = np.arange(1000.0)
+    first = _block_resample(values, np.random.default_rng(7), 50)
+    again = _block_resample(values, np.random.default_rng(7), 50)
+    assert len(first) == 1000 and np.array_equal(first, again)
+    blocks = first.reshape(20, 50)
+    assert np.all(np.diff(blocks, axis=1) == 1.0)  # each block is a run of consecutive samples
+    assert not np.array_equal(first, _block_resample(values, np.random.default_rng(8), 50))
