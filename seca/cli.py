@@ -357,8 +357,9 @@ def _run_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _count(option: str, text: str | None, lowest: int = 1) -> int | None:
-    """An integer option given as text: None when absent, one-line refusal (exit 2) when not an integer >= lowest."""
+def _count(option: str, text: str | None, lowest: int = 1, highest: int | None = None) -> int | None:
+    """An integer option given as text: None when absent, one-line refusal (exit 2) when not an integer in
+    [lowest, highest]."""
     if text is None:
         return None
     from seca.hardware import HardwareError
@@ -367,19 +368,26 @@ def _count(option: str, text: str | None, lowest: int = 1) -> int | None:
         value = int(text, 10)
     except ValueError:
         value = None
-    if value is None or value < lowest:
-        raise HardwareError(option, f"an integer >= {lowest}", f"got {show(text)!r}")
+    if value is None or value < lowest or (highest is not None and value > highest):
+        rule = f"an integer >= {lowest}" if highest is None else f"an integer from {lowest} to {highest}"
+        raise HardwareError(option, rule, f"got {show(text)[:40]!r}")
     return value
+
+
+#: the most worker processes --workers starts on this machine (each one a Python process with NumPy and CasADi)
+MAX_WORKERS = 64
 
 
 def _sweep_options(args: argparse.Namespace) -> dict[str, int | None]:
     from seca.hardware import HardwareError
     from seca.simulation.sweep import check_scheduler
+    from seca.simulation.sweep_file import MAX_SAMPLES, sobol_base_samples
 
-    options = {"workers": _count("--workers", args.workers), "chunk_size": _count("--chunk-size", args.chunk_size),
+    options = {"workers": _count("--workers", args.workers, 1, MAX_WORKERS),
+               "chunk_size": _count("--chunk-size", args.chunk_size, 1, MAX_SAMPLES),
                "sobol": _count("--sobol", args.sobol, 2), "unit": _count("--unit", args.unit, 0)}
-    if options["sobol"] is not None and options["sobol"] & (options["sobol"] - 1):
-        raise HardwareError("--sobol", "a power of 2 (the Sobol sequence's balance)", f"got {options['sobol']}")
+    if options["sobol"] is not None:
+        sobol_base_samples("--sobol", options["sobol"])  # a power of 2 (the Sobol sequence's balance), bounded
     if args.scheduler is not None:
         check_scheduler(args.scheduler)
         if options["workers"] is not None:
@@ -418,7 +426,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
         return 130
     finally:
         signal.signal(signal.SIGTERM, previous)
-    document = _sweep_document(args, spec, run, options["sobol"], workers)
+    sobol = options["sobol"] if options["sobol"] is not None else spec.sobol  # the flag overrides [sensitivity]
+    document = _sweep_document(args, spec, run, sobol, workers)
     if args.json:
         from seca.simulation.sweep_summary import dumps
 

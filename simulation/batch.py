@@ -116,7 +116,7 @@ def unit_scenario(spec: SweepSpec, name: str, drawn: dict[str, float]) -> dict[s
 def unit_hardware_text(spec: SweepSpec, drawn: dict[str, float]) -> str:
     """The unit's hardware file: the nominal file's text when no tolerance is calibrated (the shared controller),
     else the nominal document with each calibrated tolerance's keys at their measured (drawn) SI values."""
-    text = spec.hardware.read_text(encoding="utf-8")
+    text = spec.hardware_text
     if not spec.calibrated:
         return text
     import tomllib
@@ -131,6 +131,19 @@ def unit_hardware_text(spec: SweepSpec, drawn: dict[str, float]) -> str:
             document[section][key] = spec.nominal[qualified] * measured
     return "# a unit of a seca sweep: the nominal hardware with its measured values (SI units)\n" + tomli_w.dumps(
         document)
+
+
+def nominal_backend(spec: SweepSpec) -> Any:
+    """The NumPy backend of the nominal hardware, generated from the text the spec carries (``spec.hardware_text``,
+    written to a private temporary file of the same name) under the spec's plausibility rule: a worker never
+    opens the user's hardware file, so a remote cluster runs the sweep without sharing the user's files."""
+    from seca.hardware import implausible_allowed
+    from seca.simulation.backends import Backend
+
+    with tempfile.TemporaryDirectory(prefix="seca-sweep-") as folder, implausible_allowed(spec.allow_implausible):
+        path = Path(folder) / (Path(spec.hardware).name or "hardware.toml")
+        path.write_text(spec.hardware_text, encoding="utf-8")
+        return Backend(path, "numpy")
 
 
 def single_unit_hardware(spec: SweepSpec, index: int) -> tuple[str, dict[str, dict[str, Any]]]:
@@ -748,9 +761,7 @@ def run_units_loop(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndar
     """The baseline route: each unit alone through the single-unit simulator (``simulate_free_space`` /
     ``simulate_engagement`` on a backend generated from the unit's hardware file), sharing nothing with the batch
     route but the plant and the controller modules and the unit's files. The same columns as :func:`run_units`."""
-    from seca.simulation.backends import Backend
-
-    nominal = Backend(spec.hardware, "numpy")
+    nominal = nominal_backend(spec)
     rows = []
     with tempfile.TemporaryDirectory(prefix="seca-sweep-") as folder:
         for index in indices:
@@ -777,9 +788,7 @@ def run_units(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndarray]:
     generated; its metrics are NaN and it fails), one boolean per spec item (``spec.<item>``) and ``passed``.
     Each scenario is integrated as one batch. A unit's row does not depend on the others in ``indices`` (tested).
     """
-    from seca.simulation.backends import Backend
-
-    backend = Backend(spec.hardware, "numpy")
+    backend = nominal_backend(spec)
     module = backend.module
     cases = [single_unit_hardware(spec, int(index)) for index in indices]
     params: list[Any] = []

@@ -52,6 +52,8 @@ _MANIFEST_TEMPORARY = re.compile(rf"^\.{re.escape(MARKER)}\.[A-Za-z0-9_]+$")
 #: the summary's files (seca.simulation.sweep_summary writes them through :meth:`SweepFolder.put`)
 REPORT_NAMES = frozenset({"summary.json", "report.md", "report.html", "tornado.png", "tornado.svg", "distributions.png",
                           "distributions.svg"})
+#: seconds `--scheduler` waits for the scheduler to answer before one line says it did not
+SCHEDULER_TIMEOUT_S = 20
 _SCHEDULER = re.compile(r"^(tcp|tls|inproc|ucx|ws|wss)://[A-Za-z0-9_.\-\[\]:]+(:\d{1,5})?$")
 
 Runner = Callable[[Any, np.ndarray], dict[str, np.ndarray]]
@@ -99,17 +101,34 @@ def seca_version() -> str:
     return installed_version(DISTRIBUTION) or "unknown"
 
 
+def code_digest() -> str:
+    """sha256 of the code that computes a unit's numbers: the generator's sources (seca, audit, codegen,
+    derivation, templates: ``backends._generator_digest``) and the simulator's (simulation/*.py). A changed
+    checkout of the same version number has another digest, so its chunks are never mixed with older ones."""
+    import seca.simulation
+    from seca.simulation.backends import _generator_digest
+
+    digest = hashlib.sha256(_generator_digest().encode())
+    for path in sorted(Path(seca.simulation.__file__).parent.glob("*.py")):
+        digest.update(len(path.name).to_bytes(8, "little") + path.name.encode())
+        data = path.read_bytes()
+        digest.update(len(data).to_bytes(8, "little") + data)
+    return digest.hexdigest()
+
+
 @dataclass(frozen=True)
 class Identity:
-    """What a chunk's numbers depend on: the input files' sha256, the seca version, the chunking."""
+    """What a chunk's numbers depend on: the input files' sha256, the seca version and its code's digest, the
+    chunking."""
 
     inputs: dict[str, str]
     version: str
     chunking: Chunking
+    code: str = ""
 
     def as_json(self) -> dict[str, Any]:
         return {"inputs": dict(sorted(self.inputs.items())), "seca_version": self.version,
-                "chunking": self.chunking.as_json()}
+                "code_sha256": self.code, "chunking": self.chunking.as_json()}
 
 
 def input_digests(sweep_path: Path, spec: Any) -> dict[str, str]:
@@ -123,6 +142,9 @@ def input_digests(sweep_path: Path, spec: Any) -> dict[str, str]:
     for key, value in named.items():
         if isinstance(value, str | Path) and Path(value).is_file():
             digests[key] = sha256_file(Path(value))
+    text = getattr(spec, "hardware_text", "")
+    if isinstance(text, str) and text:  # the text the workers run (read when the sweep file was loaded)
+        digests["hardware"] = hashlib.sha256(text.encode("utf-8")).hexdigest()
     return digests
 
 
@@ -233,14 +255,19 @@ def _check_identity(root: Path, document: dict[str, Any], identity: Identity, ch
                             "differ from this sweep's); two sweeps are never mixed: choose another --out or remove it")
     if document.get("seca_version") != identity.version:
         raise _refuse(root, f"its chunks were computed by seca {show(document.get('seca_version'))}, this is "
-                            f"{identity.version}; choose another --out or remove it")
+                            f"{identity.version}; choose a new --out or delete the folder")
+    if document.get("code_sha256") != identity.code:
+        theirs = document.get("code_sha256")
+        theirs = show(theirs)[:12] if isinstance(theirs, str) else "unrecorded"
+        raise _refuse(root, f"its chunks were computed by other seca code (code sha256 {theirs}, this checkout's is "
+                            f"{identity.code[:12]}): its numbers may differ; choose a new --out or delete the folder")
     chunking = document.get("chunking", {})
     if chunking == identity.chunking.as_json():
         return identity
     if not chunk_size_given and isinstance(chunking, dict) and chunking.get("samples") == identity.chunking.samples \
             and isinstance(chunking.get("chunk_size"), int) and chunking["chunk_size"] >= 1:
         return Identity(identity.inputs, identity.version, Chunking(identity.chunking.samples,
-                                                                    chunking["chunk_size"]))
+                                                                    chunking["chunk_size"]), identity.code)
     raise _refuse(root, f"its chunks were cut as {show(chunking)}, this run asks for "
                         f"{identity.chunking.as_json()}; rerun without --chunk-size, or choose another --out")
 
@@ -340,6 +367,19 @@ def _check_table(table: Table, chunk: tuple[int, int]) -> None:
                               f"{np.asarray(values).shape} values for {units.size} units")
 
 
+def _check_columns(where: str, part: Any, first: Any) -> None:
+    """A chunk's columns are numbers or booleans, flat, with the names and types of the first chunk's."""
+    import pyarrow as pa
+
+    for name, kind in zip(part.column_names, part.schema.types, strict=True):
+        if not (pa.types.is_integer(kind) or pa.types.is_floating(kind) or pa.types.is_boolean(kind)):
+            raise OutputError(f"{where}: not a chunk of this sweep: its columns are numbers and booleans, column "
+                              f"{show(name)[:40]} holds {show(kind)[:40]}; delete it and rerun the same command")
+    if first is not None and part.schema.remove_metadata() != first.schema.remove_metadata():
+        raise OutputError(f"{where}: not a chunk of this sweep: its columns differ from the first chunk's; delete it "
+                          "and rerun the same command")
+
+
 def read_table(folder: SweepFolder) -> Table:
     """Every chunk of the sweep, in unit order, as one table {column: array}; checked: each chunk's units."""
     import pyarrow as pa
@@ -347,7 +387,13 @@ def read_table(folder: SweepFolder) -> Table:
 
     parts = []
     for index, chunk in enumerate(folder.identity.chunking.ranges()):
-        part = pq.read_table(folder.root / chunk_name(index))
+        where = show(folder.root / chunk_name(index))
+        try:
+            part = pq.read_table(folder.root / chunk_name(index))
+        except (pa.ArrowException, OSError) as exc:
+            raise OutputError(f"{where}: not a Parquet chunk of this sweep ({show(exc)[:80]}); delete it and rerun "
+                              "the same command: it is computed again") from None
+        _check_columns(where, part, parts[0] if parts else None)
         _check_table({name: part.column(name).to_numpy() for name in part.column_names}, chunk)
         parts.append(part.replace_schema_metadata(None))
     table = pa.concat_tables(parts)
@@ -419,10 +465,7 @@ def dask_client(workers: int, scheduler: str | None) -> Iterator[Any]:
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
-        try:
-            client = Client(check_scheduler(scheduler), timeout="20s")
-        except (OSError, TimeoutError) as exc:
-            raise OutputError(f"--scheduler {show(scheduler)}: cannot connect ({show(exc)})") from None
+        client = _connect(check_scheduler(scheduler))
         try:
             yield client
         finally:
@@ -437,6 +480,33 @@ def dask_client(workers: int, scheduler: str | None) -> Iterator[Any]:
                 yield client
         finally:
             cluster.close()
+
+
+def _connect(address: str) -> Any:
+    """A ``distributed.Client`` of the scheduler at ``address`` within :data:`SCHEDULER_TIMEOUT_S`, else one line.
+
+    Dask's own ``timeout`` covers a refused connection, not a peer that accepts and never answers (its handshake
+    waits for ever): the client is made in a daemon thread that is abandoned after the deadline."""
+    import threading
+
+    from distributed import Client
+
+    box: dict[str, Any] = {}
+
+    def connect() -> None:
+        try:
+            box["client"] = Client(address, timeout=f"{SCHEDULER_TIMEOUT_S}s")
+        except Exception as exc:
+            box["error"] = exc
+
+    thread = threading.Thread(target=connect, name="seca-sweep-connect", daemon=True)
+    thread.start()
+    thread.join(SCHEDULER_TIMEOUT_S + 2.0)
+    if "client" in box:
+        return box["client"]
+    reason = f"{type(box['error']).__name__}: {show(box['error'])[:120]}" if "error" in box else "no answer"
+    raise OutputError(f"--scheduler {show(address)}: cannot connect after {SCHEDULER_TIMEOUT_S} s ({reason}); is a "
+                      "Dask scheduler listening there?")
 
 
 @contextlib.contextmanager
@@ -454,8 +524,12 @@ def _quiet_dask() -> Iterator[None]:
 
 
 def compute_chunk(runner: Runner, spec: Any, start: int, stop: int) -> Table:
-    """One task: units start .. stop-1 through the batched simulation (on a worker)."""
-    return {name: np.asarray(values) for name, values in runner(spec, np.arange(start, stop)).items()}
+    """One task: units start .. stop-1 through the batched simulation (on a worker), under the plausibility rule
+    the sweep file was loaded with (``--allow-implausible`` is a context of the client process, not of a worker)."""
+    from seca.hardware import implausible_allowed
+
+    with implausible_allowed(bool(getattr(spec, "allow_implausible", False))):
+        return {name: np.asarray(values) for name, values in runner(spec, np.arange(start, stop)).items()}
 
 
 # --- the sweep -----------------------------------------------------------------------------------------------------
@@ -487,7 +561,7 @@ def run_sweep(sweep_path: Path, spec: Any, out_dir: Path, *, workers: int = 2, s
     """
     runner = runner or default_runner()
     chunking = Chunking(int(spec.samples), chunk_size or DEFAULT_CHUNK_SIZE)
-    identity = Identity(input_digests(Path(sweep_path), spec), seca_version(), chunking)
+    identity = Identity(input_digests(Path(sweep_path), spec), seca_version(), chunking, code_digest())
     created = not os.path.lexists(out_dir)
     folder = open_folder(Path(out_dir), identity, chunk_size_given=chunk_size is not None)
     try:

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from seca.codegen.output import show
-from seca.hardware import HardwareError
+from seca.hardware import ALLOW_IMPLAUSIBLE, HardwareError
 
 #: the toleranced parameters a sweep may name, in their fixed order (the draw slots): name -> (hardware keys it
 #: scales, what it is). ``k_t`` scales the torque and the back-EMF constant together (one magnet and winding:
@@ -56,11 +56,14 @@ SPEC_ITEMS: dict[str, tuple[str, str]] = {
 MAX_FILE_BYTES = 64 * 1024
 MAX_SAMPLES = 1_000_000
 MAX_CHOICES = 1000
+SENSITIVITY_METHODS = ("rank", "sobol")
+#: the largest Saltelli base sample count (2^16: about 10^6 design units for a dozen parameters)
+MAX_SOBOL_BASE = 2**16
 #: a relative deviation stays in (-1, 1) (a parameter keeps its sign); an absolute one is checked at run time
 MAX_RELATIVE = 0.9
 TEMPERATURE_RANGE = (-40.0, 150.0)  # deg C: the range of the scenario's [plant] winding and ambient temperature
 TOP_KEYS = {"hardware", "samples", "seed", "mode", "scenarios", "variant", "scenario", "tolerances",
-            "temperature", "mu", "spec", "per_unit"}
+            "temperature", "mu", "spec", "per_unit", "sensitivity"}
 SCENARIO_TABLES = ("trajectory", "mismatch", "disturbance", "plant", "truth", "fault", "tuning")
 #: the ``[mismatch]`` keys of a scenario (simulate.plant_parameters): a sweep refuses others (a typo would be
 #: ignored by the simulator)
@@ -124,6 +127,13 @@ class SweepSpec:
     nominal: dict[str, float] = field(default_factory=dict)  # SI values of the hardware keys, by qualified key
     audit: bool = True  # per_unit: each unit's generation passes the audit gate of seca generate
     measurement_error: dict[str, float] = field(default_factory=dict)  # per_unit: relative sigma by tolerance
+    #: the nominal hardware file's text, read once by :func:`load_sweep`: the spec is pickled to the workers, which
+    #: never open the user's files (a remote cluster need not share them); "" only for a hand-built spec
+    hardware_text: str = ""
+    #: ``--allow-implausible`` when the file was loaded: the workers apply the same plausibility rule
+    allow_implausible: bool = False
+    #: ``[sensitivity]``: the base sample count N of a Saltelli design (Sobol indices), as ``--sobol N``; None: none
+    sobol: int | None = None
 
     def parameter_names(self) -> tuple[str, ...]:
         """The drawn columns in their fixed order: each tolerance's factor x / x_nom (the order of
@@ -208,8 +218,10 @@ def _tolerance(source: str, name: str, table: Any) -> Tolerance:
                                                                     f"{values['mean']:g}, high {values['high']:g}")
     if distribution == "choice":
         raw = table["values"]
-        if not isinstance(raw, list) or not 1 <= len(raw) <= MAX_CHOICES:
-            raise _refuse(source, f"{key}.values", f"a list of 1 to {MAX_CHOICES} numbers", "got something else")
+        if not isinstance(raw, list) or not 2 <= len(raw) <= MAX_CHOICES:
+            raise _refuse(source, f"{key}.values", f"a list of 2 to {MAX_CHOICES} numbers",
+                          "one value draws nothing (shift the hardware file instead)" if isinstance(raw, list)
+                          and len(raw) == 1 else "got something else")
         values["values"] = tuple(_number(source, f"{key}.values", v, -bound, bound) for v in raw)
         del values["mean"]
     return Tolerance(name, distribution, relative, **values)
@@ -300,16 +312,41 @@ def load_sweep(path: Path) -> SweepSpec:
     tolerances = tuple(_tolerance(source, name, tolerance_table[name]) for name in TOLERANCES
                        if name in tolerance_table)
     temperature, copper = _temperature(source, document.get("temperature", {"low": 25.0, "high": 25.0}))
-    nominal = _nominal(source, hardware)
+    hardware_text, nominal = _nominal(source, hardware)
     for name, (_, table) in loaded.items():
         _check_scenario(source, name, table, nominal)
     mu_range = nominal["clutch.mu_min"], nominal["clutch.mu_max"]
     mu = _range(source, "mu", document["mu"], *mu_range) if "mu" in document else mu_range
     spec = _spec_items(source, document.get("spec", {}), scenarios)
     calibrated, audit, measurement = _calibrated(source, document.get("per_unit"), mode, tolerances)
+    sobol = _sensitivity(source, document.get("sensitivity", {}))
     return SweepSpec(path, hardware, samples, seed, mode, scenarios, {n: f for n, (f, _) in loaded.items()},
                      {n: t for n, (_, t) in loaded.items()}, tolerances, temperature, copper, mu, spec, variant,
-                     calibrated, nominal, audit, measurement)
+                     calibrated, nominal, audit, measurement, hardware_text, ALLOW_IMPLAUSIBLE.get(), sobol)
+
+
+def _sensitivity(source: str, table: Any) -> int | None:
+    """``[sensitivity]``: ``method = "rank"`` (the default: Spearman's rho of the Monte Carlo sweep only) or
+    ``"sobol"`` with ``base_samples = N``, a power of 2 (a Saltelli design of N (parameters + 2) units, as
+    ``--sobol N``, which overrides it). Returns N or None."""
+    table = _table(source, "sensitivity", table)
+    _known(source, "sensitivity.", table, ("method", "base_samples"))
+    method = _choice(source, "sensitivity.method", table.get("method", "rank"), SENSITIVITY_METHODS)
+    if method != "sobol":
+        if "base_samples" in table:
+            raise _refuse(source, "sensitivity.base_samples", 'only with method = "sobol"', "not used by rank")
+        return None
+    if "base_samples" not in table:
+        raise _refuse(source, "sensitivity.base_samples", 'required with method = "sobol"', "missing")
+    return sobol_base_samples(f"{source}: sensitivity.base_samples", table["base_samples"])
+
+
+def sobol_base_samples(field_name: str, value: Any) -> int:
+    """A Saltelli design's base sample count: a power of 2 in [2, MAX_SOBOL_BASE] (the rule of ``--sobol``)."""
+    if isinstance(value, bool) or not isinstance(value, int) or not 2 <= value <= MAX_SOBOL_BASE \
+            or value & (value - 1):
+        raise HardwareError(field_name, f"a power of 2 from 2 to {MAX_SOBOL_BASE}", f"got {show(repr(value))[:60]}")
+    return value
 
 
 def _check_scenario(source: str, name: str, scenario: dict[str, Any], nominal: dict[str, float]) -> None:
@@ -400,9 +437,9 @@ def _calibrated(source: str, table: Any, mode: str, tolerances: tuple[Tolerance,
     return calibrated, audit, measurement
 
 
-def _nominal(source: str, hardware: Path) -> dict[str, float]:
-    """The nominal hardware's values in SI units by qualified key (``plate.k_p``), the per-key conversion of
-    :mod:`seca.hardware` without its gain defaults (which derive, and import SymPy)."""
+def _nominal(source: str, hardware: Path) -> tuple[str, dict[str, float]]:
+    """The nominal hardware file's text and its values in SI units by qualified key (``plate.k_p``), the per-key
+    conversion of :mod:`seca.hardware` without its gain defaults (which derive, and import SymPy)."""
     from seca.hardware import FIELDS, _to_si
 
     try:
@@ -410,8 +447,9 @@ def _nominal(source: str, hardware: Path) -> dict[str, float]:
             data = stream.read(MAX_FILE_BYTES + 1)
         if len(data) > MAX_FILE_BYTES:
             raise HardwareError(show(hardware.name), "size", f"a hardware file has at most {MAX_FILE_BYTES} bytes")
-        document = tomllib.loads(data.decode("utf-8"))
-        return {spec.qualified_key: _to_si(spec, document[spec.section][spec.key]) for spec in FIELDS}
+        text = data.decode("utf-8")
+        document = tomllib.loads(text)
+        return text, {spec.qualified_key: _to_si(spec, document[spec.section][spec.key]) for spec in FIELDS}
     except HardwareError as error:
         raise _refuse(source, "hardware", "a valid hardware file", str(error)) from None
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, KeyError, TypeError) as exc:

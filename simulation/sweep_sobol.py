@@ -66,9 +66,7 @@ def design_units(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str, np.n
     from seca.audit import AuditFailedError
     from seca.hardware import HardwareError
     from seca.simulation import batch
-    from seca.simulation.backends import Backend
-
-    backend = Backend(spec.hardware, "numpy")
+    backend = batch.nominal_backend(spec)
     params: list[Any] = []
     for drawn in draws:
         try:
@@ -95,7 +93,11 @@ def design_units(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str, np.n
 
 
 def _chunk(spec: Any, names: Sequence[str], points: np.ndarray) -> dict[str, np.ndarray]:
-    return design_units(spec, [drawn_values(spec, names, row) for row in points])
+    """One task (on a worker): the design points' metrics, under the spec's plausibility rule."""
+    from seca.hardware import implausible_allowed
+
+    with implausible_allowed(bool(getattr(spec, "allow_implausible", False))):
+        return design_units(spec, [drawn_values(spec, names, row) for row in points])
 
 
 def sobol_analysis(spec: Any, base_samples: int, client: Any, chunk_size: int) -> dict[str, Any]:

@@ -1,0 +1,418 @@
+"""`seca sweep` against a remote cluster and a hostile user: the spec carries what a worker needs by value, the
+plausibility rule reaches the workers, the output folder records the code that computed it, ``[sensitivity]`` in
+the sweep file, and absurd or hostile inputs refused with one line (the field and the rule), exit 2, nothing
+written, never a traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from seca.cli import main
+from seca.codegen.output import MARKER, OutputError
+from seca.hardware import HardwareError, implausible_allowed
+from seca.paths import REPO_ROOT
+from seca.simulation import sweep
+from seca.simulation.sweep_file import load_sweep
+
+HARDWARE = REPO_ROOT / "examples" / "hardware" / "seca_reference.toml"
+FREE_SPACE = REPO_ROOT / "examples" / "scenarios" / "free_space.toml"
+SHORT_TRAJECTORY = {"duration": 0.3, "move_start": 0.05, "move_time": 0.15, "stroke_fraction": 0.75}
+TOLERANCES = """
+[tolerances.k_p]
+distribution = "normal"
+sigma = 0.05
+[tolerances.R_m]
+distribution = "uniform"
+half_width = 0.08
+[temperature]
+low = -30.0
+high = 110.0
+"""
+
+
+def short_scenario_file(folder: Path) -> Path:
+    """The shipped free-space scenario with a 0.3 s trajectory, as a file of its own."""
+    import tomllib
+
+    import tomli_w
+
+    document = tomllib.loads(FREE_SPACE.read_text(encoding="utf-8"))
+    document["trajectory"] = {**document["trajectory"], **SHORT_TRAJECTORY}
+    path = folder / "scenario.toml"
+    path.write_text(tomli_w.dumps(document), encoding="utf-8")
+    return path
+
+
+def sweep_with_own_files(folder: Path, hardware_text: str | None = None, samples: int = 3) -> Path:
+    """A sweep file whose hardware file and scenario file are copies in ``folder`` (so a test may delete them)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "unit.toml").write_text(hardware_text or HARDWARE.read_text(encoding="utf-8"), encoding="utf-8")
+    short_scenario_file(folder)
+    path = folder / "sweep.toml"
+    path.write_text(f'hardware = "unit.toml"\nsamples = {samples}\nseed = 5\n[scenario.free_space]\n'
+                    f'file = "scenario.toml"\n' + TOLERANCES, encoding="utf-8")
+    return path
+
+
+def same_table(first: dict[str, np.ndarray], second: dict[str, np.ndarray]) -> None:
+    assert list(first) == list(second)
+    for name in first:
+        a, b = np.asarray(first[name]), np.asarray(second[name])
+        assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), name
+
+
+# --- 1. a worker never opens the user's files ------------------------------------------------------------------------
+
+def test_a_chunk_runs_the_same_after_the_input_files_are_gone(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+                                                              ) -> None:
+    """A remote worker has neither the user's files nor the user's working folder: the spec pickled to it carries
+    the hardware text and the scenario tables."""
+    import pickle
+
+    from seca.simulation.batch import run_units
+
+    path = sweep_with_own_files(tmp_path / "inputs")
+    spec = load_sweep(path)
+    assert spec.hardware_text == (tmp_path / "inputs" / "unit.toml").read_text(encoding="utf-8")
+    reference = run_units(spec, [0, 1])
+    shipped = pickle.dumps(spec)  # what Dask sends a worker
+    shutil.rmtree(tmp_path / "inputs")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    table = sweep.compute_chunk(run_units, pickle.loads(shipped), 0, 2)
+    same_table(reference, table)
+    assert not (tmp_path / "inputs").exists()
+
+
+# --- 2. --allow-implausible reaches the workers --------------------------------------------------------------------
+
+def implausible_hardware() -> str:
+    """The reference hardware with k_m 7 % off k_t: physically fine, implausible (|k_t / k_m - 1| > 5 %); a
+    unique comment so that no generation of it is cached (the worker must generate it)."""
+    text = HARDWARE.read_text(encoding="utf-8")
+    text, count = re.subn(r"(?m)^k_m = 0\.05 ", "k_m = 0.0535 ", text)
+    assert count == 1
+    return f"# test {uuid.uuid4().hex}\n{text}"
+
+
+def test_an_allowed_implausible_hardware_file_is_generated_on_the_workers(tmp_path: Path) -> None:
+    from seca.simulation.batch import run_units
+
+    path = sweep_with_own_files(tmp_path / "inputs", implausible_hardware(), samples=2)
+    refused = load_sweep(path)
+    assert refused.allow_implausible is False
+    with pytest.raises(HardwareError, match=r"motor\.k_t"):
+        sweep.compute_chunk(run_units, refused, 0, 1)  # the rule applies where the spec says it does
+    with implausible_allowed(True):
+        spec = load_sweep(path)
+    assert spec.allow_implausible is True
+    run = sweep.run_sweep(path, spec, tmp_path / "out", workers=1, quiet=True)  # a LocalCluster worker
+    with implausible_allowed(True):
+        same_table(run.table, run_units(spec, [0, 1]))
+    assert np.all(np.isfinite(run.table["free_space.stroke_rms_mm"]))
+
+
+# --- 3. the folder records the code that computed it -----------------------------------------------------------------
+
+def test_the_code_digest_covers_the_simulator_and_the_generator(monkeypatch: pytest.MonkeyPatch) -> None:
+    from seca.simulation import backends
+
+    digest = sweep.code_digest()
+    assert re.fullmatch(r"[0-9a-f]{64}", digest) and sweep.code_digest() == digest
+    monkeypatch.setattr(backends, "_generator_digest", lambda: "another generator")
+    assert sweep.code_digest() != digest
+    monkeypatch.undo()
+    original = Path.read_bytes
+
+    def edited(path: Path) -> bytes:  # simulation/plant.py as a changed checkout would have it
+        data = original(path)
+        return data + b"\n# edited\n" if path.name == "plant.py" and path.parent.name == "simulation" else data
+
+    monkeypatch.setattr(Path, "read_bytes", edited)
+    assert sweep.code_digest() != digest
+
+
+def _folder_of(tmp_path: Path, code: str) -> tuple[Path, Path, object]:
+    """A sweep folder started by seca code of digest ``code`` (its manifest, no chunk yet) for a real sweep file."""
+    path = sweep_with_own_files(tmp_path / "inputs")
+    spec = load_sweep(path)
+    identity = sweep.Identity(sweep.input_digests(path, spec), sweep.seca_version(),
+                              sweep.Chunking(spec.samples, sweep.DEFAULT_CHUNK_SIZE), code)
+    out = tmp_path / "out"
+    sweep.open_folder(out, identity).save_manifest()
+    return path, out, spec
+
+
+def test_a_folder_of_other_code_is_refused_with_what_to_do(tmp_path: Path) -> None:
+    path, out, spec = _folder_of(tmp_path, "0" * 64)
+    before = (out / MARKER).read_bytes()
+    with pytest.raises(OutputError) as refusal:
+        sweep.run_sweep(path, spec, out, workers=1, quiet=True)  # refused before any cluster starts
+    message = str(refusal.value)
+    assert "other seca code" in message and "000000000000" in message and sweep.code_digest()[:12] in message
+    assert "choose a new --out or delete the folder" in message and "\n" not in message
+    assert (out / MARKER).read_bytes() == before  # nothing changed
+
+
+def test_a_folder_without_a_code_digest_is_refused(tmp_path: Path) -> None:
+    path, out, spec = _folder_of(tmp_path, sweep.code_digest())
+    document = json.loads((out / MARKER).read_text(encoding="utf-8"))
+    del document["code_sha256"]  # a folder of the seca before the digest: only the version number
+    (out / MARKER).write_text(json.dumps(document), encoding="utf-8")
+    with pytest.raises(OutputError, match="code sha256 unrecorded"):
+        sweep.run_sweep(path, spec, out, workers=1, quiet=True)
+
+
+def test_the_manifest_records_the_code_digest(tmp_path: Path) -> None:
+    _, out, _ = _folder_of(tmp_path, sweep.code_digest())
+    assert json.loads((out / MARKER).read_text(encoding="utf-8"))["code_sha256"] == sweep.code_digest()
+
+
+# --- 4. [sensitivity] in the sweep file ------------------------------------------------------------------------------
+
+def sweep_text(tmp_path: Path, text: str, name: str = "sweep.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(f'hardware = "{HARDWARE}"\nsamples = 10\nseed = 3\n' + text, encoding="utf-8")
+    return path
+
+
+def test_sensitivity_sobol_in_the_sweep_file(tmp_path: Path) -> None:
+    assert load_sweep(sweep_text(tmp_path, "")).sobol is None
+    assert load_sweep(sweep_text(tmp_path, '[sensitivity]\nmethod = "rank"\n')).sobol is None
+    assert load_sweep(sweep_text(tmp_path, '[sensitivity]\nmethod = "sobol"\nbase_samples = 64\n')).sobol == 64
+
+
+@pytest.mark.parametrize(("text", "field", "rule"), [
+    ('method = "morris"\n', "sensitivity.method", "one of rank, sobol"),
+    ('method = "sobol"\n', "sensitivity.base_samples", "required with method"),
+    ('method = "sobol"\nbase_samples = 100\n', "sensitivity.base_samples", "a power of 2"),
+    ('method = "sobol"\nbase_samples = 1\n', "sensitivity.base_samples", "a power of 2"),
+    ('method = "sobol"\nbase_samples = 1073741824\n', "sensitivity.base_samples", "a power of 2 from 2 to 65536"),
+    ('method = "sobol"\nbase_samples = 6.4e1\n', "sensitivity.base_samples", "a power of 2"),
+    ('method = "sobol"\nbase_samples = true\n', "sensitivity.base_samples", "a power of 2"),
+    ('method = "rank"\nbase_samples = 64\n', "sensitivity.base_samples", "only with method"),
+    ('samples = 64\n', "sensitivity.samples", "a key of"),
+])
+def test_sensitivity_refusals(tmp_path: Path, text: str, field: str, rule: str) -> None:
+    with pytest.raises(HardwareError) as refusal:
+        load_sweep(sweep_text(tmp_path, "[sensitivity]\n" + text))
+    assert refusal.value.key.endswith(field) and rule in refusal.value.rule
+
+
+def _captured_sobol(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, *flags: str) -> int | None:
+    """The base sample count `seca sweep` passes on to its summary (the sweep itself stubbed out)."""
+    import seca.cli
+
+    seen: list[int | None] = []
+
+    class DoneError(Exception):
+        pass
+
+    def summary(args: object, spec: object, run: object, sobol: int | None, workers: int) -> dict:
+        seen.append(sobol)
+        raise DoneError
+
+    monkeypatch.setattr(sweep, "run_sweep", lambda *args, **kwargs: None)
+    monkeypatch.setattr(seca.cli, "_sweep_document", summary)
+    path = sweep_text(tmp_path, '[sensitivity]\nmethod = "sobol"\nbase_samples = 32\n')
+    with pytest.raises(DoneError):
+        main(["sweep", str(path), "--out", str(tmp_path / "out"), "--quiet", *flags])
+    return seen[0]
+
+
+def test_the_sweep_file_asks_for_sobol_and_the_flag_overrides(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+                                                              ) -> None:
+    assert _captured_sobol(tmp_path, monkeypatch) == 32
+    assert _captured_sobol(tmp_path, monkeypatch, "--sobol", "8") == 8
+
+
+# --- the hostile pass: absurd values, one line each ------------------------------------------------------------------
+
+def refused(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
+    """`seca sweep argv`: exit 2 and exactly one line on stderr (returned), nothing on stdout."""
+    status = main(["sweep", *argv])
+    captured = capsys.readouterr()
+    assert status == 2, captured
+    lines = captured.err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("seca sweep: error: "), captured.err
+    assert "Traceback" not in captured.err and captured.out == ""
+    return lines[0]
+
+
+@pytest.mark.parametrize(("option", "value", "rule"), [
+    ("--workers", "0", "an integer from 1 to 64"),
+    ("--workers", "1000000", "an integer from 1 to 64"),
+    ("--workers", "two", "an integer from 1 to 64"),
+    ("--chunk-size", "0", "an integer from 1 to 1000000"),
+    ("--chunk-size", "1000000000", "an integer from 1 to 1000000"),
+    ("--chunk-size", "-3", "an integer from 1 to 1000000"),
+    ("--sobol", "3", "a power of 2"),
+    ("--sobol", "1048576", "a power of 2 from 2 to 65536"),
+    ("--scheduler", "host:8786", "a Dask scheduler address"),
+    ("--scheduler", "tcp://h$(touch x):1", "a Dask scheduler address"),
+    ("--scheduler", "tcp://host:8786\nX", "a Dask scheduler address"),
+])
+def test_absurd_options_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str], option: str, value: str,
+                                     rule: str) -> None:
+    out = tmp_path / "out"
+    line = refused(capsys, str(sweep_text(tmp_path, "")), "--out", str(out), option, value)
+    assert option in line and rule in line
+    assert not out.exists() and not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize(("text", "field", "rule"), [
+    ("samples = 0\n", "samples", "an integer in [1, 1000000]"),
+    ("samples = 1000000000\n", "samples", "an integer in [1, 1000000]"),
+    ("samples = -5\n", "samples", "an integer in [1, 1000000]"),
+    ("[tolerances.k_p]\ndistribution = 'normal'\nsigma = -0.1\n", "tolerances.k_p.sigma", "a finite number"),
+    ("[tolerances.k_p]\ndistribution = 'normal'\nsigma = nan\n", "tolerances.k_p.sigma", "a finite number"),
+    ("[tolerances.k_p]\ndistribution = 'normal'\nsigma = inf\n", "tolerances.k_p.sigma", "a finite number"),
+    ("[tolerances.k_p]\ndistribution = 'uniform'\nhalf_width = 0.1\nmean = -inf\n", "tolerances.k_p.mean",
+     "a finite number"),
+    ("[tolerances.k_p]\ndistribution = 'choice'\nvalues = [0.05]\n", "tolerances.k_p.values",
+     "a list of 2 to 1000"),
+    ("[tolerances.k_p]\ndistribution = 'choice'\nvalues = [0.05, nan]\n", "tolerances.k_p.values",
+     "a finite number"),
+    ("[tolerances.k_p]\ndistribution = 'truncated_normal'\nsigma = 0.1\nlow = 0.1\nhigh = 0.2\n",
+     "tolerances.k_p.low", "low < mean < high"),
+    ("[tolerances.k_p]\ndistribution = 'truncated_normal'\nsigma = 0.1\nlow = -0.2\nhigh = -0.1\n",
+     "tolerances.k_p.low", "low < mean < high"),
+    ("[temperature]\nlow = nan\nhigh = 20.0\n", "temperature.low", "a finite number"),
+    ("[mu]\nlow = 0.3\nhigh = inf\n", "mu.high", "a finite number"),
+    ("[spec]\nstroke_rms_max_mm = -1.0\n", "spec.stroke_rms_max_mm", "a finite number"),
+])
+def test_absurd_sweep_values_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, field: str,
+                                          rule: str) -> None:
+    body = text if text.startswith("samples") else "samples = 10\n" + text
+    path = tmp_path / "sweep.toml"
+    path.write_text(f'hardware = "{HARDWARE}"\nseed = 3\n' + body, encoding="utf-8")
+    out = tmp_path / "out"
+    line = refused(capsys, str(path), "--out", str(out))
+    assert f"{field}:" in line or f"{field} " in line, line
+    assert rule in line
+    assert not out.exists()
+
+
+def test_a_scheduler_that_does_not_answer_is_one_line_after_a_time_out(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    import socket
+    import time
+
+    monkeypatch.setattr(sweep, "SCHEDULER_TIMEOUT_S", 3)
+    with socket.socket() as listener:  # a port that accepts connections and never speaks Dask's protocol
+        listener.bind(("127.0.0.1", 0))
+        listener.listen()
+        port = listener.getsockname()[1]
+        out = tmp_path / "out"
+        start = time.monotonic()
+        line = refused(capsys, str(sweep_with_own_files(tmp_path / "in")), "--out", str(out), "--scheduler",
+                       f"tcp://127.0.0.1:{port}")
+    assert time.monotonic() - start < 30
+    assert f"--scheduler tcp://127.0.0.1:{port}: cannot connect" in line and "after 3 s" in line
+    assert not out.exists()
+
+
+def test_a_closed_scheduler_port_is_one_line(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    import socket
+
+    monkeypatch.setattr(sweep, "SCHEDULER_TIMEOUT_S", 3)
+    with socket.socket() as probe:  # a free port nobody listens on
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    out = tmp_path / "out"
+    line = refused(capsys, str(sweep_with_own_files(tmp_path / "in")), "--out", str(out), "--scheduler",
+                   f"tcp://127.0.0.1:{port}")
+    assert "cannot connect" in line and not out.exists()
+
+
+# --- the hostile pass: a tampered folder -----------------------------------------------------------------------------
+
+def _synthetic_folder(tmp_path: Path) -> tuple[sweep.SweepFolder, Path]:
+    """A finished one-chunk sweep folder, written by the folder's own functions (no cluster)."""
+    identity = sweep.Identity({"sweep": "1" * 64}, "t", sweep.Chunking(4, 4), sweep.code_digest())
+    root = tmp_path / "out"
+    folder = sweep.open_folder(root, identity)
+    folder.save_manifest()
+    sweep.write_chunk(folder, 0, (0, 4), {"unit": np.arange(4), "k_p": np.ones(4), "passed": np.ones(4, bool)})
+    return folder, root
+
+
+def _relist(root: Path, relative: str) -> None:
+    """A hostile user who also rewrites the manifest's sha256 of the file they replaced."""
+    document = json.loads((root / MARKER).read_text(encoding="utf-8"))
+    document["files"][relative] = sweep.sha256_file(root / relative)
+    (root / MARKER).write_text(json.dumps(document), encoding="utf-8")
+
+
+def test_a_chunk_replaced_by_garbage_is_refused(tmp_path: Path) -> None:
+    folder, root = _synthetic_folder(tmp_path)
+    (root / sweep.chunk_name(0)).write_bytes(b"PAR1 not a parquet file at all PAR1")
+    with pytest.raises(OutputError, match="files changed since seca wrote them"):
+        sweep.open_folder(root, folder.identity)
+    _relist(root, sweep.chunk_name(0))
+    reopened = sweep.open_folder(root, folder.identity)
+    with pytest.raises(OutputError) as refusal:
+        sweep.read_table(reopened)
+    assert "chunk-00000.parquet" in str(refusal.value) and "not a Parquet chunk" in str(refusal.value)
+
+
+def test_a_valid_parquet_file_of_other_columns_is_refused(tmp_path: Path) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    folder, root = _synthetic_folder(tmp_path)
+    pq.write_table(pa.table({"colour": [1.0, 2.0]}), root / sweep.chunk_name(0))
+    _relist(root, sweep.chunk_name(0))
+    with pytest.raises(OutputError) as refusal:
+        sweep.read_table(sweep.open_folder(root, folder.identity))
+    assert "units 0..3" in str(refusal.value)
+    pq.write_table(pa.table({"unit": np.arange(4), "k_p": ["a", "b", "c", "d"]}), root / sweep.chunk_name(0))
+    _relist(root, sweep.chunk_name(0))  # the right units, a column of text: the other chunks' columns differ
+    other = sweep.open_folder(root, folder.identity)
+    with pytest.raises(OutputError, match="columns"):
+        sweep.read_table(other)
+
+
+# --- the hostile pass: names -----------------------------------------------------------------------------------------
+
+HOSTILE = "a\nb $(touch PWNED) `id` 'q\" <script>x</script> | *e* [l](j:x)"
+
+
+def test_hostile_names_reach_the_terminal_as_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    folder = tmp_path / HOSTILE
+    folder.mkdir()
+    path = folder / f"{HOSTILE}.toml"
+    path.write_text(f'hardware = "{HARDWARE}"\nseed = 3\nsamples = 0\n', encoding="utf-8")
+    out = tmp_path / f"out {HOSTILE}"
+    line = refused(capsys, str(path), "--out", str(out))  # one line: the newline of the name is shown escaped
+    assert "samples" in line and "an integer in [1, 1000000]" in line and "\\n" in line
+    assert not out.exists() and not list(tmp_path.glob("**/PWNED")) and not os.path.exists("PWNED")
+
+
+def test_an_exported_unit_of_a_hostile_folder_prints_a_quoted_command(tmp_path: Path,
+                                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    import shlex
+
+    folder = tmp_path / "s p"
+    path = sweep_with_own_files(folder)
+    export = tmp_path / "exp $(touch PWNED) 'x'"
+    assert main(["sweep", str(path), "--unit", "1", "--export", str(export)]) == 0
+    captured = capsys.readouterr().out.splitlines()
+    command = next(line for line in captured if "rerun:" in line).split("rerun: ", 1)[1]
+    words = shlex.split(command)
+    assert words[:3] == ["seca", "simulate", "free-space"] and Path(words[4]) == export / "unit-1.toml"
+    assert (export / "unit-1.toml").is_file() and not list(tmp_path.glob("**/PWNED"))
+    tab = tmp_path / "exp\ttab"
+    assert main(["sweep", str(path), "--unit", "1", "--export", str(tab)]) == 0
+    assert "\t" not in capsys.readouterr().out.replace("\n", "")
