@@ -386,7 +386,7 @@ def test_a_valid_parquet_file_of_other_columns_is_refused(tmp_path: Path) -> Non
 
 # --- the hostile pass: names -----------------------------------------------------------------------------------------
 
-HOSTILE = "a\nb $(touch PWNED) `id` 'q\" <script>x</script> | *e* [l](j:x)"
+HOSTILE = "a\nb $(touch PWNED) `id` 'q\" <script>x<i> | *e* [l](j:x)"
 
 
 def test_hostile_names_reach_the_terminal_as_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -416,3 +416,31 @@ def test_an_exported_unit_of_a_hostile_folder_prints_a_quoted_command(tmp_path: 
     tab = tmp_path / "exp\ttab"
     assert main(["sweep", str(path), "--unit", "1", "--export", str(tab)]) == 0
     assert "\t" not in capsys.readouterr().out.replace("\n", "")
+
+
+def test_a_sweep_of_hostile_names_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A sweep file and an --out folder whose names hold a newline, quotes, `$(...)` and markup: the terminal gets
+    them shown escaped on single lines, report.md and report.html escaped for their language, the rerun command
+    shell-quoted, and nothing runs."""
+    import shlex
+
+    name = "s\n$(touch PWNED) <b>x<i> |c| `q'"
+    inputs = tmp_path / "in"
+    path = sweep_with_own_files(inputs, samples=2)
+    hostile = path.parent / f"{name}.toml"
+    path.rename(hostile)
+    out = tmp_path / f"out {name}"
+    assert main(["sweep", str(hostile), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == ""
+    for line in captured.out.splitlines():
+        assert line.isprintable(), line
+    assert captured.out.count("\\n") >= 2  # the names' newline, shown as \n
+    html = (out / "report.html").read_text(encoding="utf-8")
+    assert "<b>x<i>" not in html and "touch PWNED" in html  # the name is there, escaped
+    markdown = (out / "report.md").read_text(encoding="utf-8")
+    assert "<b>x<i>" not in markdown and "touch PWNED" in markdown and "s\n$(" not in markdown
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    command = summary["worst"][next(iter(summary["worst"]))][0]["command"]
+    assert shlex.split(command)[2] == str(hostile)
+    assert not list(tmp_path.glob("**/PWNED")) and not os.path.exists("PWNED")
