@@ -357,10 +357,13 @@ def write_chunk(folder: SweepFolder, index: int, chunk: tuple[int, int], table: 
 
 
 def _check_table(table: Table, chunk: tuple[int, int]) -> None:
-    units = np.asarray(table.get("unit"))
+    if "unit" not in table:
+        raise OutputError(f"chunk of units {chunk[0]}..{chunk[1] - 1}: no column `unit`; expected exactly these "
+                          "units in order")
+    units = np.atleast_1d(np.asarray(table["unit"]))
     if units.shape != (chunk[1] - chunk[0],) or not np.array_equal(units, np.arange(*chunk)):
-        raise OutputError(f"chunk of units {chunk[0]}..{chunk[1] - 1}: the simulation returned units "
-                          f"{units[:3].tolist()}...; expected exactly these units in order")
+        raise OutputError(f"chunk of units {chunk[0]}..{chunk[1] - 1}: it holds units "
+                          f"{show(units[:3].tolist())[:60]}...; expected exactly these units in order")
     for name, values in table.items():
         if np.asarray(values).shape != units.shape:
             raise OutputError(f"chunk of units {chunk[0]}..{chunk[1] - 1}: column {show(name)} has "

@@ -15,6 +15,7 @@ other tolerances the file lists. Importing this module does not import SymPy.
 from __future__ import annotations
 
 import math
+import os
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -257,6 +258,8 @@ def _scenario(source: str, folder: Path, name: str, table: Any) -> tuple[Path | 
         if not isinstance(raw, str) or not raw or "\x00" in raw:
             raise _refuse(source, f"{key}.file", "a path (text)", f"got {show(repr(raw))[:60]}")
         path = folder / raw
+        if os.path.lexists(path) and not path.is_file():  # a FIFO or a device would block or never end
+            raise _refuse(source, f"{key}.file", "a regular file", f"{show(path.name)[:60]} is not one")
         if path.is_file() and path.stat().st_size > MAX_FILE_BYTES:
             raise _refuse(source, f"{key}.file", f"a scenario file of at most {MAX_FILE_BYTES} bytes",
                           f"{show(path.name)[:60]} is larger")
@@ -274,6 +277,8 @@ def _scenario(source: str, folder: Path, name: str, table: Any) -> tuple[Path | 
 
 def _read(path: Path) -> tuple[str, dict[str, Any]]:
     source = show(path.name)
+    if os.path.lexists(path) and not Path(path).is_file():  # a FIFO would block, a device never end
+        raise HardwareError(show(path), "regular file", "the sweep file is a folder, a FIFO or a device")
     try:
         with Path(path).open("rb") as stream:
             data = stream.read(MAX_FILE_BYTES + 1)

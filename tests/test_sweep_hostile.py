@@ -444,3 +444,17 @@ def test_a_sweep_of_hostile_names_end_to_end(tmp_path: Path, capsys: pytest.Capt
     command = summary["worst"][next(iter(summary["worst"]))][0]["command"]
     assert shlex.split(command)[2] == str(hostile)
     assert not list(tmp_path.glob("**/PWNED")) and not os.path.exists("PWNED")
+
+
+@pytest.mark.parametrize("which", ["sweep", "scenario"])
+def test_a_fifo_for_a_file_is_refused_not_waited_on(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                    which: str) -> None:
+    path = sweep_with_own_files(tmp_path)
+    target = path if which == "sweep" else tmp_path / "scenario.toml"
+    if which == "sweep":
+        path = tmp_path / "fifo.toml"
+        target = path
+    target.unlink(missing_ok=True)
+    os.mkfifo(target)  # opening it for reading would wait for a writer for ever
+    line = refused(capsys, str(path), "--out", str(tmp_path / "out"))
+    assert "regular file" in line and not (tmp_path / "out").exists()
