@@ -354,6 +354,44 @@ def sobol_base_samples(field_name: str, value: Any) -> int:
     return value
 
 
+#: a scenario's ``[trajectory]`` keys (simulate.free_space_reference, simulate.simulate_engagement): the required
+#: ones, and the optional ones; every value a finite number >= 0
+TRAJECTORY_KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "free_space": (("duration", "move_start", "move_time"),
+                   ("stroke", "stroke_fraction", "sine_amplitude_fraction", "sine_frequency", "sine_start",
+                    "sine_fade_in")),
+    "engagement": (("duration", "approach_end", "slip_ready_fraction", "engage_start", "force_frequency",
+                    "reference_bandwidth"),
+                   ("slip_ready_dither", "dither_frequency", "force", "force_variation", "force_fraction",
+                    "force_variation_fraction")),
+}
+#: the longest scenario a sweep integrates per unit (s): the engagement example runs 9 s
+MAX_DURATION_S = 60.0
+
+
+def _check_trajectory(source: str, name: str, trajectory: Any) -> None:
+    """The ``[trajectory]`` a unit runs: known keys, the required ones, finite numbers >= 0, 0 < duration <=
+    :data:`MAX_DURATION_S` (each sample costs the batch a step), and the phases inside it (a divisor stays > 0)."""
+    key = f"scenario.{name}.trajectory"
+    trajectory = _table(source, key, trajectory)
+    required, optional = TRAJECTORY_KEYS[name]
+    _known(source, f"{key}.", trajectory, (*required, *optional))
+    for item in required:
+        if item not in trajectory:
+            raise _refuse(source, f"{key}.{item}", f"required in a {name} trajectory", "missing")
+    values = {item: _number(source, f"{key}.{item}", value, 0.0, 1e9) for item, value in trajectory.items()}
+    _number(source, f"{key}.duration", values["duration"], 1e-3, MAX_DURATION_S)
+    if name == "free_space":
+        if values["move_time"] <= 0.0 or values["move_start"] + values["move_time"] > values["duration"]:
+            raise _refuse(source, f"{key}.move_time", "0 < move_time, move_start + move_time <= duration",
+                          f"got move_start {values['move_start']:g}, move_time {values['move_time']:g}")
+        if "stroke" not in values and "stroke_fraction" not in values:
+            raise _refuse(source, f"{key}.stroke_fraction", "stroke or stroke_fraction required", "missing")
+    elif not values["approach_end"] <= values["engage_start"] < values["duration"]:
+        raise _refuse(source, f"{key}.engage_start", "approach_end <= engage_start < duration",
+                      f"got {values['approach_end']:g}, {values['engage_start']:g}, {values['duration']:g}")
+
+
 def _check_scenario(source: str, name: str, scenario: dict[str, Any], nominal: dict[str, float]) -> None:
     """What a sweep can check before any run: the mismatch keys and values, the ``[plant]`` effects (their keys
     and ranges, simulate.plant_effects) and no ``[fault]`` (a sweep simulates healthy units)."""
@@ -372,6 +410,7 @@ def _check_scenario(source: str, name: str, scenario: dict[str, Any], nominal: d
                                 if qualified.split(".")[0] in ("drive", "controller")},
                              R_m=nominal["motor.R_m"], k_p=nominal["plate.k_p"], gap=nominal["plate.gap"])
     plant_effects(params, scenario.get("plant", {}), f"{source}: {key}")
+    _check_trajectory(source, name, scenario.get("trajectory"))
 
 
 def _hardware_path(source: str, folder: Path, raw: Any) -> Path:

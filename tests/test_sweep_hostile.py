@@ -458,3 +458,40 @@ def test_a_fifo_for_a_file_is_refused_not_waited_on(tmp_path: Path, capsys: pyte
     os.mkfifo(target)  # opening it for reading would wait for a writer for ever
     line = refused(capsys, str(path), "--out", str(tmp_path / "out"))
     assert "regular file" in line and not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(("trajectory", "field", "rule"), [
+    ("duration = 1e9\nmove_start = 0.1\nmove_time = 0.2\nstroke_fraction = 0.5\n", "trajectory.duration",
+     "a finite number in [0.001, 60]"),
+    ("duration = nan\nmove_start = 0.1\nmove_time = 0.2\nstroke_fraction = 0.5\n", "trajectory.duration",
+     "a finite number"),
+    ("duration = 1.0\nmove_start = 0.1\nmove_time = 0.0\nstroke_fraction = 0.5\n", "trajectory.move_time",
+     "0 < move_time"),
+    ("duration = 1.0\nmove_start = 0.9\nmove_time = 0.2\nstroke_fraction = 0.5\n", "trajectory.move_time",
+     "move_start + move_time <= duration"),
+    ("duration = 1.0\nmove_start = 0.1\nstroke_fraction = 0.5\n", "trajectory.move_time", "required"),
+    ("duration = 1.0\nmove_start = 0.1\nmove_time = 0.2\n", "trajectory.stroke_fraction", "stroke or"),
+    ("duration = 1.0\nmove_start = 0.1\nmove_time = 0.2\nstroke_fraction = 'x'\n", "trajectory.stroke_fraction",
+     "a finite number"),
+    ("duration = 1.0\nmove_start = -0.1\nmove_time = 0.2\nstroke_fraction = 0.5\n", "trajectory.move_start",
+     "a finite number in [0"),
+    ("duration = 1.0\nmove_start = 0.1\nmove_time = 0.2\nstroke_fraction = 0.5\nspeed = 3\n",
+     "trajectory.speed", "a key of"),
+])
+def test_a_hostile_trajectory_is_refused_before_any_run(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                        trajectory: str, field: str, rule: str) -> None:
+    """A unit integrates duration / T_s samples: 10^9 s would never end; a zero move time divides by zero."""
+    path = sweep_text(tmp_path, "[scenario.free_space.trajectory]\n" + trajectory)
+    line = refused(capsys, str(path), "--out", str(tmp_path / "out"))
+    assert f"scenario.free_space.{field}" in line and rule in line, line
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_engagement_whose_engage_phase_is_empty_is_refused(tmp_path: Path) -> None:
+    path = sweep_text(tmp_path, 'scenarios = ["engagement"]\n[scenario.engagement.trajectory]\nduration = 2.0\n'
+                                "approach_end = 1.0\nslip_ready_fraction = 0.8\nengage_start = 2.0\n"
+                                "force_frequency = 1.0\nreference_bandwidth = 30.0\nforce_fraction = 0.2\n")
+    with pytest.raises(HardwareError) as refusal:
+        load_sweep(path)
+    assert refusal.value.key.endswith("scenario.engagement.trajectory.engage_start")
+    assert "engage_start < duration" in refusal.value.rule
