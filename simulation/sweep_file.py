@@ -73,6 +73,12 @@ MISMATCH_KEYS = ("coulomb_factor", "static_factor", "hysteresis", "J_m_factor", 
                  "J_a_factor", "k_p_factor")
 
 
+#: the mismatch factors of a physical parameter that must stay > 0 (the others scale a friction level, 0 is none)
+POSITIVE_FACTORS = ("R_m_factor", "J_m_factor", "k_t_factor", "L_m_factor", "k_a_factor", "J_a_factor", "k_p_factor")
+#: the direction-dependent Coulomb level +-h of (2) keeps the friction's sign
+MAX_HYSTERESIS = 0.9
+
+
 @dataclass(frozen=True)
 class Tolerance:
     """One toleranced parameter: the deviation d ~ ``distribution`` (relative: x = x_nom (1 + d))."""
@@ -405,7 +411,11 @@ def _check_scenario(source: str, name: str, scenario: dict[str, Any], nominal: d
     mismatch = _table(source, f"{key}.mismatch", scenario.get("mismatch", {}))
     _known(source, f"{key}.mismatch.", mismatch, MISMATCH_KEYS)
     for factor, value in mismatch.items():
-        _number(source, f"{key}.mismatch.{factor}", value, 0.0, 100.0)
+        number = _number(source, f"{key}.mismatch.{factor}", value, 0.0, MAX_HYSTERESIS if factor == "hysteresis"
+                         else 100.0)
+        if number <= 0.0 and factor in POSITIVE_FACTORS:
+            raise _refuse(source, f"{key}.mismatch.{factor}", "> 0", "a physical parameter of the plant keeps its "
+                                                                   "sign (0 divides by zero in (1)-(10))")
     params = SimpleNamespace(**{qualified.split(".")[1]: value for qualified, value in nominal.items()
                                 if qualified.split(".")[0] in ("drive", "controller")},
                              R_m=nominal["motor.R_m"], k_p=nominal["plate.k_p"], gap=nominal["plate.gap"])

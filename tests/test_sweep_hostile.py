@@ -495,3 +495,21 @@ def test_an_engagement_whose_engage_phase_is_empty_is_refused(tmp_path: Path) ->
         load_sweep(path)
     assert refusal.value.key.endswith("scenario.engagement.trajectory.engage_start")
     assert "engage_start < duration" in refusal.value.rule
+
+
+@pytest.mark.parametrize(("mismatch", "rule"), [
+    ("L_m_factor = 0.0", "> 0"), ("k_p_factor = 0.0", "> 0"), ("R_m_factor = -1.0", "a finite number in [0, 100]"),
+    ("hysteresis = 1.5", "a finite number in [0, 0.9]"), ("J_m_factor = inf", "a finite number"),
+])
+def test_a_mismatch_that_breaks_the_plant_is_refused(tmp_path: Path, mismatch: str, rule: str) -> None:
+    path = sweep_text(tmp_path, "[scenario.free_space.trajectory]\nduration = 1.0\nmove_start = 0.1\nmove_time = 0.2\n"
+                                f"stroke_fraction = 0.5\n[scenario.free_space.mismatch]\n{mismatch}\n")
+    with pytest.raises(HardwareError) as refusal:
+        load_sweep(path)
+    assert refusal.value.key.endswith(f"mismatch.{mismatch.split()[0]}") and rule in refusal.value.rule
+
+
+def test_a_zero_friction_factor_is_a_plant_without_that_friction(tmp_path: Path) -> None:
+    path = sweep_text(tmp_path, "[scenario.free_space.trajectory]\nduration = 1.0\nmove_start = 0.1\nmove_time = 0.2\n"
+                                "stroke_fraction = 0.5\n[scenario.free_space.mismatch]\ncoulomb_factor = 0.0\n")
+    assert load_sweep(path).scenario_tables["free_space"]["mismatch"] == {"coulomb_factor": 0.0}
