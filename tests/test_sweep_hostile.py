@@ -513,3 +513,14 @@ def test_a_zero_friction_factor_is_a_plant_without_that_friction(tmp_path: Path)
     path = sweep_text(tmp_path, "[scenario.free_space.trajectory]\nduration = 1.0\nmove_start = 0.1\nmove_time = 0.2\n"
                                 "stroke_fraction = 0.5\n[scenario.free_space.mismatch]\ncoulomb_factor = 0.0\n")
     assert load_sweep(path).scenario_tables["free_space"]["mismatch"] == {"coulomb_factor": 0.0}
+
+
+def test_an_implausible_hardware_file_without_the_flag_is_one_line_from_the_worker(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The worker refuses what `seca generate` refuses; the refusal comes back as one line, exit 2, and the folder
+    this run made is not left behind."""
+    path = sweep_with_own_files(tmp_path / "inputs", implausible_hardware(), samples=2)
+    out = tmp_path / "out"
+    line = refused(capsys, str(path), "--out", str(out), "--workers", "1", "--quiet")
+    assert "motor.k_t" in line and "k_t / k_m" in line, line
+    assert not out.exists()
