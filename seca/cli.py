@@ -380,11 +380,11 @@ MAX_WORKERS = 64
 
 def _sweep_options(args: argparse.Namespace) -> dict[str, int | None]:
     from seca.hardware import HardwareError
-    from seca.simulation.sweep import check_scheduler
-    from seca.simulation.sweep_file import MAX_SAMPLES, sobol_base_samples
+    from seca.simulation.sweep import MAX_CHUNK_SIZE, check_scheduler
+    from seca.simulation.sweep_file import sobol_base_samples
 
     options = {"workers": _count("--workers", args.workers, 1, MAX_WORKERS),
-               "chunk_size": _count("--chunk-size", args.chunk_size, 1, MAX_SAMPLES),
+               "chunk_size": _count("--chunk-size", args.chunk_size, 1, MAX_CHUNK_SIZE),
                "sobol": _count("--sobol", args.sobol, 2), "unit": _count("--unit", args.unit, 0)}
     if options["sobol"] is not None:
         sobol_base_samples("--sobol", options["sobol"])  # a power of 2 (the Sobol sequence's balance), bounded

@@ -44,6 +44,9 @@ from seca.codegen.output import MARKER, OutputError, read_manifest, remove_tree,
 #: batched plant's per-call cost is spread over many units, small enough that 10^4 units give ~50 tasks to share
 #: among workers and a killed run loses little
 DEFAULT_CHUNK_SIZE = 200
+#: the largest --chunk-size: a batch keeps every unit's trajectories in memory (about 120 kB a unit for 1500
+#: samples), so 10^4 units is about 1 GB on a worker
+MAX_CHUNK_SIZE = 10_000
 CHUNK_FOLDER = "chunks"
 MANIFEST_KIND = "sweep"
 _CHUNK_NAME = re.compile(r"^chunk-(\d{5,})\.parquet$")
@@ -265,7 +268,8 @@ def _check_identity(root: Path, document: dict[str, Any], identity: Identity, ch
     if chunking == identity.chunking.as_json():
         return identity
     if not chunk_size_given and isinstance(chunking, dict) and chunking.get("samples") == identity.chunking.samples \
-            and isinstance(chunking.get("chunk_size"), int) and chunking["chunk_size"] >= 1:
+            and isinstance(chunking.get("chunk_size"), int) and not isinstance(chunking["chunk_size"], bool) \
+            and 1 <= chunking["chunk_size"] <= MAX_CHUNK_SIZE:
         return Identity(identity.inputs, identity.version, Chunking(identity.chunking.samples,
                                                                     chunking["chunk_size"]), identity.code)
     raise _refuse(root, f"its chunks were cut as {show(chunking)}, this run asks for "
