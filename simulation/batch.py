@@ -768,6 +768,8 @@ def run_units_loop(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndar
             text, scenarios = single_unit_hardware(spec, int(index))
             row: dict[str, Any] = {}
             try:
+                if not physical(spec, draw_unit(spec, int(index))):
+                    raise HardwareError("tolerances", "x > 0", "a drawn parameter changed its sign")
                 backend = _unit_backend(spec, text, nominal, Path(folder))
             except _refusals():
                 rows.append(_refused_row(spec))
@@ -792,9 +794,12 @@ def run_units(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndarray]:
     module = backend.module
     cases = [single_unit_hardware(spec, int(index)) for index in indices]
     params: list[Any] = []
-    for text, _ in cases:
+    for index, (text, _) in zip(indices, cases, strict=True):
         try:
-            params.append(unit_params(module, text, spec.audit) if spec.calibrated else backend.params)
+            if not physical(spec, draw_unit(spec, int(index))):
+                params.append(None)
+            else:
+                params.append(unit_params(module, text, spec.audit) if spec.calibrated else backend.params)
         except _refusals():
             params.append(None)
     good = [i for i, p in enumerate(params) if p is not None]
@@ -810,6 +815,13 @@ def run_units(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndarray]:
         for i, result in zip(good, results, strict=True):
             rows[i].update(_prefixed("engagement", result))
     return _columns(spec, indices, rows)
+
+
+def physical(spec: SweepSpec, drawn: dict[str, float]) -> bool:
+    """Whether every drawn tolerance keeps its parameter's sign, x / x_nom > 0. An absolute deviation, or a
+    normal one far in its tail, can cross zero: such a unit is not a part that exists (a negative stiffness,
+    resistance or inertia in (1)-(10)); it is refused (NaN metrics, it fails) rather than simulated."""
+    return all(drawn[t.name] > 0.0 and math.isfinite(drawn[t.name]) for t in spec.tolerances)
 
 
 def _refusals() -> tuple[type[Exception], ...]:

@@ -60,7 +60,8 @@ MAX_CHOICES = 1000
 SENSITIVITY_METHODS = ("rank", "sobol")
 #: the largest Saltelli base sample count (2^16: about 10^6 design units for a dozen parameters)
 MAX_SOBOL_BASE = 2**16
-#: a relative deviation stays in (-1, 1) (a parameter keeps its sign); an absolute one is checked at run time
+#: a bounded relative deviation stays in (-1, 1) (a parameter keeps its sign); a unit whose drawn parameter crosses
+#: zero anyway (absolute, or a normal far in its tail) is refused at run time (batch.physical)
 MAX_RELATIVE = 0.9
 TEMPERATURE_RANGE = (-40.0, 150.0)  # deg C: the range of the scenario's [plant] winding and ambient temperature
 TOP_KEYS = {"hardware", "samples", "seed", "mode", "scenarios", "variant", "scenario", "tolerances",

@@ -69,6 +69,9 @@ def design_units(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str, np.n
     backend = batch.nominal_backend(spec)
     params: list[Any] = []
     for drawn in draws:
+        if not batch.physical(spec, drawn):  # a parameter that changed its sign: refused, as in run_units
+            params.append(None)
+            continue
         try:
             params.append(batch.unit_params(backend.module, batch.unit_hardware_text(spec, drawn), spec.audit)
                           if spec.calibrated else backend.params)

@@ -524,3 +524,20 @@ def test_an_implausible_hardware_file_without_the_flag_is_one_line_from_the_work
     line = refused(capsys, str(path), "--out", str(out), "--workers", "1", "--quiet")
     assert "motor.k_t" in line and "k_t / k_m" in line, line
     assert not out.exists()
+
+
+def test_a_unit_whose_drawn_parameter_changes_sign_is_refused_by_both_routes(tmp_path: Path) -> None:
+    """k_p = 4e6 N/m nominal, an absolute deviation of -5e6 N/m: a negative stiffness is not a unit; it is refused
+    (NaN metrics, not passed) by the batch and by the loop of single-unit runs; the other units run."""
+    from seca.simulation.batch import run_units, run_units_loop
+
+    path = sweep_text(tmp_path, "[tolerances.k_p]\ndistribution = 'choice'\nrelative = false\n"
+                                "values = [-5.0e6, 0.0]\n[scenario.free_space.trajectory]\nduration = 0.3\n"
+                                "move_start = 0.05\nmove_time = 0.15\nstroke_fraction = 0.75\n")
+    spec = load_sweep(path)
+    batch = run_units(spec, range(10))
+    assert np.array_equal(batch["refused"], batch["k_p"] <= 0.0)
+    assert batch["refused"].any() and not batch["refused"].all()
+    assert np.all(np.isnan(batch["free_space.stroke_rms_mm"][batch["refused"]]))
+    assert np.all(np.isfinite(batch["free_space.stroke_rms_mm"][~batch["refused"]]))
+    same_table(batch, run_units_loop(spec, range(10)))
