@@ -257,9 +257,9 @@ def terminal_lines(document: dict[str, Any]) -> list[str]:
         lines.append(f"    ranked by eta^2 (effects of both signs): {_eta_text(rows)}")
         sobol = document.get("sobol", {}).get("metrics", {}).get(name)
         if sobol:
-            ranked = [r for r in sobol if r["ST"] is not None][:TOP_TOLERANCES]
-            lines.append("    Sobol ST: " + ", ".join(f"{show(r['parameter'])} {r['ST']:.2f}+-{r['ST_conf']:.2f}"
-                                                     for r in ranked))
+            ranked = [r for r in sobol if r["ST"] is not None and r["ST_conf"] is not None][:TOP_TOLERANCES]
+            lines.append("    Sobol ST: " + (", ".join(f"{show(r['parameter'])} {r['ST']:.2f}+-{r['ST_conf']:.2f}"
+                                                      for r in ranked) or "- (the metric does not vary)"))
         worst = document["worst"].get(name, [])[:1]
         for row in worst:
             lines.append(f"    worst unit {row['unit']}: {row['value']:.4g}; rerun: {show(row['command'])}")

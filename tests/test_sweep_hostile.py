@@ -541,3 +541,20 @@ def test_a_unit_whose_drawn_parameter_changes_sign_is_refused_by_both_routes(tmp
     assert np.all(np.isnan(batch["free_space.stroke_rms_mm"][batch["refused"]]))
     assert np.all(np.isfinite(batch["free_space.stroke_rms_mm"][~batch["refused"]]))
     same_table(batch, run_units_loop(spec, range(10)))
+
+
+def test_a_sobol_design_of_a_metric_that_does_not_vary_says_so() -> None:
+    """Sobol indices of a constant output are 0/0 (None in summary.json): the terminal says why, not an empty list."""
+    from seca.simulation import sweep_summary
+
+    rng = np.random.default_rng(1)
+    table = {"unit": np.arange(20), "k_p": 1 + 0.05 * rng.normal(size=20),
+             "free_space.stroke_rms_mm": np.full(20, 0.01), "passed": np.ones(20, bool)}
+    document = sweep_summary.summarize(table, ["k_p"], "s.toml")
+    document["sobol"] = {"metrics": {"free_space.stroke_rms_mm": [
+        {"parameter": "k_p", "S1": None, "S1_conf": None, "ST": None, "ST_conf": None}]}}
+    line = next(line for line in sweep_summary.terminal_lines(document) if "Sobol ST" in line)
+    assert line == "    Sobol ST: - (the metric does not vary)"
+    document["sobol"]["metrics"]["free_space.stroke_rms_mm"][0].update(ST=0.5, ST_conf=0.1)
+    line = next(line for line in sweep_summary.terminal_lines(document) if "Sobol ST" in line)
+    assert line == "    Sobol ST: k_p 0.50+-0.10"
