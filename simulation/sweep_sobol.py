@@ -66,11 +66,12 @@ def design_units(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str, np.n
     from seca.audit import AuditFailedError
     from seca.hardware import HardwareError
     from seca.simulation import batch
-    from seca.simulation.backends import Backend
-
-    backend = Backend(spec.hardware, "numpy")
+    backend = batch.nominal_backend(spec)
     params: list[Any] = []
     for drawn in draws:
+        if not batch.physical(spec, drawn):  # a parameter that changed its sign: refused, as in run_units
+            params.append(None)
+            continue
         try:
             params.append(batch.unit_params(backend.module, batch.unit_hardware_text(spec, drawn), spec.audit)
                           if spec.calibrated else backend.params)
@@ -95,7 +96,11 @@ def design_units(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str, np.n
 
 
 def _chunk(spec: Any, names: Sequence[str], points: np.ndarray) -> dict[str, np.ndarray]:
-    return design_units(spec, [drawn_values(spec, names, row) for row in points])
+    """One task (on a worker): the design points' metrics, under the spec's plausibility rule."""
+    from seca.hardware import implausible_allowed
+
+    with implausible_allowed(bool(getattr(spec, "allow_implausible", False))):
+        return design_units(spec, [drawn_values(spec, names, row) for row in points])
 
 
 def sobol_analysis(spec: Any, base_samples: int, client: Any, chunk_size: int) -> dict[str, Any]:
