@@ -108,7 +108,8 @@ def _entries(folder: Path) -> tuple[dict[str, Path], list[str], list[str]]:
     return files, folders, others
 
 
-def _sha256(path: Path) -> str:
+def file_sha256(path: Path) -> str:
+    """The sha256 of a file's bytes, read in 1 MiB blocks (hex)."""
     digest = hashlib.sha256()
     with open(path, "rb") as stream:
         for block in iter(lambda: stream.read(1 << 20), b""):
@@ -133,7 +134,7 @@ def foreign_entries(folder: Path) -> list[str]:
         if name not in files:
             if name not in others:
                 problems.append(f"{name} (missing)")
-        elif _sha256(files[name]) != digest:
+        elif file_sha256(files[name]) != digest:
             problems.append(f"{name} (modified)")
     problems += [f"{name} (symlink)" if os.path.islink(folder / name) else f"{name} (not a regular file)"
                  for name in sorted(others)]

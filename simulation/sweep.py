@@ -38,7 +38,15 @@ from typing import Any, BinaryIO, TextIO
 
 import numpy as np
 
-from seca.codegen.output import MARKER, OutputError, read_manifest, remove_tree, show, write_file_atomically
+from seca.codegen.output import (
+    MARKER,
+    OutputError,
+    read_manifest,
+    remove_tree,
+    show,
+    write_file_atomically,
+)
+from seca.codegen.output import file_sha256 as sha256_file
 
 #: units per chunk (one Dask task, one Parquet file) unless --chunk-size says otherwise: large enough that the
 #: batched plant's per-call cost is spread over many units, small enough that 10^4 units give ~50 tasks to share
@@ -88,14 +96,6 @@ class Chunking:
 def chunk_name(index: int) -> str:
     """The relative path of chunk ``index`` in the output folder."""
     return f"{CHUNK_FOLDER}/chunk-{index:05d}.parquet"
-
-
-def sha256_file(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as stream:
-        for block in iter(lambda: stream.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def seca_version() -> str:
