@@ -27,15 +27,14 @@ noise level; measured on the reference's free-space experiments).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
-from functools import cache
 from types import SimpleNamespace
 
-import casadi as ca
 import numpy as np
 
-from seca.simulation.plant import PLANT_PARAMETERS, STATE_NAMES, _outputs_function, _step_function
+from seca.simulation.plant import PLANT_PARAMETERS
 from seca.simulation.simulate import plant_parameters
 
 #: the candidate parameters: (hardware key, field of the parsed hardware); each is fitted unless its draft value
@@ -118,9 +117,15 @@ def hardware_namespace(values: dict[str, float], sample_time: float) -> SimpleNa
     return SimpleNamespace(**{**values, "beta": beta, "T_s": sample_time})
 
 
-def plant_vector(values: dict[str, float], mu: float, sample_time: float) -> np.ndarray:
-    """The plant's parameter vector (:data:`PLANT_PARAMETERS`) for hardware values, no mismatch, no effects."""
+def plant_vector(values: dict[str, float], mu: float, sample_time: float, drive: Drive | None = None) -> np.ndarray:
+    """The plant's parameter vector (:data:`PLANT_PARAMETERS`) for hardware values, no mismatch; of the effects
+    beyond the paper's model only the drive's dead-time loss and current limit (:class:`Drive`), whose smoothing
+    width of sgn(i_m) is the simulator's, 1 % of the stall current V_max/R_m."""
     vector = plant_parameters(hardware_namespace(values, sample_time), {}, mu=mu).vector()
+    if drive is not None and (drive.V_deadtime or math.isfinite(drive.i_max)):
+        for name, value in (("V_deadtime", drive.V_deadtime), ("i_max", drive.i_max),
+                            ("i_deadtime", 0.01 * values["V_max"] / values["R_m"]), ("tau_current", sample_time / 10)):
+            vector[PLANT_PARAMETERS.index(name)] = value
     vector[np.isinf(vector)] = _FINITE_INFINITY
     return vector
 
@@ -137,21 +142,69 @@ def scaled_values(draft: dict[str, float], fields: tuple[str, ...], theta: np.nd
     return values
 
 
-@cache
-def _simulator(samples: int, substeps: int) -> ca.Function:
-    """The simulation over ``samples`` steps (the step mapaccum'ed): per sample t_k the state (6 rows) and
-    (T_a, F_n, winding voltage) (3 rows)."""
-    run = _step_function(substeps).mapaccum("seca_identify_run", samples)
-    x0, u = ca.MX.sym("x0", len(STATE_NAMES)), ca.MX.sym("u", 1, samples)
-    h, par = ca.MX.sym("h"), ca.MX.sym("par", len(PLANT_PARAMETERS))
-    after = run(x0, u, ca.repmat(h, 1, samples), ca.repmat(par, 1, samples))
-    states = ca.horzcat(x0, after[:, :-1])  # the state at t_k: x0, then after k steps
-    outputs = _outputs_function().map(samples)(states, u, ca.repmat(par, 1, samples))
-    return ca.Function("seca_identify_simulate", [x0, u, h, par], [ca.vertcat(states, *outputs)])
+@dataclass(frozen=True)
+class Drive:
+    """The rig's drive as the ECU's design states it (the per-sample path of ``Plant.advance``): the computation
+    delay (of T_s: u_k applied from t_k + delay T_s, u_k-1 before), the PWM's duty steps per polarity of V_bus
+    (0: a continuous voltage), and the H-bridge dead time's voltage loss (V) with the driver's current limit (A)
+    inside the RK4 step. All off by default: the plant of the paper's model (1)-(10)."""
+
+    delay: float = 0.0
+    pwm_levels: int = 0
+    V_bus: float = 12.0
+    V_deadtime: float = 0.0
+    i_max: float = math.inf
+
+    def steps(self, voltage: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The logged voltages as the plant's RK4 steps, exactly as ``Plant.advance`` applies them: (voltage of
+        each step, its fraction of T_s, the index of the step after which each sample t_k+1 is reached)."""
+        applied = voltage.astype(float)
+        if self.pwm_levels:
+            levels = float(self.pwm_levels)
+            applied = self.V_bus * np.clip(np.round(applied / self.V_bus * levels), -levels, levels) / levels
+        if self.delay <= 0.0:
+            return applied, np.ones(len(applied)), np.arange(len(applied))
+        held = np.r_[0.0, applied[:-1]]
+        if self.delay >= 1.0:
+            return held, np.ones(len(applied)), np.arange(len(applied))
+        u = np.column_stack([held, applied]).ravel()
+        fractions = np.tile([self.delay, 1.0 - self.delay], len(applied))
+        return u, fractions, 2 * np.arange(len(applied)) + 1
 
 
-#: rows of the simulator's output: the six states, then T_a, F_n and the winding voltage
-_ROW = {"theta_m": 1, "current": 0, "force": 7}
+def _batched_states(x0: np.ndarray, u: np.ndarray, h: np.ndarray, vectors: np.ndarray, ends: np.ndarray,
+                    substeps: int) -> np.ndarray:
+    """The states at every sample t_k (samples x 6 x units) of units (columns of ``x0``, ``vectors``) under the
+    same voltage steps: one call of the compiled block plant of :mod:`seca.simulation.batch` per RK4 step for all
+    units (:func:`~seca.simulation.batch.compiled_step`, checked bit for bit against CasADi's virtual machine)."""
+    from seca.simulation.batch import compiled_step
+
+    step = compiled_step(substeps)
+    units = x0.shape[1]
+    history = np.empty((len(ends) + 1, 6, units))
+    history[0] = state = x0
+    sample = 1
+    for j in range(len(u)):
+        state = step(state, np.full(units, u[j]), np.full(units, h[j]), vectors)
+        if sample <= len(ends) and ends[sample - 1] == j:
+            history[sample] = state
+            sample += 1
+    return history[:-1]
+
+
+#: rows of the state: the current and the motor angle
+_ROW = {"theta_m": 1, "current": 0}
+
+
+def _normal_force(theta_a: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """F_n of (9) with the plant's disk pack (the cushion curve and the solid pack; linear when off) per unit:
+    k_p d (1 - c + c d / d_c) + k_stop max(0, d - d_solid), d = max(0, beta theta_a - gap)."""
+    v = {name: vectors[PLANT_PARAMETERS.index(name)] for name in
+         ("beta", "gap", "k_p", "cushion_progression", "cushion_compression", "k_stop", "solid_compression")}
+    d = np.maximum(0.0, v["beta"] * theta_a - v["gap"])
+    c = v["cushion_progression"]
+    return v["k_p"] * d * (1 - c + c * d / v["cushion_compression"]) + v["k_stop"] * np.maximum(
+        0.0, d - v["solid_compression"])
 
 
 @dataclass
@@ -162,6 +215,7 @@ class ExperimentModel:
     draft: dict[str, float]
     resolution: float  # rad per encoder count
     substeps: int = 20
+    drive: Drive = dataclasses.field(default_factory=Drive)
 
     def initial_state(self, values: dict[str, float]) -> np.ndarray:
         """At rest at the start angle: no current, the gear train untwisted, the winding at 25 deg C."""
@@ -172,27 +226,42 @@ class ExperimentModel:
         """The predicted channels at ``theta``: the whole experiment from rest at its start (not restarted at
         later rests: the gear train holds a wind-up there that the encoder does not see, 2 N m of plate friction
         over k_a is 70 counts on the reference)."""
-        values = scaled_values(self.draft, fields, theta)
-        vector = plant_vector(values, self.record.mu, self.record.sample_time)
-        simulate = _simulator(len(self.record.voltage), self.substeps)
-        rows = np.asarray(simulate(self.initial_state(values), self.record.voltage[None, :],
-                                   self.record.sample_time / self.substeps, vector))
-        result = {"encoder": (rows[_ROW["theta_m"]] - self.record.start_angle) / self.resolution}
-        for channel in self.record.channels()[1:]:
-            result[channel] = rows[_ROW[channel]]
-        return result
+        return self.simulate_many(fields, [theta])[0]
+
+    def simulate_many(self, fields: tuple[str, ...], thetas: list[np.ndarray]) -> list[dict[str, np.ndarray]]:
+        """The predicted channels at each of ``thetas``, simulated together as the units of one batch (each
+        theta a column of the compiled block plant), through the drive's per-sample path (:meth:`Drive.steps`)."""
+        values = [scaled_values(self.draft, fields, theta) for theta in thetas]
+        vectors = np.column_stack([plant_vector(v, self.record.mu, self.record.sample_time, self.drive)
+                                   for v in values])
+        x0 = np.column_stack([self.initial_state(v) for v in values])
+        u, fractions, ends = self.drive.steps(self.record.voltage)
+        h = fractions * self.record.sample_time / self.substeps
+        states = _batched_states(x0, u, h, vectors, ends, self.substeps)
+        results = []
+        channels = self.record.channels()
+        for unit in range(len(thetas)):
+            result = {"encoder": (states[:, _ROW["theta_m"], unit] - self.record.start_angle) / self.resolution}
+            if "current" in channels:
+                result["current"] = states[:, _ROW["current"], unit].copy()
+            if "force" in channels:
+                result["force"] = _normal_force(states[:, 3, unit], vectors[:, unit])
+            results.append(result)
+        return results
 
     def sensitivities(self, fields: tuple[str, ...], theta: np.ndarray,
                       step: float = SECANT_STEP) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         """The predicted channels and their secant derivatives by the log-factors (N x n per channel): central
-        differences of +-``step`` in each log-factor (module docstring: why not the step's exact derivative)."""
-        centre = self.simulate(fields, theta)
-        columns: dict[str, list[np.ndarray]] = {channel: [] for channel in centre}
+        differences of +-``step`` in each log-factor (module docstring: why not the step's exact derivative),
+        the centre and the 2 n perturbed parameter sets simulated as one batch (:meth:`simulate_many`)."""
+        points = [theta]
         for j in range(len(fields)):
-            up, down = theta.copy(), theta.copy()
-            up[j] += step
-            down[j] -= step
-            upper, lower = self.simulate(fields, up), self.simulate(fields, down)
-            for channel in centre:
-                columns[channel].append((upper[channel] - lower[channel]) / (2 * step))
+            for sign in (1.0, -1.0):
+                moved = theta.copy()
+                moved[j] += sign * step
+                points.append(moved)
+        runs = self.simulate_many(fields, points)
+        centre = runs[0]
+        columns = {channel: [(runs[1 + 2 * j][channel] - runs[2 + 2 * j][channel]) / (2 * step)
+                             for j in range(len(fields))] for channel in centre}
         return centre, {c: np.column_stack(v) if v else np.zeros((len(centre[c]), 0)) for c, v in columns.items()}
