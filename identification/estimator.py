@@ -18,6 +18,7 @@ in blocks.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,7 +26,7 @@ from scipy.optimize import least_squares
 
 from seca.identification import IdentificationError
 
-from .model import ExperimentModel, scaled_values
+from .model import MODEL_EFFECTS, ExperimentModel, scaled_values
 from .uncertainty import IDENTIFIABLE_RELATIVE_SIGMA, covariance, unidentifiable
 
 #: every log-factor stays within ln(1/10) .. ln(10): a value within a factor of 10 of the draft
@@ -40,6 +41,8 @@ RESTARTS = 4
 RESTART_SPREAD = 0.02
 #: the weighted residual of a sample whose simulation diverged (not finite)
 DIVERGED = 1e6
+#: the grid of the rig effects' scan (:func:`scanned`), factors of their priors: 0.15 .. 5, 7 points each
+SCAN_FACTORS = np.geomspace(0.15, 5.0, 7)
 #: the plan's kinds of experiment fitted first, alone (:func:`estimate`)
 FIRST_KINDS = ("voltage_pulses", "chirp")
 #: fewer residual samples than this per channel leave its noise level at the prior
@@ -104,6 +107,18 @@ class Problem:
         values = np.concatenate([split[key] * self.weights[key] / self.sigma[key] for key in self.channel_keys()])
         return np.where(np.isfinite(values), values, DIVERGED)
 
+    def costs(self, points: list[np.ndarray]) -> np.ndarray:
+        """The cost (sum of squared weighted residuals) at each of ``points``, simulated as one batch per
+        experiment (:meth:`.model.ExperimentModel.simulate_many`); a diverged simulation costs infinity."""
+        total = np.zeros(len(points))
+        for model in self.models:
+            for unit, predicted in enumerate(model.simulate_many(self.fields, points)):
+                for channel, values in predicted.items():
+                    key = (model.record.name, channel)
+                    weighted = (self.targets[key] - values) * self.weights[key] / self.sigma[key]
+                    total[unit] += np.sum(weighted**2) if np.all(np.isfinite(weighted)) else np.inf
+        return total
+
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
         blocks = []
         for model in self.models:
@@ -125,6 +140,24 @@ def _solve(problem: Problem, start: np.ndarray) -> np.ndarray:
     result = least_squares(problem.residual, np.clip(start, -bound, bound), jac=problem.jacobian, method="trf",
                            bounds=(-bound, bound), x_scale=1.0, xtol=1e-8, ftol=1e-10, gtol=1e-10, max_nfev=60)
     return result.x
+
+
+def scanned(problem: Problem, theta: np.ndarray) -> np.ndarray:
+    """The optimum's start moved to the lowest cost on a grid of the fitted rig effects (:data:`SCAN_FACTORS` of
+    each prior of :data:`.model.MODEL_EFFECTS`, every combination, the other values at ``theta``), evaluated as
+    one batch: from the priors, the fit of h and the backlash stopped in a local minimum (steps_high with every
+    rig effect: 7 counts rms, T_coulomb 7 % off; from the truth's h and backlash, 0.3 counts and 0.05 %)."""
+    index = [j for j, f in enumerate(problem.fields) if f in MODEL_EFFECTS]
+    if not index:
+        return theta
+    points = []
+    for combination in itertools.product(np.log(SCAN_FACTORS), repeat=len(index)):
+        point = theta.copy()
+        point[index] = combination
+        points.append(point)
+    points.append(theta)
+    costs = problem.costs(points)
+    return points[int(np.argmin(costs))]
 
 
 def noise_levels(residuals: dict[tuple[str, str], np.ndarray], parameters: int,
@@ -197,6 +230,9 @@ def _estimate(models: list[ExperimentModel], fields: tuple[str, ...], threshold:
     free = tuple(f for f in fields if f not in held)
     problem = Problem(models, free, prior)
     theta = _solve(problem, np.array([start.get(f, 0.0) for f in free]))
+    moved = scanned(problem, theta)
+    if moved is not theta:
+        theta = _solve(problem, moved)
     evaluations = problem.evaluations
     for _ in range(len(fields) + 1):
         current = Problem(models, free, problem.sigma)

@@ -23,7 +23,18 @@ import numpy as np
 from seca.identification import IdentificationError
 
 from .estimator import Fit, bootstrap, estimate
-from .model import BY_DESIGN, FIT_KEYS, TIED, ExperimentModel, Record, scaled_values
+from .model import (
+    BY_DESIGN,
+    DRIVE_FILE,
+    FIT_KEYS,
+    MODEL_EFFECTS,
+    TIED,
+    Drive,
+    ExperimentModel,
+    Record,
+    drive_from_table,
+    scaled_values,
+)
 
 
 @dataclass
@@ -129,17 +140,26 @@ def summarize(draft: dict[str, float], records: list[Record], fit: Fit, candidat
                                    None if base.sigma is None else draft[tied] * ratio * base.sigma / base.value,
                                    held=base.held, follows=follows)
     rms = {key: float(np.sqrt(np.mean(r**2))) for key, r in fit.residuals.items()}
-    return FitResult(draft, records, fit, estimates, rms, _derived(values, fit.fields, fit.total_cov))
+    derived = _derived(values, fit.fields, fit.total_cov)
+    for name, label in (("hysteresis", "h, the direction-dependent Coulomb part of (2)"),
+                        ("backlash", "backlash, full width at the plate (rad)")):
+        if name in fit.fields:
+            derived[label] = (values[name], values[name] * float(sigma_theta[fit.fields.index(name)]))
+    return FitResult(draft, records, fit, estimates, rms, derived)
 
 
 def fit_records(draft: dict[str, float], records: list[Record], resolution: float, substeps: int = 20,
-                replicates: int = 0, seed: int = 0) -> FitResult:
+                replicates: int = 0, seed: int = 0, drive: Drive | None = None, effects: bool = False) -> FitResult:
     """Fit the candidates of :data:`FIT_KEYS` whose draft value is not 0 to the records."""
     from seca.hardware import FIELDS
 
     keys = {spec.field: spec.qualified_key for spec in FIELDS}
     candidates = tuple(field for _, field in FIT_KEYS if draft[field] != 0.0 and field not in BY_DESIGN)
-    models = [ExperimentModel(record, draft, resolution, substeps) for record in records]
+    drive = Drive() if drive is None else drive
+    if effects:
+        draft = {**draft, **MODEL_EFFECTS}
+        candidates += tuple(MODEL_EFFECTS)
+    models = [ExperimentModel(record, draft, resolution, substeps, drive) for record in records]
     fit = estimate(models, candidates)
     if replicates:
         fit.bootstrap_theta = bootstrap(models, fit, replicates, seed)
@@ -162,8 +182,27 @@ def fit_folder(draft_path: Path, logs_folder: Path, substeps: int = 20, replicat
             raise IdentificationError(f"{name}: encoder_resolution", "the draft's encoder resolution",
                                       f"the plan's encoder has {log.resolution:g} rad per count, the draft "
                                       f"{resolution:g}")
-    result = fit_records(dict(draft.values), records_from_logs(logs), resolution, substeps, replicates, seed)
+    drive = read_drive(Path(logs_folder), draft["V_max"])
+    result = fit_records(dict(draft.values), records_from_logs(logs), resolution, substeps, replicates, seed, drive,
+                         effects=(Path(logs_folder) / DRIVE_FILE).exists())
     return result, draft, text
+
+
+def read_drive(folder: Path, V_max: float) -> Drive:
+    """The log folder's drive table (:data:`.model.DRIVE_FILE`, TOML), the drive of the paper's model where there
+    is none (no delay, a continuous voltage, no dead time, no current limit)."""
+    import tomllib
+
+    from seca.codegen.output import show
+
+    path = folder / DRIVE_FILE
+    if not path.exists():
+        return Drive()
+    try:
+        table = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise IdentificationError(show(path), "a TOML table of drive values", type(exc).__name__) from None
+    return drive_from_table(table, V_max, show(path))
 
 
 def _check_options(out: Path, replicates: int, substeps: int) -> None:

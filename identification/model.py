@@ -67,6 +67,13 @@ BY_DESIGN: dict[str, str] = {
 #: breakaway instants, where the simulated output jumps (see Sensitivities), and a fit of it stalled 23 % off
 #: the truth at a residual 50 times the noise (measured on the reference's steps and chirp)
 TIED: dict[str, str] = {"k_m": "k_t", "T_static_m": "T_coulomb_m"}
+#: effects beyond the hardware file that the fit's model has as fitted values, with the prior each starts from
+#: (the log-factor is of it, within a factor 10 either way): the direction-dependent part h of the Coulomb
+#: levels (1 +- h) of (2) (h > 0 assumed), and the gear's backlash (full width of the dead band, plate-side angle,
+#: rad). Neither is known from a data sheet, and both move the motor by tens to hundreds of counts in free space
+#: (measured on the virtual rig: at the truth with every other effect modelled, leaving h out costs 41 counts rms
+#: on ``steps_high``, leaving the 0.05 deg backlash out 48 counts)
+MODEL_EFFECTS: dict[str, float] = {"hysteresis": 0.05, "backlash": math.radians(0.1)}
 #: the output channels: the encoder (counts), the current (A), the normal force (N)
 CHANNELS: tuple[str, ...] = ("encoder", "current", "force")
 #: a plant value that is infinite when its effect is off (the current limit, the solid pack) enters the derivative
@@ -126,6 +133,11 @@ def plant_vector(values: dict[str, float], mu: float, sample_time: float, drive:
         for name, value in (("V_deadtime", drive.V_deadtime), ("i_max", drive.i_max),
                             ("i_deadtime", 0.01 * values["V_max"] / values["R_m"]), ("tau_current", sample_time / 10)):
             vector[PLANT_PARAMETERS.index(name)] = value
+    for name, value in () if drive is None else drive.known:
+        vector[PLANT_PARAMETERS.index(name)] = value
+    for name in MODEL_EFFECTS:
+        if name in values:
+            vector[PLANT_PARAMETERS.index(name)] = values[name]
     vector[np.isinf(vector)] = _FINITE_INFINITY
     return vector
 
@@ -154,6 +166,8 @@ class Drive:
     V_bus: float = 12.0
     V_deadtime: float = 0.0
     i_max: float = math.inf
+    #: other plant values (:data:`PLANT_PARAMETERS` names) the user states, e.g. the gear's backlash and efficiency
+    known: tuple[tuple[str, float], ...] = ()
 
     def steps(self, voltage: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The logged voltages as the plant's RK4 steps, exactly as ``Plant.advance`` applies them: (voltage of
@@ -170,6 +184,51 @@ class Drive:
         u = np.column_stack([held, applied]).ravel()
         fractions = np.tile([self.delay, 1.0 - self.delay], len(applied))
         return u, fractions, 2 * np.arange(len(applied)) + 1
+
+
+#: the drive table of a log folder (``drive.toml``, :data:`DRIVE_FILE`): the ECU's design values, each
+#: (lowest, highest) admissible; absent keys are off. The names and units of the simulator's ``[plant]`` table
+#: (docs/simulation.md), the current limit in amperes (an ECU states its limit, not a fraction of a stall current)
+DRIVE_KEYS: dict[str, tuple[float, float]] = {
+    "delay": (0.0, 1.0),  # of T_s: u_k applied from t_k + delay T_s
+    "pwm_bits": (0.0, 16.0),  # duty resolution of V_max per polarity (an integer); 0: a continuous voltage
+    "pwm_frequency": (1.0, 1e6),  # Hz
+    "dead_time": (0.0, 1e-5),  # s per switching edge of each H-bridge leg
+    "current_limit_a": (1e-3, 1e4),  # A, the driver's limit
+    "gear_efficiency_forward": (0.05, 1.0),  # the gearbox's data sheet: the motor drives the load
+    "gear_efficiency_back": (0.05, 1.0),  # the load drives the motor back
+}
+DRIVE_FILE = "drive.toml"
+
+
+def drive_from_table(table: object, V_max: float, source: str) -> Drive:
+    """The :class:`Drive` a log folder's drive table states (hostile input: every key known, every value a finite
+    number in its range, ``pwm_bits`` an integer; else one line naming the key). The dead-time loss is the
+    simulator's, 2 t_dt f_pwm V_max (the mean of the two legs' edges per period); the PWM's bus is V_max."""
+    from seca.identification import IdentificationError
+
+    if not isinstance(table, dict):
+        raise IdentificationError(source, "a table of drive values", "not a table")
+    settings = {"delay": 0.0, "pwm_bits": 0.0, "pwm_frequency": 20e3, "dead_time": 0.0, "current_limit_a": math.inf,
+                "gear_efficiency_forward": 1.0, "gear_efficiency_back": 1.0}
+    for key, value in table.items():
+        if key not in DRIVE_KEYS:
+            shown = key.encode("ascii", "backslashreplace").decode("ascii")[:40]
+            raise IdentificationError(f"{source}: {shown!r}", "a known drive key",
+                                      f"unknown key (known: {', '.join(DRIVE_KEYS)})")
+        low, high = DRIVE_KEYS[key]
+        if isinstance(value, bool) or not isinstance(value, int | float) or not low <= value <= high:
+            raise IdentificationError(f"{source}: {key}", f"a number in [{low:g}, {high:g}]", "out of range or "
+                                      "not a number")
+        if key == "pwm_bits" and value != int(value):
+            raise IdentificationError(f"{source}: {key}", "an integer number of bits", "not an integer")
+        settings[key] = float(value)
+    bits = int(settings["pwm_bits"])
+    return Drive(delay=settings["delay"], pwm_levels=2**bits if bits else 0, V_bus=V_max,
+                 V_deadtime=2.0 * settings["dead_time"] * settings["pwm_frequency"] * V_max,
+                 i_max=settings["current_limit_a"],
+                 known=(("gear_forward_loss", 1.0 / settings["gear_efficiency_forward"] - 1.0),
+                        ("gear_back_loss", 1.0 - settings["gear_efficiency_back"])))
 
 
 def _batched_states(x0: np.ndarray, u: np.ndarray, h: np.ndarray, vectors: np.ndarray, ends: np.ndarray,

@@ -221,9 +221,25 @@ def run_rig(plan_folder: Path, true_hardware: Path, out_folder: Path, seed: int 
         else:
             files[f"{name}.parquet"] = log_parquet_bytes(run.columns)
     files["rig.json"] = _rig_document(truth, seed, noise, plant_values, effects, hysteresis, runs)
+    drive = drive_table(RIG_EFFECTS if effects is None else effects, plant_values.values["i_max"])
+    if drive:
+        files["drive.toml"] = drive.encode("utf-8")
     files["manifest.json"] = _manifest(files)
     write_folder(out_folder, files, force=force)
     return runs
+
+
+def drive_table(effects: dict[str, Any], current_limit: float) -> str:
+    """The rig's drive as its ECU states it (``drive.toml`` of the log folder, read by ``seca identify fit``): the
+    scenario's delay, PWM and dead time, and the current limit in amperes; empty when the drive has none."""
+    lines = [f"{key} = {float(effects[key])!r}" for key in ("delay", "pwm_bits", "pwm_frequency", "dead_time",
+                                                                "gear_efficiency_forward", "gear_efficiency_back")
+             if key in effects]
+    if math.isfinite(current_limit):
+        lines.append(f"current_limit_a = {float(current_limit)!r}")
+    if not lines:
+        return ""
+    return "# the drive's design values (ECU): seca identify fit simulates them\n" + "\n".join(lines) + "\n"
 
 
 def _rig_document(truth: Any, seed: int, noise: RigNoise, plant_values: Any, effects: dict[str, Any] | None,

@@ -300,3 +300,57 @@ def test_block_bootstrap_resamples_whole_blocks_deterministically() -> None:
     blocks = first.reshape(20, 50)
     assert np.all(np.diff(blocks, axis=1) == 1.0)  # each block is a run of consecutive samples
     assert not np.array_equal(first, _block_resample(values, np.random.default_rng(8), 50))
+
+
+# --- the rig's drive in the fit's model ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("delay", [0.0, 0.4, 1.0])
+def test_the_drive_path_is_plant_advance(delay: float) -> None:
+    """The fit's model under a drive (delay, 10-bit PWM, dead time, current limit, a gear efficiency) gives, sample
+    for sample, what ``Plant.advance`` of the simulator gives for the same values (an independent loop over one
+    plant; a wrong delay, quantizer or split of the sample moves the angle by many counts: checked below)."""
+    import math
+
+    from seca.identification.model import Drive, ExperimentModel, Record, plant_vector
+    from seca.simulation.plant import PLANT_PARAMETERS, Plant, PlantParameters
+
+    draft = dict(load_hardware(DRAFT).values)
+    resolution = draft["encoder_resolution"]
+    drive = Drive(delay=delay, pwm_levels=1024, V_bus=draft["V_max"], V_deadtime=0.24, i_max=12.0,
+                  known=(("gear_forward_loss", 1 / 0.9 - 1), ("backlash", math.radians(0.05))))
+    rng = np.random.default_rng(3)
+    voltage = np.repeat(rng.uniform(-4.0, 4.0, 30), 10)
+    start = 0.4 * draft["gap"] * draft["N_g"] / (2 * draft["r_p"] * math.tan(draft["alpha"]))
+    record = Record("r", draft["T_s"], voltage, np.zeros(len(voltage)), start, 0.0, current=np.zeros(len(voltage)))
+    model = ExperimentModel(record, draft, resolution, 20, drive)
+    predicted = model.simulate((), np.zeros(0))
+    vector = plant_vector(draft, 0.0, draft["T_s"], drive)
+    values = dict(zip(PLANT_PARAMETERS, vector, strict=True))
+    plant = Plant(PlantParameters(values, 20, draft["T_s"], delay, 1024, draft["V_max"]),
+                  state=np.array([0.0, start, 0.0, start / draft["N_g"], 0.0, 25.0]))
+    angles, currents = [], []
+    for u in voltage:
+        angles.append((plant.theta_m - start) / resolution)
+        currents.append(plant.state[0])
+        plant.advance(float(u))
+    np.testing.assert_allclose(predicted["encoder"], angles, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(predicted["current"], currents, rtol=0, atol=1e-12)
+    assert np.ptp(angles) > 100
+    other = ExperimentModel(record, draft, resolution, 20, Drive(delay=1.0 - delay, pwm_levels=16,
+                                                                   V_bus=draft["V_max"]))
+    assert np.max(np.abs(other.simulate((), np.zeros(0))["encoder"] - angles)) > 5  # the check can fail
+
+
+@pytest.mark.parametrize(("text", "field"), [
+    ("delay = 2.0\n", "delay"), ("pwm_bits = 10.5\n", "pwm_bits"), ("dead_time = true\n", "dead_time"),
+    ("current_limit_a = nan\n", "current_limit_a"), ("wattage = 3\n", "wattage"), ("delay = [\n", "drive.toml"),
+    ("\"de\\nlay\" = 1\n", "unknown key"),
+])
+def test_a_bad_drive_table_is_one_line_naming_the_key(tmp_path: Path, text: str, field: str) -> None:
+    from seca.identification.fit import read_drive
+
+    (tmp_path / "drive.toml").write_text(text, encoding="utf-8")
+    with pytest.raises(IdentificationError) as caught:
+        read_drive(tmp_path, 12.0)
+    message = str(caught.value)
+    assert field in message and "\n" not in message, message
