@@ -6,10 +6,12 @@ simulation-error minimization on the full-order plant, secant Jacobian) -> the u
 sigma^2 (J^T J)^-1, correlations, identifiability; optionally the block bootstrap) -> the identified hardware
 file and the report (:mod:`.writer`).
 
-What the model lacks (the rig's effects, docs/identify.md) is not fitted: it shows as a stated bias. The progressive
-disk pack makes the fitted k_p the best straight line (secant) over the force ramp's compressions; the winding's
-temperature makes R_m the mean over the experiments' temperatures (the log does not hold the winding's
-temperature); dead time, backlash and the gear efficiency go into the friction levels.
+The drive (:func:`read_drive`: the log folder's ``drive.toml``, hostile input refused) is simulated as the rig
+applies it (PWM, delay, dead time, current limit, gear efficiency), and with it the Coulomb hysteresis h and the
+backlash are fitted. What the model still lacks (docs/identify.md) shows as a stated bias: the progressive disk
+pack makes the fitted k_p the best straight line (secant) over the force ramp's compressions; the winding's
+temperature makes R_m the value at the experiments' temperatures (the log does not hold the winding's
+temperature).
 """
 
 from __future__ import annotations

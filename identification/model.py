@@ -2,10 +2,12 @@
 
 The model is the plant of :mod:`seca.simulation.plant`, eqs (1)-(10) (motor inductance (1a), Karnopp friction (2)
 on the motor and the plate, the compliant gear train (4), the plate (3)/(5), the disk pack after the free stroke
-(9) and the self-energizing torque of (10)), stepped by the same CasADi RK4 ``_step_function`` under the logged
-voltage held over each sample (zero-order hold), from rest at the experiment's start angle. The hardware file's
-values reach the plant through :func:`seca.simulation.simulate.plant_parameters` with no mismatch and no plant
-effects: the fit's model is the plant the simulator builds from a hardware file, nothing re-typed here.
+(9) and the self-energizing torque of (10)), stepped by the same RK4 ``_step_function`` (its compiled block plant,
+:func:`seca.simulation.batch.compiled_step`) under the logged voltage through the drive's per-sample path of
+``Plant.advance`` (:class:`Drive`: PWM quantization, computation delay, then zero-order hold; dead-time loss and
+current limit inside the step), from rest at the experiment's start angle. The hardware file's values reach the
+plant through :func:`seca.simulation.simulate.plant_parameters` with no mismatch: the fit's model is the plant
+the simulator builds from a hardware file, nothing re-typed here.
 
 Outputs per sample t_k (the log's rows): the encoder angle in counts, (theta_m(t_k) - theta_m(0)) /
 encoder_resolution (the log's counts are 0 at the start); where logged, the current i_m(t_k) (A) and the normal
@@ -20,7 +22,7 @@ mode through the mapaccum'ed step was the first design) sees none of this: on a 
 reference hardware it gave |d counts / d ln T_static| = 3.8e3 (norm over the samples) where a 1 % secant gives
 1.6e4, and 4e2 against 1e4 on voltage steps; static friction acts *only* through the breakaway instants. The
 Jacobian is therefore the central-difference secant of +-:data:`SECANT_STEP` (1 %) in each log-factor, two
-simulations per parameter (each a CasADi mapaccum of the step: about 25 us per sample at 20 substeps), which
+simulations per parameter, all 2 n + 1 as the units of one batch (:meth:`ExperimentModel.simulate_many`), which
 averages over the switching jumps (forward differences stopped the fit 0.5-1 % off the truth, central ones at the
 noise level; measured on the reference's free-space experiments).
 """

@@ -354,3 +354,51 @@ def test_a_bad_drive_table_is_one_line_naming_the_key(tmp_path: Path, text: str,
         read_drive(tmp_path, 12.0)
     message = str(caught.value)
     assert field in message and "\n" not in message, message
+
+
+@pytest.mark.slow
+def test_with_the_rig_effects_on_the_free_space_fit_is_within_sigma(rig_logs: tuple[Path, Path, Path],
+                                                                   tmp_path: Path) -> None:
+    """The virtual rig with every effect of its scenario (delay, PWM, dead time, current limit, heating winding,
+    backlash, gear efficiency, cushion, end stops, kiss-point offset, +-10 % hysteresis), the free-space
+    experiments: with the log folder's drive table (written by the rig) the fit's model has the drive and fits h
+    and the backlash. At the truth the model reproduces the logs to the quantizer (without the drive: > 50
+    counts rms); fitted from the draft 20-30 % off, R_m, k_t, J_m, T_coulomb, h and the backlash are within 2
+    sigma and 1 % of the truth (measured: within 0.2 %, |z| <= 0.2), encoder residuals at most 1.5 counts rms
+    (measured 0.29-0.83; without the drive's model 105 counts and T_coulomb 72 % off)."""
+    import math
+
+    from seca.identification.fit import fit_records, read_drive
+    from seca.identification.logs import read_logs
+    from seca.identification.model import FIT_KEYS, Drive, ExperimentModel
+    from seca.identification.rig import RIG_EFFECTS, RIG_HYSTERESIS, run_rig
+
+    plan, truth_path, _ = rig_logs
+    truth, draft = dict(load_hardware(truth_path).values), dict(load_hardware(DRAFT).values)
+    logs = tmp_path / "logs"
+    run_rig(plan, truth_path, logs, seed=0)
+    records = [r for r in records_from_logs(read_logs(logs)) if r.name in FREE_SPACE]
+    drive = read_drive(logs, draft["V_max"])
+    assert drive != Drive()
+    fields = (*(f for _, f in FIT_KEYS if draft[f] != 0), "hysteresis", "backlash")
+    at_truth = {**truth, "hysteresis": RIG_HYSTERESIS, "backlash": math.radians(RIG_EFFECTS["backlash_deg"])}
+    base = {**draft, "hysteresis": 0.05, "backlash": 1e-3}
+    theta = np.array([math.log(at_truth[f] / base[f]) for f in fields])
+    for record in records:
+        rms = []
+        for candidate in (drive, Drive()):
+            model = ExperimentModel(record, base, draft["encoder_resolution"], 20, candidate)
+            rms.append(float(np.sqrt(np.mean((record.counts - model.simulate(fields, theta)["encoder"]) ** 2))))
+        assert rms[0] < 0.7 and rms[1] > 50, (record.name, rms)
+    result = fit_records(draft, records, draft["encoder_resolution"], drive=drive, effects=True)
+    for field in ("R_m", "k_t", "J_m", "T_coulomb_m"):
+        estimate = result.estimates[field]
+        assert estimate.held is None, field
+        assert abs(estimate.value - truth[field]) <= 2 * estimate.sigma, (field, estimate)
+        assert abs(estimate.value / truth[field] - 1) < 0.01, (field, estimate)
+    effects = {label.split(",")[0]: value for label, value in result.derived.items()
+               if label.startswith(("h,", "backlash"))}
+    for name, true in (("h", RIG_HYSTERESIS), ("backlash", at_truth["backlash"])):
+        value, sigma = effects[name]
+        assert abs(value - true) <= max(2 * sigma, 0.01 * true), (name, value, sigma)
+    assert max(v for (_, c), v in result.rms.items() if c == "encoder") < 1.5, result.rms
