@@ -26,7 +26,7 @@ from scipy.optimize import least_squares
 
 from seca.identification import IdentificationError
 
-from .model import MODEL_EFFECTS, ExperimentModel, scaled_values
+from .model import SCANNED_EFFECTS, ExperimentModel, scaled_values
 from .uncertainty import IDENTIFIABLE_RELATIVE_SIGMA, covariance, unidentifiable
 
 #: every log-factor stays within ln(1/10) .. ln(10): a value within a factor of 10 of the draft
@@ -144,10 +144,10 @@ def _solve(problem: Problem, start: np.ndarray) -> np.ndarray:
 
 def scanned(problem: Problem, theta: np.ndarray) -> np.ndarray:
     """The optimum's start moved to the lowest cost on a grid of the fitted rig effects (:data:`SCAN_FACTORS` of
-    each prior of :data:`.model.MODEL_EFFECTS`, every combination, the other values at ``theta``), evaluated as
+    each prior of :data:`.model.SCANNED_EFFECTS`, every combination, the other values at ``theta``), evaluated as
     one batch: from the priors, the fit of h and the backlash stopped in a local minimum (steps_high with every
     rig effect: 7 counts rms, T_coulomb 7 % off; from the truth's h and backlash, 0.3 counts and 0.05 %)."""
-    index = [j for j, f in enumerate(problem.fields) if f in MODEL_EFFECTS]
+    index = [j for j, f in enumerate(problem.fields) if f in SCANNED_EFFECTS]
     if not index:
         return theta
     points = []

@@ -144,7 +144,8 @@ def summarize(draft: dict[str, float], records: list[Record], fit: Fit, candidat
     rms = {key: float(np.sqrt(np.mean(r**2))) for key, r in fit.residuals.items()}
     derived = _derived(values, fit.fields, fit.total_cov)
     for name, label in (("hysteresis", "h, the direction-dependent Coulomb part of (2)"),
-                        ("backlash", "backlash, full width at the plate (rad)")):
+                        ("backlash", "backlash, full width at the plate (rad)"),
+                        ("cushion_progression", "c, the disk pack's progression (k_p the secant at d_c)")):
         if name in fit.fields:
             derived[label] = (values[name], values[name] * float(sigma_theta[fit.fields.index(name)]))
     return FitResult(draft, records, fit, estimates, rms, derived)

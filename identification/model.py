@@ -75,7 +75,14 @@ TIED: dict[str, str] = {"k_m": "k_t", "T_static_m": "T_coulomb_m"}
 #: rad). Neither is known from a data sheet, and both move the motor by tens to hundreds of counts in free space
 #: (measured on the virtual rig: at the truth with every other effect modelled, leaving h out costs 41 counts rms
 #: on ``steps_high``, leaving the 0.05 deg backlash out 48 counts)
-MODEL_EFFECTS: dict[str, float] = {"hysteresis": 0.05, "backlash": math.radians(0.1)}
+#: and the disk pack's progression c of F_n = k_p d (1 - c + c d / d_c) (:mod:`seca.simulation.plant`), with d_c
+#: the simulator's: F_n(d_c) = k_p d_c at 0.25 of the force scale (:func:`.rig.force_scale`) of the fitted values,
+#: so k_p stays the file's secant (measured: a linear k_p was 7.8 % off with 55 counts rms in the force ramp)
+MODEL_EFFECTS: dict[str, float] = {"hysteresis": 0.05, "backlash": math.radians(0.1), "cushion_progression": 0.2}
+#: the model effects scanned at the first optimum (:func:`.estimator.scanned`)
+SCANNED_EFFECTS = ("hysteresis", "backlash")
+#: F_n(d_c) = k_p d_c at this fraction of the force scale: the simulator's cushion_calibration_force_fraction
+CUSHION_CALIBRATION = 0.25
 #: the output channels: the encoder (counts), the current (A), the normal force (N)
 CHANNELS: tuple[str, ...] = ("encoder", "current", "force")
 #: a plant value that is infinite when its effect is off (the current limit, the solid pack) enters the derivative
@@ -140,6 +147,11 @@ def plant_vector(values: dict[str, float], mu: float, sample_time: float, drive:
     for name in MODEL_EFFECTS:
         if name in values:
             vector[PLANT_PARAMETERS.index(name)] = values[name]
+    if "cushion_progression" in values:
+        from .rig import force_scale
+
+        vector[PLANT_PARAMETERS.index("cushion_compression")] = (CUSHION_CALIBRATION * force_scale(values)
+                                                                 / values["k_p"])
     vector[np.isinf(vector)] = _FINITE_INFINITY
     return vector
 
@@ -199,6 +211,9 @@ DRIVE_KEYS: dict[str, tuple[float, float]] = {
     "current_limit_a": (1e-3, 1e4),  # A, the driver's limit
     "gear_efficiency_forward": (0.05, 1.0),  # the gearbox's data sheet: the motor drives the load
     "gear_efficiency_back": (0.05, 1.0),  # the load drives the motor back
+    "copper_coefficient": (0.0, 0.01),  # 1/K, the winding's R_m(T_w) = R_m (1 + alpha (T_w - 25 C))
+    "winding_heat_capacity": (1e-3, 1e5),  # J/K, the motor's data sheet
+    "winding_thermal_resistance": (1e-3, 1e3),  # K/W, winding to ambient, the motor's data sheet
 }
 DRIVE_FILE = "drive.toml"
 
@@ -212,7 +227,8 @@ def drive_from_table(table: object, V_max: float, source: str) -> Drive:
     if not isinstance(table, dict):
         raise IdentificationError(source, "a table of drive values", "not a table")
     settings = {"delay": 0.0, "pwm_bits": 0.0, "pwm_frequency": 20e3, "dead_time": 0.0, "current_limit_a": math.inf,
-                "gear_efficiency_forward": 1.0, "gear_efficiency_back": 1.0}
+                "gear_efficiency_forward": 1.0, "gear_efficiency_back": 1.0, "copper_coefficient": 0.0,
+                "winding_heat_capacity": 30.0, "winding_thermal_resistance": 3.0}
     for key, value in table.items():
         if key not in DRIVE_KEYS:
             shown = key.encode("ascii", "backslashreplace").decode("ascii")[:40]
@@ -230,7 +246,9 @@ def drive_from_table(table: object, V_max: float, source: str) -> Drive:
                  V_deadtime=2.0 * settings["dead_time"] * settings["pwm_frequency"] * V_max,
                  i_max=settings["current_limit_a"],
                  known=(("gear_forward_loss", 1.0 / settings["gear_efficiency_forward"] - 1.0),
-                        ("gear_back_loss", 1.0 - settings["gear_efficiency_back"])))
+                        ("gear_back_loss", 1.0 - settings["gear_efficiency_back"]),
+                        ("alpha_cu", settings["copper_coefficient"]), ("C_winding", settings["winding_heat_capacity"]),
+                        ("R_thermal", settings["winding_thermal_resistance"])))
 
 
 def _batched_states(x0: np.ndarray, u: np.ndarray, h: np.ndarray, vectors: np.ndarray, ends: np.ndarray,

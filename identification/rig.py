@@ -233,7 +233,9 @@ def drive_table(effects: dict[str, Any], current_limit: float) -> str:
     """The rig's drive as its ECU states it (``drive.toml`` of the log folder, read by ``seca identify fit``): the
     scenario's delay, PWM and dead time, and the current limit in amperes; empty when the drive has none."""
     lines = [f"{key} = {float(effects[key])!r}" for key in ("delay", "pwm_bits", "pwm_frequency", "dead_time",
-                                                                "gear_efficiency_forward", "gear_efficiency_back")
+                                                                "gear_efficiency_forward", "gear_efficiency_back",
+                                                                "copper_coefficient", "winding_heat_capacity",
+                                                                "winding_thermal_resistance")
              if key in effects]
     if math.isfinite(current_limit):
         lines.append(f"current_limit_a = {float(current_limit)!r}")
