@@ -43,6 +43,8 @@ RESTART_SPREAD = 0.02
 DIVERGED = 1e6
 #: the grid of the rig effects' scan (:func:`scanned`), factors of their priors: 0.15 .. 5, 7 points each
 SCAN_FACTORS = np.geomspace(0.15, 5.0, 7)
+#: the fits started from the scan's lowest costs
+SCAN_STARTS = 3
 #: the plan's kinds of experiment fitted first, alone (:func:`estimate`)
 FIRST_KINDS = ("voltage_pulses", "chirp")
 #: fewer residual samples than this per channel leave its noise level at the prior
@@ -142,22 +144,27 @@ def _solve(problem: Problem, start: np.ndarray) -> np.ndarray:
     return result.x
 
 
-def scanned(problem: Problem, theta: np.ndarray) -> np.ndarray:
-    """The optimum's start moved to the lowest cost on a grid of the fitted rig effects (:data:`SCAN_FACTORS` of
-    each prior of :data:`.model.SCANNED_EFFECTS`, every combination, the other values at ``theta``), evaluated as
-    one batch: from the priors, the fit of h and the backlash stopped in a local minimum (steps_high with every
-    rig effect: 7 counts rms, T_coulomb 7 % off; from the truth's h and backlash, 0.3 counts and 0.05 %)."""
+def scanned(problem: Problem, theta: np.ndarray, count: int = SCAN_STARTS) -> list[np.ndarray]:
+    """Starts for the fit of the rig effects: the ``count`` lowest costs on a grid of them (:data:`SCAN_FACTORS`
+    of each prior of :data:`.model.SCANNED_EFFECTS`, every combination, the other values at ``theta``),
+    evaluated as one batch. From the priors alone the fit of h and the backlash stopped in local minima
+    (steps_high with every rig effect: 3-14 counts rms, T_coulomb 7-11 % off; from the truth's h and backlash,
+    0.3 counts and 0.05 %)."""
     index = [j for j, f in enumerate(problem.fields) if f in SCANNED_EFFECTS]
     if not index:
-        return theta
+        return []
     points = []
     for combination in itertools.product(np.log(SCAN_FACTORS), repeat=len(index)):
         point = theta.copy()
         point[index] = combination
         points.append(point)
-    points.append(theta)
     costs = problem.costs(points)
-    return points[int(np.argmin(costs))]
+    return [points[k] for k in np.argsort(costs, kind="stable")[:count]]
+
+
+def _lowest(problem: Problem, optima: list[np.ndarray]) -> np.ndarray:
+    costs = [float(np.sum(problem.residual(x) ** 2)) for x in optima]
+    return optima[int(np.argmin(costs))]
 
 
 def noise_levels(residuals: dict[tuple[str, str], np.ndarray], parameters: int,
@@ -230,9 +237,9 @@ def _estimate(models: list[ExperimentModel], fields: tuple[str, ...], threshold:
     free = tuple(f for f in fields if f not in held)
     problem = Problem(models, free, prior)
     theta = _solve(problem, np.array([start.get(f, 0.0) for f in free]))
-    moved = scanned(problem, theta)
-    if moved is not theta:
-        theta = _solve(problem, moved)
+    starts = scanned(problem, theta)
+    if starts:
+        theta = _lowest(problem, [theta] + [_solve(problem, start) for start in starts])
     evaluations = problem.evaluations
     for _ in range(len(fields) + 1):
         current = Problem(models, free, problem.sigma)
