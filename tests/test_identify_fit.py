@@ -300,3 +300,105 @@ def test_block_bootstrap_resamples_whole_blocks_deterministically() -> None:
     blocks = first.reshape(20, 50)
     assert np.all(np.diff(blocks, axis=1) == 1.0)  # each block is a run of consecutive samples
     assert not np.array_equal(first, _block_resample(values, np.random.default_rng(8), 50))
+
+
+# --- the rig's drive in the fit's model ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("delay", [0.0, 0.4, 1.0])
+def test_the_drive_path_is_plant_advance(delay: float) -> None:
+    """The fit's model under a drive (delay, 10-bit PWM, dead time, current limit, a gear efficiency) gives, sample
+    for sample, what ``Plant.advance`` of the simulator gives for the same values (an independent loop over one
+    plant; a wrong delay, quantizer or split of the sample moves the angle by many counts: checked below)."""
+    import math
+
+    from seca.identification.model import Drive, ExperimentModel, Record, plant_vector
+    from seca.simulation.plant import PLANT_PARAMETERS, Plant, PlantParameters
+
+    draft = dict(load_hardware(DRAFT).values)
+    resolution = draft["encoder_resolution"]
+    drive = Drive(delay=delay, pwm_levels=1024, V_bus=draft["V_max"], V_deadtime=0.24, i_max=12.0,
+                  known=(("gear_forward_loss", 1 / 0.9 - 1), ("backlash", math.radians(0.05))))
+    rng = np.random.default_rng(3)
+    voltage = np.repeat(rng.uniform(-4.0, 4.0, 30), 10)
+    start = 0.4 * draft["gap"] * draft["N_g"] / (2 * draft["r_p"] * math.tan(draft["alpha"]))
+    record = Record("r", draft["T_s"], voltage, np.zeros(len(voltage)), start, 0.0, current=np.zeros(len(voltage)))
+    model = ExperimentModel(record, draft, resolution, 20, drive)
+    predicted = model.simulate((), np.zeros(0))
+    vector = plant_vector(draft, 0.0, draft["T_s"], drive)
+    values = dict(zip(PLANT_PARAMETERS, vector, strict=True))
+    plant = Plant(PlantParameters(values, 20, draft["T_s"], delay, 1024, draft["V_max"]),
+                  state=np.array([0.0, start, 0.0, start / draft["N_g"], 0.0, 25.0]))
+    angles, currents = [], []
+    for u in voltage:
+        angles.append((plant.theta_m - start) / resolution)
+        currents.append(plant.state[0])
+        plant.advance(float(u))
+    np.testing.assert_allclose(predicted["encoder"], angles, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(predicted["current"], currents, rtol=0, atol=1e-12)
+    assert np.ptp(angles) > 100
+    other = ExperimentModel(record, draft, resolution, 20, Drive(delay=1.0 - delay, pwm_levels=16,
+                                                                   V_bus=draft["V_max"]))
+    assert np.max(np.abs(other.simulate((), np.zeros(0))["encoder"] - angles)) > 5  # the check can fail
+
+
+@pytest.mark.parametrize(("text", "field"), [
+    ("delay = 2.0\n", "delay"), ("pwm_bits = 10.5\n", "pwm_bits"), ("dead_time = true\n", "dead_time"),
+    ("current_limit_a = nan\n", "current_limit_a"), ("wattage = 3\n", "wattage"), ("delay = [\n", "drive.toml"),
+    ("\"de\\nlay\" = 1\n", "unknown key"),
+])
+def test_a_bad_drive_table_is_one_line_naming_the_key(tmp_path: Path, text: str, field: str) -> None:
+    from seca.identification.fit import read_drive
+
+    (tmp_path / "drive.toml").write_text(text, encoding="utf-8")
+    with pytest.raises(IdentificationError) as caught:
+        read_drive(tmp_path, 12.0)
+    message = str(caught.value)
+    assert field in message and "\n" not in message, message
+
+
+@pytest.mark.slow
+def test_with_the_rig_effects_on_the_free_space_fit_is_within_sigma(rig_logs: tuple[Path, Path, Path],
+                                                                   tmp_path: Path) -> None:
+    """The virtual rig with every effect of its scenario (delay, PWM, dead time, current limit, heating winding,
+    backlash, gear efficiency, cushion, end stops, kiss-point offset, +-10 % hysteresis), the free-space
+    experiments: with the log folder's drive table (written by the rig) the fit's model has the drive and fits h
+    and the backlash. At the truth the model reproduces the logs to the quantizer (without the drive: > 20
+    counts rms); fitted from the draft 20-30 % off, R_m, k_t, J_m, T_coulomb, h and the backlash are within 2
+    sigma and 2.5 % of the truth (measured: within 0.91 %, |z| <= 0.4), encoder residuals at most 2 counts rms
+    (measured 0.39-1.39; without the drive table 105 counts on steps_high and T_coulomb 72 % off)."""
+    import math
+
+    from seca.identification.fit import fit_records, read_drive
+    from seca.identification.logs import read_logs
+    from seca.identification.model import FIT_KEYS, Drive, ExperimentModel
+    from seca.identification.rig import RIG_EFFECTS, RIG_HYSTERESIS, run_rig
+
+    plan, truth_path, _ = rig_logs
+    truth, draft = dict(load_hardware(truth_path).values), dict(load_hardware(DRAFT).values)
+    logs = tmp_path / "logs"
+    run_rig(plan, truth_path, logs, seed=0)
+    records = [r for r in records_from_logs(read_logs(logs)) if r.name in FREE_SPACE]
+    drive = read_drive(logs, draft["V_max"])
+    assert drive != Drive()
+    fields = (*(f for _, f in FIT_KEYS if draft[f] != 0), "hysteresis", "backlash")
+    at_truth = {**truth, "hysteresis": RIG_HYSTERESIS, "backlash": math.radians(RIG_EFFECTS["backlash_deg"])}
+    base = {**draft, "hysteresis": 0.05, "backlash": 1e-3}
+    theta = np.array([math.log(at_truth[f] / base[f]) for f in fields])
+    for record in records:
+        rms = []
+        for candidate in (drive, Drive()):
+            model = ExperimentModel(record, base, draft["encoder_resolution"], 20, candidate)
+            rms.append(float(np.sqrt(np.mean((record.counts - model.simulate(fields, theta)["encoder"]) ** 2))))
+        assert rms[0] < 0.7 and rms[1] > 20, (record.name, rms)
+    result = fit_records(draft, records, draft["encoder_resolution"], drive=drive, effects=True)
+    for field in ("R_m", "k_t", "J_m", "T_coulomb_m"):
+        estimate = result.estimates[field]
+        assert estimate.held is None, field
+        assert abs(estimate.value - truth[field]) <= 2 * estimate.sigma, (field, estimate)
+        assert abs(estimate.value / truth[field] - 1) < 0.025, (field, estimate)
+    effects = {label.split(",")[0]: value for label, value in result.derived.items()
+               if label.startswith(("h,", "backlash"))}
+    for name, true in (("h", RIG_HYSTERESIS), ("backlash", at_truth["backlash"])):
+        value, sigma = effects[name]
+        assert abs(value - true) <= max(2 * sigma, 0.01 * true), (name, value, sigma)
+    assert max(v for (_, c), v in result.rms.items() if c == "encoder") < 2.0, result.rms
