@@ -160,9 +160,14 @@ def _identify_parser(commands: argparse._SubParsersAction, hardware_help: str) -
         description="Fit the draft's motor, friction, disk-pack and free-stroke values to the logs by "
                     "simulation-error minimization on the full-order plant (1)-(10); write the draft's text with "
                     "each identified value replaced and commented (estimate +- 1 sigma, from which experiments; "
-                    "'not identified' values keep the draft's), and a fit report (Markdown, HTML, residual PNGs).")
+                    "'not identified' values keep the draft's), and a fit report (Markdown, HTML, residual PNGs). "
+                    "An optional drive.toml in the log folder states the ECU's and gearbox's known values (delay, "
+                    "PWM, dead time, current limit, gear efficiencies, the winding's thermal data); with it the fit "
+                    "simulates them and also fits the Coulomb hysteresis, the backlash and the disk pack's "
+                    "progression (docs/identify.md).")
     fit.add_argument("--hardware", type=Path, default=paths.REFERENCE_HARDWARE, help="the draft " + hardware_help)
-    fit.add_argument("--logs", type=Path, required=True, help="log folder (plan.json and one log per experiment)")
+    fit.add_argument("--logs", type=Path, required=True,
+                     help="log folder (plan.json, one log per experiment, optionally drive.toml)")
     fit.add_argument("--out", type=Path, required=True, help="the identified hardware file (TOML) to write")
     fit.add_argument("--report", type=Path, metavar="DIR",
                      help="write the report as DIR/report.md, report.html and PNGs (default: beside --out, named "
