@@ -593,6 +593,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = show(exc.filename) if exc.filename else "output"
         print(f"seca {args.command}: error: {where}: {exc.strerror or exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C: one line and the shell's status for SIGINT; outputs are written atomically
+        print(f"seca {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -303,3 +303,19 @@ def test_a_hostile_file_name_reaches_the_terminal_as_one_printable_line(tmp_path
     assert len(missing.stderr.splitlines()) == 1 and "\\nsecond line" in missing.stderr
     for text in (accepted.stdout, missing.stderr):
         assert "\x1b" not in text and "\u202e" not in text and "\x07" not in text
+
+
+def test_ctrl_c_is_one_line_and_the_sigint_status() -> None:
+    """Ctrl-C during a long command (the free-space simulation runs ~3 s): one line on stderr, exit 130, no
+    traceback (a user interrupting seca is not a crash)."""
+    import signal
+    import time
+
+    process = subprocess.Popen([seca_executable(), "simulate", "free-space"], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    time.sleep(1.5)  # past the interpreter's start and seca's imports, inside the simulation
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    assert stderr.strip().splitlines() == ["seca simulate: interrupted"]
