@@ -529,11 +529,14 @@ def read_plan(folder: Path) -> dict[str, Any]:
     limits; one :class:`IdentificationError` naming the file and the field otherwise."""
     path = Path(folder) / PLAN_FILE
     where = str(path)
+    from seca.hardware import NotRegularFileError, read_regular_file
+
     try:
-        with open(path, "rb") as stream:
-            data = stream.read(MAX_PLAN_BYTES + 1)
+        data = read_regular_file(path, MAX_PLAN_BYTES)
     except FileNotFoundError:
         raise _plan_error(where, "exists", "no plan.json (copy it from the plan folder)") from None
+    except NotRegularFileError as exc:
+        raise _plan_error(where, "a regular file", f"plan.json is {exc}") from None
     except OSError as exc:
         raise _plan_error(where, "readable", f"cannot read it ({exc.strerror or exc})") from None
     if len(data) > MAX_PLAN_BYTES:

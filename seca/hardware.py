@@ -17,7 +17,9 @@ from __future__ import annotations
 import difflib
 import hashlib
 import math
+import os
 import re
+import stat
 import tomllib
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -438,18 +440,34 @@ def _default_refusal(error: HardwareError, values: dict[str, float]) -> Hardware
                                                 f"{spec.qualified_key} = {values[spec.field]:.6g} {spec.unit}")
 
 
+class NotRegularFileError(OSError):
+    """The path names a FIFO, a device, a socket or a folder (read without blocking, then refused)."""
+
+
+def read_regular_file(path: str | Path, limit: int) -> bytes:
+    """At most ``limit + 1`` bytes of the regular file ``path``. Opened without blocking (a FIFO or a device
+    never hangs the open) and checked on the opened descriptor (no race between a check and the open);
+    :class:`NotRegularFileError` for anything but a regular file."""
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+    with os.fdopen(os.open(path, flags), "rb") as stream:
+        if not stat.S_ISREG(os.fstat(stream.fileno()).st_mode):
+            raise NotRegularFileError("not a regular file (a FIFO, a device or a folder)")
+        return stream.read(limit + 1)
+
+
 def load_hardware(path: str | Path) -> Hardware:
     """Read and parse a hardware file (per-key rules only; see :func:`seca.validation.validate`)."""
     path = Path(path)
     shown_path = str(path) if str(path).isprintable() else shown(str(path), 200)
     try:
-        with path.open("rb") as stream:
-            data = stream.read(MAX_FILE_BYTES + 1)
+        data = read_regular_file(path, MAX_FILE_BYTES)
         if len(data) > MAX_FILE_BYTES:
             raise HardwareError(shown_path, "size", f"a hardware file has at most {MAX_FILE_BYTES} bytes")
         text = data.decode("utf-8")
     except FileNotFoundError:
         raise HardwareError(shown_path, "exists", "hardware file not found") from None
+    except NotRegularFileError as exc:
+        raise HardwareError(shown_path, "a regular file", f"the hardware file is {exc}") from None
     except OSError as exc:
         raise HardwareError(shown_path, "readable", f"cannot read the hardware file ({exc.strerror or exc})"
                             ) from None

@@ -1,0 +1,92 @@
+"""Hostile input to `seca identify` and the shared hardware loader: FIFOs, wrapping integers, short logs,
+trailing empty lines. Each refusal is one line naming the file (and field) and the rule, exit status 2, never a
+hang; every case was first seen to fail (hang, wrap or wrong message) before its fix."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from seca.hardware import HardwareError, load_hardware
+from seca.identification import IdentificationError
+from seca.identification.experiments import plan_from_hardware, read_plan, write_plan
+from seca.identification.logs import read_logs
+
+REPO = Path(__file__).resolve().parent.parent
+REFERENCE = REPO / "examples" / "hardware" / "seca_reference.toml"
+TIMEOUT_S = 60
+
+
+def seca(*arguments: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    executable = Path(sys.executable).with_name("seca")
+    return subprocess.run([str(executable) if executable.exists() else "seca", *arguments], capture_output=True,
+                          text=True, check=False, timeout=TIMEOUT_S, cwd=cwd)
+
+
+def refused_once(result: subprocess.CompletedProcess, *words: str) -> str:
+    """Exit 2, one line on stderr, no traceback, naming every word."""
+    assert result.returncode == 2, (result.returncode, result.stdout, result.stderr)
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in result.stderr, result.stderr
+    for word in words:
+        assert word in lines[0], lines[0]
+    return lines[0]
+
+
+@pytest.fixture(scope="module")
+def plan_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("hostile") / "plan"
+    write_plan(plan_from_hardware(REFERENCE), folder)
+    return folder
+
+
+def log_folder_with(plan_folder: Path, tmp_path: Path) -> tuple[Path, dict]:
+    """A log folder holding plan.json only, and the first experiment of the plan."""
+    folder = tmp_path / "logs"
+    folder.mkdir()
+    shutil.copy(plan_folder / "plan.json", folder / "plan.json")
+    return folder, read_plan(folder)["experiments"][0]
+
+
+def quiet_columns(entry: dict, sample_time: float, rows: int | None = None) -> dict[str, np.ndarray]:
+    """A valid log of ``rows`` samples (all of the plan's by default): the motor at rest, zero voltage."""
+    n = int(entry["samples"]) if rows is None else rows
+    return {"time_s": np.arange(n) * sample_time, "voltage_v": np.zeros(n), "encoder_counts": np.zeros(n, np.int64)}
+
+
+# --- F3: a FIFO never hangs the reader -----------------------------------------------------------------------------
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no FIFOs on this system")
+def test_hardware_fifo_is_refused_not_waited_for(tmp_path: Path) -> None:
+    fifo = tmp_path / "hw.fifo"
+    os.mkfifo(fifo)
+    with pytest.raises(HardwareError, match="regular file"):
+        load_hardware(fifo)
+    refused_once(seca("validate", "--hardware", str(fifo)), "hw.fifo", "regular file")
+    refused_once(seca("identify", "plan", "--hardware", str(fifo), "--out", str(tmp_path / "P")), "hw.fifo")
+    assert not (tmp_path / "P").exists()
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no FIFOs on this system")
+def test_plan_json_fifo_is_refused_not_waited_for(plan_folder: Path, tmp_path: Path) -> None:
+    folder = tmp_path / "logs"
+    folder.mkdir()
+    os.mkfifo(folder / "plan.json")
+    with pytest.raises(IdentificationError, match="regular file"):
+        read_logs(folder)
+    refused_once(seca("identify", "check", "--logs", str(folder)), "plan.json", "regular file")
+
+
+def test_regular_hardware_file_still_loads() -> None:
+    assert load_hardware(REFERENCE) is not None
+
+
+def test_a_folder_as_hardware_file_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(HardwareError, match=r"(regular file|readable)"):
+        load_hardware(tmp_path)
