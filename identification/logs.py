@@ -210,10 +210,22 @@ def _read_parquet(path: Path, data: bytes, max_rows: int) -> dict[str, np.ndarra
         if column.null_count:
             raise _error(f"{path}: {name}", "no missing values", f"{column.null_count} null values")
         values = column.to_numpy()
-        columns[name] = values.astype(np.int64) if name == "encoder_counts" else values.astype(float)
+        if name == "encoder_counts":
+            values = _exact_int64(path, name, values)
+        columns[name] = values if name == "encoder_counts" else values.astype(float)
     if not len(columns["time_s"]):
         raise _error(str(path), "at least one sample", "the table has no rows")
     return columns
+
+
+def _exact_int64(path: Path, name: str, values: np.ndarray) -> np.ndarray:
+    """An integer column as int64 without wrapping: an unsigned value beyond 2^63 - 1 is refused."""
+    largest = np.iinfo(np.int64).max
+    if np.issubdtype(values.dtype, np.unsignedinteger) and values.size and values.max() > largest:
+        k = _first(values > largest)
+        raise _error(f"{path}: {name}", "an integer that fits int64",
+                     f"record {k + 1} (the first is record 1) has {int(values[k])}, more than 2^63 - 1")
+    return values.astype(np.int64)
 
 
 def _read_one(path: Path, entry: dict[str, Any], plan: dict[str, Any]) -> Log:

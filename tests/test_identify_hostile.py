@@ -90,3 +90,36 @@ def test_regular_hardware_file_still_loads() -> None:
 def test_a_folder_as_hardware_file_is_refused(tmp_path: Path) -> None:
     with pytest.raises(HardwareError, match=r"(regular file|readable)"):
         load_hardware(tmp_path)
+
+
+# --- F5: Parquet unsigned counts do not wrap -----------------------------------------------------------------------
+
+def write_parquet(path: Path, columns: dict[str, np.ndarray], counts_type: str) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    arrays = {name: pa.array(values, type=pa.float64()) for name, values in columns.items() if name != "encoder_counts"}
+    arrays["encoder_counts"] = pa.array(columns["encoder_counts"], type=getattr(pa, counts_type)())
+    pq.write_table(pa.table(arrays), path)
+
+
+def test_parquet_uint64_beyond_int64_is_refused(plan_folder: Path, tmp_path: Path) -> None:
+    folder, entry = log_folder_with(plan_folder, tmp_path)
+    columns = quiet_columns(entry, read_plan(folder)["sample_time_s"])
+    counts = np.zeros(len(columns["time_s"]), dtype=np.uint64)
+    counts[5] = np.uint64(2**64 - 1)  # became -1 (inside the window) before the fix
+    columns["encoder_counts"] = counts
+    write_parquet(folder / f"{entry['name']}.parquet", columns, "uint64")
+    with pytest.raises(IdentificationError, match="fits int64") as refusal:
+        read_logs(folder)
+    assert "18446744073709551615" in str(refusal.value) and "record 6" in str(refusal.value)
+    refused_once(seca("identify", "check", "--logs", str(folder)), "encoder_counts", "int64")
+
+
+@pytest.mark.parametrize("counts_type", ["uint64", "int8", "uint32"])
+def test_parquet_small_integer_counts_stay_accepted(plan_folder: Path, tmp_path: Path, counts_type: str) -> None:
+    folder, entry = log_folder_with(plan_folder, tmp_path)
+    columns = quiet_columns(entry, read_plan(folder)["sample_time_s"])
+    write_parquet(folder / f"{entry['name']}.parquet", columns, counts_type)
+    logs = read_logs(folder)
+    assert logs[entry["name"]].counts.dtype == np.int64 and not logs[entry["name"]].counts.any()
