@@ -37,6 +37,9 @@ MAX_LOG_BYTES = 64 * 1024 * 1024
 #: a sample's time may be off its grid point k T_s by this fraction of T_s (timestamps of a sampled loop)
 TIME_TOLERANCE = 0.01
 #: the largest magnitudes accepted: beyond them a value is a unit slip or a corrupt file
+#: the fewest samples a log may hold: the fit's rule (a trajectory needs a step), applied by read_logs for
+#: `seca identify check` and `seca identify fit` alike
+MIN_LOG_SAMPLES = 2
 MAX_CURRENT_A = 1e4
 MAX_FORCE_N = 1e7
 _DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]{1,3})?")
@@ -249,6 +252,9 @@ def _first(mask: np.ndarray) -> int:
 def _check_columns(path: Path, columns: dict[str, np.ndarray], entry: dict[str, Any], sample_time: float) -> None:
     """The rules on the values: finite, time from 0 on the T_s grid, counts inside the window but for an abort
     at the last sample, voltages within the experiment's bound, currents and forces of plausible size."""
+    if len(columns["time_s"]) < MIN_LOG_SAMPLES:
+        raise _error(str(path), f"at least {MIN_LOG_SAMPLES} samples",
+                     f"the log holds {len(columns['time_s'])} (the fit needs a step from one sample to the next)")
     for name, values in columns.items():
         if not np.all(np.isfinite(values)):
             raise _error(f"{path}: {name}", "finite numbers", f"row {_first(~np.isfinite(values)) + 2} is not finite")

@@ -16,7 +16,7 @@ import pytest
 from seca.hardware import HardwareError, load_hardware
 from seca.identification import IdentificationError
 from seca.identification.experiments import plan_from_hardware, read_plan, write_plan
-from seca.identification.logs import read_logs
+from seca.identification.logs import log_csv_text, read_logs
 
 REPO = Path(__file__).resolve().parent.parent
 REFERENCE = REPO / "examples" / "hardware" / "seca_reference.toml"
@@ -123,3 +123,21 @@ def test_parquet_small_integer_counts_stay_accepted(plan_folder: Path, tmp_path:
     write_parquet(folder / f"{entry['name']}.parquet", columns, counts_type)
     logs = read_logs(folder)
     assert logs[entry["name"]].counts.dtype == np.int64 and not logs[entry["name"]].counts.any()
+
+
+# --- F9: check applies the fit's rule on the fewest samples ------------------------------------------------------
+
+def test_one_row_log_is_refused_by_check_as_by_fit(plan_folder: Path, tmp_path: Path) -> None:
+    folder, entry = log_folder_with(plan_folder, tmp_path)
+    columns = quiet_columns(entry, read_plan(folder)["sample_time_s"], rows=1)
+    (folder / f"{entry['name']}.csv").write_text(log_csv_text(columns))
+    with pytest.raises(IdentificationError, match="at least 2 samples"):
+        read_logs(folder)
+    refused_once(seca("identify", "check", "--logs", str(folder)), entry["name"], "at least 2 samples")
+
+
+def test_two_row_log_passes_the_check(plan_folder: Path, tmp_path: Path) -> None:
+    folder, entry = log_folder_with(plan_folder, tmp_path)
+    columns = quiet_columns(entry, read_plan(folder)["sample_time_s"], rows=2)
+    (folder / f"{entry['name']}.csv").write_text(log_csv_text(columns))
+    assert len(read_logs(folder)[entry["name"]].time) == 2
