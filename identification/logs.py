@@ -160,8 +160,15 @@ def read_csv_columns(path: Path, data: bytes, required: tuple[str, ...], optiona
         raise _error(str(path), "CSV", _shown(str(exc))) from None
     _check_header(path, header, required, optional)
     columns: list[list[float]] = [[] for _ in header]
+    empty_line: int | None = None
     try:
         for number, row in enumerate(rows, start=2):
+            if not row or (len(row) == 1 and not row[0].strip()):
+                empty_line = number if empty_line is None else empty_line
+                continue
+            if empty_line is not None:
+                raise _error(f"{path}: row {empty_line}", "no empty line between samples",
+                             "an empty line in the middle of the log (only trailing empty lines are ignored)")
             if max_rows is not None and number - 1 > max_rows:
                 raise _error(str(path), "too large", f"more than the plan's {max_rows} samples")
             if len(row) != len(header):

@@ -141,3 +141,27 @@ def test_two_row_log_passes_the_check(plan_folder: Path, tmp_path: Path) -> None
     columns = quiet_columns(entry, read_plan(folder)["sample_time_s"], rows=2)
     (folder / f"{entry['name']}.csv").write_text(log_csv_text(columns))
     assert len(read_logs(folder)[entry["name"]].time) == 2
+
+
+# --- F10: trailing empty lines are ignored, an empty line in the middle is named -------------------------------
+
+@pytest.mark.parametrize("rows", [None, 299])
+@pytest.mark.parametrize("tail", ["\n", "\n\n", "\r\n", "  \n"])
+def test_trailing_empty_lines_are_ignored(plan_folder: Path, tmp_path: Path, rows: int | None, tail: str) -> None:
+    folder, entry = log_folder_with(plan_folder, tmp_path)
+    columns = quiet_columns(entry, read_plan(folder)["sample_time_s"], rows=rows)
+    text = log_csv_text(columns)
+    assert text.endswith("\n")
+    (folder / f"{entry['name']}.csv").write_text(text + tail, newline="")
+    assert len(read_logs(folder)[entry["name"]].time) == len(columns["time_s"])
+
+
+def test_an_empty_line_in_the_middle_is_named(plan_folder: Path, tmp_path: Path) -> None:
+    folder, entry = log_folder_with(plan_folder, tmp_path)
+    lines = log_csv_text(quiet_columns(entry, read_plan(folder)["sample_time_s"], rows=10)).splitlines()
+    lines.insert(5, "")  # the header is row 1: the empty line is row 6
+    (folder / f"{entry['name']}.csv").write_text("\n".join(lines) + "\n")
+    with pytest.raises(IdentificationError, match="empty line in the middle") as refusal:
+        read_logs(folder)
+    assert "row 6" in str(refusal.value)
+    refused_once(seca("identify", "check", "--logs", str(folder)), "row 6", "empty line")
