@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from seca.identification import IdentificationError
-from seca.identification.experiments import PLAN_FILE, read_plan
+from seca.identification.experiments import PLAN_FILE, VOLTAGE_GRID, read_plan
 
 REQUIRED = ("time_s", "voltage_v", "encoder_counts")
 OPTIONAL = ("current_a", "force_n")
@@ -40,6 +40,9 @@ TIME_TOLERANCE = 0.01
 #: the fewest samples a log may hold: the fit's rule (a trajectory needs a step), applied by read_logs for
 #: `seca identify check` and `seca identify fit` alike
 MIN_LOG_SAMPLES = 2
+#: the voltage bound's tolerance: half the plan's 2^-10 V grid (a value printed with fewer digits still rounds to
+#: the commanded grid value)
+VOLTAGE_TOLERANCE_V = VOLTAGE_GRID / 2
 MAX_CURRENT_A = 1e4
 MAX_FORCE_N = 1e7
 _DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]{1,3})?")
@@ -252,6 +255,18 @@ def _read_one(path: Path, entry: dict[str, Any], plan: dict[str, Any]) -> Log:
                sample_time=sample_time, resolution=float(plan["encoder_resolution_rad"]))
 
 
+def _check_voltage(path: Path, voltage: np.ndarray, bound: float) -> None:
+    """|u| within the experiment's bound, up to :data:`VOLTAGE_TOLERANCE_V`: the plan commands voltages on the
+    2^-10 V grid, so a logged value within half a grid step of the bound is the bound as the firmware printed it
+    (8 significant digits log 0.87402344 for 0.8740234375); the message prints both in full (repr)."""
+    over = np.abs(voltage) > bound + VOLTAGE_TOLERANCE_V
+    if np.any(over):
+        k = _first(over)
+        raise _error(f"{path}: voltage_v", f"too large: within the experiment's voltage bound "
+                                           f"(+ {VOLTAGE_TOLERANCE_V!r} V, half the plan's voltage grid)",
+                     f"row {k + 2} has {float(voltage[k])!r} V, the bound is {bound!r} V")
+
+
 def _first(mask: np.ndarray) -> int:
     return int(np.flatnonzero(mask)[0])
 
@@ -286,12 +301,7 @@ def _check_columns(path: Path, columns: dict[str, np.ndarray], entry: dict[str, 
         raise _error(f"{path}: encoder_counts", "inside the window but for an abort at the last sample",
                      f"row {k + 2} has {counts[k]} counts outside [{limits['counts_min']}, {limits['counts_max']}] "
                      f"and the log goes on (the firmware ends an experiment at the first sample outside)")
-    voltage = columns["voltage_v"]
-    bound = float(limits["voltage_v"]) * (1 + 1e-9) + 1e-12
-    if np.any(np.abs(voltage) > bound):
-        k = _first(np.abs(voltage) > bound)
-        raise _error(f"{path}: voltage_v", "too large: within the experiment's voltage bound",
-                     f"row {k + 2} has {voltage[k]:.6g} V, the bound is {limits['voltage_v']:.6g} V")
+    _check_voltage(path, columns["voltage_v"], float(limits["voltage_v"]))
     for name, largest in (("current_a", MAX_CURRENT_A), ("force_n", MAX_FORCE_N)):
         if name in columns and np.any(np.abs(columns[name]) > largest):
             k = _first(np.abs(columns[name]) > largest)

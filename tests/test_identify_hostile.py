@@ -165,3 +165,33 @@ def test_an_empty_line_in_the_middle_is_named(plan_folder: Path, tmp_path: Path)
         read_logs(folder)
     assert "row 6" in str(refusal.value)
     refused_once(seca("identify", "check", "--logs", str(folder)), "row 6", "empty line")
+
+
+# --- F7: a voltage printed with 8 significant digits is not over its bound ------------------------------------
+
+def voltage_log(plan_folder: Path, tmp_path: Path, logged: str) -> tuple[Path, float]:
+    """A log whose row 102 holds ``logged`` (text, as a firmware prints it) and the experiment's bound."""
+    folder, entry = log_folder_with(plan_folder, tmp_path)
+    bound = float(entry["limits"]["voltage_v"])
+    lines = log_csv_text(quiet_columns(entry, read_plan(folder)["sample_time_s"])).splitlines()
+    time_s, _, counts = lines[101].split(",")
+    lines[101] = f"{time_s},{logged.format(bound=bound)},{counts}"
+    (folder / f"{entry['name']}.csv").write_text("\n".join(lines) + "\n")
+    return folder, bound
+
+
+@pytest.mark.parametrize("digits", [8, 6])
+def test_bound_printed_with_fewer_digits_is_accepted(plan_folder: Path, tmp_path: Path, digits: int) -> None:
+    folder, bound = voltage_log(plan_folder, tmp_path, f"{{bound:.{digits}g}}")
+    assert float(f"{bound:.{digits}g}") != bound  # the bound is not exact with these digits
+    assert read_logs(folder)
+
+
+def test_voltage_a_grid_step_over_the_bound_is_refused_in_full(plan_folder: Path, tmp_path: Path) -> None:
+    folder, entry = log_folder_with(plan_folder, tmp_path)
+    over = float(entry["limits"]["voltage_v"]) + 2**-10
+    shutil.rmtree(folder)
+    folder, bound = voltage_log(plan_folder, tmp_path, repr(over))
+    with pytest.raises(IdentificationError, match="too large") as refusal:
+        read_logs(folder)
+    assert f"row 102 has {over!r} V, the bound is {bound!r} V" in str(refusal.value)
