@@ -570,13 +570,47 @@ def check_plan(document: Any, where: str) -> dict[str, Any]:
                           f"got {_short(document.get('format_version'))}")
     for key in ("sample_time_s", "encoder_resolution_rad", "V_max"):
         _positive(document, key, where)
+    _check_columns_listed(document.get("columns"), where)
     experiments = document.get("experiments")
     if not isinstance(experiments, list) or not experiments:
         raise _plan_error(f"{where}: experiments", "a non-empty list", "no experiments")
     names: set[str] = set()
     for index, entry in enumerate(experiments):
         _check_experiment(entry, f"{where}: experiments[{index}]", names)
+        _check_consistent(entry, document, f"{where}: experiments[{index}]")
     return document
+
+
+#: the log columns a plan.json must describe (the firmware's contract), and the experiment kinds seca plans
+PLAN_COLUMNS = ("time_s", "voltage_v", "encoder_counts")
+PLAN_KINDS = ("voltage_pulses", "chirp", "voltage_ramps", "force_ramp")
+
+
+def _check_columns_listed(columns: Any, where: str) -> None:
+    if not isinstance(columns, dict) or any(name not in columns for name in PLAN_COLUMNS):
+        raise _plan_error(f"{where}: columns", f"an object describing at least {', '.join(PLAN_COLUMNS)}",
+                          f"got {_short(columns)}")
+
+
+def _check_consistent(entry: dict[str, Any], document: dict[str, Any], where: str) -> None:
+    """An experiment agrees with the plan: its kind is one seca plans, its bound |u| <= V_max, its duration
+    samples * T_s, its conditions' T_s the plan's."""
+    if entry["kind"] not in PLAN_KINDS:
+        raise _plan_error(f"{where}.kind", f"one of {', '.join(PLAN_KINDS)}", f"got {_short(entry['kind'])}")
+    bound, v_max = float(entry["limits"]["voltage_v"]), float(document["V_max"])
+    if bound > v_max:
+        raise _plan_error(f"{where}.limits.voltage_v", "at most V_max", f"got {bound!r} V, V_max is {v_max!r} V")
+    sample_time = float(document["sample_time_s"])
+    duration = entry["duration_s"]
+    expected = entry["samples"] * sample_time
+    if isinstance(duration, bool) or not isinstance(duration, int | float) or \
+            not math.isclose(duration, expected, rel_tol=1e-9):
+        raise _plan_error(f"{where}.duration_s", "samples * sample_time_s",
+                          f"got {_short(duration)}, {entry['samples']} samples of {sample_time!r} s are {expected!r} s")
+    stated = entry["conditions"].get("sample_time_s", sample_time)
+    if isinstance(stated, bool) or not isinstance(stated, int | float) or stated != sample_time:
+        raise _plan_error(f"{where}.conditions.sample_time_s", "the plan's sample_time_s",
+                          f"got {_short(stated)}, the plan's is {sample_time!r} s")
 
 
 def _check_experiment(entry: Any, where: str, names: set[str]) -> None:
@@ -599,11 +633,12 @@ def _check_experiment(entry: Any, where: str, names: set[str]) -> None:
     if not isinstance(limits, dict):
         raise _plan_error(f"{where}.limits", "an object", f"got {_short(limits)}")
     _positive(limits, "voltage_v", f"{where}.limits")
-    low, high = limits.get("counts_min"), limits.get("counts_max")
-    if not all(isinstance(c, int) and not isinstance(c, bool) and abs(c) < 2**31 for c in (low, high)) or \
-            not low <= 0 <= high:
-        raise _plan_error(f"{where}.limits.counts_min", "integers counts_min <= 0 <= counts_max (32 bits)",
-                          f"got {_short(low)}, {_short(high)}")
+    for key, sign in (("counts_min", -1), ("counts_max", 1)):
+        count = limits.get(key)
+        if isinstance(count, bool) or not isinstance(count, int) or not 0 <= sign * count < 2**31:
+            rule = "an integer in (-2^31, 0]" if sign < 0 else "an integer in [0, 2^31)"
+            raise _plan_error(f"{where}.limits.{key}", f"{rule} (counts_min <= 0 <= counts_max, 32 bits)",
+                              f"got {_short(count)}")
     if limits.get("force_n") is not None:
         _positive(limits, "force_n", f"{where}.limits")
     conditions = entry["conditions"]

@@ -264,7 +264,13 @@ def _check_voltage(path: Path, voltage: np.ndarray, bound: float) -> None:
         k = _first(over)
         raise _error(f"{path}: voltage_v", f"too large: within the experiment's voltage bound "
                                            f"(+ {VOLTAGE_TOLERANCE_V!r} V, half the plan's voltage grid)",
-                     f"row {k + 2} has {float(voltage[k])!r} V, the bound is {bound!r} V")
+                     f"{_row(path, k)} has {float(voltage[k])!r} V, the bound is {bound!r} V")
+
+
+def _row(path: Path, k: int) -> str:
+    """Sample ``k`` (from 0) as the user sees it: the CSV's line (the header is row 1), the Parquet table's record
+    counted from 1 (a Parquet file has no header row)."""
+    return f"record {k + 1}" if path.suffix == ".parquet" else f"row {k + 2}"
 
 
 def _first(mask: np.ndarray) -> int:
@@ -279,18 +285,20 @@ def _check_columns(path: Path, columns: dict[str, np.ndarray], entry: dict[str, 
                      f"the log holds {len(columns['time_s'])} (the fit needs a step from one sample to the next)")
     for name, values in columns.items():
         if not np.all(np.isfinite(values)):
-            raise _error(f"{path}: {name}", "finite numbers", f"row {_first(~np.isfinite(values)) + 2} is not finite")
+            raise _error(f"{path}: {name}", "finite numbers",
+                         f"{_row(path, _first(~np.isfinite(values)))} is not finite")
     time = columns["time_s"]
     if abs(time[0]) > TIME_TOLERANCE * sample_time:
         raise _error(f"{path}: time_s", "starts at 0", f"the first sample is at {time[0]:.6g} s")
     steps = np.diff(time)
     if np.any(steps <= 0):
-        raise _error(f"{path}: time_s", "strictly increasing", f"row {_first(steps <= 0) + 3} is not after the last")
+        raise _error(f"{path}: time_s", "strictly increasing",
+                     f"{_row(path, _first(steps <= 0) + 1)} is not after the last")
     off = np.abs(time - np.arange(len(time)) * sample_time) > TIME_TOLERANCE * sample_time
     if np.any(off):
         k = _first(off)
         raise _error(f"{path}: time_s", f"one sample every T_s = {sample_time:.6g} s",
-                     f"row {k + 2} is at {time[k]:.9g} s, not {k * sample_time:.9g} s (uneven time)")
+                     f"{_row(path, k)} is at {time[k]:.9g} s, not {k * sample_time:.9g} s (uneven time)")
     limits = entry["limits"]
     counts = columns["encoder_counts"]
     if counts[0] != 0:
@@ -299,13 +307,13 @@ def _check_columns(path: Path, columns: dict[str, np.ndarray], entry: dict[str, 
     if np.any(outside[:-1]):
         k = _first(outside[:-1])
         raise _error(f"{path}: encoder_counts", "inside the window but for an abort at the last sample",
-                     f"row {k + 2} has {counts[k]} counts outside [{limits['counts_min']}, {limits['counts_max']}] "
+                     f"{_row(path, k)} has {counts[k]} counts outside [{limits['counts_min']}, {limits['counts_max']}] "
                      f"and the log goes on (the firmware ends an experiment at the first sample outside)")
     _check_voltage(path, columns["voltage_v"], float(limits["voltage_v"]))
     for name, largest in (("current_a", MAX_CURRENT_A), ("force_n", MAX_FORCE_N)):
         if name in columns and np.any(np.abs(columns[name]) > largest):
             k = _first(np.abs(columns[name]) > largest)
-            raise _error(f"{path}: {name}", f"too large: |value| <= {largest:g}", f"row {k + 2} has "
+            raise _error(f"{path}: {name}", f"too large: |value| <= {largest:g}", f"{_row(path, k)} has "
                                                                                    f"{columns[name][k]:.6g}")
 
 

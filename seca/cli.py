@@ -123,7 +123,7 @@ def _identify_parser(commands: argparse._SubParsersAction, hardware_help: str) -
         description="Write a plan folder: plan.json (every experiment's purpose, the parameters it informs, its "
                     "duration, limits and conditions), one <name>.csv of time_s,voltage_v per experiment, and "
                     "seca_experiments.h/.c (the voltages as C99 arrays, the limits, the abort check "
-                    "seca_exp_limits_ok). The draft may be 30 %% off; the experiments stay inside their windows.")
+                    "seca_exp_limits_ok). The draft may be 30 % off; the experiments stay inside their windows.")
     plan.add_argument("--hardware", type=Path, default=paths.REFERENCE_HARDWARE, help="the draft " + hardware_help)
     plan.add_argument("--out", type=Path, required=True, help="plan folder, replaced as a whole (only when empty "
                                                               "or seca's own)")

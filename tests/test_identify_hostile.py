@@ -195,3 +195,61 @@ def test_voltage_a_grid_step_over_the_bound_is_refused_in_full(plan_folder: Path
     with pytest.raises(IdentificationError, match="too large") as refusal:
         read_logs(folder)
     assert f"row 102 has {over!r} V, the bound is {bound!r} V" in str(refusal.value)
+
+
+# --- F11: the plan's help, the field named, Parquet record numbers, plan.json contradictions -----------------------
+
+def test_plan_help_shows_a_single_percent_sign() -> None:
+    result = seca("identify", "plan", "--help")
+    assert result.returncode == 0 and "30 % off" in " ".join(result.stdout.split()) and "%%" not in result.stdout
+
+
+def edited_plan(plan_folder: Path, tmp_path: Path, edit) -> Path:
+    """A log folder whose plan.json is the reference plan changed by ``edit(document)``."""
+    import json
+
+    folder = tmp_path / "logs"
+    folder.mkdir()
+    document = json.loads((plan_folder / "plan.json").read_text())
+    edit(document)
+    (folder / "plan.json").write_text(json.dumps(document))
+    return folder
+
+
+def set_limit(key: str, value):
+    return lambda d: d["experiments"][0]["limits"].__setitem__(key, value)
+
+
+CONTRADICTIONS = {
+    "counts_max": (set_limit("counts_max", -6000), "experiments[0].limits.counts_max", "-6000"),
+    "counts_min": (set_limit("counts_min", 12), "experiments[0].limits.counts_min", "12"),
+    "V_max": (lambda d: d.__setitem__("V_max", 0.5), "experiments[0].limits.voltage_v", "V_max"),
+    "duration": (lambda d: d["experiments"][0].__setitem__("duration_s", 99), "experiments[0].duration_s", "99"),
+    "conditions T_s": (lambda d: d["experiments"][0]["conditions"].__setitem__("sample_time_s", 0.002),
+                       "experiments[0].conditions.sample_time_s", "0.002"),
+    "kind": (lambda d: d["experiments"][0].__setitem__("kind", "nuke"), "experiments[0].kind", "nuke"),
+    "columns": (lambda d: d.__setitem__("columns", {}), "columns", "time_s"),
+}
+
+
+@pytest.mark.parametrize("case", list(CONTRADICTIONS))
+def test_plan_contradictions_are_refused_naming_the_field(plan_folder: Path, tmp_path: Path, case: str) -> None:
+    edit, field, word = CONTRADICTIONS[case]
+    folder = edited_plan(plan_folder, tmp_path, edit)
+    with pytest.raises(IdentificationError) as refusal:
+        read_plan(folder)
+    assert field in str(refusal.value) and word in str(refusal.value), str(refusal.value)
+
+
+def test_reference_plan_is_consistent(plan_folder: Path, tmp_path: Path) -> None:
+    assert read_plan(edited_plan(plan_folder, tmp_path, lambda d: None))["experiments"]
+
+
+def test_parquet_sample_numbers_are_records_from_1(plan_folder: Path, tmp_path: Path) -> None:
+    folder, entry = log_folder_with(plan_folder, tmp_path)
+    columns = quiet_columns(entry, read_plan(folder)["sample_time_s"])
+    columns["voltage_v"][0] = float(entry["limits"]["voltage_v"]) + 1.0  # the first sample, data index 0
+    write_parquet(folder / f"{entry['name']}.parquet", columns, "int64")
+    with pytest.raises(IdentificationError, match="record 1 has") as refusal:
+        read_logs(folder)
+    assert "row 2" not in str(refusal.value)
