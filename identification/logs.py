@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from seca.identification import IdentificationError
-from seca.identification.experiments import PLAN_FILE, read_plan
+from seca.identification.experiments import PLAN_FILE, VOLTAGE_GRID, read_plan
 
 REQUIRED = ("time_s", "voltage_v", "encoder_counts")
 OPTIONAL = ("current_a", "force_n")
@@ -37,6 +37,12 @@ MAX_LOG_BYTES = 64 * 1024 * 1024
 #: a sample's time may be off its grid point k T_s by this fraction of T_s (timestamps of a sampled loop)
 TIME_TOLERANCE = 0.01
 #: the largest magnitudes accepted: beyond them a value is a unit slip or a corrupt file
+#: the fewest samples a log may hold: the fit's rule (a trajectory needs a step), applied by read_logs for
+#: `seca identify check` and `seca identify fit` alike
+MIN_LOG_SAMPLES = 2
+#: the voltage bound's tolerance: half the plan's 2^-10 V grid (a value printed with fewer digits still rounds to
+#: the commanded grid value)
+VOLTAGE_TOLERANCE_V = VOLTAGE_GRID / 2
 MAX_CURRENT_A = 1e4
 MAX_FORCE_N = 1e7
 _DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]{1,3})?")
@@ -157,8 +163,15 @@ def read_csv_columns(path: Path, data: bytes, required: tuple[str, ...], optiona
         raise _error(str(path), "CSV", _shown(str(exc))) from None
     _check_header(path, header, required, optional)
     columns: list[list[float]] = [[] for _ in header]
+    empty_line: int | None = None
     try:
         for number, row in enumerate(rows, start=2):
+            if not row or (len(row) == 1 and not row[0].strip()):
+                empty_line = number if empty_line is None else empty_line
+                continue
+            if empty_line is not None:
+                raise _error(f"{path}: row {empty_line}", "no empty line between samples",
+                             "an empty line in the middle of the log (only trailing empty lines are ignored)")
             if max_rows is not None and number - 1 > max_rows:
                 raise _error(str(path), "too large", f"more than the plan's {max_rows} samples")
             if len(row) != len(header):
@@ -210,10 +223,22 @@ def _read_parquet(path: Path, data: bytes, max_rows: int) -> dict[str, np.ndarra
         if column.null_count:
             raise _error(f"{path}: {name}", "no missing values", f"{column.null_count} null values")
         values = column.to_numpy()
-        columns[name] = values.astype(np.int64) if name == "encoder_counts" else values.astype(float)
+        if name == "encoder_counts":
+            values = _exact_int64(path, name, values)
+        columns[name] = values if name == "encoder_counts" else values.astype(float)
     if not len(columns["time_s"]):
         raise _error(str(path), "at least one sample", "the table has no rows")
     return columns
+
+
+def _exact_int64(path: Path, name: str, values: np.ndarray) -> np.ndarray:
+    """An integer column as int64 without wrapping: an unsigned value beyond 2^63 - 1 is refused."""
+    largest = np.iinfo(np.int64).max
+    if np.issubdtype(values.dtype, np.unsignedinteger) and values.size and values.max() > largest:
+        k = _first(values > largest)
+        raise _error(f"{path}: {name}", "an integer that fits int64",
+                     f"record {k + 1} (the first is record 1) has {int(values[k])}, more than 2^63 - 1")
+    return values.astype(np.int64)
 
 
 def _read_one(path: Path, entry: dict[str, Any], plan: dict[str, Any]) -> Log:
@@ -230,6 +255,24 @@ def _read_one(path: Path, entry: dict[str, Any], plan: dict[str, Any]) -> Log:
                sample_time=sample_time, resolution=float(plan["encoder_resolution_rad"]))
 
 
+def _check_voltage(path: Path, voltage: np.ndarray, bound: float) -> None:
+    """|u| within the experiment's bound, up to :data:`VOLTAGE_TOLERANCE_V`: the plan commands voltages on the
+    2^-10 V grid, so a logged value within half a grid step of the bound is the bound as the firmware printed it
+    (8 significant digits log 0.87402344 for 0.8740234375); the message prints both in full (repr)."""
+    over = np.abs(voltage) > bound + VOLTAGE_TOLERANCE_V
+    if np.any(over):
+        k = _first(over)
+        raise _error(f"{path}: voltage_v", f"too large: within the experiment's voltage bound "
+                                           f"(+ {VOLTAGE_TOLERANCE_V!r} V, half the plan's voltage grid)",
+                     f"{_row(path, k)} has {float(voltage[k])!r} V, the bound is {bound!r} V")
+
+
+def _row(path: Path, k: int) -> str:
+    """Sample ``k`` (from 0) as the user sees it: the CSV's line (the header is row 1), the Parquet table's record
+    counted from 1 (a Parquet file has no header row)."""
+    return f"record {k + 1}" if path.suffix == ".parquet" else f"row {k + 2}"
+
+
 def _first(mask: np.ndarray) -> int:
     return int(np.flatnonzero(mask)[0])
 
@@ -237,20 +280,25 @@ def _first(mask: np.ndarray) -> int:
 def _check_columns(path: Path, columns: dict[str, np.ndarray], entry: dict[str, Any], sample_time: float) -> None:
     """The rules on the values: finite, time from 0 on the T_s grid, counts inside the window but for an abort
     at the last sample, voltages within the experiment's bound, currents and forces of plausible size."""
+    if len(columns["time_s"]) < MIN_LOG_SAMPLES:
+        raise _error(str(path), f"at least {MIN_LOG_SAMPLES} samples",
+                     f"the log holds {len(columns['time_s'])} (the fit needs a step from one sample to the next)")
     for name, values in columns.items():
         if not np.all(np.isfinite(values)):
-            raise _error(f"{path}: {name}", "finite numbers", f"row {_first(~np.isfinite(values)) + 2} is not finite")
+            raise _error(f"{path}: {name}", "finite numbers",
+                         f"{_row(path, _first(~np.isfinite(values)))} is not finite")
     time = columns["time_s"]
     if abs(time[0]) > TIME_TOLERANCE * sample_time:
         raise _error(f"{path}: time_s", "starts at 0", f"the first sample is at {time[0]:.6g} s")
     steps = np.diff(time)
     if np.any(steps <= 0):
-        raise _error(f"{path}: time_s", "strictly increasing", f"row {_first(steps <= 0) + 3} is not after the last")
+        raise _error(f"{path}: time_s", "strictly increasing",
+                     f"{_row(path, _first(steps <= 0) + 1)} is not after the last")
     off = np.abs(time - np.arange(len(time)) * sample_time) > TIME_TOLERANCE * sample_time
     if np.any(off):
         k = _first(off)
         raise _error(f"{path}: time_s", f"one sample every T_s = {sample_time:.6g} s",
-                     f"row {k + 2} is at {time[k]:.9g} s, not {k * sample_time:.9g} s (uneven time)")
+                     f"{_row(path, k)} is at {time[k]:.9g} s, not {k * sample_time:.9g} s (uneven time)")
     limits = entry["limits"]
     counts = columns["encoder_counts"]
     if counts[0] != 0:
@@ -259,18 +307,13 @@ def _check_columns(path: Path, columns: dict[str, np.ndarray], entry: dict[str, 
     if np.any(outside[:-1]):
         k = _first(outside[:-1])
         raise _error(f"{path}: encoder_counts", "inside the window but for an abort at the last sample",
-                     f"row {k + 2} has {counts[k]} counts outside [{limits['counts_min']}, {limits['counts_max']}] "
+                     f"{_row(path, k)} has {counts[k]} counts outside [{limits['counts_min']}, {limits['counts_max']}] "
                      f"and the log goes on (the firmware ends an experiment at the first sample outside)")
-    voltage = columns["voltage_v"]
-    bound = float(limits["voltage_v"]) * (1 + 1e-9) + 1e-12
-    if np.any(np.abs(voltage) > bound):
-        k = _first(np.abs(voltage) > bound)
-        raise _error(f"{path}: voltage_v", "too large: within the experiment's voltage bound",
-                     f"row {k + 2} has {voltage[k]:.6g} V, the bound is {limits['voltage_v']:.6g} V")
+    _check_voltage(path, columns["voltage_v"], float(limits["voltage_v"]))
     for name, largest in (("current_a", MAX_CURRENT_A), ("force_n", MAX_FORCE_N)):
         if name in columns and np.any(np.abs(columns[name]) > largest):
             k = _first(np.abs(columns[name]) > largest)
-            raise _error(f"{path}: {name}", f"too large: |value| <= {largest:g}", f"row {k + 2} has "
+            raise _error(f"{path}: {name}", f"too large: |value| <= {largest:g}", f"{_row(path, k)} has "
                                                                                    f"{columns[name][k]:.6g}")
 
 
