@@ -169,16 +169,63 @@ def fit_records(draft: dict[str, float], records: list[Record], resolution: floa
     return summarize(draft, records, fit, candidates, keys)
 
 
+#: a channel's rms residual above this many times its sensor's stated level is a misfit, not noise: at the truth
+#: the rms is the level (0.20-0.34 counts against the quantizer's 0.29, docs/identify.md); a model that does not fit
+#: leaves 30-70 counts; 10 leaves room for the stated model biases and still flags every misfit seen
+MISFIT_FACTOR = 10.0
+#: the sensors' stated noise levels (1 sigma): the encoder's quantization 1/sqrt(12) count, the rig's current and
+#: force noise (:class:`seca.identification.rig.RigNoise`, docs/identify.md)
+SENSOR_LEVELS = {"encoder": 1.0 / np.sqrt(12.0), "current": 0.02, "force": 5.0}
+_UNITS = {"encoder": "counts", "current": "A", "force": "N"}
+
+
+def misfits(result: FitResult) -> list[str]:
+    """One line per experiment and channel whose rms residual exceeds :data:`MISFIT_FACTOR` times the sensor's
+    stated level (:data:`SENSOR_LEVELS`): the noise level sigma of (J^T J)^-1 sigma^2 is taken from the residuals,
+    so a misfit would count as noise and the stated sigma would be too small."""
+    from seca.codegen.output import show
+
+    return [f"{show(name)} {channel}: rms residual {rms:.3g} {_UNITS[channel]} > {MISFIT_FACTOR:g} x the sensor's "
+            f"{SENSOR_LEVELS[channel]:.2g}" for (name, channel), rms in result.rms.items()
+            if rms > MISFIT_FACTOR * SENSOR_LEVELS[channel]]
+
+
+MISFIT_NOTE = "the model does not fit these logs: the sigma are not trustworthy"
+
+
+def check_plan_draft(draft: Any, logs_folder: Path, draft_changed: bool) -> str | None:
+    """Refuse a draft whose sha256 is not plan.json's hardware.sha256 (the plan's start positions and windows were
+    designed for that draft) unless ``draft_changed``; then return the note written into the outputs."""
+    from seca.codegen.escape import ascii_literal
+    from seca.codegen.output import show
+
+    from .experiments import read_plan
+
+    planned = read_plan(Path(logs_folder)).get("hardware", {}).get("sha256")
+    if planned == draft.source_sha256:
+        return None
+    note = (f"the draft {ascii_literal(draft.source_name)} (sha256 {draft.source_sha256[:12]}...) is not the plan's "
+            f"(plan.json hardware.sha256 {ascii_literal(str(planned)[:12])}...): fitted with --draft-changed")
+    if draft_changed:
+        return note
+    raise IdentificationError(f"{show(Path(logs_folder) / 'plan.json')}: hardware.sha256",
+                              "the sha256 of the --hardware draft",
+                              f"the draft {show(draft.source_name)} changed since the plan; re-plan with seca "
+                              "identify plan, or pass --draft-changed to fit anyway (noted in the outputs)")
+
+
 def fit_folder(draft_path: Path, logs_folder: Path, substeps: int = 20, replicates: int = 0,
-               seed: int = 0) -> tuple[FitResult, Any, str]:
-    """Read the draft and the logs, fit. Returns the result, the parsed draft and the draft's text."""
+               seed: int = 0, draft_changed: bool = False) -> tuple[FitResult, Any, str, str | None]:
+    """Read the draft and the logs, fit. Returns the result, the parsed draft, the draft's text and the note of a
+    changed draft (:func:`check_plan_draft`)."""
     from seca.hardware import load_hardware
 
     from .logs import read_logs
 
     draft = load_hardware(draft_path)
     text = Path(draft_path).read_text(encoding="utf-8")
-    logs = read_logs(Path(logs_folder))
+    note = check_plan_draft(draft, logs_folder, draft_changed) if Path(logs_folder).is_dir() else None
+    logs = read_logs(Path(logs_folder))  # checked before the logs are read: a wrong plan explains their refusals
     resolution = draft["encoder_resolution"]
     for name, log in logs.items():
         if abs(log.resolution - resolution) > 1e-9 * resolution:
@@ -188,7 +235,7 @@ def fit_folder(draft_path: Path, logs_folder: Path, substeps: int = 20, replicat
     drive = read_drive(Path(logs_folder), draft["V_max"])
     result = fit_records(dict(draft.values), records_from_logs(logs), resolution, substeps, replicates, seed, drive,
                          effects=(Path(logs_folder) / DRIVE_FILE).exists())
-    return result, draft, text
+    return result, draft, text, note
 
 
 def read_drive(folder: Path, V_max: float) -> Drive:
@@ -220,17 +267,28 @@ def _check_options(out: Path, replicates: int, substeps: int) -> None:
 
 
 def run_fit(draft_path: Path, logs_folder: Path, out: Path, report: Path | None = None, replicates: int = 0,
-            seed: int = 0, substeps: int = 20) -> list[str]:
-    """The command: fit, write (report first, the hardware file last, each atomically), return the lines to print."""
+            seed: int = 0, substeps: int = 20, force: bool = False, draft_changed: bool = False,
+            accept_misfit: bool = False) -> list[str]:
+    """The command: check every target, fit, check the fit, write (the report folder first, the hardware file last,
+    each atomically), return the lines to print (a ``warning:`` line per misfit, accepted by ``accept_misfit``)."""
     from seca.codegen.output import show
 
-    from .writer import write_outputs
+    from .writer import check_targets, report_folder_of, write_outputs
 
     _check_options(Path(out), replicates, substeps)
-    result, draft, text = fit_folder(draft_path, logs_folder, substeps, replicates, seed)
-    written = write_outputs(Path(out), None if report is None else Path(report), text, result)
+    check_targets(Path(out), report_folder_of(Path(out), report), Path(draft_path), Path(logs_folder), force)
+    result, draft, text, note = fit_folder(draft_path, logs_folder, substeps, replicates, seed, draft_changed)
+    bad = misfits(result)
+    if bad and not accept_misfit:
+        raise IdentificationError("the fit", f"rms residuals within {MISFIT_FACTOR:g} x the sensors' levels",
+                                  f"{'; '.join(bad)}: {MISFIT_NOTE}; nothing written (--accept-misfit writes "
+                                  "the result, marked)")
+    notes = tuple(n for n in (note, MISFIT_NOTE if bad else None) if n is not None)
+    written = write_outputs(Path(out), None if report is None else Path(report), text, result, notes, force)
     lines = [f"seca identify fit: {show(draft.source_name)} + {len(result.records)} logs of {show(logs_folder)} -> "
              f"{show(out)}"]
+    lines += [f"warning: {line}: {MISFIT_NOTE}" for line in bad]
+    lines += [f"warning: {note}"] if note else []
     for e in result.estimates.values():
         if e.held is None:
             lines.append(f"  {e.key:<20} {e.value:.6g} +- {e.sigma:.2g} (1 sigma; draft {e.draft:.6g})")

@@ -15,8 +15,12 @@ identifiable.
 
 from __future__ import annotations
 
+import hashlib
 import io
+import json
+import os
 import re
+import stat
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +37,10 @@ _KEY = re.compile(r"""^(\s*)([A-Za-z0-9_-]+)(\s*=\s*)("(?:[^"\\]|\\.)*"|'[^']*'|
 TIE_REASONS = {"k_m": "follows motor.k_t by the draft's ratio (k_m = k_t in SI units)",
                "T_static_m": "follows motor.T_coulomb by the draft's ratio T_static / T_coulomb (not fitted apart: "
                              "docs/identify.md)"}
+#: the identified file's first line: seca wrote a file whose first line is this plus the sha256 of the rest
+BANNER = "# seca identify fit: identified hardware file; sha256 of the lines below: "
+#: an existing --out larger than this is never seca's identified file
+MAX_OWN_BYTES = 1 << 20
 #: an experiment informs a parameter when it holds at least this share of the parameter's Fisher information
 INFORMS_SHARE = 0.05
 
@@ -74,8 +82,29 @@ def _comment(estimate: Estimate, informs: dict[str, list[str]]) -> str:
             f"from {names}{tied}; draft {estimate.draft:.7g}")
 
 
-def identified_toml(draft_text: str, result: FitResult) -> str:
-    """The draft's text with the identified values and a comment per value (module docstring)."""
+def with_banner(body: str) -> str:
+    """``body`` under the :data:`BANNER` line holding its sha256: the proof that seca wrote the file."""
+    return BANNER + hashlib.sha256(body.encode("utf-8")).hexdigest() + "\n" + body
+
+
+def seca_wrote(path: Path) -> bool:
+    """True if ``path`` is a regular file whose first line is the banner with the sha256 of the rest (unmodified)."""
+    try:
+        info = os.lstat(path)
+        if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_OWN_BYTES:
+            return False
+        data = Path(path).read_bytes()
+    except OSError:
+        return False
+    first, _, body = data.partition(b"\n")
+    prefix = BANNER.encode("utf-8")
+    return first.startswith(prefix) and first[len(prefix):] == hashlib.sha256(body).hexdigest().encode("ascii")
+
+
+def identified_toml(draft_text: str, result: FitResult, notes: tuple[str, ...] = ()) -> str:
+    """The draft's text with the identified values and a comment per value (module docstring), under the banner
+    and one ``# WARNING: ...`` comment line per note (a changed draft, a misfit)."""
+    from seca.codegen.output import show
     from seca.hardware import parse_hardware
 
     informs = informing_experiments(result)
@@ -98,7 +127,8 @@ def identified_toml(draft_text: str, result: FitResult) -> str:
         raise IdentificationError(missing[0], "one `key = value` line under its [section]",
                                   "the draft does not hold this key on a line of its own (dotted keys and inline "
                                   "tables are not rewritten); write it as `key = value` under its section")
-    text = "\n".join(lines) + "\n"
+    warnings = [f"# WARNING: {show(note)}" for note in notes]  # notes quote outside input as ASCII literals
+    text = with_banner("\n".join([*warnings, *lines]) + "\n")
     parsed = parse_hardware(text, "identified.toml")
     for estimate in by_key.values():
         if not np.isclose(parsed[estimate.field], estimate.value, rtol=1e-6, atol=0.0):
@@ -169,9 +199,10 @@ _INTRO = ("Simulation-error fit of the full-order plant (1)-(10) to the logs, in
           "cost rough), in quadrature. A parameter whose relative sigma exceeds 25 % keeps the draft's value.")
 
 
-def report_markdown(result: FitResult, figures: list[str]) -> str:
+def report_markdown(result: FitResult, figures: list[str], notes: tuple[str, ...] = ()) -> str:
     rows = _rows(result)
-    out = ["# seca identify fit: report", "", _INTRO, "", "## Fit quality per experiment", "",
+    warnings = [f"**WARNING: {_text(note)}**\n" for note in notes]
+    out = ["# seca identify fit: report", "", *warnings, _INTRO, "", "## Fit quality per experiment", "",
            "| experiment | channel | rms residual | noise level used |", "|---|---|---|---|"]
     out += [f"| {md_cell(r[0])} | {r[1]} | {r[2]} | {r[3]} |" for r in rows["quality"]]
     out += ["", "## Estimates", "", "| key | draft | estimate (1 sigma) | source |", "|---|---|---|---|"]
@@ -200,11 +231,12 @@ def _text(cell: str) -> str:
     return str(escape(cell))
 
 
-def report_html(result: FitResult, figures: list[str]) -> str:
+def report_html(result: FitResult, figures: list[str], notes: tuple[str, ...] = ()) -> str:
     rows = _rows(result)
     quality = [[ascii_literal(r[0]), *r[1:]] for r in rows["quality"]]
     parts = ["<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>seca identify fit</title></head><body>",
-             "<h1>seca identify fit: report</h1>", f"<p>{_text(_INTRO)}</p>", "<h2>Fit quality per experiment</h2>",
+             "<h1>seca identify fit: report</h1>", *(f"<p><strong>WARNING: {_text(n)}</strong></p>" for n in notes),
+             f"<p>{_text(_INTRO)}</p>", "<h2>Fit quality per experiment</h2>",
              _html_table(["experiment", "channel", "rms residual", "noise level used"], quality),
              "<h2>Estimates</h2>", _html_table(["key", "draft", "estimate (1 sigma)", "source"], rows["estimates"]),
              "<h2>Lumped parameters of the reduced model (19)</h2>",
@@ -215,21 +247,64 @@ def report_html(result: FitResult, figures: list[str]) -> str:
     return "\n".join(parts) + "\n</body></html>\n"
 
 
-def write_outputs(out: Path, report_folder: Path | None, draft_text: str, result: FitResult) -> list[Path]:
-    """Render everything in memory, then write the report files and, last, the hardware file, each atomically."""
-    from seca.codegen.output import write_file_atomically
+def report_folder_of(out: Path, report_folder: Path | None) -> Path:
+    """Where the report goes: ``--report DIR``, else the folder ``<out's stem>-report`` beside ``--out``."""
+    return Path(out).parent / f"{Path(out).stem}-report" if report_folder is None else Path(report_folder)
 
-    toml = identified_toml(draft_text, result).encode("utf-8")
-    folder = out.parent if report_folder is None else report_folder
-    stem = out.stem if report_folder is None else "report"
+
+def _inside(path: Path, folder: Path) -> bool:
+    path, folder = path.resolve(), folder.resolve()
+    return path == folder or folder in path.parents
+
+
+def check_targets(out: Path, report: Path, draft: Path, logs: Path, force: bool = False) -> None:
+    """Refuse (one :class:`IdentificationError`) before anything is read or written: ``--out`` the draft (by path or
+    inode), inside the log folder, a folder, a non-regular file, or an existing file seca did not write
+    (:func:`seca_wrote`; ``force`` overrides this last rule only); the report folder inside the log folder, holding
+    ``--out``, or not new/empty/seca's own (:func:`seca.codegen.output.check_output_folder`, ``force`` as there)."""
+    from seca.codegen.output import OutputError, check_output_folder, show
+
+    out, report = Path(out), Path(report)
+    if out.resolve() == Path(draft).resolve() or (out.exists() and Path(draft).exists()
+                                                  and os.path.samefile(out, draft)):
+        raise IdentificationError(f"--out {show(out)}", "not the --hardware draft", "it would replace the draft")
+    if _inside(out, Path(logs)):
+        raise IdentificationError(f"--out {show(out)}", "outside the --logs folder", "it would replace a measurement")
+    if os.path.lexists(out):
+        if os.path.islink(out) or not out.is_file():
+            raise IdentificationError(f"--out {show(out)}", "a new file or a regular file seca wrote",
+                                      "it is a folder, a symlink or not a regular file")
+        if not force and not seca_wrote(out):
+            raise IdentificationError(f"--out {show(out)}", "a new file or an identified file seca wrote",
+                                      "it exists and its first line is not seca's banner with the sha256 of the rest "
+                                      "(a user's or an edited file); choose a new name, or --force")
+    if _inside(report, Path(logs)) or _inside(Path(logs), report):
+        raise IdentificationError(f"--report {show(report)}", "outside the --logs folder",
+                                  "the report would replace or sit among the measurements")
+    if _inside(out, report):
+        raise IdentificationError(f"--report {show(report)}", "a folder that does not hold --out",
+                                  "the report folder is replaced as a whole")
+    try:
+        check_output_folder(report, force)
+    except OutputError as exc:
+        raise IdentificationError("--report", "new, empty or seca's own report folder", str(exc)) from None
+
+
+def write_outputs(out: Path, report_folder: Path | None, draft_text: str, result: FitResult,
+                  notes: tuple[str, ...] = (), force: bool = False) -> list[Path]:
+    """Render everything in memory, then write the report folder (with its manifest, by the output-folder rule of
+    :mod:`seca.codegen.output`) and, last, the hardware file, atomically."""
+    from seca.codegen.output import MARKER, write_file_atomically, write_folder
+
+    toml = identified_toml(draft_text, result, notes).encode("utf-8")
+    folder = report_folder_of(out, report_folder)
     pictures = residual_figures(result)
-    names = [f"{stem}-residuals-{i + 1:02d}.png" for i in range(len(pictures))]
-    files = {folder / f"{stem}.md": report_markdown(result, names).encode("utf-8"),
-             folder / f"{stem}.html": report_html(result, names).encode("utf-8")}
-    files.update({folder / name: data for name, data in zip(names, pictures, strict=True)})
-    if report_folder is not None:
-        report_folder.mkdir(parents=True, exist_ok=True)
-    for path, data in files.items():
-        write_file_atomically(path, data)
+    names = [f"report-residuals-{i + 1:02d}.png" for i in range(len(pictures))]
+    files = {"report.md": report_markdown(result, names, notes).encode("utf-8"),
+             "report.html": report_html(result, names, notes).encode("utf-8")}
+    files.update(dict(zip(names, pictures, strict=True)))
+    manifest = {"generator": "seca", "files": {n: hashlib.sha256(d).hexdigest() for n, d in sorted(files.items())}}
+    files[MARKER] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode("utf-8")
+    write_folder(folder, files, force)
     write_file_atomically(out, toml)
-    return [*files, out]
+    return [*(folder / n for n in files if n != MARKER), out]

@@ -170,8 +170,15 @@ def _identify_parser(commands: argparse._SubParsersAction, hardware_help: str) -
                      help="log folder (plan.json, one log per experiment, optionally drive.toml)")
     fit.add_argument("--out", type=Path, required=True, help="the identified hardware file (TOML) to write")
     fit.add_argument("--report", type=Path, metavar="DIR",
-                     help="write the report as DIR/report.md, report.html and PNGs (default: beside --out, named "
-                          "after it)")
+                     help="write the report as DIR/report.md, report.html, PNGs and manifest.json, only when DIR is "
+                          "new, empty or seca's own (default: <--out's stem>-report beside --out)")
+    fit.add_argument("--force", action="store_true",
+                     help="replace an existing --out or report folder seca did not write (never the draft or a log)")
+    fit.add_argument("--draft-changed", action="store_true",
+                     help="fit a draft whose sha256 is not plan.json's (noted in the outputs); better: re-plan")
+    fit.add_argument("--accept-misfit", action="store_true",
+                     help="write the result even when a residual is far above its sensor's noise (marked: the sigma "
+                          "are not trustworthy)")
     fit.add_argument("--bootstrap", type=int, default=0, metavar="N",
                      help="also estimate sigma by N refits on block-resampled residuals (default: 0, none)")
     fit.add_argument("--seed", type=int, default=0, help="seed of the bootstrap (default: 0)")
@@ -550,8 +557,9 @@ def _run_identify_rig(args: argparse.Namespace) -> int:
 def _run_identify_fit(args: argparse.Namespace) -> int:
     from seca.identification.fit import run_fit
 
-    for line in run_fit(args.hardware, args.logs, args.out, args.report, args.bootstrap, args.seed, args.substeps):
-        print(line)
+    for line in run_fit(args.hardware, args.logs, args.out, args.report, args.bootstrap, args.seed, args.substeps,
+                        args.force, args.draft_changed, args.accept_misfit):
+        print(line, file=sys.stderr if line.startswith("warning:") else sys.stdout)
     return 0
 
 

@@ -82,7 +82,8 @@ def test_identified_file_replaces_each_value_and_comments_it() -> None:
     result = _synthetic_result(hostile)
     draft_text = DRAFT.read_text(encoding="utf-8")
     text = identified_toml(draft_text, result)
-    assert len(text.splitlines()) == len(draft_text.splitlines())  # no line added: the name cannot break out
+    assert len(text.splitlines()) == len(draft_text.splitlines()) + 1  # the banner only: the name cannot break out
+    text = text.split("\n", 1)[1]
     parsed = parse_hardware(text, "identified.toml")
     draft = load_hardware(DRAFT)
     assert parsed["R_m"] == pytest.approx(draft["R_m"] * 1.2, rel=1e-6)
@@ -195,7 +196,8 @@ def test_known_truth_free_space_fit_and_the_file_generates(rig_logs: tuple[Path,
         line = next(line for line in text.splitlines() if line.startswith(f"{key} ="))
         assert "not identified from these logs: draft value kept" in line
     assert "R_m = " in text and "# identified: " in text
-    assert (out.parent / "identified.md").is_file() and (out.parent / "identified-residuals-01.png").is_file()
+    report = out.parent / "identified-report"
+    assert (report / "report.md").is_file() and (report / "report-residuals-01.png").is_file()
     assert _seca("validate", "--hardware", str(out)).returncode == 0
     generated = _seca("generate", "--hardware", str(out), "--out", str(tmp_path / "build"))
     assert generated.returncode == 0, generated.stderr
