@@ -404,3 +404,45 @@ def test_with_the_rig_effects_on_the_free_space_fit_is_within_sigma(rig_logs: tu
         value, sigma = effects[name]
         assert abs(value - true) <= max(2 * sigma, 0.01 * true), (name, value, sigma)
     assert max(v for (_, c), v in result.rms.items() if c == "encoder") < 2.0, result.rms
+
+
+def _engagement_against(controller_file: Path, truth_file: Path) -> list[dict[str, float]]:
+    """The engagement rows (one per true mu of the shipped scenario) of the controller generated from
+    ``controller_file`` on the plant of the true file (the scenario's mismatch and effects on top of the truth)."""
+    from seca.identification.model import hardware_namespace
+    from seca.simulation import simulate
+
+    truth = load_hardware(truth_file).values
+    original = simulate.plant_parameters
+
+    def true_plant(params: object, *args: object, **kwargs: object) -> object:
+        return original(hardware_namespace(truth, truth["T_s"]), *args, **kwargs)
+
+    scenario = paths.REPO_ROOT / "examples" / "scenarios" / "engagement.toml"
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(simulate, "plant_parameters", true_plant)
+        document, _ = simulate.engagement(controller_file, scenario)
+    return document["runs"]
+
+
+@pytest.mark.slow
+def test_the_whole_plan_controller_engages_like_the_true_files(rig_logs: tuple[Path, Path, Path],
+                                                              tmp_path: Path) -> None:
+    """Issue 16's item 3 in engagement: ``seca identify fit`` on every log of the plan (the force ramp gives k_p
+    and the gap, which engagement needs), then the engagement scenario (its effects and mismatch, three true mu)
+    on the true plant with the controller generated from the identified file, from the true file and from the
+    draft. Margins: mu_hat's final error within 2 percentage points of the true file's, the requested force's rms
+    error within 10 % (relative) of the true file's (measured on an earlier fit: 0.3 points and 1 %); the draft's
+    controller misses by more (measured: mu_hat at mu_max, 80 / 36 / 10 % off): the check can fail."""
+    logs = rig_logs[0].parent / "logs"
+    out = tmp_path / "identified.toml"
+    fitted = _seca("identify", "fit", "--hardware", str(DRAFT), "--logs", str(logs), "--out", str(out))
+    assert fitted.returncode == 0, fitted.stderr
+    rows = {name: _engagement_against(path, rig_logs[1])
+            for name, path in (("truth", rig_logs[1]), ("identified", out), ("draft", DRAFT))}
+    for truth_row, identified_row in zip(rows["truth"], rows["identified"], strict=True):
+        assert abs(identified_row["mu_error_percent"] - truth_row["mu_error_percent"]) <= 2.0, rows
+        assert identified_row["requested_force_rms_error_percent"] == pytest.approx(
+            truth_row["requested_force_rms_error_percent"], rel=0.10), rows
+    assert max(abs(d["mu_error_percent"] - t["mu_error_percent"])
+               for d, t in zip(rows["draft"], rows["truth"], strict=True)) > 5.0, rows
