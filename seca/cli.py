@@ -604,6 +604,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # Ctrl-C: one line and the shell's status for SIGINT; outputs are written atomically
         print(f"seca {args.command}: interrupted", file=sys.stderr)
         return 130
+    except SystemError as exc:  # Ctrl-C inside CasADi's C code surfaces as a SystemError caused by the interrupt
+        if not isinstance(exc.__cause__ or exc.__context__, KeyboardInterrupt):
+            raise
+        print(f"seca {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

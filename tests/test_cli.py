@@ -306,12 +306,12 @@ def test_a_hostile_file_name_reaches_the_terminal_as_one_printable_line(tmp_path
 
 
 def test_ctrl_c_is_one_line_and_the_sigint_status() -> None:
-    """Ctrl-C during a long command (the free-space simulation runs ~3 s): one line on stderr, exit 130, no
+    """Ctrl-C during a long command (the engagement simulation runs ~10 s): one line on stderr, exit 130, no
     traceback (a user interrupting seca is not a crash)."""
     import signal
     import time
 
-    process = subprocess.Popen([seca_executable(), "simulate", "free-space"], stdout=subprocess.PIPE,
+    process = subprocess.Popen([seca_executable(), "simulate", "engagement"], stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
     time.sleep(1.5)  # past the interpreter's start and seca's imports, inside the simulation
     process.send_signal(signal.SIGINT)
