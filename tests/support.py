@@ -152,3 +152,14 @@ class CController(BackendCController):
 
     def __init__(self, folder: Path, precision: str, variant: str = "asmc_dob") -> None:
         super().__init__(folder, precision, variant, library=compile_shared(folder / "c"))
+
+
+def bench_step_module(module_name: str) -> ModuleType:
+    """bench/bench_step.py loaded as a module (``module_name`` in sys.modules): its builds and measurements, which
+    the PIL and step-cost tests reuse rather than copy."""
+    path = paths.REPO_ROOT / "bench" / "bench_step.py"
+    spec = importlib.util.spec_from_file_location(module_name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module

@@ -11,8 +11,6 @@ rounds identically on both; the one freedom left to a compiler is contracting a*
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -25,12 +23,7 @@ SAMPLES = 2000
 
 
 def _bench():
-    path = support.paths.REPO_ROOT / "bench" / "bench_step.py"
-    spec = importlib.util.spec_from_file_location("seca_bench_step", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+    return support.bench_step_module("seca_bench_step")
 
 
 bench = _bench()

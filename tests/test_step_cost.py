@@ -15,10 +15,8 @@ Instruction counts and code size are measured by bench/bench_step.py, not tested
 
 from __future__ import annotations
 
-import importlib.util
 import re
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -33,12 +31,7 @@ STACK_GOAL = 128  # bytes, issue 14
 
 
 def _bench():
-    path = support.paths.REPO_ROOT / "bench" / "bench_step.py"
-    spec = importlib.util.spec_from_file_location("seca_bench_step_cost", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+    return support.bench_step_module("seca_bench_step_cost")
 
 
 def _run(command: list[str], cwd: Path | None = None) -> str:
