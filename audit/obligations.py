@@ -177,7 +177,7 @@ def check_a2_limit(ctx: AuditContext) -> Verdict:
 
 
 def check_time_scales(ctx: AuditContext) -> Verdict:
-    from seca.validation import TIME_SCALE_MARGIN
+    from seca.audit.rules import TIME_SCALE_MARGIN
 
     v = ctx.values
     electrical = ctx.number(time_scales.electrical_pole_rate())
@@ -722,7 +722,8 @@ def check_tau_q(ctx: AuditContext) -> Verdict:
 
 
 def _units() -> dict[str, object]:
-    from seca.hardware import FIELDS, gain_fields, unit_registry
+    from seca.hardware.fields import FIELDS, gain_fields
+    from seca.hardware.units import unit_registry
 
     ureg = unit_registry()
     units: dict[str, object] = {spec.field: ureg(spec.unit) for spec in (*FIELDS, *gain_fields())}
@@ -739,7 +740,7 @@ def check_units_of_48(ctx: AuditContext) -> Verdict:
     """(48): 'K > 1/2' compares K (N m s/rad) with a pure number, because W = V + d^2/2 (50) adds an energy to a
     squared voltage: its truth changes with the unit system. The invariant form tau_q < tau_q* must have the
     dimension of time, with p and J_bar of the premises and c1 [1/s], c2 [V s/rad] of (53)-(54)."""
-    from seca.hardware import unit_registry
+    from seca.hardware.units import unit_registry
 
     ureg = unit_registry()
     units = _units()
@@ -765,7 +766,7 @@ def check_units_of_48(ctx: AuditContext) -> Verdict:
 
 def check_units_of_exports(ctx: AuditContext) -> Verdict:
     """The premise static relations have the units of the generated functions (pint)."""
-    from seca.hardware import unit_registry
+    from seca.hardware.units import unit_registry
 
     ureg = unit_registry()
     units = _units()
@@ -788,7 +789,7 @@ def check_units_of_exports(ctx: AuditContext) -> Verdict:
 def check_units_of_controller(ctx: AuditContext) -> Verdict:
     """The control law (23)-(24) is a voltage and each adaptation rate (30), (32), (33), each DOB attribution term
     the unit of its estimate per second: pint adds the terms, so any inconsistent sum raises."""
-    from seca.hardware import unit_registry
+    from seca.hardware.units import unit_registry
 
     ureg = unit_registry()
     units = _units()
@@ -874,7 +875,7 @@ def check_units_of_discrete_step(ctx: AuditContext) -> Verdict:
     """The generated step (the stages of :func:`seca.derivation.controller.discrete_stages`) evaluated stage by
     stage on pint quantities: every local is a consistent sum, and each state field takes a value of the unit the
     header documents for it (STATE_DESCRIPTIONS). pint treats rad as 1, so rad and 1 are not told apart."""
-    from seca.hardware import unit_registry
+    from seca.hardware.units import unit_registry
 
     ureg = unit_registry()
     units = _units()

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from seca.hardware import Hardware, load_hardware
+from seca.derivation.defaults import load_hardware
+from seca.hardware.file import Hardware
 
 if TYPE_CHECKING:  # the derivation (SymPy) is imported when an audit runs, not with the command line
     from seca.audit.obligations import Obligation, Verdict
@@ -63,8 +64,8 @@ def run_audit(hardware: Hardware, premises: Premises | None = None, only_hardwar
 
 
 def audit_file(path: str | Path) -> AuditResult:
+    from seca.audit.rules import validate
     from seca.derivation import cache
-    from seca.validation import validate
 
     hardware = load_hardware(path)
     validate(hardware).raise_for_failures()

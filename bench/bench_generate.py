@@ -56,9 +56,9 @@ def timed(command: list[str]) -> tuple[float, float]:
 
 
 def default_seca() -> list[str]:
-    """The `seca` script of this interpreter's environment (``python -m seca.cli`` where there is none)."""
+    """The `seca` script of this interpreter's environment (``python -m seca.cli.main`` where there is none)."""
     script = Path(sys.executable).with_name("seca")
-    return [str(script)] if script.is_file() else [sys.executable, "-m", "seca.cli"]
+    return [str(script)] if script.is_file() else [sys.executable, "-m", "seca.cli.main"]
 
 
 def commands(seca: list[str], hardware: Path, out: Path) -> dict[str, list[str]]:

@@ -16,8 +16,9 @@ import sympy as sp
 from seca.derivation import exports
 from seca.derivation.cache import derived
 from seca.derivation.controller import COUNT_CONSTANTS, STATE_COMMIT
-from seca.hardware import FIELDS, Hardware, gain_fields
-from seca.validation import ValidationReport
+from seca.hardware.checks import ValidationReport
+from seca.hardware.fields import FIELDS, gain_fields
+from seca.hardware.file import Hardware
 
 from .printers import STATE_PREFIX, CConfig, CPrinter, NumpyPrinter, Straightline, common_subexpressions
 

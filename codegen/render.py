@@ -9,9 +9,9 @@ from typing import Any
 
 import jinja2
 
-from .escape import register_filters
+from seca.files.escape import register_filters
 
-TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
+TEMPLATE_DIR = Path(__file__).resolve().parent / "templates"
 
 #: output path -> template name
 OUTPUTS: dict[str, str] = {
@@ -30,15 +30,13 @@ NOT_AUDITED: dict[str, Any] = {"verdict": "not-run"}
 
 def autoescaped(template_name: str | None) -> bool:
     """HTML templates (``*.html.jinja``) escape every expression; the others escape through the filters of
-    codegen/escape.py (``|c_comment``, ``|cmake``, ``|make``, ``|py_comment``, ``|md``, ...)."""
+    files/escape.py (``|c_comment``, ``|cmake``, ``|make``, ``|py_comment``, ``|md``, ...)."""
     return template_name is not None and template_name.endswith((".html.jinja", ".htm.jinja"))
 
 
 def template_environment() -> jinja2.Environment:
-    from seca import templates  # the installed location of templates/
-
     environment = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(Path(templates.__file__).parent)),
+        loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
         undefined=jinja2.StrictUndefined,
         keep_trailing_newline=True,
         trim_blocks=True,

@@ -5,7 +5,7 @@ Every equation of the HTML report is MathML: the printed equations from their La
 (:func:`seca.audit.print_vs_derivation.latex`: omega_m_dot as ω̇_m, J_m_bar as J̄_m), both converted by
 ``latex2mathml``. The HTML template autoescapes every text; the MathML is marked safe here
 (:class:`markupsafe.Markup`) — latex2mathml escapes the characters of its input — and the hardware file's name
-goes through ``|html`` / ``|md`` (codegen/escape.py).
+goes through ``|html`` / ``|md`` (files/escape.py).
 """
 
 from __future__ import annotations
@@ -19,9 +19,8 @@ from markupsafe import Markup
 
 from seca.audit import AuditResult
 from seca.audit.runner import not_proved
-
-from .context import generator_version
-from .render import template_environment
+from seca.codegen.context import generator_version
+from seca.codegen.render import template_environment
 
 #: The print-vs-derivation categories in report order, with the sentence the report gives each.
 CATEGORY_TEXT: dict[str, str] = {

@@ -30,7 +30,6 @@ import functools
 import hashlib
 import os
 import pickle
-import stat
 import sys
 import tempfile
 from collections.abc import Callable, Iterator
@@ -38,11 +37,18 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, TypeVar
 
-ENVIRONMENT_SWITCH = "SECA_DERIVATION_CACHE"
+from seca.files.private import (
+    cache_directory,
+    enabled,
+    is_private_directory,
+    read_private_file,
+)
+from seca.files.sources import update_with_sources
+
 MAGIC = b"seca derivation cache 1\n"
 #: the packages whose sources the derived objects (and what is printed from them) depend on (the audit keeps
 #: its hardware-independent pieces in the store too)
-SOURCE_PACKAGES = ("seca.derivation", "seca.audit", "seca.codegen")
+SOURCE_PACKAGES = ("seca.hardware", "seca.derivation", "seca.audit", "seca.codegen")
 VERSIONED = ("sympy", "mpmath", "z3-solver")
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -84,21 +90,6 @@ def fresh() -> Iterator[None]:
         _fresh_store = previous
 
 
-def enabled() -> bool:
-    return os.environ.get(ENVIRONMENT_SWITCH, "").strip().lower() not in ("0", "off", "no", "false")
-
-
-def cache_directory() -> Path | None:
-    """``$XDG_CACHE_HOME/seca`` when XDG_CACHE_HOME is an absolute path, else ``~/.cache/seca`` (None: no home)."""
-    root = os.environ.get("XDG_CACHE_HOME", "")
-    if not os.path.isabs(root):
-        try:
-            root = str(Path.home() / ".cache")
-        except RuntimeError:
-            return None
-    return Path(root) / "seca"
-
-
 @functools.cache
 def derivation_key() -> str:
     """SHA-256 of the sources of :data:`SOURCE_PACKAGES` and of the versions the derived objects depend on."""
@@ -106,10 +97,7 @@ def derivation_key() -> str:
     digest.update(sys.version.encode())
     for name in VERSIONED:
         digest.update(f"{name}=={_version(name)}\n".encode())
-    for package in SOURCE_PACKAGES:
-        folder = Path(sys.modules[package].__file__).parent if package in sys.modules else _package_folder(package)
-        for path in sorted(folder.glob("*.py")):
-            digest.update(f"{package}/{path.name}\n".encode() + path.read_bytes())
+    update_with_sources(digest, SOURCE_PACKAGES)
     return digest.hexdigest()
 
 
@@ -121,55 +109,9 @@ def _version(distribution: str) -> str:
         return "unknown"
 
 
-def _package_folder(package: str) -> Path:
-    import importlib
-
-    return Path(importlib.import_module(package).__file__).parent
-
-
 def cache_file() -> Path | None:
     folder = cache_directory()
     return None if folder is None else folder / f"derivation-{derivation_key()[:32]}.pickle"
-
-
-def private_directory(name: str) -> Path | None:
-    """``<cache directory>/<name>``, created with mode 0700, for another cache of seca's (e.g. pint's parsed unit
-    definitions: ``pint.UnitRegistry(cache_folder=...)``); None unless it and the cache directory are real
-    directories of this user closed to others, or when the cache is switched off. ``name``: a plain folder name."""
-    if not name.isidentifier():
-        raise ValueError(f"not a plain folder name: {name!r}")
-    folder = cache_directory() if enabled() else None
-    if folder is None:
-        return None
-    try:
-        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
-        (folder / name).mkdir(mode=0o700, exist_ok=True)
-    except OSError:
-        return None
-    return folder / name if _private_directory(folder) and _private_directory(folder / name) else None
-
-
-def _private_directory(folder: Path) -> bool:
-    """A real directory (no link) of this user, closed to group and others."""
-    try:
-        info = os.lstat(folder)
-    except OSError:
-        return False
-    return stat.S_ISDIR(info.st_mode) and info.st_uid == os.getuid() and stat.S_IMODE(info.st_mode) & 0o077 == 0
-
-
-def _read_private_file(path: Path) -> bytes | None:
-    """The file's bytes if it is a regular file (not followed through a link) of this user, closed to others."""
-    try:
-        descriptor = os.open(path, os.O_RDONLY | os.O_NOFOLLOW)
-    except OSError:
-        return None
-    with os.fdopen(descriptor, "rb") as handle:
-        info = os.fstat(handle.fileno())
-        if not (stat.S_ISREG(info.st_mode) and info.st_uid == os.getuid()
-                and stat.S_IMODE(info.st_mode) & 0o077 == 0):
-            return None
-        return handle.read()
 
 
 def _verified_payload(content: bytes) -> bytes | None:
@@ -183,9 +125,9 @@ def _verified_payload(content: bytes) -> bytes | None:
 def load() -> dict[tuple[str, tuple[Any, ...]], Any]:
     """The saved store, or an empty one when there is none that passes every check of the module docstring."""
     path = cache_file() if enabled() else None
-    if path is None or not _private_directory(path.parent):
+    if path is None or not is_private_directory(path.parent):
         return {}
-    content = _read_private_file(path)
+    content = read_private_file(path)
     payload = None if content is None else _verified_payload(content)
     if payload is None:
         return {}
@@ -227,7 +169,7 @@ def save() -> Path | None:
         return None
     try:
         path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
-        if not _private_directory(path.parent):
+        if not is_private_directory(path.parent):
             return None
         payload = pickle.dumps(_store, protocol=pickle.HIGHEST_PROTOCOL)
         content = MAGIC + hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload

@@ -42,7 +42,7 @@ encoder_resolution = sp.Symbol("encoder_resolution", **_positive)
 T_s = sp.Symbol("T_s", **_positive)
 tau_q = sp.Symbol("tau_q", **_positive)
 
-#: The hardware-file parameters by field name (the keys of :data:`seca.hardware.FIELDS`).
+#: The hardware-file parameters by field name (the keys of :data:`seca.hardware.file.FIELDS`).
 HARDWARE_SYMBOLS: dict[str, sp.Symbol] = {
     s.name: s
     for s in (R_m, L_m, k_m, k_t, J_m, T_coulomb_m, T_static_m, b_viscous_m, N_g, k_a, J_a, T_coulomb_a,

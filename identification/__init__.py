@@ -6,13 +6,13 @@
 - :mod:`.rig`: a virtual rig, every experiment of a plan run open-loop on seca's full-order plant
   (``seca identify rig``).
 
-It may import :mod:`seca.hardware` and :mod:`seca.simulation`, nothing above them; importing it does not import
+It may import :mod:`seca.hardware.file` and :mod:`seca.simulation`, nothing above them; importing it does not import
 SymPy (parsing a hardware file does, when a command runs).
 """
 
 from __future__ import annotations
 
-from seca.hardware import HardwareError
+from seca.errors import HardwareError
 
 
 class IdentificationError(HardwareError):

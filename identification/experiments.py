@@ -381,7 +381,8 @@ class Plan:
 
 
 def design_plan(values: dict[str, float], hardware_name: str, hardware_sha256: str) -> Plan:
-    """Every experiment for the draft's values (SI, keyed by parameter field as :class:`seca.hardware.Hardware`)."""
+    """Every experiment for the draft's values (SI, keyed by parameter field as
+    :class:`seca.hardware.file.Hardware`)."""
     model = DraftModel.from_values(values)
     experiments = (
         pulses_experiment(model, "steps_low", 2.0),
@@ -404,7 +405,7 @@ CHANNELS = {
 
 
 def seca_version() -> str:
-    from seca.version import installed_version
+    from seca.files.version import installed_version
 
     return installed_version("seca-codegen") or "unknown"
 
@@ -494,8 +495,8 @@ def _manifest(document: dict[str, Any], files: dict[str, bytes]) -> bytes:
 
 
 def write_plan(plan: Plan, out: Path, force: bool = False) -> dict[str, bytes]:
-    """Write the plan folder by the output-folder rule (codegen/output.py: replace only empty or seca's own)."""
-    from seca.codegen.output import write_folder
+    """Write the plan folder by the output-folder rule (files/output.py: replace only empty or seca's own)."""
+    from seca.files.output import write_folder
 
     files = plan_files(plan)
     write_folder(out, files, force=force)
@@ -504,8 +505,8 @@ def write_plan(plan: Plan, out: Path, force: bool = False) -> dict[str, bytes]:
 
 def plan_from_hardware(path: Path) -> Plan:
     """Read and validate the draft (the physical rules of seca validate), then design its experiments."""
-    from seca.hardware import load_hardware
-    from seca.validation import validate
+    from seca.audit.rules import validate
+    from seca.derivation.defaults import load_hardware
 
     hardware = load_hardware(path)
     validate(hardware).raise_for_failures()
@@ -519,7 +520,7 @@ _EXPERIMENT_KEYS = ("name", "kind", "purpose", "informs", "file", "samples", "du
 
 
 def _plan_error(where: str, rule: str, detail: str) -> IdentificationError:
-    from seca.codegen.output import show
+    from seca.files.terminal import show
 
     return IdentificationError(show(where), rule, detail)
 
@@ -529,7 +530,7 @@ def read_plan(folder: Path) -> dict[str, Any]:
     limits; one :class:`IdentificationError` naming the file and the field otherwise."""
     path = Path(folder) / PLAN_FILE
     where = str(path)
-    from seca.hardware import NotRegularFileError, read_regular_file
+    from seca.files.regular import NotRegularFileError, read_regular_file
 
     try:
         data = read_regular_file(path, MAX_PLAN_BYTES)
@@ -556,7 +557,7 @@ def _positive(document: dict[str, Any], key: str, where: str) -> float:
 
 
 def _short(value: Any) -> str:
-    from seca.hardware import shown
+    from seca.files.terminal import shown
 
     return shown(repr(value), 40)
 

@@ -77,13 +77,13 @@ class Log:
 
 
 def _error(where: str, rule: str, detail: str) -> IdentificationError:
-    from seca.codegen.output import show
+    from seca.files.terminal import show
 
     return IdentificationError(show(where), rule, detail)
 
 
 def _shown(text: str) -> str:
-    from seca.hardware import shown
+    from seca.files.terminal import shown
 
     return shown(text, 40)
 

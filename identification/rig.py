@@ -74,7 +74,7 @@ def force_scale(values: dict[str, float]) -> float:
 
 def rig_plant_parameters(values: dict[str, float], effects: dict[str, Any] | None = None,
                          hysteresis: float = RIG_HYSTERESIS) -> Any:
-    """The plant of the truth ``values`` (a :class:`seca.hardware.Hardware`'s), disks not slipping (mu = 0)."""
+    """The plant of the truth ``values`` (a :class:`seca.hardware.file.Hardware`'s), disks not slipping (mu = 0)."""
     from seca.simulation.simulate import plant_parameters
 
     params = SimpleNamespace(**values, beta=beta(values))
@@ -102,7 +102,7 @@ def _plan_voltages(plan_folder: Path, entry: dict[str, Any]) -> np.ndarray:
     try:
         data = path.read_bytes()
     except OSError as exc:
-        from seca.codegen.output import show
+        from seca.files.terminal import show
 
         raise IdentificationError(show(path), "readable", f"cannot read the plan's voltages ({exc.strerror})"
                                   ) from None
@@ -184,8 +184,8 @@ def run_rig(plan_folder: Path, true_hardware: Path, out_folder: Path, seed: int 
     """Run every experiment of the plan folder on the plant of ``true_hardware`` and write the log folder
     ``out_folder`` (plan.json copied, one log per experiment, rig.json: the truth's file, seed, noise, scenario,
     aborts) by the output-folder rule. Returns the runs by experiment name."""
-    from seca.codegen.output import write_folder
-    from seca.hardware import load_hardware
+    from seca.derivation.defaults import load_hardware
+    from seca.files.output import write_folder
 
     if log_format not in ("csv", "parquet"):
         raise IdentificationError("--format", "csv or parquet", f"got {log_format!r}")
@@ -194,13 +194,13 @@ def run_rig(plan_folder: Path, true_hardware: Path, out_folder: Path, seed: int 
     noise = RigNoise() if noise is None else noise
     plan_folder = Path(plan_folder)
     if Path(out_folder).resolve() == plan_folder.resolve():
-        from seca.codegen.output import show
+        from seca.files.terminal import show
 
         raise IdentificationError(show(out_folder), "a folder other than the plan's",
                                   "the logs would replace the plan folder; give another --out")
     plan = read_plan(plan_folder)
     truth = load_hardware(true_hardware)
-    from seca.validation import validate
+    from seca.audit.rules import validate
 
     validate(truth).raise_for_failures()  # the plant of a file outside the rules may not integrate
     plant_values = rig_plant_parameters(truth.values, effects, hysteresis)
@@ -273,9 +273,9 @@ UNCERTAIN_KEYS = ("R_m", "L_m", "k_m", "k_t", "J_m", "T_coulomb_m", "T_static_m"
 
 
 def hardware_toml(values: dict[str, float], comment: str = "") -> str:
-    """A hardware file holding ``values`` (SI, by parameter field) for every key of :data:`seca.hardware.FIELDS`
+    """A hardware file holding ``values`` (SI, by parameter field) for every key of :data:`seca.hardware.file.FIELDS`
     (the gains left to their defaults); numbers as shortest round-trip reprs."""
-    from seca.hardware import FIELDS, SECTIONS
+    from seca.hardware.fields import FIELDS, SECTIONS
 
     lines = [f"# {line}" for line in comment.splitlines()]
     for section in SECTIONS:

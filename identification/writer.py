@@ -4,8 +4,8 @@ The hardware file is the draft's text with each identified value replaced (an SI
 its comment replaced by ``# identified: estimate +- sigma unit (1 sigma), from <experiments>; draft <value>``; a
 value the logs do not identify keeps the draft's text and gets ``# not identified from these logs: draft value
 kept (<why>)``. Everything else of the draft (other keys, comments, the gains) stays byte for byte. The result is
-parsed again (:func:`seca.hardware.parse_hardware`) and must hold exactly the identified values. Experiment names
-in comments and in the report are outside input: ASCII literals (:mod:`seca.codegen.escape`).
+parsed again (:func:`seca.hardware.file.parse_hardware`) and must hold exactly the identified values. Experiment names
+in comments and in the report are outside input: ASCII literals (:mod:`seca.files.escape`).
 
 The report (Markdown and HTML, and one PNG of the residuals per experiment) holds the fit quality per experiment
 and channel (rms residual in counts, A, N), the estimates with their sigma (Jacobian, and bootstrap where run),
@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from seca.codegen.escape import ascii_literal, html, md_cell
+from seca.files.escape import ascii_literal, html, md_cell
 from seca.identification import IdentificationError
 
 from .fit import Estimate, FitResult
@@ -65,7 +65,7 @@ def informing_experiments(result: FitResult) -> dict[str, list[str]]:
 
 
 def _unit(key: str) -> str:
-    from seca.hardware import FIELDS
+    from seca.hardware.fields import FIELDS
 
     return next(spec.unit for spec in FIELDS if spec.qualified_key == key)
 
@@ -104,8 +104,8 @@ def seca_wrote(path: Path) -> bool:
 def identified_toml(draft_text: str, result: FitResult, notes: tuple[str, ...] = ()) -> str:
     """The draft's text with the identified values and a comment per value (module docstring), under the banner
     and one ``# WARNING: ...`` comment line per note (a changed draft, a misfit)."""
-    from seca.codegen.output import show
-    from seca.hardware import parse_hardware
+    from seca.derivation.defaults import parse_hardware
+    from seca.files.terminal import show
 
     informs = informing_experiments(result)
     by_key = {e.key: e for e in result.estimates.values()}
@@ -261,8 +261,9 @@ def check_targets(out: Path, report: Path, draft: Path, logs: Path, force: bool 
     """Refuse (one :class:`IdentificationError`) before anything is read or written: ``--out`` the draft (by path or
     inode), inside the log folder, a folder, a non-regular file, or an existing file seca did not write
     (:func:`seca_wrote`; ``force`` overrides this last rule only); the report folder inside the log folder, holding
-    ``--out``, or not new/empty/seca's own (:func:`seca.codegen.output.check_output_folder`, ``force`` as there)."""
-    from seca.codegen.output import OutputError, check_output_folder, show
+    ``--out``, or not new/empty/seca's own (:func:`seca.files.output.check_output_folder`, ``force`` as there)."""
+    from seca.files.output import OutputError, check_output_folder
+    from seca.files.terminal import show
 
     out, report = Path(out), Path(report)
     if out.resolve() == Path(draft).resolve() or (out.exists() and Path(draft).exists()
@@ -293,8 +294,8 @@ def check_targets(out: Path, report: Path, draft: Path, logs: Path, force: bool 
 def write_outputs(out: Path, report_folder: Path | None, draft_text: str, result: FitResult,
                   notes: tuple[str, ...] = (), force: bool = False) -> list[Path]:
     """Render everything in memory, then write the report folder (with its manifest, by the output-folder rule of
-    :mod:`seca.codegen.output`) and, last, the hardware file, atomically."""
-    from seca.codegen.output import MARKER, write_file_atomically, write_folder
+    :mod:`seca.files.output`) and, last, the hardware file, atomically."""
+    from seca.files.output import MARKER, write_file_atomically, write_folder
 
     toml = identified_toml(draft_text, result, notes).encode("utf-8")
     folder = report_folder_of(out, report_folder)

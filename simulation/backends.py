@@ -25,7 +25,9 @@ import tempfile
 from pathlib import Path
 from types import ModuleType
 
-from seca.codegen.output import MARKER, folder_lock, read_manifest, show
+from seca.files.output import MARKER, folder_lock, read_manifest
+from seca.files.sources import update_with_sources
+from seca.files.terminal import show
 
 VARIANT_CODES = {"asmc_dob": 0, "asmc": 1, "smc": 2, "pd": 3}
 C_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wdouble-promotion", "-O2", "-fPIC", "-shared")
@@ -33,18 +35,14 @@ C_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wdouble-pro
 RECORD = "seca-cache.json"
 NUMPY_MODULE = "numpy/seca_controller.py"
 _PRIVATE_FOLDERS: dict[str, Path] = {}
+#: the packages whose sources make the generated code (the pipeline and every layer below it)
+GENERATOR_PACKAGES = ("seca.files", "seca.hardware", "seca.derivation", "seca.audit", "seca.codegen", "seca.pipeline")
 
 
 def _generator_digest() -> str:
     """A hash of the generator's own sources: a cached generation is reused only by the same generator."""
-    import seca
-    from seca import audit, codegen, derivation, templates
-
     digest = hashlib.sha256()
-    for package in (seca, audit, codegen, derivation, templates):  # seca: the pipeline, hardware rules, validation
-        for path in sorted(Path(package.__file__).parent.glob("*.*")):
-            if path.suffix in (".py", ".jinja"):
-                digest.update(path.name.encode() + path.read_bytes())
+    update_with_sources(digest, GENERATOR_PACKAGES, (".py", ".jinja"))
     return digest.hexdigest()
 
 
@@ -167,7 +165,7 @@ def _write_private(folder: Path, files: dict[str, bytes]) -> None:
 
 
 def _generate(hardware_path: Path, precision: str) -> dict[str, bytes]:
-    from seca.pipeline import generate_files  # SymPy only when a generation is needed
+    from seca.pipeline.generate import generate_files  # SymPy only when a generation is needed
 
     return generate_files(hardware_path, precision).files
 

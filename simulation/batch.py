@@ -47,7 +47,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from seca.hardware import HardwareError
+from seca.errors import HardwareError
 from seca.simulation.plant import PLANT_PARAMETERS, PlantParameters, _step_function
 from seca.simulation.simulate import (
     IDENTIFIABLE_BAND_FRACTION,
@@ -137,7 +137,7 @@ def nominal_backend(spec: SweepSpec) -> Any:
     """The NumPy backend of the nominal hardware, generated from the text the spec carries (``spec.hardware_text``,
     written to a private temporary file of the same name) under the spec's plausibility rule: a worker never
     opens the user's hardware file, so a remote cluster runs the sweep without sharing the user's files."""
-    from seca.hardware import implausible_allowed
+    from seca.hardware.fields import implausible_allowed
     from seca.simulation.backends import Backend
 
     with tempfile.TemporaryDirectory(prefix="seca-sweep-") as folder, implausible_allowed(spec.allow_implausible):
@@ -171,15 +171,15 @@ def write_unit(spec: SweepSpec, index: int, folder: Path) -> tuple[Path, dict[st
 
 def unit_params(module: Any, hardware_text: str, audit: bool = True) -> Any:
     """The ``Params`` ``seca generate`` writes into the unit's generated module, from its hardware text:
-    :func:`seca.hardware.parse_hardware` (per-key rules, default gains), the physical rules of ``seca validate``,
+    :func:`seca.hardware.file.parse_hardware` (per-key rules, default gains), the physical rules of ``seca validate``,
     with ``audit`` the hardware-dependent proof obligations (``seca generate``'s gate, about 0.2 s a unit), and the
     derived constants of :func:`seca.codegen.context.parameter_values`; counts as ints, as the template prints
     them. Raises :class:`HardwareError` or ``AuditFailedError`` where ``seca generate`` would refuse the unit."""
+    from seca.audit.rules import validate
     from seca.codegen.context import parameter_values
     from seca.derivation.controller import COUNT_CONSTANTS
-    from seca.hardware import parse_hardware
-    from seca.pipeline import audit_verdict
-    from seca.validation import validate
+    from seca.derivation.defaults import parse_hardware
+    from seca.pipeline.generate import audit_verdict
 
     hardware = parse_hardware(hardware_text, "unit.toml")
     validate(hardware).raise_for_failures()
@@ -348,7 +348,7 @@ def _lanes_library(function: ca.Function, compiler: str) -> Path | None:
     import os
     import shutil
 
-    from seca.codegen.output import folder_lock
+    from seca.files.output import folder_lock
 
     folder = tempfile.mkdtemp(prefix="seca-plant-")
     try:

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from seca.hardware import HardwareError
+from seca.errors import HardwareError
 from seca.simulation.monitor import Monitor
 from seca.simulation.plant import Plant, PlantParameters, friction_coefficient
 

@@ -38,15 +38,9 @@ from typing import Any, BinaryIO, TextIO
 
 import numpy as np
 
-from seca.codegen.output import (
-    MARKER,
-    OutputError,
-    read_manifest,
-    remove_tree,
-    show,
-    write_file_atomically,
-)
-from seca.codegen.output import file_sha256 as sha256_file
+from seca.files.output import MARKER, OutputError, read_manifest, remove_tree, write_file_atomically
+from seca.files.output import file_sha256 as sha256_file
+from seca.files.terminal import show
 
 #: units per chunk (one Dask task, one Parquet file) unless --chunk-size says otherwise: large enough that the
 #: batched plant's per-call cost is spread over many units, small enough that 10^4 units give ~50 tasks to share
@@ -99,7 +93,7 @@ def chunk_name(index: int) -> str:
 
 
 def seca_version() -> str:
-    from seca.version import DISTRIBUTION, installed_version
+    from seca.files.version import DISTRIBUTION, installed_version
 
     return installed_version(DISTRIBUTION) or "unknown"
 
@@ -457,7 +451,7 @@ class Progress:
 
 def check_scheduler(address: str) -> str:
     """A scheduler address as Dask takes it (``tcp://host:8786``); refused with one line otherwise."""
-    from seca.hardware import HardwareError
+    from seca.errors import HardwareError
 
     if not _SCHEDULER.match(address):
         raise HardwareError("--scheduler", "a Dask scheduler address such as tcp://host:8786",
@@ -533,7 +527,7 @@ def _quiet_dask() -> Iterator[None]:
 def compute_chunk(runner: Runner, spec: Any, start: int, stop: int) -> Table:
     """One task: units start .. stop-1 through the batched simulation (on a worker), under the plausibility rule
     the sweep file was loaded with (``--allow-implausible`` is a context of the client process, not of a worker)."""
-    from seca.hardware import implausible_allowed
+    from seca.hardware.fields import implausible_allowed
 
     with implausible_allowed(bool(getattr(spec, "allow_implausible", False))):
         return {name: np.asarray(values) for name, values in runner(spec, np.arange(start, stop)).items()}
@@ -642,13 +636,13 @@ EXPERIMENTS = {"free_space": "free-space", "engagement": "engagement"}
 def export_unit(spec: Any, unit: int, folder: Path) -> list[str]:
     """Write unit ``unit``'s hardware file and scenario files (``batch.single_unit_hardware``) into ``folder``,
     which follows the rule of every seca output folder (replaced only when new, empty or seca's own, atomically:
-    :func:`seca.codegen.output.write_folder`); the ``seca simulate`` commands that rerun it (shell-quoted)."""
+    :func:`seca.files.output.write_folder`); the ``seca simulate`` commands that rerun it (shell-quoted)."""
     import shlex
 
     import tomli_w
 
-    from seca.codegen.output import write_folder
-    from seca.hardware import HardwareError
+    from seca.errors import HardwareError
+    from seca.files.output import write_folder
     from seca.simulation.batch import single_unit_hardware
 
     if not 0 <= unit < int(spec.samples):

@@ -1,7 +1,7 @@
 """The sweep file of `seca sweep` (TOML): a nominal hardware file, production tolerances, operating conditions and
 the spec a unit is judged against; and each unit's draw, a function of (seed, unit index) only.
 
-A unit is the nominal hardware (:mod:`seca.hardware`) with every toleranced parameter x of the model (1)-(10)
+A unit is the nominal hardware (:mod:`seca.hardware.file`) with every toleranced parameter x of the model (1)-(10)
 drawn as x = x_nom (1 + d) (``relative = true``, the default) or x = x_nom + d (absolute, SI units), the deviation
 d from its distribution (normal, uniform +-, truncated normal, or a list to pick from); the winding temperature T
 (R_m(T) = R_m (1 + alpha (T - 25 C)), the copper coefficient alpha) and the clutch's friction coefficient mu of
@@ -23,8 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from seca.codegen.output import show
-from seca.hardware import ALLOW_IMPLAUSIBLE, HardwareError
+from seca.errors import HardwareError
+from seca.files.terminal import show
+from seca.hardware.fields import ALLOW_IMPLAUSIBLE
 
 #: the toleranced parameters a sweep may name, in their fixed order (the draw slots): name -> (hardware keys it
 #: scales, what it is). ``k_t`` scales the torque and the back-EMF constant together (one magnet and winding:
@@ -251,7 +252,7 @@ def _range(source: str, key: str, table: Any, low: float, high: float, extra: tu
 
 def _scenario(source: str, folder: Path, name: str, table: Any) -> tuple[Path | None, dict[str, Any]]:
     """A scenario: ``file = "x.toml"`` (relative to the sweep file) or inline tables; the example by default."""
-    from seca.paths import REPO_ROOT
+    from seca.files.paths import REPO_ROOT
     from seca.simulation.simulate import load_scenario
 
     key = f"scenario.{name}"
@@ -494,8 +495,9 @@ def _calibrated(source: str, table: Any, mode: str, tolerances: tuple[Tolerance,
 
 def _nominal(source: str, hardware: Path) -> tuple[str, dict[str, float]]:
     """The nominal hardware file's text and its values in SI units by qualified key (``plate.k_p``), the per-key
-    conversion of :mod:`seca.hardware` without its gain defaults (which derive, and import SymPy)."""
-    from seca.hardware import FIELDS, _to_si
+    conversion of :mod:`seca.hardware.file` without its gain defaults (which derive, and import SymPy)."""
+    from seca.hardware.fields import FIELDS
+    from seca.hardware.file import _to_si
 
     try:
         with hardware.open("rb") as stream:

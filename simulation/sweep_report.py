@@ -5,7 +5,7 @@ the tolerances ranked by Spearman's rho (bars to the left lower the metric, to t
 Sobol's total index ST with S1 when a Saltelli design was run; ``distributions.png``/``.svg``, per metric the
 histogram and the empirical CDF. The Markdown and HTML come from ``templates/sweep_report.*.jinja``; every value
 that came from outside (the sweep file's name, parameter and metric names, the rerun commands) goes through the
-escape filters of :mod:`seca.codegen.escape` (``md``/``md_cell``; the HTML template is autoescaped and uses
+escape filters of :mod:`seca.files.escape` (``md``/``md_cell``; the HTML template is autoescaped and uses
 ``html``).
 """
 

@@ -64,7 +64,7 @@ def design_units(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str, np.n
     integrated as one batch (the pieces of ``batch.run_units``: the unit's scenario and, per_unit, its measured
     parameters); a unit whose measured file is refused has NaN metrics."""
     from seca.audit import AuditFailedError
-    from seca.hardware import HardwareError
+    from seca.errors import HardwareError
     from seca.simulation import batch
     backend = batch.nominal_backend(spec)
     params: list[Any] = []
@@ -97,7 +97,7 @@ def design_units(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str, np.n
 
 def _chunk(spec: Any, names: Sequence[str], points: np.ndarray) -> dict[str, np.ndarray]:
     """One task (on a worker): the design points' metrics, under the spec's plausibility rule."""
-    from seca.hardware import implausible_allowed
+    from seca.hardware.fields import implausible_allowed
 
     with implausible_allowed(bool(getattr(spec, "allow_implausible", False))):
         return design_units(spec, [drawn_values(spec, names, row) for row in points])

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from seca.codegen.output import show
+from seca.files.terminal import show
 
 PERCENTILES = (1, 5, 50, 95, 99)
 #: the confidence level of every interval (yield, Sobol)

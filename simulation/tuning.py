@@ -40,8 +40,8 @@ from typing import Any
 
 import numpy as np
 
-from seca.codegen.output import show
-from seca.hardware import HardwareError
+from seca.errors import HardwareError
+from seca.files.terminal import show
 from seca.simulation.simulate import (
     FREE_SPACE_CONTROLLERS,
     free_space_metrics,

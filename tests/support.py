@@ -15,12 +15,12 @@ from types import ModuleType
 import mpmath
 import sympy as sp
 
-from seca import paths
 from seca.codegen.context import derived_constant_values
-from seca.codegen.output import write_folder
 from seca.derivation import exports
-from seca.hardware import load_hardware
-from seca.pipeline import generate_files
+from seca.derivation.defaults import load_hardware
+from seca.files import paths
+from seca.files.output import write_folder
+from seca.pipeline.generate import generate_files
 from seca.simulation.backends import CController as BackendCController
 
 HARDWARE_DIR = paths.REPO_ROOT / "examples" / "hardware"

@@ -12,12 +12,12 @@ import pytest
 import sympy as sp
 
 import support
-from seca import paths
 from seca.audit.obligations import OBLIGATIONS, AuditContext, run
 from seca.audit.premises import NORMAL_FORCE, Premises
 from seca.derivation import controller as c
 from seca.derivation import symbols as s
-from seca.hardware import load_hardware
+from seca.derivation.defaults import load_hardware
+from seca.files import paths
 
 IDS = [o.id for o in OBLIGATIONS]
 

@@ -22,7 +22,7 @@ from seca.audit.obligations import OBLIGATIONS, STATUSES, AuditContext, Obligati
 from seca.audit.premises import Premises
 from seca.derivation import controller as c
 from seca.derivation import symbols as s
-from seca.hardware import load_hardware
+from seca.derivation.defaults import load_hardware
 
 #: the one CasADi trajectory check reads J_bar, p, q only (never the stages): left out of the mutation runs
 SKIPPED = ("reduction.trajectories",)

@@ -35,7 +35,7 @@ def result():
     from seca.audit import AuditResult
     from seca.audit.obligations import OBLIGATIONS
     from seca.audit.print_vs_derivation import compare_all
-    from seca.hardware import load_hardware
+    from seca.derivation.defaults import load_hardware
 
     hardware = load_hardware(support.hardware_path("seca_reference.toml"))
     verdicts = [_Verdict(True, "a check <b>with</b> markup-like text", r"\frac{J_{m bar}}{2} \omega_{hat}",

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from seca import paths
+from seca.files import paths
 from seca.simulation import backends
 
 REFERENCE = paths.REFERENCE_HARDWARE
@@ -186,4 +186,4 @@ def run_python(code: str) -> subprocess.CompletedProcess[str]:
 def test_importing_the_simulator_backend_does_not_import_sympy() -> None:
     probe = "import sys, {}; print('sympy' in sys.modules)"
     assert run_python(probe.format("seca.simulation.backends")).stdout.strip() == "False"
-    assert run_python(probe.format("seca.pipeline")).stdout.strip() == "True"  # control
+    assert run_python(probe.format("seca.pipeline.generate")).stdout.strip() == "True"  # control

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from conftest import require_tool
-from seca.paths import REPO_ROOT
+from seca.files.paths import REPO_ROOT
 from seca.simulation.batch import (
     _agrees,
     _LanesStep,

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from seca import paths
+from seca.files import paths
 
 CLI_TIMEOUT_S = 120
 REFERENCE = tomllib.loads(paths.REFERENCE_HARDWARE.read_text(encoding="utf-8"))
@@ -267,7 +267,7 @@ def test_version_names_the_package_the_pinned_libraries_and_the_commit() -> None
 
 
 def test_version_imports_neither_sympy_nor_casadi_nor_pint() -> None:
-    code = ("import sys\nfrom seca.cli import main\ntry:\n    main(['--version'])\nexcept SystemExit as e:\n"
+    code = ("import sys\nfrom seca.cli.main import main\ntry:\n    main(['--version'])\nexcept SystemExit as e:\n"
             "    assert e.code in (0, None), e.code\n"
             "print(sorted({m.split('.')[0] for m in sys.modules} & {'sympy', 'casadi', 'pint', 'numpy'}))")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=CLI_TIMEOUT_S,
@@ -277,7 +277,7 @@ def test_version_imports_neither_sympy_nor_casadi_nor_pint() -> None:
 
 
 def test_version_omits_the_commit_outside_a_checkout(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from seca.version import git_commit
+    from seca.files.version import git_commit
 
     assert git_commit(tmp_path) is None  # not a git work tree
     assert git_commit(paths.REPO_ROOT / "seca") is None  # inside one, but not its top level

@@ -21,11 +21,12 @@ from hypothesis import HealthCheck, assume, event, example, given, settings
 from hypothesis import strategies as st
 
 import support
+from seca.audit.rules import validate
 from seca.codegen.context import CONSTANT_DIGITS, parameter_values
 from seca.derivation import exports
-from seca.hardware import HardwareError, parse_hardware
+from seca.derivation.defaults import parse_hardware
+from seca.errors import HardwareError
 from seca.simulation.backends import VARIANT_CODES
-from seca.validation import validate
 
 HARDWARE = "seca_reference.toml"
 OK, HOLDING, OPEN, REACQUIRED = 0, 1, 2, 3
@@ -486,7 +487,7 @@ def valid_values(factors: dict[tuple[str, str], float], alpha_deg: float, defaul
 
 def test_round_trip_on_the_example_files(numpy_module, c_static) -> None:
     """Also the concrete check the issue asks for, on the three files that ship."""
-    from seca.hardware import load_hardware
+    from seca.derivation.defaults import load_hardware
 
     for name in support.VALID_HARDWARE:
         check_round_trip(numpy_module, c_static, parameter_values(load_hardware(support.hardware_path(name))))
@@ -558,7 +559,7 @@ def test_every_reset_value_has_the_unit_of_its_field() -> None:
 
     from seca.audit import obligations
     from seca.derivation import controller
-    from seca.hardware import unit_registry
+    from seca.hardware.units import unit_registry
 
     ureg = unit_registry()
     units = obligations._units()

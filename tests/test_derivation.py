@@ -15,7 +15,7 @@ from seca.codegen.context import derived_constant_values
 from seca.derivation import engagement, exports, friction_estimate, reduction, time_scales
 from seca.derivation import full_model as fm
 from seca.derivation import symbols as s
-from seca.hardware import load_hardware
+from seca.derivation.defaults import load_hardware
 
 mu, theta_m = s.mu, s.theta_m
 k_b_hand = (s.beta - mu * s.R_c) * s.k_p * s.beta  # (15a)-(15b)
@@ -204,7 +204,7 @@ def test_derived_constants_by_hand(hardware_numbers: dict) -> None:
 
 
 def load_hardware_from_numbers(numbers: dict) -> object:
-    from seca.hardware import Hardware
+    from seca.hardware.file import Hardware
 
     return Hardware(values={k: float(v) for k, v in numbers.items()}, source_name="t", source_sha256="0")
 
@@ -219,7 +219,8 @@ def test_time_scales() -> None:
 
 def test_every_exported_function_is_dimensionally_consistent() -> None:
     """Each registered expression has the unit it declares (pint, with the hardware units of every symbol)."""
-    from seca.hardware import FIELDS, unit_registry
+    from seca.hardware.fields import FIELDS
+    from seca.hardware.units import unit_registry
 
     ureg = unit_registry()
     units = {spec.field: ureg(spec.unit) for spec in FIELDS}

@@ -11,15 +11,15 @@ from pathlib import Path
 
 import pytest
 
-from seca import paths
 from seca.derivation import cache
+from seca.files import paths, private
 
 
 def generate_in_subprocess(cache_home: Path, out: Path) -> None:
     """`seca generate` in a fresh interpreter: derives what the store lacks and saves the store."""
     environment = {**os.environ, "XDG_CACHE_HOME": str(cache_home)}
-    environment.pop(cache.ENVIRONMENT_SWITCH, None)
-    subprocess.run([sys.executable, "-m", "seca.cli", "generate", "--out", str(out)], check=True, env=environment,
+    environment.pop(private.ENVIRONMENT_SWITCH, None)
+    subprocess.run([sys.executable, "-m", "seca.cli.main", "generate", "--out", str(out)], check=True, env=environment,
                    capture_output=True, cwd=paths.REPO_ROOT)
 
 
@@ -37,7 +37,7 @@ def cache_home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     home = tmp_path / "xdg"
     home.mkdir()
     monkeypatch.setenv("XDG_CACHE_HOME", str(home))
-    monkeypatch.delenv(cache.ENVIRONMENT_SWITCH, raising=False)
+    monkeypatch.delenv(private.ENVIRONMENT_SWITCH, raising=False)
     return home
 
 
@@ -106,7 +106,7 @@ def test_copy_loads(saved: Path) -> None:
 def test_relative_xdg_cache_home_is_ignored(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     monkeypatch.setenv("XDG_CACHE_HOME", "relative/cache")
     monkeypatch.setenv("HOME", str(tmp_path))
-    assert cache.cache_directory() == tmp_path / ".cache" / "seca"
+    assert private.cache_directory() == tmp_path / ".cache" / "seca"
 
 
 def test_directory_open_to_others_is_not_used(saved: Path) -> None:
@@ -155,25 +155,26 @@ def test_truncated_content_is_not_used(saved: Path) -> None:
 
 
 def test_switched_off(saved: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setenv(cache.ENVIRONMENT_SWITCH, "off")
+    monkeypatch.setenv(private.ENVIRONMENT_SWITCH, "off")
     assert cache.load() == {}
     assert cache.save() is None
 
 
 def test_key_covers_sources_and_versions() -> None:
-    """The store's name changes with any derivation, audit or codegen source (the key is over their bytes)."""
+    """The store's name changes with any hardware-field, derivation, audit or codegen source (the key is over
+    their bytes)."""
     key = cache.derivation_key()
     assert len(key) == 64 and key == cache.derivation_key()
-    assert cache.SOURCE_PACKAGES == ("seca.derivation", "seca.audit", "seca.codegen")
+    assert cache.SOURCE_PACKAGES == ("seca.hardware", "seca.derivation", "seca.audit", "seca.codegen")
     assert {"sympy", "mpmath", "z3-solver"} <= set(cache.VERSIONED)
 
 
 def test_private_directory_for_other_caches(cache_home: Path) -> None:
     """A sub-folder for another cache (pint's) is created 0700 inside the private cache directory."""
-    folder = cache.private_directory("pint")
+    folder = private.private_directory("pint")
     assert folder == cache_home / "seca" / "pint"
     assert oct(folder.stat().st_mode & 0o777) == "0o700"
     (cache_home / "seca").chmod(0o755)
-    assert cache.private_directory("pint") is None
+    assert private.private_directory("pint") is None
     with pytest.raises(ValueError, match="plain folder name"):
-        cache.private_directory("../elsewhere")
+        private.private_directory("../elsewhere")

@@ -16,11 +16,12 @@ import sympy as sp
 import support
 from seca.derivation import controller, exports, gains, reduction, time_scales
 from seca.derivation import symbols as s
-from seca.hardware import gain_fields, load_hardware
+from seca.derivation.defaults import load_hardware
+from seca.hardware.fields import gain_fields
 
 
 def validation_expressions() -> list[sp.Expr]:
-    """What seca.validation and the audit gate evaluate besides the derived constants."""
+    """What seca.audit.rules and the audit gate evaluate besides the derived constants."""
     return [time_scales.electrical_pole_rate(), time_scales.mechanical_pole_rate(), time_scales.plate_mode_rate(),
             reduction.xi(s.mu_max), reduction.xi(s.mu_min), s.beta, gains.high_frequency_disturbance(),
             sp.Symbol("K_z", real=True) / reduction.reduced_model().J_bar]
@@ -92,7 +93,7 @@ def test_static_gain_table_matches_the_derived_gains() -> None:
 
 def test_gain_names_need_no_derivation() -> None:
     """hardware.gain_fields() (the keys of [controller]) runs no derived builder: the store is never touched."""
-    probe = ("from seca.hardware import gain_fields; from seca.derivation import cache; "
+    probe = ("from seca.hardware.file import gain_fields; from seca.derivation import cache; "
              "assert len(gain_fields()) == 15; print(cache._store is None)")
     environment = {**os.environ, "SECA_DERIVATION_CACHE": "off"}
     result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True,
@@ -108,8 +109,8 @@ def test_adaptation_rates_are_a_new_dict_per_call() -> None:
 
 def test_context_rows_are_copies() -> None:
     """Changing one rendering context does not change the next one (the printed rows are derived once)."""
+    from seca.audit.rules import validate
     from seca.codegen.context import build_context
-    from seca.validation import validate
 
     hardware = load_hardware(support.hardware_path("seca_reference.toml"))
     report = validate(hardware)

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from conftest import debian_package_of, missing_tool_message, require_tool
-from seca import paths
+from seca.files import paths
 
 BOOTSTRAP = paths.REPO_ROOT / "bootstrap"
 MISSING_PACKAGE = "seca-test-no-such-package"

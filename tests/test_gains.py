@@ -6,8 +6,9 @@ import math
 
 import pytest
 
-from seca import paths
-from seca.hardware import HardwareError, parse_hardware
+from seca.derivation.defaults import parse_hardware
+from seca.errors import HardwareError
+from seca.files import paths
 
 REFERENCE = paths.REFERENCE_HARDWARE.read_text()
 
@@ -66,7 +67,8 @@ def test_every_default_has_its_declared_unit() -> None:
     import sympy as sp
 
     from seca.derivation.gains import gains
-    from seca.hardware import FIELDS, unit_registry
+    from seca.hardware.fields import FIELDS
+    from seca.hardware.units import unit_registry
 
     ureg = unit_registry()
     units = {spec.field: ureg(spec.unit) for spec in FIELDS}

@@ -115,7 +115,7 @@ def test_numpy_broadcasts_like_pointwise_calls(generated, hardware: str) -> None
 def test_derived_fields_are_correctly_rounded(generated) -> None:
     """Every derived constant in seca_params_default is its 50-digit value rounded to the nearest double."""
     from seca.codegen.context import derived_constant_values
-    from seca.hardware import load_hardware
+    from seca.derivation.defaults import load_hardware
 
     for hardware in support.VALID_HARDWARE:
         params = support.load_module(generated(hardware) / "numpy" / "seca_controller.py").DEFAULT_PARAMS

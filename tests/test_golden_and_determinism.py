@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from seca import paths
-from seca.pipeline import generate_files
+from seca.files import paths
+from seca.pipeline.generate import generate_files
 
 REFRESH = "seca generate   # regenerates generated/ for examples/hardware/seca_reference.toml"
 
@@ -33,7 +33,7 @@ def test_committed_generated_folder_is_fresh() -> None:
 
 def run_generate(out: Path, hash_seed: str, precision: str) -> None:
     environment = dict(os.environ, PYTHONHASHSEED=hash_seed)
-    command = [sys.executable, "-m", "seca.cli", "generate", "--out", str(out), "--precision", precision]
+    command = [sys.executable, "-m", "seca.cli.main", "generate", "--out", str(out), "--precision", precision]
     result = subprocess.run(command, env=environment, capture_output=True, text=True, timeout=120, check=False)
     assert result.returncode == 0, result.stderr
 

@@ -33,22 +33,17 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from test_hardware_refusals import REFERENCE, REFERENCE_TEXT, add_line, remove_key, set_value
 
+from seca.audit.rules import validate
 from seca.codegen.context import derived_constant_values
-from seca.hardware import (
-    FIELDS,
-    PLAUSIBLE,
-    Hardware,
-    HardwareError,
-    implausible_allowed,
-    in_range_unit,
-    parse_hardware,
-)
-from seca.pipeline import generate_files
-from seca.validation import validate
+from seca.derivation.defaults import parse_hardware
+from seca.errors import HardwareError
+from seca.hardware.fields import FIELDS, PLAUSIBLE, implausible_allowed, in_range_unit
+from seca.hardware.file import Hardware
+from seca.pipeline.generate import generate_files
 
 #: wall time allowed for one file (parse + validate in double and float); typical is 0.2-0.3 s
 PER_FILE_S = 3.0
-#: a refusal may echo a few more characters than seca.hardware.ECHO_CHARS (the quotes of its repr)
+#: a refusal may echo a few more characters than seca.hardware.file.ECHO_CHARS (the quotes of its repr)
 ECHO_LIMIT = 62
 KEYS = tuple((spec.section, spec.key) for spec in FIELDS)
 GAIN_KEYS = ("lambda", "K", "M", "sigma", "tau_omega", "epsilon", "delta_2_dob")

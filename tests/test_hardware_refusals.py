@@ -21,12 +21,14 @@ from pathlib import Path
 
 import pytest
 
-from seca import paths
+from seca.audit.rules import validate
 from seca.codegen.context import derived_constant_values, parameter_values
-from seca.codegen.output import write_folder
-from seca.hardware import HardwareError, implausible_allowed, load_hardware, parse_hardware
-from seca.pipeline import generate_files
-from seca.validation import validate
+from seca.derivation.defaults import load_hardware, parse_hardware
+from seca.errors import HardwareError
+from seca.files import paths
+from seca.files.output import write_folder
+from seca.hardware.fields import implausible_allowed
+from seca.pipeline.generate import generate_files
 
 REFERENCE_TEXT = paths.REFERENCE_HARDWARE.read_text(encoding="utf-8")
 REFERENCE = tomllib.loads(REFERENCE_TEXT)

@@ -26,16 +26,17 @@ from jinja2 import nodes
 from markdown_it import MarkdownIt
 
 import support
-from seca import templates as seca_templates
 from seca.audit import AuditResult, run_audit
-from seca.codegen import escape, render
+from seca.audit.rules import validate
+from seca.codegen import render
 from seca.codegen.context import build_context
 from seca.codegen.render import render_files
 from seca.codegen.report import render_report
-from seca.hardware import Hardware, load_hardware
-from seca.validation import validate
+from seca.derivation.defaults import load_hardware
+from seca.files import escape
+from seca.hardware.file import Hardware
 
-TEMPLATES = Path(seca_templates.__file__).parent
+TEMPLATES = Path(__file__).resolve().parents[1] / "codegen" / "templates"
 BENIGN = "seca_reference.toml"
 BENIGN_OBLIGATION = "theorem2.tau_q"
 HOSTILE = {

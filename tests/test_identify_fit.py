@@ -19,8 +19,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from seca import paths
-from seca.hardware import load_hardware, parse_hardware
+from seca.derivation.defaults import load_hardware, parse_hardware
+from seca.files import paths
 from seca.identification import IdentificationError
 from seca.identification.estimator import Fit
 from seca.identification.fit import records_from_logs, summarize

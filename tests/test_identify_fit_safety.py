@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from seca import paths
-from seca.hardware import load_hardware
+from seca.derivation.defaults import load_hardware
+from seca.files import paths
 from seca.identification import IdentificationError
 from seca.identification import fit as fit_module
 from seca.identification.estimator import Fit

@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from seca.hardware import HardwareError, load_hardware
+from seca.derivation.defaults import load_hardware
+from seca.errors import HardwareError
 from seca.identification import IdentificationError
 from seca.identification.experiments import plan_from_hardware, read_plan, write_plan
 from seca.identification.logs import log_csv_text, read_logs

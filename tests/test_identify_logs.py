@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from seca.hardware import load_hardware
+from seca.derivation.defaults import load_hardware
 from seca.identification import IdentificationError
 from seca.identification.experiments import plan_from_hardware, write_plan
 from seca.identification.logs import read_logs

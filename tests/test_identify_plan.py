@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from conftest import require_tool
-from seca.hardware import load_hardware
+from seca.derivation.defaults import load_hardware
 from seca.identification import IdentificationError
 from seca.identification.experiments import (
     FREE_HALF_WINDOW,

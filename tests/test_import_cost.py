@@ -13,9 +13,9 @@ import sys
 import pytest
 
 #: modules that must import without SymPy
-LIGHT_MODULES = ("seca.cli", "seca.hardware", "seca.audit", "seca.simulation", "seca.simulation.simulate",
+LIGHT_MODULES = ("seca.cli.main", "seca.hardware.file", "seca.simulation", "seca.simulation.simulate",
                  "seca.simulation.plant", "seca.simulation.monitor", "seca.simulation.plots",
-                 "seca.simulation.backends", "seca.codegen.output", "seca.derivation.cache")
+                 "seca.simulation.backends", "seca.files.output", "seca.derivation.cache")
 
 
 def heavy_modules_after_import(module: str) -> list[str]:
@@ -32,13 +32,13 @@ def test_module_imports_without_sympy(module: str) -> None:
 
 
 def test_the_probe_sees_sympy_where_it_is_imported() -> None:
-    """The probe can fail: the physical rules (seca.validation) evaluate the derivation and import SymPy."""
-    assert "sympy" in heavy_modules_after_import("seca.validation")
+    """The probe can fail: the physical rules (seca.audit.rules) evaluate the derivation and import SymPy."""
+    assert "sympy" in heavy_modules_after_import("seca.audit.rules")
 
 
 def test_cli_help_runs_without_sympy() -> None:
     """Parsing the command line (`seca --help`) does not import SymPy either."""
-    probe = ("import sys; from seca.cli import main\n"
+    probe = ("import sys; from seca.cli.main import main\n"
              "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
              "print('sympy' in sys.modules)")
     result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)

@@ -85,8 +85,8 @@ def idealized_module(generated_root, tmp_path_factory):
     import tempfile
     from pathlib import Path
 
-    from seca.codegen.output import write_folder
-    from seca.pipeline import generate_files
+    from seca.files.output import write_folder
+    from seca.pipeline.generate import generate_files
 
     text = support.hardware_path(HARDWARE).read_text()
     text = text.replace("T_s = 1.0e-3", "T_s = 1.0e-4").replace(

@@ -1,7 +1,7 @@
 """Output folders (issue 10): replaced only when provably seca's own, crash-safe, serialized, one-line failures.
 
 The folders here are built by the tests themselves (their manifest is written with json + hashlib, not with the
-generator), so the checks of codegen/output.py are compared against an independent construction.
+generator), so the checks of files/output.py are compared against an independent construction.
 """
 
 from __future__ import annotations
@@ -23,8 +23,8 @@ from pathlib import Path
 
 import pytest
 
-from seca.codegen import output
-from seca.codegen.output import OutputError, foreign_entries, write_file_atomically, write_folder
+from seca.files import output
+from seca.files.output import OutputError, foreign_entries, write_file_atomically, write_folder
 
 CLI_TIMEOUT_S = 120
 KILLS = 60  # per swap strategy (exchange, two renames): 120 SIGKILLs in all
@@ -353,7 +353,7 @@ def test_a_missing_folder_is_restored_from_its_retired_copy(tmp_path: Path) -> N
 WRITER = textwrap.dedent("""
     import hashlib, json, sys
     from pathlib import Path
-    from seca.codegen import output
+    from seca.files import output
 
     def files(tag):
         files = {f"d{i % 4}/f{i:03d}.bin": (tag * 4096)[:4096] for i in range(120)}
@@ -423,7 +423,7 @@ def test_sigkill_at_random_instants_leaves_a_complete_folder(tmp_path: Path, mod
 CONCURRENT = textwrap.dedent("""
     import hashlib, json, sys
     from pathlib import Path
-    from seca.codegen import output
+    from seca.files import output
 
     tag = sys.argv[2].encode()
     files = {f"c/f{i}.txt": tag * (100 + i) for i in range(20)}

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import support
-from seca.hardware import HardwareError
+from seca.errors import HardwareError
 from seca.simulation.backends import Backend
 from seca.simulation.plant import ALPHA_COPPER, Plant, PlantParameters, friction_coefficient, rate_function
 from seca.simulation.simulate import PLANT_KEYS, load_scenario, plant_parameters

@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 import support
-from seca.hardware import HardwareError
+from seca.errors import HardwareError
 from seca.simulation import simulate as sim
 
 HARDWARE = "seca_reference.toml"

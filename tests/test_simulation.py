@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 import support
-from seca.hardware import HardwareError, load_hardware
+from seca.derivation.defaults import load_hardware
+from seca.errors import HardwareError
 from seca.simulation.backends import Backend
 from seca.simulation.plant import Plant, PlantParameters
 from seca.simulation.simulate import (

@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from seca.cli import main
-from seca.codegen.output import OutputError
+from seca.cli.main import main
+from seca.files.output import OutputError
 from seca.simulation import sweep
 
 # --- a stand-in for the batched simulation (the tests' own; importable by the workers through sys.path) ----------
@@ -149,13 +149,13 @@ def test_a_killed_write_is_recovered_and_recomputed(tmp_path: Path, sweep_file: 
 
 
 def failing_units(spec: SyntheticSpec, indices: np.ndarray) -> dict[str, np.ndarray]:
-    from seca.hardware import HardwareError
+    from seca.errors import HardwareError
 
     raise HardwareError("test: plant", "a test rule", "this runner always fails")
 
 
 def test_a_failed_first_run_leaves_no_folder_behind(tmp_path: Path, sweep_file: Path) -> None:
-    from seca.hardware import HardwareError
+    from seca.errors import HardwareError
 
     with pytest.raises(HardwareError, match="always fails"):
         sweep.run_sweep(sweep_file, make_spec(tmp_path), tmp_path / "new", workers=1, runner=failing_units,
@@ -347,7 +347,7 @@ def test_seca_sweep_command_runs_resumes_and_exports_a_unit(real_sweep: Path, tm
 
 def test_the_sobol_design_maps_uniform_numbers_as_the_draw_does(real_sweep: Path) -> None:
     """At a unit's own uniform numbers the design's mapping gives that unit's draw (sweep_file.draw_unit)."""
-    from seca.paths import REPO_ROOT
+    from seca.files.paths import REPO_ROOT
     from seca.simulation import sweep_sobol
     from seca.simulation.sweep_file import CONDITIONS, TOLERANCES, draw_unit, load_sweep, uniform_numbers
 
@@ -390,7 +390,7 @@ def test_the_design_route_equals_run_units_in_free_space(real_sweep: Path) -> No
 
 @pytest.mark.slow
 def test_the_design_route_equals_run_units_in_engagement() -> None:
-    from seca.paths import REPO_ROOT
+    from seca.files.paths import REPO_ROOT
 
     design_equals_run_units(REPO_ROOT / "examples" / "sweeps" / "reference_engagement.toml", [0, 1])
 

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from seca.hardware import HardwareError
-from seca.paths import REPO_ROOT
+from seca.errors import HardwareError
+from seca.files.paths import REPO_ROOT
 from seca.simulation.sweep_file import TOLERANCES, draw_unit, load_sweep, uniform_numbers
 
 HARDWARE = REPO_ROOT / "examples" / "hardware" / "seca_reference.toml"

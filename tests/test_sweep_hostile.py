@@ -16,10 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from seca.cli import main
-from seca.codegen.output import MARKER, OutputError
-from seca.hardware import HardwareError, implausible_allowed
-from seca.paths import REPO_ROOT
+from seca.cli.main import main
+from seca.errors import HardwareError
+from seca.files.output import MARKER, OutputError
+from seca.files.paths import REPO_ROOT
+from seca.hardware.fields import implausible_allowed
 from seca.simulation import sweep
 from seca.simulation.sweep_file import load_sweep
 
@@ -211,7 +212,7 @@ def test_sensitivity_refusals(tmp_path: Path, text: str, field: str, rule: str) 
 
 def _captured_sobol(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, *flags: str) -> int | None:
     """The base sample count `seca sweep` passes on to its summary (the sweep itself stubbed out)."""
-    import seca.cli
+    import seca.cli.main
 
     seen: list[int | None] = []
 
@@ -223,7 +224,7 @@ def _captured_sobol(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, *flags: str
         raise DoneError
 
     monkeypatch.setattr(sweep, "run_sweep", lambda *args, **kwargs: None)
-    monkeypatch.setattr(seca.cli, "_sweep_document", summary)
+    monkeypatch.setattr(seca.cli.main, "_sweep_document", summary)
     path = sweep_text(tmp_path, '[sensitivity]\nmethod = "sobol"\nbase_samples = 32\n')
     with pytest.raises(DoneError):
         main(["sweep", str(path), "--out", str(tmp_path / "out"), "--quiet", *flags])

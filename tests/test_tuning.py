@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import support
-from seca.hardware import HardwareError
+from seca.errors import HardwareError
 from seca.simulation import tuning
 from seca.simulation.backends import Backend, load_numpy_module
 from seca.simulation.simulate import FeedforwardPD, free_space_metrics, load_scenario, move_height, simulate_free_space

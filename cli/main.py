@@ -8,8 +8,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from seca import paths
-from seca.codegen.output import show  # one printable line for outside text (stdlib only)
+from seca.files import paths
+from seca.files.terminal import show
 
 
 class _VersionAction(argparse.Action):
@@ -22,7 +22,7 @@ class _VersionAction(argparse.Action):
 
     def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: object,
                  option_string: str | None = None) -> None:
-        from seca.version import version_text
+        from seca.files.version import version_text
 
         print(version_text(paths.REPO_ROOT))
         parser.exit()
@@ -235,7 +235,7 @@ def _print_checks(report: object) -> None:
 
 
 def _run_generate(args: argparse.Namespace) -> int:
-    from seca.pipeline import generate
+    from seca.pipeline.generate import generate
 
     generation = generate(args.hardware, args.out, args.precision, unaudited=args.unaudited, force=args.force)
     print(f"seca generate: {show(args.hardware.name)} -> {show(args.out)} ({args.precision})")
@@ -250,8 +250,8 @@ def _run_audit(args: argparse.Namespace) -> int:
 
     result = audit_file(args.hardware)
     if args.report is not None:
-        from seca.codegen.output import write_file_atomically
         from seca.codegen.report import render_report
+        from seca.files.output import write_file_atomically
 
         write_file_atomically(args.report, render_report(result, args.report).encode("utf-8"))
     if args.json:
@@ -313,7 +313,7 @@ def _run_tune(args: argparse.Namespace) -> int:
     from seca.simulation import tuning
 
     if args.backend != "numpy":
-        from seca.hardware import HardwareError
+        from seca.errors import HardwareError
 
         raise HardwareError("--backend", "numpy for tune", "the tuned gains run in the generated NumPy controller "
                             "(its Params); run seca simulate free-space --backend c for the generated C")
@@ -392,7 +392,7 @@ def _count(option: str, text: str | None, lowest: int = 1, highest: int | None =
     [lowest, highest]."""
     if text is None:
         return None
-    from seca.hardware import HardwareError
+    from seca.errors import HardwareError
 
     try:
         value = int(text, 10)
@@ -409,7 +409,7 @@ MAX_WORKERS = 64
 
 
 def _sweep_options(args: argparse.Namespace) -> dict[str, int | None]:
-    from seca.hardware import HardwareError
+    from seca.errors import HardwareError
     from seca.simulation.sweep import MAX_CHUNK_SIZE, check_scheduler
     from seca.simulation.sweep_file import sobol_base_samples
 
@@ -504,8 +504,8 @@ def _export_unit(args: argparse.Namespace, spec: object, unit: int) -> int:
 
 
 def _run_validate(args: argparse.Namespace) -> int:
-    from seca.hardware import load_hardware
-    from seca.validation import validate
+    from seca.audit.rules import validate
+    from seca.derivation.defaults import load_hardware
 
     report = validate(load_hardware(args.hardware), args.precision)
     print(f"seca validate: {show(args.hardware)}")
@@ -585,8 +585,9 @@ def _run_identify(args: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     from seca.audit import AuditFailedError
-    from seca.codegen.output import OutputError
-    from seca.hardware import HardwareError, implausible_allowed
+    from seca.errors import HardwareError
+    from seca.files.output import OutputError
+    from seca.hardware.fields import implausible_allowed
 
     runners = {"generate": _run_generate, "validate": _run_validate, "audit": _run_audit,
                "simulate": _run_simulate, "sweep": _run_sweep, "identify": _run_identify}

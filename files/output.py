@@ -31,6 +31,8 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+from seca.files.terminal import show
+
 MARKER = "manifest.json"
 #: how many offending names a refusal lists before "and N more"
 SHOWN_NAMES = 3
@@ -43,12 +45,6 @@ _RENAMEAT2_SYSCALL = {"x86_64": 316, "aarch64": 276}
 
 class OutputError(RuntimeError):
     """The output folder cannot be (re)written safely; the message is one line."""
-
-
-def show(value: object) -> str:
-    """Text from outside (a path, a file name, a message quoting input) as one printable line: every non-printable
-    character (newline, escape sequences, bidi controls) written as its Python escape, the rest kept as it is."""
-    return "".join(ch if ch.isprintable() else ascii(ch)[1:-1] for ch in str(value))
 
 
 def _umask() -> int:

@@ -1,5 +1,5 @@
-"""`seca generate`, composed at the top of the pipeline: hardware file -> validated hardware (seca.hardware,
-seca.validation) -> the audit gate (seca.audit) -> context and rendered files (seca.codegen) -> atomic write.
+"""`seca generate`, composed at the top of the pipeline: hardware file -> validated hardware (seca.hardware.file,
+seca.audit.rules) -> the audit gate (seca.audit) -> context and rendered files (seca.codegen) -> atomic write.
 
 Nothing below imports this module: codegen renders what it is given and knows nothing of the audit's checks.
 """
@@ -9,11 +9,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from seca.audit.rules import validate
 from seca.codegen.context import build_context
-from seca.codegen.output import check_output_folder, write_folder
 from seca.codegen.render import render_files
-from seca.hardware import Hardware, load_hardware
-from seca.validation import ValidationReport, validate
+from seca.derivation.defaults import load_hardware
+from seca.files.output import check_output_folder, write_folder
+from seca.hardware.checks import ValidationReport
+from seca.hardware.file import Hardware
 
 
 @dataclass(frozen=True)
@@ -53,7 +55,7 @@ def generate_files(hardware_path: str | Path, precision: str = "double", unaudit
 def generate(hardware_path: str | Path, out_dir: str | Path, precision: str = "double",
              unaudited: bool = False, force: bool = False) -> Generation:
     """Generate into ``out_dir``; on any refusal the folder is left exactly as it was (``force``: replace a
-    folder that is not provably seca's own, see codegen/output.py)."""
+    folder that is not provably seca's own, see files/output.py)."""
     from seca.derivation import cache
 
     check_output_folder(Path(out_dir), force)

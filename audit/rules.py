@@ -3,7 +3,7 @@
 Each rule is a :class:`Check` with the key it blames, the rule, the measured value and its limit in the unit the
 rule is stated in; the report is written into the manifest and the generated headers, and
 :meth:`ValidationReport.raise_for_failures` refuses a file that breaks one (with a
-:class:`~seca.hardware.HardwareError` naming the key and the rule). Physical rules (the mu ordering, no
+:class:`~seca.hardware.file.HardwareError` naming the key and the rule). Physical rules (the mu ordering, no
 self-locking (15b), A1/A2, the sampling rules) and the representability of every parameter in the target
 precision always refuse; the plausibility rules (ranges, k_t = k_m, the width of the mu range, some friction, a
 given gain near its default) are warnings under ``--allow-implausible``. ``validate``, ``generate`` and
@@ -13,7 +13,6 @@ given gain near its default) are warnings under ``--allow-implausible``. ``valid
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from functools import cache
 
 import mpmath
@@ -22,71 +21,17 @@ import sympy as sp
 
 from seca.derivation import exports, reduction, time_scales
 from seca.derivation import symbols as s
-from seca.hardware import (
-    ALLOW_IMPLAUSIBLE,
-    FIELDS,
-    PLAUSIBLE,
-    Hardware,
-    HardwareError,
-    gain_fields,
-    in_range_unit,
-    load_hardware,
-    plausibility_error,
-)
+from seca.derivation.defaults import distance_from_reference
+from seca.errors import HardwareError
+from seca.hardware.checks import Check, ValidationReport
+from seca.hardware.fields import ALLOW_IMPLAUSIBLE, FIELDS, PLAUSIBLE, gain_fields, in_range_unit, plausibility_error
+from seca.hardware.file import Hardware
+from seca.hardware.ordering import ordering_checks
 
 #: A1 / A2: the fast time scale must be at least this factor faster than the slow one (a decade).
 TIME_SCALE_MARGIN = 0.1
 #: The Q-filter time constant must span at least this many samples for its discretization to keep its band.
 Q_FILTER_SAMPLES = 5.0
-
-
-@dataclass(frozen=True)
-class Check:
-    """One rule evaluated on the hardware: ``passed`` when ``value`` satisfies ``rule`` against ``limit``.
-
-    ``value`` and ``limit`` are in ``unit``, the unit the rule is stated in (``"1"``: a pure number).
-    ``severity`` is ``"error"`` for a physical rule and ``"implausible"`` for a plausibility range, which
-    ``--allow-implausible`` turns into a warning.
-    """
-
-    name: str
-    key: str
-    rule: str
-    value: float
-    limit: float
-    passed: bool
-    detail: str
-    unit: str = "1"
-    severity: str = "error"
-
-
-@dataclass(frozen=True)
-class ValidationReport:
-    checks: tuple[Check, ...]
-    allow_implausible: bool = False
-
-    def blocking(self) -> list[Check]:
-        """The failed checks that refuse the file (implausible values only when they are not allowed)."""
-        return [c for c in self.checks if not c.passed and (c.severity == "error" or not self.allow_implausible)]
-
-    @property
-    def warnings(self) -> list[Check]:
-        return [c for c in self.checks if not c.passed and c not in self.blocking()]
-
-    @property
-    def passed(self) -> bool:
-        return not self.blocking()
-
-    def raise_for_failures(self) -> None:
-        for check in self.blocking():
-            raise HardwareError(check.key, check.rule, check.detail)
-
-    def as_dict(self) -> list[dict[str, object]]:
-        return [
-            {"name": c.name, "key": c.key, "rule": c.rule, "value": c.value, "limit": c.limit, "unit": c.unit,
-             "passed": c.passed}
-            for c in self.checks
-        ]
 
 
 def _ratio(numerator: float, denominator: float) -> float:
@@ -117,27 +62,6 @@ def numeric(expression: sp.Expr, hardware: Hardware) -> float:
         except (ZeroDivisionError, ValueError, OverflowError):
             return math.nan
     return float(result) if isinstance(result, mpmath.mpf | int | float) else math.nan
-
-
-def _ordering(v: dict[str, float]) -> list[Check]:
-    checks = []
-    range_ok = v["mu_min"] < v["mu_max"]
-    checks.append(Check("mu bounds", "clutch.mu_min", "mu_min < mu_max", v["mu_min"], v["mu_max"], range_ok,
-                        f"the admissible range is empty: mu_min = {v['mu_min']} >= mu_max = {v['mu_max']}", "1"))
-    order_ok = v["mu_min"] < v["mu_0"] < v["mu_max"]
-    checks.append(Check("mu range", "clutch.mu_0", "mu_min < mu_0 < mu_max", v["mu_0"], v["mu_max"], order_ok,
-                        f"need mu_min < mu_0 < mu_max, got {v['mu_min']} < {v['mu_0']} < {v['mu_max']}"))
-    alpha_ok = v["alpha"] < math.pi / 2
-    checks.append(Check("wedge angle", "plate.alpha", "0 < alpha < 90 deg", math.degrees(v["alpha"]), 90.0,
-                        alpha_ok,
-                        f"the inclined surface angle must be below 90 deg, got {math.degrees(v['alpha']):.6g} deg",
-                        "deg"))
-    static_ok = v["T_static_m"] >= v["T_coulomb_m"]
-    checks.append(Check("static friction", "motor.T_static", "T_static >= T_coulomb", v["T_static_m"],
-                        v["T_coulomb_m"], static_ok,
-                        f"static (breakaway) friction {v['T_static_m']} N m is below the Coulomb level "
-                        f"{v['T_coulomb_m']} N m", "N*m"))
-    return checks
 
 
 @cache
@@ -223,7 +147,7 @@ FRICTION_FIELDS = ("T_coulomb_m", "T_static_m", "b_viscous_m", "T_coulomb_a", "b
 
 
 def _ranges(hardware: Hardware) -> list[Check]:
-    """The plausible range of every key (seca.hardware.PLAUSIBLE), in the unit the range is stated in."""
+    """The plausible range of every key (seca.hardware.file.PLAUSIBLE), in the unit the range is stated in."""
     checks = []
     for spec in FIELDS:
         plausible = PLAUSIBLE[spec.qualified_key]
@@ -245,7 +169,7 @@ GAIN_DECADES = 3.0
 
 def _gain_ranges(hardware: Hardware) -> list[Check]:
     """Each gain given in [controller] lies within GAIN_DECADES decades of its hardware-derived default."""
-    from seca.derivation.gains import default_values
+    from seca.derivation.defaults import default_values
 
     given = {spec.field: hardware[spec.field] for spec in gain_fields() if spec.field not in hardware.defaulted}
     checks = []
@@ -293,31 +217,6 @@ def _cross_key_plausibility(hardware: Hardware) -> list[Check]:
 def _key_names() -> dict[str, str]:
     """Parameter field -> the hardware-file key that sets it."""
     return {spec.field: spec.qualified_key for spec in (*FIELDS, *gain_fields())}
-
-
-@cache
-def _reference_values() -> dict[str, float]:
-    from seca import paths
-
-    return dict(load_hardware(paths.REFERENCE_HARDWARE).values)
-
-
-def distance_from_reference(field: str, value: float) -> float:
-    """Decades between a field's value and the reference hardware's (inf when exactly one of them is 0)."""
-    reference = _reference_values().get(field, value)
-    if value == reference:
-        return 0.0
-    if value == 0.0 or reference == 0.0 or not math.isfinite(value):
-        return math.inf
-    return abs(math.log10(abs(value)) - math.log10(abs(reference)))
-
-
-def ordering_error(values: dict[str, float]) -> HardwareError | None:
-    """The first broken ordering rule (mu bounds, alpha, T_static >= T_coulomb) of the hardware keys, if any."""
-    for check in _ordering(values):
-        if not check.passed:
-            return HardwareError(check.key, check.rule, check.detail)
-    return None
 
 
 def _drivers(expression: sp.Expr, values: dict[str, float]) -> list[str]:
@@ -391,10 +290,10 @@ def validate(hardware: Hardware, precision: str = "double", allow_implausible: b
     """Evaluate every cross-key rule, the plausibility ranges and the representability of the parameters.
 
     One rule set for ``validate``, ``generate`` and ``audit``: a file this accepts is one that generates.
-    ``allow_implausible`` (default: :data:`seca.hardware.ALLOW_IMPLAUSIBLE`) makes plausibility a warning.
+    ``allow_implausible`` (default: :data:`seca.hardware.file.ALLOW_IMPLAUSIBLE`) makes plausibility a warning.
     """
     allowed = ALLOW_IMPLAUSIBLE.get() if allow_implausible is None else allow_implausible
-    checks = _ordering(hardware.values)
+    checks = ordering_checks(hardware.values)
     checks.extend(_ranges(hardware))
     checks.extend(_gain_ranges(hardware))
     checks.extend(_cross_key_plausibility(hardware))

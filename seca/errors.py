@@ -1,0 +1,34 @@
+"""One error per cause of refused input, each naming the field and the rule it broke (exit status 2).
+
+:class:`InputError` is what every command turns into one line ``field: detail (rule: rule)``; its kinds say which
+input broke the rule: the hardware file, a scenario file, a sweep file, a command-line option, the rig's logs or
+plan, or an output folder.
+"""
+
+from __future__ import annotations
+
+
+class InputError(ValueError):
+    """Input broke a rule; ``key`` names the offending field (``section.key``, ``--option``) and ``rule`` the rule."""
+
+    def __init__(self, key: str, rule: str, detail: str) -> None:
+        self.key = key
+        self.rule = rule
+        self.detail = detail
+        super().__init__(f"{key}: {detail} (rule: {rule})")
+
+
+class HardwareError(InputError):
+    """A hardware file broke a rule (docs/hardware.md)."""
+
+
+class ScenarioError(InputError):
+    """A scenario file of ``seca simulate`` broke a rule (docs/simulate.md)."""
+
+
+class SweepError(InputError):
+    """A sweep file of ``seca sweep`` broke a rule (docs/sweep.md)."""
+
+
+class OptionError(InputError):
+    """A command-line option broke a rule."""
