@@ -12,6 +12,6 @@ The audit stands above the derivation (it imports :mod:`seca.derivation`, never 
 this package does not import SymPy (the runner imports the obligations when an audit runs).
 """
 
-from .runner import AuditFailedError, AuditResult, as_json, audit_file, dumps, run_audit
+from .runner import AuditResult, as_json, audit_file, dumps, run_audit
 
-__all__ = ["AuditFailedError", "AuditResult", "as_json", "audit_file", "dumps", "run_audit"]
+__all__ = ["AuditResult", "as_json", "audit_file", "dumps", "run_audit"]

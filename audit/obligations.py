@@ -19,17 +19,22 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import sympy as sp
+from pint import DimensionalityError, Quantity
 
+from seca.audit.rules import TIME_SCALE_MARGIN
+from seca.derivation import constants, exports, friction_estimate, gains, reduction, time_scales
 from seca.derivation import controller as c
-from seca.derivation import exports, friction_estimate, gains, reduction, time_scales
 from seca.derivation import full_model as fm
 from seca.derivation import symbols as s
 from seca.derivation.cache import derived
+from seca.hardware.fields import FIELDS, gain_fields
+from seca.hardware.units import unit_registry
 
 from . import independent, singular_perturbation
 from .premises import Premises
 from .premises import _reduced_current as _reduced_current_premise
 from .proofs import ProofResult, plain, prove
+from .singular_perturbation import convergence_table
 
 KINDS = ("identity", "inequality", "limit", "numeric", "units")
 STATUSES = ("proved", "evidenced", "not covered")
@@ -177,7 +182,6 @@ def check_a2_limit(ctx: AuditContext) -> Verdict:
 
 
 def check_time_scales(ctx: AuditContext) -> Verdict:
-    from seca.audit.rules import TIME_SCALE_MARGIN
 
     v = ctx.values
     electrical = ctx.number(time_scales.electrical_pole_rate())
@@ -722,8 +726,6 @@ def check_tau_q(ctx: AuditContext) -> Verdict:
 
 
 def _units() -> dict[str, object]:
-    from seca.hardware.fields import FIELDS, gain_fields
-    from seca.hardware.units import unit_registry
 
     ureg = unit_registry()
     units: dict[str, object] = {spec.field: ureg(spec.unit) for spec in (*FIELDS, *gain_fields())}
@@ -740,7 +742,6 @@ def check_units_of_48(ctx: AuditContext) -> Verdict:
     """(48): 'K > 1/2' compares K (N m s/rad) with a pure number, because W = V + d^2/2 (50) adds an energy to a
     squared voltage: its truth changes with the unit system. The invariant form tau_q < tau_q* must have the
     dimension of time, with p and J_bar of the premises and c1 [1/s], c2 [V s/rad] of (53)-(54)."""
-    from seca.hardware.units import unit_registry
 
     ureg = unit_registry()
     units = _units()
@@ -766,7 +767,6 @@ def check_units_of_48(ctx: AuditContext) -> Verdict:
 
 def check_units_of_exports(ctx: AuditContext) -> Verdict:
     """The premise static relations have the units of the generated functions (pint)."""
-    from seca.hardware.units import unit_registry
 
     ureg = unit_registry()
     units = _units()
@@ -789,7 +789,6 @@ def check_units_of_exports(ctx: AuditContext) -> Verdict:
 def check_units_of_controller(ctx: AuditContext) -> Verdict:
     """The control law (23)-(24) is a voltage and each adaptation rate (30), (32), (33), each DOB attribution term
     the unit of its estimate per second: pint adds the terms, so any inconsistent sum raises."""
-    from seca.hardware.units import unit_registry
 
     ureg = unit_registry()
     units = _units()
@@ -820,7 +819,6 @@ STEP_INPUT_UNITS = {"theta_m": "rad", "theta_md": "rad", "dtheta_md": "rad/s", "
 
 def _same_dimension(quantities: list[object]) -> None:
     """Raise unless the quantities (zeros aside: 0 fits any unit) share one dimension."""
-    from pint import DimensionalityError, Quantity
 
     dimensions = {q.dimensionality for q in quantities if isinstance(q, Quantity)}  # a computed 0 keeps its unit
     dimensions |= {Quantity(1).dimensionality for q in quantities if not isinstance(q, Quantity) and q != 0}
@@ -830,7 +828,6 @@ def _same_dimension(quantities: list[object]) -> None:
 
 def _carrier(values: list[object]) -> object:
     """The value that carries the unit of values of one dimension: the first quantity (a literal 0 has none)."""
-    from pint import Quantity
 
     return next((v for v in values if isinstance(v, Quantity)), values[0])
 
@@ -875,11 +872,10 @@ def check_units_of_discrete_step(ctx: AuditContext) -> Verdict:
     """The generated step (the stages of :func:`seca.derivation.controller.discrete_stages`) evaluated stage by
     stage on pint quantities: every local is a consistent sum, and each state field takes a value of the unit the
     header documents for it (STATE_DESCRIPTIONS). pint treats rad as 1, so rad and 1 are not told apart."""
-    from seca.hardware.units import unit_registry
 
     ureg = unit_registry()
     units = _units()
-    units.update({name: ureg(unit) for name, _, unit, *_ in c.controller_constants()})
+    units.update({name: ureg(unit) for name, _, unit, *_ in constants.controller_constants()})
     units.update({name: ureg(unit) for name, unit in STEP_INPUT_UNITS.items()})
     units.update({f"state_{name}": ureg(unit) for name, (unit, _) in ctx.premises.state_descriptions.items()})
     values: dict[str, object] = {}
@@ -906,7 +902,6 @@ def check_units_of_discrete_step(ctx: AuditContext) -> Verdict:
 
 
 def check_trajectories(ctx: AuditContext) -> Verdict:
-    from .singular_perturbation import convergence_table
 
     reduced = {name: ctx.number(getattr(ctx.premises, name)) for name in ("p", "q")}
     J_scaled = sp.Lambda(sp.Symbol("eps"), ctx.premises.J_bar.subs(s.J_a, s.J_a * sp.Symbol("eps")))
@@ -1006,7 +1001,7 @@ OBLIGATIONS: tuple[Obligation, ...] = (
     _ob("dob.filter", "(45)-(47)", "identity", "DOB: generated Q coefficient = matrix-exponential ZOH, Q(0) = 1",
         check_dob, ("a_q as printed and the generated Q stages x + a_q (v - x)",
                     "exp([[A, B], [0, 0]] T_s) of Q's realization; Q(s) = C (sI - A)^-1 B"),
-        ((c.controller_constants, generated_outputs),
+        ((constants.controller_constants, generated_outputs),
          (independent.zoh_by_matrix_exponential, independent.q_transfer_function))),
     _ob("dob.sample_alignment", "(45)-(47)", "identity",
         "DOB: input and speed paths aligned at the sample level (ZOH, backward difference)", check_dob_alignment,
@@ -1021,7 +1016,7 @@ OBLIGATIONS: tuple[Obligation, ...] = (
         ((reduction.reduced_model,), (invariant_tau_q_star, _quantity))),
     _ob("theorem2.tau_q", "(48)", "numeric", "tau_q < tau_q* with c2 from the friction model", check_tau_q,
         ("tau_q and gamma_w as generated", "tau_q* with c2 = |dT_f/domega| / p differentiated from (2)"),
-        ((c.controller_constants,), (independent.friction_speed_slope, invariant_tau_q_star)), hardware=True,
+        ((constants.controller_constants,), (independent.friction_speed_slope, invariant_tau_q_star)), hardware=True,
         status="evidenced"),
     _ob("units.exports", "(14)-(44)", "units", "generated relations are dimensionally consistent",
         check_units_of_exports, ("the derived relations", "pint on the hardware units"),

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from seca.derivation import controller, engagement, friction_estimate, reduction
+from seca.derivation import constants, controller, engagement, friction_estimate, reduction
 from seca.derivation import full_model as fm
 from seca.derivation import symbols as s
 from seca.derivation.cache import derived
@@ -45,10 +45,10 @@ class Premises:
     saturation: sp.Expr = field(default_factory=lambda: controller.saturation(controller.z))
     dob_attribution: dict[str, sp.Expr] = field(default_factory=controller.dob_attribution_rates)
     #: the derived constants of the step as generated: (name, expression, unit, equations, description)
-    controller_constants: tuple = field(default_factory=controller.controller_constants)
+    controller_constants: tuple = field(default_factory=constants.controller_constants)
     #: the Q-filter's coefficient a_q as codegen prints it (the constant of controller_constants)
     q_filter_coefficient: sp.Expr = field(default_factory=lambda: dict(
-        (k[0], k[1]) for k in controller.controller_constants())["a_q"])
+        (k[0], k[1]) for k in constants.controller_constants())["a_q"])
     #: the discrete step as generated, and the unit and meaning of each state field
     discrete_stages: tuple = field(default_factory=controller.discrete_stages)
     state_descriptions: dict[str, tuple[str, str]] = field(default_factory=lambda: dict(

@@ -25,6 +25,7 @@ from sympy.core.function import AppliedUndef
 
 from seca.derivation import controller as c
 from seca.derivation import friction_estimate, reduction
+from seca.derivation import full_model as fm
 from seca.derivation import symbols as s
 
 from . import printed as pr
@@ -363,7 +364,6 @@ def law_parts(law: sp.Expr) -> dict[str, tuple[sp.Basic, str]]:
 
 def full_model_rows() -> dict[str, tuple[sp.Basic, str]]:
     """(1a), (1b), (3), (5), (10) from :mod:`.full_model`, with time derivatives renamed to the printed _dot."""
-    from seca.derivation import full_model as fm
 
     model = fm.full_model()
     namespace = pr._namespace()

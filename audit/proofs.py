@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import sympy as sp
+import z3
 
 if TYPE_CHECKING:  # z3 is imported by the first proof: a run that reuses saved proofs does not load it
     import z3
@@ -40,7 +41,6 @@ class _Translator:
         self.variables: dict[str, z3.ArithRef] = {}
 
     def __call__(self, expr: sp.Basic) -> z3.ExprRef:
-        import z3
 
         if isinstance(expr, sp.Symbol):
             return self.variables.setdefault(expr.name, z3.Real(expr.name))
@@ -103,7 +103,6 @@ def positive(*expressions: sp.Basic) -> list[sp.Basic]:
 
 def prove(claim: sp.Basic, hypotheses: Iterable[sp.Basic] = ()) -> ProofResult:
     """Prove ``hypotheses => claim`` for all real values of the free symbols."""
-    import z3
 
     translate = _Translator()
     solver = z3.Solver()

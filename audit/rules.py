@@ -21,12 +21,13 @@ import sympy as sp
 
 from seca.derivation import exports, reduction, time_scales
 from seca.derivation import symbols as s
-from seca.derivation.defaults import distance_from_reference
+from seca.derivation.defaults import default_values, distance_from_reference
 from seca.errors import HardwareError
 from seca.hardware.checks import Check, ValidationReport
-from seca.hardware.fields import ALLOW_IMPLAUSIBLE, FIELDS, PLAUSIBLE, gain_fields, in_range_unit, plausibility_error
+from seca.hardware.fields import ALLOW_IMPLAUSIBLE, FIELDS, PLAUSIBLE, gain_fields
 from seca.hardware.file import Hardware
 from seca.hardware.ordering import ordering_checks
+from seca.hardware.plausible import in_range_unit, plausibility_error
 
 #: A1 / A2: the fast time scale must be at least this factor faster than the slow one (a decade).
 TIME_SCALE_MARGIN = 0.1
@@ -169,7 +170,6 @@ GAIN_DECADES = 3.0
 
 def _gain_ranges(hardware: Hardware) -> list[Check]:
     """Each gain given in [controller] lies within GAIN_DECADES decades of its hardware-derived default."""
-    from seca.derivation.defaults import default_values
 
     given = {spec.field: hardware[spec.field] for spec in gain_fields() if spec.field not in hardware.defaulted}
     checks = []

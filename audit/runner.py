@@ -12,6 +12,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from seca.audit.obligations import NOT_PROVED, AuditContext, run
+from seca.audit.premises import Premises
+from seca.audit.print_vs_derivation import compare_all
+from seca.audit.rules import validate
+from seca.derivation import cache
 from seca.derivation.defaults import load_hardware
 from seca.hardware.file import Hardware
 
@@ -35,37 +40,21 @@ class AuditResult:
         return [obligation.id for obligation, verdict in self.obligations if not verdict.passed]
 
 
-class AuditFailedError(RuntimeError):
-    """A hardware-dependent obligation failed during `seca generate`."""
-
-    def __init__(self, failures: list[tuple[Obligation, Verdict]]) -> None:
-        self.failures = failures
-        first, verdict = failures[0]
-        more = f" (and {len(failures) - 1} more)" if len(failures) > 1 else ""
-        super().__init__(f"obligation {first.id} {first.equations} failed: {verdict.detail}{more}; "
-                         "run `seca audit` for the report, or `seca generate --unaudited` to generate anyway")
-
-
 def run_audit(hardware: Hardware, premises: Premises | None = None, only_hardware: bool = False,
               compare_print: bool = True) -> AuditResult:
     """Run the obligations (only the hardware-dependent ones with ``only_hardware``) on ``premises`` (default: the
     derivation's, built once per process and shared with generation), and compare print and derivation."""
-    from seca.audit.obligations import AuditContext, run
-    from seca.audit.premises import Premises
 
     context = AuditContext(values=hardware.values, premises=premises or Premises())
     obligations = run(context, only_hardware=only_hardware)
     comparisons: list[dict[str, str]] = []
     if compare_print:
-        from seca.audit.print_vs_derivation import compare_all
 
         comparisons = compare_all()
     return AuditResult(hardware, obligations, comparisons)
 
 
 def audit_file(path: str | Path) -> AuditResult:
-    from seca.audit.rules import validate
-    from seca.derivation import cache
 
     hardware = load_hardware(path)
     validate(hardware).raise_for_failures()
@@ -90,7 +79,6 @@ def as_json(result: AuditResult) -> dict[str, Any]:
 
 def not_proved() -> tuple[tuple[str, str], ...]:
     """What the audit does not prove, with the evidence that exists instead (seca.audit.obligations.NOT_PROVED)."""
-    from seca.audit.obligations import NOT_PROVED
 
     return NOT_PROVED
 

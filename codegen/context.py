@@ -13,9 +13,16 @@ from typing import Any
 import mpmath
 import sympy as sp
 
-from seca.derivation import exports
+from seca.derivation import controller, exports
 from seca.derivation.cache import derived
-from seca.derivation.controller import COUNT_CONSTANTS, STATE_COMMIT
+from seca.derivation.controller import (
+    COUNT_CONSTANTS,
+    STATE_COMMIT,
+    STATE_DESCRIPTIONS,
+    STATE_FIELDS,
+    reacquisition_stage,
+)
+from seca.derivation.lyapunov import monitor_functions
 from seca.hardware.checks import ValidationReport
 from seca.hardware.fields import FIELDS, gain_fields
 from seca.hardware.file import Hardware
@@ -83,13 +90,11 @@ def _parameter_rows(hardware: Hardware, config: CConfig) -> list[dict[str, Any]]
 
 
 def controller_state_descriptions() -> dict[str, tuple[str, str]]:
-    from seca.derivation.controller import STATE_DESCRIPTIONS
 
     return STATE_DESCRIPTIONS
 
 
 def controller_state_fields() -> tuple[str, ...]:
-    from seca.derivation.controller import STATE_FIELDS
 
     return STATE_FIELDS
 
@@ -163,7 +168,6 @@ def _function_row(function: exports.ExportedFunction, c_printer: CPrinter, py_pr
 
 def _stage_rows(c_printer: CPrinter, py_printer: NumpyPrinter) -> list[dict[str, Any]]:
     """The discrete controller step, stage by stage, each output CSE'd on its own (outputs use earlier ones)."""
-    from seca.derivation import controller
 
     rows = []
     for stage in controller.discrete_stages():
@@ -180,7 +184,6 @@ def _reacquisition_rows(c_printer: CPrinter, py_printer: NumpyPrinter) -> list[d
     """The state a re-acquisition resets (controller.reacquisition_stage), one CSE'd row per field; ``c_local``:
     the C step holds the field in a local ``state_<field>`` (read by the stages, or not committed), else its
     re-acquired value is never seen (the commit replaces it, the stages do not read it) and C skips it."""
-    from seca.derivation.controller import reacquisition_stage
 
     held = _reacquired_locals()
     return [{"name": name, "c_local": name in held,
@@ -192,7 +195,6 @@ def _reacquired_locals() -> frozenset[str]:
     """The re-acquired state fields the C step keeps in locals, so that a re-acquiring sample writes the state
     only when it is accepted (no copy of the state to restore): those the stages read, and those the commit
     does not replace."""
-    from seca.derivation import controller
 
     read = {symbol.name[len(STATE_PREFIX):] for stage in controller.discrete_stages()
             for _, expression in stage.outputs for symbol in expression.free_symbols
@@ -203,7 +205,6 @@ def _reacquired_locals() -> frozenset[str]:
 
 
 def _monitor_rows(c_printer: CPrinter, py_printer: NumpyPrinter) -> list[dict[str, Any]]:
-    from seca.derivation.lyapunov import monitor_functions
 
     rows = []
     for function in monitor_functions():

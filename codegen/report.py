@@ -18,6 +18,7 @@ from latex2mathml.converter import convert
 from markupsafe import Markup
 
 from seca.audit import AuditResult
+from seca.audit.print_vs_derivation import EXTENSIONS, latex
 from seca.audit.runner import not_proved
 from seca.codegen.context import generator_version
 from seca.codegen.render import template_environment
@@ -151,7 +152,6 @@ def reader_accents(text: str) -> str:
 
 
 def _sympy_latex(expression: Any) -> str:
-    from seca.audit.print_vs_derivation import latex
 
     return latex(expression)
 
@@ -172,7 +172,6 @@ def _comparison(row: dict[str, Any]) -> dict[str, Any]:
 
 
 def report_context(result: AuditResult) -> dict[str, Any]:
-    from seca.audit.print_vs_derivation import EXTENSIONS
 
     obligations = [_obligation(o, v) for o, v in result.obligations]
     comparisons = [_comparison(row) for row in result.comparisons]

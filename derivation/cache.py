@@ -37,6 +37,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, TypeVar
 
+from sympy.core.parameters import evaluate
+
 from seca.files.private import (
     cache_directory,
     enabled,
@@ -131,7 +133,6 @@ def load() -> dict[tuple[str, tuple[Any, ...]], Any]:
     payload = None if content is None else _verified_payload(content)
     if payload is None:
         return {}
-    from sympy.core.parameters import evaluate  # here: the cache directory's helpers do not need SymPy
 
     try:
         with evaluate(False):  # the saved arguments are canonical already: rebuild without re-evaluating

@@ -14,7 +14,7 @@ from functools import cache, lru_cache
 import mpmath
 import sympy as sp
 
-from . import controller, engagement, friction_estimate, reduction
+from . import constants, engagement, friction_estimate, reduction
 from . import full_model as fm
 from . import symbols as s
 from .cache import derived
@@ -75,7 +75,7 @@ def _const(name: str, expression: sp.Expr, unit: str, equations: str, text: str)
 @derived
 def derived_constants() -> tuple[DerivedConstant, ...]:
     """Derived fields of ``seca_params_t``, in dependency order (each may use the ones before it)."""
-    return (*_model_constants(), *(_const(*row) for row in controller.controller_constants()))
+    return (*_model_constants(), *(_const(*row) for row in constants.controller_constants()))
 
 
 @derived
@@ -202,8 +202,8 @@ def _compiled(expression: sp.Expr) -> Callable[..., object]:
 
 def _constant(symbol: sp.Symbol) -> DerivedConstant:
     """The derived constant of a symbol (the model's found without deriving the controller's); KeyError if none."""
-    for constants in (_model_constants, derived_constants):
-        by_symbol = {constant.symbol: constant for constant in constants()}
+    for listing in (_model_constants, derived_constants):
+        by_symbol = {constant.symbol: constant for constant in listing()}
         if symbol in by_symbol:
             return by_symbol[symbol]
     raise KeyError(symbol)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from . import controller as c
+from . import symbols as s
 from .cache import derived
 from .controller import state
 
@@ -46,7 +47,6 @@ def theorem2_estimates() -> tuple[sp.Expr, sp.Expr]:
     """c1 = (K + M / (sigma + delta)) / J_bar and c2 = (b_m + b_a / N_g^2) / p of (53)-(54), the estimates gamma_w
     is printed from; the audit (theorem2.tau_q) derives c2 independently as |dT_f/domega| / p of the friction
     model (2) and checks that the generated gamma_w equals p / (c1 c2)."""
-    from . import symbols as s
 
     c1 = (c.K + c.M / (c.sigma + c.delta)) / c.J_bar
     c2 = (s.b_viscous_m + s.b_viscous_a / s.N_g**2) / c.p_gain
@@ -62,7 +62,6 @@ def gamma_definition() -> sp.Expr:
 def w_dot_bound() -> sp.Expr:
     """The bound of (57) on dW/dt in the invariant form: Young's split with weight K and gamma = p / (c1 c2) give
     dW/dt <= -(K/2) z^2 - gamma (1/tau_q - 1/tau_q*) d_tilde^2, 1/tau_q* = c2 p / J_bar + 2 p c1 c2 / K."""
-    from . import symbols as s
 
     c1, c2 = theorem2_estimates()
     inverse_tau_star = c2 * c.p_gain / c.J_bar + 2 * c.p_gain * c1 * c2 / c.K

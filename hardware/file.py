@@ -30,7 +30,8 @@ import pint
 from seca.errors import HardwareError
 from seca.files.regular import NotRegularFileError, read_regular_file
 from seca.files.terminal import key_text, shown
-from seca.hardware.fields import ALLOW_IMPLAUSIBLE, FIELDS, SECTIONS, FieldSpec, gain_fields, plausibility_error
+from seca.hardware.fields import ALLOW_IMPLAUSIBLE, FIELDS, SECTIONS, FieldSpec, gain_fields
+from seca.hardware.plausible import plausibility_error
 from seca.hardware.units import check_quantity_syntax, unit_registry
 
 

@@ -24,12 +24,20 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from seca.audit.rules import validate
+from seca.codegen.render import template_environment
+from seca.derivation.defaults import load_hardware
+from seca.files.output import write_folder
+from seca.files.regular import NotRegularFileError, read_regular_file
+from seca.files.terminal import show, shown
+from seca.files.version import installed_version
 from seca.identification import IdentificationError
 
 #: the draft's values may be this far off either way (the margins of every rule)
@@ -405,7 +413,6 @@ CHANNELS = {
 
 
 def seca_version() -> str:
-    from seca.files.version import installed_version
 
     return installed_version("seca-codegen") or "unknown"
 
@@ -460,7 +467,6 @@ def csv_text(voltage: np.ndarray, sample_time: float) -> str:
 
 def plan_files(plan: Plan) -> dict[str, bytes]:
     """Every file of the plan folder (manifest.json included), as bytes: deterministic for the same draft."""
-    from seca.codegen.render import template_environment  # jinja2 and the escape filters, no SymPy
 
     document = plan_document(plan)
     files = {PLAN_FILE: (json.dumps(document, indent=2, sort_keys=True) + "\n").encode("utf-8")}
@@ -496,7 +502,6 @@ def _manifest(document: dict[str, Any], files: dict[str, bytes]) -> bytes:
 
 def write_plan(plan: Plan, out: Path, force: bool = False) -> dict[str, bytes]:
     """Write the plan folder by the output-folder rule (files/output.py: replace only empty or seca's own)."""
-    from seca.files.output import write_folder
 
     files = plan_files(plan)
     write_folder(out, files, force=force)
@@ -505,8 +510,6 @@ def write_plan(plan: Plan, out: Path, force: bool = False) -> dict[str, bytes]:
 
 def plan_from_hardware(path: Path) -> Plan:
     """Read and validate the draft (the physical rules of seca validate), then design its experiments."""
-    from seca.audit.rules import validate
-    from seca.derivation.defaults import load_hardware
 
     hardware = load_hardware(path)
     validate(hardware).raise_for_failures()
@@ -520,7 +523,6 @@ _EXPERIMENT_KEYS = ("name", "kind", "purpose", "informs", "file", "samples", "du
 
 
 def _plan_error(where: str, rule: str, detail: str) -> IdentificationError:
-    from seca.files.terminal import show
 
     return IdentificationError(show(where), rule, detail)
 
@@ -530,7 +532,6 @@ def read_plan(folder: Path) -> dict[str, Any]:
     limits; one :class:`IdentificationError` naming the file and the field otherwise."""
     path = Path(folder) / PLAN_FILE
     where = str(path)
-    from seca.files.regular import NotRegularFileError, read_regular_file
 
     try:
         data = read_regular_file(path, MAX_PLAN_BYTES)
@@ -557,7 +558,6 @@ def _positive(document: dict[str, Any], key: str, where: str) -> float:
 
 
 def _short(value: Any) -> str:
-    from seca.files.terminal import shown
 
     return shown(repr(value), 40)
 
@@ -615,7 +615,6 @@ def _check_consistent(entry: dict[str, Any], document: dict[str, Any], where: st
 
 
 def _check_experiment(entry: Any, where: str, names: set[str]) -> None:
-    import re
 
     if not isinstance(entry, dict):
         raise _plan_error(where, "an object", f"got {_short(entry)}")

@@ -16,15 +16,21 @@ temperature).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from seca.derivation.defaults import load_hardware
+from seca.files.escape import ascii_literal
+from seca.files.terminal import show
+from seca.hardware.fields import FIELDS
 from seca.identification import IdentificationError
 
 from .estimator import Fit, bootstrap, estimate
+from .experiments import read_plan
+from .logs import read_logs
 from .model import (
     BY_DESIGN,
     DRIVE_FILE,
@@ -37,35 +43,8 @@ from .model import (
     drive_from_table,
     scaled_values,
 )
-
-
-@dataclass
-class Estimate:
-    """One hardware value after the fit: identified (estimate, sigma) or held at the draft (``held`` says why)."""
-
-    key: str
-    field: str
-    draft: float
-    value: float
-    sigma: float | None  # 1 sigma, in SI; None when held
-    sigma_bootstrap: float | None = None
-    sigma_parts: tuple[float, float] | None = None  # (the Jacobian's, the restarts' spread), in SI
-    held: str | None = None  # why it kept the draft's value
-    follows: str | None = None  # a tied value: the field it follows
-
-
-@dataclass
-class FitResult:
-    draft_values: dict[str, float]
-    records: list[Record]
-    fit: Fit
-    estimates: dict[str, Estimate]  # by field
-    rms: dict[tuple[str, str], float]  # (experiment, channel) -> rms residual (counts, A, N)
-    derived: dict[str, tuple[float, float]]  # lumped parameters of the reduced model: (value, sigma)
-
-    @property
-    def values(self) -> dict[str, float]:
-        return {**self.draft_values, **{f: e.value for f, e in self.estimates.items()}}
+from .result import Estimate, FitResult
+from .writer import check_targets, report_folder_of, write_outputs
 
 
 def records_from_logs(logs: dict[str, Any]) -> list[Record]:
@@ -154,7 +133,6 @@ def summarize(draft: dict[str, float], records: list[Record], fit: Fit, candidat
 def fit_records(draft: dict[str, float], records: list[Record], resolution: float, substeps: int = 20,
                 replicates: int = 0, seed: int = 0, drive: Drive | None = None, effects: bool = False) -> FitResult:
     """Fit the candidates of :data:`FIT_KEYS` whose draft value is not 0 to the records."""
-    from seca.hardware.fields import FIELDS
 
     keys = {spec.field: spec.qualified_key for spec in FIELDS}
     candidates = tuple(field for _, field in FIT_KEYS if draft[field] != 0.0 and field not in BY_DESIGN)
@@ -183,7 +161,6 @@ def misfits(result: FitResult) -> list[str]:
     """One line per experiment and channel whose rms residual exceeds :data:`MISFIT_FACTOR` times the sensor's
     stated level (:data:`SENSOR_LEVELS`): the noise level sigma of (J^T J)^-1 sigma^2 is taken from the residuals,
     so a misfit would count as noise and the stated sigma would be too small."""
-    from seca.files.terminal import show
 
     return [f"{show(name)} {channel}: rms residual {rms:.3g} {_UNITS[channel]} > {MISFIT_FACTOR:g} x the sensor's "
             f"{SENSOR_LEVELS[channel]:.2g}" for (name, channel), rms in result.rms.items()
@@ -196,10 +173,6 @@ MISFIT_NOTE = "the model does not fit these logs: the sigma are not trustworthy"
 def check_plan_draft(draft: Any, logs_folder: Path, draft_changed: bool) -> str | None:
     """Refuse a draft whose sha256 is not plan.json's hardware.sha256 (the plan's start positions and windows were
     designed for that draft) unless ``draft_changed``; then return the note written into the outputs."""
-    from seca.files.escape import ascii_literal
-    from seca.files.terminal import show
-
-    from .experiments import read_plan
 
     planned = read_plan(Path(logs_folder)).get("hardware", {}).get("sha256")
     if planned == draft.source_sha256:
@@ -218,9 +191,6 @@ def fit_folder(draft_path: Path, logs_folder: Path, substeps: int = 20, replicat
                seed: int = 0, draft_changed: bool = False) -> tuple[FitResult, Any, str, str | None]:
     """Read the draft and the logs, fit. Returns the result, the parsed draft, the draft's text and the note of a
     changed draft (:func:`check_plan_draft`)."""
-    from seca.derivation.defaults import load_hardware
-
-    from .logs import read_logs
 
     draft = load_hardware(draft_path)
     text = Path(draft_path).read_text(encoding="utf-8")
@@ -241,9 +211,6 @@ def fit_folder(draft_path: Path, logs_folder: Path, substeps: int = 20, replicat
 def read_drive(folder: Path, V_max: float) -> Drive:
     """The log folder's drive table (:data:`.model.DRIVE_FILE`, TOML), the drive of the paper's model where there
     is none (no delay, a continuous voltage, no dead time, no current limit)."""
-    import tomllib
-
-    from seca.files.terminal import show
 
     path = folder / DRIVE_FILE
     if not path.exists():
@@ -261,7 +228,6 @@ def _check_options(out: Path, replicates: int, substeps: int) -> None:
     if not 1 <= substeps <= 200:
         raise IdentificationError("--substeps", "1 <= N <= 200", f"got {substeps}")
     if out.is_dir():
-        from seca.files.terminal import show
 
         raise IdentificationError(show(out), "a file", "--out names a folder; give the hardware file to write")
 
@@ -271,9 +237,6 @@ def run_fit(draft_path: Path, logs_folder: Path, out: Path, report: Path | None 
             accept_misfit: bool = False) -> list[str]:
     """The command: check every target, fit, check the fit, write (the report folder first, the hardware file last,
     each atomically), return the lines to print (a ``warning:`` line per misfit, accepted by ``accept_misfit``)."""
-    from seca.files.terminal import show
-
-    from .writer import check_targets, report_folder_of, write_outputs
 
     _check_options(Path(out), replicates, substeps)
     check_targets(Path(out), report_folder_of(Path(out), report), Path(draft_path), Path(logs_folder), force)

@@ -13,6 +13,7 @@ unknown experiment), with any text from the folder escaped.
 from __future__ import annotations
 
 import csv
+import difflib
 import io
 import math
 import os
@@ -23,7 +24,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
 
+from seca.files.terminal import show, shown
 from seca.identification import IdentificationError
 from seca.identification.experiments import PLAN_FILE, VOLTAGE_GRID, read_plan
 
@@ -77,13 +81,11 @@ class Log:
 
 
 def _error(where: str, rule: str, detail: str) -> IdentificationError:
-    from seca.files.terminal import show
 
     return IdentificationError(show(where), rule, detail)
 
 
 def _shown(text: str) -> str:
-    from seca.files.terminal import shown
 
     return shown(text, 40)
 
@@ -130,7 +132,6 @@ def _read_bytes(path: Path) -> bytes:
 
 
 def _check_header(path: Path, header: list[str], required: tuple[str, ...], optional: tuple[str, ...]) -> None:
-    import difflib
 
     known = (*required, *optional)
     for column in header:
@@ -201,8 +202,6 @@ def _cell(path: Path, row: int, column: str, cell: str, integer: bool) -> float:
 
 
 def _read_parquet(path: Path, data: bytes, max_rows: int) -> dict[str, np.ndarray]:
-    import pyarrow as pa
-    import pyarrow.parquet as pq
 
     try:
         parquet = pq.ParquetFile(pa.BufferReader(data))
@@ -330,8 +329,6 @@ def log_csv_text(columns: dict[str, np.ndarray]) -> str:
 
 def log_parquet_bytes(columns: dict[str, np.ndarray]) -> bytes:
     """A log as Parquet (int64 counts, float64 otherwise), without statistics or timestamps that vary."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
 
     arrays = {name: pa.array(np.asarray(v, dtype=np.int64 if name == "encoder_counts" else float))
               for name, v in columns.items()}

@@ -36,8 +36,12 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from seca.identification import IdentificationError
+from seca.simulation.batch import compiled_step
 from seca.simulation.plant import PLANT_PARAMETERS
 from seca.simulation.simulate import plant_parameters
+
+from .rig import force_scale
 
 #: the candidate parameters: (hardware key, field of the parsed hardware); each is fitted unless its draft value
 #: is 0 (a log-factor of 0 does not exist) or the logs cannot identify it (:mod:`.uncertainty`)
@@ -148,7 +152,6 @@ def plant_vector(values: dict[str, float], mu: float, sample_time: float, drive:
         if name in values:
             vector[PLANT_PARAMETERS.index(name)] = values[name]
     if "cushion_progression" in values:
-        from .rig import force_scale
 
         vector[PLANT_PARAMETERS.index("cushion_compression")] = (CUSHION_CALIBRATION * force_scale(values)
                                                                  / values["k_p"])
@@ -222,7 +225,6 @@ def drive_from_table(table: object, V_max: float, source: str) -> Drive:
     """The :class:`Drive` a log folder's drive table states (hostile input: every key known, every value a finite
     number in its range, ``pwm_bits`` an integer; else one line naming the key). The dead-time loss is the
     simulator's, 2 t_dt f_pwm V_max (the mean of the two legs' edges per period); the PWM's bus is V_max."""
-    from seca.identification import IdentificationError
 
     if not isinstance(table, dict):
         raise IdentificationError(source, "a table of drive values", "not a table")
@@ -256,7 +258,6 @@ def _batched_states(x0: np.ndarray, u: np.ndarray, h: np.ndarray, vectors: np.nd
     """The states at every sample t_k (samples x 6 x units) of units (columns of ``x0``, ``vectors``) under the
     same voltage steps: one call of the compiled block plant of :mod:`seca.simulation.batch` per RK4 step for all
     units (:func:`~seca.simulation.batch.compiled_step`, checked bit for bit against CasADi's virtual machine)."""
-    from seca.simulation.batch import compiled_step
 
     step = compiled_step(substeps)
     units = x0.shape[1]

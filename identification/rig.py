@@ -17,6 +17,7 @@ outside, the voltage is 0 and the log ends there (``rig.json`` names it). Determ
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from dataclasses import asdict, dataclass
@@ -26,9 +27,16 @@ from typing import Any
 
 import numpy as np
 
+from seca.audit.rules import validate
+from seca.derivation.defaults import load_hardware
+from seca.files.output import write_folder
+from seca.files.terminal import show
+from seca.hardware.fields import FIELDS, SECTIONS
 from seca.identification import IdentificationError
-from seca.identification.experiments import PLAN_FILE, read_plan
+from seca.identification.experiments import PLAN_FILE, read_plan, seca_version
 from seca.identification.logs import log_csv_text, log_parquet_bytes, read_csv_columns
+from seca.simulation.plant import Plant
+from seca.simulation.simulate import plant_parameters
 
 #: the [plant] effects of the rig (examples/scenarios/engagement.toml without the slipping clutch's mu(slip, T))
 RIG_EFFECTS: dict[str, float] = {
@@ -75,7 +83,6 @@ def force_scale(values: dict[str, float]) -> float:
 def rig_plant_parameters(values: dict[str, float], effects: dict[str, Any] | None = None,
                          hysteresis: float = RIG_HYSTERESIS) -> Any:
     """The plant of the truth ``values`` (a :class:`seca.hardware.file.Hardware`'s), disks not slipping (mu = 0)."""
-    from seca.simulation.simulate import plant_parameters
 
     params = SimpleNamespace(**values, beta=beta(values))
     return plant_parameters(params, {"hysteresis": hysteresis}, mu=0.0,
@@ -102,7 +109,6 @@ def _plan_voltages(plan_folder: Path, entry: dict[str, Any]) -> np.ndarray:
     try:
         data = path.read_bytes()
     except OSError as exc:
-        from seca.files.terminal import show
 
         raise IdentificationError(show(path), "readable", f"cannot read the plan's voltages ({exc.strerror})"
                                   ) from None
@@ -138,7 +144,6 @@ def initial_state(entry: dict[str, Any], resolution: float, gear_ratio: float) -
 def run_experiment(plant_values: Any, entry: dict[str, Any], voltage: np.ndarray, resolution: float,
                    noise: RigNoise, rng: np.random.Generator) -> RigRun:
     """One experiment open-loop on the plant, with the firmware's abort check every sample."""
-    from seca.simulation.plant import Plant
 
     state = initial_state(entry, resolution, plant_values.values["N_g"])
     start = state[1]
@@ -184,8 +189,6 @@ def run_rig(plan_folder: Path, true_hardware: Path, out_folder: Path, seed: int 
     """Run every experiment of the plan folder on the plant of ``true_hardware`` and write the log folder
     ``out_folder`` (plan.json copied, one log per experiment, rig.json: the truth's file, seed, noise, scenario,
     aborts) by the output-folder rule. Returns the runs by experiment name."""
-    from seca.derivation.defaults import load_hardware
-    from seca.files.output import write_folder
 
     if log_format not in ("csv", "parquet"):
         raise IdentificationError("--format", "csv or parquet", f"got {log_format!r}")
@@ -194,13 +197,11 @@ def run_rig(plan_folder: Path, true_hardware: Path, out_folder: Path, seed: int 
     noise = RigNoise() if noise is None else noise
     plan_folder = Path(plan_folder)
     if Path(out_folder).resolve() == plan_folder.resolve():
-        from seca.files.terminal import show
 
         raise IdentificationError(show(out_folder), "a folder other than the plan's",
                                   "the logs would replace the plan folder; give another --out")
     plan = read_plan(plan_folder)
     truth = load_hardware(true_hardware)
-    from seca.audit.rules import validate
 
     validate(truth).raise_for_failures()  # the plant of a file outside the rules may not integrate
     plant_values = rig_plant_parameters(truth.values, effects, hysteresis)
@@ -257,9 +258,6 @@ def _rig_document(truth: Any, seed: int, noise: RigNoise, plant_values: Any, eff
 
 
 def _manifest(files: dict[str, bytes]) -> bytes:
-    import hashlib
-
-    from seca.identification.experiments import seca_version
 
     manifest = {"generator": "seca", "generator_version": seca_version(), "kind": "identify-rig-logs",
                 "files": {name: hashlib.sha256(data).hexdigest() for name, data in sorted(files.items())}}
@@ -275,7 +273,6 @@ UNCERTAIN_KEYS = ("R_m", "L_m", "k_m", "k_t", "J_m", "T_coulomb_m", "T_static_m"
 def hardware_toml(values: dict[str, float], comment: str = "") -> str:
     """A hardware file holding ``values`` (SI, by parameter field) for every key of :data:`seca.hardware.file.FIELDS`
     (the gains left to their defaults); numbers as shortest round-trip reprs."""
-    from seca.hardware.fields import FIELDS, SECTIONS
 
     lines = [f"# {line}" for line in comment.splitlines()]
     for section in SECTIONS:

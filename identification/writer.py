@@ -23,12 +23,19 @@ import re
 import stat
 from pathlib import Path
 
+import matplotlib
 import numpy as np
+from markupsafe import escape
+from matplotlib import pyplot as plt
 
+from seca.derivation.defaults import parse_hardware
 from seca.files.escape import ascii_literal, html, md_cell
+from seca.files.output import MARKER, OutputError, check_output_folder, write_file_atomically, write_folder
+from seca.files.terminal import show
+from seca.hardware.fields import FIELDS
 from seca.identification import IdentificationError
 
-from .fit import Estimate, FitResult
+from .result import Estimate, FitResult
 from .uncertainty import correlation, singular_values
 
 _SECTION = re.compile(r"^\s*\[\s*([A-Za-z0-9_-]+)\s*\]\s*(?:#.*)?$")
@@ -65,7 +72,6 @@ def informing_experiments(result: FitResult) -> dict[str, list[str]]:
 
 
 def _unit(key: str) -> str:
-    from seca.hardware.fields import FIELDS
 
     return next(spec.unit for spec in FIELDS if spec.qualified_key == key)
 
@@ -104,8 +110,6 @@ def seca_wrote(path: Path) -> bool:
 def identified_toml(draft_text: str, result: FitResult, notes: tuple[str, ...] = ()) -> str:
     """The draft's text with the identified values and a comment per value (module docstring), under the banner
     and one ``# WARNING: ...`` comment line per note (a changed draft, a misfit)."""
-    from seca.derivation.defaults import parse_hardware
-    from seca.files.terminal import show
 
     informs = informing_experiments(result)
     by_key = {e.key: e for e in result.estimates.values()}
@@ -138,10 +142,8 @@ def identified_toml(draft_text: str, result: FitResult, notes: tuple[str, ...] =
 
 def residual_figures(result: FitResult) -> list[bytes]:
     """One PNG per experiment: the residual of each logged channel against time."""
-    import matplotlib
 
     matplotlib.use("Agg")
-    from matplotlib import pyplot as plt
 
     units = {"encoder": "counts", "current": "A", "force": "N"}
     figures = []
@@ -226,7 +228,6 @@ def _html_table(header: list[str], rows: list[list[str]]) -> str:
 
 
 def _text(cell: str) -> str:
-    from markupsafe import escape
 
     return str(escape(cell))
 
@@ -262,8 +263,6 @@ def check_targets(out: Path, report: Path, draft: Path, logs: Path, force: bool 
     inode), inside the log folder, a folder, a non-regular file, or an existing file seca did not write
     (:func:`seca_wrote`; ``force`` overrides this last rule only); the report folder inside the log folder, holding
     ``--out``, or not new/empty/seca's own (:func:`seca.files.output.check_output_folder`, ``force`` as there)."""
-    from seca.files.output import OutputError, check_output_folder
-    from seca.files.terminal import show
 
     out, report = Path(out), Path(report)
     if out.resolve() == Path(draft).resolve() or (out.exists() and Path(draft).exists()
@@ -295,7 +294,6 @@ def write_outputs(out: Path, report_folder: Path | None, draft_text: str, result
                   notes: tuple[str, ...] = (), force: bool = False) -> list[Path]:
     """Render everything in memory, then write the report folder (with its manifest, by the output-folder rule of
     :mod:`seca.files.output`) and, last, the hardware file, atomically."""
-    from seca.files.output import MARKER, write_file_atomically, write_folder
 
     toml = identified_toml(draft_text, result, notes).encode("utf-8")
     folder = report_folder_of(out, report_folder)

@@ -9,10 +9,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from seca.audit import run_audit
 from seca.audit.rules import validate
 from seca.codegen.context import build_context
 from seca.codegen.render import render_files
+from seca.derivation import cache
 from seca.derivation.defaults import load_hardware
+from seca.errors import AuditFailedError
 from seca.files.output import check_output_folder, write_folder
 from seca.hardware.checks import ValidationReport
 from seca.hardware.file import Hardware
@@ -27,7 +30,6 @@ class Generation:
 
 def audit_verdict(hardware: Hardware, unaudited: bool) -> dict[str, object]:
     """Run the hardware-dependent obligations; raise AuditFailedError on a failure unless ``unaudited``."""
-    from seca.audit import AuditFailedError, run_audit
 
     result = run_audit(hardware, only_hardware=True, compare_print=False)
     failures = [(o, v) for o, v in result.obligations if not v.passed]
@@ -56,7 +58,6 @@ def generate(hardware_path: str | Path, out_dir: str | Path, precision: str = "d
              unaudited: bool = False, force: bool = False) -> Generation:
     """Generate into ``out_dir``; on any refusal the folder is left exactly as it was (``force``: replace a
     folder that is not provably seca's own, see files/output.py)."""
-    from seca.derivation import cache
 
     check_output_folder(Path(out_dir), force)
     generation = generate_files(hardware_path, precision, unaudited)

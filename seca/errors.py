@@ -1,11 +1,13 @@
 """One error per cause of refused input, each naming the field and the rule it broke (exit status 2).
 
 :class:`InputError` is what every command turns into one line ``field: detail (rule: rule)``; its kinds say which
-input broke the rule: the hardware file, a scenario file, a sweep file, a command-line option, the rig's logs or
-plan, or an output folder.
+input broke the rule: the hardware file, a scenario file, a sweep file or a command-line option.
+:class:`AuditFailedError` refuses a hardware file that fails a proof obligation in ``seca generate``.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 
 class InputError(ValueError):
@@ -32,3 +34,15 @@ class SweepError(InputError):
 
 class OptionError(InputError):
     """A command-line option broke a rule."""
+
+
+class AuditFailedError(RuntimeError):
+    """A hardware-dependent obligation failed during `seca generate`; ``failures`` holds the (obligation,
+    verdict) pairs of :mod:`seca.audit` that failed, the first named in the message."""
+
+    def __init__(self, failures: list[tuple[Any, Any]]) -> None:
+        self.failures = failures
+        first, verdict = failures[0]
+        more = f" (and {len(failures) - 1} more)" if len(failures) > 1 else ""
+        super().__init__(f"obligation {first.id} {first.equations} failed: {verdict.detail}{more}; "
+                         "run `seca audit` for the report, or `seca generate --unaudited` to generate anyway")

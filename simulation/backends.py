@@ -28,6 +28,7 @@ from types import ModuleType
 from seca.files.output import MARKER, folder_lock, read_manifest
 from seca.files.sources import update_with_sources
 from seca.files.terminal import show
+from seca.pipeline.generate import generate_files
 
 VARIANT_CODES = {"asmc_dob": 0, "asmc": 1, "smc": 2, "pd": 3}
 C_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wdouble-promotion", "-O2", "-fPIC", "-shared")
@@ -39,7 +40,7 @@ _PRIVATE_FOLDERS: dict[str, Path] = {}
 GENERATOR_PACKAGES = ("seca.files", "seca.hardware", "seca.derivation", "seca.audit", "seca.codegen", "seca.pipeline")
 
 
-def _generator_digest() -> str:
+def generator_digest() -> str:
     """A hash of the generator's own sources: a cached generation is reused only by the same generator."""
     digest = hashlib.sha256()
     update_with_sources(digest, GENERATOR_PACKAGES, (".py", ".jinja"))
@@ -49,7 +50,7 @@ def _generator_digest() -> str:
 def cache_key(hardware_bytes: bytes, precision: str) -> str:
     """sha256 of (hardware bytes, generator sources, precision): one cache entry per generation input."""
     digest = hashlib.sha256()
-    for part in (hardware_bytes, _generator_digest().encode(), precision.encode()):
+    for part in (hardware_bytes, generator_digest().encode(), precision.encode()):
         digest.update(len(part).to_bytes(8, "little") + part)
     return digest.hexdigest()
 
@@ -165,7 +166,6 @@ def _write_private(folder: Path, files: dict[str, bytes]) -> None:
 
 
 def _generate(hardware_path: Path, precision: str) -> dict[str, bytes]:
-    from seca.pipeline.generate import generate_files  # SymPy only when a generation is needed
 
     return generate_files(hardware_path, precision).files
 

@@ -33,11 +33,19 @@ Importing this module does not import SymPy (the backend and the per-unit parame
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import copy
+import ctypes
 import dataclasses
+import hashlib
 import math
+import os
 import re
+import shutil
+import subprocess
 import tempfile
+import tomllib
 from collections.abc import Sequence
 from functools import cache
 from pathlib import Path
@@ -46,8 +54,17 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+import tomli_w
 
-from seca.errors import HardwareError
+from seca.audit.rules import validate
+from seca.codegen.context import parameter_values
+from seca.derivation.controller import COUNT_CONSTANTS
+from seca.derivation.defaults import parse_hardware
+from seca.errors import AuditFailedError, HardwareError
+from seca.files.output import folder_lock
+from seca.hardware.fields import implausible_allowed
+from seca.pipeline.generate import audit_verdict
+from seca.simulation.backends import Backend, _private_file_ok, _private_folder_ok, cache_root
 from seca.simulation.plant import PLANT_PARAMETERS, PlantParameters, _step_function
 from seca.simulation.simulate import (
     IDENTIFIABLE_BAND_FRACTION,
@@ -119,9 +136,6 @@ def unit_hardware_text(spec: SweepSpec, drawn: dict[str, float]) -> str:
     text = spec.hardware_text
     if not spec.calibrated:
         return text
-    import tomllib
-
-    import tomli_w
 
     document = tomllib.loads(text)
     for name in spec.calibrated:
@@ -137,8 +151,6 @@ def nominal_backend(spec: SweepSpec) -> Any:
     """The NumPy backend of the nominal hardware, generated from the text the spec carries (``spec.hardware_text``,
     written to a private temporary file of the same name) under the spec's plausibility rule: a worker never
     opens the user's hardware file, so a remote cluster runs the sweep without sharing the user's files."""
-    from seca.hardware.fields import implausible_allowed
-    from seca.simulation.backends import Backend
 
     with tempfile.TemporaryDirectory(prefix="seca-sweep-") as folder, implausible_allowed(spec.allow_implausible):
         path = Path(folder) / (Path(spec.hardware).name or "hardware.toml")
@@ -155,7 +167,6 @@ def single_unit_hardware(spec: SweepSpec, index: int) -> tuple[str, dict[str, di
 
 def write_unit(spec: SweepSpec, index: int, folder: Path) -> tuple[Path, dict[str, Path]]:
     """Write unit ``index``'s files into ``folder``: ``unit-<index>.toml`` and ``unit-<index>-<scenario>.toml``."""
-    import tomli_w
 
     text, scenarios = single_unit_hardware(spec, index)
     hardware = folder / f"unit-{int(index)}.toml"
@@ -175,11 +186,6 @@ def unit_params(module: Any, hardware_text: str, audit: bool = True) -> Any:
     with ``audit`` the hardware-dependent proof obligations (``seca generate``'s gate, about 0.2 s a unit), and the
     derived constants of :func:`seca.codegen.context.parameter_values`; counts as ints, as the template prints
     them. Raises :class:`HardwareError` or ``AuditFailedError`` where ``seca generate`` would refuse the unit."""
-    from seca.audit.rules import validate
-    from seca.codegen.context import parameter_values
-    from seca.derivation.controller import COUNT_CONSTANTS
-    from seca.derivation.defaults import parse_hardware
-    from seca.pipeline.generate import audit_verdict
 
     hardware = parse_hardware(hardware_text, "unit.toml")
     validate(hardware).raise_for_failures()
@@ -289,7 +295,6 @@ class _LanesStep:
     """The compiled block plant through ctypes: step(x (6, m), u (m,), h (m,), par (P, m)) -> x (6, m)."""
 
     def __init__(self, library: Any) -> None:
-        import ctypes
 
         self._library = library
         self._function = library.seca_plant_lanes
@@ -322,9 +327,6 @@ def compiled_step(substeps: int) -> Any:
     rebuilt where its check fails) and loaded with ctypes, 4x faster than CasADi's virtual machine here (AVX-512,
     8 units a block). Used only if it gives the virtual machine's numbers bit for bit on a test batch
     (:func:`_agrees`); the virtual machine otherwise, without a C compiler, or with ``SECA_SWEEP_PLANT=casadi``."""
-    import ctypes
-    import os
-    import shutil
 
     machine = _MappedStep(substeps)
     compiler = shutil.which("cc") or shutil.which("gcc")
@@ -344,11 +346,6 @@ def _lanes_library(function: ca.Function, compiler: str) -> Path | None:
     and this CPU's features, for -march=native), loaded only if it and its recorded sha256 are this user's, not
     writable by others and match; else compiled (in a private mkdtemp folder) and stored. Without a private cache
     folder it is compiled into a temporary folder of this process."""
-    import hashlib
-    import os
-    import shutil
-
-    from seca.files.output import folder_lock
 
     folder = tempfile.mkdtemp(prefix="seca-plant-")
     try:
@@ -379,10 +376,6 @@ def _lanes_library(function: ca.Function, compiler: str) -> Path | None:
 
 
 def _lanes_cache_folder() -> Path | None:
-    import contextlib
-    import os
-
-    from seca.simulation.backends import _private_folder_ok, cache_root
 
     root = cache_root()
     if root is None:
@@ -395,7 +388,6 @@ def _lanes_cache_folder() -> Path | None:
 
 def _compiler_identity(compiler: str) -> str:
     """The compiler's path and version, and this CPU's feature flags (the code is built for them)."""
-    import subprocess
 
     version = subprocess.run([compiler, "--version"], capture_output=True, text=True, check=False).stdout
     try:
@@ -407,7 +399,6 @@ def _compiler_identity(compiler: str) -> str:
 
 
 def _compile_lanes(source: str, compiler: str, folder: Path) -> Path | None:
-    import subprocess
 
     path = folder / "seca_plant_lanes.c"
     path.write_text(source, encoding="utf-8")
@@ -422,10 +413,6 @@ def _compile_lanes(source: str, compiler: str, folder: Path) -> Path | None:
 
 def _verified(cache: Path, key: str) -> bool:
     """``<key>.so`` and ``<key>.sha256`` are private regular files of this user and the digest matches."""
-    import hashlib
-    import os
-
-    from seca.simulation.backends import _private_file_ok
 
     library, record = cache / f"{key}.so", cache / f"{key}.sha256"
     try:
@@ -438,8 +425,6 @@ def _verified(cache: Path, key: str) -> bool:
 
 def _store(cache: Path, key: str, data: bytes) -> None:
     """Write the library and its sha256 into the cache (each through a private temporary file, then renamed)."""
-    import hashlib
-    import os
 
     for name, content in ((f"{key}.so", data), (f"{key}.sha256", hashlib.sha256(data).hexdigest().encode())):
         handle, temporary = tempfile.mkstemp(prefix=".tmp-", dir=cache)
@@ -450,8 +435,6 @@ def _store(cache: Path, key: str, data: bytes) -> None:
 
 
 def _remove_at_exit(folder: str) -> None:
-    import atexit
-    import shutil
 
     atexit.register(shutil.rmtree, folder, True)
 
@@ -748,7 +731,6 @@ def _free_space_row(backend: Any, scenario: dict[str, Any], variant: str) -> dic
 
 def _unit_backend(spec: SweepSpec, text: str, nominal: Any, folder: Path) -> Any:
     """The nominal backend when the unit's file is the nominal text, else the generation of the unit's file."""
-    from seca.simulation.backends import Backend
 
     if not spec.calibrated:
         return nominal
@@ -826,7 +808,6 @@ def physical(spec: SweepSpec, drawn: dict[str, float]) -> bool:
 
 def _refusals() -> tuple[type[Exception], ...]:
     """What refuses a unit's generation: a broken rule, a failed proof obligation."""
-    from seca.audit import AuditFailedError
 
     return HardwareError, AuditFailedError
 

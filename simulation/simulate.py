@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from seca.errors import HardwareError
+from seca.simulation.backends import Backend
 from seca.simulation.monitor import Monitor
 from seca.simulation.plant import Plant, PlantParameters, friction_coefficient
 
@@ -507,7 +508,6 @@ def free_space_metrics(run: Run, trajectory: dict[str, Any], move_stroke: float)
 
 def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
                monitor: bool = False) -> tuple[dict[str, Any], dict]:
-    from seca.simulation.backends import Backend
 
     backend = Backend(hardware, backend_kind)
     scenario = load_scenario(scenario_path)
@@ -538,7 +538,6 @@ def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
 
 def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
                monitor: bool = False) -> tuple[dict[str, Any], dict]:
-    from seca.simulation.backends import Backend
 
     backend = Backend(hardware, backend_kind)
     scenario = load_scenario(scenario_path)
@@ -588,7 +587,6 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
 def engagement_without_adaptation(hardware: Path, scenario_path: Path, mu: float) -> Run:
     """The paper's Fig. 7 run: the engagement scenario with SMC, the same z loop with the estimates held at their
     initial values (r_hat = r(mu_0), so Phi(mu_0) in (16)) and no DOB; one true mu."""
-    from seca.simulation.backends import Backend
 
     return simulate_engagement(Backend(hardware, "numpy"), load_scenario(scenario_path), mu, variant="smc")
 

@@ -26,9 +26,11 @@ import json
 import logging
 import os
 import re
+import shlex
 import stat
 import sys
 import tempfile
+import threading
 import time
 import uuid
 from collections.abc import Callable, Iterator
@@ -37,10 +39,20 @@ from pathlib import Path
 from typing import Any, BinaryIO, TextIO
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import tomli_w
+from distributed import Client, KilledWorker, LocalCluster, as_completed
 
-from seca.files.output import MARKER, OutputError, read_manifest, remove_tree, write_file_atomically
+from seca.errors import HardwareError
+from seca.files.output import MARKER, OutputError, read_manifest, remove_tree, write_file_atomically, write_folder
 from seca.files.output import file_sha256 as sha256_file
+from seca.files.sources import update_with_sources
 from seca.files.terminal import show
+from seca.files.version import DISTRIBUTION, installed_version
+from seca.hardware.fields import implausible_allowed
+from seca.simulation import backends
+from seca.simulation.batch import run_units, single_unit_hardware
 
 #: units per chunk (one Dask task, one Parquet file) unless --chunk-size says otherwise: large enough that the
 #: batched plant's per-call cost is spread over many units, small enough that 10^4 units give ~50 tasks to share
@@ -93,23 +105,16 @@ def chunk_name(index: int) -> str:
 
 
 def seca_version() -> str:
-    from seca.files.version import DISTRIBUTION, installed_version
 
     return installed_version(DISTRIBUTION) or "unknown"
 
 
 def code_digest() -> str:
-    """sha256 of the code that computes a unit's numbers: the generator's sources (seca, audit, codegen,
-    derivation, templates: ``backends._generator_digest``) and the simulator's (simulation/*.py). A changed
+    """sha256 of the code that computes a unit's numbers: the generator's sources (``backends.generator_digest``:
+    the pipeline and every layer below it) and the simulator's (simulation/, its sub-packages included). A changed
     checkout of the same version number has another digest, so its chunks are never mixed with older ones."""
-    import seca.simulation
-    from seca.simulation.backends import _generator_digest
-
-    digest = hashlib.sha256(_generator_digest().encode())
-    for path in sorted(Path(seca.simulation.__file__).parent.glob("*.py")):
-        digest.update(len(path.name).to_bytes(8, "little") + path.name.encode())
-        data = path.read_bytes()
-        digest.update(len(data).to_bytes(8, "little") + data)
+    digest = hashlib.sha256(backends.generator_digest().encode())
+    update_with_sources(digest, ("seca.simulation",))
     return digest.hexdigest()
 
 
@@ -344,8 +349,6 @@ def locked(root: Path) -> Iterator[None]:
 def write_chunk(folder: SweepFolder, index: int, chunk: tuple[int, int], table: Table) -> None:
     """Chunk ``index`` as Parquet (zstd), its identity in the schema metadata, through :meth:`SweepFolder.put`:
     a killed run leaves no half-written chunk, at worst a hidden temporary the next run deletes."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
 
     _check_table(table, chunk)
     arrow = pa.table({name: pa.array(values) for name, values in table.items()})
@@ -370,7 +373,6 @@ def _check_table(table: Table, chunk: tuple[int, int]) -> None:
 
 def _check_columns(where: str, part: Any, first: Any) -> None:
     """A chunk's columns are numbers or booleans, flat, with the names and types of the first chunk's."""
-    import pyarrow as pa
 
     for name, kind in zip(part.column_names, part.schema.types, strict=True):
         if not (pa.types.is_integer(kind) or pa.types.is_floating(kind) or pa.types.is_boolean(kind)):
@@ -383,8 +385,6 @@ def _check_columns(where: str, part: Any, first: Any) -> None:
 
 def read_table(folder: SweepFolder) -> Table:
     """Every chunk of the sweep, in unit order, as one table {column: array}; checked: each chunk's units."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
 
     parts = []
     for index, chunk in enumerate(folder.identity.chunking.ranges()):
@@ -451,7 +451,6 @@ class Progress:
 
 def check_scheduler(address: str) -> str:
     """A scheduler address as Dask takes it (``tcp://host:8786``); refused with one line otherwise."""
-    from seca.errors import HardwareError
 
     if not _SCHEDULER.match(address):
         raise HardwareError("--scheduler", "a Dask scheduler address such as tcp://host:8786",
@@ -463,7 +462,6 @@ def check_scheduler(address: str) -> str:
 def dask_client(workers: int, scheduler: str | None) -> Iterator[Any]:
     """A ``distributed.Client``: on an existing scheduler (used as it is, left running), or on a LocalCluster of
     ``workers`` processes with one thread each on the loopback interface, only errors logged (closed afterwards)."""
-    from distributed import Client, LocalCluster
 
     if scheduler is not None:
         client = _connect(check_scheduler(scheduler))
@@ -488,9 +486,6 @@ def _connect(address: str) -> Any:
 
     Dask's own ``timeout`` covers a refused connection, not a peer that accepts and never answers (its handshake
     waits for ever): the client is made in a daemon thread that is abandoned after the deadline."""
-    import threading
-
-    from distributed import Client
 
     box: dict[str, Any] = {}
 
@@ -527,7 +522,6 @@ def _quiet_dask() -> Iterator[None]:
 def compute_chunk(runner: Runner, spec: Any, start: int, stop: int) -> Table:
     """One task: units start .. stop-1 through the batched simulation (on a worker), under the plausibility rule
     the sweep file was loaded with (``--allow-implausible`` is a context of the client process, not of a worker)."""
-    from seca.hardware.fields import implausible_allowed
 
     with implausible_allowed(bool(getattr(spec, "allow_implausible", False))):
         return {name: np.asarray(values) for name, values in runner(spec, np.arange(start, stop)).items()}
@@ -547,7 +541,6 @@ class SweepRun:
 
 
 def default_runner() -> Runner:
-    from seca.simulation.batch import run_units
 
     return run_units
 
@@ -597,7 +590,6 @@ def _run_locked(folder: SweepFolder, spec: Any, runner: Runner, workers: int, sc
 
 def _result(future: Any, chunk: tuple[int, int]) -> Table:
     """A chunk's table; a worker that died or a lost connection is one line (the chunks written are kept)."""
-    from distributed import KilledWorker
 
     try:
         return future.result()
@@ -609,7 +601,6 @@ def _result(future: Any, chunk: tuple[int, int]) -> Table:
 def _run_chunks(folder: SweepFolder, ranges: list[tuple[int, int]], todo: list[int], runner: Runner, spec: Any,
                 workers: int, scheduler: str | None, progress: Progress, computed: list[int],
                 on_chunk: Callable[[int], None] | None) -> None:
-    from distributed import as_completed
 
     token = uuid.uuid4().hex[:12]  # task names unique on a shared scheduler
     with dask_client(workers, scheduler) as client:
@@ -637,13 +628,6 @@ def export_unit(spec: Any, unit: int, folder: Path) -> list[str]:
     """Write unit ``unit``'s hardware file and scenario files (``batch.single_unit_hardware``) into ``folder``,
     which follows the rule of every seca output folder (replaced only when new, empty or seca's own, atomically:
     :func:`seca.files.output.write_folder`); the ``seca simulate`` commands that rerun it (shell-quoted)."""
-    import shlex
-
-    import tomli_w
-
-    from seca.errors import HardwareError
-    from seca.files.output import write_folder
-    from seca.simulation.batch import single_unit_hardware
 
     if not 0 <= unit < int(spec.samples):
         raise HardwareError("--unit", f"a unit of the sweep, 0 to {int(spec.samples) - 1}", f"got {unit}")

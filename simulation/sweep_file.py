@@ -19,13 +19,18 @@ import os
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
+from scipy.special import ndtr, ndtri
 
 from seca.errors import HardwareError
+from seca.files.paths import REPO_ROOT
 from seca.files.terminal import show
-from seca.hardware.fields import ALLOW_IMPLAUSIBLE
+from seca.hardware.fields import ALLOW_IMPLAUSIBLE, FIELDS
+from seca.hardware.file import _to_si
+from seca.simulation.simulate import load_scenario, plant_effects
 
 #: the toleranced parameters a sweep may name, in their fixed order (the draw slots): name -> (hardware keys it
 #: scales, what it is). ``k_t`` scales the torque and the back-EMF constant together (one magnet and winding:
@@ -97,7 +102,6 @@ class Tolerance:
 
     def deviation(self, u: float) -> float:
         """d for a uniform number u in (0, 1), by the inverse distribution function."""
-        from scipy.special import ndtr, ndtri  # the normal CDF and its inverse
 
         if self.distribution == "normal":
             return float(self.mean + self.sigma * ndtri(u))
@@ -252,8 +256,6 @@ def _range(source: str, key: str, table: Any, low: float, high: float, extra: tu
 
 def _scenario(source: str, folder: Path, name: str, table: Any) -> tuple[Path | None, dict[str, Any]]:
     """A scenario: ``file = "x.toml"`` (relative to the sweep file) or inline tables; the example by default."""
-    from seca.files.paths import REPO_ROOT
-    from seca.simulation.simulate import load_scenario
 
     key = f"scenario.{name}"
     table = _table(source, key, {} if table is None else table)
@@ -403,9 +405,6 @@ def _check_trajectory(source: str, name: str, trajectory: Any) -> None:
 def _check_scenario(source: str, name: str, scenario: dict[str, Any], nominal: dict[str, float]) -> None:
     """What a sweep can check before any run: the mismatch keys and values, the ``[plant]`` effects (their keys
     and ranges, simulate.plant_effects) and no ``[fault]`` (a sweep simulates healthy units)."""
-    from types import SimpleNamespace
-
-    from seca.simulation.simulate import plant_effects
 
     key = f"scenario.{name}"
     if scenario.get("fault"):
@@ -496,8 +495,6 @@ def _calibrated(source: str, table: Any, mode: str, tolerances: tuple[Tolerance,
 def _nominal(source: str, hardware: Path) -> tuple[str, dict[str, float]]:
     """The nominal hardware file's text and its values in SI units by qualified key (``plate.k_p``), the per-key
     conversion of :mod:`seca.hardware.file` without its gain defaults (which derive, and import SymPy)."""
-    from seca.hardware.fields import FIELDS
-    from seca.hardware.file import _to_si
 
     try:
         with hardware.open("rb") as stream:
@@ -528,7 +525,6 @@ def draw_unit(spec: SweepSpec, index: int) -> dict[str, float]:
     """Unit ``index``'s drawn values, by :meth:`SweepSpec.parameter_names`: each tolerance's factor x / x_nom
     (of its first hardware key), ``temperature_c`` (deg C, uniform over the range), ``mu`` (uniform) and, per
     unit, each calibrated value's measurement factor 1 + e, e ~ N(0, sigma). They depend only on (seed, index)."""
-    from scipy.special import ndtri
 
     u = uniform_numbers(spec.seed, index)
     slots = {name: k for k, name in enumerate((*TOLERANCES, *CONDITIONS, *(f"{n}_measurement" for n in TOLERANCES)))}

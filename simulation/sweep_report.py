@@ -14,8 +14,12 @@ from __future__ import annotations
 import io
 from typing import Any
 
+import matplotlib
+import matplotlib.pyplot as plt
 import numpy as np
 
+from seca.codegen.render import template_environment
+from seca.simulation.plots import _METADATA, STYLE
 from seca.simulation.sweep import SweepFolder
 from seca.simulation.sweep_summary import CONFIDENCE, PERCENTILES, dumps
 
@@ -25,17 +29,14 @@ FIGURE_FORMATS = ("png", "svg")
 
 
 def _pyplot() -> Any:
-    import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     return plt
 
 
 def _figure_bytes(figure: Any, extension: str) -> bytes:
     """The figure as bytes; saved under the style too (the SVG hash salt is read when saving: fixed ids)."""
-    from seca.simulation.plots import _METADATA, STYLE
 
     buffer = io.BytesIO()
     with _pyplot().rc_context(STYLE):
@@ -56,7 +57,6 @@ def _save(folder: SweepFolder, figure: Any, name: str) -> list[str]:
 
 def tornado_figure(document: dict[str, Any]) -> Any:
     """One row per metric: Spearman's rho of the most influential tolerances; Sobol S1/ST beside when present."""
-    from seca.simulation.plots import STYLE
 
     plt = _pyplot()
     metrics = document["metrics"]
@@ -105,7 +105,6 @@ def _sobol_axis(axis: Any, rows: list[dict[str, Any]], title: str) -> None:
 
 def distributions_figure(document: dict[str, Any]) -> Any:
     """One row per metric: the histogram and the empirical CDF with the 5 % and 95 % percentiles marked."""
-    from seca.simulation.plots import STYLE
 
     plt = _pyplot()
     metrics = [m for m in document["metrics"] if "histogram" in document["distributions"][m]]
@@ -143,7 +142,6 @@ def _number(value: Any, digits: int = 4) -> str:
 
 def write_report(folder: SweepFolder, document: dict[str, Any]) -> list[str]:
     """summary.json, the figures, report.md and report.html into the sweep's folder; the names written."""
-    from seca.codegen.render import template_environment
 
     names = _save(folder, tornado_figure(document), "tornado")
     names += _save(folder, distributions_figure(document), "distributions")

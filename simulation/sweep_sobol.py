@@ -18,8 +18,12 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from scipy.special import ndtri
 
-from seca.simulation import sweep_summary
+from seca.errors import AuditFailedError, HardwareError
+from seca.hardware.fields import implausible_allowed
+from seca.simulation import batch, sweep_summary
+from seca.simulation.sweep_file import TOLERANCES
 
 #: keeps a uniform number off 0 and 1, where a normal's inverse distribution function is infinite
 _EDGE = 2.0**-53
@@ -42,7 +46,6 @@ def drawn_values(spec: Any, names: Sequence[str], u: np.ndarray) -> dict[str, fl
     """A unit's drawn values for the uniform numbers ``u`` (one per name), the others at their median: the
     mapping of ``draw_unit`` (each tolerance's factor x / x_nom, the temperature and mu uniform over their
     ranges, per_unit each measurement's factor 1 + sigma ndtri(u))."""
-    from seca.simulation.sweep_file import TOLERANCES
 
     given = dict(zip(names, np.clip(u, _EDGE, 1.0 - _EDGE), strict=True))
     drawn: dict[str, float] = {}
@@ -52,7 +55,6 @@ def drawn_values(spec: Any, names: Sequence[str], u: np.ndarray) -> dict[str, fl
     for name, (low, high) in (("temperature_c", spec.temperature), ("mu", spec.mu)):
         drawn[name] = float(low + (high - low) * given.get(name, 0.5))
     if getattr(spec, "measurement_error", None):
-        from scipy.special import ndtri
 
         for name, sigma in spec.measurement_error.items():
             drawn[f"{name}_measurement"] = float(1.0 + sigma * ndtri(given.get(f"{name}_measurement", 0.5)))
@@ -63,9 +65,6 @@ def design_units(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str, np.n
     """The float metrics of every scenario of the sweep for units with the given drawn values, each scenario
     integrated as one batch (the pieces of ``batch.run_units``: the unit's scenario and, per_unit, its measured
     parameters); a unit whose measured file is refused has NaN metrics."""
-    from seca.audit import AuditFailedError
-    from seca.errors import HardwareError
-    from seca.simulation import batch
     backend = batch.nominal_backend(spec)
     params: list[Any] = []
     for drawn in draws:
@@ -97,7 +96,6 @@ def design_units(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str, np.n
 
 def _chunk(spec: Any, names: Sequence[str], points: np.ndarray) -> dict[str, np.ndarray]:
     """One task (on a worker): the design points' metrics, under the spec's plausibility rule."""
-    from seca.hardware.fields import implausible_allowed
 
     with implausible_allowed(bool(getattr(spec, "allow_implausible", False))):
         return design_units(spec, [drawn_values(spec, names, row) for row in points])

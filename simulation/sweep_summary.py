@@ -17,6 +17,7 @@ sweep file's tolerances), the metrics ``<scenario>.<metric>_<unit>`` (floats) an
 
 from __future__ import annotations
 
+import json
 import math
 import shlex
 from collections.abc import Sequence
@@ -24,6 +25,9 @@ from pathlib import PurePath
 from typing import Any
 
 import numpy as np
+from SALib.analyze import sobol as sobol_analysis_of
+from SALib.sample import sobol as sobol_sampling
+from scipy.stats import binomtest, spearmanr
 
 from seca.files.terminal import show
 
@@ -76,7 +80,6 @@ def distribution(values: np.ndarray, bins: int = HISTOGRAM_BINS) -> dict[str, An
 
 def binomial_yield(passed: np.ndarray, confidence: float = CONFIDENCE) -> dict[str, Any]:
     """k of n units pass: the yield k/n and its exact two-sided Clopper-Pearson interval at ``confidence``."""
-    from scipy.stats import binomtest
 
     passed = np.asarray(passed, dtype=bool)
     units, count = int(passed.size), int(passed.sum())
@@ -95,7 +98,6 @@ def rank_correlations(table: Table, parameters: Sequence[str], metric: str) -> l
     is finite, and the correlation ratio eta^2 (:func:`correlation_ratio`: rho misses an effect of both signs, as
     of a kiss point off either way on an absolute error); sorted by |rho|, largest first. A parameter that does
     not vary (no tolerance) has rho None, last."""
-    from scipy.stats import spearmanr
 
     y = np.asarray(table[metric], dtype=float)
     keep = np.isfinite(y)
@@ -135,21 +137,19 @@ def sobol_problem(names: Sequence[str], bounds: Sequence[tuple[float, float]]) -
 
 def sobol_design(problem: dict[str, Any], base_samples: int, seed: int) -> np.ndarray:
     """The Saltelli design of SALib: base_samples x (D + 2) points (first and total order, no second order)."""
-    from SALib.sample import sobol
 
-    return sobol.sample(problem, base_samples, calc_second_order=False, seed=seed)
+    return sobol_sampling.sample(problem, base_samples, calc_second_order=False, seed=seed)
 
 
 def sobol_indices(problem: dict[str, Any], outputs: np.ndarray, seed: int,
                   confidence: float = CONFIDENCE) -> list[dict[str, Any]]:
     """S1 and ST of one metric over the Saltelli design (SALib's estimators, bootstrap confidence intervals),
     sorted by ST, largest first. Points whose metric is not finite make the indices undefined: None."""
-    from SALib.analyze import sobol
 
     outputs = np.asarray(outputs, dtype=float)
     if not np.all(np.isfinite(outputs)) or np.ptp(outputs) == 0:
         return [{"parameter": n, "S1": None, "S1_conf": None, "ST": None, "ST_conf": None} for n in problem["names"]]
-    result = sobol.analyze(problem, outputs, calc_second_order=False, conf_level=confidence, seed=seed,
+    result = sobol_analysis_of.analyze(problem, outputs, calc_second_order=False, conf_level=confidence, seed=seed,
                            print_to_console=False)
     rows = [{"parameter": name, "S1": float(result["S1"][i]), "S1_conf": float(result["S1_conf"][i]),
              "ST": float(result["ST"][i]), "ST_conf": float(result["ST_conf"][i])}
@@ -279,6 +279,5 @@ def json_ready(value: Any) -> Any:
 
 def dumps(document: dict[str, Any]) -> str:
     """summary.json: strict JSON (no NaN), keys in the document's order, a final newline."""
-    import json
 
     return json.dumps(json_ready(document), indent=2, allow_nan=False) + "\n"

@@ -39,9 +39,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.optimize import minimize
+from scipy.stats import qmc
 
 from seca.errors import HardwareError
 from seca.files.terminal import show
+from seca.simulation.backends import Backend
 from seca.simulation.simulate import (
     FREE_SPACE_CONTROLLERS,
     free_space_metrics,
@@ -180,8 +183,6 @@ def tune_controller(backend: Any, scenario: dict[str, Any], variant: str, budget
     the defaults and a Halton sample of the box (half of them, counting plant runs: a point outside the bandwidth
     bound is skipped), then SciPy's bounded Nelder-Mead from the best point so far (the rest, counting function
     calls). The best feasible run found is the result."""
-    from scipy.optimize import minimize
-    from scipy.stats import qmc
 
     names = SEARCH_SPACE[variant]
     history: list[dict[str, Any]] = []
@@ -338,7 +339,6 @@ def tune_command(hardware: Path, scenario_path: Path, gains_path: Path, retune: 
                  controllers: tuple[str, ...] = FREE_SPACE_CONTROLLERS) -> tuple[dict[str, Any], dict]:
     """`seca simulate tune`: tune (or reuse the gains file), then evaluate tuned and default gains on the
     scenario's trajectory over its mismatch draws. Returns the document and the tuned runs of draw 0."""
-    from seca.simulation.backends import Backend
 
     scenario = load_scenario(scenario_path)
     values = settings(scenario, scenario_path.name)

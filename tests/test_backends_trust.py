@@ -67,7 +67,7 @@ def test_a_planted_folder_at_the_old_predictable_path_is_never_imported(
     """The old `$TMPDIR/seca-sim-<sha16>-double`, planted with a manifest whose hashes are even right."""
     shared_tmp = tmp_path / "shared-tmp"
     monkeypatch.setattr(tempfile, "tempdir", str(shared_tmp))
-    old_digest = hashlib.sha256(REFERENCE.read_bytes() + backends._generator_digest().encode()).hexdigest()[:16]
+    old_digest = hashlib.sha256(REFERENCE.read_bytes() + backends.generator_digest().encode()).hexdigest()[:16]
     planted = shared_tmp / f"seca-sim-{old_digest}-double"
     pwned = tmp_path / "PWNED"
     module = planted_module(pwned)
@@ -183,7 +183,9 @@ def run_python(code: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False)
 
 
-def test_importing_the_simulator_backend_does_not_import_sympy() -> None:
+def test_importing_the_plant_does_not_import_sympy() -> None:
+    """The plant and the monitor need no derivation (the backend does: it generates the controller)."""
     probe = "import sys, {}; print('sympy' in sys.modules)"
-    assert run_python(probe.format("seca.simulation.backends")).stdout.strip() == "False"
+    assert run_python(probe.format("seca.simulation.plant")).stdout.strip() == "False"
+    assert run_python(probe.format("seca.simulation.monitor")).stdout.strip() == "False"
     assert run_python(probe.format("seca.pipeline.generate")).stdout.strip() == "True"  # control

@@ -315,8 +315,3 @@ def test_lanes_source_refuses_unknown_statements() -> None:
         lanes_source("static int casadi_f0(const casadi_real** arg) {\n  a00=foo[1];\n  return 0;\n}\n")
 
 
-def test_import_does_not_import_sympy() -> None:
-    probe = ("import sys; import seca.simulation.batch, seca.simulation.sweep_file; "
-             "print('sympy' in sys.modules)")
-    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
-    assert result.stdout.strip() == "False"

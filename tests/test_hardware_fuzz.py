@@ -37,8 +37,9 @@ from seca.audit.rules import validate
 from seca.codegen.context import derived_constant_values
 from seca.derivation.defaults import parse_hardware
 from seca.errors import HardwareError
-from seca.hardware.fields import FIELDS, PLAUSIBLE, implausible_allowed, in_range_unit
+from seca.hardware.fields import FIELDS, PLAUSIBLE, implausible_allowed
 from seca.hardware.file import Hardware
+from seca.hardware.plausible import in_range_unit
 from seca.pipeline.generate import generate_files
 
 #: wall time allowed for one file (parse + validate in double and float); typical is 0.2-0.3 s

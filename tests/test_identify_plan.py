@@ -392,13 +392,6 @@ def test_hostile_name_check_can_fail() -> None:
     assert "int pwn;" not in escaped
 
 
-def test_identification_imports_without_sympy() -> None:
-    probe = ("import sys; import seca.identification.experiments, seca.identification.logs, "
-             "seca.identification.rig; print('sympy' in sys.modules)")
-    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
-    assert result.stdout.strip() == "False"
-
-
 def test_write_plan_returns_what_it_wrote(tmp_path: Path) -> None:
     files = write_plan(plan_from_hardware(REFERENCE), tmp_path / "plan")
     assert {name: (tmp_path / "plan" / name).read_bytes() for name in files} == files

@@ -130,7 +130,7 @@ def test_the_code_digest_covers_the_simulator_and_the_generator(monkeypatch: pyt
 
     digest = sweep.code_digest()
     assert re.fullmatch(r"[0-9a-f]{64}", digest) and sweep.code_digest() == digest
-    monkeypatch.setattr(backends, "_generator_digest", lambda: "another generator")
+    monkeypatch.setattr(backends, "generator_digest", lambda: "another generator")
     assert sweep.code_digest() != digest
     monkeypatch.undo()
     original = Path.read_bytes
@@ -212,7 +212,7 @@ def test_sensitivity_refusals(tmp_path: Path, text: str, field: str, rule: str) 
 
 def _captured_sobol(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, *flags: str) -> int | None:
     """The base sample count `seca sweep` passes on to its summary (the sweep itself stubbed out)."""
-    import seca.cli.main
+    import seca.cli.sweep
 
     seen: list[int | None] = []
 
@@ -224,7 +224,7 @@ def _captured_sobol(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, *flags: str
         raise DoneError
 
     monkeypatch.setattr(sweep, "run_sweep", lambda *args, **kwargs: None)
-    monkeypatch.setattr(seca.cli.main, "_sweep_document", summary)
+    monkeypatch.setattr(seca.cli.sweep, "_sweep_document", summary)
     path = sweep_text(tmp_path, '[sensitivity]\nmethod = "sobol"\nbase_samples = 32\n')
     with pytest.raises(DoneError):
         main(["sweep", str(path), "--out", str(tmp_path / "out"), "--quiet", *flags])

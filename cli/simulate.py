@@ -1,0 +1,111 @@
+"""`seca simulate free-space | engagement | tune`: the generated controller on the full-order plant."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from seca.errors import HardwareError
+from seca.files import paths
+from seca.files.terminal import show
+from seca.simulation import plots, simulate, tuning
+
+
+def _monitor_line(summary: dict) -> str:
+    causes = ", ".join(f"{k} {v}" for k, v in summary["violations_by_cause"].items() if v)
+    return (f"dV <= -K z^2 T_s in {100 * summary['bound_holds_fraction']:.2f} % of samples, within the stated slack "
+            f"in {100 * summary['bound_holds_within_slack_fraction']:.2f} %; worst violation "
+            f"{summary['worst_violation']:.3g} J at {summary['worst_time_s']:.3f} s ({summary['worst_cause']})"
+            + (f"; violations: {causes}" if causes else ""))
+
+
+def _print_tuning(document: dict) -> None:
+    procedure = document["procedure"]
+    print(f"seca simulate tune: {show(Path(document['hardware']).name)}, gains in {show(document['gains_file'])}")
+    print(f"  bound: fastest nominal pole <= {procedure['bandwidth_bound_rad_s']:.0f} rad/s, peak |u| <= "
+          f"{procedure['voltage_budget_V']:.2f} V; {procedure['evaluations_per_gain']} evaluations per gain")
+    for label, key in (("tuned", "evaluation_tuned"), ("default gains", "evaluation_default")):
+        evaluation = document[key]
+        print(f"  {label}: stroke rms (mm), the scenario and {evaluation['draws']} mismatch draws (mean [min, max])")
+        for name, row in evaluation["spread"].items():
+            nominal = evaluation["nominal"][name]
+            print(f"    {name:<9} {nominal['rms_mm']:.4f}  {row['rms_mm_mean']:.4f} [{row['rms_mm_min']:.4f}, "
+                  f"{row['rms_mm_max']:.4f}]  peak {row['peak_voltage_max']:.2f} V")
+        for ordering, count in evaluation["orderings_rms"].items():
+            print(f"    ordering {ordering}: {count} of {evaluation['draws'] + 1}")
+    for name, row in document["tuned"].items():
+        if not row.get("within_bounds", True):
+            print(f"  warning: no gains of {name} met the bandwidth and voltage bounds; its defaults are reported")
+
+
+def _run_tune(args: argparse.Namespace) -> int:
+
+    if args.backend != "numpy":
+
+        raise HardwareError("--backend", "numpy for tune", "the tuned gains run in the generated NumPy controller "
+                            "(its Params); run seca simulate free-space --backend c for the generated C")
+    scenario = args.scenario or paths.REPO_ROOT / "examples" / "scenarios" / "free_space.toml"
+    document, runs = tuning.tune_command(args.hardware, scenario, args.gains, retune=args.retune)
+    if args.plot is not None:
+
+        document["figures"] = [str(f) for f in plots.free_space_figures(runs, args.plot, document["V_max"],
+                                                                        "fig6_free_space_tuned")]
+    if args.json:
+        sys.stdout.write(json.dumps(document, indent=2) + "\n")
+    else:
+        _print_tuning(document)
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+
+    if args.experiment == "tune":
+        return _run_tune(args)
+    scenario = args.scenario or paths.REPO_ROOT / "examples" / "scenarios" / f"{args.experiment.replace('-', '_')}.toml"
+    run = simulate.free_space if args.experiment == "free-space" else simulate.engagement
+    document, runs = run(args.hardware, scenario, args.backend, monitor=args.monitor)
+    if args.plot is not None:
+
+        if args.experiment == "free-space":
+            figures = plots.free_space_figures(runs, args.plot, document["V_max"])
+        else:
+            trajectory = simulate.load_scenario(scenario)["trajectory"]
+            modes = {"SLIP-READY": trajectory["approach_end"], "ENGAGE": trajectory["engage_start"]}
+            figures = plots.engagement_figures(runs, {f"mu={r['mu_true']}": r["mu_true"] for r in document["runs"]},
+                                               args.plot, document["V_max"], modes)
+            middle = document["runs"][len(document["runs"]) // 2]["mu_true"]  # Fig. 7 at one true mu
+            plain = simulate.engagement_without_adaptation(args.hardware, scenario, middle)
+            figures += plots.without_adaptation_figure(plain, f"mu={middle}", args.plot, document["V_max"], modes)
+        figures += plots.lyapunov_figures(runs, args.plot)
+        document["figures"] = [str(f) for f in figures]
+    if args.json:
+        sys.stdout.write(json.dumps(document, indent=2) + "\n")
+    elif args.experiment == "free-space":
+        print(f"seca simulate free-space: {show(args.hardware.name)}, backend {args.backend}")
+        for name, row in document["controllers"].items():
+            settle = "-" if row["settling_s"] is None else f"{row['settling_s']:.3f} s"
+            print(f"  {name:<9} rms {row['rms_mm']:.4f} mm  max {row['max_mm']:.4f} mm  settling {settle}  "
+                  f"peak {row['peak_voltage']:.2f} V  (encoder side: rms {row['motor_rms_mm']:.4f} mm, "
+                  f"max {row['motor_max_mm']:.4f} mm)")
+        print(f"  stroke error ordering (rms): {document['ordering_rms']}; (max): {document['ordering_max']}")
+        for name, summary in document.get("monitor", {}).items():
+            print(f"  monitor {name:<9} {_monitor_line(summary)}")
+    else:
+        print(f"seca simulate engagement: {show(args.hardware.name)}, backend {args.backend}")
+        for row in document["runs"]:
+            print(f"  mu {row['mu_true']:.3f}: mu_hat {row['mu_hat_final']:.4f} ({row['mu_error_percent']:.1f} %; "
+                  f"{row['mu_hat_error_vs_final_percent']:.1f} % off the true {row['mu_true_final']:.4f} at the end), "
+                  f"force rms error {row['requested_force_rms_error_N']:.0f} N "
+                  f"({row['requested_force_rms_error_percent']:.1f} %) against the requested F_nd, clutch torque "
+                  f"{row['clutch_torque_rms_error_Nm']:.1f} N m ({row['clutch_torque_rms_error_percent']:.1f} %), "
+                  f"{row['normal_force_rms_error_N']:.0f} N against the filtered reference")
+            if not row["mu_identifiable"]:
+                print(f"    warning: the motor moves slower than the friction band omega_eps (two encoder counts "
+                      f"per sample) in {100 * row['friction_band_fraction']:.0f} % of the late ENGAGE samples: "
+                      f"stick-slip friction is taken for r and mu_hat is not identifiable here (a finer encoder "
+                      f"widens what is; docs/simulation.md)")
+            if "monitor" in row:
+                print(f"    monitor: {_monitor_line(row['monitor'])}")
+    return 0

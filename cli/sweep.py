@@ -1,0 +1,119 @@
+"""`seca sweep`: the Monte Carlo over production tolerances, its summary and report, or one unit's files."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+from pathlib import Path
+
+from seca.errors import HardwareError
+from seca.files.terminal import show
+from seca.simulation import sweep, sweep_report, sweep_summary
+from seca.simulation.sweep import MAX_CHUNK_SIZE, check_scheduler, export_unit
+from seca.simulation.sweep_file import SPEC_ITEMS, load_sweep, sobol_base_samples
+from seca.simulation.sweep_sobol import sobol_analysis
+from seca.simulation.sweep_summary import dumps, terminal_lines
+
+
+def _count(option: str, text: str | None, lowest: int = 1, highest: int | None = None) -> int | None:
+    """An integer option given as text: None when absent, one-line refusal (exit 2) when not an integer in
+    [lowest, highest]."""
+    if text is None:
+        return None
+
+    try:
+        value = int(text, 10)
+    except ValueError:
+        value = None
+    if value is None or value < lowest or (highest is not None and value > highest):
+        rule = f"an integer >= {lowest}" if highest is None else f"an integer from {lowest} to {highest}"
+        raise HardwareError(option, rule, f"got {show(text)[:40]!r}")
+    return value
+
+
+#: the most worker processes --workers starts on this machine (each one a Python process with NumPy and CasADi)
+MAX_WORKERS = 64
+
+
+def _sweep_options(args: argparse.Namespace) -> dict[str, int | None]:
+
+    options = {"workers": _count("--workers", args.workers, 1, MAX_WORKERS),
+               "chunk_size": _count("--chunk-size", args.chunk_size, 1, MAX_CHUNK_SIZE),
+               "sobol": _count("--sobol", args.sobol, 2), "unit": _count("--unit", args.unit, 0)}
+    if options["sobol"] is not None:
+        sobol_base_samples("--sobol", options["sobol"])  # a power of 2 (the Sobol sequence's balance), bounded
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler)
+        if options["workers"] is not None:
+            raise HardwareError("--workers", "not with --scheduler", "the existing cluster has its own workers")
+    if (options["unit"] is None) != (args.export is None):
+        raise HardwareError("--unit" if options["unit"] is None else "--export", "--unit and --export go together",
+                            "give both to export one unit")
+    return options
+
+
+def _interrupted(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def run(args: argparse.Namespace) -> int:
+
+    options = _sweep_options(args)  # before anything is read or started
+
+    spec = load_sweep(args.sweep)
+    if options["unit"] is not None:
+        return _export_unit(args, spec, options["unit"])
+    out = args.out if args.out is not None else Path(f"sweep-{args.sweep.stem}")
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    workers = options["workers"] or cores or 1
+    previous = signal.signal(signal.SIGTERM, _interrupted)  # a kill stops the cluster as Ctrl-C does
+    try:
+        run = sweep.run_sweep(args.sweep, spec, out, workers=workers, scheduler=args.scheduler,
+                              chunk_size=options["chunk_size"], quiet=args.quiet or args.json)
+    except KeyboardInterrupt:
+        print(f"seca sweep: interrupted; the chunks written are kept in {show(out)}: the same command resumes",
+              file=sys.stderr)
+        return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    sobol = options["sobol"] if options["sobol"] is not None else spec.sobol  # the flag overrides [sensitivity]
+    document = _sweep_document(args, spec, run, sobol, workers)
+    if args.json:
+
+        sys.stdout.write(dumps(document))
+        return 0
+
+    where = args.scheduler or f"{workers} local worker{'s' if workers != 1 else ''}"
+    print(f"seca sweep: {show(args.sweep.name)}: {document['units']} units (chunks: {len(run.computed)} computed, "
+          f"{len(run.reused)} resumed) in {run.seconds:.1f} s on {show(where)} -> {show(out)}")
+    for line in terminal_lines(document):
+        print(line)
+    print(f"  report: {show(out / 'report.html')}, {show(out / 'report.md')}, {show(out / 'summary.json')}")
+    return 0
+
+
+def _sweep_document(args: argparse.Namespace, spec: object, run: object, sobol: int | None, workers: int) -> dict:
+    """The summary of the sweep's table (and of a Saltelli design with --sobol), written as the report."""
+
+    limits = {SPEC_ITEMS[item][1]: limit for item, limit in spec.spec.items()}  # type: ignore[attr-defined]
+    document = sweep_summary.summarize(run.table, spec.parameter_names(), str(args.sweep),  # type: ignore[attr-defined]
+                                       limits)
+    document["mode"] = spec.mode  # type: ignore[attr-defined]
+    if sobol is not None:
+
+        with sweep.dask_client(workers, args.scheduler) as client:
+            chunk = run.folder.identity.chunking.chunk_size  # type: ignore[attr-defined]
+            document["sobol"] = sobol_analysis(spec, sobol, client, chunk)
+    sweep_report.write_report(run.folder, document)  # type: ignore[attr-defined]
+    return document
+
+
+def _export_unit(args: argparse.Namespace, spec: object, unit: int) -> int:
+
+    commands = export_unit(spec, unit, args.export)
+    print(f"seca sweep: unit {unit} of {show(args.sweep.name)}: its hardware file and scenario in {show(args.export)}")
+    for command in commands:
+        print(f"  rerun: {show(command)}")
+    return 0
