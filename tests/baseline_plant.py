@@ -1,6 +1,6 @@
 """The plant of eqs (1)-(10) as it was before the effects beyond the controller's model were added (a frozen copy
 of simulation/plant.py at commit 0125b52): the reference that the plant with every effect switched off must
-reproduce bit for bit (tests/test_plant_effects.py)."""
+reproduce bit for bit (tests/simulation/test_plant_effects.py)."""
 
 from __future__ import annotations
 

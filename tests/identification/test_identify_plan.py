@@ -38,7 +38,7 @@ from seca.identification.experiments import (
 )
 from seca.identification.rig import force_scale, limits_ok
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 REFERENCE = REPO / "examples" / "hardware" / "seca_reference.toml"
 STRICT = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wdouble-promotion", "-Wconversion", "-Wshadow",
           "-Wstrict-prototypes", "-Wmissing-prototypes")

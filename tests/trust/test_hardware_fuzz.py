@@ -31,8 +31,8 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
-from test_hardware_refusals import REFERENCE, REFERENCE_TEXT, add_line, remove_key, set_value
 
+from hardware_text import REFERENCE, REFERENCE_TEXT, add_line, remove_key, set_value
 from seca.audit.rules import validate
 from seca.codegen.context import derived_constant_values
 from seca.derivation.defaults import parse_hardware

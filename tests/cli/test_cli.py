@@ -14,22 +14,12 @@ from pathlib import Path
 import pytest
 
 from seca.files import paths
+from seca_command import run_seca, seca_executable
 
 CLI_TIMEOUT_S = 120
 REFERENCE = tomllib.loads(paths.REFERENCE_HARDWARE.read_text(encoding="utf-8"))
 GENERATED_FILES = ("manifest.json", "c/seca_controller.h", "c/seca_monitors.h", "c/seca_controller.c",
                    "c/CMakeLists.txt", "c/seca_controller.mk", "numpy/seca_controller.py")
-
-
-def seca_executable() -> str:
-    """The `seca` console script of the running interpreter (falls back to the one on PATH)."""
-    beside_python = Path(sys.executable).with_name("seca")
-    return str(beside_python) if beside_python.exists() else "seca"
-
-
-def run_seca(*arguments: str | Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([seca_executable(), *map(str, arguments)], capture_output=True, text=True,
-                          timeout=CLI_TIMEOUT_S, check=False)
 
 
 def sha256_of(path: Path) -> str:

@@ -129,7 +129,7 @@ def test_a_wrong_artefact_fails_exactly_its_obligations(correct: Premises, value
 
 
 def test_every_obligation_is_failed_by_some_mutation_here_or_in_test_audit() -> None:
-    """The mutations above plus the premise breaks of tests/test_audit.py cover every obligation."""
+    """The mutations above plus the premise breaks of tests/audit/test_audit.py cover every obligation."""
     import test_audit
 
     covered = set().union(*(expected for _, _, expected in MUTATIONS.values())) | set(test_audit.BREAKS)

@@ -9,6 +9,7 @@ import pytest
 from reduced_plant import ReducedPlant, closed_loop
 
 import support
+from inertia_mismatch import InertiaMismatchPlant, first_order_zoh
 
 MU_TRUE = 0.38
 
@@ -117,29 +118,6 @@ def test_mode_change_does_not_make_u_jump(module) -> None:
     assert runs[0][999] == runs[1][999]
 
 
-class _InertiaMismatchPlant(ReducedPlant):
-    """The reduced model (18) with the true inertia (1 + excess) J_bar and the nominal damping; friction, if any,
-    of exactly the controller's regressor shape phi_1 omega / max(|omega|, omega_eps) (24d)."""
-
-    excess: float = 0.2
-
-    def _rate(self, x: np.ndarray, u: float) -> np.ndarray:
-        p = self.params
-        theta, omega = x
-        friction = self.phi1 * omega / max(abs(omega), p.omega_eps) + (self.phi2 - p.q_damping) * omega
-        reaction = self.r * max(0.0, theta - p.theta_m_contact)
-        acceleration = (p.p_gain * u - p.q_damping * omega - friction - reaction) / p.J_m_bar
-        return np.array([omega, acceleration / (1.0 + self.excess)])
-
-
-def _first_order_zoh(signal: np.ndarray, coefficient: float) -> np.ndarray:
-    out, state = np.zeros_like(signal), 0.0
-    for k, value in enumerate(signal):
-        state += coefficient * (value - state)
-        out[k] = state
-    return out
-
-
 @pytest.mark.parametrize("case", ["free space", "in contact", "coulomb friction"])
 def test_dob_estimates_an_inertia_error_in_phase(generated, case: str) -> None:
     """(45)-(47) on a plant whose inertia is 20 % above J_bar, every other term known and frozen at the truth, no
@@ -155,7 +133,7 @@ def test_dob_estimates_an_inertia_error_in_phase(generated, case: str) -> None:
     p0 = module.DEFAULT_PARAMS
     coulomb = p0.phi1_0 if case == "coulomb friction" else 0.0
     p = dataclasses.replace(p0, phi1_0=coulomb, delta_1=0.0, delta_2=0.0, delta_1_dob=0.0, delta_2_dob=0.0)
-    plant = _InertiaMismatchPlant(p, mu=p.mu_0, phi1=coulomb, phi2=p.phi2_0, r=p.r_0, quantize=False)
+    plant = InertiaMismatchPlant(p, mu=p.mu_0, phi1=coulomb, phi2=p.phi2_0, r=p.r_0, quantize=False)
     start = p.theta_m_contact + 0.02 if case == "in contact" else 0.0
     plant.x[0] = start
     controller = module.Controller(params=p, variant="asmc_dob")
@@ -170,7 +148,7 @@ def test_dob_estimates_an_inertia_error_in_phase(generated, case: str) -> None:
         d_hat[k] = float(controller.state.d_hat)
         disturbance[k] = -plant.excess * p.J_m_bar * (plant.x[1] - speed_before) / p.T_s / p.p_gain
     paired = np.concatenate([[0.0, 0.0], (disturbance[1:-1] + disturbance[:-2]) / 2])
-    expected = _first_order_zoh(_first_order_zoh(paired, float(p.a_omega)), float(p.a_q))
+    expected = first_order_zoh(first_order_zoh(paired, float(p.a_omega)), float(p.a_q))
     late = slice(500, None)
     relative = np.sqrt(np.mean((d_hat[late] - expected[late]) ** 2) / np.mean(expected[late] ** 2))
     print(f"{case}: d_hat residual {relative:.4f} of the expected rms")

@@ -36,7 +36,7 @@ from seca.derivation.defaults import load_hardware
 from seca.files import escape
 from seca.hardware.file import Hardware
 
-TEMPLATES = Path(__file__).resolve().parents[1] / "codegen" / "templates"
+TEMPLATES = Path(__file__).resolve().parents[2] / "codegen" / "templates"
 BENIGN = "seca_reference.toml"
 BENIGN_OBLIGATION = "theorem2.tau_q"
 HOSTILE = {

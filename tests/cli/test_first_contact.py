@@ -190,7 +190,7 @@ def test_the_message_names_the_debian_package() -> None:
 def test_every_required_tool_is_in_the_package_list() -> None:
     """Each tool the tests ask require_tool for has its Debian package in debian-packages.txt."""
     used = set()
-    for path in Path(__file__).parent.glob("test_*.py"):
+    for path in Path(__file__).parents[1].rglob("test_*.py"):
         used |= set(re.findall(r'require_tool\("([^"]+)"\)', path.read_text(encoding="utf-8")))
     used -= {"seca-test-no-such-tool", "sh"}
     assert used, "no require_tool calls found: the pattern is stale"

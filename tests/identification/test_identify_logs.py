@@ -24,7 +24,7 @@ from seca.identification.experiments import plan_from_hardware, write_plan
 from seca.identification.logs import read_logs
 from seca.identification.rig import RigNoise, limits_ok, run_rig, scaled_hardware_text
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 REFERENCE = REPO / "examples" / "hardware" / "seca_reference.toml"
 
 

@@ -13,7 +13,6 @@ import os
 import re
 import shutil
 import subprocess
-import sys
 import time
 import tomllib
 from dataclasses import dataclass
@@ -21,6 +20,7 @@ from pathlib import Path
 
 import pytest
 
+from hardware_text import REFERENCE, REFERENCE_TEXT, add_line, key_line_index, remove_key, set_value
 from seca.audit.rules import validate
 from seca.codegen.context import derived_constant_values, parameter_values
 from seca.derivation.defaults import load_hardware, parse_hardware
@@ -29,18 +29,11 @@ from seca.files import paths
 from seca.files.output import write_folder
 from seca.hardware.fields import implausible_allowed
 from seca.pipeline.generate import generate_files
+from seca_command import seca_executable
 
-REFERENCE_TEXT = paths.REFERENCE_HARDWARE.read_text(encoding="utf-8")
-REFERENCE = tomllib.loads(REFERENCE_TEXT)
 CLI_TIMEOUT_S = 120
 BAD_FILE_NAME = "bad_hardware.toml"
 OUTPUT_NAME = "generated"
-
-
-def seca_executable() -> str:
-    """The `seca` console script of the running interpreter (falls back to the one on PATH)."""
-    beside_python = Path(sys.executable).with_name("seca")
-    return str(beside_python) if beside_python.exists() else "seca"
 
 
 SECA = seca_executable()
@@ -48,51 +41,12 @@ SECA = seca_executable()
 
 # --- editing the reference text ---------------------------------------------------------------------------------
 
-SECTION_HEADER = re.compile(r"^\s*\[([^\]]+)\]")
-
-
-def _key_line_index(lines: list[str], section: str, key: str) -> int:
-    """The index of the single ``key = ...`` line inside ``[section]``."""
-    current = None
-    found = []
-    key_line = re.compile(rf"^\s*{re.escape(key)}\s*=")
-    for index, line in enumerate(lines):
-        header = SECTION_HEADER.match(line)
-        if header:
-            current = header.group(1).strip()
-        elif current == section and key_line.match(line):
-            found.append(index)
-    assert len(found) == 1, f"expected one {key!r} line in [{section}], found {len(found)}"
-    return found[0]
-
-
-def set_value(text: str, section: str, key: str, toml_value: str) -> str:
-    """Rewrite the ``key = value`` line of ``[section]`` to ``key = toml_value`` (``toml_value`` is TOML text)."""
-    lines = text.splitlines(keepends=True)
-    lines[_key_line_index(lines, section, key)] = f"{key} = {toml_value}\n"
-    return "".join(lines)
-
 
 def rename_key(text: str, section: str, old_key: str, new_key: str) -> str:
     """Rename a key of ``[section]``, keeping its value and comment."""
     lines = text.splitlines(keepends=True)
-    index = _key_line_index(lines, section, old_key)
+    index = key_line_index(lines, section, old_key)
     lines[index] = re.sub(rf"^(\s*){re.escape(old_key)}", rf"\g<1>{new_key}", lines[index], count=1)
-    return "".join(lines)
-
-
-def remove_key(text: str, section: str, key: str) -> str:
-    lines = text.splitlines(keepends=True)
-    del lines[_key_line_index(lines, section, key)]
-    return "".join(lines)
-
-
-def add_line(text: str, section: str, line: str) -> str:
-    """Insert ``line`` right after the ``[section]`` header."""
-    lines = text.splitlines(keepends=True)
-    (header_index,) = [i for i, existing in enumerate(lines)
-                       if (m := SECTION_HEADER.match(existing)) and m.group(1).strip() == section]
-    lines.insert(header_index + 1, line + "\n")
     return "".join(lines)
 
 
@@ -103,7 +57,7 @@ def replace_once(text: str, old: str, new: str) -> str:
 
 def line_number_of(text: str, section: str, key: str) -> int:
     """1-based line number of ``key`` in ``[section]``."""
-    return _key_line_index(text.splitlines(keepends=True), section, key) + 1
+    return key_line_index(text.splitlines(keepends=True), section, key) + 1
 
 
 # --- numbers of the reference file, by hand ---------------------------------------------------------------------

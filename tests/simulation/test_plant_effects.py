@@ -261,12 +261,12 @@ def test_dob_alignment_with_a_one_sample_delay(generated, delayed: bool) -> None
     other: d_hat still equals Q[LPF[(d_k-1 + d_k-2) / 2]] of the total (the alignment holds; measured 0.16 % rms
     without the delay, 0.11 % with it), but against the inertia disturbance alone it is off by the delay's share
     (measured: 0.16 % without the delay, 55 % with it)."""
-    from test_controller_closed_loop import _first_order_zoh, _InertiaMismatchPlant
+    from inertia_mismatch import InertiaMismatchPlant, first_order_zoh
 
     module = support.load_module(generated("seca_heavy_duty.toml") / "numpy" / "seca_controller.py")
     p0 = module.DEFAULT_PARAMS
     p = dataclasses.replace(p0, phi1_0=0.0, delta_1=0.0, delta_2=0.0, delta_1_dob=0.0, delta_2_dob=0.0)
-    plant = _InertiaMismatchPlant(p, mu=p.mu_0, phi1=0.0, phi2=p.phi2_0, r=p.r_0, quantize=False)
+    plant = InertiaMismatchPlant(p, mu=p.mu_0, phi1=0.0, phi2=p.phi2_0, r=p.r_0, quantize=False)
     controller = module.Controller(params=p, variant="asmc_dob")
     n, w, amplitude = 1500, 2 * np.pi * 4.0, 0.5
     d_hat, inertia, total = np.zeros(n), np.zeros(n), np.zeros(n)
@@ -285,7 +285,7 @@ def test_dob_alignment_with_a_one_sample_delay(generated, delayed: bool) -> None
 
     def expected(disturbance: np.ndarray) -> np.ndarray:
         paired = np.concatenate([[0.0, 0.0], (disturbance[1:-1] + disturbance[:-2]) / 2])
-        return _first_order_zoh(_first_order_zoh(paired, float(p.a_omega)), float(p.a_q))
+        return first_order_zoh(first_order_zoh(paired, float(p.a_omega)), float(p.a_q))
 
     late = slice(500, None)
 

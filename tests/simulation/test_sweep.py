@@ -295,8 +295,8 @@ def test_bad_options_are_one_line_and_exit_2(arguments: tuple[str, ...], field: 
 
 @pytest.fixture(scope="module")
 def real_sweep(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """8 units of the reference hardware on a 0.5 s free-space trajectory (tests/test_batch.py's small sweep)."""
-    from test_batch import make_sweep
+    """8 units of the reference hardware on a 0.5 s free-space trajectory (tests/small_sweep.py)."""
+    from small_sweep import make_sweep
 
     return make_sweep(tmp_path_factory.mktemp("real"))
 
@@ -320,7 +320,7 @@ def test_real_sweep_is_the_same_for_any_workers_and_chunking(real_sweep: Path, t
 
 @pytest.mark.slow
 def test_seca_sweep_command_runs_resumes_and_exports_a_unit(real_sweep: Path, tmp_path: Path) -> None:
-    from test_cli import run_seca
+    from seca_command import run_seca
 
     out = tmp_path / "out"
     first = run_seca("sweep", real_sweep, "--out", out, "--workers", "2", "--chunk-size", "4")
@@ -432,7 +432,7 @@ def test_a_killed_seca_sweep_stops_its_cluster_and_resumes(real_sweep: Path, tmp
     import subprocess
     import time
 
-    from test_cli import seca_executable
+    from seca_command import seca_executable
 
     out = tmp_path / "out"
     process = subprocess.Popen([seca_executable(), "sweep", str(real_sweep), "--out", str(out), "--workers", "1",
@@ -453,7 +453,7 @@ def test_a_killed_seca_sweep_stops_its_cluster_and_resumes(real_sweep: Path, tmp
     assert [pid for pid in workers if Path(f"/proc/{pid}").exists()] == []
     written = len(list((out / "chunks").glob("chunk-*.parquet")))
     assert 1 <= written < 8
-    from test_cli import run_seca
+    from seca_command import run_seca
 
     again = run_seca("sweep", real_sweep, "--out", out)
     assert again.returncode == 0, again.stderr

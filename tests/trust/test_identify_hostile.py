@@ -19,7 +19,7 @@ from seca.identification import IdentificationError
 from seca.identification.experiments import plan_from_hardware, read_plan, write_plan
 from seca.identification.logs import log_csv_text, read_logs
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 REFERENCE = REPO / "examples" / "hardware" / "seca_reference.toml"
 TIMEOUT_S = 60
 
