@@ -22,7 +22,17 @@ import sympy as sp
 from pint import DimensionalityError, Quantity
 
 from seca.audit.rules import TIME_SCALE_MARGIN
-from seca.derivation import constants, exports, friction_estimate, gains, reduction, time_scales
+from seca.derivation import (
+    constants,
+    discretization,
+    evaluation,
+    exports,
+    friction_estimate,
+    gains,
+    law,
+    reduction,
+    time_scales,
+)
 from seca.derivation import controller as c
 from seca.derivation import full_model as fm
 from seca.derivation import symbols as s
@@ -62,7 +72,7 @@ class AuditContext:
         return self.number(constant.expression)
 
     def number(self, expression: sp.Expr) -> float:
-        return float(exports.evaluate(expression, self.values))
+        return float(evaluation.evaluate(expression, self.values))
 
 
 @dataclass(frozen=True)
@@ -203,7 +213,7 @@ def check_no_self_locking(ctx: AuditContext) -> Verdict:
 
 # --- route A: the generated step, read back as continuous-time expressions -----------------------------------
 
-#: the safety layer's limited reference (controller.reference_limits) read as the reference itself: the proofs
+#: the safety layer's limited reference (safety.reference_limits) read as the reference itself: the proofs
 #: hold for a reference inside its limits; outside them the sample is DEGRADED, listed under NOT_PROVED
 _REFERENCE_INSIDE_LIMITS = {sp.Symbol(f"{name}_l", real=True): sp.Symbol(name, real=True)
                             for name in ("theta_md", "dtheta_md", "ddtheta_md")}
@@ -262,7 +272,7 @@ def generated_rates(ctx: AuditContext, composite: bool = True) -> dict[str, sp.E
 def _closed_loop_b(ctx: AuditContext) -> sp.Expr:
     """J_bar z' with z' differentiated from the generated z (route B) under the generated law (route A)."""
     z_rate = independent.error_rate_by_differentiation(generated_outputs(ctx)["z"])
-    return sp.expand(c.J_bar * z_rate.subs(s.u, generated_law(ctx)))
+    return sp.expand(law.J_bar * z_rate.subs(s.u, generated_law(ctx)))
 
 
 # --- section III: error system, control law, adaptation --------------------------------------------------------
@@ -271,8 +281,8 @@ def check_error_system(ctx: AuditContext) -> Verdict:
     """(21)-(22): the error system the law is solved from, with the generated domega_mr (route A), equals
     J_bar dz/dt obtained by differentiating the generated z along the reduced model (18) (route B)."""
     out = generated_outputs(ctx)
-    premise = ctx.premises.error_system.subs(c.domega_mr, out["domega_mr"])
-    derived = c.J_bar * independent.error_rate_by_differentiation(out["z"])
+    premise = ctx.premises.error_system.subs(law.domega_mr, out["domega_mr"])
+    derived = law.J_bar * independent.error_rate_by_differentiation(out["z"])
     return identity("J_bar z' = phi1 sgn + phi2' omega + phi0 + r theta_c + J_bar domega_mr - p (u + d)",
                     premise - derived, sp.Eq(sp.Symbol(r"\bar{J}_m \dot z"), ctx.premises.error_system))
 
@@ -280,9 +290,9 @@ def check_error_system(ctx: AuditContext) -> Verdict:
 def check_control_law(ctx: AuditContext) -> Verdict:
     """(23)-(27): the generated u* (route A) substituted into dz/dt differentiated from the model (route B) gives
     (27): the estimation errors times their regressors, -K z - M sat(z), -p (d_l - d_hat) - p d_h."""
-    target = ((c.phi1_true - c.phi1_hat) * c.s_omega + (c.phi2_true - c.phi2_hat) * c.omega
-              + (c.r_true - c.r_hat) * c.theta_c + (c.phi0_true - c.phi0_hat) - c.K * c.z - c.M * c.sat_z
-              - c.p_gain * (c.d_l - c.d_hat) - c.p_gain * c.d_h)
+    target = ((law.phi1_true - law.phi1_hat) * law.s_omega + (law.phi2_true - law.phi2_hat) * law.omega
+              + (law.r_true - law.r_hat) * law.theta_c + (law.phi0_true - law.phi0_hat)
+              - law.K * law.z - law.M * law.sat_z - law.p_gain * (law.d_l - law.d_hat) - law.p_gain * law.d_h)
     return identity("closed loop (27)", _closed_loop_b(ctx) - target, sp.Eq(sp.Symbol("u"), generated_law(ctx)))
 
 
@@ -292,10 +302,10 @@ def check_adaptation_identity(ctx: AuditContext) -> Verdict:
     (33)) dV/dt has no estimation-error terms: -K z^2 - M z sat(z) - p d_h z. With the composite terms as
     generated it has exactly one more: p d_hat sum_i (gamma_d,i / gamma_i) theta_tilde_i Q[Y_i] (the DOB-driven
     part, whose sign theorem1.composite settles)."""
-    z_rate = _closed_loop_b(ctx).subs(c.d_l, c.d_hat) / c.J_bar
-    claim = -c.K * c.z**2 - c.M * c.z * c.sat_z - c.p_gain * c.d_h * c.z
+    z_rate = _closed_loop_b(ctx).subs(law.d_l, law.d_hat) / law.J_bar
+    claim = -law.K * law.z**2 - law.M * law.z * law.sat_z - law.p_gain * law.d_h * law.z
     plain_law = independent.lyapunov_rate(z_rate, generated_rates(ctx, composite=False)) - claim
-    composite_term = c.p_gain * c.d_hat * sum(
+    composite_term = law.p_gain * law.d_hat * sum(
         sp.Symbol(independent.DOB_GAINS[n], real=True) / sp.Symbol(independent.GAINS[n], real=True)
         * (sp.Symbol(independent.TRUE[n], real=True) - sp.Symbol(n, real=True)) * independent.regressor(n, True)
         for n in independent.ESTIMATES)
@@ -315,7 +325,7 @@ def check_theorem1_inequality(ctx: AuditContext) -> Verdict:
     z, D, K, M, delta, sigma = (sp.Symbol(n, real=True) for n in ("z", "D", "K", "M", "delta", "sigma"))
     v_dot_sign = -K * z**2 - M * sp.Abs(z) - D * z
     sign_law = prove(v_dot_sign <= -K * z**2, [sp.Abs(D) <= M])
-    sat = generated_outputs(ctx)["sat_z"].subs({c.z: z, c.sigma: sigma, c.delta: delta})  # as generated
+    sat = generated_outputs(ctx)["sat_z"].subs({law.z: z, law.sigma: sigma, law.delta: delta})  # as generated
     v_dot_sat = -K * z**2 - M * z * sat - D * z
     band = [sp.Abs(z) * M >= sp.Abs(D) * (sigma + delta), sp.Abs(z) * (M - sp.Abs(D)) >= sp.Abs(D) * delta]
     sat_law = prove(v_dot_sat <= -K * z**2, [sp.Abs(D) < M, delta > 0, sigma > 0, *band])
@@ -401,7 +411,7 @@ def check_dob(ctx: AuditContext) -> Verdict:
     out = generated_outputs(ctx)
     a_q = sp.Symbol("a_q", real=True)
     structure = [name for name, state_name, signal in (
-        ("omega_f_new", "omega_f", c.omega), ("theta_c_f_new", "theta_c_f", sp.Symbol("theta_c_path_new", real=True)),
+        ("omega_f_new", "omega_f", law.omega), ("theta_c_f_new", "theta_c_f", sp.Symbol("theta_c_path_new", real=True)),
         ("s_omega_f_new", "s_omega_f", sp.Symbol("s_omega_path_new", real=True)))
         if not is_zero(out[name] - (c.state(state_name) + a_q * (signal - c.state(state_name))))]
     coefficient = ctx.number(ctx.premises.q_filter_coefficient)
@@ -434,7 +444,7 @@ def _required_dob_stage() -> dict[str, sp.Expr]:
     nominal = ((state("phi1_hat") * real["s_omega_path_new"] + state("phi2_hat") * real["omega_mid"]
                 + state("phi0_hat") + state("r_hat") * real["theta_c_path_new"]) / real["p_gain"]
                - real["u_path_new"])
-    acceleration = c.J_bar * (real["omega_f_new"] - state("omega_f")) / (real["p_gain"] * s.T_s)
+    acceleration = law.J_bar * (real["omega_f_new"] - state("omega_f")) / (real["p_gain"] * s.T_s)
     return {
         "v_raw": (s.theta_m - state("theta_prev")) / (s.T_s * real["elapsed"]),
         "omega_hat": low_pass("omega_hat", real["v_raw"]),
@@ -457,13 +467,13 @@ DOB_COMMITS = {"theta_prev": "theta_m", "omega_hat": "omega_hat", "u_prev": "u",
 
 def check_dob_alignment(ctx: AuditContext) -> Verdict:
     """(45)-(47) at the sample level: the backward-difference speed's change over two samples belongs to the
-    mean of the two held voltages (derived by :func:`seca.derivation.controller.dob_alignment`). The speed
+    mean of the two held voltages (derived by :func:`seca.derivation.discretization.dob_alignment`). The speed
     estimate low-passes that speed (a_omega), a linear filter, so the DOB's input path must be the same low-pass
     of (u_k-1 + u_k-2) / 2, its acceleration the change of the Q-filtered speed estimate over T_s times J_bar/p,
     and every other term of the nominal inverse evaluated at t_k-1 and low-passed the same way; each of these
     states must take the value its path computes (u_k-2 and v_k-1 the ones of one sample earlier). Any other
     pairing leaves a lag that the DOB reports as disturbance."""
-    residual, derived = c.dob_alignment()
+    residual, derived = discretization.dob_alignment()
     stage = ctx.premises.dob_stage
     problems = [name for name, required in _required_dob_stage().items()
                 if name not in stage or not is_zero(stage[name] - required)]
@@ -526,15 +536,15 @@ def composite_identity_holds(stages: tuple) -> bool:
     v = _composite_symbols()
     kappa = sp.Symbol("kappa", real=True)
     w = independent.parameter_error_regression()
-    quasi_static = {c.d_hat: c.d_l - w / c.p_gain, **{sp.Symbol(f, real=True): independent.regressor(n)
+    quasi_static = {law.d_hat: law.d_l - w / law.p_gain, **{sp.Symbol(f, real=True): independent.regressor(n)
                     for n, f in independent.FILTERED.items() if f}}
     ratios = {sp.Symbol(g, real=True): kappa * sp.Symbol(independent.GAINS[n], real=True)
               for n, g in independent.DOB_GAINS.items()}
-    z_rate = _closed_loop_b(ctx).subs(quasi_static) / c.J_bar
+    z_rate = _closed_loop_b(ctx).subs(quasi_static) / law.J_bar
     rates = {n: r.subs(quasi_static).subs(ratios) for n, r in generated_rates(ctx).items()}
     v_dot = independent.lyapunov_rate(z_rate, rates)
-    target = composite_form().subs({v["z"]: c.z, v["w"]: w, v["K"]: c.K, v["M"]: c.M, v["p"]: c.p_gain,
-                                    v["d_h"]: c.d_h, v["d_l"]: c.d_l, v["sat"]: c.sat_z})
+    target = composite_form().subs({v["z"]: law.z, v["w"]: w, v["K"]: law.K, v["M"]: law.M, v["p"]: law.p_gain,
+                                    v["d_h"]: law.d_h, v["d_l"]: law.d_l, v["sat"]: law.sat_z})
     identity_ok = is_zero(v_dot - target)
     return identity_ok
 
@@ -712,7 +722,7 @@ def check_tau_q(ctx: AuditContext) -> Verdict:
     value = float(tau_star.subs({sp.Symbol(k, positive=True): val for k, val in est.items()}))
     tau_q = ctx.values["tau_q"]
     constants = {k[0]: k[1] for k in ctx.premises.controller_constants}
-    gamma = ctx.number(constants["gamma_w"].subs({c.J_bar: ctx.premises.J_bar, c.p_gain: ctx.premises.p}))
+    gamma = ctx.number(constants["gamma_w"].subs({law.J_bar: ctx.premises.J_bar, law.p_gain: ctx.premises.p}))
     gamma_b = est["p"] / (est["c1"] * est["c2"])
     gamma_ok = abs(gamma - gamma_b) <= 1e-9 * abs(gamma_b)
     ok = 0 < tau_q < value and gamma_ok
@@ -958,7 +968,7 @@ OBLIGATIONS: tuple[Obligation, ...] = (
     _ob("error.system", "(21)-(22)", "identity", "open-loop error system", check_error_system,
         ("the error system the law is solved from, with the generated domega_mr",
          "d/dt of the generated z along the reduced model (18)"),
-        ((c.open_loop_error_system, generated_outputs),
+        ((law.open_loop_error_system, generated_outputs),
          (independent.error_rate_by_differentiation, independent.reduced_acceleration))),
     _ob("control.closed_loop", "(23)-(27)", "identity", "closed loop under the generated law", check_control_law,
         ("u* of the generated control stage (composite DOB term, phi0_hat)",
@@ -1006,7 +1016,7 @@ OBLIGATIONS: tuple[Obligation, ...] = (
     _ob("dob.sample_alignment", "(45)-(47)", "identity",
         "DOB: input and speed paths aligned at the sample level (ZOH, backward difference)", check_dob_alignment,
         ("the generated DOB stage and state commits", "the stage written out in the audit; J dv/dt by dsolve"),
-        ((c.discrete_stages,), (_required_dob_stage, c.dob_alignment))),
+        ((c.discrete_stages,), (_required_dob_stage, discretization.dob_alignment))),
     _ob("theorem2.young", "(53)-(56)", "inequality", "the bounds (55)-(56), c3 corrected", check_theorem2_young,
         ("c3, c4 as seca uses them", "z3: (51), (53), (54) bounded for all reals"), ((Premises,), (prove,))),
     _ob("theorem2.chain", "(56)-(57), (48)", "inequality", "negative definiteness under (48)", check_theorem2_chain,
@@ -1023,7 +1033,7 @@ OBLIGATIONS: tuple[Obligation, ...] = (
         ((reduction.xi, reduction.reaction_stiffness), (_quantity,))),
     _ob("units.controller", "(23)-(33), (46)", "units", "control law and adaptation laws are consistent",
         check_units_of_controller, ("the law, rates and DOB terms", "pint on the hardware units"),
-        ((c.control_law, c.adaptation_rates, c.dob_attribution_rates), (_quantity,))),
+        ((law.control_law, law.adaptation_rates, law.dob_attribution_rates), (_quantity,))),
     _ob("units.discrete_step", "(21)-(47)", "units",
         "the generated step: every local and every state field in its documented unit",
         check_units_of_discrete_step, ("the generated stages and the header's units", "pint, branch by branch"),

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from seca.derivation import constants, controller, engagement, friction_estimate, reduction
+from seca.derivation import constants, controller, engagement, friction_estimate, law, reduction
 from seca.derivation import full_model as fm
 from seca.derivation import symbols as s
 from seca.derivation.cache import derived
@@ -39,11 +39,11 @@ class Premises:
     mu_from_r: sp.Expr = field(default_factory=friction_estimate.mu_from_reaction_stiffness)
     mu_hat_rate: sp.Expr = field(default_factory=friction_estimate.mu_hat_rate)
     motor_angle_for_force: sp.Expr = field(default_factory=engagement.motor_angle_for_force)
-    error_system: sp.Expr = field(default_factory=controller.open_loop_error_system)
-    control_law: sp.Expr = field(default_factory=controller.control_law)
-    adaptation_rates: dict[str, sp.Expr] = field(default_factory=controller.adaptation_rates)
-    saturation: sp.Expr = field(default_factory=lambda: controller.saturation(controller.z))
-    dob_attribution: dict[str, sp.Expr] = field(default_factory=controller.dob_attribution_rates)
+    error_system: sp.Expr = field(default_factory=law.open_loop_error_system)
+    control_law: sp.Expr = field(default_factory=law.control_law)
+    adaptation_rates: dict[str, sp.Expr] = field(default_factory=law.adaptation_rates)
+    saturation: sp.Expr = field(default_factory=lambda: law.saturation(law.z))
+    dob_attribution: dict[str, sp.Expr] = field(default_factory=law.dob_attribution_rates)
     #: the derived constants of the step as generated: (name, expression, unit, equations, description)
     controller_constants: tuple = field(default_factory=constants.controller_constants)
     #: the Q-filter's coefficient a_q as codegen prints it (the constant of controller_constants)

@@ -23,8 +23,7 @@ from typing import Any
 import sympy as sp
 from sympy.core.function import AppliedUndef
 
-from seca.derivation import controller as c
-from seca.derivation import friction_estimate, reduction
+from seca.derivation import friction_estimate, law, reduction
 from seca.derivation import full_model as fm
 from seca.derivation import symbols as s
 
@@ -38,7 +37,7 @@ RENAME = {"b_viscous_m": "b_m", "lambda_z": "lam", "K_z": "K", "M_z": "M", "sigm
 def paper_law(expression: sp.Expr) -> sp.Expr:
     """The paper's law, as (18)-(27) state it: seca's friction offset phi0 (true value and estimate phi0_hat) is
     not in the paper, so it is set to zero (listed in :data:`EXTENSIONS`)."""
-    return expression.subs({c.phi0_true: 0, c.phi0_hat: 0})
+    return expression.subs({law.phi0_true: 0, law.phi0_hat: 0})
 
 
 def N(name: str) -> sp.Symbol:
@@ -87,9 +86,9 @@ def derived_relations() -> dict[str, tuple[sp.Basic | None, str]]:
     r_at_hat = to_printed(reduction.reaction_stiffness(s.mu_hat))
     T_a = N("k_a") * (N("theta_m") / N("N_g") - N("theta_a"))
     mu_rate = to_printed(friction_estimate.mu_hat_rate())
-    law = to_printed(paper_law(c.control_law()))
-    closed = to_printed(paper_law(c.closed_loop()).subs({c.r_true: N("r"), c.phi1_true: N("phi1")}))
-    rates = {k: to_printed(v) for k, v in c.adaptation_rates().items()}
+    printed_law = to_printed(paper_law(law.control_law()))
+    closed = to_printed(paper_law(law.closed_loop()).subs({law.r_true: N("r"), law.phi1_true: N("phi1")}))
+    rates = {k: to_printed(v) for k, v in law.adaptation_rates().items()}
     sgn = pr._namespace()["sgn"]
     z, d_tilde = N("z"), N("d_l_tilde")
     p, c1, c2 = N("p"), N("c1"), N("c2")
@@ -127,13 +126,13 @@ def derived_relations() -> dict[str, tuple[sp.Basic | None, str]]:
         "(21)": (_eq("z", N("e_m_dot") + N("lam") * N("e_m")), "definition"),
         "(22) omega_mr_dot": (_eq("omega_mr_dot", N("theta_md_ddot") + N("lam") * N("e_m_dot")),
                               "d/dt (dtheta_md + lambda e_m)"),
-        "(22)": (_eq(N("J_m_bar") * N("z_dot"), to_printed(paper_law(c.open_loop_error_system()))),
+        "(22)": (_eq(N("J_m_bar") * N("z_dot"), to_printed(paper_law(law.open_loop_error_system()))),
                  "(18) in dz/dt"),
         "(23)": (_eq("u", (N("u_r") + N("M") * sgn(z)) / p + N("u_d")), "the solved law grouped as (24a)-(24e)"),
-        **law_parts(law),
+        **law_parts(printed_law),
         "(25)": (_eq("r_hat", r_at_hat), "(19d) at mu_hat"),
         "(27)": (_eq(N("J_m_bar") * N("z_dot"), closed), "(22) under the law"),
-        "(29)": (sp.Eq(pr._namespace()["sat"](z), to_printed(c.saturation(c.z))),
+        "(29)": (sp.Eq(pr._namespace()["sat"](z), to_printed(law.saturation(law.z))),
                  "continuous boundary layer (seca)"),
         "(30)": (_eq("r_hat_dot", sp.Piecewise((rates["r_hat"], sp.Or(N("kappa") < 0,
                                                                         N("grad_kappa") * rates["r_hat"] <= 0)),
@@ -539,7 +538,7 @@ def _exact_witness(label: str, printed_relation: sp.Basic) -> dict[str, Any] | N
 @cache
 def derived_exact() -> dict[str, sp.Expr]:
     """The exact value a derived inequality bounds, where the print states it as an equation."""
-    closed = to_printed(paper_law(c.closed_loop()).subs({c.r_true: N("r"), c.phi1_true: N("phi1")}))
+    closed = to_printed(paper_law(law.closed_loop()).subs({law.r_true: N("r"), law.phi1_true: N("phi1")}))
     z, d = N("z"), N("d_l_tilde")
     sgn = pr._namespace()["sgn"]
     v_dot = sp.expand(z * closed.subs({N("r"): N("r_hat"), N("phi1"): N("phi1_hat"), N("phi2p"): N("phi2p_hat"),

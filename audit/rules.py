@@ -19,7 +19,7 @@ import mpmath
 import numpy as np
 import sympy as sp
 
-from seca.derivation import exports, reduction, time_scales
+from seca.derivation import evaluation, exports, reduction, time_scales
 from seca.derivation import symbols as s
 from seca.derivation.defaults import default_values, distance_from_reference
 from seca.errors import HardwareError
@@ -46,7 +46,7 @@ def _ratio(numerator: float, denominator: float) -> float:
 @cache
 def _compiled(expression: sp.Expr) -> tuple[tuple[str, ...], object]:
     """An expression in hardware symbols only, as an mpmath function of the fields it uses (built once)."""
-    full = exports.in_hardware_symbols(expression)
+    full = evaluation.in_hardware_symbols(expression)
     arguments = tuple(sorted(full.free_symbols, key=str))
     return tuple(map(str, arguments)), sp.lambdify(arguments, full, "mpmath")
 
@@ -221,7 +221,7 @@ def _key_names() -> dict[str, str]:
 
 def _drivers(expression: sp.Expr, values: dict[str, float]) -> list[str]:
     """The fields an expression depends on, the one furthest (in decades) from the reference hardware first."""
-    fields = {str(sym) for sym in exports.in_hardware_symbols(expression).free_symbols} & set(values)
+    fields = {str(sym) for sym in evaluation.in_hardware_symbols(expression).free_symbols} & set(values)
     return sorted(fields, key=lambda f: (-distance_from_reference(f, values[f]), f))
 
 

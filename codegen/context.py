@@ -13,16 +13,11 @@ from typing import Any
 import mpmath
 import sympy as sp
 
-from seca.derivation import controller, exports
+from seca.derivation import controller, evaluation, exports
 from seca.derivation.cache import derived
-from seca.derivation.controller import (
-    COUNT_CONSTANTS,
-    STATE_COMMIT,
-    STATE_DESCRIPTIONS,
-    STATE_FIELDS,
-    reacquisition_stage,
-)
+from seca.derivation.controller import STATE_COMMIT, STATE_DESCRIPTIONS, STATE_FIELDS, reacquisition_stage
 from seca.derivation.lyapunov import monitor_functions
+from seca.derivation.safety import COUNT_CONSTANTS
 from seca.hardware.checks import ValidationReport
 from seca.hardware.fields import FIELDS, gain_fields
 from seca.hardware.file import Hardware
@@ -48,7 +43,7 @@ def derived_constant_values(hardware: Hardware) -> dict[str, mpmath.mpf]:
     """Every derived constant at CONSTANT_DIGITS digits, from the hardware values taken as exact doubles."""
     values: dict[str, mpmath.mpf] = {}
     for constant in exports.derived_constants():
-        value = exports.evaluate(constant.expression, hardware.values, CONSTANT_DIGITS)
+        value = evaluation.evaluate(constant.expression, hardware.values, CONSTANT_DIGITS)
         values[constant.name] = mpmath.mpf(str(value)) if value.is_real else mpmath.nan
     return values
 

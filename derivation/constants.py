@@ -2,7 +2,7 @@
 
 Filter coefficients (ZOH, Sec. IV-A and (47)), the friction band and the jump limit of the measured angle, the
 initial estimates and projection bounds of (30)-(33), the weight gamma_w of (50) and the safety layer's limits
-(:func:`.controller.safety_constants`).
+(:func:`.safety.safety_constants`).
 """
 
 from __future__ import annotations
@@ -12,9 +12,10 @@ import sympy as sp
 from . import reduction
 from . import symbols as s
 from .cache import derived
-from .controller import reacquire_samples, safety_constants, zoh_coefficient
+from .discretization import zoh_coefficient
 from .gains import gain_symbol
 from .lyapunov import gamma_definition
+from .safety import reacquire_samples, safety_constants
 
 
 @derived

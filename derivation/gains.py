@@ -18,7 +18,7 @@ hand tuning. The rationale of each default:
   makes each estimate converge at the rate (gain x regressor^2 / K); the defaults give the rate rho = lambda / 20
   (twenty loop time constants) at the reference regressors below.
 - ``epsilon_dob``, ``delta_1_dob``, ``delta_2_dob``: the gains of the DOB attribution terms (see
-  :mod:`.controller`): rho / regressor_ref^2, the same rate from the DOB's prediction error.
+  :mod:`.law`): rho / regressor_ref^2, the same rate from the DOB's prediction error.
 
 The reference regressors are theta_ref = theta_m_contact / 4 (the compression of a quarter free stroke, about
 1.5 kN on the reference hardware), 1 for the friction sign, and omega_ref = lambda theta_m_contact / 10 (a free

@@ -11,6 +11,12 @@ import sympy as sp
 _positive = {"positive": True, "real": True}
 _nonnegative = {"nonnegative": True, "real": True}
 
+
+def real(name: str) -> sp.Symbol:
+    """A real symbol: a signal, estimate or derived constant of the controller (its name is its field name)."""
+    return sp.Symbol(name, real=True)
+
+
 # --- motor, (1a)-(2)
 R_m = sp.Symbol("R_m", **_positive)  # R_m, armature resistance
 L_m = sp.Symbol("L_m", **_positive)  # L_m, armature inductance

@@ -58,8 +58,8 @@ import tomli_w
 
 from seca.audit.rules import validate
 from seca.codegen.context import parameter_values
-from seca.derivation.controller import COUNT_CONSTANTS
 from seca.derivation.defaults import parse_hardware
+from seca.derivation.safety import COUNT_CONSTANTS
 from seca.errors import AuditFailedError, HardwareError
 from seca.files.output import folder_lock
 from seca.hardware.fields import implausible_allowed

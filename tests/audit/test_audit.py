@@ -15,6 +15,7 @@ import support
 from seca.audit.obligations import OBLIGATIONS, AuditContext, run
 from seca.audit.premises import NORMAL_FORCE, Premises
 from seca.derivation import controller as c
+from seca.derivation import law
 from seca.derivation import symbols as s
 from seca.derivation.defaults import load_hardware
 from seca.files import paths
@@ -61,9 +62,9 @@ BREAKS: dict[str, tuple[str, Premises | None, dict[str, float]]] = {
     "reduced.constants": ("J_bar as printed", premises_with(J_bar=s.J_m + s.J_a / s.N_g), {}),
     "static.no_self_locking": ("self-locking wedge, mu_max = 0.6", None, {"mu_max": 0.6}),
     "error.system": ("wrong sign of r theta_c",
-                     premises_with(error_system=default.error_system - 2 * c.r_true * c.theta_c), {}),
+                     premises_with(error_system=default.error_system - 2 * law.r_true * law.theta_c), {}),
     "control.closed_loop": ("wrong sign of K z in the generated u*", _stage_with(
-        "u_star", lambda e: e.subs(c.K, -c.K)), {}),
+        "u_star", lambda e: e.subs(law.K, -law.K)), {}),
     "theorem1.identity": ("missing adaptation term of r_hat in the generated step", _stage_with(
         "r_hat_new", lambda e: e.subs(sp.Symbol("epsilon_r", real=True), 0)), {}),
     "theorem1.composite": ("the DOB attribution of r_hat off (H2 broken)", None, {"epsilon_dob": 0.0}),
@@ -85,7 +86,7 @@ BREAKS: dict[str, tuple[str, Premises | None, dict[str, float]]] = {
     "theorem2.units": ("p = k_t (no /R_m)", premises_with(p=s.k_t), {}),
     "theorem2.tau_q": ("tau_q above tau_q*", None, {"tau_q": 5.0}),
     "units.controller": ("K z + J_bar z in the law (speed added to acceleration)", premises_with(
-        control_law=default.control_law + c.J_bar * c.z / c.p_gain), {}),
+        control_law=default.control_law + law.J_bar * law.z / law.p_gain), {}),
     "units.discrete_step": ("u_path documented in rad", premises_with(state_descriptions={
         **default.state_descriptions, "u_path": ("rad", "wrong unit")}), {}),
     "units.exports": ("Phi times R_c", premises_with(normal_force_gain=default.normal_force_gain * s.R_c), {}),
@@ -240,7 +241,7 @@ DOB_MISALIGNMENTS = {
     "friction sign of the low-passed speed": _dob_stage_with(
         "s_omega_path_new", lambda e: e.subs(sp.Symbol("v_raw", real=True), sp.Symbol("omega_hat", real=True))),
     "acceleration over T_s / 2": _dob_stage_with("d_hat_new", lambda e: e.subs(_t_s, _t_s / 2)),
-    "no acceleration term": _dob_stage_with("d_hat_new", lambda e: e.subs(c.J_bar, 0)),
+    "no acceleration term": _dob_stage_with("d_hat_new", lambda e: e.subs(law.J_bar, 0)),
     "u_k-2 committed from u": _commit_with("u_prev2", "u"),
     "acceleration against the last speed estimate": _dob_stage_with(
         "d_hat_new", lambda e: e.subs(c.state("omega_f"), c.state("omega_hat"))),
@@ -276,15 +277,15 @@ def _stages_with(name: str, change) -> tuple:
     ("a speed added to sat(z)'s outside branch only (with every value 1.3, |z| <= sigma: a lambdified "
      "conditional evaluates the inside branch and never sees it)",
      premises_with(discrete_stages=_stages_with("sat_z", lambda e: sp.Piecewise(
-         (e.args[0][0], e.args[0][1]), (e.args[1][0] + c.z, True))))),
+         (e.args[0][0], e.args[0][1]), (e.args[1][0] + law.z, True))))),
     ("z documented in rad (consistent sums, wrong committed unit)",
      premises_with(state_descriptions={**default.state_descriptions, "z": ("rad", "wrong unit")})),
     ("an angle compared with a speed, the angle a difference that is 0 at the test values (a computed 0 keeps "
-     "its unit)", premises_with(discrete_stages=_stages_with("s_omega", lambda e: c.omega / sp.Max(
+     "its unit)", premises_with(discrete_stages=_stages_with("s_omega", lambda e: law.omega / sp.Max(
          sp.Abs(_theta_m - c.state("theta_prev")), sp.Symbol("omega_eps", real=True))))),
     ("a voltage times a speed added to a speed behind a Piecewise whose first branch is a literal 0",
      premises_with(discrete_stages=_stages_with("omega_mid", lambda e: e + sp.Piecewise(
-         (0, c.z > 0), (c.state("u_prev"), True)) * c.omega))),
+         (0, law.z > 0), (c.state("u_prev"), True)) * law.omega))),
     ("a rad/V comparison inside a compound Piecewise condition",
      premises_with(discrete_stages=_stages_with("sat_z", lambda e: sp.Piecewise(
          (e.args[0][0], sp.And(e.args[0][1], _theta_m > c.state("u_prev"))), (e.args[1][0], True))))),

@@ -20,7 +20,7 @@ import support
 from seca.audit import independent
 from seca.audit.obligations import OBLIGATIONS, STATUSES, AuditContext, Obligation
 from seca.audit.premises import Premises
-from seca.derivation import controller as c
+from seca.derivation import law
 from seca.derivation import symbols as s
 from seca.derivation.defaults import load_hardware
 
@@ -95,7 +95,7 @@ MUTATIONS: dict[str, tuple[Callable[[Premises], Premises], dict[str, float], set
         lambda p: with_output(p, "phi0_hat_new", lambda e: e.subs(real("delta_0"), 0)), {},
         {"theorem1.identity", "theorem1.composite"}),
     "a factor 2 on K in the generated law": (
-        lambda p: with_output(p, "u_star", lambda e: e.subs(c.K, 2 * c.K)), {},
+        lambda p: with_output(p, "u_star", lambda e: e.subs(law.K, 2 * law.K)), {},
         {"control.closed_loop", "theorem1.identity", "theorem1.composite"}),
     "the generated sat(z) of the wrong sign": (
         lambda p: with_output(p, "sat_z", lambda e: -e), {}, {"theorem1.inequality"}),

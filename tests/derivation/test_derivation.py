@@ -12,7 +12,7 @@ import sympy as sp
 
 import support
 from seca.codegen.context import derived_constant_values
-from seca.derivation import engagement, exports, friction_estimate, reduction, time_scales
+from seca.derivation import engagement, evaluation, exports, friction_estimate, reduction, time_scales
 from seca.derivation import full_model as fm
 from seca.derivation import symbols as s
 from seca.derivation.defaults import load_hardware
@@ -106,7 +106,7 @@ def hardware_numbers(request: pytest.FixtureRequest) -> dict[str, mpmath.mpf]:
 def evaluate(expression: sp.Expr, numbers: dict[str, mpmath.mpf], **variables: object) -> mpmath.mpf:
     values = {sym: sp.Float(numbers[name], 40) for name, sym in s.HARDWARE_SYMBOLS.items()}
     values.update({getattr(s, name): sp.Float(value, 40) for name, value in variables.items()})
-    return mpmath.mpf(sp.N(exports.in_hardware_symbols(expression).subs(values), 40))
+    return mpmath.mpf(sp.N(evaluation.in_hardware_symbols(expression).subs(values), 40))
 
 
 def test_motor_angle_for_force_solves_the_full_static_equilibrium(hardware_numbers: dict) -> None:

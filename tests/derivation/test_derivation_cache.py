@@ -75,7 +75,7 @@ def test_saved_store_equals_a_fresh_derivation(saved: Path) -> None:
 def test_the_comparison_can_fail(saved: Path) -> None:
     """A store whose entry was altered (a sign flipped in the control law) differs from the fresh derivation."""
     store = cache.load()
-    key = next(k for k in store if k[0] == "seca.derivation.controller.control_law")
+    key = next(k for k in store if k[0] == "seca.derivation.law.control_law")
     with cache.fresh():
         assert resolve(key[0])(*key[1]) != -store[key]
 

@@ -1,4 +1,4 @@
-"""The fast paths of issue 11 give the answers of the slow ones: exports.evaluate by lambdify (against
+"""The fast paths of issue 11 give the answers of the slow ones: evaluation.evaluate by lambdify (against
 substitution + evalf and against hand formulas at 120 digits), the static gain table (against the derived
 gains), and the once-per-process results (callers get copies where the result is mutable)."""
 
@@ -14,7 +14,7 @@ import pytest
 import sympy as sp
 
 import support
-from seca.derivation import controller, exports, gains, reduction, time_scales
+from seca.derivation import evaluation, exports, gains, law, reduction, time_scales
 from seca.derivation import symbols as s
 from seca.derivation.defaults import load_hardware
 from seca.hardware.fields import gain_fields
@@ -34,8 +34,8 @@ def test_evaluate_agrees_with_substitution(hardware: str, digits: int) -> None:
     values = load_hardware(support.hardware_path(hardware)).values
     expressions = [c.expression for c in exports.derived_constants()] + validation_expressions()
     for expression in expressions:
-        fast = exports.evaluate(expression, values, digits)
-        slow = exports._evaluate_by_substitution(expression, values, digits)
+        fast = evaluation.evaluate(expression, values, digits)
+        slow = evaluation._evaluate_by_substitution(expression, values, digits)
         assert type(fast) is type(slow), expression  # a Float of the same precision, or both exactly 0
         assert not isinstance(slow, sp.Float) or fast._prec == slow._prec, expression
         assert abs(fast - slow) <= abs(slow) * sp.Float(10, digits) ** (1 - digits), expression
@@ -58,14 +58,14 @@ def test_evaluate_is_correctly_rounded_at_50_digits(hardware: str) -> None:
                 "J_m_bar": v["J_m"] + v["J_a"] / v["N_g"] ** 2}
     for name, value in hand.items():
         with mpmath.workdps(60):
-            fast = mpmath.mpf(str(exports.evaluate(constants[name], h, 50)))
+            fast = mpmath.mpf(str(evaluation.evaluate(constants[name], h, 50)))
             assert correctly_rounded(fast, 50) == correctly_rounded(value, 50), name
 
 
 def test_a_wrong_value_is_seen() -> None:
     """The comparisons above can fail: a value off in the 45th digit is outside one unit of the 50th."""
     values = load_hardware(support.hardware_path("seca_reference.toml")).values
-    value = exports.evaluate(s.beta, values, 50)
+    value = evaluation.evaluate(s.beta, values, 50)
     assert abs(value * (1 + sp.Float("1e-45", 50)) - value) > abs(value) * sp.Float(10, 50) ** -49
 
 
@@ -73,7 +73,7 @@ def test_a_wrong_value_is_seen() -> None:
 def test_non_finite_values_take_the_slow_path(expression: sp.Expr) -> None:
     """A complex, infinite or unknown-symbol value gives exactly what substitution + evalf gives."""
     values = dict(load_hardware(support.hardware_path("seca_reference.toml")).values, gap=0.0)
-    assert exports.evaluate(expression, values) == exports._evaluate_by_substitution(expression, values, 30)
+    assert evaluation.evaluate(expression, values) == evaluation._evaluate_by_substitution(expression, values, 30)
 
 
 def spec_rows(specs: object) -> list[tuple[str, str, str, str, str, str]]:
@@ -102,9 +102,9 @@ def test_gain_names_need_no_derivation() -> None:
 
 
 def test_adaptation_rates_are_a_new_dict_per_call() -> None:
-    rates = controller.adaptation_rates()
+    rates = law.adaptation_rates()
     rates["r_hat"] = sp.Integer(0)
-    assert controller.adaptation_rates()["r_hat"] != 0
+    assert law.adaptation_rates()["r_hat"] != 0
 
 
 def test_context_rows_are_copies() -> None:

@@ -255,7 +255,7 @@ def test_shipped_scenarios_switch_each_effect_by_a_known_key() -> None:
 
 @pytest.mark.parametrize("delayed", [False, True])
 def test_dob_alignment_with_a_one_sample_delay(generated, delayed: bool) -> None:
-    """The DOB's alignment (controller.dob_alignment, audit dob.sample_alignment) on the reduced model with J 20 %
+    """The DOB's alignment (discretization.dob_alignment, audit dob.sample_alignment) on the reduced model with J 20 %
     above J_bar (the setting of test_controller_closed_loop.test_dob_estimates_an_inertia_error_in_phase), with
     u_k applied one sample late. The delay is an input disturbance d = u_k-1 - u_k the DOB cannot tell from any
     other: d_hat still equals Q[LPF[(d_k-1 + d_k-2) / 2]] of the total (the alignment holds; measured 0.16 % rms

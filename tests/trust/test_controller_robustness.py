@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 import support
 from seca.audit.rules import validate
 from seca.codegen.context import CONSTANT_DIGITS, parameter_values
-from seca.derivation import exports
+from seca.derivation import evaluation, exports
 from seca.derivation.defaults import parse_hardware
 from seca.errors import HardwareError
 from seca.simulation.backends import VARIANT_CODES
@@ -481,7 +481,7 @@ def valid_values(factors: dict[tuple[str, str], float], alpha_deg: float, defaul
     values.update(hardware.values)
     derived = {c.name: c for c in exports.derived_constants()}
     for name in ROUND_TRIP_FIELDS:
-        values[name] = float(exports.evaluate(derived[name].expression, hardware.values, CONSTANT_DIGITS))
+        values[name] = float(evaluation.evaluate(derived[name].expression, hardware.values, CONSTANT_DIGITS))
     return values
 
 
