@@ -6,7 +6,9 @@ import math
 
 import pytest
 
+from seca.derivation import symbols as s
 from seca.derivation.defaults import parse_hardware
+from seca.derivation.gains import gain_symbol, gains
 from seca.errors import HardwareError
 from seca.files import paths
 
@@ -66,7 +68,6 @@ def test_every_default_has_its_declared_unit() -> None:
     import numpy as np
     import sympy as sp
 
-    from seca.derivation.gains import gains
     from seca.hardware.fields import FIELDS
     from seca.hardware.units import unit_registry
 
@@ -78,3 +79,11 @@ def test_every_default_has_its_declared_unit() -> None:
         value = sp.lambdify(variables, gain.default, [functions, "math"])(*(1.7 * units[v.name] for v in variables))
         assert ureg.Quantity(value).dimensionality == ureg(gain.unit).dimensionality, gain.key
         units[gain.field] = ureg(gain.unit)
+
+
+def test_gains_derived_from_hardware_symbols_only() -> None:
+    """Every default gain is a formula of hardware symbols and earlier gains (no free symbol left over)."""
+    known = set(s.HARDWARE_SYMBOLS.values())
+    for gain in gains():
+        assert gain.default.free_symbols <= known, gain.key
+        known.add(gain_symbol(gain.field))

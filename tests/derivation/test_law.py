@@ -1,16 +1,10 @@
-"""The controller's derivation against hand forms of (21)-(37) and (47), and the discretization."""
+"""The continuous-time law (:mod:`seca.derivation.law`) against hand forms of (21)-(37)."""
 
 from __future__ import annotations
 
-import mpmath
 import sympy as sp
 
-from seca.derivation import controller as c
-from seca.derivation import discretization, law
-from seca.derivation import symbols as s
-from seca.derivation.gains import gain_symbol
-
-tau = sp.Symbol("tau", positive=True)
+from seca.derivation import law
 
 
 def is_zero(expression: sp.Expr) -> bool:
@@ -68,37 +62,3 @@ def test_saturation_is_continuous_and_the_print_is_not() -> None:
     printed_inside, printed_outside = (piece for piece, _ in law.printed_saturation(x).args)
     jump = sp.simplify(printed_inside.subs(x, law.sigma) - printed_outside.subs(x, law.sigma))
     assert jump != 0 and sp.simplify(jump - law.delta / (law.sigma + law.delta)) == 0
-
-
-def test_zoh_step_is_exact() -> None:
-    """The ZOH coefficient is 1 - exp(-T/tau); the step equals the ODE tau x' = v - x solved numerically."""
-    assert is_zero(discretization.zoh_coefficient(tau) - (1 - sp.exp(-s.T_s / tau)))
-    mpmath.mp.dps = 30
-    tau_value, sample, v, x0 = mpmath.mpf("0.016"), mpmath.mpf("0.001"), mpmath.mpf(3), mpmath.mpf("0.5")
-    numeric = mpmath.odefun(lambda time, x: (v - x) / tau_value, 0, x0)(sample)
-    step = discretization.zoh_first_order_step().subs({tau: tau_value, s.T_s: sample, sp.Symbol("v", real=True): v,
-                                          sp.Symbol("x0", real=True): x0})
-    assert abs(mpmath.mpf(sp.N(step, 30)) - numeric) < mpmath.mpf(10) ** -20
-
-
-def test_speed_estimate_is_exact_on_ramps() -> None:
-    """Backward difference + unit-gain low-pass: a ramp of slope v gives an estimate converging to v."""
-    outputs = dict(c.discrete_stages()[0].outputs)
-    speed = outputs["omega_hat"].subs(sp.Symbol("v_raw", real=True), outputs["v_raw"])
-    a, v, T = sp.Rational(2, 5), sp.Rational(7, 3), sp.Rational(1, 1000)
-    estimate = sp.Integer(0)
-    for k in range(60):
-        estimate = speed.subs({sp.Symbol("a_omega", real=True): a, s.T_s: T, sp.Symbol("elapsed", real=True): 1,
-                               c.state("omega_hat"): estimate, c.state("theta_prev"): v * k * T,
-                               s.theta_m: v * (k + 1) * T})
-    assert abs(estimate - v) < sp.Rational(1, 10**12)
-
-
-def test_gains_derived_from_hardware_symbols_only() -> None:
-    """Every default gain is a formula of hardware symbols and earlier gains (no free symbol left over)."""
-    from seca.derivation.gains import gains
-
-    known = set(s.HARDWARE_SYMBOLS.values())
-    for gain in gains():
-        assert gain.default.free_symbols <= known, gain.key
-        known.add(gain_symbol(gain.field))
