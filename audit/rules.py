@@ -3,7 +3,7 @@
 Each rule is a :class:`Check` with the key it blames, the rule, the measured value and its limit in the unit the
 rule is stated in; the report is written into the manifest and the generated headers, and
 :meth:`ValidationReport.raise_for_failures` refuses a file that breaks one (with a
-:class:`~seca.hardware.file.HardwareError` naming the key and the rule). Physical rules (the mu ordering, no
+:class:`~seca.errors.HardwareError` naming the key and the rule). Physical rules (the mu ordering, no
 self-locking (15b), A1/A2, the sampling rules) and the representability of every parameter in the target
 precision always refuse; the plausibility rules (ranges, k_t = k_m, the width of the mu range, some friction, a
 given gain near its default) are warnings under ``--allow-implausible``. ``validate``, ``generate`` and

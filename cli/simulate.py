@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from seca.errors import HardwareError
+from seca.errors import OptionError
 from seca.files import paths
 from seca.files.terminal import show
 from seca.simulation import plots, simulate, tuning
@@ -44,7 +44,7 @@ def _run_tune(args: argparse.Namespace) -> int:
 
     if args.backend != "numpy":
 
-        raise HardwareError("--backend", "numpy for tune", "the tuned gains run in the generated NumPy controller "
+        raise OptionError("--backend", "numpy for tune", "the tuned gains run in the generated NumPy controller "
                             "(its Params); run seca simulate free-space --backend c for the generated C")
     scenario = args.scenario or paths.REPO_ROOT / "examples" / "scenarios" / "free_space.toml"
     document, runs = tuning.tune_command(args.hardware, scenario, args.gains, retune=args.retune)

@@ -1,0 +1,1 @@
+"""The pipeline behind `seca generate`: load -> defaults -> rules -> audit gate -> render -> write."""

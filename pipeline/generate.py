@@ -1,5 +1,6 @@
-"""`seca generate`, composed at the top of the pipeline: hardware file -> validated hardware (seca.hardware.file,
-seca.audit.rules) -> the audit gate (seca.audit) -> context and rendered files (seca.codegen) -> atomic write.
+"""`seca generate`, composed at the top of the pipeline: load (the given values, seca.hardware.file) -> defaults
+(the gains, seca.derivation.defaults) -> rules (seca.audit.rules) -> the audit gate (seca.audit) -> render (the
+one context and the files, seca.codegen) -> write (atomically, seca.files.output).
 
 Nothing below imports this module: codegen renders what it is given and knows nothing of the audit's checks.
 """
