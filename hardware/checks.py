@@ -47,10 +47,3 @@ class ValidationReport:
     def raise_for_failures(self) -> None:
         for check in self.blocking():
             raise HardwareError(check.key, check.rule, check.detail)
-
-    def as_dict(self) -> list[dict[str, object]]:
-        return [
-            {"name": c.name, "key": c.key, "rule": c.rule, "value": c.value, "limit": c.limit, "unit": c.unit,
-             "passed": c.passed}
-            for c in self.checks
-        ]

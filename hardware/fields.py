@@ -141,8 +141,6 @@ def implausible_allowed(allowed: bool = True) -> Iterator[None]:
         ALLOW_IMPLAUSIBLE.reset(token)
 
 
-REFERENCE_HARDWARE_NAME = "seca_reference.toml"
-
 
 @dataclass(frozen=True)
 class GainSpec:
