@@ -59,7 +59,7 @@ class Premises:
     dob_stage: dict[str, sp.Expr] = field(default_factory=lambda: {
         name: expression for stage in controller.discrete_stages() if stage.name in ("regressors", "dob")
         for name, expression in stage.outputs})
-    #: c3, c4 of (55) in c1, c2, p (symbols of :func:`seca.audit.obligations.theorem2_symbols`)
+    #: c3, c4 of (55) in c1, c2, p (symbols of :func:`seca.audit.obligations.theorem2.theorem2_symbols`)
     c3: sp.Expr = field(default_factory=lambda: sp.Symbol("c1", real=True) * sp.Symbol("c2", real=True)
                         + sp.Symbol("p", real=True))
     c4: sp.Expr = field(default_factory=lambda: sp.Symbol("c2", real=True) * sp.Symbol("p", real=True))

@@ -10,19 +10,16 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from seca.audit.obligations import NOT_PROVED, AuditContext, run
+from seca.audit.obligations.base import AuditContext, Obligation, Verdict
+from seca.audit.obligations.registry import NOT_PROVED, run
 from seca.audit.premises import Premises
 from seca.audit.print_vs_derivation import compare_all
 from seca.audit.rules import validate
 from seca.derivation import cache
 from seca.derivation.defaults import load_hardware
 from seca.hardware.file import Hardware
-
-if TYPE_CHECKING:  # the derivation (SymPy) is imported when an audit runs, not with the command line
-    from seca.audit.obligations import Obligation, Verdict
-    from seca.audit.premises import Premises
 
 
 @dataclass(frozen=True)
@@ -78,7 +75,8 @@ def as_json(result: AuditResult) -> dict[str, Any]:
 
 
 def not_proved() -> tuple[tuple[str, str], ...]:
-    """What the audit does not prove, with the evidence that exists instead (seca.audit.obligations.NOT_PROVED)."""
+    """What the audit does not prove, with the evidence that exists instead
+    (:data:`seca.audit.obligations.registry.NOT_PROVED`)."""
 
     return NOT_PROVED
 

@@ -12,7 +12,8 @@ import pytest
 import sympy as sp
 
 import support
-from seca.audit.obligations import OBLIGATIONS, AuditContext, run
+from seca.audit.obligations.base import AuditContext
+from seca.audit.obligations.registry import OBLIGATIONS, run
 from seca.audit.premises import NORMAL_FORCE, Premises
 from seca.derivation import controller as c
 from seca.derivation import symbols as s

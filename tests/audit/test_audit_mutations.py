@@ -18,7 +18,8 @@ import sympy as sp
 
 import support
 from seca.audit import independent
-from seca.audit.obligations import OBLIGATIONS, STATUSES, AuditContext, Obligation
+from seca.audit.obligations.base import STATUSES, AuditContext, Obligation
+from seca.audit.obligations.registry import OBLIGATIONS
 from seca.audit.premises import Premises
 from seca.derivation import controller as c
 from seca.derivation import symbols as s

@@ -33,7 +33,7 @@ def result():
     """An audit result with the real print-vs-derivation rows and three obligations (verdicts typed here: the
     report's rendering is under test, not the obligations)."""
     from seca.audit import AuditResult
-    from seca.audit.obligations import OBLIGATIONS
+    from seca.audit.obligations.registry import OBLIGATIONS
     from seca.audit.print_vs_derivation import compare_all
     from seca.derivation.defaults import load_hardware
 

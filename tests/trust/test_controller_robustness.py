@@ -557,7 +557,7 @@ def test_every_reset_value_has_the_unit_of_its_field() -> None:
     (checked: theta_prev <- v_track is refused)."""
     from pint import DimensionalityError
 
-    from seca.audit import obligations
+    from seca.audit.obligations import units as obligations
     from seca.derivation import controller
     from seca.hardware.units import unit_registry
 
