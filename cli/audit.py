@@ -5,8 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from seca.audit import audit_file, dumps
-from seca.audit.runner import not_proved
+from seca.audit.runner import audit_file, dumps, not_proved
 from seca.codegen.report import render_report
 from seca.files.output import write_file_atomically
 from seca.files.terminal import show

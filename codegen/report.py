@@ -2,7 +2,7 @@
 
 Every equation of the HTML report is MathML: the printed equations from their LaTeX transcription
 (:mod:`seca.audit.printed`), the derived ones from SymPy's LaTeX with every symbol written as a reader writes it
-(:func:`seca.audit.print_vs_derivation.latex`: omega_m_dot as ω̇_m, J_m_bar as J̄_m), both converted by
+(:func:`seca.audit.latex.latex`: omega_m_dot as ω̇_m, J_m_bar as J̄_m), both converted by
 ``latex2mathml``. The HTML template autoescapes every text; the MathML is marked safe here
 (:class:`markupsafe.Markup`) — latex2mathml escapes the characters of its input — and the hardware file's name
 goes through ``|html`` / ``|md`` (files/escape.py).
@@ -17,9 +17,9 @@ from typing import Any
 from latex2mathml.converter import convert
 from markupsafe import Markup
 
-from seca.audit import AuditResult
-from seca.audit.print_vs_derivation import EXTENSIONS, latex
-from seca.audit.runner import not_proved
+from seca.audit.latex import latex
+from seca.audit.print_vs_derivation import EXTENSIONS
+from seca.audit.runner import AuditResult, not_proved
 from seca.codegen.context import generator_version
 from seca.codegen.render import template_environment
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from seca.audit import run_audit
 from seca.audit.rules import validate
+from seca.audit.runner import run_audit
 from seca.codegen.context import build_context
 from seca.codegen.render import render_files
 from seca.derivation import cache

@@ -197,6 +197,6 @@ def test_json_rows_keep_spec_keys_and_count_derived_rows() -> None:
     ("phi1_hat_0", r"\hat{\phi}_{1}(0)"), ("lam", r"\lambda"), ("r_hat_dot", r"\dot{\hat{r}}"),
 ])
 def test_symbol_names_as_a_reader_writes_them(name: str, latex: str) -> None:
-    from seca.audit.print_vs_derivation import symbol_latex
+    from seca.audit.latex import symbol_latex
 
     assert symbol_latex(name) == latex

@@ -32,9 +32,9 @@ class _Verdict:
 def result():
     """An audit result with the real print-vs-derivation rows and three obligations (verdicts typed here: the
     report's rendering is under test, not the obligations)."""
-    from seca.audit import AuditResult
     from seca.audit.obligations.registry import OBLIGATIONS
     from seca.audit.print_vs_derivation import compare_all
+    from seca.audit.runner import AuditResult
     from seca.derivation.defaults import load_hardware
 
     hardware = load_hardware(support.hardware_path("seca_reference.toml"))

@@ -26,8 +26,8 @@ from jinja2 import nodes
 from markdown_it import MarkdownIt
 
 import support
-from seca.audit import AuditResult, run_audit
 from seca.audit.rules import validate
+from seca.audit.runner import AuditResult, run_audit
 from seca.codegen import render
 from seca.codegen.context import build_context
 from seca.codegen.render import render_files
