@@ -6,9 +6,10 @@ import argparse
 import sys
 
 from seca.files.terminal import show
-from seca.identification.experiments import identifiability, plan_from_hardware, write_plan
+from seca.identification.design import identifiability, plan_from_hardware
 from seca.identification.fit import run_fit
 from seca.identification.logs import read_logs
+from seca.identification.plan_file import write_plan
 from seca.identification.rig import RigNoise, run_rig
 
 

@@ -1,20 +1,17 @@
 """`seca identify`: from rig logs to a hardware file (issue 16), beside the simulator.
 
-- :mod:`.experiments`: the plan, the excitation experiments derived from a draft hardware file (``seca identify
-  plan``), written as a plan folder (``plan.json``, one CSV per experiment, ``seca_experiments.h``/``.c``);
+- :mod:`.design`: the excitation experiments derived from a draft hardware file, their limits and the
+  identifiability notes (``seca identify plan``); :mod:`.plan_file`: the plan folder that holds them
+  (``plan.json``, one CSV per experiment, ``seca_experiments.h``/``.c``), written and read back;
 - :mod:`.logs`: the log folder a rig produces and the fit reads (``read_logs``), hostile input refused;
 - :mod:`.rig`: a virtual rig, every experiment of a plan run open-loop on seca's full-order plant
-  (``seca identify rig``).
+  (``seca identify rig``);
+- :mod:`.drive`: the rig's drive (PWM, delay, dead time, current limit) and its table in a log folder
+  (``drive.toml``);
+- :mod:`.model`, :mod:`.estimator`, :mod:`.uncertainty`, :mod:`.result`, :mod:`.writer`, :mod:`.fit`: the fit
+  (``seca identify fit``).
 
 It may import :mod:`seca.hardware.file` and :mod:`seca.simulation`, nothing above them; importing it does not import
-SymPy (parsing a hardware file does, when a command runs).
+SymPy (parsing a hardware file does, when a command runs). A refused input is one
+:class:`seca.errors.IdentificationError`.
 """
-
-from __future__ import annotations
-
-from seca.errors import HardwareError
-
-
-class IdentificationError(HardwareError):
-    """A plan folder, a log folder or a rig input broke a rule: ``key`` names the file (and column), ``rule`` the
-    rule; one line, mapped to exit status 2 by the command line like every :class:`HardwareError`."""

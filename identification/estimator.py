@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
-from seca.identification import IdentificationError
+from seca.errors import IdentificationError
 
 from .model import SCANNED_EFFECTS, ExperimentModel, scaled_values
 from .uncertainty import IDENTIFIABLE_RELATIVE_SIGMA, covariance, unidentifiable

@@ -6,7 +6,7 @@ simulation-error minimization on the full-order plant, secant Jacobian) -> the u
 sigma^2 (J^T J)^-1, correlations, identifiability; optionally the block bootstrap) -> the identified hardware
 file and the report (:mod:`.writer`).
 
-The drive (:func:`read_drive`: the log folder's ``drive.toml``, hostile input refused) is simulated as the rig
+The drive (:func:`.drive.read_drive`: the log folder's ``drive.toml``, hostile input refused) is simulated as the rig
 applies it (PWM, delay, dead time, current limit, gear efficiency), and with it the Coulomb hysteresis h and the
 backlash are fitted. What the model still lacks (docs/identify.md) shows as a stated bias: the progressive disk
 pack makes the fitted k_p the best straight line (secant) over the force ramp's compressions; the winding's
@@ -16,33 +16,22 @@ temperature).
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from seca.derivation.defaults import load_hardware
+from seca.errors import IdentificationError
 from seca.files.escape import ascii_literal
 from seca.files.terminal import show
 from seca.hardware.fields import FIELDS
-from seca.identification import IdentificationError
 
+from .drive import DRIVE_FILE, Drive, read_drive
 from .estimator import Fit, bootstrap, estimate
-from .experiments import read_plan
 from .logs import read_logs
-from .model import (
-    BY_DESIGN,
-    DRIVE_FILE,
-    FIT_KEYS,
-    MODEL_EFFECTS,
-    TIED,
-    Drive,
-    ExperimentModel,
-    Record,
-    drive_from_table,
-    scaled_values,
-)
+from .model import BY_DESIGN, FIT_KEYS, MODEL_EFFECTS, TIED, ExperimentModel, Record, scaled_values
+from .plan_file import read_plan
 from .result import Estimate, FitResult
 from .writer import check_targets, report_folder_of, write_outputs
 
@@ -206,20 +195,6 @@ def fit_folder(draft_path: Path, logs_folder: Path, substeps: int = 20, replicat
     result = fit_records(dict(draft.values), records_from_logs(logs), resolution, substeps, replicates, seed, drive,
                          effects=(Path(logs_folder) / DRIVE_FILE).exists())
     return result, draft, text, note
-
-
-def read_drive(folder: Path, V_max: float) -> Drive:
-    """The log folder's drive table (:data:`.model.DRIVE_FILE`, TOML), the drive of the paper's model where there
-    is none (no delay, a continuous voltage, no dead time, no current limit)."""
-
-    path = folder / DRIVE_FILE
-    if not path.exists():
-        return Drive()
-    try:
-        table = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise IdentificationError(show(path), "a TOML table of drive values", type(exc).__name__) from None
-    return drive_from_table(table, V_max, show(path))
 
 
 def _check_options(out: Path, replicates: int, substeps: int) -> None:

@@ -27,9 +27,10 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from seca.errors import IdentificationError
 from seca.files.terminal import show, shown
-from seca.identification import IdentificationError
-from seca.identification.experiments import PLAN_FILE, VOLTAGE_GRID, read_plan
+from seca.identification.design import VOLTAGE_GRID
+from seca.identification.plan_file import PLAN_FILE, read_plan
 
 REQUIRED = ("time_s", "voltage_v", "encoder_counts")
 OPTIONAL = ("current_a", "force_n")

@@ -4,7 +4,7 @@ The model is the plant of :mod:`seca.simulation.plant`, eqs (1)-(10) (motor indu
 on the motor and the plate, the compliant gear train (4), the plate (3)/(5), the disk pack after the free stroke
 (9) and the self-energizing torque of (10)), stepped by the same RK4 ``_step_function`` (its compiled block plant,
 :func:`seca.simulation.batch.compiled_step`) under the logged voltage through the drive's per-sample path of
-``Plant.advance`` (:class:`Drive`: PWM quantization, computation delay, then zero-order hold; dead-time loss and
+``Plant.advance`` (:class:`.drive.Drive`: PWM quantization, computation delay, then zero-order hold; dead-time loss and
 current limit inside the step), from rest at the experiment's start angle. The hardware file's values reach the
 plant through :func:`seca.simulation.simulate.plant_parameters` with no mismatch: the fit's model is the plant
 the simulator builds from a hardware file, nothing re-typed here.
@@ -36,11 +36,11 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from seca.identification import IdentificationError
 from seca.simulation.batch import compiled_step
 from seca.simulation.plant import PLANT_PARAMETERS
 from seca.simulation.simulate import plant_parameters
 
+from .drive import Drive
 from .rig import force_scale
 
 #: the candidate parameters: (hardware key, field of the parsed hardware); each is fitted unless its draft value
@@ -169,88 +169,6 @@ def scaled_values(draft: dict[str, float], fields: tuple[str, ...], theta: np.nd
         if follows in fields:
             values[tied] = draft[tied] * values[follows] / draft[follows]
     return values
-
-
-@dataclass(frozen=True)
-class Drive:
-    """The rig's drive as the ECU's design states it (the per-sample path of ``Plant.advance``): the computation
-    delay (of T_s: u_k applied from t_k + delay T_s, u_k-1 before), the PWM's duty steps per polarity of V_bus
-    (0: a continuous voltage), and the H-bridge dead time's voltage loss (V) with the driver's current limit (A)
-    inside the RK4 step. All off by default: the plant of the paper's model (1)-(10)."""
-
-    delay: float = 0.0
-    pwm_levels: int = 0
-    V_bus: float = 12.0
-    V_deadtime: float = 0.0
-    i_max: float = math.inf
-    #: other plant values (:data:`PLANT_PARAMETERS` names) the user states, e.g. the gear's backlash and efficiency
-    known: tuple[tuple[str, float], ...] = ()
-
-    def steps(self, voltage: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The logged voltages as the plant's RK4 steps, exactly as ``Plant.advance`` applies them: (voltage of
-        each step, its fraction of T_s, the index of the step after which each sample t_k+1 is reached)."""
-        applied = voltage.astype(float)
-        if self.pwm_levels:
-            levels = float(self.pwm_levels)
-            applied = self.V_bus * np.clip(np.round(applied / self.V_bus * levels), -levels, levels) / levels
-        if self.delay <= 0.0:
-            return applied, np.ones(len(applied)), np.arange(len(applied))
-        held = np.r_[0.0, applied[:-1]]
-        if self.delay >= 1.0:
-            return held, np.ones(len(applied)), np.arange(len(applied))
-        u = np.column_stack([held, applied]).ravel()
-        fractions = np.tile([self.delay, 1.0 - self.delay], len(applied))
-        return u, fractions, 2 * np.arange(len(applied)) + 1
-
-
-#: the drive table of a log folder (``drive.toml``, :data:`DRIVE_FILE`): the ECU's design values, each
-#: (lowest, highest) admissible; absent keys are off. The names and units of the simulator's ``[plant]`` table
-#: (docs/simulation.md), the current limit in amperes (an ECU states its limit, not a fraction of a stall current)
-DRIVE_KEYS: dict[str, tuple[float, float]] = {
-    "delay": (0.0, 1.0),  # of T_s: u_k applied from t_k + delay T_s
-    "pwm_bits": (0.0, 16.0),  # duty resolution of V_max per polarity (an integer); 0: a continuous voltage
-    "pwm_frequency": (1.0, 1e6),  # Hz
-    "dead_time": (0.0, 1e-5),  # s per switching edge of each H-bridge leg
-    "current_limit_a": (1e-3, 1e4),  # A, the driver's limit
-    "gear_efficiency_forward": (0.05, 1.0),  # the gearbox's data sheet: the motor drives the load
-    "gear_efficiency_back": (0.05, 1.0),  # the load drives the motor back
-    "copper_coefficient": (0.0, 0.01),  # 1/K, the winding's R_m(T_w) = R_m (1 + alpha (T_w - 25 C))
-    "winding_heat_capacity": (1e-3, 1e5),  # J/K, the motor's data sheet
-    "winding_thermal_resistance": (1e-3, 1e3),  # K/W, winding to ambient, the motor's data sheet
-}
-DRIVE_FILE = "drive.toml"
-
-
-def drive_from_table(table: object, V_max: float, source: str) -> Drive:
-    """The :class:`Drive` a log folder's drive table states (hostile input: every key known, every value a finite
-    number in its range, ``pwm_bits`` an integer; else one line naming the key). The dead-time loss is the
-    simulator's, 2 t_dt f_pwm V_max (the mean of the two legs' edges per period); the PWM's bus is V_max."""
-
-    if not isinstance(table, dict):
-        raise IdentificationError(source, "a table of drive values", "not a table")
-    settings = {"delay": 0.0, "pwm_bits": 0.0, "pwm_frequency": 20e3, "dead_time": 0.0, "current_limit_a": math.inf,
-                "gear_efficiency_forward": 1.0, "gear_efficiency_back": 1.0, "copper_coefficient": 0.0,
-                "winding_heat_capacity": 30.0, "winding_thermal_resistance": 3.0}
-    for key, value in table.items():
-        if key not in DRIVE_KEYS:
-            shown = key.encode("ascii", "backslashreplace").decode("ascii")[:40]
-            raise IdentificationError(f"{source}: {shown!r}", "a known drive key",
-                                      f"unknown key (known: {', '.join(DRIVE_KEYS)})")
-        low, high = DRIVE_KEYS[key]
-        if isinstance(value, bool) or not isinstance(value, int | float) or not low <= value <= high:
-            raise IdentificationError(f"{source}: {key}", f"a number in [{low:g}, {high:g}]", "out of range or "
-                                      "not a number")
-        if key == "pwm_bits" and value != int(value):
-            raise IdentificationError(f"{source}: {key}", "an integer number of bits", "not an integer")
-        settings[key] = float(value)
-    bits = int(settings["pwm_bits"])
-    return Drive(delay=settings["delay"], pwm_levels=2**bits if bits else 0, V_bus=V_max,
-                 V_deadtime=2.0 * settings["dead_time"] * settings["pwm_frequency"] * V_max,
-                 i_max=settings["current_limit_a"],
-                 known=(("gear_forward_loss", 1.0 / settings["gear_efficiency_forward"] - 1.0),
-                        ("gear_back_loss", 1.0 - settings["gear_efficiency_back"]),
-                        ("alpha_cu", settings["copper_coefficient"]), ("C_winding", settings["winding_heat_capacity"]),
-                        ("R_thermal", settings["winding_thermal_resistance"])))
 
 
 def _batched_states(x0: np.ndarray, u: np.ndarray, h: np.ndarray, vectors: np.ndarray, ends: np.ndarray,

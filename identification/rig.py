@@ -29,12 +29,12 @@ import numpy as np
 
 from seca.audit.rules import validate
 from seca.derivation.defaults import load_hardware
+from seca.errors import IdentificationError
 from seca.files.output import write_folder
 from seca.files.terminal import show
-from seca.hardware.fields import FIELDS, SECTIONS
-from seca.identification import IdentificationError
-from seca.identification.experiments import PLAN_FILE, read_plan, seca_version
+from seca.identification.drive import drive_table
 from seca.identification.logs import log_csv_text, log_parquet_bytes, read_csv_columns
+from seca.identification.plan_file import PLAN_FILE, read_plan, seca_version
 from seca.simulation.plant import Plant
 from seca.simulation.simulate import plant_parameters
 
@@ -230,21 +230,6 @@ def run_rig(plan_folder: Path, true_hardware: Path, out_folder: Path, seed: int 
     return runs
 
 
-def drive_table(effects: dict[str, Any], current_limit: float) -> str:
-    """The rig's drive as its ECU states it (``drive.toml`` of the log folder, read by ``seca identify fit``): the
-    scenario's delay, PWM and dead time, and the current limit in amperes; empty when the drive has none."""
-    lines = [f"{key} = {float(effects[key])!r}" for key in ("delay", "pwm_bits", "pwm_frequency", "dead_time",
-                                                                "gear_efficiency_forward", "gear_efficiency_back",
-                                                                "copper_coefficient", "winding_heat_capacity",
-                                                                "winding_thermal_resistance")
-             if key in effects]
-    if math.isfinite(current_limit):
-        lines.append(f"current_limit_a = {float(current_limit)!r}")
-    if not lines:
-        return ""
-    return "# the drive's design values (ECU): seca identify fit simulates them\n" + "\n".join(lines) + "\n"
-
-
 def _rig_document(truth: Any, seed: int, noise: RigNoise, plant_values: Any, effects: dict[str, Any] | None,
                   hysteresis: float, runs: dict[str, RigRun]) -> bytes:
     document = {
@@ -264,26 +249,3 @@ def _manifest(files: dict[str, bytes]) -> bytes:
     return (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode("utf-8")
 
 
-#: the keys a draft may have wrong (scaled by :func:`scaled_hardware_text`): motor, friction, stiffness, inertia,
-#: free stroke; the gear ratio, the geometry, the clutch, the drive and the sampling are taken as known
-UNCERTAIN_KEYS = ("R_m", "L_m", "k_m", "k_t", "J_m", "T_coulomb_m", "T_static_m", "b_viscous_m", "k_a", "J_a",
-                  "T_coulomb_a", "b_viscous_a", "k_p", "gap")
-
-
-def hardware_toml(values: dict[str, float], comment: str = "") -> str:
-    """A hardware file holding ``values`` (SI, by parameter field) for every key of :data:`seca.hardware.file.FIELDS`
-    (the gains left to their defaults); numbers as shortest round-trip reprs."""
-
-    lines = [f"# {line}" for line in comment.splitlines()]
-    for section in SECTIONS:
-        lines += ["", f"[{section}]"]
-        lines += [f"{spec.key} = {float(values[spec.field])!r}" for spec in FIELDS if spec.section == section]
-    return "\n".join(lines).lstrip("\n") + "\n"
-
-
-def scaled_hardware_text(values: dict[str, float], factor: float | dict[str, float]) -> str:
-    """The hardware file of ``values`` with the :data:`UNCERTAIN_KEYS` multiplied by ``factor`` (one number for
-    all, or {field: factor}): a truth that differs from a draft by a stated amount."""
-    factors = {key: factor for key in UNCERTAIN_KEYS} if isinstance(factor, int | float) else factor
-    scaled = {field: value * factors.get(field, 1.0) for field, value in values.items()}
-    return hardware_toml(scaled, f"the draft with {', '.join(f'{k} x {v:g}' for k, v in factors.items())}")

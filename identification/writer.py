@@ -29,11 +29,11 @@ from markupsafe import escape
 from matplotlib import pyplot as plt
 
 from seca.derivation.defaults import parse_hardware
+from seca.errors import IdentificationError
 from seca.files.escape import ascii_literal, html, md_cell
 from seca.files.output import MARKER, OutputError, check_output_folder, write_file_atomically, write_folder
 from seca.files.terminal import show
 from seca.hardware.fields import FIELDS
-from seca.identification import IdentificationError
 
 from .result import Estimate, FitResult
 from .uncertainty import correlation, singular_values

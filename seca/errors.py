@@ -1,7 +1,8 @@
 """One error per cause of refused input, each naming the field and the rule it broke (exit status 2).
 
 :class:`InputError` is what every command turns into one line ``field: detail (rule: rule)``; its kinds say which
-input broke the rule: the hardware file, a scenario file, a sweep file or a command-line option.
+input broke the rule: the hardware file, a scenario file, a sweep file, a command-line option, or a plan folder,
+a log folder or a rig input of ``seca identify``.
 :class:`AuditFailedError` refuses a hardware file that fails a proof obligation in ``seca generate``.
 """
 
@@ -34,6 +35,11 @@ class SweepError(InputError):
 
 class OptionError(InputError):
     """A command-line option broke a rule."""
+
+
+class IdentificationError(InputError):
+    """A plan folder, a log folder or a rig input of ``seca identify`` broke a rule (docs/identify.md): ``key``
+    names the file (and column), ``rule`` the rule."""
 
 
 class AuditFailedError(RuntimeError):

@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 from seca.derivation.defaults import load_hardware, parse_hardware
+from seca.errors import IdentificationError
 from seca.files import paths
-from seca.identification import IdentificationError
 from seca.identification.estimator import Fit
 from seca.identification.fit import records_from_logs, summarize
 from seca.identification.model import FIT_KEYS
@@ -148,8 +148,10 @@ def test_records_take_the_start_and_mu_from_the_plan() -> None:
 @pytest.fixture(scope="module")
 def rig_logs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, Path]:
     """(plan folder, true hardware file, log folder of the free-space experiments) for seed 0."""
-    from seca.identification.experiments import plan_from_hardware, write_plan
-    from seca.identification.rig import run_rig, scaled_hardware_text
+    from seca.identification.design import plan_from_hardware
+    from seca.identification.plan_file import write_plan
+    from seca.identification.rig import run_rig
+    from seca.identification.scaled_truth import scaled_hardware_text
 
     root = tmp_path_factory.mktemp("identify")
     plan = root / "plan"
@@ -313,7 +315,8 @@ def test_the_drive_path_is_plant_advance(delay: float) -> None:
     plant; a wrong delay, quantizer or split of the sample moves the angle by many counts: checked below)."""
     import math
 
-    from seca.identification.model import Drive, ExperimentModel, Record, plant_vector
+    from seca.identification.drive import Drive
+    from seca.identification.model import ExperimentModel, Record, plant_vector
     from seca.simulation.plant import PLANT_PARAMETERS, Plant, PlantParameters
 
     draft = dict(load_hardware(DRAFT).values)
@@ -349,7 +352,7 @@ def test_the_drive_path_is_plant_advance(delay: float) -> None:
     ("\"de\\nlay\" = 1\n", "unknown key"),
 ])
 def test_a_bad_drive_table_is_one_line_naming_the_key(tmp_path: Path, text: str, field: str) -> None:
-    from seca.identification.fit import read_drive
+    from seca.identification.drive import read_drive
 
     (tmp_path / "drive.toml").write_text(text, encoding="utf-8")
     with pytest.raises(IdentificationError) as caught:
@@ -370,9 +373,10 @@ def test_with_the_rig_effects_on_the_free_space_fit_is_within_sigma(rig_logs: tu
     (measured 0.39-1.39; without the drive table 105 counts on steps_high and T_coulomb 72 % off)."""
     import math
 
-    from seca.identification.fit import fit_records, read_drive
+    from seca.identification.drive import Drive, read_drive
+    from seca.identification.fit import fit_records
     from seca.identification.logs import read_logs
-    from seca.identification.model import FIT_KEYS, Drive, ExperimentModel
+    from seca.identification.model import FIT_KEYS, ExperimentModel
     from seca.identification.rig import RIG_EFFECTS, RIG_HYSTERESIS, run_rig
 
     plan, truth_path, _ = rig_logs

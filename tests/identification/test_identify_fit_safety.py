@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from seca.derivation.defaults import load_hardware
+from seca.errors import IdentificationError
 from seca.files import paths
-from seca.identification import IdentificationError
 from seca.identification import fit as fit_module
 from seca.identification.estimator import Fit
 from seca.identification.fit import MISFIT_NOTE, check_plan_draft, misfits, run_fit, summarize
@@ -119,7 +119,8 @@ def test_the_report_never_overwrites_user_files_nor_the_logs(case: Path) -> None
 
 def _plan_folder(folder: Path, sha256: str) -> Path:
     folder.mkdir()
-    from seca.identification.experiments import plan_from_hardware, write_plan
+    from seca.identification.design import plan_from_hardware
+    from seca.identification.plan_file import write_plan
 
     write_plan(plan_from_hardware(DRAFT), folder / "plan")
     text = (folder / "plan" / "plan.json").read_text(encoding="utf-8")

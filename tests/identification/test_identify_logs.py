@@ -19,10 +19,12 @@ import numpy as np
 import pytest
 
 from seca.derivation.defaults import load_hardware
-from seca.identification import IdentificationError
-from seca.identification.experiments import plan_from_hardware, write_plan
+from seca.errors import IdentificationError
+from seca.identification.design import plan_from_hardware
 from seca.identification.logs import read_logs
-from seca.identification.rig import RigNoise, limits_ok, run_rig, scaled_hardware_text
+from seca.identification.plan_file import write_plan
+from seca.identification.rig import RigNoise, limits_ok, run_rig
+from seca.identification.scaled_truth import scaled_hardware_text
 
 REPO = Path(__file__).resolve().parents[2]
 REFERENCE = REPO / "examples" / "hardware" / "seca_reference.toml"
@@ -391,7 +393,7 @@ def test_the_rig_is_the_plant_of_the_truth(plan_folder: Path) -> None:
     relation F_n = (N_g / beta)(p U - phi_1)."""
     import dataclasses
 
-    from seca.identification.experiments import DraftModel
+    from seca.identification.design import DraftModel
     from seca.identification.logs import read_csv_columns
     from seca.identification.rig import rig_plant_parameters, run_experiment
 

@@ -23,19 +23,17 @@ import pytest
 
 from conftest import require_tool
 from seca.derivation.defaults import load_hardware
-from seca.identification import IdentificationError
-from seca.identification.experiments import (
+from seca.errors import IdentificationError
+from seca.identification.design import (
     FREE_HALF_WINDOW,
     TOLERANCE,
     VOLTAGE_GRID,
     DraftModel,
     design_plan,
     excursion_budget,
-    plan_files,
     plan_from_hardware,
-    read_plan,
-    write_plan,
 )
+from seca.identification.plan_file import plan_files, read_plan, write_plan
 from seca.identification.rig import force_scale, limits_ok
 
 REPO = Path(__file__).resolve().parents[2]

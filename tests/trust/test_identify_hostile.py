@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from seca.derivation.defaults import load_hardware
-from seca.errors import HardwareError
-from seca.identification import IdentificationError
-from seca.identification.experiments import plan_from_hardware, read_plan, write_plan
+from seca.errors import HardwareError, IdentificationError
+from seca.identification.design import plan_from_hardware
 from seca.identification.logs import log_csv_text, read_logs
+from seca.identification.plan_file import read_plan, write_plan
 
 REPO = Path(__file__).resolve().parents[2]
 REFERENCE = REPO / "examples" / "hardware" / "seca_reference.toml"
