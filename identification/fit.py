@@ -4,7 +4,7 @@ The pipeline: the log folder (:func:`seca.identification.logs.read_logs`, hostil
 :class:`.model.Record` per experiment (the plan's start position and mu) -> the estimator (:mod:`.estimator`:
 simulation-error minimization on the full-order plant, secant Jacobian) -> the uncertainty (:mod:`.uncertainty`:
 sigma^2 (J^T J)^-1, correlations, identifiability; optionally the block bootstrap) -> the identified hardware
-file and the report (:mod:`.writer`).
+file (:mod:`.identified_file`) and the report (:mod:`.report`), written by :mod:`.writer`.
 
 The drive (:func:`.drive.read_drive`: the log folder's ``drive.toml``, hostile input refused) is simulated as the rig
 applies it (PWM, delay, dead time, current limit, gear efficiency), and with it the Coulomb hysteresis h and the

@@ -1,5 +1,6 @@
 """What a fit found: each hardware value's estimate and sigma (or why it kept the draft's), the residuals and the
-lumped parameters of the reduced model; what the writer (:mod:`.writer`) turns into the identified file."""
+lumped parameters of the reduced model; what :mod:`.identified_file` turns into the identified file and
+:mod:`.report` into the report."""
 
 from __future__ import annotations
 

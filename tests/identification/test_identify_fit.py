@@ -24,9 +24,9 @@ from seca.errors import IdentificationError
 from seca.files import paths
 from seca.identification.estimator import Fit
 from seca.identification.fit import records_from_logs, summarize
+from seca.identification.identified_file import identified_toml
 from seca.identification.model import FIT_KEYS
 from seca.identification.uncertainty import covariance, unidentifiable
-from seca.identification.writer import identified_toml
 
 DRAFT = paths.REPO_ROOT / "examples" / "hardware" / "seca_reference.toml"
 #: the truth: the draft's values times these (the static level with the Coulomb level, k_m with k_t)

@@ -20,9 +20,9 @@ from seca.files import paths
 from seca.identification import fit as fit_module
 from seca.identification.estimator import Fit
 from seca.identification.fit import MISFIT_NOTE, check_plan_draft, misfits, run_fit, summarize
+from seca.identification.identified_file import BANNER, identified_toml, seca_wrote
 from seca.identification.model import FIT_KEYS
 from seca.identification.uncertainty import covariance
-from seca.identification.writer import BANNER, identified_toml, seca_wrote
 
 DRAFT = paths.REPO_ROOT / "examples" / "hardware" / "seca_reference.toml"
 
@@ -170,7 +170,7 @@ def test_a_misfit_is_refused_unless_accepted_then_marked(tmp_path: Path, monkeyp
     draft = load_hardware(DRAFT)
     text = DRAFT.read_text(encoding="utf-8")
     monkeypatch.setattr(fit_module, "fit_folder", lambda *args: (_result(70.0), draft, text, None))
-    monkeypatch.setattr("seca.identification.writer.residual_figures", lambda result: [b"png"])
+    monkeypatch.setattr("seca.identification.report.residual_figures", lambda result: [b"png"])
     out, logs = tmp_path / "o.toml", tmp_path / "logs"
     logs.mkdir()
     with pytest.raises(IdentificationError, match=r"steps_low encoder.*nothing written.*--accept-misfit"):
