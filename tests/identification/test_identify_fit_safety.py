@@ -15,14 +15,14 @@ import numpy as np
 import pytest
 
 from seca.derivation.defaults import load_hardware
+from seca.errors import IdentificationError
 from seca.files import paths
-from seca.identification import IdentificationError
 from seca.identification import fit as fit_module
 from seca.identification.estimator import Fit
 from seca.identification.fit import MISFIT_NOTE, check_plan_draft, misfits, run_fit, summarize
+from seca.identification.identified_file import BANNER, identified_toml, seca_wrote
 from seca.identification.model import FIT_KEYS
 from seca.identification.uncertainty import covariance
-from seca.identification.writer import BANNER, identified_toml, seca_wrote
 
 DRAFT = paths.REPO_ROOT / "examples" / "hardware" / "seca_reference.toml"
 
@@ -119,7 +119,8 @@ def test_the_report_never_overwrites_user_files_nor_the_logs(case: Path) -> None
 
 def _plan_folder(folder: Path, sha256: str) -> Path:
     folder.mkdir()
-    from seca.identification.experiments import plan_from_hardware, write_plan
+    from seca.identification.design import plan_from_hardware
+    from seca.identification.plan_file import write_plan
 
     write_plan(plan_from_hardware(DRAFT), folder / "plan")
     text = (folder / "plan" / "plan.json").read_text(encoding="utf-8")
@@ -169,7 +170,7 @@ def test_a_misfit_is_refused_unless_accepted_then_marked(tmp_path: Path, monkeyp
     draft = load_hardware(DRAFT)
     text = DRAFT.read_text(encoding="utf-8")
     monkeypatch.setattr(fit_module, "fit_folder", lambda *args: (_result(70.0), draft, text, None))
-    monkeypatch.setattr("seca.identification.writer.residual_figures", lambda result: [b"png"])
+    monkeypatch.setattr("seca.identification.report.residual_figures", lambda result: [b"png"])
     out, logs = tmp_path / "o.toml", tmp_path / "logs"
     logs.mkdir()
     with pytest.raises(IdentificationError, match=r"steps_low encoder.*nothing written.*--accept-misfit"):
