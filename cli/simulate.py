@@ -10,7 +10,9 @@ from pathlib import Path
 from seca.errors import OptionError
 from seca.files import paths
 from seca.files.terminal import show
-from seca.simulation import plots, simulate, tuning
+from seca.simulation import plots, tuning
+from seca.simulation.experiments import engagement, engagement_without_adaptation, free_space
+from seca.simulation.scenario import load_scenario
 
 
 def _monitor_line(summary: dict) -> str:
@@ -64,19 +66,19 @@ def run(args: argparse.Namespace) -> int:
     if args.experiment == "tune":
         return _run_tune(args)
     scenario = args.scenario or paths.REPO_ROOT / "examples" / "scenarios" / f"{args.experiment.replace('-', '_')}.toml"
-    run = simulate.free_space if args.experiment == "free-space" else simulate.engagement
+    run = free_space if args.experiment == "free-space" else engagement
     document, runs = run(args.hardware, scenario, args.backend, monitor=args.monitor)
     if args.plot is not None:
 
         if args.experiment == "free-space":
             figures = plots.free_space_figures(runs, args.plot, document["V_max"])
         else:
-            trajectory = simulate.load_scenario(scenario)["trajectory"]
+            trajectory = load_scenario(scenario)["trajectory"]
             modes = {"SLIP-READY": trajectory["approach_end"], "ENGAGE": trajectory["engage_start"]}
             figures = plots.engagement_figures(runs, {f"mu={r['mu_true']}": r["mu_true"] for r in document["runs"]},
                                                args.plot, document["V_max"], modes)
             middle = document["runs"][len(document["runs"]) // 2]["mu_true"]  # Fig. 7 at one true mu
-            plain = simulate.engagement_without_adaptation(args.hardware, scenario, middle)
+            plain = engagement_without_adaptation(args.hardware, scenario, middle)
             figures += plots.without_adaptation_figure(plain, f"mu={middle}", args.plot, document["V_max"], modes)
         figures += plots.lyapunov_figures(runs, args.plot)
         document["figures"] = [str(f) for f in figures]

@@ -6,7 +6,7 @@ on the motor and the plate, the compliant gear train (4), the plate (3)/(5), the
 :func:`seca.simulation.batch.compiled_step`) under the logged voltage through the drive's per-sample path of
 ``Plant.advance`` (:class:`Drive`: PWM quantization, computation delay, then zero-order hold; dead-time loss and
 current limit inside the step), from rest at the experiment's start angle. The hardware file's values reach the
-plant through :func:`seca.simulation.simulate.plant_parameters` with no mismatch: the fit's model is the plant
+plant through :func:`seca.simulation.scenario.plant_parameters` with no mismatch: the fit's model is the plant
 the simulator builds from a hardware file, nothing re-typed here.
 
 Outputs per sample t_k (the log's rows): the encoder angle in counts, (theta_m(t_k) - theta_m(0)) /
@@ -39,7 +39,7 @@ import numpy as np
 from seca.identification import IdentificationError
 from seca.simulation.batch import compiled_step
 from seca.simulation.plant import PLANT_PARAMETERS
-from seca.simulation.simulate import plant_parameters
+from seca.simulation.scenario import plant_parameters
 
 from .rig import force_scale
 

@@ -2,7 +2,7 @@
 
 The truth is a hardware file (the "true" actuator) and a stated scenario (:data:`RIG_EFFECTS`, :data:`RIG_HYSTERESIS`):
 the plant of :mod:`seca.simulation.plant` (eqs (1)-(10), RK4 at T_s / 20, zero-order hold) through
-:func:`seca.simulation.simulate.plant_parameters`, with the ``[plant]`` effects of the engagement scenario that
+:func:`seca.simulation.scenario.plant_parameters`, with the ``[plant]`` effects of the engagement scenario that
 apply with the disks not slipping: a one-sample computation delay, 10-bit PWM, H-bridge dead time, the driver's
 current limit, a winding that starts at 25 deg C and heats (R_m +0.39 %/K), gear backlash and efficiency, the
 progressive disk pack with end stops, a kiss point 3 % beyond the file's gap; and a direction-dependent Coulomb
@@ -36,7 +36,7 @@ from seca.identification import IdentificationError
 from seca.identification.experiments import PLAN_FILE, read_plan, seca_version
 from seca.identification.logs import log_csv_text, log_parquet_bytes, read_csv_columns
 from seca.simulation.plant import Plant
-from seca.simulation.simulate import plant_parameters
+from seca.simulation.scenario import plant_parameters
 
 #: the [plant] effects of the rig (examples/scenarios/engagement.toml without the slipping clutch's mu(slip, T))
 RIG_EFFECTS: dict[str, float] = {
@@ -67,7 +67,7 @@ def beta(values: dict[str, float]) -> float:
 
 
 def force_scale(values: dict[str, float]) -> float:
-    """The force the actuator reaches at V_max with mu_min, as :func:`seca.simulation.simulate.force_limit`: the
+    """The force the actuator reaches at V_max with mu_min, as :func:`seca.simulation.scenario.force_limit`: the
     reduced model at rest (18), r(mu) theta_c = p V_max - phi_1, F_n = Phi(mu) theta_c (16b), with xi(mu) =
     beta - mu R_c (15b), k_b = xi k_p beta (15a), r = k_a k_b / (N_g^2 (k_a + k_b)) (19d), Phi = k_p beta k_a /
     (N_g (k_a + k_b)). The plant's cushion curve is calibrated at a fraction of it."""

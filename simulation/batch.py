@@ -65,22 +65,13 @@ from seca.files.output import folder_lock
 from seca.hardware.fields import implausible_allowed
 from seca.pipeline.generate import audit_verdict
 from seca.simulation.backends import Backend, _private_file_ok, _private_folder_ok, cache_root
+from seca.simulation.experiments import simulate_engagement, simulate_free_space
+from seca.simulation.faults import fault_injection
+from seca.simulation.loop import Run
+from seca.simulation.metrics import IDENTIFIABLE_BAND_FRACTION, engagement_metrics, free_space_metrics
 from seca.simulation.plant import PLANT_PARAMETERS, PlantParameters, _step_function
-from seca.simulation.simulate import (
-    IDENTIFIABLE_BAND_FRACTION,
-    Run,
-    clutch_settings,
-    engagement_metrics,
-    fault_injection,
-    force_limit,
-    force_target,
-    free_space_metrics,
-    free_space_reference,
-    move_height,
-    plant_parameters,
-    simulate_engagement,
-    simulate_free_space,
-)
+from seca.simulation.references import free_space_reference
+from seca.simulation.scenario import clutch_settings, force_limit, force_target, move_height, plant_parameters
 from seca.simulation.sweep_file import SPEC_ITEMS, TOLERANCES, SweepSpec, draw_unit
 
 #: tolerance -> the scenario's ``[mismatch]`` factor that applies it to the plant when the controller does not

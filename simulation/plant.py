@@ -9,7 +9,7 @@ temperature (deg C). Effects of the paper's model:
   friction is Coulomb + viscous (with a +/- hysteresis factor, the "+"/"-" subscripts of (2)); inside the band it
   balances the other torques up to the static level T_static (stick) and is T_static sgn(torque) beyond (break
   away). Karnopp is chosen over LuGre because (2) is itself a Karnopp-type law and it needs no extra state; the
-  band is narrow enough that the results do not depend on it (:func:`seca.simulation.simulate.stick_band`, measured),
+  band is narrow enough that the results do not depend on it (:func:`seca.simulation.scenario.stick_band`, measured),
   independent of the encoder;
 - the compliant transmission (4), the plate inertia (3)/(5), the disk pack contact after the free stroke
   (F_n = k_p max(0, beta theta_a - gap), eq (9) with the gap), the self-energizing torque mu R_c F_n - beta F_n

@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from seca.simulation.simulate import Run
+from seca.simulation.loop import Run
 
 LABELS = {"pd": "PD", "pd_ff": "PD+FF (Python)", "smc": "SMC", "asmc": "ASMC", "asmc_dob": "ASMC+DOB"}
 FORMATS = ("png", "svg", "pdf")

@@ -30,7 +30,7 @@ from seca.files.paths import REPO_ROOT
 from seca.files.terminal import show
 from seca.hardware.fields import ALLOW_IMPLAUSIBLE, FIELDS
 from seca.hardware.file import _to_si
-from seca.simulation.simulate import load_scenario, plant_effects
+from seca.simulation.scenario import load_scenario, plant_effects
 
 #: the toleranced parameters a sweep may name, in their fixed order (the draw slots): name -> (hardware keys it
 #: scales, what it is). ``k_t`` scales the torque and the back-EMF constant together (one magnet and winding:

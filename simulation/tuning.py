@@ -45,13 +45,10 @@ from scipy.stats import qmc
 from seca.errors import HardwareError
 from seca.files.terminal import show
 from seca.simulation.backends import Backend
-from seca.simulation.simulate import (
-    FREE_SPACE_CONTROLLERS,
-    free_space_metrics,
-    load_scenario,
-    move_height,
-    simulate_free_space,
-)
+from seca.simulation.baselines import FREE_SPACE_CONTROLLERS
+from seca.simulation.experiments import simulate_free_space
+from seca.simulation.metrics import free_space_metrics
+from seca.simulation.scenario import load_scenario, move_height
 
 #: the gains each controller tunes (its own), by multiplier name
 SEARCH_SPACE: dict[str, tuple[str, ...]] = {

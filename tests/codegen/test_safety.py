@@ -28,7 +28,10 @@ import pytest
 
 import support
 from seca.errors import HardwareError
-from seca.simulation import simulate as sim
+from seca.simulation.baselines import VARIANTS
+from seca.simulation.experiments import simulate_engagement, simulate_free_space
+from seca.simulation.faults import fault_injection
+from seca.simulation.scenario import load_scenario
 
 HARDWARE = "seca_reference.toml"
 SCENARIO = support.paths.REPO_ROOT / "examples" / "scenarios" / "engagement.toml"
@@ -222,7 +225,7 @@ def test_the_voltage_rate_is_limited(module) -> None:
 ])
 def test_a_bad_fault_table_is_refused_naming_the_field(table, field) -> None:
     with pytest.raises(HardwareError) as caught:
-        sim.fault_injection(table, "engagement.toml")
+        fault_injection(table, "engagement.toml")
     assert field in str(caught.value) and "\n" not in str(caught.value)
 
 
@@ -290,7 +293,7 @@ def engage_with(module: object, fault: dict | None, start: float = FAULT_AT, dur
     """The engagement scenario with ``fault`` injected; ``model_plant`` drops its [plant] effects (the plant then
     has the controller's model structure: linear disk pack, no backlash, ...)."""
     backend = Backend(module, **changes)
-    scenario = sim.load_scenario(SCENARIO)
+    scenario = load_scenario(SCENARIO)
     if model_plant:
         scenario.pop("plant", None)
     scenario["trajectory"]["duration"] = duration
@@ -298,7 +301,7 @@ def engage_with(module: object, fault: dict | None, start: float = FAULT_AT, dur
         scenario["fault"] = {"start": start, **fault}
     p = backend.params
     mu = p.mu_min + 0.52 * (p.mu_max - p.mu_min)  # the scenario's middle true mu
-    run = sim.simulate_engagement(backend, scenario, mu)
+    run = simulate_engagement(backend, scenario, mu)
     return Outcome(run.time, run.normal_force, run.force_desired, run.voltage, backend.recorder.reports, p, start)
 
 
@@ -378,12 +381,12 @@ def test_no_fault_is_raised_in_the_fault_free_scenarios(module) -> None:
     """The whole engagement scenario at its three true mu, and the free-space scenario's four variants: never
     FAULT (no false trip of the frozen rule or the limits)."""
     backend = Backend(module)
-    scenario = sim.load_scenario(SCENARIO)
+    scenario = load_scenario(SCENARIO)
     p = backend.params
     for fraction in scenario["truth"]["mu_fraction"]:
-        sim.simulate_engagement(backend, scenario, p.mu_min + fraction * (p.mu_max - p.mu_min))
+        simulate_engagement(backend, scenario, p.mu_min + fraction * (p.mu_max - p.mu_min))
         assert all(report[1] != HEALTH_FAULT for report in backend.recorder.reports), fraction
-    free = sim.load_scenario(SCENARIO.parent / "free_space.toml")
-    for variant in sim.VARIANTS:
-        sim.simulate_free_space(backend, free, variant)
+    free = load_scenario(SCENARIO.parent / "free_space.toml")
+    for variant in VARIANTS:
+        simulate_free_space(backend, free, variant)
         assert all(report[1] != HEALTH_FAULT for report in backend.recorder.reports), variant

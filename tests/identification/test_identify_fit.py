@@ -207,17 +207,17 @@ def _free_space_against(controller_file: Path, truth_file: Path, scenario: Path)
     """The stroke rms (mm) of every free-space controller generated from ``controller_file`` on the plant of the
     true file (the scenario's mismatch and effects on top of the truth's values)."""
     from seca.identification.model import hardware_namespace
-    from seca.simulation import simulate
+    from seca.simulation import experiments
 
     truth = load_hardware(truth_file).values
-    original = simulate.plant_parameters
+    original = experiments.plant_parameters
 
     def true_plant(params: object, *args: object, **kwargs: object) -> object:
         return original(hardware_namespace(truth, truth["T_s"]), *args, **kwargs)
 
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(simulate, "plant_parameters", true_plant)
-        document, _ = simulate.free_space(controller_file, scenario)
+        patch.setattr(experiments, "plant_parameters", true_plant)
+        document, _ = experiments.free_space(controller_file, scenario)
     return {name: row["rms_mm"] for name, row in document["controllers"].items()}
 
 
@@ -410,18 +410,18 @@ def _engagement_against(controller_file: Path, truth_file: Path) -> list[dict[st
     """The engagement rows (one per true mu of the shipped scenario) of the controller generated from
     ``controller_file`` on the plant of the true file (the scenario's mismatch and effects on top of the truth)."""
     from seca.identification.model import hardware_namespace
-    from seca.simulation import simulate
+    from seca.simulation import experiments
 
     truth = load_hardware(truth_file).values
-    original = simulate.plant_parameters
+    original = experiments.plant_parameters
 
     def true_plant(params: object, *args: object, **kwargs: object) -> object:
         return original(hardware_namespace(truth, truth["T_s"]), *args, **kwargs)
 
     scenario = paths.REPO_ROOT / "examples" / "scenarios" / "engagement.toml"
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(simulate, "plant_parameters", true_plant)
-        document, _ = simulate.engagement(controller_file, scenario)
+        patch.setattr(experiments, "plant_parameters", true_plant)
+        document, _ = experiments.engagement(controller_file, scenario)
     return document["runs"]
 
 

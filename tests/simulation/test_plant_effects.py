@@ -17,7 +17,7 @@ import support
 from seca.errors import HardwareError
 from seca.simulation.backends import Backend
 from seca.simulation.plant import ALPHA_COPPER, Plant, PlantParameters, friction_coefficient, rate_function
-from seca.simulation.simulate import PLANT_KEYS, load_scenario, plant_parameters
+from seca.simulation.scenario import PLANT_KEYS, load_scenario, plant_parameters
 
 REFERENCE = support.hardware_path("seca_reference.toml")
 SCENARIOS = support.paths.REPO_ROOT / "examples" / "scenarios"

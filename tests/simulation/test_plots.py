@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from seca.simulation import plots
-from seca.simulation.simulate import Run
+from seca.simulation.loop import Run
 
 V_MAX = 12.0
 MODES = {"SLIP-READY": 0.3, "ENGAGE": 0.6}

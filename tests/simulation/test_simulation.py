@@ -14,24 +14,17 @@ import support
 from seca.derivation.defaults import load_hardware
 from seca.errors import HardwareError
 from seca.simulation.backends import Backend
+from seca.simulation.experiments import engagement, free_space, simulate_engagement
+from seca.simulation.loop import Run, closed_loop
+from seca.simulation.metrics import IDENTIFIABLE_BAND_FRACTION, SETTLING_BAND, engagement_metrics, settling_time
 from seca.simulation.plant import Plant, PlantParameters
-from seca.simulation.simulate import (
-    IDENTIFIABLE_BAND_FRACTION,
-    SETTLING_BAND,
-    Run,
-    _loop,
-    engagement,
-    engagement_metrics,
+from seca.simulation.references import free_space_reference, minimum_jerk
+from seca.simulation.scenario import (
     force_limit,
     force_target,
-    free_space,
-    free_space_reference,
     load_scenario,
-    minimum_jerk,
     move_height,
     plant_parameters,
-    settling_time,
-    simulate_engagement,
     true_friction_coefficients,
 )
 
@@ -151,7 +144,7 @@ def test_results_do_not_depend_on_the_stick_band() -> None:
         values["omega_stick_m"] /= narrowing
         values["omega_stick_a"] /= narrowing
         plant = Plant(PlantParameters(values, substeps, p.T_s))
-        run = _loop(backend, plant, backend.controller("smc"), t, theta_md, dtheta_md, ddtheta_md,
+        run = closed_loop(backend, plant, backend.controller("smc"), t, theta_md, dtheta_md, ddtheta_md,
                     scenario["disturbance"], label="band")
         errors.append((np.sqrt(np.mean(run.stroke_error**2)), np.max(np.abs(run.stroke_error))))
     (rms, peak), (rms_fine, peak_fine) = errors

@@ -20,7 +20,10 @@ import support
 from seca.errors import HardwareError
 from seca.simulation import tuning
 from seca.simulation.backends import Backend, load_numpy_module
-from seca.simulation.simulate import FeedforwardPD, free_space_metrics, load_scenario, move_height, simulate_free_space
+from seca.simulation.baselines import FeedforwardPD
+from seca.simulation.experiments import simulate_free_space
+from seca.simulation.metrics import free_space_metrics
+from seca.simulation.scenario import load_scenario, move_height
 
 REFERENCE = support.hardware_path("seca_reference.toml")
 SCENARIO = support.paths.REPO_ROOT / "examples" / "scenarios" / "free_space.toml"

@@ -1,0 +1,80 @@
+"""The metrics of a run: Table I's stroke error rms / max, settling time and peak voltage (free space), and over
+the second half of ENGAGE the normal force against the requested F_nd, the clutch torque T_c = mu R_c F_n (6)
+against mu R_c F_nd, and mu_hat against the true mu (engagement)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from seca.simulation.loop import Run
+
+#: settling band, a fraction of the move's stroke (the usual 2 % criterion)
+SETTLING_BAND = 0.02
+
+
+#: above this fraction of the late ENGAGE samples inside the friction regressor's band omega_eps, mu_hat is
+#: reported as not identifiable (measured: 8 % on the reference, 12-14 % on compact with a 0.005 deg encoder,
+#: both within 1.1 %; 44-53 % with 0.02 deg and 100 % with 0.05 deg, 6-14 % off)
+IDENTIFIABLE_BAND_FRACTION = 0.25
+
+
+def settling_time(run: Run, start: float, until: float, target: float, band: float) -> float | None:
+    """Settling time of a move starting at ``start``: the time after it from which the stroke stays within
+    ``band`` (m) of the end point ``target`` (m) up to ``until``; None if it does not settle in that window."""
+    return _time_to_stay_inside(run.time, np.abs(run.stroke - target) > band, start, until)
+
+
+def _time_to_stay_inside(time: np.ndarray, outside: np.ndarray, start: float, until: float) -> float | None:
+    """Time after ``start`` from which ``outside`` stays False up to ``until``; None if it is still True at the
+    window's last sample."""
+    window = (time >= start) & (time < until)
+    indices = np.flatnonzero(window & outside)
+    if len(indices) == 0:
+        return 0.0
+    last = indices[-1]
+    return float(time[last + 1] - start) if last + 1 < len(time) and window[last + 1] else None
+
+
+def free_space_metrics(run: Run, trajectory: dict[str, Any], move_stroke: float) -> dict[str, Any]:
+    """Table I's metrics of one run: stroke error rms / max (mm), settling time, peak voltage, encoder side."""
+    error = run.stroke_error
+    # the error the encoder sees, theta_md - theta_m, in stroke units beta / N_g: without the transmission's
+    # wind-up (plate friction over k_a), which no motor-side controller observes
+    motor_error = run.stroke_desired - run.motor_stroke
+    return {
+        "rms_mm": float(np.sqrt(np.mean(error**2)) * 1e3),
+        "max_mm": float(np.max(np.abs(error)) * 1e3),
+        "settling_s": settling_time(run, trajectory["move_start"], trajectory.get("sine_start", run.time[-1]),
+                                    move_stroke, SETTLING_BAND * move_stroke),
+        "peak_voltage": float(np.max(np.abs(run.voltage))),
+        "motor_rms_mm": float(np.sqrt(np.mean(motor_error**2)) * 1e3),
+        "motor_max_mm": float(np.max(np.abs(motor_error)) * 1e3),
+    }
+
+
+def engagement_metrics(run: Run, mu: float, clutch_radius: float, engaged: np.ndarray) -> dict[str, float]:
+    """What the user asked for, over the second half of ENGAGE: the normal force against the requested F_nd, the
+    clutch torque T_c = mu(t) R_c F_n (6) against T_c,d = mu R_c F_nd at the run's rated mu (the torque a clutch
+    of the rated mu gives under the requested force: the paper's objective), and mu_hat against the true mu at the
+    end (which slip speed and temperature move away from the rated value)."""
+    mu_true = run.mu_true if run.mu_true is not None else np.full(len(run.time), mu)
+    force_error = run.force_desired - run.normal_force
+    torque_desired = mu * clutch_radius * run.force_desired
+    torque_error = torque_desired - mu_true * clutch_radius * run.normal_force
+    rms = float(np.sqrt(np.mean(run.force_desired[engaged] ** 2)))
+    torque_rms = float(np.sqrt(np.mean(torque_desired[engaged] ** 2)))
+    return {
+        "requested_force_rms_error_N": float(np.sqrt(np.mean(force_error[engaged] ** 2))),
+        "requested_force_rms_error_percent": float(100 * np.sqrt(np.mean(force_error[engaged] ** 2)) / rms),
+        "clutch_torque_rms_error_Nm": float(np.sqrt(np.mean(torque_error[engaged] ** 2))),
+        "clutch_torque_rms_error_percent": float(100 * np.sqrt(np.mean(torque_error[engaged] ** 2)) / torque_rms),
+        "mu_true_final": float(mu_true[-1]),
+        "mu_hat_error_vs_final_percent": float(100 * abs(run.mu_hat[-1] - mu_true[-1]) / mu_true[-1]),
+    }
+
+
+def mu_settling_time(run: Run, mu: float, start: float) -> float | None:
+    """Time after ENGAGE from which mu_hat stays within 5 % of the true mu (None if it does not)."""
+    return _time_to_stay_inside(run.time, np.abs(run.mu_hat - mu) > 0.05 * mu, start, np.inf)
