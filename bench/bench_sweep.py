@@ -44,7 +44,7 @@ def timed(function: object, *arguments: object) -> float:
 
 def in_process(spec: object, loop_units: int, batch_units: int) -> tuple[float, float]:
     """Seconds per unit of the loop and of the batch, each after a warm-up call."""
-    from seca.simulation.batch import run_units, run_units_loop
+    from seca.simulation.batch.run import run_units, run_units_loop
 
     run_units_loop(spec, [0])
     run_units(spec, [0, 1])
@@ -58,7 +58,7 @@ def on_dask(spec: object, workers: int, units: int, chunk_size: int) -> float:
     from distributed import wait
 
     from seca.simulation import sweep
-    from seca.simulation.batch import run_units
+    from seca.simulation.batch.run import run_units
 
     with sweep.dask_client(workers, None) as client:
         client.wait_for_workers(workers)

@@ -3,7 +3,7 @@
 The model is the plant of :mod:`seca.simulation.plant`, eqs (1)-(10) (motor inductance (1a), Karnopp friction (2)
 on the motor and the plate, the compliant gear train (4), the plate (3)/(5), the disk pack after the free stroke
 (9) and the self-energizing torque of (10)), stepped by the same RK4 ``_step_function`` (its compiled block plant,
-:func:`seca.simulation.batch.compiled_step`) under the logged voltage through the drive's per-sample path of
+:func:`seca.simulation.batch.step.compiled_step`) under the logged voltage through the drive's per-sample path of
 ``Plant.advance`` (:class:`Drive`: PWM quantization, computation delay, then zero-order hold; dead-time loss and
 current limit inside the step), from rest at the experiment's start angle. The hardware file's values reach the
 plant through :func:`seca.simulation.scenario.plant_parameters` with no mismatch: the fit's model is the plant
@@ -37,7 +37,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from seca.identification import IdentificationError
-from seca.simulation.batch import compiled_step
+from seca.simulation.batch.step import compiled_step
 from seca.simulation.plant import PLANT_PARAMETERS
 from seca.simulation.scenario import plant_parameters
 
@@ -257,7 +257,7 @@ def _batched_states(x0: np.ndarray, u: np.ndarray, h: np.ndarray, vectors: np.nd
                     substeps: int) -> np.ndarray:
     """The states at every sample t_k (samples x 6 x units) of units (columns of ``x0``, ``vectors``) under the
     same voltage steps: one call of the compiled block plant of :mod:`seca.simulation.batch` per RK4 step for all
-    units (:func:`~seca.simulation.batch.compiled_step`, checked bit for bit against CasADi's virtual machine)."""
+    units (:func:`~seca.simulation.batch.step.compiled_step`, checked bit for bit against CasADi's virtual machine)."""
 
     step = compiled_step(substeps)
     units = x0.shape[1]

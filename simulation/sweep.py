@@ -52,7 +52,8 @@ from seca.files.terminal import show
 from seca.files.version import DISTRIBUTION, installed_version
 from seca.hardware.fields import implausible_allowed
 from seca.simulation import backends
-from seca.simulation.batch import run_units, single_unit_hardware
+from seca.simulation.batch.run import run_units
+from seca.simulation.batch.units import single_unit_hardware
 
 #: units per chunk (one Dask task, one Parquet file) unless --chunk-size says otherwise: large enough that the
 #: batched plant's per-call cost is spread over many units, small enough that 10^4 units give ~50 tasks to share

@@ -1,4 +1,4 @@
-"""Batched simulation of a sweep's units (simulation/batch.py): a unit's numbers do not depend on the batch it
+"""Batched simulation of a sweep's units (simulation/batch/): a unit's numbers do not depend on the batch it
 runs in, the batch equals the loop of single-unit runs, and both equal `seca simulate` on the unit's files."""
 
 from __future__ import annotations
@@ -17,17 +17,10 @@ import pytest
 
 from conftest import require_tool
 from seca.files.paths import REPO_ROOT
-from seca.simulation.batch import (
-    _agrees,
-    _LanesStep,
-    _MappedStep,
-    compiled_step,
-    lanes_source,
-    run_units,
-    run_units_loop,
-    single_unit_hardware,
-    write_unit,
-)
+from seca.simulation.batch.lanes import lanes_source
+from seca.simulation.batch.run import run_units, run_units_loop
+from seca.simulation.batch.step import _agrees, _LanesStep, _MappedStep, compiled_step
+from seca.simulation.batch.units import single_unit_hardware, write_unit
 from seca.simulation.sweep_file import load_sweep
 from small_sweep import HARDWARE, TOLERANCES, make_sweep, short_scenario
 
@@ -231,7 +224,7 @@ def test_compiled_plant_is_cached_and_a_tampered_library_is_rebuilt(tmp_path: Pa
     process loads it; one whose bytes no longer match the recorded sha256 is rebuilt, not loaded."""
     require_tool("gcc")
     env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path)}
-    probe = "from seca.simulation.batch import compiled_step; print(type(compiled_step(20)).__name__)"
+    probe = "from seca.simulation.batch.step import compiled_step; print(type(compiled_step(20)).__name__)"
 
     def run() -> str:
         out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, check=True)

@@ -303,7 +303,7 @@ def real_sweep(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.mark.slow
 def test_real_sweep_is_the_same_for_any_workers_and_chunking(real_sweep: Path, tmp_path: Path) -> None:
-    from seca.simulation.batch import run_units
+    from seca.simulation.batch.run import run_units
     from seca.simulation.sweep_file import load_sweep
 
     spec = load_sweep(real_sweep)
@@ -366,7 +366,7 @@ def test_the_sobol_design_maps_uniform_numbers_as_the_draw_does(real_sweep: Path
 def design_equals_run_units(sweep_path: Path, units: list[int]) -> None:
     """The design's route at units' own draws gives run_units' metrics for those units, bit for bit."""
     from seca.simulation import sweep_sobol
-    from seca.simulation.batch import run_units
+    from seca.simulation.batch.run import run_units
     from seca.simulation.sweep_file import draw_unit, load_sweep
 
     spec = load_sweep(sweep_path)
@@ -379,7 +379,7 @@ def design_equals_run_units(sweep_path: Path, units: list[int]) -> None:
 
 def test_the_design_route_equals_run_units_in_free_space(real_sweep: Path) -> None:
     from seca.simulation import sweep_sobol
-    from seca.simulation.batch import run_units
+    from seca.simulation.batch.run import run_units
     from seca.simulation.sweep_file import draw_unit, load_sweep
 
     design_equals_run_units(real_sweep, [0, 3, 6])

@@ -79,7 +79,7 @@ def test_a_chunk_runs_the_same_after_the_input_files_are_gone(tmp_path: Path, mo
     the hardware text and the scenario tables."""
     import pickle
 
-    from seca.simulation.batch import run_units
+    from seca.simulation.batch.run import run_units
 
     path = sweep_with_own_files(tmp_path / "inputs")
     spec = load_sweep(path)
@@ -107,7 +107,7 @@ def implausible_hardware() -> str:
 
 
 def test_an_allowed_implausible_hardware_file_is_generated_on_the_workers(tmp_path: Path) -> None:
-    from seca.simulation.batch import run_units
+    from seca.simulation.batch.run import run_units
 
     path = sweep_with_own_files(tmp_path / "inputs", implausible_hardware(), samples=2)
     refused = load_sweep(path)
@@ -530,7 +530,7 @@ def test_an_implausible_hardware_file_without_the_flag_is_one_line_from_the_work
 def test_a_unit_whose_drawn_parameter_changes_sign_is_refused_by_both_routes(tmp_path: Path) -> None:
     """k_p = 4e6 N/m nominal, an absolute deviation of -5e6 N/m: a negative stiffness is not a unit; it is refused
     (NaN metrics, not passed) by the batch and by the loop of single-unit runs; the other units run."""
-    from seca.simulation.batch import run_units, run_units_loop
+    from seca.simulation.batch.run import run_units, run_units_loop
 
     path = sweep_text(tmp_path, "[tolerances.k_p]\ndistribution = 'choice'\nrelative = false\n"
                                 "values = [-5.0e6, 0.0]\n[scenario.free_space.trajectory]\nduration = 0.3\n"

@@ -1,0 +1,78 @@
+"""A sweep's rows and columns: the metrics of a unit per scenario under their sweep names (the free-space metrics
+of Table I, the engagement's force, torque (6) and mu_hat errors), the row of a refused unit (NaN, it fails), and
+the columns of a chunk of units: the draws, the metrics, ``refused``, one boolean per spec item and ``passed``."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from seca.simulation.loop import Run
+from seca.simulation.metrics import IDENTIFIABLE_BAND_FRACTION, engagement_metrics
+from seca.simulation.sweep_file import SPEC_ITEMS, SweepSpec, draw_unit
+
+FREE_SPACE_METRICS = {"rms_mm": "stroke_rms_mm", "max_mm": "stroke_max_mm", "settling_s": "settling_s",
+                      "peak_voltage": "peak_voltage_v", "motor_rms_mm": "motor_rms_mm",
+                      "motor_max_mm": "motor_max_mm"}
+
+
+ENGAGEMENT_METRICS = ("force_error_rms_percent", "force_error_rms_n", "clutch_torque_error_rms_percent",
+                      "mu_hat_final", "mu_error_percent", "mu_bias_percent", "friction_band_fraction",
+                      "mu_identifiable")
+
+
+def engagement_row(run: Run, engaged: np.ndarray, mu: float, params: Any) -> dict[str, Any]:
+    """The engagement metrics of ``seca simulate engagement`` over the second half of ENGAGE (``engaged``): the
+    normal force against the *requested* F_nd, the clutch torque, mu_hat at the end against the true mu of the
+    run, and whether mu_hat is identifiable (the motor outside the friction band omega_eps, simulate.py)."""
+    metrics = engagement_metrics(run, mu, params.R_c, engaged)
+    in_band = float(np.mean(np.abs(run.omega_m[engaged]) < params.omega_eps))
+    return {"force_error_rms_percent": metrics["requested_force_rms_error_percent"],
+            "force_error_rms_n": metrics["requested_force_rms_error_N"],
+            "clutch_torque_error_rms_percent": metrics["clutch_torque_rms_error_percent"],
+            "mu_hat_final": float(run.mu_hat[-1]), "mu_error_percent": float(100 * abs(run.mu_hat[-1] - mu) / mu),
+            "mu_bias_percent": float(100 * (run.mu_hat[-1] - mu) / mu),  # signed: for the sensitivity ranking
+            "friction_band_fraction": in_band, "mu_identifiable": in_band <= IDENTIFIABLE_BAND_FRACTION}
+
+
+def prefixed(scenario: str, metrics: dict[str, Any]) -> dict[str, Any]:
+    if scenario == "free_space":
+        metrics = {FREE_SPACE_METRICS[key]: value for key, value in metrics.items() if key in FREE_SPACE_METRICS}
+    return {f"{scenario}.{key}": (math.nan if value is None else value) for key, value in metrics.items()}
+
+
+def metric_names(spec: SweepSpec) -> tuple[str, ...]:
+    """The metric columns of the sweep's scenarios, in a fixed order."""
+    names: list[str] = []
+    if "free_space" in spec.scenarios:
+        names += [f"free_space.{name}" for name in FREE_SPACE_METRICS.values()]
+    if "engagement" in spec.scenarios:
+        names += [f"engagement.{name}" for name in ENGAGEMENT_METRICS]
+    return tuple(names)
+
+
+def refused_row(spec: SweepSpec) -> dict[str, Any]:
+    return {**{name: (False if name.endswith("identifiable") else math.nan) for name in metric_names(spec)},
+            "refused": True}
+
+
+def unit_columns(spec: SweepSpec, indices: Sequence[int], rows: list[dict[str, Any]]) -> dict[str, np.ndarray]:
+    """Rows to columns: unit, the draws, the metrics, refused, the spec items and passed."""
+    draws = [draw_unit(spec, int(index)) for index in indices]
+    columns: dict[str, np.ndarray] = {"unit": np.array([int(i) for i in indices], dtype=np.int64)}
+    for name in spec.parameter_names():
+        columns[name] = np.array([d[name] for d in draws], dtype=float)
+    for name in metric_names(spec):
+        kind = bool if name.endswith("identifiable") else float
+        columns[name] = np.array([row[name] for row in rows], dtype=kind)
+    columns["refused"] = np.array([row["refused"] for row in rows], dtype=bool)
+    passed = ~columns["refused"]
+    for item, limit in spec.spec.items():
+        met = columns[SPEC_ITEMS[item][1]] <= limit  # NaN (refused) is not met
+        columns[f"spec.{item}"] = met
+        passed = passed & met
+    columns["passed"] = passed
+    return columns

@@ -1,0 +1,115 @@
+"""The run of a sweep's units, by two routes with the same numbers: :func:`run_units` integrates each scenario's
+units as one batch (:mod:`seca.simulation.batch.free_space`, :mod:`seca.simulation.batch.engagement`);
+:func:`run_units_loop`, the baseline, runs each unit alone through the single-unit simulator
+(:mod:`seca.simulation.experiments`) on a backend generated from the unit's hardware file."""
+
+from __future__ import annotations
+
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from seca.errors import AuditFailedError, HardwareError
+from seca.simulation.backends import Backend
+from seca.simulation.batch.engagement import batch_engagement
+from seca.simulation.batch.free_space import batch_free_space
+from seca.simulation.batch.params import unit_params
+from seca.simulation.batch.rows import engagement_row, prefixed, refused_row, unit_columns
+from seca.simulation.batch.units import nominal_backend, physical, single_unit_hardware
+from seca.simulation.experiments import simulate_engagement, simulate_free_space
+from seca.simulation.metrics import free_space_metrics
+from seca.simulation.scenario import move_height
+from seca.simulation.sweep_file import SweepSpec, draw_unit
+
+
+def _engagement_row(backend: Any, scenario: dict[str, Any], variant: str) -> dict[str, Any]:
+    """One unit's engagement metrics at its true mu, from the single-unit ``simulate_engagement``."""
+    mu = float(scenario["truth"]["mu"][0])
+    traj = scenario["trajectory"]
+    run = simulate_engagement(backend, scenario, mu, variant=variant)
+    engaged = run.time >= traj["engage_start"] + 0.5 * (traj["duration"] - traj["engage_start"])
+    return engagement_row(run, engaged, mu, backend.params)
+
+
+def _free_space_row(backend: Any, scenario: dict[str, Any], variant: str) -> dict[str, Any]:
+    p = backend.params
+    move_stroke = p.beta * move_height(p, scenario["trajectory"], "scenario") / p.N_g
+    run = simulate_free_space(backend, scenario, variant)
+    return free_space_metrics(run, scenario["trajectory"], move_stroke)
+
+
+def _unit_backend(spec: SweepSpec, text: str, nominal: Any, folder: Path) -> Any:
+    """The nominal backend when the unit's file is the nominal text, else the generation of the unit's file."""
+
+    if not spec.calibrated:
+        return nominal
+    path = folder / "unit.toml"
+    path.write_text(text, encoding="utf-8")
+    return Backend(path, "numpy")
+
+
+def run_units_loop(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndarray]:
+    """The baseline route: each unit alone through the single-unit simulator (``simulate_free_space`` /
+    ``simulate_engagement`` on a backend generated from the unit's hardware file), sharing nothing with the batch
+    route but the plant and the controller modules and the unit's files. The same columns as :func:`run_units`."""
+    nominal = nominal_backend(spec)
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="seca-sweep-") as folder:
+        for index in indices:
+            text, scenarios = single_unit_hardware(spec, int(index))
+            row: dict[str, Any] = {}
+            try:
+                if not physical(spec, draw_unit(spec, int(index))):
+                    raise HardwareError("tolerances", "x > 0", "a drawn parameter changed its sign")
+                backend = _unit_backend(spec, text, nominal, Path(folder))
+            except _refusals():
+                rows.append(refused_row(spec))
+                continue
+            for name in spec.scenarios:
+                route = _free_space_row if name == "free_space" else _engagement_row
+                row.update(prefixed(name, route(backend, scenarios[name], spec.variant)))
+            rows.append({**row, "refused": False})
+    return unit_columns(spec, indices, rows)
+
+
+def run_units(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndarray]:
+    """Units ``indices`` of the sweep, one row each: ``unit``, the drawn parameters (:meth:`SweepSpec.
+    parameter_names`), the metrics per scenario (``free_space.stroke_rms_mm``, ``engagement.mu_error_percent``,
+    ...), ``refused`` (per_unit: the unit's measured hardware file breaks a rule of seca's, so no controller is
+    generated; its metrics are NaN and it fails), one boolean per spec item (``spec.<item>``) and ``passed``.
+    Each scenario is integrated as one batch. A unit's row does not depend on the others in ``indices`` (tested).
+    """
+    backend = nominal_backend(spec)
+    module = backend.module
+    cases = [single_unit_hardware(spec, int(index)) for index in indices]
+    params: list[Any] = []
+    for index, (text, _) in zip(indices, cases, strict=True):
+        try:
+            if not physical(spec, draw_unit(spec, int(index))):
+                params.append(None)
+            else:
+                params.append(unit_params(module, text, spec.audit) if spec.calibrated else backend.params)
+        except _refusals():
+            params.append(None)
+    good = [i for i, p in enumerate(params) if p is not None]
+    rows: list[dict[str, Any]] = [refused_row(spec) if p is None else {"refused": False} for p in params]
+    if good and "free_space" in spec.scenarios:
+        results = batch_free_space(module, [params[i] for i in good],
+                                   [cases[i][1]["free_space"] for i in good], spec.variant)
+        for i, result in zip(good, results, strict=True):
+            rows[i].update(prefixed("free_space", result))
+    if good and "engagement" in spec.scenarios:
+        results = batch_engagement(module, [params[i] for i in good],
+                                   [cases[i][1]["engagement"] for i in good], spec.variant)
+        for i, result in zip(good, results, strict=True):
+            rows[i].update(prefixed("engagement", result))
+    return unit_columns(spec, indices, rows)
+
+
+def _refusals() -> tuple[type[Exception], ...]:
+    """What refuses a unit's generation: a broken rule, a failed proof obligation."""
+
+    return HardwareError, AuditFailedError
