@@ -3,10 +3,11 @@
 Generated code is imported or loaded only from a folder seca made for this user (docs: README, "Simulate"): a
 cache entry ``$XDG_CACHE_HOME/seca/<key>`` (``~/.cache/seca/<key>``) keyed by the sha256 of the hardware bytes, the
 generator's sources and the precision. On every use the cache folder and each entry are checked: owned by this
-user (``os.getuid``), folders mode 0700, no file writable by group or others, no symlinks, every file's sha256 as
-listed in the entry's manifest.json (and the compiled ``.so`` as recorded in ``seca-cache.json``), nothing else;
-this happens *before* anything is imported or loaded, and any mismatch discards the entry and regenerates it.
-When the cache folder itself is not private, a fresh ``tempfile.mkdtemp`` folder (0700) of this process is used.
+user (``os.getuid``), folders mode 0700, no file open to group or others, no symlinks, no ancestor another user
+could rename (the one rule of :mod:`seca.files.private`), every file's sha256 as listed in the entry's
+manifest.json (and the compiled ``.so`` as recorded in ``seca-cache.json``), nothing else; this happens *before*
+anything is imported or loaded, and any mismatch discards the entry and regenerates it. When the cache folder
+itself is not private, a fresh ``tempfile.mkdtemp`` folder (0700) of this process is used.
 """
 
 from __future__ import annotations
@@ -18,7 +19,6 @@ import hashlib
 import json
 import os
 import shutil
-import stat
 import subprocess
 import sys
 import tempfile
@@ -26,6 +26,7 @@ from pathlib import Path
 from types import ModuleType
 
 from seca.files.output import MARKER, folder_lock, read_manifest
+from seca.files.private import cache_directory, is_private_directory, is_private_file
 from seca.files.sources import update_with_sources
 from seca.files.terminal import show
 from seca.pipeline.generate import generate_files
@@ -55,62 +56,43 @@ def cache_key(hardware_bytes: bytes, precision: str) -> str:
     return digest.hexdigest()
 
 
-# --- trust checks --------------------------------------------------------------------------------------------------
-
-def _private_folder_ok(info: os.stat_result) -> bool:
-    return stat.S_ISDIR(info.st_mode) and info.st_uid == os.getuid() and not info.st_mode & 0o077
-
-
-def _private_file_ok(info: os.stat_result) -> bool:
-    return stat.S_ISREG(info.st_mode) and info.st_uid == os.getuid() and not info.st_mode & 0o022
-
-
-def _safe_ancestors(folder: Path) -> bool:
-    """No other user can rename ``folder`` away: each ancestor is this user's or root's and not writable by
-    group or others (unless sticky, as /tmp)."""
-    for ancestor in folder.resolve().parents:
-        info = os.stat(ancestor)
-        if info.st_uid not in (0, os.getuid()):
-            return False
-        if info.st_mode & 0o022 and not info.st_mode & stat.S_ISVTX:
-            return False
-    return True
-
-
-def cache_location() -> Path:
-    """``$XDG_CACHE_HOME/seca`` (an absolute value only, as the XDG spec says) or ``~/.cache/seca``."""
-    base = os.environ.get("XDG_CACHE_HOME", "")
-    return (Path(base) if os.path.isabs(base) else Path.home() / ".cache") / "seca"
-
-
 def cache_root() -> Path | None:
-    """The cache folder (:func:`cache_location`), created 0700; None unless it is this user's, 0700, not a
-    symlink, and no ancestor lets another user rename it."""
-    root = cache_location()
-    base_path = root.parent
+    """The cache folder (:func:`seca.files.private.cache_directory`), created 0700; None unless it is a private
+    folder (:func:`seca.files.private.is_private_directory`: this user's, 0700, not a symlink, and no ancestor lets
+    another user rename it)."""
     try:
-        base_path.mkdir(mode=0o700, parents=True, exist_ok=True)
+        root = cache_location()
+        root.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
         with contextlib.suppress(FileExistsError):
             os.mkdir(root, 0o700)
-        if _private_folder_ok(os.lstat(root)) and _safe_ancestors(root):
+        if is_private_directory(root):
             return root
     except (OSError, RuntimeError):
         pass
     return None
 
 
+def cache_location() -> Path:
+    """The cache folder's path, ``$XDG_CACHE_HOME/seca`` (an absolute value only, as the XDG spec says) or
+    ``~/.cache/seca`` (RuntimeError without a home)."""
+    folder = cache_directory()
+    if folder is None:
+        raise RuntimeError("no home folder for the cache")
+    return folder
+
+
 def _entry_files(entry: Path) -> dict[str, Path] | None:
     """Every regular file under ``entry`` if the entry and all in it are private and nothing is a symlink."""
-    if not _private_folder_ok(os.lstat(entry)):
+    if not is_private_directory(entry):
         return None
     files: dict[str, Path] = {}
     for dirpath, dirnames, filenames in os.walk(entry):
         for name in dirnames:
-            if not _private_folder_ok(os.lstat(Path(dirpath) / name)):
+            if not is_private_directory(Path(dirpath) / name):
                 return None
         for name in filenames:
             path = Path(dirpath) / name
-            if not _private_file_ok(os.lstat(path)):
+            if not is_private_file(path):
                 return None
             files[path.relative_to(entry).as_posix()] = path
     return files

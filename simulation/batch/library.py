@@ -16,7 +16,8 @@ from pathlib import Path
 import casadi as ca
 
 from seca.files.output import folder_lock
-from seca.simulation.backends import _private_file_ok, _private_folder_ok, cache_root
+from seca.files.private import is_private_directory, is_private_file
+from seca.simulation.backends import cache_root
 from seca.simulation.batch.lanes import PLANT_C_FLAGS, lanes_source
 
 
@@ -24,8 +25,8 @@ def lanes_library(function: ca.Function, compiler: str) -> Path | None:
     """The block plant's shared library: ``plant-lanes/<key>.so`` in seca's private cache folder
     (:func:`seca.simulation.backends.cache_root`; ``<key>`` the sha256 of the C, the flags, the compiler's version
     and this CPU's features, for -march=native), loaded only if it and its recorded sha256 are this user's, not
-    writable by others and match; else compiled (in a private mkdtemp folder) and stored. Without a private cache
-    folder it is compiled into a temporary folder of this process."""
+    open to others (:mod:`seca.files.private`) and match; else compiled (in a private mkdtemp folder) and stored.
+    Without a private cache folder it is compiled into a temporary folder of this process."""
 
     folder = tempfile.mkdtemp(prefix="seca-plant-")
     try:
@@ -63,7 +64,7 @@ def _lanes_cache_folder() -> Path | None:
     folder = root / "plant-lanes"
     with contextlib.suppress(FileExistsError):
         os.mkdir(folder, 0o700)
-    return folder if _private_folder_ok(os.lstat(folder)) else None
+    return folder if is_private_directory(folder) else None
 
 
 def _compiler_identity(compiler: str) -> str:
@@ -96,7 +97,7 @@ def _verified(cache: Path, key: str) -> bool:
 
     library, record = cache / f"{key}.so", cache / f"{key}.sha256"
     try:
-        if not (_private_file_ok(os.lstat(library)) and _private_file_ok(os.lstat(record))):
+        if not (is_private_file(library) and is_private_file(record)):
             return False
         return hashlib.sha256(library.read_bytes()).hexdigest() == record.read_text(encoding="ascii").strip()
     except (OSError, UnicodeDecodeError):

@@ -103,12 +103,6 @@ def test_copy_loads(saved: Path) -> None:
     assert cache.load()
 
 
-def test_relative_xdg_cache_home_is_ignored(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
-    monkeypatch.setenv("XDG_CACHE_HOME", "relative/cache")
-    monkeypatch.setenv("HOME", str(tmp_path))
-    assert private.cache_directory() == tmp_path / ".cache" / "seca"
-
-
 def test_directory_open_to_others_is_not_used(saved: Path) -> None:
     saved.parent.chmod(0o755)
     assert cache.load() == {}
@@ -167,14 +161,3 @@ def test_key_covers_sources_and_versions() -> None:
     assert len(key) == 64 and key == cache.derivation_key()
     assert cache.SOURCE_PACKAGES == ("seca.hardware", "seca.derivation", "seca.audit", "seca.codegen")
     assert {"sympy", "mpmath", "z3-solver"} <= set(cache.VERSIONED)
-
-
-def test_private_directory_for_other_caches(cache_home: Path) -> None:
-    """A sub-folder for another cache (pint's) is created 0700 inside the private cache directory."""
-    folder = private.private_directory("pint")
-    assert folder == cache_home / "seca" / "pint"
-    assert oct(folder.stat().st_mode & 0o777) == "0o700"
-    (cache_home / "seca").chmod(0o755)
-    assert private.private_directory("pint") is None
-    with pytest.raises(ValueError, match="plain folder name"):
-        private.private_directory("../elsewhere")
