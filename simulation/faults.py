@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from seca.errors import HardwareError
+from seca.errors import ScenarioError
 from seca.simulation.plant import Plant
 
 #: the faults a scenario's ``[fault]`` table can inject (docs/controller.md, "Safety layer"): kind -> what it does
@@ -70,17 +70,17 @@ def fault_injection(table: dict[str, Any] | None, source: str = "scenario") -> F
         return None
     kind = table.get("kind")
     if kind not in FAULT_KINDS:
-        raise HardwareError(f"{source}: fault.kind", f"one of {', '.join(FAULT_KINDS)}", f"got {kind!r}")
+        raise ScenarioError(f"{source}: fault.kind", f"one of {', '.join(FAULT_KINDS)}", f"got {kind!r}")
     values = {}
     for key, default in (("start", 0.0), ("duration", float("inf")), ("counts", 0.0), ("magnitude", 0.0)):
         value = table.get(key, default)
         if isinstance(value, bool) or not isinstance(value, int | float) or np.isnan(value) or (
                 key != "duration" and not np.isfinite(value)) or (key in ("start", "duration") and value < 0):
-            raise HardwareError(f"{source}: fault.{key}", "a number (start, duration >= 0; counts, magnitude "
+            raise ScenarioError(f"{source}: fault.{key}", "a number (start, duration >= 0; counts, magnitude "
                                                           "finite)", f"got {value!r}")
         values[key] = float(value)
     unknown = sorted(set(table) - {"kind", *values})
     if unknown:
-        raise HardwareError(f"{source}: fault.{unknown[0]}", "a key of kind, start, duration, counts, magnitude",
+        raise ScenarioError(f"{source}: fault.{unknown[0]}", "a key of kind, start, duration, counts, magnitude",
                             "unknown key")
     return FaultInjection(kind, **values)

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from seca.errors import HardwareError
+from seca.errors import ScenarioError
 from seca.simulation.backends import Backend
 from seca.simulation.plant import PlantParameters
 
@@ -28,7 +28,7 @@ def load_scenario(path: Path) -> dict[str, Any]:
     try:
         return tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise HardwareError(str(path), "scenario", f"cannot read the scenario ({exc})") from None
+        raise ScenarioError(str(path), "scenario", f"cannot read the scenario ({exc})") from None
 
 
 def plant_parameters(params: object, mismatch: dict[str, float], mu: float, substeps: int = 20,
@@ -102,14 +102,14 @@ def plant_effects(params: object, effects: dict[str, Any], source: str = "scenar
     force the actuator reaches at V_max with mu_min; k_p gap, the linear force of one free stroke, if None)."""
     settings = {name: off for name, (_, _, off) in PLANT_KEYS.items()}
     if not isinstance(effects, dict):
-        raise HardwareError(f"{source}: plant", "a table of plant effects", f"got {effects!r}")
+        raise ScenarioError(f"{source}: plant", "a table of plant effects", f"got {effects!r}")
     for name, value in effects.items():
         if name not in PLANT_KEYS:
-            raise HardwareError(f"{source}: plant.{name}", "a known plant effect",
+            raise ScenarioError(f"{source}: plant.{name}", "a known plant effect",
                                 f"unknown key (known: {', '.join(PLANT_KEYS)})")
         low, high, _ = PLANT_KEYS[name]
         if isinstance(value, bool) or not isinstance(value, int | float) or not low <= value <= high:
-            raise HardwareError(f"{source}: plant.{name}", f"a number in [{low:g}, {high:g}]", f"got {value!r}")
+            raise ScenarioError(f"{source}: plant.{name}", f"a number in [{low:g}, {high:g}]", f"got {value!r}")
         settings[name] = float(value)
     p = params
     stall = p.V_max / p.R_m
@@ -162,7 +162,7 @@ def move_height(params: object, trajectory: dict[str, float], source: str = "sce
     of the free stroke ``gap``. A free-space move must stay short of contact (the gap), sine included."""
     p = params
     if "stroke" in trajectory and "stroke_fraction" in trajectory:
-        raise HardwareError(f"{source}: trajectory", "one of stroke, stroke_fraction",
+        raise ScenarioError(f"{source}: trajectory", "one of stroke, stroke_fraction",
                             "give the move either in m or as a fraction of the free stroke, not both")
     key = "stroke" if "stroke" in trajectory else "stroke_fraction"
     if key == "stroke":
@@ -171,7 +171,7 @@ def move_height(params: object, trajectory: dict[str, float], source: str = "sce
         height = trajectory.get("stroke_fraction", 0.75) * p.theta_m_contact
     top = height + abs(trajectory.get("sine_amplitude_fraction", 0.0)) * p.theta_m_contact
     if not (height > 0.0 and top < p.theta_m_contact):
-        raise HardwareError(f"{source}: trajectory.{key}", "0 < move, and move + sine amplitude < the free stroke",
+        raise ScenarioError(f"{source}: trajectory.{key}", "0 < move, and move + sine amplitude < the free stroke",
                             f"the move reaches {1e3 * p.beta * top / p.N_g:.3g} mm of stroke; this hardware's free "
                             f"stroke is {1e3 * p.beta * p.theta_m_contact / p.N_g:.3g} mm (a longer move would "
                             f"enter contact)")
@@ -183,19 +183,19 @@ def true_friction_coefficients(params: object, truth: dict[str, Any], source: st
     of the hardware's [mu_min, mu_max], so one scenario fits any hardware); mu_0 if neither is given."""
     p = params
     if "mu" in truth and "mu_fraction" in truth:
-        raise HardwareError(f"{source}: truth", "one of mu, mu_fraction", "give the true mu either absolute or as "
+        raise ScenarioError(f"{source}: truth", "one of mu, mu_fraction", "give the true mu either absolute or as "
                                                                         "fractions of the range, not both")
     if "mu_fraction" in truth:
         fractions = _numbers(truth["mu_fraction"], f"{source}: truth.mu_fraction")
         for fraction in fractions:
             if not 0.0 <= fraction <= 1.0:
-                raise HardwareError(f"{source}: truth.mu_fraction", "0 <= fraction <= 1",
+                raise ScenarioError(f"{source}: truth.mu_fraction", "0 <= fraction <= 1",
                                     f"{fraction} is not a fraction of the range [mu_min, mu_max]")
         return [round(p.mu_min + fraction * (p.mu_max - p.mu_min), 6) for fraction in fractions]
     mus = _numbers(truth.get("mu", [p.mu_0]), f"{source}: truth.mu")
     for mu in mus:
         if not p.mu_min <= mu <= p.mu_max:
-            raise HardwareError(f"{source}: truth.mu", "mu_min <= mu <= mu_max",
+            raise ScenarioError(f"{source}: truth.mu", "mu_min <= mu <= mu_max",
                                 f"true mu {mu} is outside this hardware's range [{p.mu_min}, {p.mu_max}]")
     return mus
 
@@ -204,7 +204,7 @@ def _numbers(value: Any, field: str) -> list[float]:
     values = value if isinstance(value, list) else [value]
     if not values or not all(isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v)
                              for v in values):
-        raise HardwareError(field, "a finite number or a non-empty list of them", f"got {value!r}")
+        raise ScenarioError(field, "a finite number or a non-empty list of them", f"got {value!r}")
     return [float(v) for v in values]
 
 
@@ -231,10 +231,10 @@ def force_target(backend: Backend, trajectory: dict[str, Any], mu: float,
         mean, variation = trajectory["force"], trajectory.get("force_variation", 0.0)
     limit = force_limit(backend, mu)
     if mean - abs(variation) < 0.0:
-        raise HardwareError(f"{source}: trajectory.force", "force - |force_variation| >= 0",
+        raise ScenarioError(f"{source}: trajectory.force", "force - |force_variation| >= 0",
                             f"the target dips to {mean - abs(variation):.0f} N: the disk pack cannot pull")
     if not 0.0 < mean + abs(variation) <= limit:
-        raise HardwareError(f"{source}: trajectory.force",
+        raise ScenarioError(f"{source}: trajectory.force",
                             "0 < force + |force_variation| <= the force reachable at V_max",
                             f"the target peaks at {mean + abs(variation):.0f} N; at mu = {mu:g} this hardware "
                             f"reaches {limit:.0f} N (Phi(mu) (p V_max - phi_1) / r(mu), nominal friction)")

@@ -42,7 +42,7 @@ import numpy as np
 from scipy.optimize import minimize
 from scipy.stats import qmc
 
-from seca.errors import HardwareError
+from seca.errors import HardwareError, ScenarioError
 from seca.files.terminal import show
 from seca.simulation.backends import Backend
 from seca.simulation.baselines import FREE_SPACE_CONTROLLERS
@@ -132,13 +132,13 @@ def settings(scenario: dict[str, Any], source: str = "scenario") -> dict[str, fl
         if key == "trajectory":
             continue
         if key not in DEFAULTS:
-            raise HardwareError(f"{source}: tuning.{key}", f"one of {', '.join(sorted(DEFAULTS))}",
+            raise ScenarioError(f"{source}: tuning.{key}", f"one of {', '.join(sorted(DEFAULTS))}",
                                 "not a setting of the tuning procedure")
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
-            raise HardwareError(f"{source}: tuning.{key}", "a finite number >= 0", f"got {value!r}")
+            raise ScenarioError(f"{source}: tuning.{key}", "a finite number >= 0", f"got {value!r}")
         values[key] = value
     if not 0.0 < values["voltage_budget_fraction"] <= 1.0:
-        raise HardwareError(f"{source}: tuning.voltage_budget_fraction", "0 < fraction <= 1",
+        raise ScenarioError(f"{source}: tuning.voltage_budget_fraction", "0 < fraction <= 1",
                             f"got {values['voltage_budget_fraction']!r}")
     return values
 

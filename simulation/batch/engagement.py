@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from seca.errors import HardwareError
+from seca.errors import ScenarioError
 from seca.simulation.batch.params import module_view, stacked_params
 from seca.simulation.batch.plant import BatchPlant, normal_force
 from seca.simulation.batch.rows import engagement_row
@@ -40,7 +40,7 @@ def _engagement_setup(module: Any, params: Sequence[Any], scenarios: Sequence[di
     mus, forces, plants = [], [], []
     for p, scenario in zip(params, scenarios, strict=True):
         if abs(p.T_s - params[0].T_s) > 0 or fault_injection(scenario.get("fault")) is not None:
-            raise HardwareError("scenario", "one sample time and no [fault] table in a sweep", "units differ")
+            raise ScenarioError("scenario", "one sample time and no [fault] table in a sweep", "units differ")
         view = module_view(module, p)
         mu = float(scenario["truth"]["mu"][0])
         mean_force, variation = force_target(view, traj, mu)

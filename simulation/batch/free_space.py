@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from seca.errors import HardwareError
+from seca.errors import ScenarioError
 from seca.simulation.batch.params import module_view, stacked_params
 from seca.simulation.batch.plant import BatchPlant
 from seca.simulation.faults import fault_injection
@@ -26,7 +26,7 @@ def _free_space_setup(view: SimpleNamespace, scenario: dict[str, Any]) -> tuple[
     trajectory = scenario["trajectory"]
     move_stroke = p.beta * move_height(p, trajectory, "scenario") / p.N_g
     if fault_injection(scenario.get("fault")) is not None:
-        raise HardwareError("scenario: fault", "no [fault] table in a sweep", "a sweep simulates healthy units")
+        raise ScenarioError("scenario: fault", "no [fault] table in a sweep", "a sweep simulates healthy units")
     plant = plant_parameters(p, scenario.get("mismatch", {}), mu=p.mu_0, effects=scenario.get("plant", {}),
                              force_scale=force_limit(view, p.mu_min))
     return plant, free_space_reference(p, trajectory), move_stroke

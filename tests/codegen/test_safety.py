@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 import support
-from seca.errors import HardwareError
+from seca.errors import ScenarioError
 from seca.simulation.baselines import VARIANTS
 from seca.simulation.experiments import simulate_engagement, simulate_free_space
 from seca.simulation.faults import fault_injection
@@ -224,7 +224,7 @@ def test_the_voltage_rate_is_limited(module) -> None:
     ({"kind": "lost_counts", "counts": "ten"}, "fault.counts"),
 ])
 def test_a_bad_fault_table_is_refused_naming_the_field(table, field) -> None:
-    with pytest.raises(HardwareError) as caught:
+    with pytest.raises(ScenarioError) as caught:
         fault_injection(table, "engagement.toml")
     assert field in str(caught.value) and "\n" not in str(caught.value)
 

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import support
-from seca.errors import HardwareError
+from seca.errors import ScenarioError
 from seca.simulation.backends import Backend
 from seca.simulation.plant import ALPHA_COPPER, Plant, PlantParameters, friction_coefficient, rate_function
 from seca.simulation.scenario import PLANT_KEYS, load_scenario, plant_parameters
@@ -241,7 +241,7 @@ def test_friction_coefficient_of_slip_speed_and_temperature() -> None:
                                                ({"delay": 2.0}, "[0, 1]"), ({"pwm_bits": "10"}, "a number"),
                                                ({"gear_efficiency_forward": 0.0}, "[0.05, 1]")])
 def test_bad_plant_table_is_refused_naming_the_key(params: object, effects: dict, rule: str) -> None:
-    with pytest.raises(HardwareError) as error:
+    with pytest.raises(ScenarioError) as error:
         plant_parameters(params, {}, mu=0.3, effects=effects, source="s.toml")
     assert f"plant.{next(iter(effects))}" in str(error.value) and rule in str(error.value)
 

@@ -12,7 +12,7 @@ import pytest
 
 import support
 from seca.derivation.defaults import load_hardware
-from seca.errors import HardwareError
+from seca.errors import ScenarioError
 from seca.simulation.backends import Backend
 from seca.simulation.experiments import engagement, free_space, simulate_engagement
 from seca.simulation.loop import Run, closed_loop
@@ -259,7 +259,7 @@ def test_true_mu_fractions_fit_every_hardware(hardware: str) -> None:
 ])
 def test_bad_true_mu_is_refused_naming_the_field(truth: dict, field: str, rule: str) -> None:
     params = Backend(REFERENCE).params
-    with pytest.raises(HardwareError) as error:
+    with pytest.raises(ScenarioError) as error:
         true_friction_coefficients(params, truth, "s.toml")
     assert f"s.toml: {field}" in str(error.value) and rule in str(error.value)
 
@@ -281,11 +281,11 @@ def test_unreachable_force_target_is_refused_naming_the_field() -> None:
     """1500 N +- 600 N, the paper-scale target, is beyond the compact actuator at mu_min (about 1.2 kN)."""
     backend = Backend(support.hardware_path("seca_compact.toml"))
     trajectory = {"force": 1500.0, "force_variation": 600.0}
-    with pytest.raises(HardwareError) as error:
+    with pytest.raises(ScenarioError) as error:
         force_target(backend, trajectory, backend.params.mu_min, "engagement.toml")
     assert "engagement.toml: trajectory.force" in str(error.value)
     assert force_target(backend, {"force": 300.0, "force_variation": 100.0}, backend.params.mu_min) == (300.0, 100.0)
-    with pytest.raises(HardwareError) as dip:
+    with pytest.raises(ScenarioError) as dip:
         force_target(backend, {"force": 300.0, "force_variation": 400.0}, backend.params.mu_min, "engagement.toml")
     assert "force - |force_variation| >= 0" in str(dip.value)
 

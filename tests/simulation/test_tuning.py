@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import support
-from seca.errors import HardwareError
+from seca.errors import HardwareError, ScenarioError
 from seca.simulation import tuning
 from seca.simulation.backends import Backend, load_numpy_module
 from seca.simulation.baselines import FeedforwardPD
@@ -136,9 +136,9 @@ def test_mismatch_draws_are_seeded_and_differ() -> None:
 
 
 def test_an_unknown_tuning_setting_is_refused() -> None:
-    with pytest.raises(HardwareError, match=r"tuning\.speed"):
+    with pytest.raises(ScenarioError, match=r"tuning\.speed"):
         tuning.settings({"tuning": {"speed": 3}})
-    with pytest.raises(HardwareError, match="voltage_budget_fraction"):
+    with pytest.raises(ScenarioError, match="voltage_budget_fraction"):
         tuning.settings({"tuning": {"voltage_budget_fraction": 1.5}})
     assert tuning.settings({"tuning": {"budget": 3}})["budget"] == 3
 
