@@ -14,8 +14,8 @@ import numpy as np
 
 from seca.audit.rules import validate
 from seca.codegen.context import parameter_values
-from seca.derivation.controller import COUNT_CONSTANTS
 from seca.derivation.defaults import parse_hardware
+from seca.derivation.safety import COUNT_CONSTANTS
 from seca.pipeline.generate import audit_verdict
 
 
