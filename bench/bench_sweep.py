@@ -7,7 +7,7 @@ Two measurements on one sweep file (default: examples/sweeps/reference.toml, its
    controller loaded, CasADi's mapped step built). The rate is units x samples per second (samples: the
    scenario's duration / T_s). Goal (issue 15): the batch >= 100x the loop.
 2. On a Dask LocalCluster of 1 and then 2 worker processes (one thread each): the same chunks of units
-   (``sweep.compute_chunk``), timed from the first submission to the last result, after every worker has run a
+   (``sweep.run.compute_chunk``), timed from the first submission to the last result, after every worker has run a
    warm-up chunk. Goal: >= 1.7x from 1 to 2 workers.
 
 Not a test: the figures depend on the machine and its load (other jobs on a shared machine lower both ratios).
@@ -57,16 +57,17 @@ def on_dask(spec: object, workers: int, units: int, chunk_size: int) -> float:
     """Seconds for ``units`` units in chunks on a LocalCluster of ``workers`` processes, warmed up."""
     from distributed import wait
 
-    from seca.simulation import sweep
     from seca.simulation.batch import run_units
+    from seca.simulation.sweep.cluster import dask_client
+    from seca.simulation.sweep.run import compute_chunk
 
-    with sweep.dask_client(workers, None) as client:
+    with dask_client(workers, None) as client:
         client.wait_for_workers(workers)
-        warm = [client.submit(sweep.compute_chunk, run_units, spec, 0, 2, workers=[address], pure=False)
+        warm = [client.submit(compute_chunk, run_units, spec, 0, 2, workers=[address], pure=False)
                 for address in client.scheduler_info()["workers"]]
         wait(warm)
         start = time.perf_counter()
-        futures = [client.submit(sweep.compute_chunk, run_units, spec, begin, min(begin + chunk_size, units),
+        futures = [client.submit(compute_chunk, run_units, spec, begin, min(begin + chunk_size, units),
                                  pure=False) for begin in range(0, units, chunk_size)]
         wait(futures)
         for future in futures:
@@ -82,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--dask-units", type=int, default=400)
     parser.add_argument("--chunk-size", type=int, default=100)
     args = parser.parse_args(argv)
-    from seca.simulation.sweep_file import load_sweep
+    from seca.simulation.sweep.file import load_sweep
 
     spec = load_sweep(args.sweep)
     samples = samples_per_unit(spec)

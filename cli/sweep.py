@@ -8,13 +8,16 @@ import signal
 import sys
 from pathlib import Path
 
-from seca.errors import HardwareError
+from seca.errors import OptionError
 from seca.files.terminal import show
-from seca.simulation import sweep, sweep_report, sweep_summary
-from seca.simulation.sweep import MAX_CHUNK_SIZE, check_scheduler, export_unit
-from seca.simulation.sweep_file import SPEC_ITEMS, load_sweep, sobol_base_samples
-from seca.simulation.sweep_sobol import sobol_analysis
-from seca.simulation.sweep_summary import dumps, terminal_lines
+from seca.simulation.sweep.cluster import check_scheduler, dask_client
+from seca.simulation.sweep.export import export_unit
+from seca.simulation.sweep.file import SPEC_ITEMS, load_sweep, sobol_base_samples
+from seca.simulation.sweep.identity import MAX_CHUNK_SIZE
+from seca.simulation.sweep.report import write_report
+from seca.simulation.sweep.run import run_sweep
+from seca.simulation.sweep.sobol import sobol_analysis
+from seca.simulation.sweep.summary import dumps, summarize, terminal_lines
 
 
 def _count(option: str, text: str | None, lowest: int = 1, highest: int | None = None) -> int | None:
@@ -29,7 +32,7 @@ def _count(option: str, text: str | None, lowest: int = 1, highest: int | None =
         value = None
     if value is None or value < lowest or (highest is not None and value > highest):
         rule = f"an integer >= {lowest}" if highest is None else f"an integer from {lowest} to {highest}"
-        raise HardwareError(option, rule, f"got {show(text)[:40]!r}")
+        raise OptionError(option, rule, f"got {show(text)[:40]!r}")
     return value
 
 
@@ -43,13 +46,14 @@ def _sweep_options(args: argparse.Namespace) -> dict[str, int | None]:
                "chunk_size": _count("--chunk-size", args.chunk_size, 1, MAX_CHUNK_SIZE),
                "sobol": _count("--sobol", args.sobol, 2), "unit": _count("--unit", args.unit, 0)}
     if options["sobol"] is not None:
-        sobol_base_samples("--sobol", options["sobol"])  # a power of 2 (the Sobol sequence's balance), bounded
+        # a power of 2 (the Sobol sequence's balance), bounded
+        sobol_base_samples("--sobol", options["sobol"], OptionError)
     if args.scheduler is not None:
         check_scheduler(args.scheduler)
         if options["workers"] is not None:
-            raise HardwareError("--workers", "not with --scheduler", "the existing cluster has its own workers")
+            raise OptionError("--workers", "not with --scheduler", "the existing cluster has its own workers")
     if (options["unit"] is None) != (args.export is None):
-        raise HardwareError("--unit" if options["unit"] is None else "--export", "--unit and --export go together",
+        raise OptionError("--unit" if options["unit"] is None else "--export", "--unit and --export go together",
                             "give both to export one unit")
     return options
 
@@ -70,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     workers = options["workers"] or cores or 1
     previous = signal.signal(signal.SIGTERM, _interrupted)  # a kill stops the cluster as Ctrl-C does
     try:
-        run = sweep.run_sweep(args.sweep, spec, out, workers=workers, scheduler=args.scheduler,
+        run = run_sweep(args.sweep, spec, out, workers=workers, scheduler=args.scheduler,
                               chunk_size=options["chunk_size"], quiet=args.quiet or args.json)
     except KeyboardInterrupt:
         print(f"seca sweep: interrupted; the chunks written are kept in {show(out)}: the same command resumes",
@@ -98,15 +102,15 @@ def _sweep_document(args: argparse.Namespace, spec: object, run: object, sobol: 
     """The summary of the sweep's table (and of a Saltelli design with --sobol), written as the report."""
 
     limits = {SPEC_ITEMS[item][1]: limit for item, limit in spec.spec.items()}  # type: ignore[attr-defined]
-    document = sweep_summary.summarize(run.table, spec.parameter_names(), str(args.sweep),  # type: ignore[attr-defined]
+    document = summarize(run.table, spec.parameter_names(), str(args.sweep),  # type: ignore[attr-defined]
                                        limits)
     document["mode"] = spec.mode  # type: ignore[attr-defined]
     if sobol is not None:
 
-        with sweep.dask_client(workers, args.scheduler) as client:
+        with dask_client(workers, args.scheduler) as client:
             chunk = run.folder.identity.chunking.chunk_size  # type: ignore[attr-defined]
             document["sobol"] = sobol_analysis(spec, sobol, client, chunk)
-    sweep_report.write_report(run.folder, document)  # type: ignore[attr-defined]
+    write_report(run.folder, document)  # type: ignore[attr-defined]
     return document
 
 

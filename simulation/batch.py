@@ -81,7 +81,7 @@ from seca.simulation.simulate import (
     simulate_engagement,
     simulate_free_space,
 )
-from seca.simulation.sweep_file import SPEC_ITEMS, TOLERANCES, SweepSpec, draw_unit
+from seca.simulation.sweep.file import SPEC_ITEMS, TOLERANCES, SweepSpec, draw_unit
 
 #: tolerance -> the scenario's ``[mismatch]`` factor that applies it to the plant when the controller does not
 #: know it (every tolerance in "shared" mode; the uncalibrated ones in "per_unit"); ``gap`` is the kiss point,

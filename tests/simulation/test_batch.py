@@ -28,7 +28,7 @@ from seca.simulation.batch import (
     single_unit_hardware,
     write_unit,
 )
-from seca.simulation.sweep_file import load_sweep
+from seca.simulation.sweep.file import load_sweep
 from small_sweep import HARDWARE, TOLERANCES, make_sweep, short_scenario
 
 
@@ -100,7 +100,7 @@ def test_unit_files_rerun_with_seca_simulate(spec, batch, tmp_path: Path) -> Non
 
 def test_unit_scenario_carries_the_draw(spec) -> None:
     _, scenarios = single_unit_hardware(spec, 2)
-    from seca.simulation.sweep_file import draw_unit
+    from seca.simulation.sweep.file import draw_unit
 
     drawn = draw_unit(spec, 2)
     scenario = scenarios["free_space"]
@@ -169,7 +169,7 @@ def test_per_unit_controllers_equal_their_generation(tmp_path: Path) -> None:
     batch = run_units(spec, range(3))
     same(batch, run_units_loop(spec, range(3)))
     text, _ = single_unit_hardware(spec, 1)
-    from seca.simulation.sweep_file import draw_unit
+    from seca.simulation.sweep.file import draw_unit
 
     assert tomllib.loads(text)["plate"]["k_p"] == 4.0e6 * draw_unit(spec, 1)["k_p"]
     shared = run_units(dataclasses.replace(spec, mode="shared", calibrated=()), range(3))
@@ -184,7 +184,7 @@ def test_per_unit_measurement_error(tmp_path: Path) -> None:
     path.write_text(path.read_text(encoding="utf-8") + errors, encoding="utf-8")
     spec = load_sweep(path)
     assert spec.parameter_names()[-3:] == ("k_p_measurement", "gap_measurement", "R_m_measurement")
-    from seca.simulation.sweep_file import draw_unit
+    from seca.simulation.sweep.file import draw_unit
 
     drawn = draw_unit(spec, 1)
     text, scenarios = single_unit_hardware(spec, 1)

@@ -1,5 +1,6 @@
-"""`seca sweep`'s orchestration (simulation/sweep.py): chunks on a Dask LocalCluster, Parquet per chunk, resume,
-refusals of folders that are not this sweep's, the progress line, and the command line's refusals.
+"""`seca sweep`'s orchestration (simulation/sweep/: run.py, store.py, cluster.py, progress.py): chunks on a Dask
+LocalCluster, Parquet per chunk, resume, refusals of folders that are not this sweep's, the progress line, and the
+command line's refusals.
 
 The chunk mechanics are checked with a tiny synthetic runner (:func:`synthetic_units`, a closed-form function of
 each unit's own random numbers, which also logs every chunk it computes), so that "the done chunks were not
@@ -23,7 +24,11 @@ import pytest
 
 from seca.cli.main import main
 from seca.files.output import OutputError
-from seca.simulation import sweep
+from seca.simulation.sweep.cluster import dask_client
+from seca.simulation.sweep.identity import Chunking, Identity, input_digests
+from seca.simulation.sweep.progress import Progress
+from seca.simulation.sweep.run import SweepInterrupted, SweepRun, run_sweep
+from seca.simulation.sweep.store import open_folder
 
 # --- a stand-in for the batched simulation (the tests' own; importable by the workers through sys.path) ----------
 
@@ -67,9 +72,9 @@ def make_spec(tmp_path: Path, samples: int = 23, seed: int = 7, name: str = "log
     return SyntheticSpec(samples, seed, str(tmp_path / f"{name}.txt"))
 
 
-def run(sweep_path: Path, spec: SyntheticSpec, out: Path, **options) -> sweep.SweepRun:
+def run(sweep_path: Path, spec: SyntheticSpec, out: Path, **options) -> SweepRun:
     options.setdefault("workers", 1)
-    return sweep.run_sweep(sweep_path, spec, out, runner=synthetic_units, quiet=True, **options)
+    return run_sweep(sweep_path, spec, out, runner=synthetic_units, quiet=True, **options)
 
 
 def assert_same_table(first: dict[str, np.ndarray], second: dict[str, np.ndarray]) -> None:
@@ -82,9 +87,9 @@ def assert_same_table(first: dict[str, np.ndarray], second: dict[str, np.ndarray
 # --- chunking ------------------------------------------------------------------------------------------------------
 
 def test_chunks_cover_every_unit_once_in_order() -> None:
-    assert sweep.Chunking(10, 3).ranges() == [(0, 3), (3, 6), (6, 9), (9, 10)]
-    assert sweep.Chunking(6, 3).ranges() == [(0, 3), (3, 6)]
-    assert sweep.Chunking(2, 200).ranges() == [(0, 2)]
+    assert Chunking(10, 3).ranges() == [(0, 3), (3, 6), (6, 9), (9, 10)]
+    assert Chunking(6, 3).ranges() == [(0, 3), (3, 6)]
+    assert Chunking(2, 200).ranges() == [(0, 2)]
 
 
 # --- on a LocalCluster ---------------------------------------------------------------------------------------------
@@ -108,9 +113,9 @@ def test_an_interrupted_sweep_resumes_without_recomputing_the_done_chunks(tmp_pa
     def stop_after_two(index: int) -> None:
         written.append(index)
         if len(written) == 2:
-            raise sweep.SweepInterrupted("test: stop after two chunks")
+            raise SweepInterrupted("test: stop after two chunks")
 
-    with pytest.raises(sweep.SweepInterrupted):
+    with pytest.raises(SweepInterrupted):
         run(sweep_file, spec, out, chunk_size=5, on_chunk=stop_after_two)
     done = sorted(p.name for p in (out / "chunks").iterdir())
     assert done == [f"chunk-{i:05d}.parquet" for i in sorted(written)]
@@ -158,7 +163,7 @@ def test_a_failed_first_run_leaves_no_folder_behind(tmp_path: Path, sweep_file: 
     from seca.errors import HardwareError
 
     with pytest.raises(HardwareError, match="always fails"):
-        sweep.run_sweep(sweep_file, make_spec(tmp_path), tmp_path / "new", workers=1, runner=failing_units,
+        run_sweep(sweep_file, make_spec(tmp_path), tmp_path / "new", workers=1, runner=failing_units,
                         quiet=True)
     assert not (tmp_path / "new").exists()
 
@@ -234,12 +239,12 @@ def test_a_changed_hardware_file_makes_the_folder_another_sweeps(tmp_path: Path,
     hardware = tmp_path / "hw.toml"
     hardware.write_text("a = 1\n", encoding="utf-8")
     spec = make_spec(tmp_path)
-    identity = sweep.Identity(sweep.input_digests(sweep_file, _WithHardware(hardware)), "1", sweep.Chunking(23, 5))
-    sweep.open_folder(tmp_path / "out", identity).save_manifest()
+    identity = Identity(input_digests(sweep_file, _WithHardware(hardware)), "1", Chunking(23, 5))
+    open_folder(tmp_path / "out", identity).save_manifest()
     hardware.write_text("a = 2\n", encoding="utf-8")
-    changed = sweep.Identity(sweep.input_digests(sweep_file, _WithHardware(hardware)), "1", sweep.Chunking(23, 5))
+    changed = Identity(input_digests(sweep_file, _WithHardware(hardware)), "1", Chunking(23, 5))
     with pytest.raises(OutputError, match="hardware"):
-        sweep.open_folder(tmp_path / "out", changed)
+        open_folder(tmp_path / "out", changed)
     del spec
 
 
@@ -252,7 +257,7 @@ class _WithHardware:
 
 def test_progress_line_shows_units_rate_and_eta() -> None:
     stream = io.StringIO()
-    progress = sweep.Progress(total=100, done=20, enabled=True, stream=stream)
+    progress = Progress(total=100, done=20, enabled=True, stream=stream)
     progress.start -= 2.0  # 2 s ago
     progress.advance(40)
     line = stream.getvalue().rsplit("\r", 1)[-1]
@@ -261,7 +266,7 @@ def test_progress_line_shows_units_rate_and_eta() -> None:
     assert 15.0 < rate <= 20.0  # the 40 computed units over ~2 s; the 20 resumed ones do not count
     assert "ETA 2 s" in line or "ETA 3 s" in line
     quiet = io.StringIO()
-    silent = sweep.Progress(total=10, done=0, enabled=False, stream=quiet)
+    silent = Progress(total=10, done=0, enabled=False, stream=quiet)
     silent.advance(10)
     silent.close()
     assert quiet.getvalue() == ""
@@ -304,11 +309,11 @@ def real_sweep(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.mark.slow
 def test_real_sweep_is_the_same_for_any_workers_and_chunking(real_sweep: Path, tmp_path: Path) -> None:
     from seca.simulation.batch import run_units
-    from seca.simulation.sweep_file import load_sweep
+    from seca.simulation.sweep.file import load_sweep
 
     spec = load_sweep(real_sweep)
-    one = sweep.run_sweep(real_sweep, spec, tmp_path / "one", workers=1, chunk_size=8, quiet=True)
-    two = sweep.run_sweep(real_sweep, spec, tmp_path / "two", workers=2, chunk_size=3, quiet=True)
+    one = run_sweep(real_sweep, spec, tmp_path / "one", workers=1, chunk_size=8, quiet=True)
+    two = run_sweep(real_sweep, spec, tmp_path / "two", workers=2, chunk_size=3, quiet=True)
     assert len(one.computed) == 1 and len(two.computed) == 3
     direct = run_units(spec, range(8))  # in this process, one batch, no Dask, no Parquet
     for table in (two.table, direct):
@@ -348,8 +353,8 @@ def test_seca_sweep_command_runs_resumes_and_exports_a_unit(real_sweep: Path, tm
 def test_the_sobol_design_maps_uniform_numbers_as_the_draw_does(real_sweep: Path) -> None:
     """At a unit's own uniform numbers the design's mapping gives that unit's draw (sweep_file.draw_unit)."""
     from seca.files.paths import REPO_ROOT
-    from seca.simulation import sweep_sobol
-    from seca.simulation.sweep_file import CONDITIONS, TOLERANCES, draw_unit, load_sweep, uniform_numbers
+    from seca.simulation.sweep import sobol as sweep_sobol
+    from seca.simulation.sweep.file import CONDITIONS, TOLERANCES, draw_unit, load_sweep, uniform_numbers
 
     slots = {name: k for k, name in enumerate((*TOLERANCES, *CONDITIONS, *(f"{n}_measurement" for n in TOLERANCES)))}
     per_unit = load_sweep(REPO_ROOT / "examples" / "sweeps" / "reference_per_unit.toml")  # measurement errors too
@@ -365,9 +370,9 @@ def test_the_sobol_design_maps_uniform_numbers_as_the_draw_does(real_sweep: Path
 
 def design_equals_run_units(sweep_path: Path, units: list[int]) -> None:
     """The design's route at units' own draws gives run_units' metrics for those units, bit for bit."""
-    from seca.simulation import sweep_sobol
     from seca.simulation.batch import run_units
-    from seca.simulation.sweep_file import draw_unit, load_sweep
+    from seca.simulation.sweep import sobol as sweep_sobol
+    from seca.simulation.sweep.file import draw_unit, load_sweep
 
     spec = load_sweep(sweep_path)
     design = sweep_sobol.design_units(spec, [draw_unit(spec, i) for i in units])
@@ -378,9 +383,9 @@ def design_equals_run_units(sweep_path: Path, units: list[int]) -> None:
 
 
 def test_the_design_route_equals_run_units_in_free_space(real_sweep: Path) -> None:
-    from seca.simulation import sweep_sobol
     from seca.simulation.batch import run_units
-    from seca.simulation.sweep_file import draw_unit, load_sweep
+    from seca.simulation.sweep import sobol as sweep_sobol
+    from seca.simulation.sweep.file import draw_unit, load_sweep
 
     design_equals_run_units(real_sweep, [0, 3, 6])
     spec = load_sweep(real_sweep)  # the comparison sees another unit's draw
@@ -397,11 +402,11 @@ def test_the_design_route_equals_run_units_in_engagement() -> None:
 
 @pytest.mark.slow
 def test_sobol_indices_of_a_small_design_on_the_cluster(real_sweep: Path) -> None:
-    from seca.simulation import sweep_sobol
-    from seca.simulation.sweep_file import load_sweep
+    from seca.simulation.sweep import sobol as sweep_sobol
+    from seca.simulation.sweep.file import load_sweep
 
     spec = load_sweep(real_sweep)
-    with sweep.dask_client(2, None) as client:
+    with dask_client(2, None) as client:
         result = sweep_sobol.sobol_analysis(spec, 4, client, chunk_size=16)
     names = sweep_sobol.design_parameters(spec)
     assert result["points"] == 4 * (len(names) + 2) and result["parameters"] == names

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from seca.errors import HardwareError
+from seca.errors import SweepError
 from seca.files.paths import REPO_ROOT
-from seca.simulation.sweep_file import TOLERANCES, draw_unit, load_sweep, uniform_numbers
+from seca.simulation.sweep.file import TOLERANCES, draw_unit, load_sweep, uniform_numbers
 
 HARDWARE = REPO_ROOT / "examples" / "hardware" / "seca_reference.toml"
 REFERENCE = REPO_ROOT / "examples" / "sweeps" / "reference.toml"
@@ -92,7 +92,7 @@ def test_reference_sweep_loads() -> None:
      "no fault injection"),
 ])
 def test_refusals_name_the_field_and_the_rule(tmp_path: Path, text: str, field: str, rule: str) -> None:
-    with pytest.raises(HardwareError) as caught:
+    with pytest.raises(SweepError) as caught:
         load_sweep(sweep(tmp_path, text))
     assert caught.value.key.endswith(field), caught.value
     assert rule in caught.value.rule, caught.value
@@ -110,7 +110,7 @@ def test_refusals_name_the_field_and_the_rule(tmp_path: Path, text: str, field: 
 def test_top_level_refusals(tmp_path: Path, base: str, field: str, rule: str) -> None:
     path = tmp_path / "sweep.toml"
     path.write_text(base, encoding="utf-8")
-    with pytest.raises(HardwareError) as caught:
+    with pytest.raises(SweepError) as caught:
         load_sweep(path)
     assert caught.value.key.endswith(field) and rule in caught.value.rule, caught.value
 
@@ -118,20 +118,20 @@ def test_top_level_refusals(tmp_path: Path, base: str, field: str, rule: str) ->
 def test_file_refusals_are_one_line_and_escaped(tmp_path: Path) -> None:
     """A hostile file name is shown escaped; a big, a non-UTF-8, a broken TOML file are refused unread/unparsed."""
     path = sweep(tmp_path, "[", name="bad\nname\x1b[31m.toml")
-    with pytest.raises(HardwareError) as caught:
+    with pytest.raises(SweepError) as caught:
         load_sweep(path)
     assert "\n" not in str(caught.value) and "\x1b" not in str(caught.value) and caught.value.rule == "TOML"
     big = tmp_path / "big.toml"
     big.write_text("# " + "x" * 70000, encoding="utf-8")
-    with pytest.raises(HardwareError, match="at most"):
+    with pytest.raises(SweepError, match="at most"):
         load_sweep(big)
     (tmp_path / "huge.toml").write_text("# " + "x" * 70000, encoding="utf-8")
-    with pytest.raises(HardwareError, match="at most") as caught:
+    with pytest.raises(SweepError, match="at most") as caught:
         load_sweep(sweep(tmp_path, "[scenario.free_space]\nfile = 'huge.toml'\n"))
     assert caught.value.key.endswith("scenario.free_space.file")
     latin = tmp_path / "latin.toml"
     latin.write_bytes(b"seed = 1 # \xff\n")
-    with pytest.raises(HardwareError, match="UTF-8"):
+    with pytest.raises(SweepError, match="UTF-8"):
         load_sweep(latin)
 
 

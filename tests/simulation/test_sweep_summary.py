@@ -1,4 +1,4 @@
-"""The answer of `seca sweep` (simulation/sweep_summary.py, sweep_report.py) against independent computations.
+"""The answer of `seca sweep` (simulation/sweep/summary.py, report.py) against independent computations.
 
 Each number is recomputed here another way from the same table: percentiles from the order statistics by hand,
 the CDF by counting, the yield's interval from the beta quantiles of Clopper-Pearson's definition, the rank
@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from scipy.stats import beta
 
-from seca.simulation import sweep_summary as summary
+from seca.simulation.sweep import summary
 
 
 def order_statistic_percentile(values: np.ndarray, percent: float) -> float:
@@ -148,14 +148,16 @@ HOSTILE = "<script>alert(1)</script>|`x`\n[link](javascript:1)"
 
 
 def test_the_report_escapes_every_outside_name(tmp_path: Path) -> None:
-    from seca.simulation import sweep, sweep_report
+    from seca.simulation.sweep import report as sweep_report
+    from seca.simulation.sweep.identity import Chunking, Identity
+    from seca.simulation.sweep.store import open_folder
 
     table = synthetic_table(units=40)
     table[HOSTILE] = table.pop("k_p")
     table[f"{HOSTILE}.metric"] = table.pop("free_space.stroke_rms_mm")
     document = summary.summarize(table, [HOSTILE, "R_m"], f"{HOSTILE}.toml")
-    identity = sweep.Identity({"sweep": "0" * 64}, "test", sweep.Chunking(40, 40))
-    folder = sweep.open_folder(tmp_path / "out", identity)
+    identity = Identity({"sweep": "0" * 64}, "test", Chunking(40, 40))
+    folder = open_folder(tmp_path / "out", identity)
     names = sweep_report.write_report(folder, document)
     assert {"report.md", "report.html", "summary.json", "tornado.svg", "tornado.png"} <= set(names)
     html = (tmp_path / "out" / "report.html").read_text(encoding="utf-8")
@@ -184,12 +186,14 @@ def test_column_kinds_split_parameters_metrics_and_verdicts() -> None:
 
 
 def test_the_report_is_byte_identical_for_the_same_table(tmp_path: Path) -> None:
-    from seca.simulation import sweep, sweep_report
+    from seca.simulation.sweep import report as sweep_report
+    from seca.simulation.sweep.identity import Chunking, Identity
+    from seca.simulation.sweep.store import open_folder
 
     contents = []
     for name in ("first", "second"):
         document = summary.summarize(synthetic_table(units=60), ["k_p", "R_m", "J_m"], "s.toml")
-        folder = sweep.open_folder(tmp_path / name, sweep.Identity({"sweep": "1" * 64}, "t", sweep.Chunking(60, 60)))
+        folder = open_folder(tmp_path / name, Identity({"sweep": "1" * 64}, "t", Chunking(60, 60)))
         names = sweep_report.write_report(folder, document)
         contents.append({n: (tmp_path / name / n).read_bytes() for n in names})
     assert contents[0] == contents[1]

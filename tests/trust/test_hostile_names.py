@@ -37,6 +37,8 @@ from seca.files import escape
 from seca.hardware.file import Hardware
 
 TEMPLATES = Path(__file__).resolve().parents[2] / "codegen" / "templates"
+#: every folder of seca's jinja2 templates: the generated files' and the sweep report's
+TEMPLATE_FOLDERS = (TEMPLATES, Path(__file__).resolve().parents[2] / "simulation" / "sweep" / "templates")
 BENIGN = "seca_reference.toml"
 BENIGN_OBLIGATION = "theorem2.tau_q"
 HOSTILE = {
@@ -435,9 +437,10 @@ def unescaped_outside_text(source: str) -> list[str]:
     return found
 
 
-@pytest.mark.parametrize("template", sorted(p.name for p in TEMPLATES.glob("*.jinja")))
+@pytest.mark.parametrize("template", sorted(p.name for folder in TEMPLATE_FOLDERS for p in folder.glob("*.jinja")))
 def test_no_template_prints_outside_text_unescaped(template: str) -> None:
-    assert unescaped_outside_text((TEMPLATES / template).read_text()) == []
+    path = next(folder / template for folder in TEMPLATE_FOLDERS if (folder / template).is_file())
+    assert unescaped_outside_text(path.read_text()) == []
 
 
 def test_template_guard_can_fail() -> None:

@@ -17,12 +17,22 @@ import numpy as np
 import pytest
 
 from seca.cli.main import main
-from seca.errors import HardwareError
-from seca.files.output import MARKER, OutputError
+from seca.errors import HardwareError, SweepError
+from seca.files.output import MARKER, OutputError, file_sha256
 from seca.files.paths import REPO_ROOT
 from seca.hardware.fields import implausible_allowed
-from seca.simulation import sweep
-from seca.simulation.sweep_file import load_sweep
+from seca.simulation.sweep import cluster
+from seca.simulation.sweep.file import load_sweep
+from seca.simulation.sweep.identity import (
+    DEFAULT_CHUNK_SIZE,
+    Chunking,
+    Identity,
+    code_digest,
+    input_digests,
+    seca_version,
+)
+from seca.simulation.sweep.run import compute_chunk, run_sweep
+from seca.simulation.sweep.store import SweepFolder, chunk_name, open_folder, read_table, write_chunk
 
 HARDWARE = REPO_ROOT / "examples" / "hardware" / "seca_reference.toml"
 FREE_SPACE = REPO_ROOT / "examples" / "scenarios" / "free_space.toml"
@@ -90,7 +100,7 @@ def test_a_chunk_runs_the_same_after_the_input_files_are_gone(tmp_path: Path, mo
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     monkeypatch.chdir(elsewhere)
-    table = sweep.compute_chunk(run_units, pickle.loads(shipped), 0, 2)
+    table = compute_chunk(run_units, pickle.loads(shipped), 0, 2)
     same_table(reference, table)
     assert not (tmp_path / "inputs").exists()
 
@@ -113,11 +123,11 @@ def test_an_allowed_implausible_hardware_file_is_generated_on_the_workers(tmp_pa
     refused = load_sweep(path)
     assert refused.allow_implausible is False
     with pytest.raises(HardwareError, match=r"motor\.k_t"):
-        sweep.compute_chunk(run_units, refused, 0, 1)  # the rule applies where the spec says it does
+        compute_chunk(run_units, refused, 0, 1)  # the rule applies where the spec says it does
     with implausible_allowed(True):
         spec = load_sweep(path)
     assert spec.allow_implausible is True
-    run = sweep.run_sweep(path, spec, tmp_path / "out", workers=1, quiet=True)  # a LocalCluster worker
+    run = run_sweep(path, spec, tmp_path / "out", workers=1, quiet=True)  # a LocalCluster worker
     with implausible_allowed(True):
         same_table(run.table, run_units(spec, [0, 1]))
     assert np.all(np.isfinite(run.table["free_space.stroke_rms_mm"]))
@@ -128,10 +138,10 @@ def test_an_allowed_implausible_hardware_file_is_generated_on_the_workers(tmp_pa
 def test_the_code_digest_covers_the_simulator_and_the_generator(monkeypatch: pytest.MonkeyPatch) -> None:
     from seca.simulation import backends
 
-    digest = sweep.code_digest()
-    assert re.fullmatch(r"[0-9a-f]{64}", digest) and sweep.code_digest() == digest
+    digest = code_digest()
+    assert re.fullmatch(r"[0-9a-f]{64}", digest) and code_digest() == digest
     monkeypatch.setattr(backends, "generator_digest", lambda: "another generator")
-    assert sweep.code_digest() != digest
+    assert code_digest() != digest
     monkeypatch.undo()
     original = Path.read_bytes
 
@@ -140,17 +150,17 @@ def test_the_code_digest_covers_the_simulator_and_the_generator(monkeypatch: pyt
         return data + b"\n# edited\n" if path.name == "plant.py" and path.parent.name == "simulation" else data
 
     monkeypatch.setattr(Path, "read_bytes", edited)
-    assert sweep.code_digest() != digest
+    assert code_digest() != digest
 
 
 def _folder_of(tmp_path: Path, code: str) -> tuple[Path, Path, object]:
     """A sweep folder started by seca code of digest ``code`` (its manifest, no chunk yet) for a real sweep file."""
     path = sweep_with_own_files(tmp_path / "inputs")
     spec = load_sweep(path)
-    identity = sweep.Identity(sweep.input_digests(path, spec), sweep.seca_version(),
-                              sweep.Chunking(spec.samples, sweep.DEFAULT_CHUNK_SIZE), code)
+    identity = Identity(input_digests(path, spec), seca_version(),
+                              Chunking(spec.samples, DEFAULT_CHUNK_SIZE), code)
     out = tmp_path / "out"
-    sweep.open_folder(out, identity).save_manifest()
+    open_folder(out, identity).save_manifest()
     return path, out, spec
 
 
@@ -158,25 +168,25 @@ def test_a_folder_of_other_code_is_refused_with_what_to_do(tmp_path: Path) -> No
     path, out, spec = _folder_of(tmp_path, "0" * 64)
     before = (out / MARKER).read_bytes()
     with pytest.raises(OutputError) as refusal:
-        sweep.run_sweep(path, spec, out, workers=1, quiet=True)  # refused before any cluster starts
+        run_sweep(path, spec, out, workers=1, quiet=True)  # refused before any cluster starts
     message = str(refusal.value)
-    assert "other seca code" in message and "000000000000" in message and sweep.code_digest()[:12] in message
+    assert "other seca code" in message and "000000000000" in message and code_digest()[:12] in message
     assert "choose a new --out or delete the folder" in message and "\n" not in message
     assert (out / MARKER).read_bytes() == before  # nothing changed
 
 
 def test_a_folder_without_a_code_digest_is_refused(tmp_path: Path) -> None:
-    path, out, spec = _folder_of(tmp_path, sweep.code_digest())
+    path, out, spec = _folder_of(tmp_path, code_digest())
     document = json.loads((out / MARKER).read_text(encoding="utf-8"))
     del document["code_sha256"]  # a folder of the seca before the digest: only the version number
     (out / MARKER).write_text(json.dumps(document), encoding="utf-8")
     with pytest.raises(OutputError, match="code sha256 unrecorded"):
-        sweep.run_sweep(path, spec, out, workers=1, quiet=True)
+        run_sweep(path, spec, out, workers=1, quiet=True)
 
 
 def test_the_manifest_records_the_code_digest(tmp_path: Path) -> None:
-    _, out, _ = _folder_of(tmp_path, sweep.code_digest())
-    assert json.loads((out / MARKER).read_text(encoding="utf-8"))["code_sha256"] == sweep.code_digest()
+    _, out, _ = _folder_of(tmp_path, code_digest())
+    assert json.loads((out / MARKER).read_text(encoding="utf-8"))["code_sha256"] == code_digest()
 
 
 # --- 4. [sensitivity] in the sweep file ------------------------------------------------------------------------------
@@ -205,7 +215,7 @@ def test_sensitivity_sobol_in_the_sweep_file(tmp_path: Path) -> None:
     ('samples = 64\n', "sensitivity.samples", "a key of"),
 ])
 def test_sensitivity_refusals(tmp_path: Path, text: str, field: str, rule: str) -> None:
-    with pytest.raises(HardwareError) as refusal:
+    with pytest.raises(SweepError) as refusal:
         load_sweep(sweep_text(tmp_path, "[sensitivity]\n" + text))
     assert refusal.value.key.endswith(field) and rule in refusal.value.rule
 
@@ -223,7 +233,7 @@ def _captured_sobol(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, *flags: str
         seen.append(sobol)
         raise DoneError
 
-    monkeypatch.setattr(sweep, "run_sweep", lambda *args, **kwargs: None)
+    monkeypatch.setattr(seca.cli.sweep, "run_sweep", lambda *args, **kwargs: None)
     monkeypatch.setattr(seca.cli.sweep, "_sweep_document", summary)
     path = sweep_text(tmp_path, '[sensitivity]\nmethod = "sobol"\nbase_samples = 32\n')
     with pytest.raises(DoneError):
@@ -309,7 +319,7 @@ def test_a_scheduler_that_does_not_answer_is_one_line_after_a_time_out(tmp_path:
     import socket
     import time
 
-    monkeypatch.setattr(sweep, "SCHEDULER_TIMEOUT_S", 3)
+    monkeypatch.setattr(cluster, "SCHEDULER_TIMEOUT_S", 3)
     with socket.socket() as listener:  # a port that accepts connections and never speaks Dask's protocol
         listener.bind(("127.0.0.1", 0))
         listener.listen()
@@ -327,7 +337,7 @@ def test_a_closed_scheduler_port_is_one_line(tmp_path: Path, monkeypatch: pytest
                                              capsys: pytest.CaptureFixture[str]) -> None:
     import socket
 
-    monkeypatch.setattr(sweep, "SCHEDULER_TIMEOUT_S", 3)
+    monkeypatch.setattr(cluster, "SCHEDULER_TIMEOUT_S", 3)
     with socket.socket() as probe:  # a free port nobody listens on
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
@@ -339,32 +349,32 @@ def test_a_closed_scheduler_port_is_one_line(tmp_path: Path, monkeypatch: pytest
 
 # --- the hostile pass: a tampered folder -----------------------------------------------------------------------------
 
-def _synthetic_folder(tmp_path: Path) -> tuple[sweep.SweepFolder, Path]:
+def _synthetic_folder(tmp_path: Path) -> tuple[SweepFolder, Path]:
     """A finished one-chunk sweep folder, written by the folder's own functions (no cluster)."""
-    identity = sweep.Identity({"sweep": "1" * 64}, "t", sweep.Chunking(4, 4), sweep.code_digest())
+    identity = Identity({"sweep": "1" * 64}, "t", Chunking(4, 4), code_digest())
     root = tmp_path / "out"
-    folder = sweep.open_folder(root, identity)
+    folder = open_folder(root, identity)
     folder.save_manifest()
-    sweep.write_chunk(folder, 0, (0, 4), {"unit": np.arange(4), "k_p": np.ones(4), "passed": np.ones(4, bool)})
+    write_chunk(folder, 0, (0, 4), {"unit": np.arange(4), "k_p": np.ones(4), "passed": np.ones(4, bool)})
     return folder, root
 
 
 def _relist(root: Path, relative: str) -> None:
     """A hostile user who also rewrites the manifest's sha256 of the file they replaced."""
     document = json.loads((root / MARKER).read_text(encoding="utf-8"))
-    document["files"][relative] = sweep.sha256_file(root / relative)
+    document["files"][relative] = file_sha256(root / relative)
     (root / MARKER).write_text(json.dumps(document), encoding="utf-8")
 
 
 def test_a_chunk_replaced_by_garbage_is_refused(tmp_path: Path) -> None:
     folder, root = _synthetic_folder(tmp_path)
-    (root / sweep.chunk_name(0)).write_bytes(b"PAR1 not a parquet file at all PAR1")
+    (root / chunk_name(0)).write_bytes(b"PAR1 not a parquet file at all PAR1")
     with pytest.raises(OutputError, match="files changed since seca wrote them"):
-        sweep.open_folder(root, folder.identity)
-    _relist(root, sweep.chunk_name(0))
-    reopened = sweep.open_folder(root, folder.identity)
+        open_folder(root, folder.identity)
+    _relist(root, chunk_name(0))
+    reopened = open_folder(root, folder.identity)
     with pytest.raises(OutputError) as refusal:
-        sweep.read_table(reopened)
+        read_table(reopened)
     assert "chunk-00000.parquet" in str(refusal.value) and "not a Parquet chunk" in str(refusal.value)
 
 
@@ -373,16 +383,16 @@ def test_a_valid_parquet_file_of_other_columns_is_refused(tmp_path: Path) -> Non
     import pyarrow.parquet as pq
 
     folder, root = _synthetic_folder(tmp_path)
-    pq.write_table(pa.table({"colour": [1.0, 2.0]}), root / sweep.chunk_name(0))
-    _relist(root, sweep.chunk_name(0))
+    pq.write_table(pa.table({"colour": [1.0, 2.0]}), root / chunk_name(0))
+    _relist(root, chunk_name(0))
     with pytest.raises(OutputError) as refusal:
-        sweep.read_table(sweep.open_folder(root, folder.identity))
+        read_table(open_folder(root, folder.identity))
     assert "units 0..3" in str(refusal.value)
-    pq.write_table(pa.table({"unit": np.arange(4), "k_p": ["a", "b", "c", "d"]}), root / sweep.chunk_name(0))
-    _relist(root, sweep.chunk_name(0))  # the right units, a column of text: the other chunks' columns differ
-    other = sweep.open_folder(root, folder.identity)
+    pq.write_table(pa.table({"unit": np.arange(4), "k_p": ["a", "b", "c", "d"]}), root / chunk_name(0))
+    _relist(root, chunk_name(0))  # the right units, a column of text: the other chunks' columns differ
+    other = open_folder(root, folder.identity)
     with pytest.raises(OutputError, match="columns"):
-        sweep.read_table(other)
+        read_table(other)
 
 
 # --- the hostile pass: names -----------------------------------------------------------------------------------------
@@ -492,7 +502,7 @@ def test_an_engagement_whose_engage_phase_is_empty_is_refused(tmp_path: Path) ->
     path = sweep_text(tmp_path, 'scenarios = ["engagement"]\n[scenario.engagement.trajectory]\nduration = 2.0\n'
                                 "approach_end = 1.0\nslip_ready_fraction = 0.8\nengage_start = 2.0\n"
                                 "force_frequency = 1.0\nreference_bandwidth = 30.0\nforce_fraction = 0.2\n")
-    with pytest.raises(HardwareError) as refusal:
+    with pytest.raises(SweepError) as refusal:
         load_sweep(path)
     assert refusal.value.key.endswith("scenario.engagement.trajectory.engage_start")
     assert "engage_start < duration" in refusal.value.rule
@@ -505,7 +515,7 @@ def test_an_engagement_whose_engage_phase_is_empty_is_refused(tmp_path: Path) ->
 def test_a_mismatch_that_breaks_the_plant_is_refused(tmp_path: Path, mismatch: str, rule: str) -> None:
     path = sweep_text(tmp_path, "[scenario.free_space.trajectory]\nduration = 1.0\nmove_start = 0.1\nmove_time = 0.2\n"
                                 f"stroke_fraction = 0.5\n[scenario.free_space.mismatch]\n{mismatch}\n")
-    with pytest.raises(HardwareError) as refusal:
+    with pytest.raises(SweepError) as refusal:
         load_sweep(path)
     assert refusal.value.key.endswith(f"mismatch.{mismatch.split()[0]}") and rule in refusal.value.rule
 
@@ -546,7 +556,7 @@ def test_a_unit_whose_drawn_parameter_changes_sign_is_refused_by_both_routes(tmp
 
 def test_a_sobol_design_of_a_metric_that_does_not_vary_says_so() -> None:
     """Sobol indices of a constant output are 0/0 (None in summary.json): the terminal says why, not an empty list."""
-    from seca.simulation import sweep_summary
+    from seca.simulation.sweep import summary as sweep_summary
 
     rng = np.random.default_rng(1)
     table = {"unit": np.arange(20), "k_p": 1 + 0.05 * rng.normal(size=20),

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from scipy.special import ndtr, ndtri
 
-from seca.errors import HardwareError
+from seca.errors import HardwareError, InputError, SweepError
 from seca.files.paths import REPO_ROOT
 from seca.files.terminal import show
 from seca.hardware.fields import ALLOW_IMPLAUSIBLE, FIELDS
@@ -160,8 +160,8 @@ class SweepSpec:
         return next((t for t in self.tolerances if t.name == name), None)
 
 
-def _refuse(source: str, key: str, rule: str, detail: str) -> HardwareError:
-    return HardwareError(f"{source}: {key}", rule, detail)
+def _refuse(source: str, key: str, rule: str, detail: str) -> SweepError:
+    return SweepError(f"{source}: {key}", rule, detail)
 
 
 def _number(source: str, key: str, value: Any, low: float = -math.inf, high: float = math.inf) -> float:
@@ -275,7 +275,7 @@ def _scenario(source: str, folder: Path, name: str, table: Any) -> tuple[Path | 
                           f"{show(path.name)[:60]} is larger")
         try:
             return path, load_scenario(path)
-        except HardwareError as error:
+        except InputError as error:
             raise _refuse(source, f"{key}.file", "a readable TOML scenario file, relative to the sweep file",
                           show(error.detail)[:160]) from None
     for sub in table:
@@ -288,24 +288,24 @@ def _scenario(source: str, folder: Path, name: str, table: Any) -> tuple[Path | 
 def _read(path: Path) -> tuple[str, dict[str, Any]]:
     source = show(path.name)
     if os.path.lexists(path) and not Path(path).is_file():  # a FIFO would block, a device never end
-        raise HardwareError(show(path), "regular file", "the sweep file is a folder, a FIFO or a device")
+        raise SweepError(show(path), "regular file", "the sweep file is a folder, a FIFO or a device")
     try:
         with Path(path).open("rb") as stream:
             data = stream.read(MAX_FILE_BYTES + 1)
     except OSError as exc:
-        raise HardwareError(show(path), "readable", f"cannot read the sweep file ({exc.strerror or exc})") from None
+        raise SweepError(show(path), "readable", f"cannot read the sweep file ({exc.strerror or exc})") from None
     if len(data) > MAX_FILE_BYTES:
-        raise HardwareError(source, "size", f"a sweep file has at most {MAX_FILE_BYTES} bytes")
+        raise SweepError(source, "size", f"a sweep file has at most {MAX_FILE_BYTES} bytes")
     try:
         return source, tomllib.loads(data.decode("utf-8"))
     except UnicodeDecodeError as exc:
-        raise HardwareError(source, "UTF-8", f"the sweep file is not UTF-8 text (byte {exc.start})") from None
+        raise SweepError(source, "UTF-8", f"the sweep file is not UTF-8 text (byte {exc.start})") from None
     except tomllib.TOMLDecodeError as exc:
-        raise HardwareError(source, "TOML", f"not a TOML document ({show(exc)[:120]})") from None
+        raise SweepError(source, "TOML", f"not a TOML document ({show(exc)[:120]})") from None
 
 
 def load_sweep(path: Path) -> SweepSpec:
-    """Read and check a sweep file; raise :class:`HardwareError` (one line: the field and the rule) on the first
+    """Read and check a sweep file; raise :class:`SweepError` (one line: the field and the rule) on the first
     broken rule. Unknown keys are refused; sizes are limited (file, samples, list lengths)."""
     path = Path(path)
     source, document = _read(path)
@@ -356,11 +356,12 @@ def _sensitivity(source: str, table: Any) -> int | None:
     return sobol_base_samples(f"{source}: sensitivity.base_samples", table["base_samples"])
 
 
-def sobol_base_samples(field_name: str, value: Any) -> int:
-    """A Saltelli design's base sample count: a power of 2 in [2, MAX_SOBOL_BASE] (the rule of ``--sobol``)."""
+def sobol_base_samples(field_name: str, value: Any, error: type[InputError] = SweepError) -> int:
+    """A Saltelli design's base sample count: a power of 2 in [2, MAX_SOBOL_BASE] (the rule of ``--sobol`` and of
+    ``[sensitivity]``); refused as ``error`` (the sweep file's :class:`SweepError`, or the command line's)."""
     if isinstance(value, bool) or not isinstance(value, int) or not 2 <= value <= MAX_SOBOL_BASE \
             or value & (value - 1):
-        raise HardwareError(field_name, f"a power of 2 from 2 to {MAX_SOBOL_BASE}", f"got {show(repr(value))[:60]}")
+        raise error(field_name, f"a power of 2 from 2 to {MAX_SOBOL_BASE}", f"got {show(repr(value))[:60]}")
     return value
 
 
@@ -420,7 +421,10 @@ def _check_scenario(source: str, name: str, scenario: dict[str, Any], nominal: d
     params = SimpleNamespace(**{qualified.split(".")[1]: value for qualified, value in nominal.items()
                                 if qualified.split(".")[0] in ("drive", "controller")},
                              R_m=nominal["motor.R_m"], k_p=nominal["plate.k_p"], gap=nominal["plate.gap"])
-    plant_effects(params, scenario.get("plant", {}), f"{source}: {key}")
+    try:
+        plant_effects(params, scenario.get("plant", {}), f"{source}: {key}")
+    except InputError as error:  # the simulator's rule for the [plant] table, refused as a field of the sweep file
+        raise SweepError(error.key, error.rule, error.detail) from None
     _check_trajectory(source, name, scenario.get("trajectory"))
 
 

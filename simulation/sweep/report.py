@@ -3,8 +3,9 @@
 Figures (matplotlib, Agg, deterministic as in :mod:`seca.simulation.plots`): ``tornado.png``/``.svg``, per metric
 the tolerances ranked by Spearman's rho (bars to the left lower the metric, to the right raise it), and beside it
 Sobol's total index ST with S1 when a Saltelli design was run; ``distributions.png``/``.svg``, per metric the
-histogram and the empirical CDF. The Markdown and HTML come from ``templates/sweep_report.*.jinja``; every value
-that came from outside (the sweep file's name, parameter and metric names, the rerun commands) goes through the
+histogram and the empirical CDF. The Markdown and HTML come from this package's ``templates/sweep_report.*.jinja``,
+rendered as seca's other templates are (:func:`seca.codegen.render.template_environment`); every value that came
+from outside (the sweep file's name, parameter and metric names, the rerun commands) goes through the
 escape filters of :mod:`seca.files.escape` (``md``/``md_cell``; the HTML template is autoescaped and uses
 ``html``).
 """
@@ -12,20 +13,26 @@ escape filters of :mod:`seca.files.escape` (``md``/``md_cell``; the HTML templat
 from __future__ import annotations
 
 import io
+from pathlib import Path
 from typing import Any
 
+import jinja2
 import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
 
 from seca.codegen.render import template_environment
 from seca.simulation.plots import _METADATA, STYLE
-from seca.simulation.sweep import SweepFolder
-from seca.simulation.sweep_summary import CONFIDENCE, PERCENTILES, dumps
+from seca.simulation.sweep.store import SweepFolder
+from seca.simulation.sweep.summary import CONFIDENCE, PERCENTILES, dumps
 
 #: tolerances drawn per metric in the tornado chart
 TORNADO_BARS = 8
 FIGURE_FORMATS = ("png", "svg")
+#: the report's templates (package data of seca.simulation.sweep)
+TEMPLATE_DIR = Path(__file__).resolve().parent / "templates"
+#: report file -> its template
+REPORT_TEMPLATES = {"report.md": "sweep_report.md.jinja", "report.html": "sweep_report.html.jinja"}
 
 
 def _pyplot() -> Any:
@@ -140,6 +147,12 @@ def _number(value: Any, digits: int = 4) -> str:
     return f"{value:.{digits}g}"
 
 
+def report_environment() -> jinja2.Environment:
+    """seca's template environment (strict, the escape filters of :mod:`seca.files.escape`, HTML autoescaped) on
+    the report's own templates."""
+    return template_environment().overlay(loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)))
+
+
 def write_report(folder: SweepFolder, document: dict[str, Any]) -> list[str]:
     """summary.json, the figures, report.md and report.html into the sweep's folder; the names written."""
 
@@ -147,9 +160,9 @@ def write_report(folder: SweepFolder, document: dict[str, Any]) -> list[str]:
     names += _save(folder, distributions_figure(document), "distributions")
     summary = dumps(document).encode("utf-8")
     folder.put("summary.json", lambda stream: stream.write(summary))
-    environment = template_environment()
+    environment = report_environment()
     context = report_context(document, [n for n in names if n.endswith(".svg")])
-    for name, template in (("report.md", "sweep_report.md.jinja"), ("report.html", "sweep_report.html.jinja")):
+    for name, template in REPORT_TEMPLATES.items():
         text = environment.get_template(template).render(**context).encode("utf-8")
         folder.put(name, lambda stream, text=text: stream.write(text))
     return [*names, "summary.json", "report.md", "report.html"]

@@ -1,7 +1,7 @@
 """The answer of `seca sweep`: the distribution of every metric, the yield against the spec, the worst units and
 the sensitivity of each metric to the tolerances.
 
-The table is one row per unit (:func:`seca.simulation.sweep.read_table`): ``unit``, the drawn parameters (the
+The table is one row per unit (:func:`seca.simulation.sweep.store.read_table`): ``unit``, the drawn parameters (the
 sweep file's tolerances), the metrics ``<scenario>.<metric>_<unit>`` (floats) and the verdicts (booleans:
 ``passed`` and one per spec item). Everything here is computed from that table alone:
 

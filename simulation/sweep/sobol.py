@@ -1,12 +1,12 @@
 """Sobol indices of the tolerances for `seca sweep --sobol N`: a Saltelli design, run on the sweep's cluster.
 
 The design lives in the space of the draw's uniform numbers (one per toleranced parameter and per operating
-condition, as :func:`seca.simulation.sweep_file.draw_unit` uses them): SALib's Sobol-sequence sample of N base
+condition, as :func:`seca.simulation.sweep.file.draw_unit` uses them): SALib's Sobol-sequence sample of N base
 points in [0, 1]^D gives N (D + 2) points (first and total order), each mapped through the parameter's own inverse
-distribution function (:meth:`~seca.simulation.sweep_file.Tolerance.factor`), so the indices are those of the
+distribution function (:meth:`~seca.simulation.sweep.file.Tolerance.factor`), so the indices are those of the
 tolerances as the sweep file states them (normal, uniform, truncated, list). The points are run in chunks on the
 cluster by :func:`design_units` (the batched routes of :mod:`seca.simulation.batch` for each of the sweep's
-scenarios, through their public pieces) and analyzed by SALib (:func:`seca.simulation.sweep_summary.sobol_indices`).
+scenarios, through their public pieces) and analyzed by SALib (:func:`seca.simulation.sweep.summary.sobol_indices`).
 
 The operating condition ``mu`` enters engagement only and is left out of a free-space design. The design is not
 resumable (it is not written per chunk): it is a separate, smaller run.
@@ -22,8 +22,9 @@ from scipy.special import ndtri
 
 from seca.errors import AuditFailedError, HardwareError
 from seca.hardware.fields import implausible_allowed
-from seca.simulation import batch, sweep_summary
-from seca.simulation.sweep_file import TOLERANCES
+from seca.simulation import batch
+from seca.simulation.sweep import summary
+from seca.simulation.sweep.file import TOLERANCES
 
 #: keeps a uniform number off 0 and 1, where a normal's inverse distribution function is infinite
 _EDGE = 2.0**-53
@@ -105,13 +106,13 @@ def sobol_analysis(spec: Any, base_samples: int, client: Any, chunk_size: int) -
     """Run the Saltelli design of ``base_samples`` on the Dask ``client`` in chunks and return the ``sobol``
     section of the summary: per metric S1 and ST with their confidence intervals."""
     names = design_parameters(spec)
-    problem = sweep_summary.sobol_problem(names, [(0.0, 1.0)] * len(names))
-    points = sweep_summary.sobol_design(problem, base_samples, seed=int(spec.seed) % 2**32)
+    problem = summary.sobol_problem(names, [(0.0, 1.0)] * len(names))
+    points = summary.sobol_design(problem, base_samples, seed=int(spec.seed) % 2**32)
     futures = [client.submit(_chunk, spec, names, points[start:start + chunk_size], pure=False)
                for start in range(0, len(points), chunk_size)]
     parts = [future.result() for future in futures]
     outputs = {name: np.concatenate([part[name] for part in parts]) for name in parts[0]}
     return {"base_samples": base_samples, "points": len(points), "parameters": names,
             "space": "the uniform numbers of the draw (each parameter through its own distribution)",
-            "metrics": {name: sweep_summary.sobol_indices(problem, values, seed=int(spec.seed) % 2**32)
+            "metrics": {name: summary.sobol_indices(problem, values, seed=int(spec.seed) % 2**32)
                         for name, values in outputs.items()}}
