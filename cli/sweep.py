@@ -54,7 +54,7 @@ def _sweep_options(args: argparse.Namespace) -> dict[str, int | None]:
             raise OptionError("--workers", "not with --scheduler", "the existing cluster has its own workers")
     if (options["unit"] is None) != (args.export is None):
         raise OptionError("--unit" if options["unit"] is None else "--export", "--unit and --export go together",
-                            "give both to export one unit")
+                          "give both to export one unit")
     return options
 
 

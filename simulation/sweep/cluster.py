@@ -30,7 +30,7 @@ def check_scheduler(address: str) -> str:
 
     if not _SCHEDULER.match(address):
         raise OptionError("--scheduler", "a Dask scheduler address such as tcp://host:8786",
-                            f"got {show(address)!r}")
+                          f"got {show(address)!r}")
     return address
 
 

@@ -22,7 +22,16 @@ from scipy.special import ndtri
 
 from seca.errors import AuditFailedError, HardwareError
 from seca.hardware.fields import implausible_allowed
-from seca.simulation import batch
+from seca.simulation.batch import (
+    FREE_SPACE_METRICS,
+    batch_engagement,
+    batch_free_space,
+    nominal_backend,
+    physical,
+    unit_hardware_text,
+    unit_params,
+    unit_scenario,
+)
 from seca.simulation.sweep import summary
 from seca.simulation.sweep.file import TOLERANCES
 
@@ -66,25 +75,25 @@ def design_units(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str, np.n
     """The float metrics of every scenario of the sweep for units with the given drawn values, each scenario
     integrated as one batch (the pieces of ``batch.run_units``: the unit's scenario and, per_unit, its measured
     parameters); a unit whose measured file is refused has NaN metrics."""
-    backend = batch.nominal_backend(spec)
+    backend = nominal_backend(spec)
     params: list[Any] = []
     for drawn in draws:
-        if not batch.physical(spec, drawn):  # a parameter that changed its sign: refused, as in run_units
+        if not physical(spec, drawn):  # a parameter that changed its sign: refused, as in run_units
             params.append(None)
             continue
         try:
-            params.append(batch.unit_params(backend.module, batch.unit_hardware_text(spec, drawn), spec.audit)
+            params.append(unit_params(backend.module, unit_hardware_text(spec, drawn), spec.audit)
                           if spec.calibrated else backend.params)
         except (HardwareError, AuditFailedError):
             params.append(None)
     good = [i for i, p in enumerate(params) if p is not None]
-    routes = {"free_space": batch.batch_free_space, "engagement": batch.batch_engagement}
+    routes = {"free_space": batch_free_space, "engagement": batch_engagement}
     columns: dict[str, np.ndarray] = {}
     for scenario in spec.scenarios:
         rows = routes[scenario](backend.module, [params[i] for i in good],
-                                [batch.unit_scenario(spec, scenario, draws[i]) for i in good], spec.variant)
+                                [unit_scenario(spec, scenario, draws[i]) for i in good], spec.variant)
         if scenario == "free_space":
-            rows = [{batch.FREE_SPACE_METRICS[k]: v for k, v in row.items() if k in batch.FREE_SPACE_METRICS}
+            rows = [{FREE_SPACE_METRICS[k]: v for k, v in row.items() if k in FREE_SPACE_METRICS}
                     for row in rows]
         for key in (rows[0] if rows else {}):
             if all(isinstance(row[key], float | int | None) and not isinstance(row[key], bool) for row in rows):

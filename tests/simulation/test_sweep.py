@@ -23,8 +23,12 @@ import numpy as np
 import pytest
 
 from seca.cli.main import main
+from seca.cli.parser import build_parser
+from seca.cli.sweep import _sweep_options
+from seca.errors import OptionError
 from seca.files.output import OutputError
 from seca.simulation.sweep.cluster import dask_client
+from seca.simulation.sweep.export import export_unit
 from seca.simulation.sweep.identity import Chunking, Identity, input_digests
 from seca.simulation.sweep.progress import Progress
 from seca.simulation.sweep.run import SweepInterrupted, SweepRun, run_sweep
@@ -294,6 +298,26 @@ def test_bad_options_are_one_line_and_exit_2(arguments: tuple[str, ...], field: 
     lines = captured.err.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"seca sweep: error: {field}: "), captured.err
     assert "Traceback" not in captured.err and captured.out == ""
+
+
+@pytest.mark.parametrize(("arguments", "field"), [
+    (("--workers", "0"), "--workers"),
+    (("--sobol", "100"), "--sobol"),
+    (("--scheduler", "http://example:8786"), "--scheduler"),
+    (("--scheduler", "tcp://host:8786", "--workers", "2"), "--workers"),
+    (("--unit", "3"), "--export"),
+])
+def test_bad_options_are_option_errors(arguments: tuple[str, ...], field: str, sweep_file: Path) -> None:
+    """A flag's refusal is an OptionError (a sweep file's is a SweepError: tests/simulation/test_sweep_file.py)."""
+    with pytest.raises(OptionError) as refusal:
+        _sweep_options(build_parser().parse_args(["sweep", str(sweep_file), *arguments]))
+    assert refusal.value.key == field
+
+
+def test_an_exported_unit_outside_the_sweep_is_an_option_error(tmp_path: Path) -> None:
+    with pytest.raises(OptionError, match="a unit of the sweep, 0 to 22"):
+        export_unit(make_spec(tmp_path), 23, tmp_path / "unit")
+    assert not (tmp_path / "unit").exists()
 
 
 # --- the real batched simulation on a LocalCluster (slow: each worker loads the generated controller) -------------
