@@ -12,7 +12,7 @@ import numpy as np
 
 from seca.simulation.loop import Run
 from seca.simulation.metrics import IDENTIFIABLE_BAND_FRACTION, engagement_metrics
-from seca.simulation.sweep_file import SPEC_ITEMS, SweepSpec, draw_unit
+from seca.simulation.sweep.file import SPEC_ITEMS, SweepSpec, draw_unit
 
 FREE_SPACE_METRICS = {"rms_mm": "stroke_rms_mm", "max_mm": "stroke_max_mm", "settling_s": "settling_s",
                       "peak_voltage": "peak_voltage_v", "motor_rms_mm": "motor_rms_mm",

@@ -22,7 +22,7 @@ from seca.simulation.batch.units import nominal_backend, physical, single_unit_h
 from seca.simulation.experiments import simulate_engagement, simulate_free_space
 from seca.simulation.metrics import free_space_metrics
 from seca.simulation.scenario import move_height
-from seca.simulation.sweep_file import SweepSpec, draw_unit
+from seca.simulation.sweep.file import SweepSpec, draw_unit
 
 
 def _engagement_row(backend: Any, scenario: dict[str, Any], variant: str) -> dict[str, Any]:

@@ -17,7 +17,7 @@ import tomli_w
 
 from seca.hardware.fields import implausible_allowed
 from seca.simulation.backends import Backend
-from seca.simulation.sweep_file import TOLERANCES, SweepSpec, draw_unit
+from seca.simulation.sweep.file import TOLERANCES, SweepSpec, draw_unit
 
 #: tolerance -> the scenario's ``[mismatch]`` factor that applies it to the plant when the controller does not
 #: know it (every tolerance in "shared" mode; the uncalibrated ones in "per_unit"); ``gap`` is the kiss point,
