@@ -15,6 +15,8 @@ import os
 import stat
 from pathlib import Path
 
+import platformdirs
+
 ENVIRONMENT_SWITCH = "SECA_DERIVATION_CACHE"
 #: the mode bits a private folder or file must not have: any access by group or others
 OPEN_TO_OTHERS = 0o077
@@ -28,14 +30,18 @@ def enabled() -> bool:
 
 
 def cache_directory() -> Path | None:
-    """``$XDG_CACHE_HOME/seca`` when XDG_CACHE_HOME is an absolute path, else ``~/.cache/seca`` (None: no home)."""
-    root = os.environ.get("XDG_CACHE_HOME", "")
-    if not os.path.isabs(root):
+    """The user's cache folder of seca (platformdirs): ``$XDG_CACHE_HOME/seca`` or ``~/.cache/seca`` on Linux,
+    ``~/Library/Caches/seca`` on macOS. A relative ``XDG_CACHE_HOME`` is ignored, as the XDG specification says
+    (platformdirs would take it relative to the current folder); None when there is no home folder."""
+    if not os.path.isabs(os.environ.get("XDG_CACHE_HOME", "/")):
         try:
-            root = str(Path.home() / ".cache")
+            return Path.home() / ".cache" / "seca"
         except RuntimeError:
             return None
-    return Path(root) / "seca"
+    try:
+        return platformdirs.user_cache_path("seca", appauthor=False)
+    except RuntimeError:  # no home folder to expand
+        return None
 
 
 def private_directory(name: str) -> Path | None:
