@@ -76,8 +76,3 @@ def convergence_table(values: dict[str, float], reduced: dict[str, float],
         error = float(np.max(np.abs(full_theta - reduced_theta)))
         rows.append({"scale": scale, "error": error, "relative": error / float(np.max(np.abs(full_theta)))})
     return rows
-
-
-def presliding_windup(values: dict[str, float]) -> float:
-    """Motor angle N_g T_ca / k_a that the plate's Coulomb friction winds into the gear train (A3's residual)."""
-    return values["N_g"] * values["T_coulomb_a"] / values["k_a"]

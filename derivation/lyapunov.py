@@ -17,8 +17,6 @@ from . import symbols as s
 from .cache import derived
 from .controller import state
 
-TRUTH_FIELDS = ("r", "phi1", "phi2", "d_l", "phi0")
-
 
 def truth(name: str) -> sp.Symbol:
     """A field of the truth struct (``t->name`` in C, ``truth.name`` in NumPy)."""

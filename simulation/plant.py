@@ -55,7 +55,6 @@ PLANT_PARAMETERS = ("R_m", "L_m", "k_m", "k_t", "J_m", "T_coulomb_m", "T_static_
                     "V_deadtime", "i_deadtime", "i_max", "tau_current", "alpha_cu", "T_ref", "T_ambient",
                     "C_winding", "R_thermal", "backlash", "gear_forward_loss", "gear_back_loss",
                     "cushion_progression", "cushion_compression", "k_stop", "solid_compression")
-STATE_NAMES = ("i_m", "theta_m", "omega_m", "theta_a", "omega_a", "T_w")
 #: the values that switch each effect off (the plant of the paper's model, eqs (1)-(10))
 EFFECTS_OFF = {"V_deadtime": 0.0, "i_deadtime": 1.0, "i_max": math.inf, "tau_current": 1e-4, "alpha_cu": 0.0,
                "T_ref": 25.0, "T_ambient": 25.0, "C_winding": 30.0, "R_thermal": 3.0, "backlash": 0.0,

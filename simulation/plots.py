@@ -24,9 +24,6 @@ LABELS = {"pd": "PD", "pd_ff": "PD+FF (Python)", "smc": "SMC", "asmc": "ASMC", "
 FORMATS = ("png", "svg", "pdf")
 #: the same colour for a controller in every figure
 COLOURS = {"pd": "tab:red", "pd_ff": "tab:purple", "smc": "tab:orange", "asmc": "tab:green", "asmc_dob": "tab:blue"}
-#: the paper's Table I (mm): rms and maximum stroke error of its rig
-PAPER_TABLE_1 = {"pd": (0.8188, 2.2388), "smc": (0.4300, 1.5980), "asmc": (0.2357, 1.0937),
-                 "asmc_dob": (0.1752, 0.6889)}
 _METADATA = {"svg": {"Date": None}, "pdf": {"CreationDate": None, "ModDate": None}, "png": {}}
 STYLE = {"font.size": 9, "axes.titlesize": 9, "axes.labelsize": 9, "legend.fontsize": 8, "lines.linewidth": 1.1,
          "svg.hashsalt": "seca", "svg.fonttype": "path", "pdf.fonttype": 42}

@@ -71,7 +71,6 @@ DEFAULTS: dict[str, float] = {"budget": 10, "voltage_budget_fraction": 0.5, "dra
 #: the penalty slope of a voltage-budget excess (per unit of relative excess)
 VOLTAGE_PENALTY = 10.0
 FILE_MARKER = "seca tuned gains"
-LABEL_PD_FF = "PD+FF (Python, not generated)"
 
 
 def bandwidth_bound(params: object) -> float:

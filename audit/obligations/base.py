@@ -14,7 +14,6 @@ import sympy as sp
 from seca.audit.premises import Premises
 from seca.derivation import evaluation, exports
 
-KINDS = ("identity", "inequality", "limit", "numeric", "units")
 STATUSES = ("proved", "evidenced", "not covered")
 
 
