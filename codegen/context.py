@@ -13,6 +13,10 @@ from typing import Any
 import mpmath
 import sympy as sp
 
+from seca.codegen.backends.c.printer import CConfig, CPrinter
+from seca.codegen.backends.numpy.printer import NumpyPrinter
+from seca.codegen.cse import Straightline, common_subexpressions
+from seca.codegen.printing import STATE_PREFIX
 from seca.derivation import controller, exports
 from seca.derivation.cache import derived
 from seca.derivation.controller import (
@@ -26,8 +30,6 @@ from seca.derivation.lyapunov import monitor_functions
 from seca.hardware.checks import ValidationReport
 from seca.hardware.fields import FIELDS, gain_fields
 from seca.hardware.file import Hardware
-
-from .printers import STATE_PREFIX, CConfig, CPrinter, NumpyPrinter, Straightline, common_subexpressions
 
 GENERATOR = "seca"
 #: Digits used to compute derived constants before rounding them to the target precision.

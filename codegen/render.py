@@ -1,4 +1,8 @@
-"""Render the generated files (docs/api.md) from the one context, through the jinja2 templates."""
+"""Render the generated files (docs/api.md) from the one context, through the jinja2 templates.
+
+The templates live with their backend (``backends/c/``, ``backends/numpy/``, ``backends/build/``) and the shared
+ones (``_banner.jinja``, the reports) in ``templates/``; one environment loads them all by name.
+"""
 
 from __future__ import annotations
 
@@ -11,7 +15,15 @@ import jinja2
 
 from seca.files.escape import register_filters
 
-TEMPLATE_DIR = Path(__file__).resolve().parent / "templates"
+CODEGEN_DIR = Path(__file__).resolve().parent
+#: the shared templates (the banner, the reports) and one folder per backend: C (and its build files), NumPy.
+#: Template names are unique across them (a name is what the banner prints: "from templates/<name>").
+TEMPLATE_DIRS: tuple[Path, ...] = (
+    CODEGEN_DIR / "templates",
+    CODEGEN_DIR / "backends" / "c",
+    CODEGEN_DIR / "backends" / "numpy",
+    CODEGEN_DIR / "backends" / "build",
+)
 
 #: output path -> template name
 OUTPUTS: dict[str, str] = {
@@ -36,7 +48,7 @@ def autoescaped(template_name: str | None) -> bool:
 
 def template_environment() -> jinja2.Environment:
     environment = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
+        loader=jinja2.ChoiceLoader([jinja2.FileSystemLoader(str(folder)) for folder in TEMPLATE_DIRS]),
         undefined=jinja2.StrictUndefined,
         keep_trailing_newline=True,
         trim_blocks=True,

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import support
-from seca.codegen.printers import common_subexpressions
+from seca.codegen.cse import common_subexpressions
 from seca.derivation import exports
 
 FUNCTIONS = {f.name: f for f in exports.static_functions()}

@@ -36,7 +36,8 @@ from seca.derivation.defaults import load_hardware
 from seca.files import escape
 from seca.hardware.file import Hardware
 
-TEMPLATES = Path(__file__).resolve().parents[2] / "codegen" / "templates"
+#: every template of seca by name (the shared ones and each backend's)
+TEMPLATES = {path.name: path for folder in render.TEMPLATE_DIRS for path in folder.glob("*.jinja")}
 BENIGN = "seca_reference.toml"
 BENIGN_OBLIGATION = "theorem2.tau_q"
 HOSTILE = {
@@ -435,9 +436,9 @@ def unescaped_outside_text(source: str) -> list[str]:
     return found
 
 
-@pytest.mark.parametrize("template", sorted(p.name for p in TEMPLATES.glob("*.jinja")))
+@pytest.mark.parametrize("template", sorted(TEMPLATES))
 def test_no_template_prints_outside_text_unescaped(template: str) -> None:
-    assert unescaped_outside_text((TEMPLATES / template).read_text()) == []
+    assert unescaped_outside_text(TEMPLATES[template].read_text()) == []
 
 
 def test_template_guard_can_fail() -> None:
