@@ -20,6 +20,9 @@ Every build prints, per sample, the bytes of u, of mu_hat and the status, so res
 lines are the goals of issue 14 (x86 instructions <= 0.5x CasADi's; on Cortex-M4F <= 1536 B of code and <= 128 B
 of stack), each with its measured value and whether it is met.
 
+The C sources are the files beside this one: pil_main.c (seca's driver), casadi_main.c (the baseline's),
+pil_common.c (what both share), pil_startup.c and pil.ld (the Cortex-M4F reset and memory map).
+
     python bench/bench_step.py [--samples 3000] [--no-target] [--no-casadi]
 """
 
@@ -119,141 +122,29 @@ def inputs_header(sequence: Sequence, precision: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-#: what both drivers (seca's step and the CasADi baseline) share: the byte printer, the timing and counting
-#: switches and the markers between which one step's instructions are counted
-DRIVER_COMMON = r"""static void print_bytes(@REAL@ x) {
-    unsigned char b[sizeof x];
-    size_t i;
-    memcpy(b, &x, sizeof x);
-    for (i = sizeof x; i > 0U; --i) {
-        printf("%02x", (unsigned int)b[i - 1U]);
-    }
-}
+#: the C sources beside this file, written into the build folder: the drivers of seca's step (pil_main.c) and of
+#: the CasADi baseline (casadi_main.c) hold ``@COMMON@`` where what both share goes (pil_common.c: the byte printer,
+#: the timing and counting switches and the markers between which one step's instructions are counted; its real
+#: type is ``@REAL@``); pil_startup.c and pil.ld are the Cortex-M4F reset and the mps2-an386 memory map
+BENCH = Path(__file__).resolve().parent
 
 
-#ifdef SECA_PIL_TIME
-#define SECA_PIL_QUIET 1
-static double seca_pil_now(void) {
-    struct timespec now;
-    clock_gettime(CLOCK_MONOTONIC, &now);
-    return (double)now.tv_sec * 1e9 + (double)now.tv_nsec;
-}
-#endif
-#ifdef SECA_PIL_COUNT
-#define SECA_PIL_QUIET 1
-#endif
-#ifndef SECA_PIL_REPEAT
-#define SECA_PIL_REPEAT 1
-#endif
-#ifdef SECA_PIL_COUNT
-/* the instructions between the two markers, outside main and the markers, are one step's */
-__attribute__((noinline)) void seca_pil_begin(void);
-__attribute__((noinline)) void seca_pil_end(void);
-__attribute__((noinline)) void seca_pil_begin(void) { __asm__ volatile(""); }
-__attribute__((noinline)) void seca_pil_end(void) { __asm__ volatile(""); }
-#endif
-"""
-
-
-DRIVER = r"""/* PIL driver: the recorded sequence through seca_ctrl_step, results as bytes (bench/bench_step.py). */
-#ifdef SECA_PIL_TIME
-#define _POSIX_C_SOURCE 199309L
-#include <time.h>
-#endif
-#include <math.h>
-#include <stdio.h>
-#include <string.h>
-#include "seca_controller.h"
-#include "pil_inputs.h"
-
-static seca_ctrl_t controller;
-
-""" + DRIVER_COMMON.replace("@REAL@", "seca_real_t") + r"""
-int main(void) {
-    int k, r;
-    static seca_real_t u[SECA_PIL_SAMPLES];
-    const seca_params_t *p = &seca_params_default;
-#ifdef SECA_PIL_TIME
-    const double start = seca_pil_now();
-#endif
-    for (r = 0; r < SECA_PIL_REPEAT; ++r) {
-        seca_ctrl_init(&controller, p);
-        for (k = 0; k < SECA_PIL_SAMPLES; ++k) {
-            seca_ctrl_set_mode(&controller, (seca_mode_t)pil_mode[k]);
-#ifdef SECA_PIL_COUNT
-            seca_pil_begin();
-#endif
-            u[k] = seca_ctrl_step(&controller, p, pil_theta_m[k], pil_theta_md[k], pil_dtheta_md[k],
-                                  pil_ddtheta_md[k]);
-#ifdef SECA_PIL_COUNT
-            seca_pil_end();
-#endif
-#ifndef SECA_PIL_QUIET
-            print_bytes(u[k]);
-            printf(" ");
-            print_bytes(seca_ctrl_mu_hat(&controller));
-            printf(" %u\n", (unsigned int)seca_ctrl_status(&controller));
-#endif
-        }
-    }
-#ifdef SECA_PIL_TIME
-    printf("ns %.3f\n", (seca_pil_now() - start) / ((double)SECA_PIL_REPEAT * SECA_PIL_SAMPLES));
-#endif
-#ifdef SECA_PIL_QUIET
-    print_bytes(u[SECA_PIL_SAMPLES - 1]);
-    printf("\n");
-#endif
-    printf("end %d\n", SECA_PIL_SAMPLES);
-    return 0;
-}
-"""
-
-STARTUP = r"""/* Cortex-M4F reset for qemu mps2-an386: vector table at 0, FPU on, then newlib's crt0 (rdimon). */
-extern void _start(void);
-extern void seca_pil_stack_top(void); /* not a function: the linker script sets it to the top of the RAM */
-void seca_pil_reset(void);
-void seca_pil_fault(void);
-void seca_pil_reset(void) {
-    *(volatile unsigned long *)0xE000ED88UL |= 0xFUL << 20; /* CPACR: CP10, CP11 full access */
-    __asm__ volatile("dsb\n\tisb");
-    _start();
-}
-void seca_pil_fault(void) { /* semihosting SYS_EXIT, ADP_Stopped_RunTimeError: qemu exits with status 1 */
-    __asm__ volatile("movs r0, #0x18\n\tldr r1, =0x20023\n\tbkpt 0xab");
-    for (;;) {}
-}
-__attribute__((section(".vectors"), used)) static void (*const vectors[16])(void) = {
-    seca_pil_stack_top, seca_pil_reset, seca_pil_fault, seca_pil_fault, seca_pil_fault, seca_pil_fault,
-    seca_pil_fault, 0, 0, 0, 0, seca_pil_fault, seca_pil_fault, 0, seca_pil_fault, seca_pil_fault};
-"""
-
-LINKER_SCRIPT = """/* mps2-an386: 4 MiB SRAM at 0 (code, vector table first), 4 MiB at 0x20000000 (data, stack) */
-MEMORY { CODE (rx) : ORIGIN = 0x00000000, LENGTH = 4M
-         RAM (rwx) : ORIGIN = 0x20000000, LENGTH = 4M }
-ENTRY(seca_pil_reset)
-SECTIONS {
-  .text : { KEEP(*(.vectors)) *(.text*) KEEP(*(.init)) KEEP(*(.fini)) *(.rodata*)
-            . = ALIGN(4); __preinit_array_start = .; KEEP(*(.preinit_array)) __preinit_array_end = .;
-            __init_array_start = .; KEEP(*(SORT(.init_array.*))) KEEP(*(.init_array)) __init_array_end = .;
-            __fini_array_start = .; KEEP(*(SORT(.fini_array.*))) KEEP(*(.fini_array)) __fini_array_end = .;
-            *(.eh_frame) } > CODE
-  .ARM.exidx : { __exidx_start = .; *(.ARM.exidx* .gnu.linkonce.armexidx.*) __exidx_end = .; } > CODE
-  .data : { *(.data*) } > RAM
-  .bss : { __bss_start__ = .; *(.bss*) *(COMMON) . = ALIGN(4); __bss_end__ = .; } > RAM
-  end = .; __end__ = .; PROVIDE(_end = .);
-  __stack = ORIGIN(RAM) + LENGTH(RAM);
-  seca_pil_stack_top = __stack;
-}
-"""
+def c_source(name: str, real: str | None = None) -> str:
+    """The C file ``name`` of bench/, with the shared driver code (pil_common.c in the real type ``real``) in place
+    of its ``@COMMON@`` line."""
+    text = (BENCH / name).read_text(encoding="ascii")
+    if real is None:
+        return text
+    return text.replace("@COMMON@\n", (BENCH / "pil_common.c").read_text(encoding="ascii").replace("@REAL@", real))
 
 
 def write_driver(folder: Path, sequence: Sequence, precision: str) -> Path:
     """The driver, the inputs header, the startup file and the linker script in ``folder``."""
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "pil_inputs.h").write_text(inputs_header(sequence, precision), encoding="ascii")
-    (folder / "pil_main.c").write_text(DRIVER, encoding="ascii")
-    (folder / "pil_startup.c").write_text(STARTUP, encoding="ascii")
-    (folder / "pil.ld").write_text(LINKER_SCRIPT, encoding="ascii")
+    (folder / "pil_main.c").write_text(c_source("pil_main.c", "seca_real_t"), encoding="ascii")
+    (folder / "pil_startup.c").write_text(c_source("pil_startup.c"), encoding="ascii")
+    (folder / "pil.ld").write_text(c_source("pil.ld"), encoding="ascii")
     return folder
 
 
@@ -516,71 +407,10 @@ def write_baseline(folder: Path, precision: str) -> Path:
     generator.generate(str(folder) + "/")
     fields = ", ".join(f"(casadi_real)(p->{n})" if n not in BASELINE_FLAGS else "1" for n in parameters)
     state = ", ".join(f"(casadi_real)c.{n}" for n in BASELINE_STATE)
-    (folder / "casadi_main.c").write_text(CASADI_DRIVER.replace("@PARAMS@", fields).replace("@STATE@", state)
-                                          .replace("@NS@", str(len(BASELINE_STATE))), encoding="ascii")
+    driver = c_source("casadi_main.c", "casadi_real")
+    driver = driver.replace("@PARAMS@", fields).replace("@STATE@", state).replace("@NS@", str(len(BASELINE_STATE)))
+    (folder / "casadi_main.c").write_text(driver, encoding="ascii")
     return folder
-
-
-CASADI_DRIVER = r"""/* the recorded sequence through CasADi's step (bench/bench_step.py) */
-#ifdef SECA_PIL_TIME
-#define _POSIX_C_SOURCE 199309L
-#include <time.h>
-#endif
-#include <math.h>
-#include <stdio.h>
-#include <string.h>
-#include "seca_controller.h"
-#include "seca_casadi_step.h"
-#include "pil_inputs.h"
-
-""" + DRIVER_COMMON.replace("@REAL@", "casadi_real") + r"""
-int main(void) {
-    const seca_params_t *p = &seca_params_default;
-    const casadi_real params[] = {@PARAMS@};
-    seca_ctrl_t c;
-    casadi_real s[2][@NS@], x[5], u, status, mu_hat;
-    const casadi_real *arg[3];
-    casadi_real *res[4];
-    int k, r, which = 0;
-#ifdef SECA_PIL_TIME
-    const double start = seca_pil_now();
-#endif
-    seca_ctrl_init(&c, p);
-    for (r = 0; r < SECA_PIL_REPEAT; ++r) {
-        const casadi_real initial[@NS@] = {@STATE@};
-        memcpy(s[which], initial, sizeof initial);
-        for (k = 0; k < SECA_PIL_SAMPLES; ++k) {
-            x[0] = pil_theta_m[k]; x[1] = pil_theta_md[k]; x[2] = pil_dtheta_md[k]; x[3] = pil_ddtheta_md[k];
-            x[4] = (casadi_real)pil_mode[k];
-            arg[0] = x; arg[1] = s[which]; arg[2] = params;
-            res[0] = &u; res[1] = s[1 - which]; res[2] = &status; res[3] = &mu_hat;
-#ifdef SECA_PIL_COUNT
-            seca_pil_begin();
-#endif
-            seca_casadi_step(arg, res, 0, 0, 0);
-#ifdef SECA_PIL_COUNT
-            seca_pil_end();
-#endif
-#ifndef SECA_PIL_QUIET
-            print_bytes(u);
-            printf(" ");
-            print_bytes(mu_hat);
-            printf(" %u\n", (unsigned int)status);
-#endif
-            which = 1 - which;
-        }
-    }
-#ifdef SECA_PIL_TIME
-    printf("ns %.3f\n", (seca_pil_now() - start) / ((double)SECA_PIL_REPEAT * SECA_PIL_SAMPLES));
-#endif
-#ifdef SECA_PIL_QUIET
-    print_bytes(u);
-    printf("\n");
-#endif
-    printf("end %d\n", SECA_PIL_SAMPLES);
-    return 0;
-}
-"""
 
 
 def build_casadi(c_dir: Path, driver: Path, baseline: Path, output: Path, target: bool = False,
