@@ -13,9 +13,12 @@ from typing import Any
 import mpmath
 import sympy as sp
 
+from seca.codegen.backends.c import fault as c_fault
 from seca.codegen.backends.c.printer import CConfig, CPrinter
+from seca.codegen.backends.numpy import fault as numpy_fault
 from seca.codegen.backends.numpy.printer import NumpyPrinter
 from seca.codegen.cse import Straightline, common_subexpressions
+from seca.codegen.fault_machine import COUNTER_MAX
 from seca.codegen.printing import STATE_PREFIX
 from seca.derivation import controller, exports
 from seca.derivation.cache import derived
@@ -35,7 +38,7 @@ GENERATOR = "seca"
 #: Digits used to compute derived constants before rounding them to the target precision.
 CONSTANT_DIGITS = 50
 #: the largest count of samples a parameter may hold (the C counters saturate there; 16-bit unsigned int)
-COUNT_MAX = 0xFFFF
+COUNT_MAX = COUNTER_MAX
 
 
 def generator_version() -> str:
@@ -259,6 +262,7 @@ def build_context(hardware: Hardware, report: ValidationReport, precision: str) 
         "state_descriptions": {name: f"{text} [{unit}]" for name, (unit, text) in
                                controller_state_descriptions().items()},
         "commit": [list(pair) for pair in STATE_COMMIT],
+        "fault": {"c": c_fault.printed(), "numpy": numpy_fault.printed()},
         "committed": ["u_star", *(local for _, local in STATE_COMMIT)],
         "equations": ", ".join(sorted_equation_labels(labels)),
         "checks": [

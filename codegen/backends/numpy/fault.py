@@ -1,0 +1,153 @@
+"""The fault state machine (seca.codegen.fault_machine) as NumPy, for ``seca_controller.py.jinja``: the state's
+fields as arrays (``np.zeros(shape, dtype=np.int64)``), an action on the controllers of a mask as
+``st.open_count = np.where(entering, np.minimum(st.open_count + 1, _COUNTER_MAX), st.open_count)``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from seca.codegen import fault_machine as machine
+from seca.codegen.fault_machine import Argument, Choose, Code, Compare, Count, Field, Param, Set, Statement, Value
+
+BACKEND = "numpy"
+#: where a generated list of names wraps (short of the 120 columns of a line, as the module was laid out by hand)
+WRAP_AT = 110
+
+
+def code(value: Code) -> str:
+    """The module constant: ``STATUS_OPEN``."""
+    return f"{value.enumeration.upper()}_{value.member}"
+
+
+def value_of(value: Value, field: str) -> str:
+    """A value as NumPy, for ``field``: codes by name, the number 0 as the field's zero."""
+    if isinstance(value, Code):
+        return code(value)
+    if isinstance(value, Argument):
+        return value.name
+    if isinstance(value, Param):
+        return f"{'-' if value.negated else ''}params.{value.name}"
+    if value != 0:
+        raise ValueError(f"{field}: only 0 is a number the fault machine sets")
+    return "0.0" if machine.FIELDS[field].kind == "real" else "0"
+
+
+def comparison(test: Compare) -> str:
+    return f"st.{test.field} {test.op} {value_of(test.value, test.field)}"
+
+
+def wrapped(indent: int, opener: str, items: list[str], closer: str) -> list[str]:
+    """``opener`` + the items joined by ", " + ``closer``, broken before an item that would pass WRAP_AT (at
+    ``indent``); a continuation starts under the first item. Lines without the indentation."""
+    lines, current, fresh = [], opener, True
+    for index, item in enumerate(items):
+        piece = item + ("," if index < len(items) - 1 else closer)
+        candidate = current + ("" if fresh else " ") + piece
+        if not fresh and indent + len(candidate) > WRAP_AT:
+            lines.append(current)
+            candidate = " " * len(opener) + piece
+        current, fresh = candidate, False
+    lines.append(current)
+    return lines
+
+
+def constants(enumeration: str) -> list[str]:
+    """The module constants of an enumeration, one line (``A, B = 0, 1``) where it fits, else ``(A, B) = range(n)``."""
+    names = [code(Code(enumeration, member)) for member in machine.CODES[enumeration]]
+    line = f"{', '.join(names)} = {', '.join(str(value) for value in range(len(names)))}"
+    return [line] if len(line) <= WRAP_AT else wrapped(0, "(", names, f") = range({len(names)})")
+
+
+def masked(item: Statement, mask: str) -> list[str]:
+    """One statement on the controllers of ``mask`` (the others keep their value), its note as a comment."""
+    def where(value: str) -> str:
+        return f"st.{item.field} = np.where({mask}, {value}, st.{item.field})"
+
+    if isinstance(item, Count):
+        lines = [where(f"np.minimum(st.{item.field} + 1, _COUNTER_MAX)")]
+    elif isinstance(item, Choose):
+        lines = [f"{item.local} = np.where({comparison(item.test)}, {value_of(item.then, item.field)}, "
+                 f"{value_of(item.otherwise, item.field)})", where(item.local)]
+    else:
+        lines = [where(value_of(item.value, item.field))]
+    comment = machine.note(item, BACKEND)
+    return [*lines[:-1], f"{lines[-1]}  # {comment}"] if comment else lines
+
+
+def action(items: tuple[Statement, ...], mask: str) -> list[str]:
+    return [line for item in machine.for_backend(items, BACKEND) for line in masked(item, mask)]
+
+
+def _integer_zero(item: Set) -> bool:
+    """A reset to the integer 0 (a counter, or a code not spelled by name): one of the zeros of a loop."""
+    field: Field = machine.FIELDS[item.field]
+    return field.kind in ("count", "status", "reason") and not field.named_in_numpy
+
+
+def _array(item: Set, shape: str) -> str:
+    field = machine.FIELDS[item.field]
+    if field.kind == "real":
+        return f"np.zeros({shape})"
+    if field.kind == "flag":
+        return f"np.zeros({shape}, dtype=bool)"
+    if isinstance(item.value, Code) and field.named_in_numpy:
+        return f"np.full({shape}, {code(item.value)}, dtype=np.int64)"
+    return f"np.zeros({shape}, dtype=np.int64)"
+
+
+def _loop(names: list[str], owner: str, shape: str, indent: int) -> list[str]:
+    quoted = [f'"{name}"' for name in names]
+    return [*wrapped(indent, "for name in (", quoted, "):"),
+            f"    setattr({owner}, name, np.zeros({shape}, dtype=np.int64))"]
+
+
+def resets(items: tuple[Set, ...], owner: str, shape: str, indent: int, zeros_first: bool) -> list[str]:
+    """Unmasked resets of fields of ``owner`` to arrays of ``shape``. The integer zeros go through one loop:
+    ``zeros_first``, all of them before the other fields; else each run of two or more where it stands."""
+    kept = [item for item in machine.for_backend(items, BACKEND) if isinstance(item, Set)]
+
+    def single(item: Set) -> str:
+        return f"{owner}.{item.field} = {_array(item, shape)}"
+
+    if zeros_first:
+        zeros = [item.field for item in kept if _integer_zero(item)]
+        return [*_loop(zeros, owner, shape, indent), *(single(item) for item in kept if not _integer_zero(item))]
+    lines: list[str] = []
+    run: list[Set] = []
+    for item in [*kept, None]:
+        if item is not None and _integer_zero(item):
+            run.append(item)
+            continue
+        lines += _loop([r.field for r in run], owner, shape, indent) if len(run) > 1 else [single(r) for r in run]
+        run = []
+        if item is not None:
+            lines.append(single(item))
+    return lines
+
+
+def health_lines() -> list[str]:
+    """The body of Controller.health: a mask per health, the first that holds wins, else the last health."""
+    tests = [(member, tests) for member, tests in machine.HEALTH if tests]
+    lines = [f"{member.lower()} = {' | '.join(f'({comparison(test)})' for test in checks)}" for member, checks in tests]
+    (default, _), = [(member, checks) for member, checks in machine.HEALTH if not checks]
+    nested = code(Code("health", default))
+    for member, _ in reversed(tests):
+        nested = f"np.where({member.lower()}, {code(Code('health', member))}, {nested})"
+    return [*lines, f"return {nested}[()]"]
+
+
+def printed() -> dict[str, Any]:
+    """Every action of the fault machine as NumPy lines (the template indents them)."""
+    holding: Set = machine.HOLDING
+    return {
+        "constants": [line for name in machine.CODES for line in constants(name)],
+        "init": resets(machine.INIT, "self", "shape", 8, zeros_first=False),
+        "clear_fault": resets(machine.CLEAR_FAULT, "st", "self._shape", 8, zeros_first=True),
+        "safe": action(machine.SAFE, "entering"),
+        "reject": action(machine.REJECT, "rejected"),
+        "hold_runs_out": comparison(machine.HOLD_RUNS_OUT),
+        "holding": value_of(holding.value, holding.field),
+        "health": health_lines(),
+        "counter_max": f"0x{machine.COUNTER_MAX:X}",
+    }
