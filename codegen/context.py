@@ -262,7 +262,7 @@ def build_context(hardware: Hardware, report: ValidationReport, precision: str) 
         "state_descriptions": {name: f"{text} [{unit}]" for name, (unit, text) in
                                controller_state_descriptions().items()},
         "commit": [list(pair) for pair in STATE_COMMIT],
-        "fault": {"c": c_fault.printed(), "numpy": numpy_fault.printed()},
+        "fault": {"c": c_fault.printed(precision), "numpy": numpy_fault.printed()},
         "committed": ["u_star", *(local for _, local in STATE_COMMIT)],
         "equations": ", ".join(sorted_equation_labels(labels)),
         "checks": [

@@ -10,12 +10,15 @@ the machine keeps beside the derivation's (:data:`FIELDS`), and its actions as s
 - :data:`SAFE`: a sample of the safe state (the opening voltage -v_open for open_samples samples, then 0 V);
 - :data:`REJECT`: a rejected sample (the last command held for fault_hold_samples samples, then the safe state,
   :data:`HOLD_RUNS_OUT`);
-- :data:`HEALTH`: the health after a step, from the status, the reason and the latch.
+- :data:`HEALTH`: the health after a step, from the status, the reason and the latch;
+- :data:`CONDITIONS`: the thresholds and tests (the jump test, the track of rejected samples and its completion,
+  the plausibility of motion, the stroke limits) as terms and relations.
 
 Each backend prints the statements in its own form (``backends/c/fault.py``: C statements on ``c->``;
 ``backends/numpy/fault.py``: masked NumPy assignments on ``st.``) and its template places them, so the C and the
 NumPy controller cannot disagree on what an action does. The plausibility of motion (frozen encoder, stuck motor),
-the track of rejected samples and the commit of a good sample are still written in each template.
+the track of rejected samples and the step are laid out in each template (their branches in C, their masks in
+NumPy) around the printed conditions; the commit of a good sample and the order of the rejection reasons too.
 """
 
 from __future__ import annotations
@@ -193,6 +196,94 @@ HEALTH: tuple[tuple[str, tuple[Compare, ...]], ...] = (
     ("DEGRADED", (Compare("status", "!=", Code("status", "OK")), Compare("reason", "!=", Code("reason", "NONE")))),
     ("OK", ()),
 )
+
+
+@dataclass(frozen=True)
+class StateOf:
+    """A field of the controller state, as a term of a condition."""
+
+    name: str
+
+
+@dataclass(frozen=True)
+class Local:
+    """An argument or a local value of the step (``theta_m``, ``elapsed``, ``change``)."""
+
+    name: str
+
+
+@dataclass(frozen=True)
+class Literal:
+    """A number spelled by each backend (``c``, ``numpy``): the NumPy step compares some counts in float64."""
+
+    c: str
+    numpy: str
+
+
+@dataclass(frozen=True)
+class Abs:
+    term: Term
+
+
+@dataclass(frozen=True)
+class Binary:
+    """``left op right`` for op in + - * /."""
+
+    op: str
+    left: Term
+    right: Term
+
+
+@dataclass(frozen=True)
+class Relation:
+    """``left op right``; the number 0 on the right is the left field's zero."""
+
+    op: str
+    left: Term
+    right: Term | int
+
+
+@dataclass(frozen=True)
+class Not:
+    relation: Relation
+
+
+@dataclass(frozen=True)
+class AnyOf:
+    relations: tuple[Relation, ...]
+
+
+@dataclass(frozen=True)
+class AllOf:
+    relations: tuple[Relation, ...]
+
+
+Term = StateOf | Param | Local | Literal | Abs | Binary
+Condition = Relation | Not | AnyOf | AllOf
+
+THETA_M = Local("theta_m")
+CHANGE = Local("change")
+
+#: the thresholds and tests of the machine, by name; each backend's template places them in its control flow
+CONDITIONS: dict[str, Term | Condition] = {
+    # the jump test of a finite sample: within jump_max per sample elapsed since the last good one
+    "jump": Not(Relation("<=", Abs(Binary("-", THETA_M, StateOf("theta_prev"))),
+                         Binary("*", Param("jump_max"), Local("elapsed")))),
+    # the track of rejected samples: the change from its last sample, whether it extends the track, whether it
+    # completes it (reacquire_samples long), the track's speed
+    "change": Binary("-", THETA_M, StateOf("theta_track")),
+    "extends": AllOf((Relation(">", StateOf("track_count"), 0), Relation("<=", Abs(CHANGE), Param("jump_max")))),
+    "completes": Relation(">=", Binary("+", StateOf("track_count"), Literal("1U", "1.0")), Param("reacquire_samples")),
+    "track_speed": Binary("/", CHANGE, Param("T_s")),
+    # the plausibility of motion: the count changed (by half a count or more), the held voltage is v_frozen
+    # away from the one chosen at rest, and for frozen_samples samples: a frozen encoder or a stuck motor
+    "moved": Relation(">=", Abs(Binary("-", THETA_M, StateOf("theta_prev"))),
+                      Binary("/", Param("encoder_resolution"), Literal("2", "2"))),
+    "away": Relation(">", Abs(Binary("-", StateOf("u_prev"), StateOf("u_anchor"))), Param("v_frozen")),
+    "frozen": Relation(">=", StateOf("frozen_count"), Param("frozen_samples")),
+    # a good sample at or past a stroke limit
+    "stroke": AnyOf((Relation(">=", THETA_M, Param("theta_m_max")), Relation("<=", THETA_M, Param("theta_m_min")))),
+}
 
 
 def fields_of(backend: str) -> dict[str, Field]:

@@ -8,7 +8,26 @@ from __future__ import annotations
 from typing import Any
 
 from seca.codegen import fault_machine as machine
-from seca.codegen.fault_machine import Argument, Choose, Code, Compare, Count, Param, Set, Statement, Value
+from seca.codegen.fault_machine import (
+    Abs,
+    AllOf,
+    AnyOf,
+    Argument,
+    Binary,
+    Choose,
+    Code,
+    Compare,
+    Count,
+    Literal,
+    Local,
+    Not,
+    Param,
+    Relation,
+    Set,
+    Statement,
+    StateOf,
+    Value,
+)
 
 BACKEND = "c"
 
@@ -33,6 +52,32 @@ def value_of(value: Value, field: str) -> str:
 
 def comparison(test: Compare) -> str:
     return f"c->{test.field} {test.op} {value_of(test.value, test.field)}"
+
+
+def term(item: object, precision: str) -> str:
+    """A term or condition of :data:`~seca.codegen.fault_machine.CONDITIONS` as C (``fabsf`` in float)."""
+    if isinstance(item, StateOf):
+        return f"c->{item.name}"
+    if isinstance(item, Param):
+        return value_of(item, "")
+    if isinstance(item, Local):
+        return item.name
+    if isinstance(item, Literal):
+        return item.c
+    if isinstance(item, Abs):
+        return f"fabs{'f' if precision == 'float' else ''}({term(item.term, precision)})"
+    if isinstance(item, Binary):
+        return f"{term(item.left, precision)} {item.op} {term(item.right, precision)}"
+    if isinstance(item, Relation):
+        right = (value_of(0, item.left.name) if isinstance(item.left, StateOf) else "0") if item.right == 0 \
+            else term(item.right, precision)
+        return f"{term(item.left, precision)} {item.op} {right}"
+    if isinstance(item, Not):
+        return f"!({term(item.relation, precision)})"
+    if isinstance(item, AnyOf | AllOf):
+        joint = " || " if isinstance(item, AnyOf) else " && "
+        return joint.join(term(relation, precision) for relation in item.relations)
+    raise TypeError(f"not a term of the fault machine: {item!r}")
 
 
 def statement(item: Statement) -> str:
@@ -64,8 +109,8 @@ def health_lines() -> list[str]:
     return lines
 
 
-def printed() -> dict[str, Any]:
-    """Every action of the fault machine as C lines (the template indents them)."""
+def printed(precision: str) -> dict[str, Any]:
+    """Every action of the fault machine as C lines (the template indents them), its conditions as C expressions."""
     holding: Set = machine.HOLDING
     return {
         "init": statements(machine.INIT),
@@ -76,4 +121,5 @@ def printed() -> dict[str, Any]:
         "holding": statement(holding),
         "health": health_lines(),
         "counter_max": f"0x{machine.COUNTER_MAX:X}U",
+        "conditions": {name: term(item, precision) for name, item in machine.CONDITIONS.items()},
     }

@@ -8,7 +8,27 @@ from __future__ import annotations
 from typing import Any
 
 from seca.codegen import fault_machine as machine
-from seca.codegen.fault_machine import Argument, Choose, Code, Compare, Count, Field, Param, Set, Statement, Value
+from seca.codegen.fault_machine import (
+    Abs,
+    AllOf,
+    AnyOf,
+    Argument,
+    Binary,
+    Choose,
+    Code,
+    Compare,
+    Count,
+    Field,
+    Literal,
+    Local,
+    Not,
+    Param,
+    Relation,
+    Set,
+    Statement,
+    StateOf,
+    Value,
+)
 
 BACKEND = "numpy"
 #: where a generated list of names wraps (short of the 120 columns of a line, as the module was laid out by hand)
@@ -35,6 +55,30 @@ def value_of(value: Value, field: str) -> str:
 
 def comparison(test: Compare) -> str:
     return f"st.{test.field} {test.op} {value_of(test.value, test.field)}"
+
+
+def term(item: object) -> str:
+    """A term or condition of :data:`~seca.codegen.fault_machine.CONDITIONS` as NumPy (elementwise ``~ | &``)."""
+    if isinstance(item, StateOf):
+        return f"st.{item.name}"
+    if isinstance(item, Param):
+        return value_of(item, "")
+    if isinstance(item, Local):
+        return item.name
+    if isinstance(item, Literal):
+        return item.numpy
+    if isinstance(item, Abs):
+        return f"np.abs({term(item.term)})"
+    if isinstance(item, Binary):
+        return f"{term(item.left)} {item.op} {term(item.right)}"
+    if isinstance(item, Relation):
+        return f"{term(item.left)} {item.op} {'0' if item.right == 0 else term(item.right)}"
+    if isinstance(item, Not):
+        return f"~({term(item.relation)})"
+    if isinstance(item, AnyOf | AllOf):
+        joint = " | " if isinstance(item, AnyOf) else " & "
+        return joint.join(f"({term(relation)})" for relation in item.relations)
+    raise TypeError(f"not a term of the fault machine: {item!r}")
 
 
 def wrapped(indent: int, opener: str, items: list[str], closer: str) -> list[str]:
@@ -150,4 +194,5 @@ def printed() -> dict[str, Any]:
         "holding": value_of(holding.value, holding.field),
         "health": health_lines(),
         "counter_max": f"0x{machine.COUNTER_MAX:X}",
+        "conditions": {name: term(item) for name, item in machine.CONDITIONS.items()},
     }
