@@ -10,6 +10,7 @@ the machine keeps beside the derivation's (:data:`FIELDS`), and its actions as s
 - :data:`SAFE`: a sample of the safe state (the opening voltage -v_open for open_samples samples, then 0 V);
 - :data:`REJECT`: a rejected sample (the last command held for fault_hold_samples samples, then the safe state,
   :data:`HOLD_RUNS_OUT`);
+- :data:`LATCH`: a plausibility fault latching;
 - :data:`HEALTH`: the health after a step, from the status, the reason and the latch;
 - :data:`CONDITIONS`: the thresholds and tests (the jump test, the track of rejected samples and its completion,
   the plausibility of motion, the stroke limits) as terms and relations.
@@ -119,7 +120,8 @@ class Compare:
     value: Param | Code | int
 
 
-#: what a field is set to: a code, the number 0 (0 V, 0 counts, false), a parameter or an action's argument
+#: what a field is set to: a code, a whole number (0 V, 0 counts, false; the latch 1), a parameter or an action's
+#: argument
 Value = Code | int | Param | Argument
 
 
@@ -189,6 +191,9 @@ REJECT: tuple[Statement, ...] = (
 #: ... and when the hold has run out the sample is one of the safe state, else the last command is held
 HOLD_RUNS_OUT = Compare("fault_count", ">", Param("fault_hold_samples"))
 HOLDING = Set("status", Code("status", "HOLDING"))
+
+#: a good sample found the motion implausible: the fault latches (the sample is then one of the safe state)
+LATCH: tuple[Set, ...] = (Set("latched", 1), Set("reason", Code("reason", "FROZEN")))
 
 #: the health after a step: the first member whose test holds (any of its comparisons), else the last one
 HEALTH: tuple[tuple[str, tuple[Compare, ...]], ...] = (
@@ -275,10 +280,12 @@ CONDITIONS: dict[str, Term | Condition] = {
     "extends": AllOf((Relation(">", StateOf("track_count"), 0), Relation("<=", Abs(CHANGE), Param("jump_max")))),
     "completes": Relation(">=", Binary("+", StateOf("track_count"), Literal("1U", "1.0")), Param("reacquire_samples")),
     "track_speed": Binary("/", CHANGE, Param("T_s")),
-    # the plausibility of motion: the count changed (by half a count or more), the held voltage is v_frozen
-    # away from the one chosen at rest, and for frozen_samples samples: a frozen encoder or a stuck motor
+    # the plausibility of motion: the count changed (by half a count or more); else a rest starts (its first
+    # sample) or goes on; the held voltage is v_frozen away from the one chosen at rest, and for frozen_samples
+    # samples: a frozen encoder or a stuck motor
     "moved": Relation(">=", Abs(Binary("-", THETA_M, StateOf("theta_prev"))),
                       Binary("/", Param("encoder_resolution"), Literal("2", "2"))),
+    "rest_starts": Relation("==", StateOf("still_count"), 0),
     "away": Relation(">", Abs(Binary("-", StateOf("u_prev"), StateOf("u_anchor"))), Param("v_frozen")),
     "frozen": Relation(">=", StateOf("frozen_count"), Param("frozen_samples")),
     # a good sample at or past a stroke limit

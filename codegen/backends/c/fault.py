@@ -31,6 +31,34 @@ from seca.codegen.fault_machine import (
 
 BACKEND = "c"
 
+#: the header's comment on each code of the enumerations (seca_controller.h.jinja), a line each; a code without one
+#: has none
+CODE_DOCS: dict[str, dict[str, tuple[str, ...]]] = {
+    "status": {
+        "OK": ("the sample was good: u is the control law's",),
+        "HOLDING": ("the sample was rejected: u is the last command, held (fault_count <=", "fault_hold_samples)"),
+        "OPEN": ("the safe state: -v_open for open_samples samples, then 0 V. Reached when",
+                 "the hold has run out, or latched by a plausibility fault"),
+        "REACQUIRED": ("the sample was good and re-acquired the position after a consistent track",),
+    },
+    "health": {
+        "OK": ("status OK and no limit active",),
+        "DEGRADED": ("still controlling: HOLDING, REACQUIRED, or a limit active (reason says which)",),
+        "FAULT": ("the safe state (status OPEN); latched faults need seca_ctrl_clear_fault()",),
+    },
+    "reason": {
+        "MEASUREMENT": ("theta_m not finite: rejected",),
+        "REFERENCE": ("the reference not finite (rejected), or beyond its limits (limited:",
+                      "theta_m_min..theta_m_max, +-omega_ref_max, +-accel_ref_max)"),
+        "JUMP": ("theta_m moved more than jump_max per sample (twice the no-load speed):",
+                 "rejected; with status REACQUIRED: the position was re-acquired"),
+        "STATE": ("the sample would have made the state non-finite: rejected",),
+        "STROKE": ("theta_m at or past a stroke limit: the voltage towards it is cut to 0",),
+        "FROZEN": ("no count change for frozen_samples samples while the held voltage moved by",
+                   "more than v_frozen: frozen encoder or stuck motor. Latched"),
+    },
+}
+
 
 def code(value: Code) -> str:
     """The enumeration constant: ``SECA_STATUS_OPEN``."""
@@ -38,16 +66,14 @@ def code(value: Code) -> str:
 
 
 def value_of(value: Value, field: str) -> str:
-    """A value as C, for ``field``: codes stored as unsigned int, the number 0 in the field's type."""
+    """A value as C, for ``field``: codes stored as unsigned int, a number in the field's type."""
     if isinstance(value, Code):
         return f"(unsigned int){code(value)}"
     if isinstance(value, Argument):
         return f"(unsigned int){value.name}"
     if isinstance(value, Param):
         return f"{'-' if value.negated else ''}p->{value.name}"
-    if value != 0:
-        raise ValueError(f"{field}: only 0 is a number the fault machine sets")
-    return "0U" if machine.FIELDS[field].kind == "count" else "0"
+    return f"{value}U" if machine.FIELDS[field].kind == "count" else str(value)
 
 
 def comparison(test: Compare) -> str:
@@ -97,6 +123,24 @@ def statements(items: tuple[Statement, ...]) -> list[str]:
     return [statement(item) for item in machine.for_backend(items, BACKEND)]
 
 
+def enumeration(name: str) -> list[str]:
+    """The members of a C enumeration, ``SECA_STATUS_OK = 0,``, each with its comment (CODE_DOCS) in one column."""
+    members = machine.CODES[name]
+    heads = [f"{code(Code(name, member))} = {value}{',' if value < len(members) - 1 else ''}"
+             for value, member in enumerate(members)]
+    column = max(len(f"{code(Code(name, member))} = {value},") for value, member in enumerate(members)) + 1
+    lines = []
+    for head, member in zip(heads, members, strict=True):
+        doc = CODE_DOCS[name].get(member, ())
+        if not doc:
+            lines.append(head)
+            continue
+        comment = [f"/**< {doc[0]}", *(" " * (column + 5) + line for line in doc[1:])]
+        comment[-1] += " */"
+        lines += [head.ljust(column) + comment[0], *comment[1:]]
+    return lines
+
+
 def health_lines() -> list[str]:
     """The body of seca_ctrl_health: a test per health, the first that holds wins, else the last health."""
     lines: list[str] = []
@@ -117,9 +161,11 @@ def printed(precision: str) -> dict[str, Any]:
         "clear_fault": statements(machine.CLEAR_FAULT),
         "safe": statements(machine.SAFE),
         "reject": statements(machine.REJECT),
+        "latch": statements(machine.LATCH),
         "hold_runs_out": comparison(machine.HOLD_RUNS_OUT),
         "holding": statement(holding),
         "health": health_lines(),
+        "enumerations": {name: enumeration(name) for name in machine.CODES},
         "counter_max": f"0x{machine.COUNTER_MAX:X}U",
         "conditions": {name: term(item, precision) for name, item in machine.CONDITIONS.items()},
     }

@@ -41,16 +41,14 @@ def code(value: Code) -> str:
 
 
 def value_of(value: Value, field: str) -> str:
-    """A value as NumPy, for ``field``: codes by name, the number 0 as the field's zero."""
+    """A value as NumPy, for ``field``: codes by name, a number as a float for a real field."""
     if isinstance(value, Code):
         return code(value)
     if isinstance(value, Argument):
         return value.name
     if isinstance(value, Param):
         return f"{'-' if value.negated else ''}params.{value.name}"
-    if value != 0:
-        raise ValueError(f"{field}: only 0 is a number the fault machine sets")
-    return "0.0" if machine.FIELDS[field].kind == "real" else "0"
+    return f"{float(value)!r}" if machine.FIELDS[field].kind == "real" else str(value)
 
 
 def comparison(test: Compare) -> str:
@@ -190,6 +188,7 @@ def printed() -> dict[str, Any]:
         "clear_fault": resets(machine.CLEAR_FAULT, "st", "self._shape", 8, zeros_first=True),
         "safe": action(machine.SAFE, "entering"),
         "reject": action(machine.REJECT, "rejected"),
+        "latch": action(machine.LATCH, "frozen"),
         "hold_runs_out": comparison(machine.HOLD_RUNS_OUT),
         "holding": value_of(holding.value, holding.field),
         "health": health_lines(),
