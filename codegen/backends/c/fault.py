@@ -80,6 +80,13 @@ def comparison(test: Compare) -> str:
     return f"c->{test.field} {test.op} {value_of(test.value, test.field)}"
 
 
+def relation_right(item: Relation, precision: str) -> str:
+    """The right side of a relation; the number 0 in the type of the field on the left (``0U`` for a counter)."""
+    if item.right != 0:
+        return term(item.right, precision)
+    return value_of(0, item.left.name) if isinstance(item.left, StateOf) else "0"
+
+
 def term(item: object, precision: str) -> str:
     """A term or condition of :data:`~seca.codegen.fault_machine.CONDITIONS` as C (``fabsf`` in float)."""
     if isinstance(item, StateOf):
@@ -95,9 +102,7 @@ def term(item: object, precision: str) -> str:
     if isinstance(item, Binary):
         return f"{term(item.left, precision)} {item.op} {term(item.right, precision)}"
     if isinstance(item, Relation):
-        right = (value_of(0, item.left.name) if isinstance(item.left, StateOf) else "0") if item.right == 0 \
-            else term(item.right, precision)
-        return f"{term(item.left, precision)} {item.op} {right}"
+        return f"{term(item.left, precision)} {item.op} {relation_right(item, precision)}"
     if isinstance(item, Not):
         return f"!({term(item.relation, precision)})"
     if isinstance(item, AnyOf | AllOf):

@@ -121,14 +121,26 @@ def action(items: tuple[Statement, ...], mask: str) -> list[str]:
     return [line for item in machine.for_backend(items, BACKEND) for line in masked(item, mask)]
 
 
+def _rest_value(item: Set) -> int:
+    """The number a reset sets (a code's value); an unmasked reset sets nothing but a number or a code."""
+    if isinstance(item.value, Code):
+        return item.value.value
+    if not isinstance(item.value, int):
+        raise TypeError(f"{item.field}: an array is reset to a number or a code, not {item.value!r}")
+    return item.value
+
+
 def _integer_zero(item: Set) -> bool:
     """A reset to the integer 0 (a counter, or a code not spelled by name): one of the zeros of a loop."""
     field: Field = machine.FIELDS[item.field]
-    return field.kind in ("count", "status", "reason") and not field.named_in_numpy
+    return field.kind in ("count", "status", "reason") and not field.named_in_numpy and _rest_value(item) == 0
 
 
 def _array(item: Set, shape: str) -> str:
+    """The array a reset sets: zeros of the field's type, or the code by name."""
     field = machine.FIELDS[item.field]
+    if _rest_value(item) != 0:
+        raise ValueError(f"{item.field}: the state is reset to zeros or a code, not {item.value!r}")
     if field.kind == "real":
         return f"np.zeros({shape})"
     if field.kind == "flag":
@@ -170,11 +182,11 @@ def resets(items: tuple[Set, ...], owner: str, shape: str, indent: int, zeros_fi
 
 def health_lines() -> list[str]:
     """The body of Controller.health: a mask per health, the first that holds wins, else the last health."""
-    tests = [(member, tests) for member, tests in machine.HEALTH if tests]
-    lines = [f"{member.lower()} = {' | '.join(f'({comparison(test)})' for test in checks)}" for member, checks in tests]
-    (default, _), = [(member, checks) for member, checks in machine.HEALTH if not checks]
-    nested = code(Code("health", default))
-    for member, _ in reversed(tests):
+    tested = [(member, checks) for member, checks in machine.HEALTH if checks]
+    lines = [f"{member.lower()} = {' | '.join(f'({comparison(test)})' for test in checks)}"
+             for member, checks in tested]
+    nested = code(Code("health", next(member for member, checks in machine.HEALTH if not checks)))
+    for member, _ in reversed(tested):
         nested = f"np.where({member.lower()}, {code(Code('health', member))}, {nested})"
     return [*lines, f"return {nested}[()]"]
 
