@@ -1,7 +1,7 @@
 """Render the generated files (docs/api.md) from the one context, through the jinja2 templates.
 
 The templates live with their backend (``backends/c/``, ``backends/numpy/``, ``backends/build/``) and the shared
-ones (``_banner.jinja``, the reports) in ``templates/``; one environment loads them all by name.
+ones (``_banner.jinja``, the audit report's) in ``templates/``; one environment loads them all by name.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import jinja2
 from seca.files.escape import register_filters
 
 CODEGEN_DIR = Path(__file__).resolve().parent
-#: the shared templates (the banner, the reports) and one folder per backend: C (and its build files), NumPy.
+#: the shared templates (the banner, the audit report) and one folder per backend: C (and its build files), NumPy.
 #: Template names are unique across them (a name is what the banner prints: "from templates/<name>").
 TEMPLATE_DIRS: tuple[Path, ...] = (
     CODEGEN_DIR / "templates",

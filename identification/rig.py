@@ -2,7 +2,7 @@
 
 The truth is a hardware file (the "true" actuator) and a stated scenario (:data:`RIG_EFFECTS`, :data:`RIG_HYSTERESIS`):
 the plant of :mod:`seca.simulation.plant` (eqs (1)-(10), RK4 at T_s / 20, zero-order hold) through
-:func:`seca.simulation.simulate.plant_parameters`, with the ``[plant]`` effects of the engagement scenario that
+:func:`seca.simulation.scenario.plant_parameters`, with the ``[plant]`` effects of the engagement scenario that
 apply with the disks not slipping: a one-sample computation delay, 10-bit PWM, H-bridge dead time, the driver's
 current limit, a winding that starts at 25 deg C and heats (R_m +0.39 %/K), gear backlash and efficiency, the
 progressive disk pack with end stops, a kiss point 3 % beyond the file's gap; and a direction-dependent Coulomb
@@ -29,14 +29,14 @@ import numpy as np
 
 from seca.audit.rules import validate
 from seca.derivation.defaults import load_hardware
+from seca.errors import IdentificationError
 from seca.files.output import write_folder
 from seca.files.terminal import show
-from seca.hardware.fields import FIELDS, SECTIONS
-from seca.identification import IdentificationError
-from seca.identification.experiments import PLAN_FILE, read_plan, seca_version
+from seca.identification.drive import drive_table
 from seca.identification.logs import log_csv_text, log_parquet_bytes, read_csv_columns
+from seca.identification.plan_file import PLAN_FILE, read_plan, seca_version
 from seca.simulation.plant import Plant
-from seca.simulation.simulate import plant_parameters
+from seca.simulation.scenario import plant_parameters
 
 #: the [plant] effects of the rig (examples/scenarios/engagement.toml without the slipping clutch's mu(slip, T))
 RIG_EFFECTS: dict[str, float] = {
@@ -67,7 +67,7 @@ def beta(values: dict[str, float]) -> float:
 
 
 def force_scale(values: dict[str, float]) -> float:
-    """The force the actuator reaches at V_max with mu_min, as :func:`seca.simulation.simulate.force_limit`: the
+    """The force the actuator reaches at V_max with mu_min, as :func:`seca.simulation.scenario.force_limit`: the
     reduced model at rest (18), r(mu) theta_c = p V_max - phi_1, F_n = Phi(mu) theta_c (16b), with xi(mu) =
     beta - mu R_c (15b), k_b = xi k_p beta (15a), r = k_a k_b / (N_g^2 (k_a + k_b)) (19d), Phi = k_p beta k_a /
     (N_g (k_a + k_b)). The plant's cushion curve is calibrated at a fraction of it."""
@@ -230,21 +230,6 @@ def run_rig(plan_folder: Path, true_hardware: Path, out_folder: Path, seed: int 
     return runs
 
 
-def drive_table(effects: dict[str, Any], current_limit: float) -> str:
-    """The rig's drive as its ECU states it (``drive.toml`` of the log folder, read by ``seca identify fit``): the
-    scenario's delay, PWM and dead time, and the current limit in amperes; empty when the drive has none."""
-    lines = [f"{key} = {float(effects[key])!r}" for key in ("delay", "pwm_bits", "pwm_frequency", "dead_time",
-                                                                "gear_efficiency_forward", "gear_efficiency_back",
-                                                                "copper_coefficient", "winding_heat_capacity",
-                                                                "winding_thermal_resistance")
-             if key in effects]
-    if math.isfinite(current_limit):
-        lines.append(f"current_limit_a = {float(current_limit)!r}")
-    if not lines:
-        return ""
-    return "# the drive's design values (ECU): seca identify fit simulates them\n" + "\n".join(lines) + "\n"
-
-
 def _rig_document(truth: Any, seed: int, noise: RigNoise, plant_values: Any, effects: dict[str, Any] | None,
                   hysteresis: float, runs: dict[str, RigRun]) -> bytes:
     document = {
@@ -264,26 +249,3 @@ def _manifest(files: dict[str, bytes]) -> bytes:
     return (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode("utf-8")
 
 
-#: the keys a draft may have wrong (scaled by :func:`scaled_hardware_text`): motor, friction, stiffness, inertia,
-#: free stroke; the gear ratio, the geometry, the clutch, the drive and the sampling are taken as known
-UNCERTAIN_KEYS = ("R_m", "L_m", "k_m", "k_t", "J_m", "T_coulomb_m", "T_static_m", "b_viscous_m", "k_a", "J_a",
-                  "T_coulomb_a", "b_viscous_a", "k_p", "gap")
-
-
-def hardware_toml(values: dict[str, float], comment: str = "") -> str:
-    """A hardware file holding ``values`` (SI, by parameter field) for every key of :data:`seca.hardware.file.FIELDS`
-    (the gains left to their defaults); numbers as shortest round-trip reprs."""
-
-    lines = [f"# {line}" for line in comment.splitlines()]
-    for section in SECTIONS:
-        lines += ["", f"[{section}]"]
-        lines += [f"{spec.key} = {float(values[spec.field])!r}" for spec in FIELDS if spec.section == section]
-    return "\n".join(lines).lstrip("\n") + "\n"
-
-
-def scaled_hardware_text(values: dict[str, float], factor: float | dict[str, float]) -> str:
-    """The hardware file of ``values`` with the :data:`UNCERTAIN_KEYS` multiplied by ``factor`` (one number for
-    all, or {field: factor}): a truth that differs from a draft by a stated amount."""
-    factors = {key: factor for key in UNCERTAIN_KEYS} if isinstance(factor, int | float) else factor
-    scaled = {field: value * factors.get(field, 1.0) for field, value in values.items()}
-    return hardware_toml(scaled, f"the draft with {', '.join(f'{k} x {v:g}' for k, v in factors.items())}")

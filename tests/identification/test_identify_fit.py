@@ -20,13 +20,13 @@ import numpy as np
 import pytest
 
 from seca.derivation.defaults import load_hardware, parse_hardware
+from seca.errors import IdentificationError
 from seca.files import paths
-from seca.identification import IdentificationError
 from seca.identification.estimator import Fit
 from seca.identification.fit import records_from_logs, summarize
+from seca.identification.identified_file import identified_toml
 from seca.identification.model import FIT_KEYS
 from seca.identification.uncertainty import covariance, unidentifiable
-from seca.identification.writer import identified_toml
 
 DRAFT = paths.REPO_ROOT / "examples" / "hardware" / "seca_reference.toml"
 #: the truth: the draft's values times these (the static level with the Coulomb level, k_m with k_t)
@@ -148,8 +148,10 @@ def test_records_take_the_start_and_mu_from_the_plan() -> None:
 @pytest.fixture(scope="module")
 def rig_logs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, Path]:
     """(plan folder, true hardware file, log folder of the free-space experiments) for seed 0."""
-    from seca.identification.experiments import plan_from_hardware, write_plan
-    from seca.identification.rig import run_rig, scaled_hardware_text
+    from seca.identification.design import plan_from_hardware
+    from seca.identification.plan_file import write_plan
+    from seca.identification.rig import run_rig
+    from seca.identification.scaled_truth import scaled_hardware_text
 
     root = tmp_path_factory.mktemp("identify")
     plan = root / "plan"
@@ -207,17 +209,17 @@ def _free_space_against(controller_file: Path, truth_file: Path, scenario: Path)
     """The stroke rms (mm) of every free-space controller generated from ``controller_file`` on the plant of the
     true file (the scenario's mismatch and effects on top of the truth's values)."""
     from seca.identification.model import hardware_namespace
-    from seca.simulation import simulate
+    from seca.simulation import experiments
 
     truth = load_hardware(truth_file).values
-    original = simulate.plant_parameters
+    original = experiments.plant_parameters
 
     def true_plant(params: object, *args: object, **kwargs: object) -> object:
         return original(hardware_namespace(truth, truth["T_s"]), *args, **kwargs)
 
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(simulate, "plant_parameters", true_plant)
-        document, _ = simulate.free_space(controller_file, scenario)
+        patch.setattr(experiments, "plant_parameters", true_plant)
+        document, _ = experiments.free_space(controller_file, scenario)
     return {name: row["rms_mm"] for name, row in document["controllers"].items()}
 
 
@@ -313,7 +315,8 @@ def test_the_drive_path_is_plant_advance(delay: float) -> None:
     plant; a wrong delay, quantizer or split of the sample moves the angle by many counts: checked below)."""
     import math
 
-    from seca.identification.model import Drive, ExperimentModel, Record, plant_vector
+    from seca.identification.drive import Drive
+    from seca.identification.model import ExperimentModel, Record, plant_vector
     from seca.simulation.plant import PLANT_PARAMETERS, Plant, PlantParameters
 
     draft = dict(load_hardware(DRAFT).values)
@@ -349,7 +352,7 @@ def test_the_drive_path_is_plant_advance(delay: float) -> None:
     ("\"de\\nlay\" = 1\n", "unknown key"),
 ])
 def test_a_bad_drive_table_is_one_line_naming_the_key(tmp_path: Path, text: str, field: str) -> None:
-    from seca.identification.fit import read_drive
+    from seca.identification.drive import read_drive
 
     (tmp_path / "drive.toml").write_text(text, encoding="utf-8")
     with pytest.raises(IdentificationError) as caught:
@@ -370,9 +373,10 @@ def test_with_the_rig_effects_on_the_free_space_fit_is_within_sigma(rig_logs: tu
     (measured 0.39-1.39; without the drive table 105 counts on steps_high and T_coulomb 72 % off)."""
     import math
 
-    from seca.identification.fit import fit_records, read_drive
+    from seca.identification.drive import Drive, read_drive
+    from seca.identification.fit import fit_records
     from seca.identification.logs import read_logs
-    from seca.identification.model import FIT_KEYS, Drive, ExperimentModel
+    from seca.identification.model import FIT_KEYS, ExperimentModel
     from seca.identification.rig import RIG_EFFECTS, RIG_HYSTERESIS, run_rig
 
     plan, truth_path, _ = rig_logs
@@ -410,18 +414,18 @@ def _engagement_against(controller_file: Path, truth_file: Path) -> list[dict[st
     """The engagement rows (one per true mu of the shipped scenario) of the controller generated from
     ``controller_file`` on the plant of the true file (the scenario's mismatch and effects on top of the truth)."""
     from seca.identification.model import hardware_namespace
-    from seca.simulation import simulate
+    from seca.simulation import experiments
 
     truth = load_hardware(truth_file).values
-    original = simulate.plant_parameters
+    original = experiments.plant_parameters
 
     def true_plant(params: object, *args: object, **kwargs: object) -> object:
         return original(hardware_namespace(truth, truth["T_s"]), *args, **kwargs)
 
     scenario = paths.REPO_ROOT / "examples" / "scenarios" / "engagement.toml"
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(simulate, "plant_parameters", true_plant)
-        document, _ = simulate.engagement(controller_file, scenario)
+        patch.setattr(experiments, "plant_parameters", true_plant)
+        document, _ = experiments.engagement(controller_file, scenario)
     return document["runs"]
 
 

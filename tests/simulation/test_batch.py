@@ -1,4 +1,4 @@
-"""Batched simulation of a sweep's units (simulation/batch.py): a unit's numbers do not depend on the batch it
+"""Batched simulation of a sweep's units (simulation/batch/): a unit's numbers do not depend on the batch it
 runs in, the batch equals the loop of single-unit runs, and both equal `seca simulate` on the unit's files."""
 
 from __future__ import annotations
@@ -17,18 +17,11 @@ import pytest
 
 from conftest import require_tool
 from seca.files.paths import REPO_ROOT
-from seca.simulation.batch import (
-    _agrees,
-    _LanesStep,
-    _MappedStep,
-    compiled_step,
-    lanes_source,
-    run_units,
-    run_units_loop,
-    single_unit_hardware,
-    write_unit,
-)
-from seca.simulation.sweep_file import load_sweep
+from seca.simulation.batch.lanes import lanes_source
+from seca.simulation.batch.run import run_units, run_units_loop
+from seca.simulation.batch.step import _agrees, _LanesStep, _MappedStep, compiled_step
+from seca.simulation.batch.units import single_unit_hardware, write_unit
+from seca.simulation.sweep.file import load_sweep
 from small_sweep import HARDWARE, TOLERANCES, make_sweep, short_scenario
 
 
@@ -100,7 +93,7 @@ def test_unit_files_rerun_with_seca_simulate(spec, batch, tmp_path: Path) -> Non
 
 def test_unit_scenario_carries_the_draw(spec) -> None:
     _, scenarios = single_unit_hardware(spec, 2)
-    from seca.simulation.sweep_file import draw_unit
+    from seca.simulation.sweep.file import draw_unit
 
     drawn = draw_unit(spec, 2)
     scenario = scenarios["free_space"]
@@ -169,7 +162,7 @@ def test_per_unit_controllers_equal_their_generation(tmp_path: Path) -> None:
     batch = run_units(spec, range(3))
     same(batch, run_units_loop(spec, range(3)))
     text, _ = single_unit_hardware(spec, 1)
-    from seca.simulation.sweep_file import draw_unit
+    from seca.simulation.sweep.file import draw_unit
 
     assert tomllib.loads(text)["plate"]["k_p"] == 4.0e6 * draw_unit(spec, 1)["k_p"]
     shared = run_units(dataclasses.replace(spec, mode="shared", calibrated=()), range(3))
@@ -184,7 +177,7 @@ def test_per_unit_measurement_error(tmp_path: Path) -> None:
     path.write_text(path.read_text(encoding="utf-8") + errors, encoding="utf-8")
     spec = load_sweep(path)
     assert spec.parameter_names()[-3:] == ("k_p_measurement", "gap_measurement", "R_m_measurement")
-    from seca.simulation.sweep_file import draw_unit
+    from seca.simulation.sweep.file import draw_unit
 
     drawn = draw_unit(spec, 1)
     text, scenarios = single_unit_hardware(spec, 1)
@@ -231,7 +224,7 @@ def test_compiled_plant_is_cached_and_a_tampered_library_is_rebuilt(tmp_path: Pa
     process loads it; one whose bytes no longer match the recorded sha256 is rebuilt, not loaded."""
     require_tool("gcc")
     env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path)}
-    probe = "from seca.simulation.batch import compiled_step; print(type(compiled_step(20)).__name__)"
+    probe = "from seca.simulation.batch.step import compiled_step; print(type(compiled_step(20)).__name__)"
 
     def run() -> str:
         out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, check=True)

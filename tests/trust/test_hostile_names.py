@@ -26,8 +26,8 @@ from jinja2 import nodes
 from markdown_it import MarkdownIt
 
 import support
-from seca.audit import AuditResult, run_audit
 from seca.audit.rules import validate
+from seca.audit.runner import AuditResult, run_audit
 from seca.codegen import render
 from seca.codegen.context import build_context
 from seca.codegen.render import render_files
@@ -36,8 +36,9 @@ from seca.derivation.defaults import load_hardware
 from seca.files import escape
 from seca.hardware.file import Hardware
 
-#: every template of seca by name (the shared ones and each backend's)
-TEMPLATES = {path.name: path for folder in render.TEMPLATE_DIRS for path in folder.glob("*.jinja")}
+#: every template of seca: the shared ones, each backend's (render.TEMPLATE_DIRS) and the sweep report's
+TEMPLATE_FOLDERS = (*render.TEMPLATE_DIRS, Path(__file__).resolve().parents[2] / "simulation" / "sweep" / "templates")
+TEMPLATES = {path.name: path for folder in TEMPLATE_FOLDERS for path in folder.glob("*.jinja")}
 BENIGN = "seca_reference.toml"
 BENIGN_OBLIGATION = "theorem2.tau_q"
 HOSTILE = {

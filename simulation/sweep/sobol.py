@@ -1,12 +1,12 @@
 """Sobol indices of the tolerances for `seca sweep --sobol N`: a Saltelli design, run on the sweep's cluster.
 
 The design lives in the space of the draw's uniform numbers (one per toleranced parameter and per operating
-condition, as :func:`seca.simulation.sweep_file.draw_unit` uses them): SALib's Sobol-sequence sample of N base
+condition, as :func:`seca.simulation.sweep.file.draw_unit` uses them): SALib's Sobol-sequence sample of N base
 points in [0, 1]^D gives N (D + 2) points (first and total order), each mapped through the parameter's own inverse
-distribution function (:meth:`~seca.simulation.sweep_file.Tolerance.factor`), so the indices are those of the
+distribution function (:meth:`~seca.simulation.sweep.file.Tolerance.factor`), so the indices are those of the
 tolerances as the sweep file states them (normal, uniform, truncated, list). The points are run in chunks on the
 cluster by :func:`design_units` (the batched routes of :mod:`seca.simulation.batch` for each of the sweep's
-scenarios, through their public pieces) and analyzed by SALib (:func:`seca.simulation.sweep_summary.sobol_indices`).
+scenarios, through their public pieces) and analyzed by SALib (:func:`seca.simulation.sweep.summary.sobol_indices`).
 
 The operating condition ``mu`` enters engagement only and is left out of a free-space design. The design is not
 resumable (it is not written per chunk): it is a separate, smaller run.
@@ -22,8 +22,13 @@ from scipy.special import ndtri
 
 from seca.errors import AuditFailedError, HardwareError
 from seca.hardware.fields import implausible_allowed
-from seca.simulation import batch, sweep_summary
-from seca.simulation.sweep_file import TOLERANCES
+from seca.simulation.batch.engagement import batch_engagement
+from seca.simulation.batch.free_space import batch_free_space
+from seca.simulation.batch.params import unit_params
+from seca.simulation.batch.rows import FREE_SPACE_METRICS
+from seca.simulation.batch.units import nominal_backend, physical, unit_hardware_text, unit_scenario
+from seca.simulation.sweep import summary
+from seca.simulation.sweep.file import TOLERANCES
 
 #: keeps a uniform number off 0 and 1, where a normal's inverse distribution function is infinite
 _EDGE = 2.0**-53
@@ -65,25 +70,25 @@ def design_units(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str, np.n
     """The float metrics of every scenario of the sweep for units with the given drawn values, each scenario
     integrated as one batch (the pieces of ``batch.run_units``: the unit's scenario and, per_unit, its measured
     parameters); a unit whose measured file is refused has NaN metrics."""
-    backend = batch.nominal_backend(spec)
+    backend = nominal_backend(spec)
     params: list[Any] = []
     for drawn in draws:
-        if not batch.physical(spec, drawn):  # a parameter that changed its sign: refused, as in run_units
+        if not physical(spec, drawn):  # a parameter that changed its sign: refused, as in run_units
             params.append(None)
             continue
         try:
-            params.append(batch.unit_params(backend.module, batch.unit_hardware_text(spec, drawn), spec.audit)
+            params.append(unit_params(backend.module, unit_hardware_text(spec, drawn), spec.audit)
                           if spec.calibrated else backend.params)
         except (HardwareError, AuditFailedError):
             params.append(None)
     good = [i for i, p in enumerate(params) if p is not None]
-    routes = {"free_space": batch.batch_free_space, "engagement": batch.batch_engagement}
+    routes = {"free_space": batch_free_space, "engagement": batch_engagement}
     columns: dict[str, np.ndarray] = {}
     for scenario in spec.scenarios:
         rows = routes[scenario](backend.module, [params[i] for i in good],
-                                [batch.unit_scenario(spec, scenario, draws[i]) for i in good], spec.variant)
+                                [unit_scenario(spec, scenario, draws[i]) for i in good], spec.variant)
         if scenario == "free_space":
-            rows = [{batch.FREE_SPACE_METRICS[k]: v for k, v in row.items() if k in batch.FREE_SPACE_METRICS}
+            rows = [{FREE_SPACE_METRICS[k]: v for k, v in row.items() if k in FREE_SPACE_METRICS}
                     for row in rows]
         for key in (rows[0] if rows else {}):
             if all(isinstance(row[key], float | int | None) and not isinstance(row[key], bool) for row in rows):
@@ -105,13 +110,13 @@ def sobol_analysis(spec: Any, base_samples: int, client: Any, chunk_size: int) -
     """Run the Saltelli design of ``base_samples`` on the Dask ``client`` in chunks and return the ``sobol``
     section of the summary: per metric S1 and ST with their confidence intervals."""
     names = design_parameters(spec)
-    problem = sweep_summary.sobol_problem(names, [(0.0, 1.0)] * len(names))
-    points = sweep_summary.sobol_design(problem, base_samples, seed=int(spec.seed) % 2**32)
+    problem = summary.sobol_problem(names, [(0.0, 1.0)] * len(names))
+    points = summary.sobol_design(problem, base_samples, seed=int(spec.seed) % 2**32)
     futures = [client.submit(_chunk, spec, names, points[start:start + chunk_size], pure=False)
                for start in range(0, len(points), chunk_size)]
     parts = [future.result() for future in futures]
     outputs = {name: np.concatenate([part[name] for part in parts]) for name in parts[0]}
     return {"base_samples": base_samples, "points": len(points), "parameters": names,
             "space": "the uniform numbers of the draw (each parameter through its own distribution)",
-            "metrics": {name: sweep_summary.sobol_indices(problem, values, seed=int(spec.seed) % 2**32)
+            "metrics": {name: summary.sobol_indices(problem, values, seed=int(spec.seed) % 2**32)
                         for name, values in outputs.items()}}
