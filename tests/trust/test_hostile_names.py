@@ -36,9 +36,9 @@ from seca.derivation.defaults import load_hardware
 from seca.files import escape
 from seca.hardware.file import Hardware
 
-TEMPLATES = Path(__file__).resolve().parents[2] / "codegen" / "templates"
-#: every folder of seca's jinja2 templates: the generated files' and the sweep report's
-TEMPLATE_FOLDERS = (TEMPLATES, Path(__file__).resolve().parents[2] / "simulation" / "sweep" / "templates")
+#: every template of seca: the shared ones, each backend's (render.TEMPLATE_DIRS) and the sweep report's
+TEMPLATE_FOLDERS = (*render.TEMPLATE_DIRS, Path(__file__).resolve().parents[2] / "simulation" / "sweep" / "templates")
+TEMPLATES = {path.name: path for folder in TEMPLATE_FOLDERS for path in folder.glob("*.jinja")}
 BENIGN = "seca_reference.toml"
 BENIGN_OBLIGATION = "theorem2.tau_q"
 HOSTILE = {
@@ -437,10 +437,9 @@ def unescaped_outside_text(source: str) -> list[str]:
     return found
 
 
-@pytest.mark.parametrize("template", sorted(p.name for folder in TEMPLATE_FOLDERS for p in folder.glob("*.jinja")))
+@pytest.mark.parametrize("template", sorted(TEMPLATES))
 def test_no_template_prints_outside_text_unescaped(template: str) -> None:
-    path = next(folder / template for folder in TEMPLATE_FOLDERS if (folder / template).is_file())
-    assert unescaped_outside_text(path.read_text()) == []
+    assert unescaped_outside_text(TEMPLATES[template].read_text()) == []
 
 
 def test_template_guard_can_fail() -> None:
