@@ -1,14 +1,14 @@
 """The identified hardware file of ``seca identify fit``: the draft's text with the fitted values.
 
-The hardware file is the draft's text with each identified value replaced (an SI number, 7 significant digits) and
-its comment replaced by ``# identified: estimate +- sigma unit (1 sigma), from <experiments>; draft <value>``; a
-value the logs do not identify keeps the draft's text and gets ``# not identified from these logs: draft value
-kept (<why>)``. Everything else of the draft (other keys, comments, the gains) stays byte for byte. The result is
-parsed again (:func:`seca.hardware.file.parse_hardware`) and must hold exactly the identified values. Experiment names
-in comments are outside input: ASCII literals (:mod:`seca.files.escape`). Its first line, the banner with the
-sha256 of the rest (:func:`with_banner`), is how seca knows a file it may replace (:func:`seca_wrote`). The
-experiments that inform a value (:func:`informing_experiments`) are its share of the Fisher information of the
-weighted Jacobian; the report (:mod:`.report`) names them too.
+The hardware file is the draft's text with each identified value replaced (an SI number, 7 significant digits) and its
+comment replaced by ``# identified: estimate +- sigma unit (1 sigma), from <experiments>; draft <value>``; a value the
+logs do not identify keeps the draft's text and gets ``# not identified from these logs: draft value kept (<why>)``.
+Everything else of the draft (other keys, comments, the gains) stays byte for byte. The result is parsed again
+(:func:`seca.derivation.defaults.parse_hardware`) and must hold exactly the identified values. Experiment names in
+comments are outside input: ASCII literals (:mod:`seca.files.escape`). Its first line, the banner with the sha256 of the
+rest (:func:`with_banner`), is how seca knows a file it may replace (:func:`seca_wrote`). The experiments that inform a
+value (:func:`informing_experiments`) are its share of the Fisher information of the weighted Jacobian; the report
+(:mod:`.report`) names them too.
 """
 
 from __future__ import annotations

@@ -119,7 +119,7 @@ DOB_COMMITS = {"theta_prev": "theta_m", "omega_hat": "omega_hat", "u_prev": "u",
 
 def check_dob_alignment(ctx: AuditContext) -> Verdict:
     """(45)-(47) at the sample level: the backward-difference speed's change over two samples belongs to the
-    mean of the two held voltages (derived by :func:`seca.derivation.controller.dob_alignment`). The speed
+    mean of the two held voltages (derived by :func:`seca.derivation.discretization.dob_alignment`). The speed
     estimate low-passes that speed (a_omega), a linear filter, so the DOB's input path must be the same low-pass
     of (u_k-1 + u_k-2) / 2, its acceleration the change of the Q-filtered speed estimate over T_s times J_bar/p,
     and every other term of the nominal inverse evaluated at t_k-1 and low-passed the same way; each of these

@@ -21,9 +21,9 @@ from seca.pipeline.generate import audit_verdict
 
 def unit_params(module: Any, hardware_text: str, audit: bool = True) -> Any:
     """The ``Params`` ``seca generate`` writes into the unit's generated module, from its hardware text:
-    :func:`seca.hardware.file.parse_hardware` (per-key rules, default gains), the physical rules of ``seca validate``,
-    with ``audit`` the hardware-dependent proof obligations (``seca generate``'s gate, about 0.2 s a unit), and the
-    derived constants of :func:`seca.codegen.context.parameter_values`; counts as ints, as the template prints
+    :func:`seca.derivation.defaults.parse_hardware` (per-key rules, default gains), the physical rules of ``seca
+    validate``, with ``audit`` the hardware-dependent proof obligations (``seca generate``'s gate, about 0.2 s a unit),
+    and the derived constants of :func:`seca.codegen.context.parameter_values`; counts as ints, as the template prints
     them. Raises :class:`HardwareError` or ``AuditFailedError`` where ``seca generate`` would refuse the unit."""
 
     hardware = parse_hardware(hardware_text, "unit.toml")

@@ -1,7 +1,7 @@
 """A sweep's unit as files: its hardware TOML (the nominal text, or with its calibrated tolerances at their
 measured values) and its scenario documents (the uncalibrated tolerances as ``[mismatch]`` factors of (1)-(10),
 the kiss point, the soak temperature, the drawn true mu), from the unit's draw
-(:func:`~seca.simulation.sweep_file.draw_unit`); ``seca simulate --hardware FILE --scenario FILE`` reruns a unit
+(:func:`~seca.simulation.sweep.file.draw_unit`); ``seca simulate --hardware FILE --scenario FILE`` reruns a unit
 alone. A unit whose draw flips a parameter's sign is not physical (:func:`physical`)."""
 
 from __future__ import annotations

@@ -50,7 +50,7 @@ def failing(premises: Premises, values: dict[str, float]) -> set[str]:
             continue
         try:
             passed = obligation.check(context).passed
-        except Exception:  # a crash is a failure, as in seca.audit.obligations.run
+        except Exception:  # a crash is a failure, as in seca.audit.obligations.registry.run
             passed = False
         if not passed:
             failed.add(obligation.id)

@@ -1,4 +1,4 @@
-"""The sweep file of `seca sweep` (simulation/sweep_file.py): its refusals, each naming the field and the rule, and
+"""The sweep file of `seca sweep` (simulation/sweep/file.py): its refusals, each naming the field and the rule, and
 the per-unit draws, a function of (seed, unit index) only."""
 
 from __future__ import annotations
