@@ -24,7 +24,7 @@ from seca.derivation import symbols as s
 from seca.derivation.defaults import default_values, distance_from_reference
 from seca.errors import HardwareError
 from seca.hardware.checks import Check, ValidationReport
-from seca.hardware.fields import ALLOW_IMPLAUSIBLE, FIELDS, PLAUSIBLE, gain_fields
+from seca.hardware.fields import ALLOW_IMPLAUSIBLE, FIELDS, GAIN_FIELDS, PLAUSIBLE
 from seca.hardware.file import Hardware
 from seca.hardware.ordering import ordering_checks
 from seca.hardware.plausible import in_range_unit, plausibility_error
@@ -171,9 +171,9 @@ GAIN_DECADES = 3.0
 def _gain_ranges(hardware: Hardware) -> list[Check]:
     """Each gain given in [controller] lies within GAIN_DECADES decades of its hardware-derived default."""
 
-    given = {spec.field: hardware[spec.field] for spec in gain_fields() if spec.field not in hardware.defaulted}
+    given = {spec.field: hardware[spec.field] for spec in GAIN_FIELDS if spec.field not in hardware.defaulted}
     checks = []
-    for spec in gain_fields():
+    for spec in GAIN_FIELDS:
         value = given.get(spec.field)
         if value is None or value == 0.0:  # a default, or a DOB term switched off
             continue
@@ -216,7 +216,7 @@ def _cross_key_plausibility(hardware: Hardware) -> list[Check]:
 
 def _key_names() -> dict[str, str]:
     """Parameter field -> the hardware-file key that sets it."""
-    return {spec.field: spec.qualified_key for spec in (*FIELDS, *gain_fields())}
+    return {spec.field: spec.qualified_key for spec in (*FIELDS, *GAIN_FIELDS)}
 
 
 def _drivers(expression: sp.Expr, values: dict[str, float]) -> list[str]:

@@ -26,7 +26,7 @@ from seca.derivation.controller import STATE_COMMIT, STATE_DESCRIPTIONS, STATE_F
 from seca.derivation.lyapunov import monitor_functions
 from seca.derivation.safety import COUNT_CONSTANTS
 from seca.hardware.checks import ValidationReport
-from seca.hardware.fields import FIELDS, gain_fields
+from seca.hardware.fields import FIELDS, GAIN_FIELDS
 from seca.hardware.file import Hardware
 
 GENERATOR = "seca"
@@ -71,7 +71,7 @@ def _parameter_rows(hardware: Hardware, config: CConfig) -> list[dict[str, Any]]
         {"name": spec.field, "unit": spec.unit, "equations": spec.equations, "kind": "gain",
          "description": f"{spec.description} [controller.{spec.key}"
                         f"{', default' if spec.field in hardware.defaulted else ''}]"}
-        for spec in gain_fields()
+        for spec in GAIN_FIELDS
     ]
     rows += [
         {"name": c.name, "unit": c.unit, "equations": c.equations, "kind": "derived", "description": c.description}

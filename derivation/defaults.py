@@ -14,7 +14,7 @@ import sympy as sp
 
 from seca.errors import HardwareError
 from seca.files import paths
-from seca.hardware.fields import FIELDS, gain_fields
+from seca.hardware.fields import FIELDS, GAIN_FIELDS
 from seca.hardware.file import Hardware, HardwareFile, load_hardware_file, parse_hardware_file
 from seca.hardware.ordering import ordering_error
 
@@ -28,7 +28,7 @@ def _default_refusal(error: HardwareError, values: dict[str, float]) -> Hardware
     broken = ordering_error(values)
     if broken is not None:
         return broken
-    specs = [spec for spec in (*FIELDS, *gain_fields()) if spec.field in values]
+    specs = [spec for spec in (*FIELDS, *GAIN_FIELDS) if spec.field in values]
     spec = max(specs, key=lambda spec: distance_from_reference(spec.field, values[spec.field]))
     if distance_from_reference(spec.field, values[spec.field]) < 1.0:
         return error
@@ -92,7 +92,7 @@ def with_defaults(given: HardwareFile) -> Hardware:
         gain_values = default_values(given.values, given.gains)
     except HardwareError as error:
         raise _default_refusal(error, {**given.values, **given.gains}) from None
-    defaulted = tuple(spec.field for spec in gain_fields() if spec.field not in given.gains)
+    defaulted = tuple(spec.field for spec in GAIN_FIELDS if spec.field not in given.gains)
     return Hardware(values={**given.values, **gain_values}, source_name=given.source_name,
                     source_sha256=given.source_sha256, defaulted=defaulted)
 

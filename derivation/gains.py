@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from seca.hardware.fields import GAIN_SPECS, GainSpec
+from seca.hardware.fields import GAIN_FIELDS, FieldSpec
 
 from . import engagement, reduction, time_scales
 from . import symbols as s
@@ -40,9 +40,9 @@ from .cache import derived
 
 @dataclass(frozen=True)
 class Gain:
-    """A gain of ``[controller]``: its names (:class:`~seca.hardware.fields.GainSpec`) and its default (sympy)."""
+    """A gain of ``[controller]``: its key (:class:`~seca.hardware.fields.FieldSpec`) and its default (sympy)."""
 
-    spec: GainSpec
+    spec: FieldSpec
     default: sp.Expr
 
     @property
@@ -80,7 +80,7 @@ def gain_symbol(field: str) -> sp.Symbol:
 
 @derived
 def gains() -> tuple[Gain, ...]:
-    """The gains in the order of :data:`~seca.hardware.fields.GAIN_SPECS` (dependency order); each default may use
+    """The gains in the order of :data:`~seca.hardware.fields.GAIN_FIELDS` (dependency order); each default may use
     the hardware symbols and the gains before it."""
     model = reduction.reduced_model()
     lam, K, M, sigma, rho = (gain_symbol(n) for n in ("lambda_z", "K_z", "M_z", "sigma_z", "rho_adapt"))
@@ -105,7 +105,7 @@ def gains() -> tuple[Gain, ...]:
         "delta_2_dob": rho / omega_ref**2,
         "delta_0_dob": rho,
     }
-    return tuple(Gain(spec, defaults[spec.field]) for spec in GAIN_SPECS)
+    return tuple(Gain(spec, defaults[spec.field]) for spec in GAIN_FIELDS)
 
 
 def high_frequency_disturbance() -> sp.Expr:
@@ -121,6 +121,6 @@ def high_frequency_disturbance() -> sp.Expr:
 
 def gain_symbols() -> dict[str, sp.Symbol]:
     """The gains' parameter symbols by field, in the order of :func:`gains` (from the static table)."""
-    return {spec.field: gain_symbol(spec.field) for spec in GAIN_SPECS}
+    return {spec.field: gain_symbol(spec.field) for spec in GAIN_FIELDS}
 
 

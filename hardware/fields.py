@@ -11,7 +11,6 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
 from dataclasses import dataclass
-from functools import cache
 
 
 @dataclass(frozen=True)
@@ -39,6 +38,10 @@ class FieldSpec:
 
 def _spec(section: str, key: str, field: str, unit: str, sign: str, symbol: str, eqs: str, text: str) -> FieldSpec:
     return FieldSpec(section, key, field, unit, sign, symbol, eqs, text)
+
+
+def _gain(key: str, field: str, unit: str, eqs: str, text: str, sign: str = "positive") -> FieldSpec:
+    return FieldSpec("controller", key, field, unit, sign, key, eqs, text)
 
 
 #: Every key of the hardware file, in the order of the generated parameter struct.
@@ -141,49 +144,29 @@ def implausible_allowed(allowed: bool = True) -> Iterator[None]:
         ALLOW_IMPLAUSIBLE.reset(token)
 
 
-
-@dataclass(frozen=True)
-class GainSpec:
-    """The names of a gain without its default: TOML ``key``, parameter ``field``, SI unit, equations, sign rule."""
-
-    key: str
-    field: str
-    unit: str
-    equations: str
-    description: str
-    sign: str = "positive"
-
-
-#: The gains of :func:`gains` without their SymPy defaults, in the same order: what parsing a hardware file needs
-#: to know the keys of ``[controller]`` without building the derivation (a test checks it against :func:`gains`).
-GAIN_SPECS: tuple[GainSpec, ...] = (
-    GainSpec("lambda", "lambda_z", "1/s", "(21)", "bandwidth of the filtered error z = de + lambda e"),
-    GainSpec("K", "K_z", "N*m*s/rad", "(24b)", "feedback gain on z"),
-    GainSpec("M", "M_z", "N*m", "(23), (36)", "switching gain, M >= |p d_h|"),
-    GainSpec("sigma", "sigma_z", "rad/s", "(29)", "boundary-layer width of sat(z)"),
-    GainSpec("delta", "delta_z", "rad/s", "(29)", "approximation margin of sat(z)"),
-    GainSpec("tau_omega", "tau_omega", "s", "Sec. IV-A",
+#: The optional keys of ``[controller]``: the gains of :mod:`seca.derivation.gains`, each defaulting when absent to
+#: its formula there (in this order, the dependency order of the defaults). What parsing needs to know of them,
+#: without building the derivation.
+GAIN_FIELDS: tuple[FieldSpec, ...] = (
+    _gain("lambda", "lambda_z", "1/s", "(21)", "bandwidth of the filtered error z = de + lambda e"),
+    _gain("K", "K_z", "N*m*s/rad", "(24b)", "feedback gain on z"),
+    _gain("M", "M_z", "N*m", "(23), (36)", "switching gain, M >= |p d_h|"),
+    _gain("sigma", "sigma_z", "rad/s", "(29)", "boundary-layer width of sat(z)"),
+    _gain("delta", "delta_z", "rad/s", "(29)", "approximation margin of sat(z)"),
+    _gain("tau_omega", "tau_omega", "s", "Sec. IV-A",
              "time constant of the pseudo-differentiation that estimates the motor speed"),
-    GainSpec("adaptation_rate", "rho_adapt", "1/s", "(30)-(33)",
+    _gain("adaptation_rate", "rho_adapt", "1/s", "(30)-(33)",
              "target convergence rate of the estimates, used by the default adaptation gains"),
-    GainSpec("epsilon", "epsilon_r", "N*m/rad**3", "(30)", "adaptation gain of r_hat"),
-    GainSpec("delta_1", "delta_1", "N*m/rad", "(32)", "adaptation gain of phi_1_hat"),
-    GainSpec("delta_2", "delta_2", "N*m*s**2/rad**3", "(33)", "adaptation gain of phi_2_hat"),
-    GainSpec("delta_0", "delta_0", "N*m/rad", "(2), (32)", "adaptation gain of the friction offset phi0_hat"),
-    GainSpec("epsilon_dob", "epsilon_dob", "1/(rad**2*s)", "(30), (46)",
+    _gain("epsilon", "epsilon_r", "N*m/rad**3", "(30)", "adaptation gain of r_hat"),
+    _gain("delta_1", "delta_1", "N*m/rad", "(32)", "adaptation gain of phi_1_hat"),
+    _gain("delta_2", "delta_2", "N*m*s**2/rad**3", "(33)", "adaptation gain of phi_2_hat"),
+    _gain("delta_0", "delta_0", "N*m/rad", "(2), (32)", "adaptation gain of the friction offset phi0_hat"),
+    _gain("epsilon_dob", "epsilon_dob", "1/(rad**2*s)", "(30), (46)",
              "gain of the DOB attribution term in r_hat's law (0 disables it)", "nonnegative"),
-    GainSpec("delta_1_dob", "delta_1_dob", "1/s", "(32), (46)",
+    _gain("delta_1_dob", "delta_1_dob", "1/s", "(32), (46)",
              "gain of the DOB attribution term in phi1_hat's law (0 disables it)", "nonnegative"),
-    GainSpec("delta_2_dob", "delta_2_dob", "s/rad**2", "(33), (46)",
+    _gain("delta_2_dob", "delta_2_dob", "s/rad**2", "(33), (46)",
              "gain of the DOB attribution term in phi2_hat's law (0 disables it)", "nonnegative"),
-    GainSpec("delta_0_dob", "delta_0_dob", "1/s", "(2), (46)",
+    _gain("delta_0_dob", "delta_0_dob", "1/s", "(2), (46)",
              "gain of the DOB attribution term in phi0_hat's law (0 disables it)", "nonnegative"),
 )
-
-
-@cache
-def gain_fields() -> tuple[FieldSpec, ...]:
-    """The optional keys of ``[controller]``: the gains of :mod:`seca.derivation.gains` (default when absent),
-    from its static table (no SymPy expression is built to learn the names)."""
-    return tuple(_spec("controller", g.key, g.field, g.unit, g.sign, g.key, g.equations, g.description)
-                 for g in GAIN_SPECS)

@@ -30,7 +30,7 @@ import pint
 from seca.errors import HardwareError
 from seca.files.regular import NotRegularFileError, read_regular_file
 from seca.files.terminal import key_text, shown
-from seca.hardware.fields import ALLOW_IMPLAUSIBLE, FIELDS, SECTIONS, FieldSpec, gain_fields
+from seca.hardware.fields import ALLOW_IMPLAUSIBLE, FIELDS, GAIN_FIELDS, SECTIONS, FieldSpec
 from seca.hardware.plausible import plausibility_error
 from seca.hardware.units import check_quantity_syntax, unit_registry
 
@@ -118,7 +118,7 @@ def _check_known_keys(document: dict[str, Any]) -> None:
                                 f"unknown section [{key_text(section)}]{_suggest(section, list(SECTIONS))}")
         if not isinstance(table, dict):
             raise HardwareError(section, "type", f"[{section}] must be a table")
-        known = [spec.key for spec in (*FIELDS, *gain_fields()) if spec.section == section]
+        known = [spec.key for spec in (*FIELDS, *GAIN_FIELDS) if spec.section == section]
         for key in table:
             if key not in known:
                 raise HardwareError(f"{section}.{key_text(key)}", "unknown key",
@@ -158,7 +158,7 @@ def parse_hardware_file(text: str, source_name: str = "<string>") -> HardwareFil
         for spec in FIELDS:
             if (error := plausibility_error(spec, values[spec.field])) is not None:
                 raise error
-    given = {spec.field: _to_si(spec, document["controller"][spec.key]) for spec in gain_fields()
+    given = {spec.field: _to_si(spec, document["controller"][spec.key]) for spec in GAIN_FIELDS
              if spec.key in document.get("controller", {})}
     digest = hashlib.sha256(text.encode("utf-8", errors="surrogatepass")).hexdigest()
     return HardwareFile(values=values, gains=given, source_name=source_name, source_sha256=digest)

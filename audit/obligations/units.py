@@ -10,14 +10,14 @@ from pint import DimensionalityError, Quantity
 
 from seca.audit.obligations.base import AuditContext, Verdict
 from seca.derivation import constants, exports
-from seca.hardware.fields import FIELDS, gain_fields
+from seca.hardware.fields import FIELDS, GAIN_FIELDS
 from seca.hardware.units import unit_registry
 
 
 def _units() -> dict[str, object]:
 
     ureg = unit_registry()
-    units: dict[str, object] = {spec.field: ureg(spec.unit) for spec in (*FIELDS, *gain_fields())}
+    units: dict[str, object] = {spec.field: ureg(spec.unit) for spec in (*FIELDS, *GAIN_FIELDS)}
     units.update({k.name: ureg(k.unit) for k in exports.derived_constants()})
     return units
 

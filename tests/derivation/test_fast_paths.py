@@ -1,10 +1,9 @@
 """The fast paths of issue 11 give the answers of the slow ones: evaluation.evaluate by lambdify (against
-substitution + evalf and against hand formulas at 120 digits), the static gain table (against the derived
-gains), and the once-per-process results (callers get copies where the result is mutable)."""
+substitution + evalf and against hand formulas at 120 digits), the gains' keys without the derivation, and the
+once-per-process results (callers get copies where the result is mutable)."""
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import subprocess
 import sys
@@ -17,7 +16,6 @@ import support
 from seca.derivation import evaluation, exports, gains, law, reduction, time_scales
 from seca.derivation import symbols as s
 from seca.derivation.defaults import load_hardware
-from seca.hardware.fields import gain_fields
 
 
 def validation_expressions() -> list[sp.Expr]:
@@ -76,25 +74,11 @@ def test_non_finite_values_take_the_slow_path(expression: sp.Expr) -> None:
     assert evaluation.evaluate(expression, values) == evaluation._evaluate_by_substitution(expression, values, 30)
 
 
-def spec_rows(specs: object) -> list[tuple[str, str, str, str, str, str]]:
-    return [(g.key, g.field, g.unit, g.equations, g.description, g.sign) for g in specs]  # type: ignore[attr-defined]
-
-
-def test_static_gain_table_matches_the_derived_gains() -> None:
-    """GAIN_SPECS (what parsing needs) lists the gains of gains() in order, with the same names, units, signs."""
-    assert spec_rows(gains.GAIN_SPECS) == spec_rows(gains.gains())
-    broken = list(gains.GAIN_SPECS)
-    broken[3] = dataclasses.replace(broken[3], unit="rad")
-    assert spec_rows(broken) != spec_rows(gains.gains())  # the comparison sees a wrong unit
-    assert [(f.key, f.field, f.unit, f.sign) for f in gain_fields()] == [
-        (g.key, g.field, g.unit, g.sign) for g in gains.gains()]
-    assert gains.gain_symbols() == {g.field: g.symbol for g in gains.gains()}
-
-
 def test_gain_names_need_no_derivation() -> None:
-    """hardware.gain_fields() (the keys of [controller]) runs no derived builder: the store is never touched."""
-    probe = ("from seca.hardware.file import gain_fields; from seca.derivation import cache; "
-             "assert len(gain_fields()) == 15; print(cache._store is None)")
+    """The keys of [controller] (seca.hardware.fields.GAIN_FIELDS) need no derived builder: the store is never
+    touched."""
+    probe = ("from seca.hardware.fields import GAIN_FIELDS; from seca.derivation import cache; "
+             "assert len(GAIN_FIELDS) == 15; print(cache._store is None)")
     environment = {**os.environ, "SECA_DERIVATION_CACHE": "off"}
     result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True,
                             env=environment)
