@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 import support
+from seca.files import private
 
 PACKAGE_LIST = Path(__file__).resolve().parent.parent / "debian-packages.txt"
 TRUE_WORDS = frozenset({"1", "true", "yes", "on"})
@@ -47,6 +48,16 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     if slow:
         config.hook.pytest_deselected(items=slow)
         items[:] = [item for item in items if item.get_closest_marker("slow") is None]
+
+
+@pytest.fixture()
+def cache_home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """An empty XDG cache home of this test; the cache directory is <it>/seca."""
+    home = tmp_path / "xdg"
+    home.mkdir()
+    monkeypatch.setenv("XDG_CACHE_HOME", str(home))
+    monkeypatch.delenv(private.ENVIRONMENT_SWITCH, raising=False)
+    return home
 
 
 @pytest.fixture(scope="session")

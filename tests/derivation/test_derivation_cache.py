@@ -32,16 +32,6 @@ def first_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture()
-def cache_home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    """An empty XDG cache home of this test; the cache directory is <it>/seca."""
-    home = tmp_path / "xdg"
-    home.mkdir()
-    monkeypatch.setenv("XDG_CACHE_HOME", str(home))
-    monkeypatch.delenv(private.ENVIRONMENT_SWITCH, raising=False)
-    return home
-
-
-@pytest.fixture()
 def saved(first_run: Path, cache_home: Path) -> Path:
     """This test's copy of the store the first run saved, in the test's own cache directory (0700, file 0600)."""
     (stored,) = (first_run / "seca").glob("derivation-*.pickle")

@@ -16,16 +16,6 @@ from seca.simulation.batch import library
 
 
 @pytest.fixture()
-def cache_home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    """An empty XDG cache home of this test; the cache directory is <it>/seca."""
-    home = tmp_path / "xdg"
-    home.mkdir()
-    monkeypatch.setenv("XDG_CACHE_HOME", str(home))
-    monkeypatch.delenv(private.ENVIRONMENT_SWITCH, raising=False)
-    return home
-
-
-@pytest.fixture()
 def folder(tmp_path: Path) -> Path:
     """A private folder (0700) holding a private file ``data`` (0600)."""
     made = tmp_path / "private"
