@@ -41,7 +41,6 @@ class _Translator:
         self.variables: dict[str, z3.ArithRef] = {}
 
     def __call__(self, expr: sp.Basic) -> z3.ExprRef:
-
         if isinstance(expr, sp.Symbol):
             return self.variables.setdefault(expr.name, z3.Real(expr.name))
         if expr.is_Rational:

@@ -52,7 +52,6 @@ def run_audit(hardware: Hardware, premises: Premises | None = None, only_hardwar
 
 
 def audit_file(path: str | Path) -> AuditResult:
-
     hardware = load_hardware(path)
     validate(hardware).raise_for_failures()
     result = run_audit(hardware)

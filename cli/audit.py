@@ -12,7 +12,6 @@ from seca.files.terminal import show
 
 
 def run(args: argparse.Namespace) -> int:
-
     result = audit_file(args.hardware)
     if args.report is not None:
 

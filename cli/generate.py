@@ -11,7 +11,6 @@ from .checks import print_checks
 
 
 def run(args: argparse.Namespace) -> int:
-
     generation = generate(args.hardware, args.out, args.precision, unaudited=args.unaudited, force=args.force)
     print(f"seca generate: {show(args.hardware.name)} -> {show(args.out)} ({args.precision})")
     print_checks(generation.report)

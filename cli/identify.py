@@ -14,7 +14,6 @@ from seca.identification.rig import RigNoise, run_rig
 
 
 def _run_identify_plan(args: argparse.Namespace) -> int:
-
     plan = plan_from_hardware(args.hardware)
     files = write_plan(plan, args.out, force=args.force)
     model = plan.model
@@ -36,7 +35,6 @@ def _run_identify_plan(args: argparse.Namespace) -> int:
 
 
 def _run_identify_rig(args: argparse.Namespace) -> int:
-
     noise = RigNoise(log_current=not args.no_current, log_force=not args.no_force_sensor)
     runs = run_rig(args.plan, args.hardware, args.out, seed=args.seed, noise=noise, log_format=args.format,
                    force=args.force)
@@ -51,7 +49,6 @@ def _run_identify_rig(args: argparse.Namespace) -> int:
 
 
 def _run_identify_fit(args: argparse.Namespace) -> int:
-
     for line in run_fit(args.hardware, args.logs, args.out, args.report, args.bootstrap, args.seed, args.substeps,
                         args.force, args.draft_changed, args.accept_misfit):
         print(line, file=sys.stderr if line.startswith("warning:") else sys.stdout)
@@ -59,7 +56,6 @@ def _run_identify_fit(args: argparse.Namespace) -> int:
 
 
 def _run_identify_check(args: argparse.Namespace) -> int:
-
     logs = read_logs(args.logs)
     print(f"seca identify check: {show(args.logs)}: {len(logs)} logs")
     for name, log in logs.items():

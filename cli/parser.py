@@ -20,7 +20,6 @@ class _VersionAction(argparse.Action):
 
     def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: object,
                  option_string: str | None = None) -> None:
-
         print(version_text(paths.REPO_ROOT))
         parser.exit()
 

@@ -43,7 +43,6 @@ def _print_tuning(document: dict) -> None:
 
 
 def _run_tune(args: argparse.Namespace) -> int:
-
     if args.backend != "numpy":
 
         raise OptionError("--backend", "numpy for tune", "the tuned gains run in the generated NumPy controller "
@@ -62,7 +61,6 @@ def _run_tune(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-
     if args.experiment == "tune":
         return _run_tune(args)
     scenario = args.scenario or paths.REPO_ROOT / "examples" / "scenarios" / f"{args.experiment.replace('-', '_')}.toml"

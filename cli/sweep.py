@@ -41,7 +41,6 @@ MAX_WORKERS = 64
 
 
 def _sweep_options(args: argparse.Namespace) -> dict[str, int | None]:
-
     options = {"workers": _count("--workers", args.workers, 1, MAX_WORKERS),
                "chunk_size": _count("--chunk-size", args.chunk_size, 1, MAX_CHUNK_SIZE),
                "sobol": _count("--sobol", args.sobol, 2), "unit": _count("--unit", args.unit, 0)}
@@ -63,7 +62,6 @@ def _interrupted(signum: int, frame: object) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-
     options = _sweep_options(args)  # before anything is read or started
 
     spec = load_sweep(args.sweep)
@@ -115,7 +113,6 @@ def _sweep_document(args: argparse.Namespace, spec: object, run: object, sobol: 
 
 
 def _export_unit(args: argparse.Namespace, spec: object, unit: int) -> int:
-
     commands = export_unit(spec, unit, args.export)
     print(f"seca sweep: unit {unit} of {show(args.sweep.name)}: its hardware file and scenario in {show(args.export)}")
     for command in commands:

@@ -12,7 +12,6 @@ from .checks import print_checks
 
 
 def run(args: argparse.Namespace) -> int:
-
     report = validate(load_hardware(args.hardware), args.precision)
     print(f"seca validate: {show(args.hardware)}")
     print_checks(report)

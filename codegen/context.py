@@ -90,12 +90,10 @@ def _parameter_rows(hardware: Hardware, config: CConfig) -> list[dict[str, Any]]
 
 
 def controller_state_descriptions() -> dict[str, tuple[str, str]]:
-
     return STATE_DESCRIPTIONS
 
 
 def controller_state_fields() -> tuple[str, ...]:
-
     return STATE_FIELDS
 
 
@@ -205,7 +203,6 @@ def _reacquired_locals() -> frozenset[str]:
 
 
 def _monitor_rows(c_printer: CPrinter, py_printer: NumpyPrinter) -> list[dict[str, Any]]:
-
     rows = []
     for function in monitor_functions():
         straight = common_subexpressions(function.expression, prefix="m")

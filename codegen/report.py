@@ -152,7 +152,6 @@ def reader_accents(text: str) -> str:
 
 
 def _sympy_latex(expression: Any) -> str:
-
     return latex(expression)
 
 
@@ -172,7 +171,6 @@ def _comparison(row: dict[str, Any]) -> dict[str, Any]:
 
 
 def report_context(result: AuditResult) -> dict[str, Any]:
-
     obligations = [_obligation(o, v) for o, v in result.obligations]
     comparisons = [_comparison(row) for row in result.comparisons]
     counts = {c: sum(1 for row in comparisons if row["category"] == c) for c in CATEGORY_TEXT}

@@ -63,7 +63,6 @@ def informing_experiments(result: FitResult) -> dict[str, list[str]]:
 
 
 def _unit(key: str) -> str:
-
     return next(spec.unit for spec in FIELDS if spec.qualified_key == key)
 
 

@@ -82,12 +82,10 @@ class Log:
 
 
 def _error(where: str, rule: str, detail: str) -> IdentificationError:
-
     return IdentificationError(show(where), rule, detail)
 
 
 def _shown(text: str) -> str:
-
     return shown(text, 40)
 
 
@@ -133,7 +131,6 @@ def _read_bytes(path: Path) -> bytes:
 
 
 def _check_header(path: Path, header: list[str], required: tuple[str, ...], optional: tuple[str, ...]) -> None:
-
     known = (*required, *optional)
     for column in header:
         if column not in known:
@@ -203,7 +200,6 @@ def _cell(path: Path, row: int, column: str, cell: str, integer: bool) -> float:
 
 
 def _read_parquet(path: Path, data: bytes, max_rows: int) -> dict[str, np.ndarray]:
-
     try:
         parquet = pq.ParquetFile(pa.BufferReader(data))
         if parquet.metadata.num_rows > max_rows:

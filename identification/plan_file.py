@@ -54,7 +54,6 @@ CHANNELS = {
 
 
 def seca_version() -> str:
-
     return installed_version("seca-codegen") or "unknown"
 
 
@@ -154,7 +153,6 @@ _EXPERIMENT_KEYS = ("name", "kind", "purpose", "informs", "file", "samples", "du
 
 
 def _plan_error(where: str, rule: str, detail: str) -> IdentificationError:
-
     return IdentificationError(show(where), rule, detail)
 
 
@@ -189,7 +187,6 @@ def _positive(document: dict[str, Any], key: str, where: str) -> float:
 
 
 def _short(value: Any) -> str:
-
     return shown(repr(value), 40)
 
 
@@ -246,7 +243,6 @@ def _check_consistent(entry: dict[str, Any], document: dict[str, Any], where: st
 
 
 def _check_experiment(entry: Any, where: str, names: set[str]) -> None:
-
     if not isinstance(entry, dict):
         raise _plan_error(where, "an object", f"got {_short(entry)}")
     missing = [key for key in _EXPERIMENT_KEYS if key not in entry]

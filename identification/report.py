@@ -114,7 +114,6 @@ def _html_table(header: list[str], rows: list[list[str]]) -> str:
 
 
 def _text(cell: str) -> str:
-
     return str(escape(cell))
 
 

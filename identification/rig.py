@@ -243,7 +243,6 @@ def _rig_document(truth: Any, seed: int, noise: RigNoise, plant_values: Any, eff
 
 
 def _manifest(files: dict[str, bytes]) -> bytes:
-
     manifest = {"generator": "seca", "generator_version": seca_version(), "kind": "identify-rig-logs",
                 "files": {name: hashlib.sha256(data).hexdigest() for name, data in sorted(files.items())}}
     return (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode("utf-8")

@@ -148,7 +148,6 @@ def _write_private(folder: Path, files: dict[str, bytes]) -> None:
 
 
 def _generate(hardware_path: Path, precision: str) -> dict[str, bytes]:
-
     return generate_files(hardware_path, precision).files
 
 

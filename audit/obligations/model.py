@@ -108,7 +108,6 @@ def check_a2_limit(ctx: AuditContext) -> Verdict:
 
 
 def check_time_scales(ctx: AuditContext) -> Verdict:
-
     v = ctx.values
     electrical = ctx.number(time_scales.electrical_pole_rate())
     mechanical = ctx.number(time_scales.mechanical_pole_rate())
@@ -128,7 +127,6 @@ def check_no_self_locking(ctx: AuditContext) -> Verdict:
 
 
 def check_trajectories(ctx: AuditContext) -> Verdict:
-
     reduced = {name: ctx.number(getattr(ctx.premises, name)) for name in ("p", "q")}
     J_scaled = sp.Lambda(sp.Symbol("eps"), ctx.premises.J_bar.subs(s.J_a, s.J_a * sp.Symbol("eps")))
     table = convergence_table(ctx.values, reduced, lambda eps: ctx.number(J_scaled(eps)))

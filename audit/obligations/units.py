@@ -15,7 +15,6 @@ from seca.hardware.units import unit_registry
 
 
 def _units() -> dict[str, object]:
-
     ureg = unit_registry()
     units: dict[str, object] = {spec.field: ureg(spec.unit) for spec in (*FIELDS, *GAIN_FIELDS)}
     units.update({k.name: ureg(k.unit) for k in exports.derived_constants()})

@@ -57,7 +57,6 @@ def lanes_library(function: ca.Function, compiler: str) -> Path | None:
 
 
 def _lanes_cache_folder() -> Path | None:
-
     root = cache_root()
     if root is None:
         return None
@@ -80,7 +79,6 @@ def _compiler_identity(compiler: str) -> str:
 
 
 def _compile_lanes(source: str, compiler: str, folder: Path) -> Path | None:
-
     path = folder / "seca_plant_lanes.c"
     path.write_text(source, encoding="utf-8")
     library = folder / "libseca_plant_lanes.so"
@@ -116,5 +114,4 @@ def _store(cache: Path, key: str, data: bytes) -> None:
 
 
 def _remove_at_exit(folder: str) -> None:
-
     atexit.register(shutil.rmtree, folder, True)

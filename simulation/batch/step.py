@@ -21,7 +21,6 @@ class _LanesStep:
     """The compiled block plant through ctypes: step(x (6, m), u (m,), h (m,), par (P, m)) -> x (6, m)."""
 
     def __init__(self, library: Any) -> None:
-
         self._library = library
         self._function = library.seca_plant_lanes
         pointer = ctypes.POINTER(ctypes.c_double)

@@ -43,7 +43,6 @@ class Chunking:
 
 
 def seca_version() -> str:
-
     return installed_version(DISTRIBUTION) or "unknown"
 
 

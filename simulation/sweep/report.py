@@ -36,7 +36,6 @@ REPORT_TEMPLATES = {"report.md": "sweep_report.md.jinja", "report.html": "sweep_
 
 
 def _pyplot() -> Any:
-
     matplotlib.use("Agg")
 
     return plt

@@ -74,7 +74,6 @@ class SweepRun:
 
 
 def default_runner() -> Runner:
-
     return run_units
 
 
@@ -134,7 +133,6 @@ def _result(future: Any, chunk: tuple[int, int]) -> Table:
 def _run_chunks(folder: SweepFolder, ranges: list[tuple[int, int]], todo: list[int], runner: Runner, spec: Any,
                 workers: int, scheduler: str | None, progress: Progress, computed: list[int],
                 on_chunk: Callable[[int], None] | None) -> None:
-
     token = uuid.uuid4().hex[:12]  # task names unique on a shared scheduler
     with dask_client(workers, scheduler) as client:
         futures = {client.submit(compute_chunk, runner, spec, *ranges[i], key=f"seca-sweep-chunk-{i}-{token}",
