@@ -201,7 +201,12 @@ def _sweep_parser(commands: argparse._SubParsersAction) -> None:
                        help="worker processes of the local cluster, one thread each (default: the cores this process "
                             "may run on)")
     sweep.add_argument("--scheduler", metavar="ADDRESS",
-                       help="run on an existing Dask cluster instead (tcp://host:8786); it is left running")
+                       help="run on an existing Dask cluster instead (tcp://host:8786, or tls://host:8786 with the "
+                            "--tls options); it is left running. It is trusted fully: seca sends it pickles and "
+                            "unpickles its answers, so whoever controls it runs code as you (docs/sweep.md)")
+    for option, what in (("--tls-ca-file", "the CA certificate that signed the scheduler's certificate"),
+                         ("--tls-cert", "this client's certificate"), ("--tls-key", "this client's private key")):
+        sweep.add_argument(option, type=Path, metavar="PEM", help=f"with --scheduler tls://...: {what} (PEM)")
     sweep.add_argument("--chunk-size", metavar="N", default=None,
                        help="units per task and per Parquet file (default: 200, or what the folder was started with)")
     sweep.add_argument("--sobol", metavar="N", default=None,

@@ -33,7 +33,7 @@ from seca.files.output import OutputError, remove_tree
 from seca.files.terminal import show
 from seca.hardware.fields import implausible_allowed
 from seca.simulation.batch.run import run_units
-from seca.simulation.sweep.cluster import dask_client
+from seca.simulation.sweep.cluster import TlsFiles, dask_client
 from seca.simulation.sweep.identity import (
     DEFAULT_CHUNK_SIZE,
     Chunking,
@@ -43,9 +43,11 @@ from seca.simulation.sweep.identity import (
     seca_version,
 )
 from seca.simulation.sweep.progress import Progress
-from seca.simulation.sweep.store import SweepFolder, Table, locked, open_folder, read_table, write_chunk
+from seca.simulation.sweep.store import SweepFolder, Table, locked, make_folder, open_folder, read_table, write_chunk
 
 Runner = Callable[[Any, np.ndarray], dict[str, np.ndarray]]
+#: where the tasks run: (local workers, an existing scheduler's address or None, its TLS files or None)
+Cluster = tuple[int, str | None, TlsFiles | None]
 
 
 class SweepInterrupted(RuntimeError):  # noqa: N818 (an outcome, not a failure of seca)
@@ -78,45 +80,55 @@ def default_runner() -> Runner:
 
 
 def run_sweep(sweep_path: Path, spec: Any, out_dir: Path, *, workers: int = 2, scheduler: str | None = None,
-              chunk_size: int | None = None, quiet: bool = False, runner: Runner | None = None,
-              on_chunk: Callable[[int], None] | None = None) -> SweepRun:
+              tls: TlsFiles | None = None, chunk_size: int | None = None, quiet: bool = False,
+              runner: Runner | None = None, on_chunk: Callable[[int], None] | None = None,
+              finish: Callable[[SweepRun], None] | None = None) -> SweepRun:
     """Run (or resume) the sweep of ``spec`` (loaded from ``sweep_path``) into ``out_dir``.
 
+    The folder's lock is taken before anything in it is read, deleted or written, and held until ``finish(run)``
+    (the report) has returned: a second run into the same folder is refused before it touches the first's files.
     ``on_chunk(index)`` is called after each chunk is written (raise :class:`SweepInterrupted` to stop: a test
-    hook for an interruption). ``runner`` is the batched simulation (default: ``batch.run_units``).
+    hook for an interruption). ``runner`` is the batched simulation (default: ``batch.run_units``). ``scheduler``
+    and ``tls``: an existing cluster (:func:`~seca.simulation.sweep.cluster.dask_client`), else a local one.
     """
     runner = runner or default_runner()
     chunking = Chunking(int(spec.samples), chunk_size or DEFAULT_CHUNK_SIZE)
     identity = Identity(input_digests(Path(sweep_path), spec), seca_version(), chunking, code_digest())
     created = not os.path.lexists(out_dir)
-    folder = open_folder(Path(out_dir), identity, chunk_size_given=chunk_size is not None)
-    try:
-        return _run_locked(folder, spec, runner, workers, scheduler, quiet, on_chunk)
-    except BaseException:
-        if created and not folder.files:  # a folder this run made and wrote no chunk into: not left behind
-            with contextlib.suppress(OSError):
-                remove_tree(folder.root)
-        raise
+    root = make_folder(Path(out_dir))
+    with locked(root):
+        folder = None
+        try:
+            folder = open_folder(root, identity, chunk_size_given=chunk_size is not None)
+            run = _run_locked(folder, spec, runner, (workers, scheduler, tls), quiet, on_chunk)
+            if finish is not None:
+                finish(run)
+            return run
+        except BaseException:
+            if created and (folder is None or not folder.files):  # made by this run, no chunk written: removed
+                with contextlib.suppress(OSError):
+                    remove_tree(root)
+            raise
 
 
-def _run_locked(folder: SweepFolder, spec: Any, runner: Runner, workers: int, scheduler: str | None, quiet: bool,
+def _run_locked(folder: SweepFolder, spec: Any, runner: Runner, cluster: Cluster, quiet: bool,
                 on_chunk: Callable[[int], None] | None) -> SweepRun:
+    """The chunks not yet done, computed and written; the whole table read back (under the folder's lock)."""
     chunking = folder.identity.chunking
     begin = time.monotonic()
-    with locked(folder.root):
-        ranges = folder.identity.chunking.ranges()
-        done = folder.done() & set(range(len(ranges)))
-        todo = [i for i in range(len(ranges)) if i not in done]
-        folder.save_manifest()
-        progress = Progress(chunking.samples, sum(ranges[i][1] - ranges[i][0] for i in done),
-                            enabled=not quiet and sys.stderr.isatty())
-        computed: list[int] = []
-        try:
-            if todo:
-                _run_chunks(folder, ranges, todo, runner, spec, workers, scheduler, progress, computed, on_chunk)
-        finally:
-            progress.close()
-        table = read_table(folder)
+    ranges = folder.identity.chunking.ranges()
+    done = folder.done() & set(range(len(ranges)))
+    todo = [i for i in range(len(ranges)) if i not in done]
+    folder.save_manifest()
+    progress = Progress(chunking.samples, sum(ranges[i][1] - ranges[i][0] for i in done),
+                        enabled=not quiet and sys.stderr.isatty())
+    computed: list[int] = []
+    try:
+        if todo:
+            _run_chunks(folder, ranges, todo, runner, spec, cluster, progress, computed, on_chunk)
+    finally:
+        progress.close()
+    table = read_table(folder)
     return SweepRun(folder, computed, sorted(done), table, time.monotonic() - begin)
 
 
@@ -131,10 +143,10 @@ def _result(future: Any, chunk: tuple[int, int]) -> Table:
 
 
 def _run_chunks(folder: SweepFolder, ranges: list[tuple[int, int]], todo: list[int], runner: Runner, spec: Any,
-                workers: int, scheduler: str | None, progress: Progress, computed: list[int],
+                cluster: Cluster, progress: Progress, computed: list[int],
                 on_chunk: Callable[[int], None] | None) -> None:
     token = uuid.uuid4().hex[:12]  # task names unique on a shared scheduler
-    with dask_client(workers, scheduler) as client:
+    with dask_client(*cluster) as client:
         futures = {client.submit(compute_chunk, runner, spec, *ranges[i], key=f"seca-sweep-chunk-{i}-{token}",
                                  pure=False): i for i in todo}
         try:

@@ -7,8 +7,9 @@ its sha256 and the sweep's identity, and the rules for resuming a folder.
 - a rerun reuses every chunk the manifest lists with a matching sha256 when the manifest's identity
   (:class:`~seca.simulation.sweep.identity.Identity`) is this sweep's, and refuses a folder of another sweep (chunks
   are never mixed) or one that holds files seca did not write (:func:`open_folder`);
-- the table of the whole sweep is read back chunk by chunk, each chunk's units and columns checked
-  (:func:`read_table`).
+- the table of the whole sweep is read back chunk by chunk, each chunk's recorded identity (the sweep's input
+  files, seca version, code digest, chunking, its index and units) checked before its data is read, then its
+  units and columns (:func:`read_table`): a chunk of another sweep is refused even with the manifest edited.
 """
 
 from __future__ import annotations
@@ -185,6 +186,21 @@ def _leftover(name: str) -> bool:
     return bool(_PART_NAME.match(base)) or (folder == "" and bool(_MANIFEST_TEMPORARY.match(base)))
 
 
+def make_folder(root: Path) -> Path:
+    """``root`` as an absolute path, created if missing; refused (one line) when it is a symlink or not a folder."""
+    root = Path(root).absolute()
+    if os.path.islink(root):
+        raise _refuse(root, "is a symlink; give the real folder")
+    if os.path.lexists(root) and not root.is_dir():
+        raise _refuse(root, "exists and is not a folder")
+    if not root.exists():
+        try:
+            root.mkdir(parents=True)
+        except OSError as exc:
+            raise _refuse(root, f"cannot create the folder: {exc.strerror or exc}") from None
+    return root
+
+
 def open_folder(root: Path, identity: Identity, chunk_size_given: bool = False) -> SweepFolder:
     """The output folder for this sweep: created if missing, adopted if empty, resumed if it is this sweep's.
 
@@ -192,18 +208,8 @@ def open_folder(root: Path, identity: Identity, chunk_size_given: bool = False) 
     did not write there (no seca sweep manifest, unlisted files) or changed (a listed file whose sha256 differs),
     or is another sweep's (:func:`_check_identity`). A listed chunk that is missing is computed again.
     """
-    root = Path(root).absolute()
-    if os.path.islink(root):
-        raise _refuse(root, "is a symlink; give the real folder")
-    if os.path.lexists(root) and not root.is_dir():
-        raise _refuse(root, "exists and is not a folder")
+    root = make_folder(root)
     folder = SweepFolder(root, identity)
-    if not root.exists():
-        try:
-            root.mkdir(parents=True)
-        except OSError as exc:
-            raise _refuse(root, f"cannot create the folder: {exc.strerror or exc}") from None
-        return folder
     try:
         files, others = _walk(root)
     except OSError as exc:
@@ -236,8 +242,12 @@ def open_folder(root: Path, identity: Identity, chunk_size_given: bool = False) 
 
 @contextlib.contextmanager
 def locked(root: Path) -> Iterator[None]:
-    """An exclusive ``flock`` on the output folder for the whole run: a second sweep into it is refused."""
-    handle = os.open(root, os.O_RDONLY | os.O_DIRECTORY)
+    """An exclusive ``flock`` on the output folder for the whole run, taken before the folder is read or cleaned:
+    a second sweep into it is refused and touches nothing."""
+    try:
+        handle = os.open(root, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW)
+    except OSError as exc:
+        raise _refuse(root, f"cannot open the folder: {exc.strerror or exc}") from None
     try:
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -285,14 +295,39 @@ def _check_columns(where: str, part: Any, first: Any) -> None:
                           "and rerun the same command")
 
 
+def _check_identity_of_chunk(where: str, parquet: Any, folder: SweepFolder, index: int,
+                             chunk: tuple[int, int]) -> None:
+    """The identity :func:`write_chunk` put in the chunk's schema metadata is this sweep's (its input files' sha256,
+    the seca version, the code digest, the chunking), the chunk is number ``index`` of units ``chunk``, and its
+    row count is theirs: read from the footer, before any column is."""
+
+    metadata = parquet.schema_arrow.metadata or {}
+    try:
+        recorded = json.loads(metadata.get(b"seca.sweep", b"null"))
+    except ValueError:
+        recorded = None
+    expected = {**folder.identity.as_json(), "chunk": index, "units": list(chunk)}
+    if recorded != expected:
+        differ = sorted(k for k in expected if not isinstance(recorded, dict) or recorded.get(k) != expected[k])
+        raise OutputError(f"{where}: not a chunk of this sweep (its recorded {', '.join(differ) or 'identity'} "
+                          "differ from this sweep's: a chunk of another sweep or an edited one); delete it and rerun "
+                          "the same command: it is computed again")
+    if parquet.metadata.num_rows != chunk[1] - chunk[0]:
+        raise OutputError(f"{where}: not a chunk of this sweep: it holds {parquet.metadata.num_rows} rows for "
+                          f"{chunk[1] - chunk[0]} units; delete it and rerun the same command")
+
+
 def read_table(folder: SweepFolder) -> Table:
-    """Every chunk of the sweep, in unit order, as one table {column: array}; checked: each chunk's units."""
+    """Every chunk of the sweep, in unit order, as one table {column: array}; each chunk checked: its recorded
+    identity and units (:func:`_check_identity_of_chunk`, before its data is read), its columns and its units."""
 
     parts = []
     for index, chunk in enumerate(folder.identity.chunking.ranges()):
         where = show(folder.root / chunk_name(index))
         try:
-            part = pq.read_table(folder.root / chunk_name(index))
+            parquet = pq.ParquetFile(folder.root / chunk_name(index))
+            _check_identity_of_chunk(where, parquet, folder, index, chunk)
+            part = parquet.read()
         except (pa.ArrowException, OSError) as exc:
             raise OutputError(f"{where}: not a Parquet chunk of this sweep ({show(exc)[:80]}); delete it and rerun "
                               "the same command: it is computed again") from None

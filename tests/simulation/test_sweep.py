@@ -498,3 +498,27 @@ def test_sweep_help_stands_alone(capsys: pytest.CaptureFixture[str]) -> None:
                  "resumes", "yield"):
         assert word in text, word
     assert "shared/" not in text and "SPEC.md" not in text
+
+
+def test_a_second_run_into_the_folder_is_refused_before_it_touches_the_first(tmp_path: Path,
+                                                                             sweep_file: Path) -> None:
+    """A second identical sweep into a folder a first one is writing is refused by the folder's lock before it reads
+    or cleans anything: the first's hidden temporary stays and the first finishes (before, the second deleted the
+    first's temporaries, then was refused, and the first failed writing its next chunk)."""
+    spec = make_spec(tmp_path)
+    out = tmp_path / "out"
+    seen: list[bool] = []
+
+    def second_run(index: int) -> None:
+        if seen:
+            return
+        temporary = out / "chunks" / ".chunk-00004.parquet.part-inflight"  # what the first is writing next
+        temporary.write_bytes(b"half a chunk")
+        with pytest.raises(OutputError, match="another seca sweep is writing into this folder"):
+            run(sweep_file, spec, out, chunk_size=5)
+        seen.append(temporary.exists())
+        temporary.unlink()
+
+    first = run(sweep_file, spec, out, chunk_size=5, on_chunk=second_run)
+    assert seen == [True]
+    assert sorted(first.computed) == [0, 1, 2, 3, 4] and len(first.table["unit"]) == 23

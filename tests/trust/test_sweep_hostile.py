@@ -229,11 +229,11 @@ def _captured_sobol(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, *flags: str
     class DoneError(Exception):
         pass
 
-    def summary(args: object, spec: object, run: object, sobol: int | None, workers: int) -> dict:
+    def summary(args: object, spec: object, run: object, sobol: int | None, workers: int, tls: object) -> dict:
         seen.append(sobol)
         raise DoneError
 
-    monkeypatch.setattr(seca.cli.sweep, "run_sweep", lambda *args, **kwargs: None)
+    monkeypatch.setattr(seca.cli.sweep, "run_sweep", lambda *args, finish, **kwargs: finish(None))
     monkeypatch.setattr(seca.cli.sweep, "_sweep_document", summary)
     path = sweep_text(tmp_path, '[sensitivity]\nmethod = "sobol"\nbase_samples = 32\n')
     with pytest.raises(DoneError):
@@ -385,14 +385,50 @@ def test_a_valid_parquet_file_of_other_columns_is_refused(tmp_path: Path) -> Non
     folder, root = _synthetic_folder(tmp_path)
     pq.write_table(pa.table({"colour": [1.0, 2.0]}), root / chunk_name(0))
     _relist(root, chunk_name(0))
-    with pytest.raises(OutputError) as refusal:
+    with pytest.raises(OutputError, match="not a chunk of this sweep"):
         read_table(open_folder(root, folder.identity))
-    assert "units 0..3" in str(refusal.value)
-    pq.write_table(pa.table({"unit": np.arange(4), "k_p": ["a", "b", "c", "d"]}), root / chunk_name(0))
-    _relist(root, chunk_name(0))  # the right units, a column of text: the other chunks' columns differ
+    metadata = {"seca.sweep": json.dumps({**folder.identity.as_json(), "chunk": 0, "units": [0, 4]})}
+    pq.write_table(pa.table({"unit": np.arange(4), "k_p": ["a", "b", "c", "d"]}).replace_schema_metadata(metadata),
+                   root / chunk_name(0))
+    _relist(root, chunk_name(0))  # the right identity and units, a column of text
     other = open_folder(root, folder.identity)
     with pytest.raises(OutputError, match="columns"):
         read_table(other)
+
+
+@pytest.mark.parametrize("change", ["another sweep", "another code", "another index", "other units", "no identity"])
+def test_a_chunk_of_another_sweep_with_the_manifest_edited_is_refused(tmp_path: Path, change: str) -> None:
+    """A valid chunk with this sweep's columns and units but other numbers, copied from another sweep's folder (or
+    rewritten) with the manifest's sha256 edited to match, is refused by its recorded identity (before, it was read
+    and the yield changed)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    folder, root = _synthetic_folder(tmp_path)
+    recorded = {**folder.identity.as_json(), "chunk": 0, "units": [0, 4]}
+    if change == "another sweep":
+        recorded["inputs"] = {"sweep": "2" * 64}
+    elif change == "another code":
+        recorded["code_sha256"] = "0" * 64
+    elif change == "another index":
+        recorded["chunk"] = 1
+    elif change == "other units":
+        recorded["units"] = [4, 8]
+    table = pa.table({"unit": np.arange(4), "k_p": np.ones(4), "passed": np.array([True, False, False, True])})
+    if change != "no identity":
+        table = table.replace_schema_metadata({"seca.sweep": json.dumps(recorded, sort_keys=True)})
+    pq.write_table(table, root / chunk_name(0))
+    _relist(root, chunk_name(0))
+    with pytest.raises(OutputError, match="not a chunk of this sweep") as refusal:
+        read_table(open_folder(root, folder.identity))
+    assert "\n" not in str(refusal.value)
+
+
+def test_the_chunk_of_this_sweep_is_read(tmp_path: Path) -> None:
+    """The identity check passes the chunks seca wrote (the refusals above are the identity's, not any chunk's)."""
+    folder, root = _synthetic_folder(tmp_path)
+    table = read_table(open_folder(root, folder.identity))
+    assert table["unit"].tolist() == [0, 1, 2, 3] and table["passed"].all()
 
 
 # --- the hostile pass: names -----------------------------------------------------------------------------------------
