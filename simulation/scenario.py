@@ -95,11 +95,9 @@ PLANT_KEYS: dict[str, tuple[float, float, float]] = {
 }
 
 
-def plant_effects(params: object, effects: dict[str, Any], source: str = "scenario",
-                  force_scale: float | None = None) -> dict[str, Any]:
-    """The ``[plant]`` table as plant values and loop options, each checked (one line naming the key). The cushion
-    curve's secant is the file's k_p at the force ``cushion_calibration_force_fraction`` x ``force_scale`` (the
-    force the actuator reaches at V_max with mu_min; k_p gap, the linear force of one free stroke, if None)."""
+def plant_settings(effects: Any, source: str = "scenario") -> dict[str, float]:
+    """The ``[plant]`` table's value of every key of :data:`PLANT_KEYS` (the off value when absent), each checked
+    against its range: one :class:`ScenarioError` naming the key otherwise."""
     settings = {name: off for name, (_, _, off) in PLANT_KEYS.items()}
     if not isinstance(effects, dict):
         raise ScenarioError(f"{source}: plant", "a table of plant effects", f"got {effects!r}")
@@ -111,6 +109,15 @@ def plant_effects(params: object, effects: dict[str, Any], source: str = "scenar
         if isinstance(value, bool) or not isinstance(value, int | float) or not low <= value <= high:
             raise ScenarioError(f"{source}: plant.{name}", f"a number in [{low:g}, {high:g}]", f"got {value!r}")
         settings[name] = float(value)
+    return settings
+
+
+def plant_effects(params: object, effects: dict[str, Any], source: str = "scenario",
+                  force_scale: float | None = None) -> dict[str, Any]:
+    """The ``[plant]`` table as plant values and loop options, each checked (one line naming the key). The cushion
+    curve's secant is the file's k_p at the force ``cushion_calibration_force_fraction`` x ``force_scale`` (the
+    force the actuator reaches at V_max with mu_min; k_p gap, the linear force of one free stroke, if None)."""
+    settings = plant_settings(effects, source)
     p = params
     stall = p.V_max / p.R_m
     values = {

@@ -62,7 +62,7 @@ def run_units_loop(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndar
             text, scenarios = single_unit_hardware(spec, int(index))
             row: dict[str, Any] = {}
             try:
-                if not physical(spec, draw_unit(spec, int(index))):
+                if not physical(spec, draw_unit(spec, int(index)), scenarios):
                     raise HardwareError("tolerances", "x > 0", "a drawn parameter changed its sign")
                 backend = _unit_backend(spec, text, nominal, Path(folder))
             except _refusals():
@@ -86,9 +86,9 @@ def run_units(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndarray]:
     module = backend.module
     cases = [single_unit_hardware(spec, int(index)) for index in indices]
     params: list[Any] = []
-    for index, (text, _) in zip(indices, cases, strict=True):
+    for index, (text, scenarios) in zip(indices, cases, strict=True):
         try:
-            if not physical(spec, draw_unit(spec, int(index))):
+            if not physical(spec, draw_unit(spec, int(index)), scenarios):
                 params.append(None)
             else:
                 params.append(unit_params(module, text, spec.audit) if spec.calibrated else backend.params)

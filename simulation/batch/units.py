@@ -15,8 +15,10 @@ from typing import Any
 
 import tomli_w
 
+from seca.errors import ScenarioError
 from seca.hardware.fields import implausible_allowed
 from seca.simulation.backends import Backend
+from seca.simulation.scenario import plant_settings
 from seca.simulation.sweep.file import TOLERANCES, SweepSpec, draw_unit
 
 #: tolerance -> the scenario's ``[mismatch]`` factor that applies it to the plant when the controller does not
@@ -106,8 +108,18 @@ def write_unit(spec: SweepSpec, index: int, folder: Path) -> tuple[Path, dict[st
     return hardware, paths
 
 
-def physical(spec: SweepSpec, drawn: dict[str, float]) -> bool:
-    """Whether every drawn tolerance keeps its parameter's sign, x / x_nom > 0. An absolute deviation, or a
-    normal one far in its tail, can cross zero: such a unit is not a part that exists (a negative stiffness,
-    resistance or inertia in (1)-(10)); it is refused (NaN metrics, it fails) rather than simulated."""
-    return all(drawn[t.name] > 0.0 and math.isfinite(drawn[t.name]) for t in spec.tolerances)
+def physical(spec: SweepSpec, drawn: dict[str, float], scenarios: dict[str, dict[str, Any]] | None = None) -> bool:
+    """Whether the unit is a part that can exist and be simulated: every drawn tolerance keeps its parameter's
+    sign, x / x_nom > 0, and the unit's scenarios (``scenarios``, from :func:`unit_scenario`) keep every ``[plant]``
+    value in its range (:func:`~seca.simulation.scenario.plant_settings`: a kiss point drawn past +-50 % of the free
+    stroke, a soak temperature outside the winding's range). An absolute deviation, or a normal one far in its
+    tail, can cross either bound: such a unit is refused (NaN metrics, it fails) rather than simulated, and never
+    fails its chunk."""
+    if not all(drawn[t.name] > 0.0 and math.isfinite(drawn[t.name]) for t in spec.tolerances):
+        return False
+    try:
+        for document in (scenarios or {}).values():
+            plant_settings(document.get("plant", {}))
+    except ScenarioError:
+        return False
+    return True

@@ -605,3 +605,32 @@ def test_a_sobol_design_of_a_metric_that_does_not_vary_says_so() -> None:
     document["sobol"]["metrics"]["free_space.stroke_rms_mm"][0].update(ST=0.5, ST_conf=0.1)
     line = next(line for line in sweep_summary.terminal_lines(document) if "Sobol ST" in line)
     assert line == "    Sobol ST: k_p 0.50+-0.10"
+
+
+# --- impossible draws are refused units, never a failed chunk ---------------------------------------------------------
+
+@pytest.mark.parametrize("mode", ["shared", "per_unit"])
+def test_a_kiss_point_drawn_past_its_range_is_a_refused_unit_not_a_failed_chunk(tmp_path: Path, mode: str) -> None:
+    """``[tolerances.gap]`` normal with sigma 0.3 (the docs allow up to 0.9) draws units past the plant's +-50 %
+    kiss-point offset: each is ``refused`` (NaN metrics, it fails), the others are simulated, and the chunk is
+    written (before, the plant refused the unit and the whole chunk, and the sweep, failed with exit 2)."""
+    from seca.simulation.batch.run import run_units
+    from seca.simulation.sweep.file import draw_unit
+
+    path = sweep_with_own_files(tmp_path / "inputs")
+    calibrated = ('[per_unit]\ncalibrated = ["gap"]\n[per_unit.measurement_error]\ngap = 0.3\n'
+                  if mode == "per_unit" else "")
+    path.write_text(path.read_text(encoding="utf-8").replace("samples = 3", f'samples = 40\nmode = "{mode}"')
+                    + '[tolerances.gap]\ndistribution = "normal"\nsigma = 0.3\n' + calibrated, encoding="utf-8")
+    spec = load_sweep(path)
+
+    def offset(index: int) -> float:  # 1 + the plant's kiss-point offset (units.unit_scenario): true / file
+        drawn = draw_unit(spec, index)
+        return 1.0 / drawn["gap_measurement"] if mode == "per_unit" else drawn["gap"]
+
+    outside = next(i for i in range(40) if abs(offset(i) - 1.0) > 0.5)
+    inside = next(i for i in range(40) if abs(offset(i) - 1.0) < 0.1)
+    table = run_units(spec, [outside, inside])
+    assert table["refused"].tolist() == [True, False]
+    assert not table["passed"][0] and np.isnan(table["free_space.stroke_rms_mm"][0])
+    assert np.isfinite(table["free_space.stroke_rms_mm"][1])
