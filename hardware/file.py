@@ -28,7 +28,7 @@ from typing import Any
 import pint
 
 from seca.errors import HardwareError
-from seca.files.regular import NotRegularFileError, read_regular_file
+from seca.files.inputs import check_nesting, input_text, read_input
 from seca.files.terminal import key_text, shown
 from seca.hardware.fields import ALLOW_IMPLAUSIBLE, FIELDS, GAIN_FIELDS, SECTIONS, FieldSpec
 from seca.hardware.plausible import plausibility_error
@@ -131,7 +131,7 @@ def _load_toml(text: str, source_name: str) -> dict[str, Any]:
     if size > MAX_FILE_BYTES:
         raise HardwareError(name, "size", f"a hardware file has at most {MAX_FILE_BYTES} bytes, got {size}")
     try:
-        return tomllib.loads(text)
+        document = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         # the message may quote a key of the file ("Cannot declare ('...',) twice"): cut long quotes
         message = _LONG_QUOTE.sub(r"\1\2...\1", str(exc))
@@ -140,6 +140,7 @@ def _load_toml(text: str, source_name: str) -> dict[str, Any]:
         raise HardwareError(name, "TOML syntax", "arrays or tables nested too deeply") from None
     except ValueError as exc:  # e.g. an integer of more than 4300 digits
         raise HardwareError(name, "TOML syntax", shown(str(exc))) from None
+    return check_nesting(document, lambda rule, detail: HardwareError(name, rule, detail))
 
 
 def parse_hardware_file(text: str, source_name: str = "<string>") -> HardwareFile:
@@ -168,18 +169,9 @@ def load_hardware_file(path: str | Path) -> HardwareFile:
     """Read and parse a hardware file (given values, per-key rules only)."""
     path = Path(path)
     shown_path = str(path) if str(path).isprintable() else shown(str(path), 200)
-    try:
-        data = read_regular_file(path, MAX_FILE_BYTES)
-        if len(data) > MAX_FILE_BYTES:
-            raise HardwareError(shown_path, "size", f"a hardware file has at most {MAX_FILE_BYTES} bytes")
-        text = data.decode("utf-8")
-    except FileNotFoundError:
-        raise HardwareError(shown_path, "exists", "hardware file not found") from None
-    except NotRegularFileError as exc:
-        raise HardwareError(shown_path, "a regular file", f"the hardware file is {exc}") from None
-    except OSError as exc:
-        raise HardwareError(shown_path, "readable", f"cannot read the hardware file ({exc.strerror or exc})"
-                            ) from None
-    except UnicodeDecodeError as exc:
-        raise HardwareError(shown_path, "UTF-8", f"hardware file is not UTF-8 text (byte {exc.start})") from None
+
+    def refuse(rule: str, detail: str) -> HardwareError:
+        return HardwareError(shown_path, rule, detail)
+
+    text = input_text(read_input(path, MAX_FILE_BYTES, refuse, "the hardware file"), refuse, "the hardware file")
     return parse_hardware_file(text, source_name=path.name)

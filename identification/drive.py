@@ -11,7 +11,7 @@ with one :class:`IdentificationError` naming the key); without one, the drive of
 from __future__ import annotations
 
 import math
-import tomllib
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from seca.errors import IdentificationError
+from seca.files.inputs import read_toml
 from seca.files.terminal import show
 
 
@@ -70,6 +71,8 @@ DRIVE_KEYS: dict[str, tuple[float, float]] = {
     "winding_thermal_resistance": (1e-3, 1e3),  # K/W, winding to ambient, the motor's data sheet
 }
 DRIVE_FILE = "drive.toml"
+#: the largest drive.toml read (a dozen keys fit in 1 KiB)
+MAX_DRIVE_BYTES = 64 * 1024
 
 
 def drive_from_table(table: object, V_max: float, source: str) -> Drive:
@@ -109,12 +112,14 @@ def read_drive(folder: Path, V_max: float) -> Drive:
     is none (no delay, a continuous voltage, no dead time, no current limit)."""
 
     path = folder / DRIVE_FILE
-    if not path.exists():
+    if not os.path.lexists(path):
         return Drive()
-    try:
-        table = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise IdentificationError(show(path), "a TOML table of drive values", type(exc).__name__) from None
+
+    def refuse(rule: str, detail: str) -> IdentificationError:
+        return IdentificationError(show(path), rule, detail)
+
+    # the rig's own file, like the logs: a regular file (a FIFO, /dev/zero or a symlink refused), at most 64 KiB
+    table = read_toml(path, MAX_DRIVE_BYTES, refuse, DRIVE_FILE, follow_symlinks=False)
     return drive_from_table(table, V_max, show(path))
 
 

@@ -22,10 +22,12 @@ from typing import Any
 import numpy as np
 
 from seca.derivation.defaults import load_hardware
-from seca.errors import IdentificationError
+from seca.errors import HardwareError, IdentificationError
 from seca.files.escape import ascii_literal
+from seca.files.inputs import input_text, read_input
 from seca.files.terminal import show
 from seca.hardware.fields import FIELDS
+from seca.hardware.file import MAX_FILE_BYTES
 
 from .drive import DRIVE_FILE, Drive, read_drive
 from .estimator import Fit, bootstrap, estimate
@@ -182,7 +184,10 @@ def fit_folder(draft_path: Path, logs_folder: Path, substeps: int = 20, replicat
     changed draft (:func:`check_plan_draft`)."""
 
     draft = load_hardware(draft_path)
-    text = Path(draft_path).read_text(encoding="utf-8")
+    def refuse(rule: str, detail: str) -> HardwareError:
+        return HardwareError(show(draft_path), rule, detail)
+
+    text = input_text(read_input(draft_path, MAX_FILE_BYTES, refuse, "the draft"), refuse, "the draft")
     note = check_plan_draft(draft, logs_folder, draft_changed) if Path(logs_folder).is_dir() else None
     logs = read_logs(Path(logs_folder))  # checked before the logs are read: a wrong plan explains their refusals
     resolution = draft["encoder_resolution"]

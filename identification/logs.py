@@ -18,7 +18,6 @@ import io
 import math
 import os
 import re
-import stat
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,6 +27,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from seca.errors import IdentificationError
+from seca.files.inputs import read_input
 from seca.files.terminal import show, shown
 from seca.identification.design import VOLTAGE_GRID
 from seca.identification.plan_file import PLAN_FILE, read_plan
@@ -115,19 +115,10 @@ def read_logs(folder: Path) -> dict[str, Log]:
 
 
 def _read_bytes(path: Path) -> bytes:
-    try:
-        info = os.lstat(path)
-        if not stat.S_ISREG(info.st_mode):
-            raise _error(str(path), "a regular file", "a symlink or not a regular file")
-        if info.st_size > MAX_LOG_BYTES:
-            raise _error(str(path), "size", f"a log file has at most {MAX_LOG_BYTES} bytes, got {info.st_size}")
-        with open(path, "rb") as stream:
-            data = stream.read(MAX_LOG_BYTES + 1)
-    except OSError as exc:
-        raise _error(str(path), "readable", f"cannot read it ({exc.strerror or exc})") from None
-    if len(data) > MAX_LOG_BYTES:
-        raise _error(str(path), "size", f"a log file has at most {MAX_LOG_BYTES} bytes")
-    return data
+    """The log file's bytes by the rules of every input file (:mod:`seca.files.inputs`): a regular file, no
+    symlink (the rig's own file), at most :data:`MAX_LOG_BYTES`."""
+    return read_input(path, MAX_LOG_BYTES, lambda rule, detail: _error(str(path), rule, detail), "the log file",
+                      follow_symlinks=False)
 
 
 def _check_header(path: Path, header: list[str], required: tuple[str, ...], optional: tuple[str, ...]) -> None:
@@ -199,22 +190,59 @@ def _cell(path: Path, row: int, column: str, cell: str, integer: bool) -> float:
     return value
 
 
-def _read_parquet(path: Path, data: bytes, max_rows: int) -> dict[str, np.ndarray]:
-    try:
-        parquet = pq.ParquetFile(pa.BufferReader(data))
-        if parquet.metadata.num_rows > max_rows:
-            raise _error(str(path), "too large", f"{parquet.metadata.num_rows} rows, more than the plan's {max_rows}")
-        table = parquet.read()
-    except (pa.ArrowException, OSError, ValueError) as exc:
-        raise _error(str(path), "Parquet", f"cannot read it ({type(exc).__name__})") from None
-    _check_header(path, list(table.column_names), REQUIRED, OPTIONAL)
-    columns: dict[str, np.ndarray] = {}
-    for name in table.column_names:
-        kind = table.schema.field(name).type
+#: the most bytes a Parquet log's column may take decoded, per row: a number is at most 8 bytes, and the encodings
+#: (levels, page headers, a dictionary of at most every value) add less than as much again
+PARQUET_BYTES_PER_ROW = 24
+#: and per column chunk, whatever its rows (headers, statistics)
+PARQUET_CHUNK_OVERHEAD = 64 * 1024
+#: the footer's limits: a log's footer holds a handful of columns and row groups
+PARQUET_THRIFT_LIMITS = {"thrift_string_size_limit": 1 << 20, "thrift_container_size_limit": 1 << 14}
+
+
+def _parquet_layout(path: Path, parquet: Any, schema: Any, max_rows: int) -> list[str]:
+    """The checks a Parquet log passes on its footer alone, before any column is read: the column names (known,
+    once each, the required ones there), their types (integers or floats, flat: no text, no dictionary of
+    strings, no nesting), the row count against the plan's, and each column chunk's decoded size against its rows
+    (:data:`PARQUET_BYTES_PER_ROW`): a small file that decodes to gigabytes (a dictionary bomb) is refused unread."""
+    names = list(schema.names)
+    _check_header(path, names, REQUIRED, OPTIONAL)
+    for name in names:
+        kind = schema.field(name).type
         if name == "encoder_counts" and not pa.types.is_integer(kind):
             raise _error(f"{path}: {name}", "an integer column", f"the column's type is {_shown(str(kind))}")
         if not (pa.types.is_integer(kind) or pa.types.is_floating(kind)):
             raise _error(f"{path}: {name}", "a numeric column", f"the column's type is {_shown(str(kind))}")
+    metadata = parquet.metadata
+    if metadata.num_rows > max_rows:
+        raise _error(str(path), "too large", f"{metadata.num_rows} rows, more than the plan's {max_rows}")
+    for group in range(metadata.num_row_groups):
+        rows = metadata.row_group(group).num_rows
+        for index in range(metadata.row_group(group).num_columns):
+            column = metadata.row_group(group).column(index)
+            allowed = PARQUET_BYTES_PER_ROW * max(rows, 0) + PARQUET_CHUNK_OVERHEAD
+            if column.total_uncompressed_size > allowed or rows < 0:
+                raise _error(f"{path}: {_shown(column.path_in_schema)}", "decoded size within the rows",
+                             f"the column decodes to {column.total_uncompressed_size} bytes for {rows} rows "
+                             f"(at most {allowed}): not a log of numbers")
+    return names
+
+
+def _read_parquet(path: Path, data: bytes, max_rows: int) -> dict[str, np.ndarray]:
+    def unreadable(exc: Exception) -> IdentificationError:
+        return _error(str(path), "Parquet", f"cannot read it ({type(exc).__name__})")
+
+    try:
+        parquet = pq.ParquetFile(pa.BufferReader(data), **PARQUET_THRIFT_LIMITS)
+        schema = parquet.schema_arrow
+    except (pa.ArrowException, OSError, ValueError) as exc:
+        raise unreadable(exc) from None
+    names = _parquet_layout(path, parquet, schema, max_rows)  # its refusals are IdentificationErrors, ValueErrors
+    try:
+        table = parquet.read(columns=names)
+    except (pa.ArrowException, OSError, ValueError) as exc:
+        raise unreadable(exc) from None
+    columns: dict[str, np.ndarray] = {}
+    for name in table.column_names:
         column = table.column(name)
         if column.null_count:
             raise _error(f"{path}: {name}", "no missing values", f"{column.null_count} null values")

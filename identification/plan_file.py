@@ -22,8 +22,8 @@ import numpy as np
 
 from seca.codegen.render import template_environment
 from seca.errors import IdentificationError
+from seca.files.inputs import read_json
 from seca.files.output import write_folder
-from seca.files.regular import NotRegularFileError, read_regular_file
 from seca.files.terminal import show, shown
 from seca.files.version import installed_version
 
@@ -162,20 +162,12 @@ def read_plan(folder: Path) -> dict[str, Any]:
     path = Path(folder) / PLAN_FILE
     where = str(path)
 
-    try:
-        data = read_regular_file(path, MAX_PLAN_BYTES)
-    except FileNotFoundError:
-        raise _plan_error(where, "exists", "no plan.json (copy it from the plan folder)") from None
-    except NotRegularFileError as exc:
-        raise _plan_error(where, "a regular file", f"plan.json is {exc}") from None
-    except OSError as exc:
-        raise _plan_error(where, "readable", f"cannot read it ({exc.strerror or exc})") from None
-    if len(data) > MAX_PLAN_BYTES:
-        raise _plan_error(where, "size", f"a plan.json has at most {MAX_PLAN_BYTES} bytes")
-    try:
-        document = json.loads(data.decode("utf-8"))
-    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
-        raise _plan_error(where, "JSON", f"not a JSON document ({type(exc).__name__})") from None
+    def refuse(rule: str, detail: str) -> IdentificationError:
+        hint = " (copy it from the plan folder)" if rule == "exists" else ""
+        return _plan_error(where, rule, detail + hint)
+
+    # the rig's own file: a symlink is refused (it could point anywhere, a FIFO or another plan)
+    document = read_json(path, MAX_PLAN_BYTES, refuse, "plan.json", follow_symlinks=False)
     return check_plan(document, where)
 
 

@@ -30,11 +30,12 @@ import numpy as np
 from seca.audit.rules import validate
 from seca.derivation.defaults import load_hardware
 from seca.errors import IdentificationError
+from seca.files.inputs import read_input
 from seca.files.output import write_folder
 from seca.files.terminal import show
 from seca.identification.drive import drive_table
-from seca.identification.logs import log_csv_text, log_parquet_bytes, read_csv_columns
-from seca.identification.plan_file import PLAN_FILE, read_plan, seca_version
+from seca.identification.logs import MAX_LOG_BYTES, log_csv_text, log_parquet_bytes, read_csv_columns
+from seca.identification.plan_file import MAX_PLAN_BYTES, PLAN_FILE, read_plan, seca_version
 from seca.simulation.plant import Plant
 from seca.simulation.scenario import plant_parameters
 
@@ -106,12 +107,8 @@ def _plan_voltages(plan_folder: Path, entry: dict[str, Any]) -> np.ndarray:
     if entry["file"] != f"{entry['name']}.csv":
         raise IdentificationError(f"{plan_folder / PLAN_FILE}: {entry['name']}.file", "<name>.csv",
                                   "the experiment's file is not named after it")
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-
-        raise IdentificationError(show(path), "readable", f"cannot read the plan's voltages ({exc.strerror})"
-                                  ) from None
+    data = read_input(path, MAX_LOG_BYTES, lambda rule, detail: IdentificationError(show(path), rule, detail),
+                      "the plan's voltages", follow_symlinks=False)
     columns = read_csv_columns(path, data, ("time_s", "voltage_v"), (), max_rows=entry["samples"])
     voltage = columns["voltage_v"]
     if len(voltage) != entry["samples"]:
@@ -215,7 +212,8 @@ def run_rig(plan_folder: Path, true_hardware: Path, out_folder: Path, seed: int 
         voltage = _plan_voltages(plan_folder, entry)
         rng = np.random.default_rng([seed, index])
         runs[entry["name"]] = run_experiment(plant_values, entry, voltage, resolution, noise, rng)
-    files = {PLAN_FILE: (plan_folder / PLAN_FILE).read_bytes()}
+    files = {PLAN_FILE: read_input(plan_folder / PLAN_FILE, MAX_PLAN_BYTES, lambda rule, detail: IdentificationError(
+        show(plan_folder / PLAN_FILE), rule, detail), "plan.json", follow_symlinks=False)}
     for name, run in runs.items():
         if log_format == "csv":
             files[f"{name}.csv"] = log_csv_text(run.columns).encode("utf-8")

@@ -13,22 +13,29 @@ The tables: ``[trajectory]`` (the free-space move, :func:`move_height`; the enga
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from seca.errors import ScenarioError
+from seca.files.inputs import read_toml
+from seca.files.terminal import show
 from seca.simulation.backends import Backend
 from seca.simulation.plant import PlantParameters
 
+#: the largest scenario file read (the shipped ones are under 4 KiB)
+MAX_SCENARIO_BYTES = 64 * 1024
+
 
 def load_scenario(path: Path) -> dict[str, Any]:
-    try:
-        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ScenarioError(str(path), "scenario", f"cannot read the scenario ({exc})") from None
+    """The scenario file's document, read by the rules of every input file (:mod:`seca.files.inputs`: a regular
+    file, at most :data:`MAX_SCENARIO_BYTES`, UTF-8 TOML nested at most 32 deep); one line otherwise."""
+
+    def refuse(rule: str, detail: str) -> ScenarioError:
+        return ScenarioError(show(path), rule, detail)
+
+    return read_toml(path, MAX_SCENARIO_BYTES, refuse, "the scenario file")
 
 
 def plant_parameters(params: object, mismatch: dict[str, float], mu: float, substeps: int = 20,

@@ -43,6 +43,7 @@ from scipy.optimize import minimize
 from scipy.stats import qmc
 
 from seca.errors import HardwareError, ScenarioError
+from seca.files.inputs import read_json
 from seca.files.terminal import show
 from seca.simulation.backends import Backend
 from seca.simulation.baselines import FREE_SPACE_CONTROLLERS
@@ -71,6 +72,8 @@ DEFAULTS: dict[str, float] = {"budget": 10, "voltage_budget_fraction": 0.5, "dra
 #: the penalty slope of a voltage-budget excess (per unit of relative excess)
 VOLTAGE_PENALTY = 10.0
 FILE_MARKER = "seca tuned gains"
+#: the largest gains file read (seca writes about 4 KiB)
+MAX_GAINS_BYTES = 1024 * 1024
 
 
 def bandwidth_bound(params: object) -> float:
@@ -306,13 +309,14 @@ def read_gains_file(path: Path, key: dict[str, Any]) -> dict[str, Any] | None:
     stale. A file that is not a seca gains file is refused (it is not overwritten)."""
     if not os.path.lexists(path):
         return None
-    try:
-        document = json.loads(Path(path).read_bytes())
-        if not isinstance(document, dict) or document.get("format") != FILE_MARKER:
-            raise ValueError("no format marker")
-    except (OSError, ValueError) as exc:
-        raise HardwareError(f"--gains {show(path)}", f"a {FILE_MARKER} file (JSON) written by seca simulate tune, or a "
-                            "path that does not exist", f"refusing to overwrite it ({exc})") from None
+    rule = f"a {FILE_MARKER} file (JSON) written by seca simulate tune, or a path that does not exist"
+
+    def refuse(broken: str, detail: str) -> HardwareError:
+        return HardwareError(f"--gains {show(path)}", f"{broken}: {rule}", f"refusing to overwrite it ({detail})")
+
+    document = read_json(path, MAX_GAINS_BYTES, refuse, "the gains file")
+    if not isinstance(document, dict) or document.get("format") != FILE_MARKER:
+        raise refuse("format", "no format marker")
     return document if document.get("key") == key else None
 
 

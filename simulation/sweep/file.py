@@ -15,8 +15,6 @@ other tolerances the file lists. Importing this module does not import SymPy.
 from __future__ import annotations
 
 import math
-import os
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
@@ -26,6 +24,7 @@ import numpy as np
 from scipy.special import ndtr, ndtri
 
 from seca.errors import HardwareError, InputError, SweepError
+from seca.files.inputs import input_text, parse_toml, read_input, read_toml
 from seca.files.paths import REPO_ROOT
 from seca.files.terminal import show
 from seca.hardware.fields import ALLOW_IMPLAUSIBLE, FIELDS
@@ -268,16 +267,11 @@ def _scenario(source: str, folder: Path, name: str, table: Any) -> tuple[Path | 
         if not isinstance(raw, str) or not raw or "\x00" in raw:
             raise _refuse(source, f"{key}.file", "a path (text)", f"got {show(repr(raw))[:60]}")
         path = folder / raw
-        if os.path.lexists(path) and not path.is_file():  # a FIFO or a device would block or never end
-            raise _refuse(source, f"{key}.file", "a regular file", f"{show(path.name)[:60]} is not one")
-        if path.is_file() and path.stat().st_size > MAX_FILE_BYTES:
-            raise _refuse(source, f"{key}.file", f"a scenario file of at most {MAX_FILE_BYTES} bytes",
-                          f"{show(path.name)[:60]} is larger")
-        try:
+        try:  # the reader of every input file: a regular file, its size, UTF-8 TOML, its nesting
             return path, load_scenario(path)
         except InputError as error:
-            raise _refuse(source, f"{key}.file", "a readable TOML scenario file, relative to the sweep file",
-                          show(error.detail)[:160]) from None
+            raise _refuse(source, f"{key}.file", f"a readable TOML scenario file, relative to the sweep file "
+                          f"({error.rule})", f"{show(path.name)[:60]}: {show(error.detail)[:160]}") from None
     for sub in table:
         _table(source, f"{key}.{sub}", table[sub])
     if "trajectory" not in table:
@@ -286,22 +280,13 @@ def _scenario(source: str, folder: Path, name: str, table: Any) -> tuple[Path | 
 
 
 def _read(path: Path) -> tuple[str, dict[str, Any]]:
+    """The sweep file's document by the rules of every input file (:mod:`seca.files.inputs`)."""
     source = show(path.name)
-    if os.path.lexists(path) and not Path(path).is_file():  # a FIFO would block, a device never end
-        raise SweepError(show(path), "regular file", "the sweep file is a folder, a FIFO or a device")
-    try:
-        with Path(path).open("rb") as stream:
-            data = stream.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise SweepError(show(path), "readable", f"cannot read the sweep file ({exc.strerror or exc})") from None
-    if len(data) > MAX_FILE_BYTES:
-        raise SweepError(source, "size", f"a sweep file has at most {MAX_FILE_BYTES} bytes")
-    try:
-        return source, tomllib.loads(data.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise SweepError(source, "UTF-8", f"the sweep file is not UTF-8 text (byte {exc.start})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SweepError(source, "TOML", f"not a TOML document ({show(exc)[:120]})") from None
+
+    def refuse(rule: str, detail: str) -> SweepError:
+        return SweepError(show(path) if rule in ("exists", "a regular file", "readable") else source, rule, detail)
+
+    return source, read_toml(path, MAX_FILE_BYTES, refuse, "the sweep file")
 
 
 def load_sweep(path: Path) -> SweepSpec:
@@ -500,17 +485,16 @@ def _nominal(source: str, hardware: Path) -> tuple[str, dict[str, float]]:
     """The nominal hardware file's text and its values in SI units by qualified key (``plate.k_p``), the per-key
     conversion of :mod:`seca.hardware.file` without its gain defaults (which derive, and import SymPy)."""
 
+    def refuse(rule: str, detail: str) -> HardwareError:
+        return HardwareError(show(hardware.name), rule, detail)
+
     try:
-        with hardware.open("rb") as stream:
-            data = stream.read(MAX_FILE_BYTES + 1)
-        if len(data) > MAX_FILE_BYTES:
-            raise HardwareError(show(hardware.name), "size", f"a hardware file has at most {MAX_FILE_BYTES} bytes")
-        text = data.decode("utf-8")
-        document = tomllib.loads(text)
+        text = input_text(read_input(hardware, MAX_FILE_BYTES, refuse, "the hardware file"), refuse)
+        document = parse_toml(text, refuse)
         return text, {spec.qualified_key: _to_si(spec, document[spec.section][spec.key]) for spec in FIELDS}
     except HardwareError as error:
         raise _refuse(source, "hardware", "a valid hardware file", str(error)) from None
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, KeyError, TypeError) as exc:
+    except (KeyError, TypeError) as exc:
         raise _refuse(source, "hardware", "a valid hardware file (seca validate)",
                       f"{show(hardware.name)}: {show(type(exc).__name__)} {show(exc)[:60]}") from None
 

@@ -120,7 +120,7 @@ def test_file_refusals_are_one_line_and_escaped(tmp_path: Path) -> None:
     path = sweep(tmp_path, "[", name="bad\nname\x1b[31m.toml")
     with pytest.raises(SweepError) as caught:
         load_sweep(path)
-    assert "\n" not in str(caught.value) and "\x1b" not in str(caught.value) and caught.value.rule == "TOML"
+    assert "\n" not in str(caught.value) and "\x1b" not in str(caught.value) and caught.value.rule == "TOML syntax"
     big = tmp_path / "big.toml"
     big.write_text("# " + "x" * 70000, encoding="utf-8")
     with pytest.raises(SweepError, match="at most"):
