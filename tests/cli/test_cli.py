@@ -309,3 +309,49 @@ def test_ctrl_c_is_one_line_and_the_sigint_status() -> None:
     assert process.returncode == 130, stderr
     assert "Traceback" not in stderr
     assert stderr.strip().splitlines() == ["seca simulate: interrupted"]
+
+
+#: a process that raises KeyboardInterrupt the moment the command line's first module is imported: the
+#: deterministic stand-in for Ctrl-C while seca loads
+_INTERRUPT_WHILE_LOADING = """
+import builtins, sys
+real_import = builtins.__import__
+
+def interrupting(name, *args, **kwargs):
+    if name == "seca.errors" or (name == "errors" and args and args[0] and args[0].get("__package__") == "seca"):
+        raise KeyboardInterrupt
+    return real_import(name, *args, **kwargs)
+
+builtins.__import__ = interrupting
+from seca.cli.entry import main
+sys.exit(main())
+"""
+
+
+def test_ctrl_c_while_seca_loads_is_one_line_and_the_sigint_status() -> None:
+    """Ctrl-C while the command line's modules are imported (before its handler could run): one line, exit 130
+    (a 74-line KeyboardInterrupt traceback and exit -2 before, with the console script on seca.cli.main)."""
+    done = subprocess.run([sys.executable, "-c", _INTERRUPT_WHILE_LOADING, "audit"], capture_output=True,
+                          text=True, timeout=120, check=False)
+    assert done.returncode == 130, done.stderr
+    assert done.stderr.strip().splitlines() == ["seca: interrupted"]
+
+
+@pytest.mark.parametrize("delay", [0.3, 0.8])
+def test_ctrl_c_at_any_moment_of_start_up_is_one_line(delay: float) -> None:
+    """SIGINT at several moments of `seca audit`'s start-up (its imports, then the command): one line, exit 130,
+    never a traceback. The earliest moments (Python's own start, before seca's code runs) are not seca's."""
+    import signal
+    import time
+
+    process = subprocess.Popen([seca_executable(), "audit"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True)
+    time.sleep(delay)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130 and "Traceback" not in stderr, (delay, process.returncode, stderr[-800:])
+    assert len(stderr.strip().splitlines()) == 1 and stderr.strip().endswith("interrupted")
+
+
+def test_the_console_script_is_the_entry_with_the_handler() -> None:
+    assert PYPROJECT["project"]["scripts"]["seca"] == "seca.cli.entry:main"
