@@ -7,15 +7,20 @@ import sys
 
 from seca.audit.runner import audit_file, dumps, not_proved
 from seca.codegen.report import render_report
+from seca.errors import OptionError
 from seca.files.output import write_file_atomically
+from seca.files.owned import check_own_file, with_banner
 from seca.files.terminal import show
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.report is not None:  # before the audit runs: a user's file is never replaced
+        check_own_file(args.report, args.force, lambda rule, detail: OptionError(
+            f"--report {show(args.report)}", rule, detail))
     result = audit_file(args.hardware)
     if args.report is not None:
-
-        write_file_atomically(args.report, render_report(result, args.report).encode("utf-8"))
+        text = with_banner(render_report(result, args.report), "audit report", args.report)
+        write_file_atomically(args.report, text.encode("utf-8"))
     if args.json:
         sys.stdout.write(dumps(result))
     else:

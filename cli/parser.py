@@ -62,7 +62,10 @@ def build_parser() -> argparse.ArgumentParser:
     audit.add_argument("--json", action="store_true",
                        help='print the result as JSON on stdout: {"obligations": [...], "print_vs_derivation": [...]}')
     audit.add_argument("--report", type=Path, metavar="FILE",
-                       help="write a readable report: Markdown with LaTeX math (.md) or HTML with MathML (.html)")
+                       help="write a readable report: Markdown with LaTeX math (.md) or HTML with MathML (.html); an "
+                            "existing FILE is replaced only when seca wrote it (its first line, a banner with the "
+                            "sha256 of the rest)")
+    audit.add_argument("--force", action="store_true", help="replace an existing --report FILE seca did not write")
 
     simulate = commands.add_parser(
         "simulate", help="run the generated controller on the full-order plant (the paper's experiments)",

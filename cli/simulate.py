@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
+import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 from seca.errors import OptionError
 from seca.files import paths
+from seca.files.output import check_output_folder, write_folder
 from seca.files.terminal import show
 from seca.simulation import plots, tuning
 from seca.simulation.experiments import engagement, engagement_without_adaptation, free_space
@@ -42,17 +46,49 @@ def _print_tuning(document: dict) -> None:
             print(f"  warning: no gains of {name} met the bandwidth and voltage bounds; its defaults are reported")
 
 
+def _check_plot_folder(args: argparse.Namespace) -> None:
+    """``--plot DIR`` is an output folder: new, empty or seca's own, checked before anything is simulated."""
+    if args.plot is not None:
+        check_output_folder(args.plot)
+
+
+@contextlib.contextmanager
+def _figures_into(folder: Path) -> Iterator[Path]:
+    """A private staging folder the figures are drawn into; then written as ``folder`` by the output-folder rule
+    (a manifest with every file's sha256; replaced only when new, empty or seca's own; atomically)."""
+    with tempfile.TemporaryDirectory(prefix="seca-figures-") as staging:
+        yield Path(staging)
+        files = {path.name: path.read_bytes() for path in sorted(Path(staging).iterdir())}
+    write_folder(folder, files)
+
+
+def _draw(args: argparse.Namespace, scenario: Path, document: dict, runs: object, folder: Path) -> list[Path]:
+    """The figures of the experiment (the paper's Figs 6, 8, 9, and the Lyapunov function) into ``folder``."""
+    if args.experiment == "free-space":
+        figures = plots.free_space_figures(runs, folder, document["V_max"])
+    else:
+        trajectory = load_scenario(scenario)["trajectory"]
+        modes = {"SLIP-READY": trajectory["approach_end"], "ENGAGE": trajectory["engage_start"]}
+        figures = plots.engagement_figures(runs, {f"mu={r['mu_true']}": r["mu_true"] for r in document["runs"]},
+                                           folder, document["V_max"], modes)
+        middle = document["runs"][len(document["runs"]) // 2]["mu_true"]  # Fig. 7 at one true mu
+        plain = engagement_without_adaptation(args.hardware, scenario, middle)
+        figures += plots.without_adaptation_figure(plain, f"mu={middle}", folder, document["V_max"], modes)
+    return figures + plots.lyapunov_figures(runs, folder)
+
+
 def _run_tune(args: argparse.Namespace) -> int:
     if args.backend != "numpy":
 
         raise OptionError("--backend", "numpy for tune", "the tuned gains run in the generated NumPy controller "
                             "(its Params); run seca simulate free-space --backend c for the generated C")
     scenario = args.scenario or paths.REPO_ROOT / "examples" / "scenarios" / "free_space.toml"
+    _check_plot_folder(args)
     document, runs = tuning.tune_command(args.hardware, scenario, args.gains, retune=args.retune)
     if args.plot is not None:
-
-        document["figures"] = [str(f) for f in plots.free_space_figures(runs, args.plot, document["V_max"],
-                                                                        "fig6_free_space_tuned")]
+        with _figures_into(args.plot) as staging:
+            figures = plots.free_space_figures(runs, staging, document["V_max"], "fig6_free_space_tuned")
+        document["figures"] = [str(args.plot / f.name) for f in figures]
     if args.json:
         sys.stdout.write(json.dumps(document, indent=2) + "\n")
     else:
@@ -65,21 +101,12 @@ def run(args: argparse.Namespace) -> int:
         return _run_tune(args)
     scenario = args.scenario or paths.REPO_ROOT / "examples" / "scenarios" / f"{args.experiment.replace('-', '_')}.toml"
     run = free_space if args.experiment == "free-space" else engagement
+    _check_plot_folder(args)
     document, runs = run(args.hardware, scenario, args.backend, monitor=args.monitor)
     if args.plot is not None:
-
-        if args.experiment == "free-space":
-            figures = plots.free_space_figures(runs, args.plot, document["V_max"])
-        else:
-            trajectory = load_scenario(scenario)["trajectory"]
-            modes = {"SLIP-READY": trajectory["approach_end"], "ENGAGE": trajectory["engage_start"]}
-            figures = plots.engagement_figures(runs, {f"mu={r['mu_true']}": r["mu_true"] for r in document["runs"]},
-                                               args.plot, document["V_max"], modes)
-            middle = document["runs"][len(document["runs"]) // 2]["mu_true"]  # Fig. 7 at one true mu
-            plain = engagement_without_adaptation(args.hardware, scenario, middle)
-            figures += plots.without_adaptation_figure(plain, f"mu={middle}", args.plot, document["V_max"], modes)
-        figures += plots.lyapunov_figures(runs, args.plot)
-        document["figures"] = [str(f) for f in figures]
+        with _figures_into(args.plot) as staging:
+            figures = _draw(args, scenario, document, runs, staging)
+        document["figures"] = [str(args.plot / f.name) for f in figures]
     if args.json:
         sys.stdout.write(json.dumps(document, indent=2) + "\n")
     elif args.experiment == "free-space":

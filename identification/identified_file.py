@@ -6,23 +6,21 @@ logs do not identify keeps the draft's text and gets ``# not identified from the
 Everything else of the draft (other keys, comments, the gains) stays byte for byte. The result is parsed again
 (:func:`seca.derivation.defaults.parse_hardware`) and must hold exactly the identified values. Experiment names in
 comments are outside input: ASCII literals (:mod:`seca.files.escape`). Its first line, the banner with the sha256 of the
-rest (:func:`with_banner`), is how seca knows a file it may replace (:func:`seca_wrote`). The experiments that inform a
-value (:func:`informing_experiments`) are its share of the Fisher information of the weighted Jacobian; the report
-(:mod:`.report`) names them too.
+rest (:func:`with_banner`), is how seca knows a file it may replace (:func:`seca.files.owned.seca_wrote`). The
+experiments that inform a value (:func:`informing_experiments`) are its share of the Fisher information of the
+weighted Jacobian; the report (:mod:`.report`) names them too.
 """
 
 from __future__ import annotations
 
-import hashlib
-import os
 import re
-import stat
 from pathlib import Path
 
 import numpy as np
 
 from seca.derivation.defaults import parse_hardware
 from seca.errors import IdentificationError
+from seca.files import owned
 from seca.files.escape import ascii_literal
 from seca.files.terminal import show
 from seca.hardware.fields import FIELDS
@@ -35,10 +33,10 @@ _KEY = re.compile(r"""^(\s*)([A-Za-z0-9_-]+)(\s*=\s*)("(?:[^"\\]|\\.)*"|'[^']*'|
 TIE_REASONS = {"k_m": "follows motor.k_t by the draft's ratio (k_m = k_t in SI units)",
                "T_static_m": "follows motor.T_coulomb by the draft's ratio T_static / T_coulomb (not fitted apart: "
                              "docs/identify.md)"}
+#: what the banner of the identified file names (seca.files.owned)
+BANNER_WHAT = "identify fit: identified hardware file"
 #: the identified file's first line: seca wrote a file whose first line is this plus the sha256 of the rest
-BANNER = "# seca identify fit: identified hardware file; sha256 of the lines below: "
-#: an existing --out larger than this is never seca's identified file
-MAX_OWN_BYTES = 1 << 20
+BANNER = f"# seca {BANNER_WHAT}{owned.SHA256_TEXT}"
 #: an experiment informs a parameter when it holds at least this share of the parameter's Fisher information
 INFORMS_SHARE = 0.05
 
@@ -79,22 +77,9 @@ def _comment(estimate: Estimate, informs: dict[str, list[str]]) -> str:
 
 
 def with_banner(body: str) -> str:
-    """``body`` under the :data:`BANNER` line holding its sha256: the proof that seca wrote the file."""
-    return BANNER + hashlib.sha256(body.encode("utf-8")).hexdigest() + "\n" + body
-
-
-def seca_wrote(path: Path) -> bool:
-    """True if ``path`` is a regular file whose first line is the banner with the sha256 of the rest (unmodified)."""
-    try:
-        info = os.lstat(path)
-        if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_OWN_BYTES:
-            return False
-        data = Path(path).read_bytes()
-    except OSError:
-        return False
-    first, _, body = data.partition(b"\n")
-    prefix = BANNER.encode("utf-8")
-    return first.startswith(prefix) and first[len(prefix):] == hashlib.sha256(body).hexdigest().encode("ascii")
+    """``body`` under the :data:`BANNER` line holding its sha256 (:func:`seca.files.owned.with_banner`): the proof
+    that seca wrote the file."""
+    return owned.with_banner(body, BANNER_WHAT, Path("identified.toml"))
 
 
 def identified_toml(draft_text: str, result: FitResult, notes: tuple[str, ...] = ()) -> str:

@@ -18,7 +18,7 @@ import numpy as np
 from markupsafe import escape
 from matplotlib import pyplot as plt
 
-from seca.files.escape import ascii_literal, html, md_cell
+from seca.files.escape import ascii_literal, md_cell
 from seca.files.output import MARKER
 
 from .identified_file import TIE_REASONS, _unit, informing_experiments
@@ -108,7 +108,7 @@ def report_markdown(result: FitResult, figures: list[str], notes: tuple[str, ...
 
 
 def _html_table(header: list[str], rows: list[list[str]]) -> str:
-    head = "".join(f"<th>{html(h) if h else ''}</th>" for h in header)
+    head = "".join(f"<th>{_text(h)}</th>" for h in header)  # seca's own words: HTML-escaped, not a literal
     body = "".join("<tr>" + "".join(f"<td>{_text(c)}</td>" for c in row) + "</tr>" for row in rows)
     return f"<table><tr>{head}</tr>{body}</table>"
 

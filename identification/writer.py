@@ -13,9 +13,10 @@ from pathlib import Path
 
 from seca.errors import IdentificationError
 from seca.files.output import MARKER, OutputError, check_output_folder, write_file_atomically, write_folder
+from seca.files.owned import seca_wrote
 from seca.files.terminal import show
 
-from .identified_file import identified_toml, seca_wrote
+from .identified_file import identified_toml
 from .report import report_files
 from .result import FitResult
 

@@ -288,6 +288,7 @@ def test_the_report_goes_to_its_folder_escaped(tmp_path: Path) -> None:
     html_text = (tmp_path / "report" / "report.html").read_text(encoding="utf-8")
     markdown = (tmp_path / "report" / "report.md").read_text(encoding="utf-8")
     assert "<script>" not in html_text and "\\x3cscript\\x3e" in html_text
+    assert "<th>estimate (1 sigma)</th>" in html_text  # seca's own headers as written (was estimate \\x281 sigma\\x29)
     assert "<script>" not in markdown and "\n# x" not in markdown
     assert parse_hardware(out.read_text(encoding="utf-8"), "identified.toml")["R_m"] == pytest.approx(0.72)
 

@@ -17,10 +17,11 @@ import pytest
 from seca.derivation.defaults import load_hardware
 from seca.errors import IdentificationError
 from seca.files import paths
+from seca.files.owned import seca_wrote
 from seca.identification import fit as fit_module
 from seca.identification.estimator import Fit
 from seca.identification.fit import MISFIT_NOTE, check_plan_draft, misfits, run_fit, summarize
-from seca.identification.identified_file import BANNER, identified_toml, seca_wrote
+from seca.identification.identified_file import BANNER, identified_toml
 from seca.identification.model import FIT_KEYS
 from seca.identification.uncertainty import covariance
 
