@@ -146,3 +146,22 @@ def test_the_trust_of_scheduler_is_in_help() -> None:
                           check=True)
     text = " ".join(done.stdout.split())
     assert "trusted fully" in text and "--tls-ca-file" in text
+
+
+def test_a_tls_scheduler_is_reached_with_the_three_files(tmp_path: Path) -> None:
+    """``--scheduler tls://... --tls-ca-file --tls-cert --tls-key``: seca connects to a TLS cluster with PEM files
+    and runs a task there; without the files the same address is refused before any connection."""
+    from distributed.security import Security
+
+    security = Security.temporary()
+    files = {"ca.pem": security.tls_ca_file, "cert.pem": security.tls_client_cert, "key.pem": security.tls_client_key}
+    for name, text in files.items():
+        (tmp_path / name).write_text(text, encoding="utf-8")
+    tls = check_tls_files(tmp_path / "ca.pem", tmp_path / "cert.pem", tmp_path / "key.pem")
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, host="127.0.0.1", protocol="tls://",
+                      security=security, dashboard_address=None, silence_logs=logging.ERROR) as secured:
+        address = secured.scheduler_address
+        with dask_client(1, address, tls) as client:
+            assert client.submit(lambda x: 2 * x, 21).result(timeout=30) == 42
+        with pytest.raises(OptionError, match="tls:// together with"), dask_client(1, address):
+            pass
