@@ -27,6 +27,21 @@ def _monitor_line(summary: dict) -> str:
             + (f"; violations: {causes}" if causes else ""))
 
 
+def _driveline_line(metrics: dict) -> str:
+    """The clutch engineer's numbers of a run with a driveline, one line."""
+    def number(key: str, unit: str, digits: str = ".3g") -> str:
+        value = metrics[key]
+        return "-" if value is None else f"{value:{digits}} {unit}"
+
+    lock = ("no lock-up within the run" if metrics["engagement_time_s"] is None else
+            f"lock-up after {number('engagement_time_s', 's')}, slip rate there "
+            f"{number('slip_rate_at_lockup_rad_s2', 'rad/s^2')}, jerk {number('lockup_jerk_rad_s3', 'rad/s^3')}")
+    return (f"torque in slip {number('torque_error_rms_percent', '%', '.1f')} rms, "
+            f"{number('torque_error_max_percent', '%', '.1f')} max, offset "
+            f"{number('torque_offset_percent', '%', '+.1f')} of the request; {lock}; dissipated "
+            f"{number('dissipated_energy_J', 'J', '.0f')}")
+
+
 def _print_tuning(document: dict) -> None:
     procedure = document["procedure"]
     print(f"seca simulate tune: {show(Path(document['hardware']).name)}, gains in {show(document['gains_file'])}")
@@ -135,4 +150,6 @@ def run(args: argparse.Namespace) -> int:
                       f"widens what is; docs/simulation.md)")
             if "monitor" in row:
                 print(f"    monitor: {_monitor_line(row['monitor'])}")
+            if "driveline" in row:
+                print(f"    driveline: {_driveline_line(row['driveline'])}")
     return 0

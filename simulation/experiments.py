@@ -18,10 +18,12 @@ import numpy as np
 
 from seca.simulation.backends import Backend
 from seca.simulation.baselines import FREE_SPACE_CONTROLLERS, VARIANTS, make_controller
+from seca.simulation.driveline import DrivelineLog, driveline_settings, make_driveline, transmitted_mu
 from seca.simulation.faults import fault_injection
 from seca.simulation.loop import Run, closed_loop
 from seca.simulation.metrics import (
     IDENTIFIABLE_BAND_FRACTION,
+    driveline_metrics,
     engagement_metrics,
     free_space_metrics,
     mu_settling_time,
@@ -111,6 +113,7 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
     for mu in mus:  # refuse before the first run, not after the others
         force_target(backend, traj, mu, scenario_path.name)
     plant_effects(backend.params, scenario.get("plant", {}), scenario_path.name)
+    shafts = driveline_settings(scenario["driveline"], scenario_path.name) if "driveline" in scenario else None
     runs = {}
     rows = []
     for mu in mus:
@@ -140,6 +143,9 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
             "friction_band_fraction": in_band,
             "mu_identifiable": in_band <= IDENTIFIABLE_BAND_FRACTION,
             **({"monitor": watcher.summary(run.time)} if watcher is not None else {}),
+            **({"driveline": driveline_metrics(run, float(mu), backend.params.R_c, shafts["friction_surfaces"],
+                                               traj["engage_start"], traj["reference_bandwidth"])}
+               if shafts is not None else {}),
         })
     document = {"scenario": str(scenario_path), "hardware": str(hardware), "backend": backend_kind,
                 "V_max": float(backend.params.V_max), "runs": rows}
@@ -174,6 +180,8 @@ def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
     controller = backend.controller(variant)  # "smc": the paper's Fig. 7, without adaptation
     clutch = clutch_settings(effects)
     heat = [0.0]  # J dissipated in the clutch so far
+    driveline = None if "driveline" not in scenario else make_driveline(scenario["driveline"], p.R_c)
+    shafts = DrivelineLog(n) if driveline is not None else None
 
     def clutch_state(k: int, plant_now: Plant) -> float:
         """The true mu at t_k: the slip speed's linear profile over ENGAGE and the lining's adiabatic heating
@@ -185,6 +193,20 @@ def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
                                       clutch["slip_speed_reference"], clutch["mu_temperature_gradient"])
         plant_now.set("mu", mu_now)
         heat[0] += mu_now * p.R_c * plant_now.normal_force * slip * p.T_s
+        return mu_now
+
+    def driveline_state(k: int, plant_now: Plant) -> float:
+        """With a ``[driveline]``: the slip is the shafts' (D1)-(D6), mu(slip, T) of the lining heated by what
+        the pack dissipated; the wedge feels the friction the pack transmits, mu_eff = |T_c| / (n R_c F_n) (mu in
+        slip, less when locked and carrying less than its capacity), the previous sample's."""
+        assert driveline is not None and shafts is not None
+        temperature = 25.0 + driveline.energy.clutch / clutch["clutch_heat_capacity"]
+        mu_now = friction_coefficient(mu, abs(driveline.slip), temperature, clutch["mu_slip_gradient"],
+                                      clutch["slip_speed_reference"], clutch["mu_temperature_gradient"])
+        force = plant_now.normal_force
+        plant_now.set("mu", transmitted_mu(driveline, mu_now, force))
+        driveline.advance(force, mu_now, p.T_s)
+        shafts.record(k, driveline, mu_now)
         return mu_now
 
     wn = traj["reference_bandwidth"]
@@ -207,7 +229,11 @@ def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
         filtered[2] = accel
         return float(filtered[0]), float(filtered[1]), float(filtered[2])
 
-    return closed_loop(backend, plant, controller, t, t, t, t, scenario.get("disturbance", {}),
-                       f"engagement mu={mu}", force_desired=force, engage_at=traj["engage_start"],
-                       slip_ready_at=traj["approach_end"], reference_update=reference, monitor=monitor,
-                       plant_update=clutch_state, fault=fault_injection(scenario.get("fault")))
+    run = closed_loop(backend, plant, controller, t, t, t, t, scenario.get("disturbance", {}),
+                      f"engagement mu={mu}", force_desired=force, engage_at=traj["engage_start"],
+                      slip_ready_at=traj["approach_end"], reference_update=reference, monitor=monitor,
+                      plant_update=clutch_state if driveline is None else driveline_state,
+                      fault=fault_injection(scenario.get("fault")))
+    if shafts is not None:
+        run.driveline = shafts.arrays()
+    return run

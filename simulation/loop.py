@@ -44,6 +44,7 @@ class Run:
     winding_temperature: np.ndarray | None = None  # T_w(t_k), deg C
     mu_true: np.ndarray | None = None  # the clutch's true mu over the run (slip speed, temperature)
     stroke_per_motor_angle: float = 0.0  # beta / N_g (m/rad): the motor angle as stroke, rigid gear train
+    driveline: dict[str, np.ndarray] | None = None  # the shafts of a [driveline] scenario (simulation.driveline)
 
     @property
     def stroke_error(self) -> np.ndarray:

@@ -78,3 +78,51 @@ def engagement_metrics(run: Run, mu: float, clutch_radius: float, engaged: np.nd
 def mu_settling_time(run: Run, mu: float, start: float) -> float | None:
     """Time after ENGAGE from which mu_hat stays within 5 % of the true mu (None if it does not)."""
     return _time_to_stay_inside(run.time, np.abs(run.mu_hat - mu) > 0.05 * mu, start, np.inf)
+
+
+#: after ENGAGE, the clutch torque is judged from when the reference filter (2nd order, critically damped at
+#: reference_bandwidth w_n) has settled to 1 %: about 6.6 / w_n
+FILTER_SETTLING = 6.6
+#: the lock-up jerk is the peak |d a_out / dt| from this long before lock-up to this long after it (s)
+JERK_WINDOW = (0.02, 0.5)
+
+
+def lockup_index(driveline: dict[str, np.ndarray], time: np.ndarray, start: float) -> int | None:
+    """The first sample after ``start`` from which the pack stays locked to the end; None if it does not."""
+    locked = (driveline["locked"] > 0.5) & (time >= start)
+    unlocked_after = np.flatnonzero(~locked & (time >= start))
+    if not locked.any():
+        return None
+    first = int(np.flatnonzero(locked)[0]) if len(unlocked_after) == 0 else int(unlocked_after[-1]) + 1
+    return first if first < len(time) else None
+
+
+def driveline_metrics(run: Run, mu: float, clutch_radius: float, surfaces: float, engage_start: float,
+                      bandwidth: float) -> dict[str, Any]:
+    """What a clutch engineer measures on a run with a driveline: the clutch torque in slip against the requested
+    T_d = n mu R_c F_nd (rms, max and the static offset, % of the request), from the reference's settling after
+    ENGAGE to lock-up; the engagement time (ENGAGE to lock-up), the slip speed's rate at lock-up, the lock-up
+    jerk (peak |d a_out/dt| of the output side, rad/s^3) and the energy the lining dissipated (J)."""
+    shafts = run.driveline
+    assert shafts is not None
+    time, step = run.time, float(run.time[1] - run.time[0])
+    lock = lockup_index(shafts, time, engage_start)
+    end = len(time) if lock is None else lock
+    judged = (time >= engage_start + FILTER_SETTLING / bandwidth) & (np.arange(len(time)) < end)
+    requested = surfaces * mu * clutch_radius * run.force_desired
+    error = shafts["clutch_torque"] - requested
+    scale = float(np.mean(np.abs(requested[judged]))) if judged.any() else float("nan")
+    jerk = np.gradient(shafts["output_acceleration"], step)
+    if lock is not None:
+        window = (time >= time[lock] - JERK_WINDOW[0]) & (time <= time[lock] + JERK_WINDOW[1])
+        rate = (shafts["slip"][max(lock - 1, 0)] - shafts["slip"][max(lock - 11, 0)]) / (10 * step)
+    return {
+        "torque_error_rms_percent": float(100 * np.sqrt(np.mean(error[judged] ** 2)) / scale) if judged.any()
+        else None,
+        "torque_error_max_percent": float(100 * np.max(np.abs(error[judged])) / scale) if judged.any() else None,
+        "torque_offset_percent": float(100 * np.mean(error[judged]) / scale) if judged.any() else None,
+        "engagement_time_s": None if lock is None else float(time[lock] - engage_start),
+        "slip_rate_at_lockup_rad_s2": None if lock is None else float(rate),
+        "lockup_jerk_rad_s3": None if lock is None else float(np.max(np.abs(jerk[window]))),
+        "dissipated_energy_J": float(shafts["dissipated_energy"][-1]),
+    }
