@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from seca.audit.runner import audit_file, dumps, not_proved
@@ -12,14 +13,29 @@ from seca.files.output import write_file_atomically
 from seca.files.owned import check_own_file, with_banner
 from seca.files.terminal import show
 
+#: what the report's banner names (seca.files.owned)
+REPORT_KIND = "audit report"
+
+
+def _check_report(args: argparse.Namespace) -> None:
+    """``--report``: never the hardware file, never a file seca did not write as an audit report (unless
+    ``--force``)."""
+    def refuse(rule: str, detail: str) -> OptionError:
+        return OptionError(f"--report {show(args.report)}", rule, detail)
+
+    if os.path.lexists(args.report) and os.path.lexists(args.hardware) and os.path.samefile(args.report,
+                                                                                              args.hardware):
+        raise refuse("not the --hardware file", "the report would replace the hardware file it audits")
+    check_own_file(args.report, args.force, refuse, REPORT_KIND)
+
 
 def run(args: argparse.Namespace) -> int:
     if args.report is not None:  # before the audit runs: a user's file is never replaced
-        check_own_file(args.report, args.force, lambda rule, detail: OptionError(
-            f"--report {show(args.report)}", rule, detail))
+        _check_report(args)
     result = audit_file(args.hardware)
     if args.report is not None:
-        text = with_banner(render_report(result, args.report), "audit report", args.report)
+        text = with_banner(render_report(result, args.report), REPORT_KIND, args.report)
+        _check_report(args)  # again: the file may have been made or edited during the audit
         write_file_atomically(args.report, text.encode("utf-8"))
     if args.json:
         sys.stdout.write(dumps(result))

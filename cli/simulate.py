@@ -12,7 +12,7 @@ from pathlib import Path
 
 from seca.errors import OptionError
 from seca.files import paths
-from seca.files.output import check_output_folder, write_folder
+from seca.files.output import MARKER, check_output_folder, folder_manifest, write_folder
 from seca.files.terminal import show
 from seca.simulation import plots, tuning
 from seca.simulation.experiments import engagement, engagement_without_adaptation, free_space
@@ -61,10 +61,14 @@ def _print_tuning(document: dict) -> None:
             print(f"  warning: no gains of {name} met the bandwidth and voltage bounds; its defaults are reported")
 
 
+#: the manifest kind of a --plot folder
+FIGURES_KIND = "simulate-figures"
+
+
 def _check_plot_folder(args: argparse.Namespace) -> None:
     """``--plot DIR`` is an output folder: new, empty or seca's own, checked before anything is simulated."""
     if args.plot is not None:
-        check_output_folder(args.plot)
+        check_output_folder(args.plot, kind=FIGURES_KIND)
 
 
 @contextlib.contextmanager
@@ -74,7 +78,8 @@ def _figures_into(folder: Path) -> Iterator[Path]:
     with tempfile.TemporaryDirectory(prefix="seca-figures-") as staging:
         yield Path(staging)
         files = {path.name: path.read_bytes() for path in sorted(Path(staging).iterdir())}
-    write_folder(folder, files)
+    check_output_folder(folder, kind=FIGURES_KIND)  # again: another command may have written there meanwhile
+    write_folder(folder, {**files, MARKER: folder_manifest(files, FIGURES_KIND)})
 
 
 def _draw(args: argparse.Namespace, scenario: Path, document: dict, runs: object, folder: Path) -> list[Path]:

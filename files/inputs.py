@@ -10,7 +10,8 @@ file, ``refuse(rule, detail)``):
 - at most a stated **size** (at most ``limit + 1`` bytes are read, whatever the file holds);
 - **UTF-8** text for the text formats;
 - a **TOML or JSON document** whose arrays and tables are nested at most :data:`MAX_NESTING` deep (the parsers
-  recurse: a 30000-deep array fits in 64 KiB and was a 3000-line RecursionError traceback).
+  recurse: a 30000-deep array fits in 64 KiB and was a 3000-line RecursionError traceback) and whose integers fit
+  64 bits.
 """
 
 from __future__ import annotations
@@ -85,12 +86,15 @@ def input_text(data: bytes, refuse: Refuse, what: str = "the file") -> str:
         raise refuse("UTF-8", f"{what} is not UTF-8 text (byte {exc.start})") from None
 
 
-def check_nesting(document: Any, refuse: Refuse) -> Any:
-    """``document`` if its arrays and tables (lists and dicts) nest at most :data:`MAX_NESTING` deep; walked
-    without recursion."""
+def check_nesting(document: Any, refuse: Refuse, integers: bool = False) -> Any:
+    """``document`` if its arrays and tables (lists and dicts) nest at most :data:`MAX_NESTING` deep and, with
+    ``integers``, its integers fit 64 bits (TOML's own limit; a 400-digit integer was an OverflowError where a
+    rule turned it into a float); walked without recursion."""
     stack = [(document, 0)]
     while stack:
         value, depth = stack.pop()
+        if integers and isinstance(value, int) and not isinstance(value, bool) and not -(2**63) <= value < 2**63:
+            raise refuse("a 64-bit integer", f"an integer of {value.bit_length()} bits")
         if isinstance(value, dict | list):
             if depth >= MAX_NESTING:
                 raise refuse("nesting", f"arrays and tables nested more than {MAX_NESTING} deep")
@@ -106,7 +110,7 @@ def parse_toml(text: str, refuse: Refuse) -> dict[str, Any]:
         raise refuse("TOML syntax", f"arrays or tables nested too deeply (at most {MAX_NESTING})") from None
     except ValueError as exc:  # a TOMLDecodeError, or an integer of more than 4300 digits
         raise refuse("TOML syntax", str(exc)[:200]) from None
-    return check_nesting(document, refuse)
+    return check_nesting(document, refuse, integers=True)
 
 
 def parse_json(text: str, refuse: Refuse) -> Any:
@@ -117,7 +121,7 @@ def parse_json(text: str, refuse: Refuse) -> Any:
         raise refuse("JSON", f"arrays or objects nested too deeply (at most {MAX_NESTING})") from None
     except ValueError as exc:
         raise refuse("JSON", f"not a JSON document ({str(exc)[:120]})") from None
-    return check_nesting(document, refuse)
+    return check_nesting(document, refuse, integers=True)
 
 
 def read_toml(path: str | Path, limit: int, refuse: Refuse, what: str = "the file",

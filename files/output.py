@@ -166,13 +166,17 @@ def _protected(out_dir: Path) -> str | None:
     return None
 
 
-def check_output_folder(out_dir: Path, force: bool = False) -> None:
-    """Raise :class:`OutputError` unless ``out_dir`` may be replaced (see the module's rules).
+def check_output_folder(out_dir: Path, force: bool = False, kind: str | None = None) -> None:
+    """Raise :class:`OutputError` unless ``out_dir`` may be replaced (see the module's rules); with ``kind``, a
+    folder of another seca command (its manifest's ``kind`` another: a sweep's chunks, a plan) is refused too
+    (unless ``force``): one command never replaces another's output.
 
     Checked under the parent folder's lock when the parent exists: a concurrent run's swap would otherwise show a
     mix of its old and new files to the check (which then calls them modified).
     """
     out_dir = Path(out_dir).absolute()
+    if kind is not None and not force:
+        _check_kind(out_dir, kind)
     if not out_dir.parent.is_dir() or os.path.islink(out_dir.parent):
         _check_unlocked(out_dir, force)
         return
@@ -181,6 +185,26 @@ def check_output_folder(out_dir: Path, force: bool = False) -> None:
             _check_unlocked(out_dir, force)
     except OSError as exc:  # the parent cannot be opened for the lock
         raise OutputError(f"{show(out_dir.parent)}: cannot lock the folder: {exc.strerror or exc}") from None
+
+
+def _check_kind(out_dir: Path, kind: str) -> None:
+    """A seca output folder of another kind than ``kind`` is refused (an empty or missing folder is not)."""
+    if read_manifest(out_dir) is None:
+        return
+    try:
+        theirs = json.loads((out_dir / MARKER).read_bytes()).get("kind")
+    except (OSError, ValueError, AttributeError):
+        theirs = None
+    if theirs != kind:
+        shown_kind = show(theirs)[:40] if isinstance(theirs, str) else "another"
+        raise OutputError(f"{show(out_dir)}: holds the output of another seca command ({shown_kind}, not {kind}); "
+                          "refusing to replace it (choose another folder, or --force)")
+
+
+def folder_manifest(files: dict[str, bytes], kind: str) -> bytes:
+    """The ``manifest.json`` of an output folder of ``kind`` holding ``files``: each file's sha256."""
+    listed = {name: hashlib.sha256(data).hexdigest() for name, data in sorted(files.items()) if name != MARKER}
+    return (json.dumps({"generator": "seca", "kind": kind, "files": listed}, indent=2) + "\n").encode("utf-8")
 
 
 def _check_unlocked(out_dir: Path, force: bool) -> None:

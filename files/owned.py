@@ -43,9 +43,10 @@ def with_banner(body: str, what: str, path: Path) -> str:
     return f"{opening}seca {what}{SHA256_TEXT}{digest}{closing}\n{body}"
 
 
-def seca_wrote(path: Path) -> bool:
+def seca_wrote(path: Path, what: str | None = None) -> bool:
     """True if ``path`` is a regular file (not a symlink) whose first line is a seca banner holding the sha256 of
-    the rest, unmodified."""
+    the rest, unmodified; with ``what``, a banner naming that kind of file (an audit report never replaces an
+    identified hardware file)."""
     try:
         data = read_regular_file(path, MAX_OWN_BYTES, follow_symlinks=False)
     except (OSError, NotRegularFileError):
@@ -56,17 +57,21 @@ def seca_wrote(path: Path) -> bool:
     match = _BANNER.fullmatch(first)
     if match is None or (match.group(1) == b"<!-- ") != (match.group(3) is not None):
         return False
+    if what is not None and not first.startswith(match.group(1) + f"seca {what}{SHA256_TEXT}".encode("ascii")):
+        return False
     return match.group(2) == hashlib.sha256(body).hexdigest().encode("ascii")
 
 
-def check_own_file(path: Path, force: bool, refuse: Callable[[str, str], Exception]) -> None:
-    """Refuse (``refuse(rule, detail)``) before anything is computed: ``path`` a folder, a symlink or another
-    non-regular file (always), or an existing file seca did not write (unless ``force``)."""
+def check_own_file(path: Path, force: bool, refuse: Callable[[str, str], Exception], what: str | None = None) -> None:
+    """Refuse (``refuse(rule, detail)``) before anything is computed, and again just before writing: ``path`` a
+    folder, a symlink or another non-regular file (always), or an existing file seca did not write as ``what``
+    (unless ``force``)."""
     if not os.path.lexists(path):
         return
     if not stat.S_ISREG(os.lstat(path).st_mode):
         raise refuse("a new file or a regular file seca wrote", "it is a folder, a symlink or not a regular file")
-    if not force and not seca_wrote(path):
+    if not force and not seca_wrote(path, what):
+        kind = f"seca's {what} banner" if what else "seca's banner"
         raise refuse("a new file or a file seca wrote",
-                     "it exists and its first line is not seca's banner with the sha256 of the rest (a user's or an "
-                     "edited file); choose a new name, or --force")
+                     f"it exists and its first line is not {kind} with the sha256 of the rest (a user's file, an "
+                     "edited one or another command's output); choose a new name, or --force")

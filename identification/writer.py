@@ -16,7 +16,7 @@ from seca.files.output import MARKER, OutputError, check_output_folder, write_fi
 from seca.files.owned import seca_wrote
 from seca.files.terminal import show
 
-from .identified_file import identified_toml
+from .identified_file import BANNER_WHAT, identified_toml
 from .report import report_files
 from .result import FitResult
 
@@ -47,7 +47,7 @@ def check_targets(out: Path, report: Path, draft: Path, logs: Path, force: bool 
         if os.path.islink(out) or not out.is_file():
             raise IdentificationError(f"--out {show(out)}", "a new file or a regular file seca wrote",
                                       "it is a folder, a symlink or not a regular file")
-        if not force and not seca_wrote(out):
+        if not force and not seca_wrote(out, BANNER_WHAT):
             raise IdentificationError(f"--out {show(out)}", "a new file or an identified file seca wrote",
                                       "it exists and its first line is not seca's banner with the sha256 of the rest "
                                       "(a user's or an edited file); choose a new name, or --force")

@@ -25,10 +25,13 @@ import tempfile
 from pathlib import Path
 from types import ModuleType
 
+from seca.errors import HardwareError
+from seca.files.inputs import read_input
 from seca.files.output import MARKER, folder_lock, read_manifest
 from seca.files.private import cache_directory, is_private_directory, is_private_file
 from seca.files.sources import update_with_sources
 from seca.files.terminal import show
+from seca.hardware.file import MAX_FILE_BYTES
 from seca.pipeline.generate import generate_files
 
 VARIANT_CODES = {"asmc_dob": 0, "asmc": 1, "smc": 2, "pd": 3}
@@ -188,9 +191,20 @@ def _private_temporary(key: str, hardware_path: Path, hardware_bytes: bytes, pre
     return _PRIVATE_FOLDERS[key]
 
 
+def hardware_file_bytes(path: Path) -> bytes:
+    """The hardware file's bytes by the rules of every input file (:mod:`seca.files.inputs`): a regular file of at
+    most the hardware file's size limit (a FIFO or /dev/zero refused in one line, never waited on or read on)."""
+    shown = show(path)
+
+    def refuse(rule: str, detail: str) -> HardwareError:
+        return HardwareError(shown, rule, detail)
+
+    return read_input(path, MAX_FILE_BYTES, refuse, "the hardware file")
+
+
 def generated_folder(hardware_path: Path, precision: str = "double") -> Path:
     """A verified generation of ``hardware_path``: the user's cache entry (regenerated when it fails a check)."""
-    hardware_bytes = Path(hardware_path).read_bytes()
+    hardware_bytes = hardware_file_bytes(hardware_path)
     key = cache_key(hardware_bytes, precision)
     if key in _PRIVATE_FOLDERS:
         return _PRIVATE_FOLDERS[key]

@@ -43,13 +43,13 @@ from scipy.optimize import minimize
 from scipy.stats import qmc
 
 from seca.errors import HardwareError, ScenarioError
-from seca.files.inputs import read_json
+from seca.files.inputs import read_input, read_json
 from seca.files.terminal import show
-from seca.simulation.backends import Backend
+from seca.simulation.backends import Backend, hardware_file_bytes
 from seca.simulation.baselines import FREE_SPACE_CONTROLLERS
 from seca.simulation.experiments import simulate_free_space
 from seca.simulation.metrics import free_space_metrics
-from seca.simulation.scenario import load_scenario, move_height
+from seca.simulation.scenario import MAX_SCENARIO_BYTES, load_scenario, move_height
 
 #: the gains each controller tunes (its own), by multiplier name
 SEARCH_SPACE: dict[str, tuple[str, ...]] = {
@@ -299,8 +299,9 @@ def _digest(data: bytes) -> str:
 
 def file_key(hardware: Path, scenario_path: Path, controllers: tuple[str, ...]) -> dict[str, Any]:
     """What a cached gains file must match to be reused: hardware and scenario bytes, the controllers."""
-    return {"hardware_sha256": _digest(Path(hardware).read_bytes()),
-            "scenario_sha256": _digest(Path(scenario_path).read_bytes()), "controllers": list(controllers),
+    return {"hardware_sha256": _digest(hardware_file_bytes(Path(hardware))),
+            "scenario_sha256": _digest(read_input(scenario_path, MAX_SCENARIO_BYTES, lambda rule, detail: ScenarioError(
+                show(scenario_path), rule, detail), "the scenario file")), "controllers": list(controllers),
             "procedure_sha256": _digest(Path(__file__).read_bytes())}
 
 

@@ -12,16 +12,16 @@ from typing import Any
 
 import numpy as np
 
-from seca.errors import AuditFailedError, HardwareError
+from seca.errors import AuditFailedError, HardwareError, ScenarioError
 from seca.simulation.backends import Backend
 from seca.simulation.batch.engagement import batch_engagement
 from seca.simulation.batch.free_space import batch_free_space
-from seca.simulation.batch.params import unit_params
+from seca.simulation.batch.params import module_view, unit_params
 from seca.simulation.batch.rows import engagement_row, prefixed, refused_row, unit_columns
 from seca.simulation.batch.units import nominal_backend, physical, single_unit_hardware
 from seca.simulation.experiments import simulate_engagement, simulate_free_space
 from seca.simulation.metrics import free_space_metrics
-from seca.simulation.scenario import move_height
+from seca.simulation.scenario import force_target, move_height
 from seca.simulation.sweep.file import SweepSpec, draw_unit
 
 
@@ -65,6 +65,8 @@ def run_units_loop(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndar
                 if not physical(spec, draw_unit(spec, int(index)), scenarios):
                     raise HardwareError("tolerances", "x > 0", "a drawn parameter changed its sign")
                 backend = _unit_backend(spec, text, nominal, Path(folder))
+                if not _setup_possible(backend.module, backend.params, scenarios):
+                    raise HardwareError("tolerances", "a unit its scenarios can run on", "an end-of-line reject")
             except _refusals():
                 rows.append(refused_row(spec))
                 continue
@@ -91,7 +93,8 @@ def run_units(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndarray]:
             if not physical(spec, draw_unit(spec, int(index)), scenarios):
                 params.append(None)
             else:
-                params.append(unit_params(module, text, spec.audit) if spec.calibrated else backend.params)
+                unit = unit_params(module, text, spec.audit) if spec.calibrated else backend.params
+                params.append(unit if _setup_possible(module, unit, scenarios) else None)
         except _refusals():
             params.append(None)
     good = [i for i, p in enumerate(params) if p is not None]
@@ -107,6 +110,23 @@ def run_units(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndarray]:
         for i, result in zip(good, results, strict=True):
             rows[i].update(prefixed("engagement", result))
     return unit_columns(spec, indices, rows)
+
+
+def _setup_possible(module: Any, params: Any, scenarios: dict[str, dict[str, Any]]) -> bool:
+    """Whether the unit's scenarios can run on its controller's parameters: the free-space move inside the unit's
+    free stroke (:func:`move_height`, the unit's kiss point in per_unit mode), the engagement's force within what
+    its actuator reaches (:func:`force_target`). A unit that breaks one is a refused unit (an end-of-line
+    reject), never a failed chunk."""
+    view = module_view(module, params)
+    try:
+        if "free_space" in scenarios:
+            move_height(params, scenarios["free_space"]["trajectory"])
+        if "engagement" in scenarios:
+            document = scenarios["engagement"]
+            force_target(view, document["trajectory"], float(document["truth"]["mu"][0]))
+    except ScenarioError:
+        return False
+    return True
 
 
 def _refusals() -> tuple[type[Exception], ...]:

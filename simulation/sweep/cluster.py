@@ -6,7 +6,8 @@ Dask moves pickles: whoever can submit a task to a scheduler runs code as the us
   mutual TLS with a key and a self-signed certificate made for this run in memory
   (:meth:`distributed.security.Security.temporary`): a local process that finds the port and does not hold this
   run's certificate cannot connect, let alone submit a task (tests/trust/test_sweep_cluster.py); it has one thread
-  per worker process, no dashboard, and logs errors only;
+  per worker process, HTTP servers without routes, a private scratch folder, workers that ignore a terminal's
+  Ctrl-C (seca stops them), and no log lines below CRITICAL (a failure is seca's one line);
 - an existing scheduler (``--scheduler tcp://host:8786``, or ``tls://`` with :class:`TlsFiles`) is trusted fully:
   seca sends it pickles and unpickles what it sends back. It is used as it is and left running; one that does not
   answer within :data:`SCHEDULER_TIMEOUT_S`, or answers with something that is not Dask, is one line.
@@ -18,12 +19,15 @@ import contextlib
 import logging
 import os
 import re
+import signal
+import tempfile
 import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import dask
 from distributed import Client, LocalCluster
 from distributed.security import Security
 
@@ -94,10 +98,14 @@ def dask_client(workers: int, scheduler: str | None, tls: TlsFiles | None = None
             client.close()
         return
     security = Security.temporary()  # this run's key and certificate, in memory only
-    with _quiet_dask():
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               protocol="tls://", security=security, dashboard_address=None,
-                               silence_logs=logging.ERROR)
+    with _quiet_dask(), tempfile.TemporaryDirectory(prefix="seca-dask-") as scratch:
+        # the HTTP servers Dask starts on every node (health, metrics, call stacks) serve no route; the workers'
+        # scratch space is a private folder of this run (mkdtemp: 0700), not the shared /tmp/dask-scratch-space
+        with dask.config.set({"distributed.scheduler.http.routes": [], "distributed.worker.http.routes": []}), \
+                _workers_ignore_ctrl_c():
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                   protocol="tls://", security=security, dashboard_address="127.0.0.1:0",
+                                   silence_logs=logging.CRITICAL, local_directory=scratch)
         try:
             with Client(cluster, security=security) as client:
                 yield client
@@ -142,12 +150,29 @@ def _failure(error: BaseException | None) -> str:
 
 
 @contextlib.contextmanager
+def _workers_ignore_ctrl_c() -> Iterator[None]:
+    """SIGINT ignored while the worker processes start, so that they inherit it ignored (Python keeps an ignored
+    SIGINT): a terminal's Ctrl-C, sent to the whole process group, stops seca (one line) and seca stops the
+    workers, instead of each worker printing its own KeyboardInterrupt traceback. Restored before the run."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextlib.contextmanager
 def _quiet_dask() -> Iterator[None]:
-    """Only errors from distributed's loggers in this process (start-up and shut-down chatter stays out)."""
+    """Nothing below CRITICAL from distributed's loggers in this process and the workers: a failed task reaches
+    seca as its exception (one line, exit 2), a lost connection or an interrupt as one line; the cluster's own
+    ERROR records (a task's traceback, the keys an interrupted run forgot) would only repeat them in many lines."""
     loggers = [logging.getLogger(name) for name in ("distributed", "tornado", "asyncio")]
     levels = [logger.level for logger in loggers]
     for logger in loggers:
-        logger.setLevel(logging.ERROR)
+        logger.setLevel(logging.CRITICAL)
     try:
         yield
     finally:

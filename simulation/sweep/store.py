@@ -291,8 +291,9 @@ def _check_columns(where: str, part: Any, first: Any) -> None:
             raise OutputError(f"{where}: not a chunk of this sweep: its columns are numbers and booleans, column "
                               f"{show(name)[:40]} holds {show(kind)[:40]}; delete it and rerun the same command")
     if first is not None and part.schema.remove_metadata() != first.schema.remove_metadata():
-        raise OutputError(f"{where}: not a chunk of this sweep: its columns differ from the first chunk's; delete it "
-                          "and rerun the same command")
+        raise OutputError(f"{where}: its columns differ from those of {chunk_name(0)}: one of the two is not this "
+                          "sweep's (the columns of a chunk seca computes follow from the sweep file); delete both and "
+                          "rerun the same command")
 
 
 def _check_identity_of_chunk(where: str, parquet: Any, folder: SweepFolder, index: int,
@@ -304,7 +305,7 @@ def _check_identity_of_chunk(where: str, parquet: Any, folder: SweepFolder, inde
     metadata = parquet.schema_arrow.metadata or {}
     try:
         recorded = json.loads(metadata.get(b"seca.sweep", b"null"))
-    except ValueError:
+    except (ValueError, RecursionError):  # not JSON, or nested past the parser's depth: not seca's metadata
         recorded = None
     expected = {**folder.identity.as_json(), "chunk": index, "units": list(chunk)}
     if recorded != expected:

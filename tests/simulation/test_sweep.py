@@ -522,3 +522,25 @@ def test_a_second_run_into_the_folder_is_refused_before_it_touches_the_first(tmp
     first = run(sweep_file, spec, out, chunk_size=5, on_chunk=second_run)
     assert seen == [True]
     assert sorted(first.computed) == [0, 1, 2, 3, 4] and len(first.table["unit"]) == 23
+
+
+def test_ctrl_c_in_a_terminal_is_one_line_though_the_workers_get_it_too(real_sweep: Path, tmp_path: Path) -> None:
+    """A terminal sends SIGINT to the whole process group, the cluster's worker processes included: seca prints
+    one line and exits 130; the workers, started with SIGINT ignored, print no traceback of their own."""
+    import signal
+    import subprocess
+    import time
+
+    from seca_command import seca_executable
+
+    out = tmp_path / "out"
+    process = subprocess.Popen([seca_executable(), "sweep", str(real_sweep), "--out", str(out), "--workers", "2",
+                                "--chunk-size", "2", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not list((out / "chunks").glob("chunk-*.parquet")):
+        time.sleep(0.2)
+    os.killpg(process.pid, signal.SIGINT)
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, stderr[-2000:]
+    assert "Traceback" not in stderr and len(stderr.strip().splitlines()) == 1, stderr[-2000:]

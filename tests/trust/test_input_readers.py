@@ -297,3 +297,18 @@ def test_a_fifo_drive_toml_is_refused_by_identify_fit(plan_folder: Path, tmp_pat
     with pytest.raises(InputError, match="regular file"):
         read_drive(folder, 12.0)
     assert json.loads((folder / "plan.json").read_text())
+
+
+@pytest.mark.parametrize(("name", "text"), [
+    ("sweep", 'hardware = "x.toml"\nsamples = 10\nseed = 1\n[tolerances.k_p]\ndistribution = "normal"\nsigma = 1'
+              + "0" * 400 + "\n"),
+    ("plan.json", '{"format": "seca-identify-plan", "V_max": 1' + "0" * 400 + "}"),
+    ("scenario", "[trajectory]\nduration = 1" + "0" * 400 + "\n"),
+])
+def test_an_integer_beyond_64_bits_is_one_line(plan_folder: Path, tmp_path: Path, name: str, text: str) -> None:
+    """A 400-digit integer where a float is expected: one line (an OverflowError traceback before, in the sweep
+    file's and plan.json's number rules)."""
+    reader = reader_named(name, plan_folder)
+    path = reader.place(tmp_path / "in", plan_folder)
+    path.write_text(text, encoding="utf-8")
+    assert "64-bit integer" in refused(reader, path).rule

@@ -124,3 +124,46 @@ def test_simulate_plot_refuses_a_folder_of_user_files_before_simulating(
     lines = capsys.readouterr().err.splitlines()
     assert len(lines) == 1 and "fig6_free_space.png" in lines[0]
     assert (folder / "fig6_free_space.png").read_bytes() == b"my own figure"
+
+
+def test_one_command_never_replaces_anothers_output(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    """A banner or a manifest of another seca command is not this command's: `seca audit --report` refuses an
+    identified hardware file (and the very file it audits), `seca simulate --plot` a sweep's folder."""
+    from seca.files.output import MARKER, folder_manifest
+    from seca.identification.identified_file import with_banner as identified
+
+    monkeypatch.setattr(seca.cli.audit, "audit_file", lambda *args: small_result())
+    hardware = tmp_path / "identified.toml"
+    hardware.write_text(identified((REPO_ROOT / "examples" / "hardware" / "seca_reference.toml").read_text()),
+                        encoding="utf-8")
+    before = hardware.read_bytes()
+    assert main(["audit", "--hardware", str(hardware), "--report", str(hardware)]) == 2
+    assert "--report" in capsys.readouterr().err and hardware.read_bytes() == before
+    other = tmp_path / "copy.toml"
+    other.write_bytes(before)  # another identified file: seca's, but not an audit report
+    assert main(["audit", "--report", str(other)]) == 2
+    assert "audit report banner" in capsys.readouterr().err and other.read_bytes() == before
+
+    sweep = tmp_path / "sweep-out"
+    sweep.mkdir()
+    chunks = {"chunk-00000.parquet": b"PAR1"}
+    (sweep / "chunk-00000.parquet").write_bytes(chunks["chunk-00000.parquet"])
+    (sweep / MARKER).write_bytes(folder_manifest(chunks, "sweep"))
+    assert main(["simulate", "free-space", "--plot", str(sweep)]) == 2
+    line = capsys.readouterr().err.strip()
+    assert "another seca command" in line and (sweep / "chunk-00000.parquet").exists()
+
+
+def test_a_plot_folder_seca_wrote_is_replaced_by_the_next_run(tmp_path: Path) -> None:
+    """The figures folder's manifest (kind simulate-figures, every file's sha256) makes it seca's: the rule lets
+    the next --plot replace it, and only it."""
+    from seca.files.output import MARKER, check_output_folder, folder_manifest, write_folder
+
+    files = {"fig.png": b"png"}
+    folder = tmp_path / "figures"
+    write_folder(folder, {**files, MARKER: folder_manifest(files, "simulate-figures")})
+    check_output_folder(folder, kind="simulate-figures")
+    (folder / "fig.png").write_bytes(b"edited")
+    with pytest.raises(Exception, match="not a seca output as written by seca"):
+        check_output_folder(folder, kind="simulate-figures")

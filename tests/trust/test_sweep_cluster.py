@@ -165,3 +165,23 @@ def test_a_tls_scheduler_is_reached_with_the_three_files(tmp_path: Path) -> None
             assert client.submit(lambda x: 2 * x, 21).result(timeout=30) == 42
         with pytest.raises(OptionError, match="tls:// together with"), dask_client(1, address):
             pass
+
+
+def test_the_cluster_http_servers_serve_nothing_and_scratch_is_private() -> None:
+    """The HTTP servers Dask starts on the scheduler (health, metrics, call stacks of running tasks) answer 404 to
+    every route: no local user reads the cluster's addresses or its tasks' stacks; the workers' scratch space is a
+    private folder of this run."""
+    import stat
+    import urllib.error
+    import urllib.request
+
+    with dask_client(1, None) as client:
+        port = client.scheduler_info()["services"]["dashboard"]
+        for route in ("/json/identity.json", "/metrics", "/health", "/info/main/workers.html"):
+            with pytest.raises(urllib.error.HTTPError) as caught:
+                urllib.request.urlopen(f"http://127.0.0.1:{port}{route}", timeout=10)
+            assert caught.value.code == 404, route
+        folders = client.run(lambda dask_worker: dask_worker.local_directory)
+    for folder in folders.values():
+        scratch = next(p for p in Path(folder).parents if p.name.startswith("seca-dask-"))
+        assert not scratch.exists() or stat.S_IMODE(scratch.stat().st_mode) == 0o700

@@ -634,3 +634,31 @@ def test_a_kiss_point_drawn_past_its_range_is_a_refused_unit_not_a_failed_chunk(
     assert table["refused"].tolist() == [True, False]
     assert not table["passed"][0] and np.isnan(table["free_space.stroke_rms_mm"][0])
     assert np.isfinite(table["free_space.stroke_rms_mm"][1])
+
+
+def test_a_unit_whose_kiss_point_is_shorter_than_the_move_is_a_refused_unit(tmp_path: Path) -> None:
+    """per_unit mode, a calibrated kiss point drawn short of an absolute free-space stroke: the unit's own
+    controller cannot make the move inside its free stroke, so it is refused (an end-of-line reject); before, its
+    ScenarioError failed the chunk and the sweep (the hostile review's reproducer)."""
+    import tomllib
+
+    import tomli_w
+
+    from seca.simulation.batch.run import run_units
+    from seca.simulation.sweep.file import draw_unit
+
+    inputs = tmp_path / "inputs"
+    path = sweep_with_own_files(inputs)
+    scenario = tomllib.loads((inputs / "scenario.toml").read_text(encoding="utf-8"))
+    scenario["trajectory"].pop("stroke_fraction", None)
+    scenario["trajectory"].update({"stroke": 1.9e-3, "sine_amplitude_fraction": 0.0})
+    (inputs / "scenario.toml").write_text(tomli_w.dumps(scenario), encoding="utf-8")
+    path.write_text(path.read_text(encoding="utf-8").replace("samples = 3", 'samples = 6\nmode = "per_unit"')
+                    + '[per_unit]\ncalibrated = ["gap"]\naudit = false\n[tolerances.gap]\ndistribution = "uniform"\n'
+                      'relative = false\nhalf_width = 3.0e-4\nmean = -2.0e-4\n', encoding="utf-8")
+    spec = load_sweep(path)
+    gaps = [spec.nominal["plate.gap"] * draw_unit(spec, i)["gap"] for i in range(6)]  # each unit's true gap
+    assert min(gaps) < 1.9e-3 < max(gaps)  # some units cannot make the move, some can
+    table = run_units(spec, list(range(6)))
+    for gap, refused_unit in zip(gaps, table["refused"], strict=True):
+        assert bool(refused_unit) == (gap <= 1.9e-3), (gap, refused_unit)
