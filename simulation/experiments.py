@@ -74,8 +74,8 @@ def free_space(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
                monitor: bool = False) -> tuple[dict[str, Any], dict]:
     """``seca simulate free-space``: Table I's metrics of every free-space controller on the scenario (and the
     Lyapunov monitor's summary with ``monitor``), and the runs by controller; the scenario is checked first."""
+    scenario = load_scenario(scenario_path, "free_space")
     backend = Backend(hardware, backend_kind)
-    scenario = load_scenario(scenario_path)
     trajectory = scenario["trajectory"]
     p = backend.params
     move_stroke = p.beta * move_height(p, trajectory, scenario_path.name) / p.N_g  # refuses before any run
@@ -105,8 +105,8 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
                monitor: bool = False) -> tuple[dict[str, Any], dict]:
     """``seca simulate engagement``: ASMC+DOB at each true mu of the scenario, the force, torque and mu_hat
     metrics over the second half of ENGAGE per run, and the runs by mu; the scenario is checked first."""
+    scenario = load_scenario(scenario_path, "engagement")
     backend = Backend(hardware, backend_kind)
-    scenario = load_scenario(scenario_path)
     traj = scenario["trajectory"]
     mus = true_friction_coefficients(backend.params, scenario.get("truth", {}), scenario_path.name)
     fault_injection(scenario.get("fault"), scenario_path.name)  # refuses a bad [fault] table before any run

@@ -28,14 +28,91 @@ from seca.simulation.plant import PlantParameters
 MAX_SCENARIO_BYTES = 64 * 1024
 
 
-def load_scenario(path: Path) -> dict[str, Any]:
+#: a scenario's tables (docs/simulation.md); `seca sweep` takes all but ``driveline``
+SCENARIO_TABLES = ("trajectory", "mismatch", "disturbance", "plant", "truth", "fault", "tuning", "driveline")
+#: a scenario's ``[trajectory]`` keys (references.free_space_reference, experiments.simulate_engagement): the
+#: required ones, and the optional ones; every value a finite number >= 0
+TRAJECTORY_KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "free_space": (("duration", "move_start", "move_time"),
+                   ("stroke", "stroke_fraction", "sine_amplitude_fraction", "sine_frequency", "sine_start",
+                    "sine_fade_in")),
+    "engagement": (("duration", "approach_end", "slip_ready_fraction", "engage_start", "force_frequency",
+                    "reference_bandwidth"),
+                   ("slip_ready_dither", "dither_frequency", "force", "force_variation", "force_fraction",
+                    "force_variation_fraction")),
+}
+#: the longest scenario integrated (s): the engagement example runs 9 s, a sample costs a step (and memory)
+MAX_DURATION_S = 60.0
+#: the ``[mismatch]`` keys of a scenario (:func:`plant_parameters`): others are refused (a typo would be ignored)
+MISMATCH_KEYS = ("coulomb_factor", "static_factor", "hysteresis", "J_m_factor", "R_m_factor", "viscous_factor",
+                 "motor_friction_factor", "plate_friction_factor", "k_t_factor", "L_m_factor", "k_a_factor",
+                 "J_a_factor", "k_p_factor")
+#: the mismatch factors of a physical parameter that must stay > 0 (the others scale a friction level, 0 is none)
+POSITIVE_FACTORS = ("R_m_factor", "J_m_factor", "k_t_factor", "L_m_factor", "k_a_factor", "J_a_factor", "k_p_factor")
+#: the direction-dependent Coulomb level +-h of (2) keeps the friction's sign
+MAX_HYSTERESIS = 0.9
+
+
+def _finite(source: str, key: str, value: Any, low: float, high: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not (math.isfinite(value)
+                                                                              and low <= value <= high):
+        raise ScenarioError(f"{source}: {key}", f"a finite number in [{low:g}, {high:g}]",
+                            f"got {show(repr(value))[:40]}")
+    return float(value)
+
+
+def _known_table(source: str, key: str, value: Any, known: tuple[str, ...]) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{source}: {key}", "a table", f"got {show(repr(value))[:40]}")
+    for name in value:
+        if name not in known:
+            raise ScenarioError(f"{source}: {key}.{show(name)[:40]}", f"a key of {', '.join(known)}", "unknown key")
+    return value
+
+
+def check_scenario(document: dict[str, Any], experiment: str, source: str = "scenario") -> None:
+    """What `seca simulate` checks of a scenario before any run (one :class:`ScenarioError` naming the key): its
+    tables known and tables; the trajectory's keys for ``experiment`` ("free_space" or "engagement"), each a finite
+    number >= 0, the duration at most :data:`MAX_DURATION_S`, the phases in order; the mismatch factors finite in
+    [0, 100] (``hysteresis`` at most 0.9, a physical parameter's > 0); the disturbance's numbers finite."""
+    _known_table(source, "scenario", document, SCENARIO_TABLES)
+    trajectory = _known_table(source, "trajectory", document.get("trajectory"), tuple(
+        name for part in TRAJECTORY_KEYS[experiment] for name in part))
+    required = TRAJECTORY_KEYS[experiment][0]
+    for item in required:
+        if item not in trajectory:
+            raise ScenarioError(f"{source}: trajectory.{item}", f"required in a {experiment} trajectory", "missing")
+    values = {item: _finite(source, f"trajectory.{item}", value, 0.0, 1e9) for item, value in trajectory.items()}
+    _finite(source, "trajectory.duration", values["duration"], 1e-3, MAX_DURATION_S)
+    if experiment == "free_space":
+        if values["move_time"] <= 0.0 or values["move_start"] + values["move_time"] > values["duration"]:
+            raise ScenarioError(f"{source}: trajectory.move_time", "0 < move_time, move_start + move_time <= duration",
+                                f"got move_start {values['move_start']:g}, move_time {values['move_time']:g}")
+    elif not values["approach_end"] <= values["engage_start"] < values["duration"]:
+        raise ScenarioError(f"{source}: trajectory.engage_start", "approach_end <= engage_start < duration",
+                            f"got {values['approach_end']:g}, {values['engage_start']:g}, {values['duration']:g}")
+    mismatch = _known_table(source, "mismatch", document.get("mismatch", {}), MISMATCH_KEYS)
+    for factor, value in mismatch.items():
+        number = _finite(source, f"mismatch.{factor}", value, 0.0, MAX_HYSTERESIS if factor == "hysteresis" else 100.0)
+        if number <= 0.0 and factor in POSITIVE_FACTORS:
+            raise ScenarioError(f"{source}: mismatch.{factor}", "> 0", "a physical parameter keeps its sign")
+    disturbance = _known_table(source, "disturbance", document.get("disturbance", {}), ("torque", "start"))
+    for name, value in disturbance.items():
+        _finite(source, f"disturbance.{name}", value, -1e6 if name == "torque" else 0.0, 1e6)
+
+
+def load_scenario(path: Path, experiment: str | None = None) -> dict[str, Any]:
     """The scenario file's document, read by the rules of every input file (:mod:`seca.files.inputs`: a regular
-    file, at most :data:`MAX_SCENARIO_BYTES`, UTF-8 TOML nested at most 32 deep); one line otherwise."""
+    file, at most :data:`MAX_SCENARIO_BYTES`, UTF-8 TOML nested at most 32 deep), and with ``experiment``
+    ("free_space", "engagement") its contents checked (:func:`check_scenario`); one line otherwise."""
 
     def refuse(rule: str, detail: str) -> ScenarioError:
         return ScenarioError(show(path), rule, detail)
 
-    return read_toml(path, MAX_SCENARIO_BYTES, refuse, "the scenario file")
+    document = read_toml(path, MAX_SCENARIO_BYTES, refuse, "the scenario file")
+    if experiment is not None:
+        check_scenario(document, experiment, show(Path(path).name))
+    return document
 
 
 def plant_parameters(params: object, mismatch: dict[str, float], mu: float, substeps: int = 20,

@@ -341,7 +341,7 @@ def tune_command(hardware: Path, scenario_path: Path, gains_path: Path, retune: 
     """`seca simulate tune`: tune (or reuse the gains file), then evaluate tuned and default gains on the
     scenario's trajectory over its mismatch draws. Returns the document and the tuned runs of draw 0."""
 
-    scenario = load_scenario(scenario_path)
+    scenario = load_scenario(scenario_path, "free_space")
     values = settings(scenario, scenario_path.name)
     key = file_key(hardware, scenario_path, controllers)
     cached = read_gains_file(gains_path, key)  # refuses a file that is not a gains file, before any run

@@ -29,7 +29,15 @@ from seca.files.paths import REPO_ROOT
 from seca.files.terminal import show
 from seca.hardware.fields import ALLOW_IMPLAUSIBLE, FIELDS
 from seca.hardware.file import _to_si
-from seca.simulation.scenario import load_scenario, plant_effects
+from seca.simulation.scenario import (
+    MAX_DURATION_S,
+    MAX_HYSTERESIS,
+    MISMATCH_KEYS,
+    POSITIVE_FACTORS,
+    TRAJECTORY_KEYS,
+    load_scenario,
+    plant_effects,
+)
 
 #: the toleranced parameters a sweep may name, in their fixed order (the draw slots): name -> (hardware keys it
 #: scales, what it is). ``k_t`` scales the torque and the back-EMF constant together (one magnet and winding:
@@ -72,17 +80,6 @@ TEMPERATURE_RANGE = (-40.0, 150.0)  # deg C: the range of the scenario's [plant]
 TOP_KEYS = {"hardware", "samples", "seed", "mode", "scenarios", "variant", "scenario", "tolerances",
             "temperature", "mu", "spec", "per_unit", "sensitivity"}
 SCENARIO_TABLES = ("trajectory", "mismatch", "disturbance", "plant", "truth", "fault", "tuning")
-#: the ``[mismatch]`` keys of a scenario (simulate.plant_parameters): a sweep refuses others (a typo would be
-#: ignored by the simulator)
-MISMATCH_KEYS = ("coulomb_factor", "static_factor", "hysteresis", "J_m_factor", "R_m_factor", "viscous_factor",
-                 "motor_friction_factor", "plate_friction_factor", "k_t_factor", "L_m_factor", "k_a_factor",
-                 "J_a_factor", "k_p_factor")
-
-
-#: the mismatch factors of a physical parameter that must stay > 0 (the others scale a friction level, 0 is none)
-POSITIVE_FACTORS = ("R_m_factor", "J_m_factor", "k_t_factor", "L_m_factor", "k_a_factor", "J_a_factor", "k_p_factor")
-#: the direction-dependent Coulomb level +-h of (2) keeps the friction's sign
-MAX_HYSTERESIS = 0.9
 
 
 @dataclass(frozen=True)
@@ -350,19 +347,6 @@ def sobol_base_samples(field_name: str, value: Any, error: type[InputError] = Sw
     return value
 
 
-#: a scenario's ``[trajectory]`` keys (simulate.free_space_reference, simulate.simulate_engagement): the required
-#: ones, and the optional ones; every value a finite number >= 0
-TRAJECTORY_KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
-    "free_space": (("duration", "move_start", "move_time"),
-                   ("stroke", "stroke_fraction", "sine_amplitude_fraction", "sine_frequency", "sine_start",
-                    "sine_fade_in")),
-    "engagement": (("duration", "approach_end", "slip_ready_fraction", "engage_start", "force_frequency",
-                    "reference_bandwidth"),
-                   ("slip_ready_dither", "dither_frequency", "force", "force_variation", "force_fraction",
-                    "force_variation_fraction")),
-}
-#: the longest scenario a sweep integrates per unit (s): the engagement example runs 9 s
-MAX_DURATION_S = 60.0
 
 
 def _check_trajectory(source: str, name: str, trajectory: Any) -> None:

@@ -312,3 +312,45 @@ def test_an_integer_beyond_64_bits_is_one_line(plan_folder: Path, tmp_path: Path
     path = reader.place(tmp_path / "in", plan_folder)
     path.write_text(text, encoding="utf-8")
     assert "64-bit integer" in refused(reader, path).rule
+
+
+# --- seca simulate checks a scenario's contents before any run ------------------------------------------------------
+
+@pytest.mark.parametrize(("edit", "key"), [
+    (("duration = ", 'duration = "1.5"  #'), "trajectory.duration"),
+    (("duration = ", "duration = nan  #"), "trajectory.duration"),
+    (("duration = ", "duration = 1e7  #"), "trajectory.duration"),
+    (("duration = ", "duration = 0  #"), "trajectory.duration"),
+    (("duration = ", "duration = -1.0  #"), "trajectory.duration"),
+    (("coulomb_factor = ", 'coulomb_factor = "x"  #'), "mismatch.coulomb_factor"),
+    (("[disturbance]\ntorque = ", "[disturbance]\ntorque = [1]  #"), "disturbance.torque"),
+])
+def test_simulate_refuses_a_scenario_value_outside_its_rule(tmp_path: Path, edit: tuple[str, str], key: str) -> None:
+    """The hostile review's rows: each gave a traceback or a 74.5 GiB allocation in `seca simulate` (only the
+    sweep checked a scenario's contents)."""
+    from seca.errors import ScenarioError
+
+    text = (REPO_ROOT / "examples" / "scenarios" / "free_space.toml").read_text(encoding="utf-8")
+    assert edit[0] in text
+    path = tmp_path / "x.toml"
+    path.write_text(text.replace(edit[0], edit[1], 1), encoding="utf-8")
+    with pytest.raises(ScenarioError, match=key.replace(".", r"\.")):
+        load_scenario(path, "free_space")
+    done = seca("simulate", "free-space", "--scenario", str(path))
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1 and key in lines[0], done.stderr[-1500:]
+
+
+def test_a_scenario_without_a_trajectory_is_one_line(tmp_path: Path) -> None:
+    from seca.errors import ScenarioError
+
+    path = tmp_path / "y.toml"
+    path.write_text("[mismatch]\n", encoding="utf-8")
+    with pytest.raises(ScenarioError, match="trajectory"):
+        load_scenario(path, "free_space")
+
+
+@pytest.mark.parametrize("name", ["free_space", "engagement", "engagement_rig"])
+def test_the_shipped_scenarios_pass_the_check(name: str) -> None:
+    experiment = "free_space" if name == "free_space" else "engagement"
+    assert load_scenario(REPO_ROOT / "examples" / "scenarios" / f"{name}.toml", experiment)["trajectory"]
