@@ -43,11 +43,23 @@ def pytest_report_header(config: pytest.Config) -> str:
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     if runs_slow_tests(config):
+        _modules_with_slow_tests_first(items)
         return
     slow = [item for item in items if item.get_closest_marker("slow") is not None]
     if slow:
         config.hook.pytest_deselected(items=slow)
         items[:] = [item for item in items if item.get_closest_marker("slow") is None]
+
+
+def _modules_with_slow_tests_first(items: list[pytest.Item]) -> None:
+    """The modules that hold a slow test (minutes each, the longest of the set) first, each module's tests kept
+    together and in order (a module-scoped fixture is set up once): the workers start the longest tests at once
+    instead of one of them ending the run alone."""
+    modules: dict[str, list[pytest.Item]] = {}
+    for item in items:
+        modules.setdefault(item.nodeid.split("::", 1)[0], []).append(item)
+    ordered = sorted(modules.values(), key=lambda group: not any(i.get_closest_marker("slow") for i in group))
+    items[:] = [item for group in ordered for item in group]
 
 
 @pytest.fixture()
