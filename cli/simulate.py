@@ -155,6 +155,10 @@ def run(args: argparse.Namespace) -> int:
                       f"widens what is; docs/simulation.md)")
             if "monitor" in row:
                 print(f"    monitor: {_monitor_line(row['monitor'])}")
+            parts = row["force_error_parts"]
+            print(f"    force error against F_nd, of its rms: static offset {parts['static_offset_percent']:+.1f} %, "
+                  f"varying part {parts['varying_rms_percent']:.1f} % (reference shaping "
+                  f"{parts['reference_shaping_rms_percent']:.1f} %, tracking {parts['tracking_rms_percent']:.1f} %)")
             if "driveline" in row:
                 print(f"    driveline: {_driveline_line(row['driveline'])}")
     return 0

@@ -25,6 +25,7 @@ from seca.simulation.metrics import (
     IDENTIFIABLE_BAND_FRACTION,
     driveline_metrics,
     engagement_metrics,
+    force_error_parts,
     free_space_metrics,
     mu_settling_time,
 )
@@ -136,6 +137,7 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
             "mu_error_percent": float(100 * abs(run.mu_hat[-1] - mu) / mu),
             **engagement_metrics(run, float(mu), backend.params.R_c, engaged),
             "normal_force_rms_error_N": float(np.sqrt(np.mean(force_error[engaged] ** 2))),
+            "force_error_parts": force_error_parts(run.force_desired, reference_force, run.normal_force, engaged),
             "settling_s": mu_settling_time(run, float(mu), traj["engage_start"]),
             # mu_hat is identified from sliding motion: inside |omega| < omega_eps the friction regressor is
             # linear and stick-slip friction is taken for r (docs/simulation.md); a simulator diagnostic, from

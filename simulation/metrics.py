@@ -75,6 +75,25 @@ def engagement_metrics(run: Run, mu: float, clutch_radius: float, engaged: np.nd
     }
 
 
+def force_error_parts(requested: np.ndarray, reference: np.ndarray, force: np.ndarray,
+                      judged: np.ndarray) -> dict[str, float]:
+    """The requested-force error F_nd - F_n over ``judged`` split into its parts, each % of the request's rms:
+    the static offset (the mean error: a worn kiss point, a progressive pack, which a position loop does not see),
+    the reference shaping (F_nd against the force the filtered reference angle asks for through the true Phi(mu),
+    the scenario's filter), and the tracking (that force against F_n: the controller and mu_hat). The three are
+    not additive in rms; the offset is signed (negative: the force is low)."""
+    scale = float(np.sqrt(np.mean(requested[judged] ** 2)))
+    error = force[judged] - requested[judged]
+
+    def rms(values: np.ndarray) -> float:
+        return float(100 * np.sqrt(np.mean(values**2)) / scale)
+
+    return {"static_offset_percent": float(100 * np.mean(error) / scale),
+            "varying_rms_percent": rms(error - np.mean(error)),
+            "reference_shaping_rms_percent": rms(reference[judged] - requested[judged]),
+            "tracking_rms_percent": rms(force[judged] - reference[judged])}
+
+
 def mu_settling_time(run: Run, mu: float, start: float) -> float | None:
     """Time after ENGAGE from which mu_hat stays within 5 % of the true mu (None if it does not)."""
     return _time_to_stay_inside(run.time, np.abs(run.mu_hat - mu) > 0.05 * mu, start, np.inf)

@@ -105,7 +105,35 @@ def engagement_figures(runs: dict[str, Run], mu_values: dict[str, float], folder
         suffix = key.replace("=", "_").replace(".", "p")
         paths += _engagement_figure(run, folder, f"fig8_engagement_{suffix}", key, v_max, modes)
         paths += _adaptation_figure(run, mu_values[key], folder, f"fig9_adaptation_{suffix}", key, modes)
+        if run.driveline is not None:
+            paths += _shaft_figure(run, folder, f"fig8b_shafts_{suffix}", key, modes)
     return paths
+
+
+def _shaft_figure(run: Run, folder: Path, name: str, key: str, modes: dict[str, float] | None) -> list[Path]:
+    """The shafts of a run with a ``[driveline]`` in the layout of the paper's Fig. 8(b): input, clutch-output and
+    output speeds (slip between the first two, lock-up where they meet), the pack's torque against the requested
+    one, the output side's acceleration (the lock-up jerk is its slope)."""
+    shafts = run.driveline
+    assert shafts is not None
+    with plt.rc_context(STYLE):
+        figure, (speeds, torque, acceleration) = plt.subplots(3, 1, figsize=(7.0, 7.5), sharex=True)
+        speeds.plot(run.time, shafts["omega_in"], color="tab:red", label=r"input $\omega_{in}$")
+        speeds.plot(run.time, shafts["omega_c"], color="tab:blue", label=r"clutch output $\omega_c$")
+        speeds.plot(run.time, shafts["omega_out"], color="0.4", linewidth=0.8, label=r"output $\omega_{out}$")
+        speeds.set_ylabel("speed (rad/s)")
+        torque.plot(run.time, shafts["clutch_torque"], color="tab:blue", label=r"pack torque $T_c$")
+        torque.set_ylabel("torque (N m)")
+        acceleration.plot(run.time, shafts["output_acceleration"], color="0.3",
+                          label=r"output $\dot\omega_{out}$")
+        acceleration.set_ylabel(r"acceleration (rad/s$^2$)")
+        acceleration.set_xlabel("time (s)")
+        _mark_modes((speeds, torque, acceleration), modes)
+        for axis in (speeds, torque, acceleration):
+            axis.legend(loc="best")
+        speeds.set_title(f"Shaft speeds, true {_mu_text(key)} (cf. Fig. 8(b))")
+        figure.tight_layout()
+    return save(figure, folder, name)
 
 
 def _position_lines(axis: Axes, run: Run, window: slice | None = None) -> None:

@@ -53,13 +53,15 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 
 def _modules_with_slow_tests_first(items: list[pytest.Item]) -> None:
     """The modules that hold a slow test (minutes each, the longest of the set) first, each module's tests kept
-    together and in order (a module-scoped fixture is set up once): the workers start the longest tests at once
-    instead of one of them ending the run alone."""
+    together, its slow ones first (a module-scoped fixture is set up once): the workers start the longest tests
+    at once instead of one of them ending the run alone (measured: the 10-minute test of identify fit ran last)."""
     modules: dict[str, list[pytest.Item]] = {}
     for item in items:
         modules.setdefault(item.nodeid.split("::", 1)[0], []).append(item)
     ordered = sorted(modules.values(), key=lambda group: not any(i.get_closest_marker("slow") for i in group))
-    items[:] = [item for group in ordered for item in group]
+    # and inside a module its slow tests first (stable): the longest of all (ten minutes) starts at once
+    items[:] = [item for group in ordered
+                for item in sorted(group, key=lambda i: i.get_closest_marker("slow") is None)]
 
 
 @pytest.fixture()

@@ -99,3 +99,26 @@ def test_fig7_without_adaptation_in_fig8_layout(tmp_path: Path, figures: list) -
     (figure,) = figures
     assert "without adaptation" in figure._suptitle.get_text() and len(figure.legends) == 1
     assert _lines_at(figure.axes[4], -V_MAX, True)
+
+
+def test_a_run_with_a_driveline_gets_the_shaft_figure(tmp_path: Path, figures: list) -> None:
+    """With a [driveline], the engagement figures add the shafts in Fig. 8(b)'s layout: three speeds (slip between
+    input and clutch output, lock-up where they meet), the pack torque, the output's acceleration; modes marked."""
+    from seca.simulation.driveline import LOGGED
+
+    run = _run()
+    t = run.time
+    slip_end = np.minimum(t / 0.8, 1.0)
+    run.driveline = {name: np.zeros(len(t)) for name in LOGGED}
+    run.driveline.update({"omega_in": 150 + 0 * t, "omega_c": 150 * slip_end, "omega_out": 150 * slip_end,
+                          "clutch_torque": 50 + 0 * t, "output_acceleration": 150 / 0.8 * (t < 0.8)})
+    paths = plots.engagement_figures({"mu=0.33": run}, {"mu=0.33": 0.33}, tmp_path, V_MAX, MODES)
+    names = {p.name for p in paths}
+    assert {"fig8b_shafts_mu_0p33.png", "fig8b_shafts_mu_0p33.svg", "fig8b_shafts_mu_0p33.pdf"} <= names
+    shaft = figures[-1]
+    speeds, torque, acceleration = shaft.axes
+    assert "torque" in torque.get_ylabel() and "acceleration" in acceleration.get_ylabel()
+    assert len(speeds.get_lines()) >= 3 and "8(b)" in speeds.get_title()
+    assert all(_lines_at(axis, MODES["ENGAGE"], horizontal=False) for axis in shaft.axes)
+    for axis in shaft.axes:
+        assert axis.get_legend() is not None

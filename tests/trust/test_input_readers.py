@@ -350,7 +350,8 @@ def test_a_scenario_without_a_trajectory_is_one_line(tmp_path: Path) -> None:
         load_scenario(path, "free_space")
 
 
-@pytest.mark.parametrize("name", ["free_space", "engagement", "engagement_rig"])
+@pytest.mark.parametrize("name", ["free_space", "engagement", "engagement_rig", "engagement_launch",
+                                  "engagement_shift"])
 def test_the_shipped_scenarios_pass_the_check(name: str) -> None:
     experiment = "free_space" if name == "free_space" else "engagement"
     assert load_scenario(REPO_ROOT / "examples" / "scenarios" / f"{name}.toml", experiment)["trajectory"]

@@ -27,7 +27,7 @@ PROBE = r"""
 import socket, ssl, sys
 from distributed import Client
 from distributed.security import Security
-address, marker = sys.argv[1], sys.argv[2]
+address, marker, wanted = sys.argv[1], sys.argv[2], sys.argv[3].split(",")
 host, port = address.split("://")[1].rsplit(":", 1)
 
 def plant(path):
@@ -37,6 +37,8 @@ def plant(path):
 routes = [("tcp", address.replace("tls://", "tcp://"), None), ("tls-none", address.replace("tcp://", "tls://"), None),
           ("tls-own", address.replace("tcp://", "tls://"), Security.temporary())]
 for name, target, security in routes:
+    if name not in wanted:
+        continue
     try:
         client = Client(target, timeout="5s", security=security)
         print(name, "CONNECTED", client.submit(plant, marker, pure=False).result(timeout=20), flush=True)
@@ -47,18 +49,21 @@ context = ssl.create_default_context()
 context.check_hostname = False
 context.verify_mode = ssl.CERT_NONE
 try:
-    with socket.create_connection((host, int(port)), timeout=5) as raw, context.wrap_socket(raw) as tls:
-        tls.sendall(b"\x00" * 64)
-        print("raw-tls", "ANSWERED" if tls.recv(16) else "closed", flush=True)
+    if "raw-tls" in wanted:
+        with socket.create_connection((host, int(port)), timeout=5) as raw, context.wrap_socket(raw) as tls:
+            tls.sendall(b"\x00" * 64)
+            print("raw-tls", "ANSWERED" if tls.recv(16) else "closed", flush=True)
 except Exception as exc:
     print("raw-tls", "refused", type(exc).__name__, flush=True)
 """
+#: every route of the probe
+ROUTES = "tcp,tls-none,tls-own,raw-tls"
 
 
-def probe(address: str, marker: Path) -> str:
+def probe(address: str, marker: Path, routes: str = ROUTES) -> str:
     """Run the probe in another process (another interpreter, none of this run's secrets); its report."""
-    done = subprocess.run([sys.executable, "-c", PROBE, address, str(marker)], capture_output=True, text=True,
-                          timeout=240, check=False)
+    done = subprocess.run([sys.executable, "-c", PROBE, address, str(marker), routes], capture_output=True,
+                          text=True, timeout=240, check=False)
     return done.stdout
 
 
@@ -83,7 +88,7 @@ def test_the_probe_runs_its_task_on_a_cluster_without_tls(tmp_path: Path) -> Non
     marker = tmp_path / "marker"
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
                       silence_logs=logging.ERROR) as insecure:
-        report = probe(insecure.scheduler_address, marker)
+        report = probe(insecure.scheduler_address, marker, "tcp")  # TLS to a plain-TCP server may hang: not tried
     assert "tcp CONNECTED ran" in report, report
     assert marker.read_text() == "ran"
 
