@@ -13,7 +13,7 @@ from pathlib import Path
 
 from seca.errors import IdentificationError
 from seca.files.output import MARKER, OutputError, check_output_folder, write_file_atomically, write_folder
-from seca.files.owned import seca_wrote
+from seca.files.owned import check_own_file, seca_wrote
 from seca.files.terminal import show
 
 from .identified_file import BANNER_WHAT, identified_toml
@@ -63,6 +63,14 @@ def check_targets(out: Path, report: Path, draft: Path, logs: Path, force: bool 
         raise IdentificationError("--report", "new, empty or seca's own report folder", str(exc)) from None
 
 
+def _check_out_again(out: Path, force: bool) -> None:
+    """``--out`` checked again just before it is written (as :func:`check_targets` did before the fit)."""
+    def refuse(rule: str, detail: str) -> IdentificationError:
+        return IdentificationError(f"--out {show(out)}", rule, detail)
+
+    check_own_file(out, force, refuse, BANNER_WHAT)
+
+
 def write_outputs(out: Path, report_folder: Path | None, draft_text: str, result: FitResult,
                   notes: tuple[str, ...] = (), force: bool = False) -> list[Path]:
     """Render everything in memory, then write the report folder (with its manifest, by the output-folder rule of
@@ -71,6 +79,8 @@ def write_outputs(out: Path, report_folder: Path | None, draft_text: str, result
     toml = identified_toml(draft_text, result, notes).encode("utf-8")
     folder = report_folder_of(out, report_folder)
     files = report_files(result, notes)
+    _check_out_again(Path(out), force)  # the fit takes minutes: a file may have appeared or been edited since
     write_folder(folder, files, force)
+    _check_out_again(Path(out), force)
     write_file_atomically(out, toml)
     return [*(folder / n for n in files if n != MARKER), out]

@@ -451,3 +451,16 @@ def test_the_whole_plan_controller_engages_like_the_true_files(rig_logs: tuple[P
             truth_row["requested_force_rms_error_percent"], rel=0.10), rows
     assert max(abs(d["mu_error_percent"] - t["mu_error_percent"])
                for d, t in zip(rows["draft"], rows["truth"], strict=True)) > 5.0, rows
+
+
+def test_a_user_file_made_at_out_during_the_fit_is_not_replaced(tmp_path: Path) -> None:
+    """``--out`` is checked before the fit and again just before it is written: a user's file that appears there
+    while the fit runs (minutes) stays, and nothing is written (neither the file nor the report)."""
+    from seca.errors import IdentificationError
+    from seca.identification.writer import write_outputs
+
+    out = tmp_path / "identified.toml"
+    out.write_text("# my notes\n", encoding="utf-8")  # made after check_targets passed
+    with pytest.raises(IdentificationError, match="--out"):
+        write_outputs(out, tmp_path / "report", DRAFT.read_text(encoding="utf-8"), _synthetic_result("step"))
+    assert out.read_text(encoding="utf-8") == "# my notes\n" and not (tmp_path / "report").exists()
