@@ -379,6 +379,10 @@ def _check_scenario(source: str, name: str, scenario: dict[str, Any], nominal: d
     key = f"scenario.{name}"
     if scenario.get("fault"):
         raise _refuse(source, f"{key}.fault", "no fault injection in a sweep", "a sweep simulates healthy units")
+    if "driveline" in scenario:  # a scenario file may hold one (seca simulate runs it): never silently dropped
+        raise _refuse(source, f"{key}.driveline", "no [driveline] in a sweep yet",
+                      "the batched simulation has no driveline; run the scenario with seca simulate engagement")
+    _known(source, f"{key}.", scenario, SCENARIO_TABLES)
     mismatch = _table(source, f"{key}.mismatch", scenario.get("mismatch", {}))
     _known(source, f"{key}.mismatch.", mismatch, MISMATCH_KEYS)
     for factor, value in mismatch.items():

@@ -186,3 +186,18 @@ high = 0.43
     assert set(np.round(column["friction_m"], 12)) == {0.8, 1.0, 1.3}
     assert column["temperature_c"].min() >= -30 and column["temperature_c"].max() <= 110
     assert column["mu"].min() >= 0.22 and column["mu"].max() <= 0.43
+
+
+def test_a_scenario_file_with_a_driveline_is_refused_not_dropped(tmp_path: Path) -> None:
+    """The batched simulation has no driveline yet: a scenario file that holds one (seca simulate runs it) is
+    refused naming the table, never swept without it; an unknown table of a scenario file is refused too."""
+    import shutil
+
+    shutil.copy(REPO_ROOT / "examples" / "scenarios" / "engagement_rig.toml", tmp_path / "rig.toml")
+    text = 'scenarios = ["engagement"]\n[scenario.engagement]\nfile = "rig.toml"\n'
+    with pytest.raises(SweepError, match=r"scenario\.engagement\.driveline"):
+        load_sweep(sweep(tmp_path, text))
+    (tmp_path / "odd.toml").write_text((REPO_ROOT / "examples" / "scenarios" / "engagement.toml").read_text()
+                                       + "\n[gearbox]\nratio = 3.0\n", encoding="utf-8")
+    with pytest.raises(SweepError, match=r"scenario\.engagement\.gearbox"):
+        load_sweep(sweep(tmp_path, text.replace("rig.toml", "odd.toml")))
