@@ -58,10 +58,13 @@ def _modules_with_slow_tests_first(items: list[pytest.Item]) -> None:
     modules: dict[str, list[pytest.Item]] = {}
     for item in items:
         modules.setdefault(item.nodeid.split("::", 1)[0], []).append(item)
-    ordered = sorted(modules.values(), key=lambda group: not any(i.get_closest_marker("slow") for i in group))
-    # and inside a module its slow tests first (stable): the longest of all (ten minutes) starts at once
-    items[:] = [item for group in ordered
-                for item in sorted(group, key=lambda i: i.get_closest_marker("slow") is None)]
+    def rank(item: pytest.Item) -> int:  # 0: minutes, 1: slow, 2: the rest
+        return 0 if item.get_closest_marker("minutes") else 1 if item.get_closest_marker("slow") else 2
+
+    # modules by their longest test, each kept together, its longest first (stable): the ten-minute test starts
+    # at once instead of ending the run alone (measured: it ran last, with the other worker idle)
+    ordered = sorted(modules.values(), key=lambda group: min(rank(i) for i in group))
+    items[:] = [item for group in ordered for item in sorted(group, key=rank)]
 
 
 @pytest.fixture()

@@ -247,6 +247,7 @@ COVERAGE_SEEDS = range(1, 7)
 
 
 @pytest.mark.slow
+@pytest.mark.minutes
 def test_coverage_of_the_stated_sigma_over_seeds(rig_logs: tuple[Path, Path, Path], tmp_path: Path) -> None:
     """6 seeds of the rig's noise, the `steps_high` pulses alone (current logged), each fitted from the draft 20-30
     % off: of the 24 estimates of R_m, k_t, J_m and T_coulomb at least 85 % lie within 2 sigma of the truth
@@ -363,6 +364,7 @@ def test_a_bad_drive_table_is_one_line_naming_the_key(tmp_path: Path, text: str,
 
 
 @pytest.mark.slow
+@pytest.mark.minutes
 def test_with_the_rig_effects_on_the_free_space_fit_is_within_sigma(rig_logs: tuple[Path, Path, Path],
                                                                    tmp_path: Path) -> None:
     """The virtual rig with every effect of its scenario (delay, PWM, dead time, current limit, heating winding,
@@ -431,6 +433,7 @@ def _engagement_against(controller_file: Path, truth_file: Path) -> list[dict[st
 
 
 @pytest.mark.slow
+@pytest.mark.minutes
 def test_the_whole_plan_controller_engages_like_the_true_files(rig_logs: tuple[Path, Path, Path],
                                                               tmp_path: Path) -> None:
     """Issue 16's item 3 in engagement: ``seca identify fit`` on every log of the plan (the force ramp gives k_p
