@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from seca.errors import ScenarioError
+from seca.simulation.scenario import ranged_settings
 
 SOURCES = ("speed", "torque")
 #: the scenario's ``[driveline]`` keys: (lowest, highest, default); inertias in kg m^2, stiffness N m/rad, damping
@@ -57,23 +58,12 @@ DRIVELINE_KEYS: dict[str, tuple[float, float, float]] = {
 
 def driveline_settings(table: Any, source: str = "scenario") -> dict[str, Any]:
     """The ``[driveline]`` table, every key checked against its range (one :class:`ScenarioError` naming it)."""
-    if not isinstance(table, dict):
-        raise ScenarioError(f"{source}: driveline", "a table of driveline values", f"got {table!r}")
-    settings: dict[str, Any] = {name: default for name, (_, _, default) in DRIVELINE_KEYS.items()}
-    settings["source"] = "speed"
-    for name, value in table.items():
-        if name == "source":
-            if value not in SOURCES:
-                raise ScenarioError(f"{source}: driveline.source", f"one of {', '.join(SOURCES)}", f"got {value!r}")
-            settings["source"] = value
-            continue
-        if name not in DRIVELINE_KEYS:
-            raise ScenarioError(f"{source}: driveline.{name}", "a known driveline key",
-                                f"unknown key (known: source, {', '.join(DRIVELINE_KEYS)})")
-        low, high, _ = DRIVELINE_KEYS[name]
-        if isinstance(value, bool) or not isinstance(value, int | float) or not low <= value <= high:
-            raise ScenarioError(f"{source}: driveline.{name}", f"a number in [{low:g}, {high:g}]", f"got {value!r}")
-        settings[name] = float(value)
+    settings: dict[str, Any] = ranged_settings(table, DRIVELINE_KEYS, "driveline", (
+        "a table of driveline values", "a known driveline key"), source, also_known=("source",))
+    settings["source"] = table.get("source", "speed")
+    if settings["source"] not in SOURCES:
+        raise ScenarioError(f"{source}: driveline.source", f"one of {', '.join(SOURCES)}",
+                            f"got {settings['source']!r}")
     return settings
 
 

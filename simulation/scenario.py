@@ -179,21 +179,32 @@ PLANT_KEYS: dict[str, tuple[float, float, float]] = {
 }
 
 
-def plant_settings(effects: Any, source: str = "scenario") -> dict[str, float]:
-    """The ``[plant]`` table's value of every key of :data:`PLANT_KEYS` (the off value when absent), each checked
-    against its range: one :class:`ScenarioError` naming the key otherwise."""
-    settings = {name: off for name, (_, _, off) in PLANT_KEYS.items()}
-    if not isinstance(effects, dict):
-        raise ScenarioError(f"{source}: plant", "a table of plant effects", f"got {effects!r}")
-    for name, value in effects.items():
-        if name not in PLANT_KEYS:
-            raise ScenarioError(f"{source}: plant.{name}", "a known plant effect",
-                                f"unknown key (known: {', '.join(PLANT_KEYS)})")
-        low, high, _ = PLANT_KEYS[name]
+def ranged_settings(table: Any, keys: dict[str, tuple[float, float, float]], section: str, rules: tuple[str, str],
+                    source: str = "scenario", also_known: tuple[str, ...] = ()) -> dict[str, float]:
+    """A scenario table of numbers, ``keys`` giving each its (lowest, highest, default): the table's value of every
+    key (the default when absent), each checked against its range; one :class:`ScenarioError` naming the key
+    otherwise. ``rules``: the rule of a non-table and of an unknown key; ``also_known``: the keys the caller reads
+    itself (skipped here, named among the known ones)."""
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{source}: {section}", rules[0], f"got {table!r}")
+    settings = {name: default for name, (_, _, default) in keys.items()}
+    for name, value in table.items():
+        if name in also_known:
+            continue
+        if name not in keys:
+            raise ScenarioError(f"{source}: {section}.{name}", rules[1],
+                                f"unknown key (known: {', '.join((*also_known, *keys))})")
+        low, high, _ = keys[name]
         if isinstance(value, bool) or not isinstance(value, int | float) or not low <= value <= high:
-            raise ScenarioError(f"{source}: plant.{name}", f"a number in [{low:g}, {high:g}]", f"got {value!r}")
+            raise ScenarioError(f"{source}: {section}.{name}", f"a number in [{low:g}, {high:g}]", f"got {value!r}")
         settings[name] = float(value)
     return settings
+
+
+def plant_settings(effects: Any, source: str = "scenario") -> dict[str, float]:
+    """The ``[plant]`` table's value of every key of :data:`PLANT_KEYS` (the off value when absent), each checked
+    against its range (:func:`ranged_settings`)."""
+    return ranged_settings(effects, PLANT_KEYS, "plant", ("a table of plant effects", "a known plant effect"), source)
 
 
 def plant_effects(params: object, effects: dict[str, Any], source: str = "scenario",
