@@ -20,7 +20,7 @@ from seca.codegen.backends.numpy.printer import NumpyPrinter
 from seca.codegen.cse import Straightline, common_subexpressions
 from seca.codegen.fault_machine import COUNTER_MAX
 from seca.codegen.printing import STATE_PREFIX
-from seca.derivation import controller, evaluation, exports
+from seca.derivation import controller, evaluation, exports, torque
 from seca.derivation.cache import derived
 from seca.derivation.controller import STATE_COMMIT, STATE_DESCRIPTIONS, STATE_FIELDS, reacquisition_stage
 from seca.derivation.lyapunov import monitor_functions
@@ -202,6 +202,24 @@ def _reacquired_locals() -> frozenset[str]:
                      if name in read or name not in committed)
 
 
+def _torque_rows(c_printer: CPrinter, py_printer: NumpyPrinter) -> dict[str, Any]:
+    """The torque layer (:mod:`seca.derivation.torque`): its stages, state, commit and initial state, printed."""
+    stages = []
+    for stage in torque.torque_stages():
+        outputs = [{"name": name, **_printed(common_subexpressions(e, prefix=f"{name}_t"), c_printer, py_printer)}
+                   for name, e in stage.outputs]
+        stages.append({"name": stage.name, "equations": stage.equations, "description": stage.description,
+                       "outputs": outputs})
+    initial = [{"name": name, "c_value": c_printer.doprint(e), "py_value": py_printer.doprint(e)}
+               for name, e in torque.torque_initial_state().items()]
+    return {"stages": stages, "initial": initial,
+            "fields": [{"name": name, "unit": unit, "description": text}
+                       for name, (unit, text) in torque.TORQUE_STATE.items()],
+            "inputs": [{"name": name, "unit": unit, "description": text}
+                       for name, (unit, text) in torque.TORQUE_INPUTS.items()],
+            "commit": [list(pair) for pair in torque.TORQUE_COMMIT]}
+
+
 def _monitor_rows(c_printer: CPrinter, py_printer: NumpyPrinter) -> list[dict[str, Any]]:
     rows = []
     for function in monitor_functions():
@@ -226,14 +244,14 @@ def printed_relations(precision: str) -> tuple[list[dict[str, Any]], ...]:
     py_printer = NumpyPrinter(names)
     functions = [_function_row(f, c_printer, py_printer, config) for f in exports.static_functions()]
     return (functions, _stage_rows(stage_printer, py_printer), _reacquisition_rows(c_printer, py_printer),
-            _monitor_rows(c_printer, py_printer))
+            _monitor_rows(c_printer, py_printer), _torque_rows(c_printer, py_printer))
 
 
 def build_context(hardware: Hardware, report: ValidationReport, precision: str) -> dict[str, Any]:
     """Everything the templates need, as plain data."""
     names = frozenset(exports.parameter_symbols())
     config = CConfig(precision=precision, params=names)
-    functions, stages, reacquisition, monitors = copy.deepcopy(printed_relations(precision))
+    functions, stages, reacquisition, monitors, torque_layer = copy.deepcopy(printed_relations(precision))
     labels = ([f["equations"] for f in functions] + [c.equations for c in exports.derived_constants()]
               + [stage["equations"] for stage in stages])
     return {
@@ -250,6 +268,7 @@ def build_context(hardware: Hardware, report: ValidationReport, precision: str) 
         "stages": stages,
         "reacquisition": reacquisition,
         "monitors": monitors,
+        "torque": torque_layer,
         "state_fields": list(controller_state_fields()),
         "state_descriptions": {name: f"{text} [{unit}]" for name, (unit, text) in
                                controller_state_descriptions().items()},

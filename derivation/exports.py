@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from . import constants, engagement, friction_estimate, reduction
+from . import constants, engagement, friction_estimate, reduction, torque
 from . import full_model as fm
 from . import symbols as s
 from .cache import derived
@@ -72,7 +72,8 @@ def _const(name: str, expression: sp.Expr, unit: str, equations: str, text: str)
 @derived
 def derived_constants() -> tuple[DerivedConstant, ...]:
     """Derived fields of ``seca_params_t``, in dependency order (each may use the ones before it)."""
-    return (*_model_constants(), *(_const(*row) for row in constants.controller_constants()))
+    return (*_model_constants(), *(_const(*row) for row in constants.controller_constants()),
+            *(_const(*row) for row in torque.torque_constants()))
 
 
 @derived

@@ -20,6 +20,15 @@ hand tuning. The rationale of each default:
 - ``epsilon_dob``, ``delta_1_dob``, ``delta_2_dob``: the gains of the DOB attribution terms (see
   :mod:`.law`): rho / regressor_ref^2, the same rate from the DOB's prediction error.
 
+- ``tau_torque`` (T1): the clutch-torque observer differentiates a shaft speed as the DOB differentiates the motor's,
+  so it takes the Q-filter's time constant: tau_q.
+- ``mu_memory`` (T3): the torque-ratio fit forgets over a hundred observer time constants (1.6 s on the reference
+  hardware, a few periods of a dithered request): 100 tau_torque.
+- ``touch_rate`` (T4): the touch-point integral well below the observer and the reference filter, which lag it
+  (2 1/s on the reference hardware; 6 1/s made it ring with a dithered request): 1 / (30 tau_torque).
+- ``slip_min`` (T3), (T4): one turn of slip over the fit's memory, 2 pi / mu_memory (3.9 rad/s, 37 rpm, on the
+  reference hardware): above it the pack slips and transmits mu R_c F_n; nearer lock-up it may stick.
+
 The reference regressors are theta_ref = theta_m_contact / 4 (the compression of a quarter free stroke, about
 1.5 kN on the reference hardware), 1 for the friction sign, and omega_ref = lambda theta_m_contact / 10 (a free
 stroke in ten loop time constants).
@@ -104,6 +113,10 @@ def gains() -> tuple[Gain, ...]:
         "delta_1_dob": rho,
         "delta_2_dob": rho / omega_ref**2,
         "delta_0_dob": rho,
+        "tau_torque": s.tau_q,
+        "mu_memory": 100 * gain_symbol("tau_torque"),
+        "touch_rate": 1 / (30 * gain_symbol("tau_torque")),
+        "slip_min": 2 * sp.pi / gain_symbol("mu_memory"),
     }
     return tuple(Gain(spec, defaults[spec.field]) for spec in GAIN_FIELDS)
 

@@ -169,4 +169,10 @@ GAIN_FIELDS: tuple[FieldSpec, ...] = (
              "gain of the DOB attribution term in phi2_hat's law (0 disables it)", "nonnegative"),
     _gain("delta_0_dob", "delta_0_dob", "1/s", "(2), (46)",
              "gain of the DOB attribution term in phi0_hat's law (0 disables it)", "nonnegative"),
+    _gain("tau_torque", "tau_torque", "s", "(T1)", "time constant of the torque layer's clutch-torque observer"),
+    _gain("mu_memory", "mu_memory", "s", "(T3)", "memory (forgetting time) of the torque layer's torque-ratio fit"),
+    _gain("touch_rate", "touch_rate", "1/s", "(T4)",
+             "bandwidth of the torque layer's touch-point correction (0 disables it)", "nonnegative"),
+    _gain("slip_min", "slip_min", "rad/s", "(T3), (T4)",
+             "slip speed above which the torque layer adapts (the pack slips: T_c = mu R_c F_n)"),
 )

@@ -243,9 +243,11 @@ def load_numpy_module(folder: Path) -> ModuleType:
     return module
 
 
-def ctrl_struct_type(header: Path, real: type) -> type[ctypes.Structure]:
-    """A ctypes mirror of ``struct seca_ctrl``, read off the generated header (field order and types)."""
-    body = header.read_text().split("struct seca_ctrl {", 1)[1].split("};", 1)[0]
+def ctrl_struct_type(header: Path, real: type, opening: str = "struct seca_ctrl {",
+                     closing: str = "};") -> type[ctypes.Structure]:
+    """A ctypes mirror of ``struct seca_ctrl`` (or of the struct between ``opening`` and ``closing``), read off
+    the generated header (field order and types)."""
+    body = header.read_text().split(opening, 1)[1].split(closing, 1)[0]
     types = {"seca_real_t": real, "seca_mode_t": ctypes.c_int, "seca_variant_t": ctypes.c_int,
              "unsigned int": ctypes.c_uint, "int": ctypes.c_int}
     fields = []
@@ -329,6 +331,45 @@ class CController:
         return float(getattr(self.state, name))
 
 
+class CTorqueLayer:
+    """The generated C torque layer (``seca_torque_step``) through ctypes, with the NumPy TorqueLayer's interface."""
+
+    def __init__(self, folder: Path, input_inertia: float, precision: str = "double",
+                 library: Path | None = None) -> None:
+        self.real = ctypes.c_double if precision == "double" else ctypes.c_float
+        self._lib = ctypes.CDLL(str(library or build_c_library(folder, precision)))
+        self.params = ctypes.c_char.in_dll(self._lib, "seca_params_default")
+        header = folder / "c" / "seca_controller.h"
+        self.state = ctrl_struct_type(header, self.real, "typedef struct seca_torque {", "} seca_torque_t;")()
+        self._input_type = ctrl_struct_type(header, self.real, "typedef struct seca_torque_input {",
+                                            "} seca_torque_input_t;")
+        self._names = [name for name, _ in self._input_type._fields_]
+        self._lib.seca_torque_init.argtypes = [ctypes.c_void_p, ctypes.c_void_p, self.real]
+        self._step = self._lib.seca_torque_step
+        self._step.restype = self.real
+        self._step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+        self._lib.seca_torque_init(ctypes.byref(self.state), ctypes.addressof(self.params), input_inertia)
+
+    def step(self, theta_m: float, omega_in: float, omega_c: float, T_src: float, i_m: float, T_d: float,
+             engage: bool) -> float:
+        values = {"theta_m": theta_m, "omega_in": omega_in, "omega_c": omega_c, "T_src": T_src, "i_m": i_m,
+                  "T_d": T_d, "engage": int(bool(engage))}
+        signals = self._input_type(**{name: values[name] for name in self._names})
+        return float(self._step(ctypes.byref(self.state), ctypes.addressof(self.params), ctypes.byref(signals)))
+
+    @property
+    def mu_hat(self) -> float:
+        return float(self.state.mu_hat)
+
+    @property
+    def clutch_torque(self) -> float:
+        return float(self.state.T_c_hat)
+
+    @property
+    def touch(self) -> float:
+        return float(self.state.touch)
+
+
 class Backend:
     """Controllers of one generated folder, as NumPy or C objects with the same interface."""
 
@@ -344,3 +385,9 @@ class Backend:
         if self.kind == "c":
             return CController(self.folder, "double", variant)
         return self.module.Controller(variant=variant)
+
+    def torque_layer(self, input_inertia: float) -> object:
+        """The torque layer (T1)-(T5) for an input side of inertia J_in, as NumPy or C."""
+        if self.kind == "c":
+            return CTorqueLayer(self.folder, input_inertia)
+        return self.module.TorqueLayer(input_inertia)

@@ -53,6 +53,13 @@ DRIVELINE_KEYS: dict[str, tuple[float, float, float]] = {
     "load_constant": (0.0, 1e5, 0.0),  # c_0
     "load_linear": (0.0, 1e5, 0.0),  # c_1
     "load_quadratic": (0.0, 1e5, 0.0),  # c_2
+    # the sensors of a production transmission controller, read by the torque objective (docs/simulation.md)
+    "speed_resolution": (0.0, 100.0, 0.1),  # rad/s: both shaft speeds are quantized to it
+    "source_torque_error": (-0.5, 0.5, 0.0),  # the source torque estimate is (1 + error) T_src
+    "source_torque_offset": (-1e4, 1e4, 0.0),  # N m, added to it
+    "current_noise": (0.0, 10.0, 0.0),  # A rms, white, on the measured motor current
+    "current_offset": (-10.0, 10.0, 0.0),  # A, added to it
+    "sensor_seed": (0.0, 2.0**31, 0.0),  # the current noise's seed (a run is reproducible)
 }
 
 
@@ -231,6 +238,36 @@ def make_driveline(table: Any, clutch_radius: float, substeps: int = 20, source:
     settings = driveline_settings(table, source)
     settings["clutch_radius"] = float(clutch_radius)
     return Driveline(settings, substeps)
+
+
+@dataclass
+class Sensors:
+    """The signals of a production transmission controller at a sample instant (the torque objective's inputs):
+    the shaft speeds quantized to ``speed_resolution``, the source torque estimate with its stated error, the
+    motor current with noise and offset."""
+
+    settings: dict[str, Any]
+    rng: np.random.Generator = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.rng = np.random.default_rng(int(self.settings["sensor_seed"]))
+
+    def speed(self, omega: float) -> float:
+        step = self.settings["speed_resolution"]
+        return omega if step == 0.0 else round(omega / step) * step
+
+    def source_torque(self, torque: float) -> float:
+        s = self.settings
+        return (1.0 + s["source_torque_error"]) * torque + s["source_torque_offset"]
+
+    def current(self, current: float) -> float:
+        s = self.settings
+        return current + s["current_offset"] + s["current_noise"] * float(self.rng.standard_normal())
+
+    def read(self, driveline: Driveline) -> tuple[float, float, float]:
+        """(w_in, w_c, T_src) as sensed at this instant."""
+        return (self.speed(driveline.omega_in), self.speed(driveline.omega_c),
+                self.source_torque(driveline.source_torque(driveline.omega_in)))
 
 
 def transmitted_mu(driveline: Driveline, mu: float, normal_force: float) -> float:

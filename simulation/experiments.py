@@ -18,7 +18,7 @@ import numpy as np
 
 from seca.simulation.backends import Backend
 from seca.simulation.baselines import FREE_SPACE_CONTROLLERS, VARIANTS, make_controller
-from seca.simulation.driveline import DrivelineLog, driveline_settings, make_driveline, transmitted_mu
+from seca.simulation.driveline import DrivelineLog, Sensors, driveline_settings, make_driveline, transmitted_mu
 from seca.simulation.faults import fault_injection
 from seca.simulation.loop import Run, closed_loop
 from seca.simulation.metrics import (
@@ -117,15 +117,16 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
     shafts = driveline_settings(scenario["driveline"], scenario_path.name) if "driveline" in scenario else None
     runs = {}
     rows = []
-    for mu in mus:
+    objectives = OBJECTIVES if shafts is not None else ("paper",)
+    for mu, objective in ((mu, objective) for mu in mus for objective in objectives):
         truth_plant = plant_parameters(backend.params, scenario.get("mismatch", {}), mu=float(mu),
                                        effects=scenario.get("plant", {}),
                                        force_scale=force_limit(backend, backend.params.mu_min))
         watcher = make_monitor(backend, truth_plant, float(mu)) if monitor else None
-        run = simulate_engagement(backend, scenario, float(mu), watcher)
+        run = simulate_engagement(backend, scenario, float(mu), watcher, objective=objective)
         if watcher is not None:
             run.lyapunov = (np.array(watcher.values), np.array(watcher.bounds))
-        runs[f"mu={mu}"] = run
+        runs[f"mu={mu}" if objective == "paper" else f"mu={mu} {objective}"] = run
         engaged = run.time >= traj["engage_start"] + 0.5 * (traj["duration"] - traj["engage_start"])
         # the force the filtered reference angle asks for, through the true Phi(mu) of (16): tracking + mu_hat error
         reference_force = float(backend.module.normal_force_gain(float(mu))) * np.maximum(
@@ -133,6 +134,7 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
         force_error = reference_force - run.normal_force
         in_band = float(np.mean(np.abs(run.omega_m[engaged]) < backend.params.omega_eps))
         rows.append({
+            **({"objective": objective} if shafts is not None else {}),
             "mu_true": float(mu), "mu_hat_final": float(run.mu_hat[-1]),
             "mu_error_percent": float(100 * abs(run.mu_hat[-1] - mu) / mu),
             **engagement_metrics(run, float(mu), backend.params.R_c, engaged),
@@ -162,12 +164,20 @@ def engagement_without_adaptation(hardware: Path, scenario_path: Path, mu: float
     return simulate_engagement(Backend(hardware, "numpy"), load_scenario(scenario_path), mu, variant="smc")
 
 
+#: the engagement objectives: the paper's (the desired force through Phi(mu_hat) (16), mu_hat from r_hat) and the
+#: torque layer's (T1)-(T5) (the requested torque through mu_T, with the touch-point correction; a driveline only)
+OBJECTIVES = ("paper", "torque")
+
+
 def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
                         monitor: Monitor | None = None,
-                        variant: str = "asmc_dob") -> Run:
+                        variant: str = "asmc_dob", objective: str = "paper") -> Run:
     """One engagement run at true ``mu``: the approach ramp, the dithered slip-ready hold, then from ENGAGE the
-    angle of the requested force through Phi(mu_hat) (16), each through a 2nd-order filter of the scenario's
-    ``reference_bandwidth``; the clutch's mu(slip, T) and its adiabatic heating per sample."""
+    angle of the requested force through Phi(mu_hat) (16) (``objective="paper"``) or the torque layer's target for
+    the requested torque T_d = n mu R_c F_nd (``"torque"``, with a ``[driveline]``), each through a 2nd-order
+    filter of the scenario's ``reference_bandwidth``; the clutch's mu(slip, T) and its adiabatic heating."""
+    if objective not in OBJECTIVES or (objective == "torque" and "driveline" not in scenario):
+        raise ValueError(f"objective: {objective!r} is not one of {OBJECTIVES} (torque needs a [driveline])")
     p = backend.params
     module = backend.module
     traj = scenario["trajectory"]
@@ -184,6 +194,11 @@ def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
     heat = [0.0]  # J dissipated in the clutch so far
     driveline = None if "driveline" not in scenario else make_driveline(scenario["driveline"], p.R_c)
     shafts = DrivelineLog(n) if driveline is not None else None
+    sensors = Sensors(driveline.settings) if driveline is not None else None
+    sensed = [(0.0, 0.0, 0.0)]  # the shafts' signals at t_k, before the driveline advances over the sample
+    layer = backend.torque_layer(driveline.settings["input_inertia"]) if objective == "torque" else None
+    layer_log = {name: np.zeros(n) for name in ("mu_hat_torque", "clutch_torque_estimate", "touch_offset",
+                                               "mu_hat_position")}
 
     def clutch_state(k: int, plant_now: Plant) -> float:
         """The true mu at t_k: the slip speed's linear profile over ENGAGE and the lining's adiabatic heating
@@ -206,10 +221,25 @@ def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
         mu_now = friction_coefficient(mu, abs(driveline.slip), temperature, clutch["mu_slip_gradient"],
                                       clutch["slip_speed_reference"], clutch["mu_temperature_gradient"])
         force = plant_now.normal_force
+        assert sensors is not None
+        sensed[0] = sensors.read(driveline)
         plant_now.set("mu", transmitted_mu(driveline, mu_now, force))
         driveline.advance(force, mu_now, p.T_s)
         shafts.record(k, driveline, mu_now)
         return mu_now
+
+    def torque_step(k: int, engaged: bool) -> float:
+        """The torque layer on the sensors at t_k: the quantized motor angle, the shafts, the current."""
+        assert layer is not None and sensors is not None and driveline is not None
+        measured = round(plant.theta_m / p.encoder_resolution) * p.encoder_resolution
+        omega_in, omega_c, source = sensed[0]
+        requested = driveline.settings["friction_surfaces"] * mu * p.R_c * force[k]
+        target = float(layer.step(measured, omega_in, omega_c, source, sensors.current(float(plant.state[0])),
+                                  requested, engaged))
+        layer_log["mu_hat_torque"][k], layer_log["clutch_torque_estimate"][k] = (float(layer.mu_hat),
+                                                                                float(layer.clutch_torque))
+        layer_log["touch_offset"][k] = float(layer.touch)
+        return target
 
     wn = traj["reference_bandwidth"]
     filtered = np.zeros(3)
@@ -225,6 +255,9 @@ def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
             target = ready + dither * np.sin(phase)
         else:  # the desired angle follows the desired force through Phi(mu_hat), (16): adapted online
             target = float(module.motor_angle_for_force(float(ctrl.mu_hat), force[k]))
+        if layer is not None:  # every sample (its filters run from the start); its target from ENGAGE
+            torque_target = torque_step(k, time >= traj["engage_start"])
+            target = torque_target if time >= traj["engage_start"] else target
         accel = wn**2 * (target - filtered[0]) - 2 * wn * filtered[1]
         filtered[0] += p.T_s * filtered[1]
         filtered[1] += p.T_s * accel
@@ -238,4 +271,8 @@ def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
                       fault=fault_injection(scenario.get("fault")))
     if shafts is not None:
         run.driveline = shafts.arrays()
+    if layer is not None and run.driveline is not None:  # mu_hat of this objective is mu_T; r_hat's is kept
+        layer_log["mu_hat_position"] = run.mu_hat.copy()
+        run.driveline.update(layer_log)
+        run.mu_hat = layer_log["mu_hat_torque"].copy()
     return run

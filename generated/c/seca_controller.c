@@ -3,7 +3,7 @@
  * Hardware: "seca_reference.toml" (sha256 62c80551faefba0b9750bf9e38441203776bd19fbd069cbaa57365ae53a783d3); audit verdict: passed.
  * Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
  * Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
- * Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (2), (4), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
+ * Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (T1), (2), (T2), (T3), (4), (T4), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
  */
 #include "seca_controller.h"
 #include "seca_monitors.h"
@@ -89,6 +89,10 @@ const seca_params_t seca_params_default = {
     .delta_1_dob = 2.5,
     .delta_2_dob = 0.0013565371538615727,
     .delta_0_dob = 2.5,
+    .tau_torque = 0.016,
+    .mu_memory = 1.6,
+    .touch_rate = 2.0833333333333335,
+    .slip_min = 3.9269908169872414,
     .beta = 0.05823523748259238,
     .w = 0.24,
     .J_m_bar = 8.032e-05,
@@ -124,6 +128,15 @@ const seca_params_t seca_params_default = {
     .v_open = 6.263999999999999,
     .open_samples = 815U,
     .force_open_residual = 2568.8998814504425,
+    .a_torque = 0.06058693718652421,
+    .forgetting = 0.9993751952718163,
+    .ratio_0 = 0.0040324465493230864,
+    .torque_scale = 0.01,
+    .P_a_0 = 3.5962538211985393,
+    .P_b_0 = 0.1438501528479416,
+    .P_c_0 = 47.23999999999999,
+    .mu_T_step = 0.00015625,
+    .touch_max = 4.292933467897847,
 };
 
 /* xi(mu), eq. (15b); 2 operations after CSE. */
@@ -564,6 +577,184 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
                            seca_real_t dtheta_md, seca_real_t ddtheta_md)
 {
     return seca_ctrl_update(c, p, theta_m, theta_md, dtheta_md, ddtheta_md);
+}
+
+/* ---------------------------------------------------------------------------------------------------------
+ * The torque layer, printed from seca.derivation.torque.torque_stages(), eqs (T1)-(T5).
+ * --------------------------------------------------------------------------------------------------------- */
+
+void seca_torque_init(seca_torque_t *c, const seca_params_t *p, seca_real_t input_inertia)
+{
+    c->input_inertia = 0;
+    c->theta_prev = 0;
+    c->omega_in_prev = 0;
+    c->T_src_prev = 0;
+    c->T_c_hat = 0;
+    c->tau_m_f = 0;
+    c->s_f = 0;
+    c->omega_f = 0;
+    c->ratio_a = 0;
+    c->ratio_b = 0;
+    c->ratio_c = 0;
+    c->P_aa = 0;
+    c->P_ab = 0;
+    c->P_ac = 0;
+    c->P_bb = 0;
+    c->P_bc = 0;
+    c->P_cc = 0;
+    c->mu_hat = 0;
+    c->touch = 0;
+    c->target = 0;
+    c->ratio_a = 1;
+    c->P_aa = p->P_a_0;
+    c->P_bb = p->P_b_0;
+    c->P_cc = p->P_c_0;
+    c->mu_hat = p->mu_0;
+    c->target = p->theta_m_contact;
+    c->input_inertia = input_inertia;
+    c->started = 0;
+    c->rejected = 0U;
+}
+
+seca_real_t seca_torque_step(seca_torque_t *c, const seca_params_t *p, const seca_torque_input_t *in)
+{
+    const seca_real_t theta_m = in->theta_m;
+    const seca_real_t omega_in = in->omega_in;
+    const seca_real_t omega_c = in->omega_c;
+    const seca_real_t T_src = in->T_src;
+    const seca_real_t i_m = in->i_m;
+    const seca_real_t T_d = in->T_d;
+    const seca_real_t engage = (in->engage != 0) ? 1 : 0;
+    if (!isfinite((theta_m - theta_m) + (omega_in - omega_in) + (omega_c - omega_c) + (T_src - T_src) + (i_m - i_m) + (T_d - T_d))) {
+        if (c->rejected < 65535U) {
+            c->rejected += 1U;
+        }
+        return c->target;
+    }
+    if (!c->started) { /* the first sample: no difference yet */
+        c->theta_prev = theta_m;
+        c->omega_in_prev = omega_in;
+        c->T_src_prev = T_src;
+    }
+
+    /* clutch-torque observer from the input shaft (D1), eq. (T1) */
+    const seca_real_t T_c_raw = (1.0/2.0)*T_src + (1.0/2.0)*c->T_src_prev - c->input_inertia*(omega_in - c->omega_in_prev)/p->T_s;
+    const seca_real_t T_c_hat_new = p->a_torque*(T_c_raw - c->T_c_hat) + c->T_c_hat;
+
+    /* the fit's gates and its filtered regressors, eq. (T3) */
+    const seca_real_t slipping = engage*((p->slip_min < -omega_c + omega_in) ? (1) : (0));
+    const seca_real_t omega_f_new = p->a_torque*(-c->omega_f + (-c->theta_prev + theta_m)/p->T_s) + c->omega_f;
+    const seca_real_t s_f_new_t0 = (1.0/p->T_s);
+    const seca_real_t s_f_new_t1 = c->theta_prev - theta_m;
+    const seca_real_t s_f_new = p->a_torque*(-s_f_new_t0*s_f_new_t1/seca_fmax_kx(p->omega_eps, s_f_new_t0*fabs(s_f_new_t1)) - c->s_f) + c->s_f;
+    const seca_real_t tau_m_f_new = p->a_torque*(i_m*p->k_t - c->tau_m_f) + c->tau_m_f;
+    const seca_real_t fit_gate = slipping*((T_c_hat_new > 0) ? (1) : (0))*((p->omega_eps < fabs(omega_f_new)) ? (1) : (0));
+
+    /* recursive least squares of the torque ratio, mu from the ratio, eq. (T2), (T3) */
+    const seca_real_t innovation_t0 = (1.0/p->torque_scale);
+    const seca_real_t innovation_t1 = T_c_hat_new*innovation_t0*p->ratio_0;
+    const seca_real_t innovation = innovation_t0*tau_m_f_new - innovation_t1*s_f_new*c->ratio_b - innovation_t1*c->ratio_a - s_f_new*c->ratio_c;
+    const seca_real_t rls_denominator_t0 = T_c_hat_new*p->ratio_0/p->torque_scale;
+    const seca_real_t rls_denominator_t1 = s_f_new*c->P_bc;
+    const seca_real_t rls_denominator_t2 = rls_denominator_t0*c->P_ab;
+    const seca_real_t rls_denominator_t3 = rls_denominator_t0*s_f_new;
+    const seca_real_t rls_denominator = p->forgetting + rls_denominator_t0*(rls_denominator_t0*c->P_aa + rls_denominator_t2*s_f_new + s_f_new*c->P_ac) + rls_denominator_t3*(rls_denominator_t1 + rls_denominator_t2 + rls_denominator_t3*c->P_bb) + s_f_new*(rls_denominator_t0*rls_denominator_t1 + rls_denominator_t0*c->P_ac + s_f_new*c->P_cc);
+    const seca_real_t ratio_a_new_t0 = T_c_hat_new*p->ratio_0/p->torque_scale;
+    const seca_real_t ratio_a_new = fit_gate*innovation*(ratio_a_new_t0*s_f_new*c->P_ab + ratio_a_new_t0*c->P_aa + s_f_new*c->P_ac)/rls_denominator + c->ratio_a;
+    const seca_real_t ratio_b_new_t0 = T_c_hat_new*p->ratio_0/p->torque_scale;
+    const seca_real_t ratio_b_new = fit_gate*innovation*(ratio_b_new_t0*s_f_new*c->P_bb + ratio_b_new_t0*c->P_ab + s_f_new*c->P_bc)/rls_denominator + c->ratio_b;
+    const seca_real_t ratio_c_new_t0 = T_c_hat_new*p->ratio_0/p->torque_scale;
+    const seca_real_t ratio_c_new = fit_gate*innovation*(ratio_c_new_t0*s_f_new*c->P_bc + ratio_c_new_t0*c->P_ac + s_f_new*c->P_cc)/rls_denominator + c->ratio_c;
+    const seca_real_t P_aa_raw_t0 = s_f_new*c->P_ac;
+    const seca_real_t P_aa_raw_t1 = T_c_hat_new*p->ratio_0/p->torque_scale;
+    const seca_real_t P_aa_raw_t2 = P_aa_raw_t1*c->P_aa;
+    const seca_real_t P_aa_raw_t3 = P_aa_raw_t1*s_f_new*c->P_ab;
+    const seca_real_t P_aa_raw_t4 = (P_aa_raw_t0 + P_aa_raw_t2 + P_aa_raw_t3)/rls_denominator;
+    const seca_real_t P_aa_raw = (-P_aa_raw_t0*P_aa_raw_t4 - P_aa_raw_t2*P_aa_raw_t4 - P_aa_raw_t3*P_aa_raw_t4 + c->P_aa)/p->forgetting;
+    const seca_real_t P_bb_raw_t0 = s_f_new*c->P_bc;
+    const seca_real_t P_bb_raw_t1 = T_c_hat_new*p->ratio_0/p->torque_scale;
+    const seca_real_t P_bb_raw_t2 = P_bb_raw_t1*c->P_ab;
+    const seca_real_t P_bb_raw_t3 = P_bb_raw_t1*s_f_new*c->P_bb;
+    const seca_real_t P_bb_raw_t4 = (P_bb_raw_t0 + P_bb_raw_t2 + P_bb_raw_t3)/rls_denominator;
+    const seca_real_t P_bb_raw = (-P_bb_raw_t0*P_bb_raw_t4 - P_bb_raw_t2*P_bb_raw_t4 - P_bb_raw_t3*P_bb_raw_t4 + c->P_bb)/p->forgetting;
+    const seca_real_t P_cc_raw_t0 = s_f_new*c->P_cc;
+    const seca_real_t P_cc_raw_t1 = T_c_hat_new*p->ratio_0/p->torque_scale;
+    const seca_real_t P_cc_raw_t2 = P_cc_raw_t1*c->P_ac;
+    const seca_real_t P_cc_raw_t3 = P_cc_raw_t1*s_f_new*c->P_bc;
+    const seca_real_t P_cc_raw_t4 = (P_cc_raw_t0 + P_cc_raw_t2 + P_cc_raw_t3)/rls_denominator;
+    const seca_real_t P_cc_raw = (-P_cc_raw_t0*P_cc_raw_t4 - P_cc_raw_t2*P_cc_raw_t4 - P_cc_raw_t3*P_cc_raw_t4 + c->P_cc)/p->forgetting;
+    const seca_real_t P_scale = seca_fmin_kx(seca_fmin_kx(seca_fmin_kx(1, p->P_a_0/seca_fmax(P_aa_raw, (1.0/1000000000000.0)*p->P_a_0)), p->P_b_0/seca_fmax(P_bb_raw, (1.0/1000000000000.0)*p->P_b_0)), p->P_c_0/seca_fmax(P_cc_raw, (1.0/1000000000000.0)*p->P_c_0));
+    const seca_real_t P_aa_new = fit_gate*(P_aa_raw*P_scale - c->P_aa) + c->P_aa;
+    const seca_real_t P_ab_new_t0 = -c->P_ab;
+    const seca_real_t P_ab_new_t1 = T_c_hat_new*p->ratio_0/p->torque_scale;
+    const seca_real_t P_ab_new_t2 = P_ab_new_t1*c->P_ab;
+    const seca_real_t P_ab_new_t3 = (P_ab_new_t1*c->P_aa + P_ab_new_t2*s_f_new + s_f_new*c->P_ac)/rls_denominator;
+    const seca_real_t P_ab_new_t4 = P_ab_new_t3*s_f_new;
+    const seca_real_t P_ab_new = fit_gate*(P_ab_new_t0 + P_scale*(-P_ab_new_t0 - P_ab_new_t1*P_ab_new_t4*c->P_bb - P_ab_new_t2*P_ab_new_t3 - P_ab_new_t4*c->P_bc)/p->forgetting) + c->P_ab;
+    const seca_real_t P_ac_new_t0 = -c->P_ac;
+    const seca_real_t P_ac_new_t1 = T_c_hat_new*p->ratio_0/p->torque_scale;
+    const seca_real_t P_ac_new_t2 = (P_ac_new_t1*s_f_new*c->P_ab + P_ac_new_t1*c->P_aa + s_f_new*c->P_ac)/rls_denominator;
+    const seca_real_t P_ac_new_t3 = P_ac_new_t2*s_f_new;
+    const seca_real_t P_ac_new = fit_gate*(P_ac_new_t0 + P_scale*(-P_ac_new_t0 - P_ac_new_t1*P_ac_new_t2*c->P_ac - P_ac_new_t1*P_ac_new_t3*c->P_bc - P_ac_new_t3*c->P_cc)/p->forgetting) + c->P_ac;
+    const seca_real_t P_bb_new = fit_gate*(P_bb_raw*P_scale - c->P_bb) + c->P_bb;
+    const seca_real_t P_bc_new_t0 = -c->P_bc;
+    const seca_real_t P_bc_new_t1 = s_f_new*c->P_bc;
+    const seca_real_t P_bc_new_t2 = T_c_hat_new*p->ratio_0/p->torque_scale;
+    const seca_real_t P_bc_new_t3 = (P_bc_new_t1 + P_bc_new_t2*s_f_new*c->P_bb + P_bc_new_t2*c->P_ab)/rls_denominator;
+    const seca_real_t P_bc_new_t4 = P_bc_new_t2*P_bc_new_t3;
+    const seca_real_t P_bc_new = fit_gate*(P_bc_new_t0 + P_scale*(-P_bc_new_t0 - P_bc_new_t1*P_bc_new_t4 - P_bc_new_t3*s_f_new*c->P_cc - P_bc_new_t4*c->P_ac)/p->forgetting) + c->P_bc;
+    const seca_real_t P_cc_new = fit_gate*(P_cc_raw*P_scale - c->P_cc) + c->P_cc;
+    const seca_real_t mu_ratio = p->beta/(p->R_c*(p->N_g*p->ratio_0*ratio_a_new + 1));
+    const seca_real_t mu_T = seca_fmin_kx(seca_fmin_kx(p->mu_max, p->mu_T_step + c->mu_hat), seca_fmax_kx(seca_fmax_kx(p->mu_min, mu_ratio), -p->mu_T_step + c->mu_hat));
+
+    /* touch-point correction and the target motor angle, eq. (T4), (T5) */
+    const seca_real_t touch_new = seca_fmin_kx(p->touch_max, seca_fmax_kx(-p->touch_max, -p->N_g*p->T_s*slipping*p->touch_rate*(-T_c_hat_new + T_d)*(p->R_c*p->beta*p->k_p*mu_T - (p->beta*p->beta)*p->k_p - p->k_a)*((T_d > 0) ? (1) : (0))/(p->R_c*p->beta*p->k_a*p->k_p*mu_T) + c->touch));
+    const seca_real_t theta_target_t0 = seca_fmax_kx(0, T_d);
+    const seca_real_t theta_target_t1 = 1/(p->R_c*mu_T);
+    const seca_real_t theta_target = -p->N_g*(-(p->beta*p->beta)*p->k_p*theta_target_t0*theta_target_t1 + p->beta*p->k_p*theta_target_t0 - p->gap*p->k_a*p->k_p - p->k_a*theta_target_t0*theta_target_t1)/(p->beta*p->k_a*p->k_p) + touch_new;
+
+    if (!isfinite((theta_m - theta_m) + (omega_in - omega_in) + (T_src - T_src) + (T_c_hat_new - T_c_hat_new) + (tau_m_f_new - tau_m_f_new) + (s_f_new - s_f_new) + (omega_f_new - omega_f_new) + (ratio_a_new - ratio_a_new) + (ratio_b_new - ratio_b_new) + (ratio_c_new - ratio_c_new) + (P_aa_new - P_aa_new) + (P_ab_new - P_ab_new) + (P_ac_new - P_ac_new) + (P_bb_new - P_bb_new) + (P_bc_new - P_bc_new) + (P_cc_new - P_cc_new) + (mu_T - mu_T) + (touch_new - touch_new) + (theta_target - theta_target))) {
+        if (c->rejected < 65535U) {
+            c->rejected += 1U;
+        }
+        return c->target;
+    }
+    c->theta_prev = theta_m;
+    c->omega_in_prev = omega_in;
+    c->T_src_prev = T_src;
+    c->T_c_hat = T_c_hat_new;
+    c->tau_m_f = tau_m_f_new;
+    c->s_f = s_f_new;
+    c->omega_f = omega_f_new;
+    c->ratio_a = ratio_a_new;
+    c->ratio_b = ratio_b_new;
+    c->ratio_c = ratio_c_new;
+    c->P_aa = P_aa_new;
+    c->P_ab = P_ab_new;
+    c->P_ac = P_ac_new;
+    c->P_bb = P_bb_new;
+    c->P_bc = P_bc_new;
+    c->P_cc = P_cc_new;
+    c->mu_hat = mu_T;
+    c->touch = touch_new;
+    c->target = theta_target;
+    c->started = 1;
+    return theta_target;
+}
+
+seca_real_t seca_torque_mu_hat(const seca_torque_t *c)
+{
+    return c->mu_hat;
+}
+
+seca_real_t seca_torque_clutch_torque(const seca_torque_t *c)
+{
+    return c->T_c_hat;
+}
+
+seca_real_t seca_torque_touch(const seca_torque_t *c)
+{
+    return c->touch;
 }
 
 /* ---------------------------------------------------------------------------------------------------------

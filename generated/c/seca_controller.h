@@ -3,7 +3,7 @@
  * Hardware: "seca_reference.toml" (sha256 62c80551faefba0b9750bf9e38441203776bd19fbd069cbaa57365ae53a783d3); audit verdict: passed.
  * Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
  * Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
- * Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (2), (4), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
+ * Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (T1), (2), (T2), (T3), (4), (T4), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
  */
 /**
  * @file seca_controller.h
@@ -138,6 +138,10 @@ struct seca_params {
     seca_real_t delta_1_dob; /**< 1/s: gain of the DOB attribution term in phi1_hat's law (0 disables it) [controller.delta_1_dob, default], (32), (46) */
     seca_real_t delta_2_dob; /**< s/rad**2: gain of the DOB attribution term in phi2_hat's law (0 disables it) [controller.delta_2_dob, default], (33), (46) */
     seca_real_t delta_0_dob; /**< 1/s: gain of the DOB attribution term in phi0_hat's law (0 disables it) [controller.delta_0_dob, default], (2), (46) */
+    seca_real_t tau_torque; /**< s: time constant of the torque layer's clutch-torque observer [controller.tau_torque, default], (T1) */
+    seca_real_t mu_memory; /**< s: memory (forgetting time) of the torque layer's torque-ratio fit [controller.mu_memory, default], (T3) */
+    seca_real_t touch_rate; /**< 1/s: bandwidth of the torque layer's touch-point correction (0 disables it) [controller.touch_rate, default], (T4) */
+    seca_real_t slip_min; /**< rad/s: slip speed above which the torque layer adapts (the pack slips: T_c = mu R_c F_n) [controller.slip_min, default], (T3), (T4) */
     seca_real_t beta; /**< m/rad: wedge stroke per plate angle, x_p = beta theta_a, (8) [derived] */
     seca_real_t w; /**< N*m/rad: reaction stiffness of a rigid wedge, the upper limit of r(mu), (19a) [derived] */
     seca_real_t J_m_bar; /**< kg*m**2: equivalent inertia on the motor shaft, (19a) [derived] */
@@ -173,6 +177,15 @@ struct seca_params {
     seca_real_t v_open; /**< V: magnitude of the opening voltage of the safe state, (2), (15b) [derived] */
     unsigned int open_samples; /**< count of samples: samples of the opening voltage in the safe state before 0 V: the whole stroke at half the no-load speed, (18) [derived] */
     seca_real_t force_open_residual; /**< N: normal force static friction can hold at 0 V near self-locking, Phi(mu_max) phi1_max / r_min: why the safe state opens actively, (15b), (16b) [derived] */
+    seca_real_t a_torque; /**< 1: ZOH coefficient of the clutch-torque observer, (T1) [derived] */
+    seca_real_t forgetting; /**< 1: forgetting factor of the torque-ratio fit: exp(-T_s / mu_memory), (T3) [derived] */
+    seca_real_t ratio_0; /**< 1/rad: a(mu_0): the fit's unit of a and b, (T2) [derived] */
+    seca_real_t torque_scale; /**< N*m: the fit's unit of torque: 1 % of the stall torque p V_max, (T3) [derived] */
+    seca_real_t P_a_0; /**< 1: initial P of a / a(mu_0): (a(mu_min) / a(mu_0))^2, the whole admissible range, (T3) [derived] */
+    seca_real_t P_b_0; /**< 1: initial P of b / a(mu_0): a fifth of a's spread (a gear's load-dependent loss 1 / eta - 1 is at most 20 %), squared, (T3) [derived] */
+    seca_real_t P_c_0; /**< 1: initial P of c / torque_scale: 1 + (2 (T_static_m + T_coulomb_a / N_g) / torque_scale)^2, (T3) [derived] */
+    seca_real_t mu_T_step; /**< 1: largest change of mu_T per sample: the admissible range over the fit's memory (the fit's transient, before the motor has moved both ways, does not reach the target), (T3) [derived] */
+    seca_real_t touch_max; /**< rad: largest touch-point correction: half the free stroke, as a motor angle, (T4) [derived] */
 };
 typedef struct seca_params seca_params_t;
 
@@ -399,6 +412,67 @@ seca_reason_t seca_ctrl_reason(const seca_ctrl_t *c);
 void seca_ctrl_clear_fault(seca_ctrl_t *c);
 /** The current estimate of the disk friction coefficient, mu_hat = mu(r_hat) (inverse of (25)). */
 seca_real_t seca_ctrl_mu_hat(const seca_ctrl_t *c);
+
+/* ---------------------------------------------------------------------------------------------------------
+ * The torque layer (T1)-(T5): a requested clutch torque -> the target motor angle seca_ctrl_step tracks
+ * (through the caller's reference filter), from the shaft speeds, the source torque estimate and the motor
+ * current. Printed from seca.derivation.torque.torque_stages(); docs/controller.md, "The torque layer".
+ * --------------------------------------------------------------------------------------------------------- */
+
+/** The signals of one sample, SI units. */
+typedef struct seca_torque_input {
+    seca_real_t theta_m; /**< measured motor angle, from the open position (the position step's input) [rad] */
+    seca_real_t omega_in; /**< input-shaft speed (engine or rig drive side of the clutch) [rad/s] */
+    seca_real_t omega_c; /**< clutch output-shaft speed (transmission input shaft) [rad/s] */
+    seca_real_t T_src; /**< the input side's torque estimate: the engine's torque or the rig drive's [N*m] */
+    seca_real_t i_m; /**< measured motor current [A] */
+    seca_real_t T_d; /**< requested clutch torque [N*m] */
+    int engage; /**< 1 in the engagement (the position controller's SECA_MODE_ENGAGE), 0 before: no adaptation */
+} seca_torque_input_t;
+
+/** Torque layer state; a complete type so that it can be declared statically. Private: write it only through
+ *  seca_torque_init and seca_torque_step. */
+typedef struct seca_torque {
+    seca_real_t input_inertia; /**< J_in of (T1): the input side's inertia, set at init (a vehicle calibration) [kg*m**2] */
+    seca_real_t theta_prev; /**< motor angle of the last sample [rad] */
+    seca_real_t omega_in_prev; /**< input-shaft speed of the last sample [rad/s] */
+    seca_real_t T_src_prev; /**< source torque estimate of the last sample [N*m] */
+    seca_real_t T_c_hat; /**< clutch torque estimate (T1) [N*m] */
+    seca_real_t tau_m_f; /**< motor torque k_t i_m through the (T1) low-pass (T3) [N*m] */
+    seca_real_t s_f; /**< direction of the motor's motion through the (T1) low-pass (T3) [1] */
+    seca_real_t omega_f; /**< motor speed (backward difference) through the (T1) low-pass (T3) [rad/s] */
+    seca_real_t ratio_a; /**< a of (T3) over a(mu_0): the motor-side reaction torque per clutch torque [1] */
+    seca_real_t ratio_b; /**< b of (T3) over a(mu_0): the gear's load-dependent friction per clutch torque [1] */
+    seca_real_t ratio_c; /**< c of (T3) over torque_scale: the Coulomb friction torque on the motor shaft [1] */
+    seca_real_t P_aa; /**< covariance of the scaled (a, b, c) of the (T3) fit [1] */
+    seca_real_t P_ab; /**< covariance of the (T3) fit [1] */
+    seca_real_t P_ac; /**< covariance of the (T3) fit [1] */
+    seca_real_t P_bb; /**< covariance of the (T3) fit [1] */
+    seca_real_t P_bc; /**< covariance of the (T3) fit [1] */
+    seca_real_t P_cc; /**< covariance of the (T3) fit [1] */
+    seca_real_t mu_hat; /**< mu_T = mu(a) of (T2)-(T3): the friction coefficient from the torque ratio [1] */
+    seca_real_t touch; /**< touch-point correction of (T4), motor angle [rad] */
+    seca_real_t target; /**< the last target angle (T5), from the open position [rad] */
+    int started;               /**< 0 until the first finite sample */
+    unsigned int rejected;     /**< samples refused since init (a non-finite input or state) */
+} seca_torque_t;
+
+/** Initialize c: a = a(mu_0), mu_T = mu_0, no touch correction; input_inertia is J_in of (T1) [kg m^2] (the
+ *  engine's or the rig drive's inertia with the clutch drum: a vehicle calibration, not the actuator's). */
+void seca_torque_init(seca_torque_t *c, const seca_params_t *p, seca_real_t input_inertia);
+/**
+ * @brief One sample of the torque layer, once per T_s before seca_ctrl_step.
+ * @return the target motor angle [rad] from the open position (T5): the angle of the force T_d / (mu_T R_c)
+ *         plus the touch-point correction. A sample with a non-finite input, or one that would make the state
+ *         non-finite, is refused: the state stays, the last target is returned and `rejected` counts it.
+ */
+seca_real_t seca_torque_step(seca_torque_t *c, const seca_params_t *p, const seca_torque_input_t *in);
+/** mu_T of (T2)-(T3): the friction coefficient from the torque ratio. */
+seca_real_t seca_torque_mu_hat(const seca_torque_t *c);
+/** The clutch torque estimate of (T1) [N m]. */
+seca_real_t seca_torque_clutch_torque(const seca_torque_t *c);
+/** The touch-point correction of (T4) [rad of motor angle]. */
+seca_real_t seca_torque_touch(const seca_torque_t *c);
 
 #ifdef __cplusplus
 }

@@ -195,6 +195,18 @@ def test_derived_constants_by_hand(hardware_numbers: dict) -> None:
     c1 = (h["K_z"] + h["M_z"] / (h["sigma_z"] + h["delta_z"])) / hand["J_m_bar"]
     c2 = (h["b_viscous_m"] + h["b_viscous_a"] / h["N_g"] ** 2) / hand["p_gain"]
     hand["gamma_w"] = hand["p_gain"] / (c1 * c2)  # W's weight, the unit-consistent (50)
+    # the torque layer (docs/controller.md, "The torque layer"): a(mu) = (beta - mu R_c) / (N_g mu R_c), the
+    # plate's static balance T_a = (beta - mu R_c) F_n over T_c = mu R_c F_n, motor side
+    ratio = {m: (beta - h[m] * h["R_c"]) / (h["N_g"] * h[m] * h["R_c"]) for m in ("mu_0", "mu_min")}
+    scale = h["k_t"] * h["V_max"] / (100 * h["R_m"])
+    hand.update({
+        "a_torque": 1 - mpmath.exp(-h["T_s"] / h["tau_torque"]), "forgetting": mpmath.exp(-h["T_s"] / h["mu_memory"]),
+        "ratio_0": ratio["mu_0"], "torque_scale": scale, "P_a_0": (ratio["mu_min"] / ratio["mu_0"]) ** 2,
+        "P_b_0": (ratio["mu_min"] / ratio["mu_0"]) ** 2 / 25,
+        "P_c_0": 1 + (2 * (h["T_static_m"] + h["T_coulomb_a"] / h["N_g"]) / scale) ** 2,
+        "mu_T_step": h["T_s"] * (h["mu_max"] - h["mu_min"]) / h["mu_memory"],
+        "touch_max": h["N_g"] * h["gap"] / (2 * beta),
+    })
     hardware = load_hardware_from_numbers(h)
     derived = derived_constant_values(hardware)
     assert set(derived) == set(hand)

@@ -1,0 +1,135 @@
+"""The generated torque layer (T1)-(T5) as a user calls it: against physics written here (the wedge's static
+balance, the input shaft's momentum), C against NumPy sample for sample, and refusal of bad input.
+
+Route B of every check is typed in this file from the model, not imported from seca.derivation: the plate's
+static torque balance T_a = (beta - mu R_c) F_n with T_c = mu R_c F_n ((6), (10) at rest), the gear's motor-side
+torque T_a / N_g, the input shaft's J_in dw/dt = T_src - T_c (D1).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+import support
+from seca.simulation.backends import CTorqueLayer
+
+HARDWARE = "seca_reference.toml"
+J_IN = 0.2  # kg m^2
+
+
+@pytest.fixture(scope="module")
+def module(generated):
+    return support.load_module(generated(HARDWARE) / "numpy" / "seca_controller.py", "seca_torque_under_test")
+
+
+def _rig_signals(p, mu: float, samples: int, gear_loss: float = 0.1, coulomb: float = 0.03,
+                 kiss_shift: float = 0.0, seed: int = 1) -> dict[str, np.ndarray]:
+    """A slipping clutch with a dithered force, as its sensors see it: the physics of this module's docstring,
+    a motor that moves both ways, a gear that loses ``gear_loss`` of the torque it carries (against the motion),
+    Coulomb friction, a noisy current."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(samples) * p.T_s
+    force = 1500.0 + 600.0 * np.sin(2 * np.pi * 1.5 * t)  # N
+    T_c = mu * p.R_c * force
+    theta = p.theta_m_contact * (1 + kiss_shift) + force / 1000.0  # rad: any stiffness, any kiss point
+    speed = np.gradient(theta, p.T_s)
+    direction = np.sign(speed)
+    reaction = (p.beta - mu * p.R_c) * force / p.N_g  # N m on the motor shaft
+    motor_torque = reaction * (1 + gear_loss * direction) + coulomb * direction
+    current = motor_torque / p.k_t + 0.01 * rng.standard_normal(samples)
+    omega_in = np.full(samples, 150.0)
+    return {"theta_m": np.round(theta / p.encoder_resolution) * p.encoder_resolution, "omega_in": omega_in,
+            "omega_c": np.full(samples, 60.0), "T_src": T_c.copy(), "i_m": current, "T_d": T_c.copy(),
+            "engage": np.ones(samples, dtype=bool)}
+
+
+def _run(layer, signals: dict[str, np.ndarray]) -> np.ndarray:
+    names = ("theta_m", "omega_in", "omega_c", "T_src", "i_m", "T_d", "engage")
+    return np.array([float(layer.step(*(signals[n][k] for n in names))) for k in range(len(signals["T_d"]))])
+
+
+@pytest.mark.parametrize("mu", [0.22, 0.3, 0.43])
+def test_mu_from_the_torque_ratio_is_free_of_the_kiss_point_and_the_gear_loss(module, mu: float) -> None:
+    """mu_T ends within 2 % of the true mu whatever the kiss point (+-10 %) and a 10 % load-dependent gear loss:
+    the bias of an asymmetric loss is (1 / (1 + rho)) of it at most, rho = mu R_c / (beta - mu R_c) (T2)."""
+    p = module.DEFAULT_PARAMS
+    for shift in (-0.1, 0.1):
+        layer = module.TorqueLayer(J_IN)
+        _run(layer, _rig_signals(p, mu, 4000, kiss_shift=shift))
+        assert layer.mu_hat == pytest.approx(mu, rel=0.02)
+
+
+def test_the_check_can_fail_a_wrong_ratio(module) -> None:
+    """The same data through a layer generated for another wedge (R_c 10 % off) gives a mu_T outside 2 %."""
+    p = module.DEFAULT_PARAMS
+    layer = module.TorqueLayer(J_IN, params=dataclasses.replace(p, R_c=1.1 * p.R_c))
+    _run(layer, _rig_signals(p, 0.3, 4000))
+    assert abs(layer.mu_hat - 0.3) > 0.02 * 0.3
+
+
+def test_the_observer_recovers_the_clutch_torque_from_the_input_shaft(module) -> None:
+    """A source torque of 120 N m against a clutch torque of 70 N m accelerates J_in at 250 rad/s^2 (D1): the
+    observer ends at 70 N m (a stated 1e-9 relative: the ZOH low-pass's fixed point is exact)."""
+    p = module.DEFAULT_PARAMS
+    layer = module.TorqueLayer(J_IN)
+    for k in range(2000):
+        omega_in = 100.0 + (120.0 - 70.0) / J_IN * k * p.T_s
+        layer.step(p.theta_m_contact, omega_in, 0.0, 120.0, 0.0, 70.0, False)
+    assert layer.clutch_torque == pytest.approx(70.0, rel=1e-9)
+
+
+def _held_torque_and_touch(module, wear: float) -> tuple[float, float]:
+    """A pack whose kiss point sits ``wear`` further than the file's and whose curve is progressive (not the
+    model's linear k_p), behind an ideal position loop, asked for 60 N m: its torque and the correction."""
+    p = module.DEFAULT_PARAMS
+    layer = module.TorqueLayer(J_IN)
+    target, mu = p.theta_m_contact, 0.3
+    for _ in range(8000):
+        compression = max(p.beta * target / p.N_g - p.gap - wear, 0.0) * (1 - 0.3 * mu * p.R_c / p.beta)
+        torque = mu * p.R_c * p.k_p * compression * (0.7 + 0.3 * compression / 0.4e-3)
+        target = float(layer.step(target, 150.0, 60.0, torque, 0.0, 60.0, True))
+    return torque, float(layer.touch)
+
+
+def test_the_touch_correction_finds_a_worn_kiss_point(module) -> None:
+    """The held torque ends within 0.5 % of the request with and without 0.3 mm of wear, and the wear moves
+    the correction by the wear's motor angle N_g x / beta (within 2 %): the rest of the correction is the pack
+    curve's difference from the model's at that force."""
+    p = module.DEFAULT_PARAMS
+    new_torque, new_touch = _held_torque_and_touch(module, 0.0)
+    worn_torque, worn_touch = _held_torque_and_touch(module, 0.3e-3)
+    assert new_torque == pytest.approx(60.0, rel=0.005) and worn_torque == pytest.approx(60.0, rel=0.005)
+    assert worn_touch - new_touch == pytest.approx(p.N_g * 0.3e-3 / p.beta, rel=0.02)
+
+
+def test_c_equals_numpy_sample_for_sample(module, generated) -> None:
+    """The generated C and NumPy layers on the same signals (bad samples among them): equal within 1e-12
+    relative (double; the same expressions, printed twice)."""
+    p = module.DEFAULT_PARAMS
+    folder = generated(HARDWARE)
+    signals = _rig_signals(p, 0.33, 3000)
+    signals["i_m"][500] = math.nan
+    signals["omega_in"][900] = math.inf
+    c_layer = CTorqueLayer(folder, J_IN, library=support.compile_shared(folder / "c"))
+    py_layer = module.TorqueLayer(J_IN)
+    names = ("theta_m", "omega_in", "omega_c", "T_src", "i_m", "T_d", "engage")
+    for k in range(len(signals["T_d"])):
+        row = [signals[n][k] for n in names]
+        c_target, py_target = c_layer.step(*row), float(py_layer.step(*row))
+        assert c_target == pytest.approx(py_target, rel=1e-12, abs=1e-12), k
+        assert c_layer.mu_hat == pytest.approx(float(py_layer.mu_hat), rel=1e-12), k
+        assert c_layer.clutch_torque == pytest.approx(float(py_layer.clutch_torque), rel=1e-12, abs=1e-9), k
+    assert int(c_layer.state.rejected) == int(py_layer.state.rejected) == 2
+
+
+def test_a_bad_sample_is_refused_and_the_last_target_kept(module) -> None:
+    layer = module.TorqueLayer(J_IN)
+    p = module.DEFAULT_PARAMS
+    first = float(layer.step(p.theta_m_contact, 150.0, 60.0, 50.0, 1.0, 50.0, True))
+    assert float(layer.step(math.nan, 150.0, 60.0, 50.0, 1.0, 50.0, True)) == first
+    with pytest.raises(ValueError, match="input_inertia"):
+        module.TorqueLayer(-1.0)
