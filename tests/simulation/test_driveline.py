@@ -160,3 +160,30 @@ def test_the_shipped_rig_scenario_is_valid() -> None:
     scenario = tomllib.loads(Path(REPO_ROOT / "examples" / "scenarios" / "engagement_rig.toml").read_text())
     settings = driveline_settings(scenario["driveline"])
     assert settings["source"] == "speed" and settings["output_inertia"] == 1.0
+
+
+@pytest.mark.slow
+def test_the_torque_objective_holds_the_requested_torque_and_finds_mu_where_the_paper_law_does_not() -> None:
+    """The shipped rig (kiss point 3 % worn, progressive pack, gear losses, the sensors' resolution) at mu = 0.33,
+    both objectives until lock-up: the torque layer's static offset within 5 % and mu_T within 5 % of the true mu;
+    the paper's law beside it, its offset beyond -10 % (the kiss point it does not see), measured the same way."""
+    scenario = tomllib.loads((REPO_ROOT / "examples" / "scenarios" / "engagement_rig.toml").read_text())
+    scenario["trajectory"]["duration"] = 6.0
+    backend = Backend(REPO_ROOT / "examples" / "hardware" / "seca_reference.toml", "numpy")
+    trajectory, mu = scenario["trajectory"], 0.33
+    offsets = {}
+    for objective in ("paper", "torque"):
+        run = simulate_engagement(backend, scenario, mu, objective=objective)
+        metrics = driveline_metrics(run, mu, backend.params.R_c, 1.0, trajectory["engage_start"],
+                                    trajectory["reference_bandwidth"])
+        offsets[objective] = metrics["torque_offset_percent"]
+        if objective == "torque":
+            assert run.mu_hat[-1] == pytest.approx(mu, rel=0.05)
+    assert abs(offsets["torque"]) < 5.0 and offsets["paper"] < -10.0, offsets
+
+
+def test_the_torque_objective_needs_a_driveline() -> None:
+    scenario = tomllib.loads((REPO_ROOT / "examples" / "scenarios" / "engagement.toml").read_text())
+    backend = Backend(REPO_ROOT / "examples" / "hardware" / "seca_reference.toml", "numpy")
+    with pytest.raises(ValueError, match="objective"):
+        simulate_engagement(backend, scenario, 0.33, objective="torque")
