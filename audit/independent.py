@@ -198,3 +198,34 @@ def static_residuals(theta_a: sp.Expr, force: sp.Expr) -> tuple[sp.Expr, sp.Expr
     for a plate angle and a normal force (of theta_m)."""
     transmission = s.k_a * (s.theta_m / s.N_g - theta_a)
     return force - s.k_p * s.beta * theta_a, s.beta * force - transmission - s.mu * s.R_c * force
+
+
+# --- the torque layer (T1)-(T5) --------------------------------------------------------------------------------
+
+
+@derived
+def torque_ratio_from_layer() -> sp.Expr:
+    """a(mu) from (10) directly: the gear-train torque T_a / N_g of (4) on the plate layer's slow manifold over the
+    clutch torque mu R_c F_n of (6), F_n = k_p beta theta_a of (9), both written out here; theta_m cancels."""
+    _, manifold = plate_layer()
+    motor_side = s.k_a * (s.theta_m / s.N_g - manifold) / s.N_g
+    clutch = s.mu * s.R_c * s.k_p * s.beta * manifold
+    return sp.factor(sp.cancel(motor_side / clutch))
+
+
+@derived
+def clutch_torque_on_layer() -> sp.Expr:
+    """T_c(theta_m) = mu R_c k_p beta theta_a on the slow manifold of (10), theta_m counted from the contact point."""
+    _, manifold = plate_layer()
+    return sp.expand(s.mu * s.R_c * s.k_p * s.beta * manifold)
+
+
+@derived
+def input_speed_after_a_sample() -> sp.Expr:
+    """w_in(T_s) of J_in dw/dt = T_src - T_c (D1) from w_in(0) = w_0, both torques held: dsolve."""
+    time = sp.Symbol("time", positive=True)
+    speed = sp.Function("w")
+    inertia, source, clutch, start = (real(n) for n in ("J_in", "T_src", "T_c", "w_0"))
+    ode = sp.Eq(inertia * speed(time).diff(time), source - clutch)
+    solution = sp.dsolve(ode, speed(time), ics={speed(0): start}).rhs
+    return sp.expand(solution.subs(time, s.T_s))

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from seca.derivation import constants, controller, engagement, friction_estimate, law, reduction
+from seca.derivation import constants, controller, engagement, friction_estimate, law, reduction, torque
 from seca.derivation import full_model as fm
 from seca.derivation import symbols as s
 from seca.derivation.cache import derived
@@ -59,6 +59,9 @@ class Premises:
     dob_stage: dict[str, sp.Expr] = field(default_factory=lambda: {
         name: expression for stage in controller.discrete_stages() if stage.name in ("regressors", "dob")
         for name, expression in stage.outputs})
+    #: the torque layer (T1)-(T5) as generated: its stages, and its derived constants
+    torque_stages: tuple = field(default_factory=torque.torque_stages)
+    torque_constants: tuple = field(default_factory=torque.torque_constants)
     #: c3, c4 of (55) in c1, c2, p (symbols of :func:`seca.audit.obligations.theorem2.theorem2_symbols`)
     c3: sp.Expr = field(default_factory=lambda: sp.Symbol("c1", real=True) * sp.Symbol("c2", real=True)
                         + sp.Symbol("p", real=True))

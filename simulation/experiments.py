@@ -205,7 +205,7 @@ def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
         by the dissipated power T_c slip (the previous sample's), through :func:`friction_coefficient`."""
         share = min(max((t[k] - traj["engage_start"]) / (traj["duration"] - traj["engage_start"]), 0.0), 1.0)
         slip = clutch["slip_speed_start"] + share * (clutch["slip_speed_end"] - clutch["slip_speed_start"])
-        temperature = 25.0 + heat[0] / clutch["clutch_heat_capacity"]
+        temperature = clutch["lining_start"] + heat[0] / clutch["clutch_heat_capacity"]
         mu_now = friction_coefficient(mu, slip, temperature, clutch["mu_slip_gradient"],
                                       clutch["slip_speed_reference"], clutch["mu_temperature_gradient"])
         plant_now.set("mu", mu_now)
@@ -217,7 +217,7 @@ def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
         the pack dissipated; the wedge feels the friction the pack transmits, mu_eff = |T_c| / (n R_c F_n) (mu in
         slip, less when locked and carrying less than its capacity), the previous sample's."""
         assert driveline is not None and shafts is not None
-        temperature = 25.0 + driveline.energy.clutch / clutch["clutch_heat_capacity"]
+        temperature = clutch["lining_start"] + driveline.energy.clutch / clutch["clutch_heat_capacity"]
         mu_now = friction_coefficient(mu, abs(driveline.slip), temperature, clutch["mu_slip_gradient"],
                                       clutch["slip_speed_reference"], clutch["mu_temperature_gradient"])
         force = plant_now.normal_force

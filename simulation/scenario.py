@@ -170,6 +170,7 @@ PLANT_KEYS: dict[str, tuple[float, float, float]] = {
     "end_stop_stiffness_factor": (0.0, 1e3, 0.0),  # k_stop, of k_p
     "solid_compression_fraction": (1e-3, 10.0, 1.0),  # d_solid, of the free stroke
     "kiss_point_offset_fraction": (-0.5, 0.5, 0.0),  # the true free stroke is gap (1 + this)
+    "kiss_point_wear_mm": (-5.0, 20.0, 0.0),  # and this much longer again (wear over life), mm
     "slip_speed_start": (0.0, 1e4, 0.0),  # rad/s at ENGAGE
     "slip_speed_end": (0.0, 1e4, 0.0),  # rad/s at the end of the run (linear in between)
     "slip_speed_reference": (0.0, 1e4, 0.0),  # rad/s where mu is the run's rated value
@@ -229,7 +230,7 @@ def plant_effects(params: object, effects: dict[str, Any], source: str = "scenar
         * (p.k_p * p.gap if force_scale is None else force_scale) / p.k_p,
         "k_stop": settings["end_stop_stiffness_factor"] * p.k_p,
         "solid_compression": settings["solid_compression_fraction"] * p.gap,
-        "gap": p.gap * (1.0 + settings["kiss_point_offset_fraction"]),
+        "gap": p.gap * (1.0 + settings["kiss_point_offset_fraction"]) + 1e-3 * settings["kiss_point_wear_mm"],
     }
     if math.isinf(values["i_max"]):
         values["i_max"] = math.inf
@@ -239,10 +240,13 @@ def plant_effects(params: object, effects: dict[str, Any], source: str = "scenar
 
 
 def clutch_settings(effects: dict[str, Any]) -> dict[str, float]:
-    """The slip-speed profile and the mu(slip, T) law of the ``[plant]`` table (zero effect when absent)."""
-    return {name: float(effects.get(name, PLANT_KEYS[name][2])) for name in
-            ("slip_speed_start", "slip_speed_end", "slip_speed_reference", "mu_slip_gradient",
-             "mu_temperature_gradient", "clutch_heat_capacity")}
+    """The slip-speed profile and the mu(slip, T) law of the ``[plant]`` table (zero effect when absent), and
+    ``lining_start``: the lining's temperature at t = 0, the ambient's (deg C; a cold start, a hot clutch)."""
+    settings = {name: float(effects.get(name, PLANT_KEYS[name][2])) for name in
+                ("slip_speed_start", "slip_speed_end", "slip_speed_reference", "mu_slip_gradient",
+                 "mu_temperature_gradient", "clutch_heat_capacity")}
+    settings["lining_start"] = float(effects.get("ambient_temperature", PLANT_KEYS["ambient_temperature"][2]))
+    return settings
 
 
 #: the Karnopp band is the speed change static friction gives in T_s / STICK_BAND_DIVISIONS (twice it)

@@ -48,6 +48,7 @@ from seca.audit.obligations.theorem2 import (
     check_units_of_48,
     invariant_tau_q_star,
 )
+from seca.audit.obligations.torque import check_torque_observer, check_torque_ratio, check_torque_target
 from seca.audit.obligations.units import (
     _pint_value,
     _quantity,
@@ -58,7 +59,7 @@ from seca.audit.obligations.units import (
 from seca.audit.premises import Premises
 from seca.audit.premises import _reduced_current as _reduced_current_premise
 from seca.audit.proofs import prove
-from seca.derivation import constants, discretization, friction_estimate, gains, law, reduction, time_scales
+from seca.derivation import constants, discretization, friction_estimate, gains, law, reduction, time_scales, torque
 from seca.derivation import controller as c
 from seca.derivation import full_model as fm
 
@@ -166,6 +167,19 @@ OBLIGATIONS: tuple[Obligation, ...] = (
         ("tau_q and gamma_w as generated", "tau_q* with c2 = |dT_f/domega| / p differentiated from (2)"),
         ((constants.controller_constants,), (independent.friction_speed_slope, invariant_tau_q_star)), hardware=True,
         status="evidenced"),
+    _ob("torque.observer", "(T1), (D1)", "identity", "the clutch-torque observer against the input shaft's momentum",
+        check_torque_observer, ("the generated observer stage and a_torque as printed",
+                                "w_in(T_s) of J_in dw/dt = T_src - T_c by dsolve; the ZOH by the matrix exponential"),
+        ((torque.torque_stages, torque.torque_constants),
+         (independent.input_speed_after_a_sample, independent.zoh_by_matrix_exponential)), hardware=True),
+    _ob("torque.ratio", "(T2), (T3), (6), (10)", "identity", "mu from the torque ratio, free of F_n and k_p",
+        check_torque_ratio, ("the generated mu of the fitted ratio (stage mu_ratio)",
+                             "T_a / N_g over mu R_c F_n on the slow manifold of (10), written out"),
+        ((torque.torque_stages,), (independent.torque_ratio_from_layer,))),
+    _ob("torque.target", "(T4), (T5), (6), (9), (10)", "identity",
+        "the target angle holds T_d; the touch step divides by dT_c/dtheta_m", check_torque_target,
+        ("the generated target and touch stages", "T_c on the slow manifold of (10) from the contact point"),
+        ((torque.torque_stages,), (independent.clutch_torque_on_layer,))),
     _ob("units.exports", "(14)-(44)", "units", "generated relations are dimensionally consistent",
         check_units_of_exports, ("the derived relations", "pint on the hardware units"),
         ((reduction.xi, reduction.reaction_stiffness), (_quantity,))),
@@ -197,6 +211,17 @@ NOT_PROVED: tuple[tuple[str, str], ...] = (
     ("the safety layer: the reference limits, the voltage-rate limit, the stroke cut-off and the opening safe state",
      "the proofs take the reference inside its limits and u = u_star; a limited, rate-limited or safe-state sample is "
      "outside them; evidence: the fault-injection tests (tests/test_safety.py) and the simulator"),
+)
+
+
+NOT_PROVED += (
+    ("the torque layer's fit (T3) under its gates: that a converges, and to what, on a real gear",
+     "the gates (slip, motion, T_c > 0) and the prior make it well posed when the motor moves both ways while T_c "
+     "varies; an asymmetric gear loss biases a by (1/eta_f + eta_b)/2 - 1; evidence: tests/codegen/"
+     "test_torque_layer.py (a 10 % loss, a worn kiss point) and the engagement runs on the driveline"),
+    ("the touch-point loop (T4) with the position loop and the reference filter inside it",
+     "no stability proof of the cascade; evidence: the engagement runs (it rings at 6 1/s, hence the default "
+     "1 / (30 tau_torque)) and the touch test on a progressive pack"),
 )
 
 

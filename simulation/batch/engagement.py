@@ -29,12 +29,15 @@ class _Engagement:
     force: np.ndarray  # (N, n): the requested F_nd
     plant: BatchPlant
     clutch: dict[str, float]
+    lining_start: np.ndarray  # deg C per unit: the lining at t = 0 (the ambient's)
 
 
 def _engagement_setup(module: Any, params: Sequence[Any], scenarios: Sequence[dict[str, Any]]) -> _Engagement:
     traj = scenarios[0]["trajectory"]
-    clutch = clutch_settings(scenarios[0].get("plant", {}))
-    if any(s["trajectory"] != traj or clutch_settings(s.get("plant", {})) != clutch for s in scenarios):
+    per_unit = [clutch_settings(s.get("plant", {})) for s in scenarios]
+    lining_start = np.array([settings.pop("lining_start") for settings in per_unit])
+    clutch = per_unit[0]
+    if any(s["trajectory"] != traj or settings != clutch for s, settings in zip(scenarios, per_unit, strict=True)):
         raise ValueError("the units of an engagement batch share the trajectory and the clutch's mu(slip, T)")
     t = np.arange(round(traj["duration"] / params[0].T_s)) * params[0].T_s
     mus, forces, plants = [], [], []
@@ -49,7 +52,7 @@ def _engagement_setup(module: Any, params: Sequence[Any], scenarios: Sequence[di
         plants.append(plant_parameters(p, scenario.get("mismatch", {}), mu=mu, effects=scenario.get("plant", {}),
                                        force_scale=force_limit(view, p.mu_min)))
         mus.append(mu)
-    return _Engagement(traj, t, np.array(mus), np.array(forces), BatchPlant(plants), clutch)
+    return _Engagement(traj, t, np.array(mus), np.array(forces), BatchPlant(plants), clutch, lining_start)
 
 
 class _Reference:
@@ -85,7 +88,7 @@ def _clutch(setup: _Engagement, k: int, heat: np.ndarray, params: Any) -> np.nda
     traj, clutch, plant = setup.traj, setup.clutch, setup.plant
     share = min(max((setup.t[k] - traj["engage_start"]) / (traj["duration"] - traj["engage_start"]), 0.0), 1.0)
     slip = clutch["slip_speed_start"] + share * (clutch["slip_speed_end"] - clutch["slip_speed_start"])
-    temperature = 25.0 + heat / clutch["clutch_heat_capacity"]
+    temperature = setup.lining_start + heat / clutch["clutch_heat_capacity"]
     mu_now = setup.mu * (1.0 + clutch["mu_slip_gradient"] * (slip - clutch["slip_speed_reference"])) * (
         1.0 + clutch["mu_temperature_gradient"] * (temperature - 25.0))
     plant.set("mu", mu_now)

@@ -43,6 +43,14 @@ default = Premises()  # derived once: each Premises() re-derives the discrete st
 def premises_with(**changes: object) -> Premises:
     return dataclasses.replace(default, **changes)
 
+def _torque_stage_with(name: str, change) -> Premises:
+    """The default premises with one local of the generated torque step changed."""
+    stages = tuple(dataclasses.replace(stage, outputs=tuple((local, change(e) if local == name else e)
+                                                            for local, e in stage.outputs))
+                   for stage in default.torque_stages)
+    return premises_with(torque_stages=stages)
+
+
 def _stage_with(name: str, change) -> Premises:
     """The default premises with one local of the generated step changed."""
     stages = tuple(dataclasses.replace(stage, outputs=tuple((local, change(e) if local == name else e)
@@ -91,6 +99,13 @@ BREAKS: dict[str, tuple[str, Premises | None, dict[str, float]]] = {
     "units.discrete_step": ("u_path documented in rad", premises_with(state_descriptions={
         **default.state_descriptions, "u_path": ("rad", "wrong unit")}), {}),
     "units.exports": ("Phi times R_c", premises_with(normal_force_gain=default.normal_force_gain * s.R_c), {}),
+    "torque.observer": ("the observer's low-pass coefficient with the Euler T_s / tau_torque", premises_with(
+        torque_constants=tuple((k[0], s.T_s / sp.Symbol("tau_torque", real=True), *k[2:]) if k[0] == "a_torque"
+                               else k for k in default.torque_constants)), {}),
+    "torque.ratio": ("mu of the ratio with R_c doubled", _torque_stage_with("mu_ratio", lambda e: e.subs(
+        s.R_c, 2 * s.R_c)), {}),
+    "torque.target": ("the target computed with mu_T = 1", _torque_stage_with(
+        "theta_target", lambda e: e.subs(sp.Symbol("mu_T", real=True), 1)), {}),
 }
 
 

@@ -71,6 +71,15 @@ def with_output(premises: Premises, name: str, change: Callable[[sp.Expr], sp.Ex
     return dataclasses.replace(premises, discrete_stages=tuple(stages))
 
 
+def with_torque_output(premises: Premises, name: str, change: Callable[[sp.Expr], sp.Expr]) -> Premises:
+    """The premises with one local of the generated torque step replaced by ``change(local)``."""
+    stages = tuple(dataclasses.replace(stage, outputs=tuple((local, change(e) if local == name else e)
+                                                            for local, e in stage.outputs))
+                   for stage in premises.torque_stages)
+    assert any(local == name for stage in stages for local, _ in stage.outputs), name
+    return dataclasses.replace(premises, torque_stages=stages)
+
+
 def with_constant(premises: Premises, name: str, change: Callable[[sp.Expr], sp.Expr]) -> Premises:
     constants = tuple((k[0], change(k[1]), *k[2:]) if k[0] == name else k for k in premises.controller_constants)
     return dataclasses.replace(premises, controller_constants=constants)
@@ -116,6 +125,14 @@ MUTATIONS: dict[str, tuple[Callable[[Premises], Premises], dict[str, float], set
         lambda p: with_constant(p, "gamma_w", lambda e: 2 * e), {}, {"theorem2.tau_q"}),
     "the printed c3 = c1 c2 - p": (
         lambda p: dataclasses.replace(p, c3=real("c1") * real("c2") - real("p")), {}, {"theorem2.young"}),
+    "the observer without the input inertia (T1)": (
+        lambda p: with_torque_output(p, "T_c_raw", lambda e: e.subs(real("state_input_inertia"), 0)), {},
+        {"torque.observer"}),
+    "N_g dropped from mu of the torque ratio (T2)": (
+        lambda p: with_torque_output(p, "mu_ratio", lambda e: e.subs(s.N_g, 1)), {}, {"torque.ratio"}),
+    "the touch step over twice the torque gain (T4)": (
+        lambda p: with_torque_output(p, "touch_new", lambda e: e.subs(real("touch_rate"), real("touch_rate") / 2)),
+        {}, {"torque.target"}),
     "M below the worst-case friction bound": (lambda p: p, {"M_z": 0.02}, {"theorem1.switching_gain"}),
     "a DOB gain out of proportion (H2 broken)": (lambda p: p, {"epsilon_dob": 0.0}, {"theorem1.composite"}),
     "tau_q above tau_q*": (lambda p: p, {"tau_q": 5.0}, {"theorem2.tau_q"}),
