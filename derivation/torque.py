@@ -22,8 +22,9 @@ pack / kiss point), so a kiss-point wear moves mu_hat instead of the force. The 
 
 Identifiability (docs/controller.md, "The torque layer"): (T1) needs the input inertia J_in and the source torque
 estimate; (T3) needs slip (|w_in - w_c| > slip_min, positive: the wedge self-energizes in positive slip only),
-motion of the motor in both directions (the regressors T_c and T_c s, s are independent only then) and a
-varying T_c; (T4) needs slip and a request T_d > 0. While the pack is locked every estimate is held.
+motion of the motor (|omega_f| > omega_motion) in both directions (the regressors T_c and T_c s, s are
+independent only then) and a varying T_c; (T4) needs slip and a request T_d > 0. While the pack is locked every
+estimate is held.
 """
 
 from __future__ import annotations
@@ -63,7 +64,7 @@ TORQUE_STATE: dict[str, tuple[str, str]] = {
     "T_src_prev": ("N*m", "source torque estimate of the last sample"),
     "T_c_hat": ("N*m", "clutch torque estimate (T1)"),
     "tau_m_f": ("N*m", "motor torque k_t i_m through the (T1) low-pass (T3)"),
-    "s_f": ("1", "direction of the motor's motion through the (T1) low-pass (T3)"),
+    "s_f": ("1", "direction of the motor's motion, omega_f / max(|omega_f|, omega_motion) (T3)"),
     "omega_f": ("rad/s", "motor speed (backward difference) through the (T1) low-pass (T3)"),
     "ratio_a": ("1", "a of (T3) over a(mu_0): the motor-side reaction torque per clutch torque"),
     "ratio_b": ("1", "b of (T3) over a(mu_0): the gear's load-dependent friction per clutch torque"),
@@ -151,6 +152,9 @@ def torque_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
          "20 %), squared"),
         ("P_c_0", 1 + (2 * coulomb / scale)**2, "1", "(T3)",
          "initial P of c / torque_scale: 1 + (2 (T_static_m + T_coulomb_a / N_g) / torque_scale)^2"),
+        ("omega_motion", 4 * s.encoder_resolution / tau_torque, "rad/s", "(T3)",
+         "the motor moves (the fit runs) above this filtered speed: four encoder counts per observer time constant "
+         "(the filtered speed of a motor at rest is 0: its count does not change)"),
         ("mu_T_step", s.T_s * (s.mu_max - s.mu_min) / memory, "1", "(T3)",
          "largest change of mu_T per sample: the admissible range over the fit's memory (the fit's transient, "
          "before the motor has moved both ways, does not reach the target)"),
@@ -194,7 +198,7 @@ def _rls(phi: tuple[sp.Expr, sp.Expr, sp.Expr], y: sp.Expr, gate: sp.Symbol) -> 
 def torque_stages() -> tuple[TorqueStage, ...]:
     """The torque step, stage by stage; the templates add the gates' inputs and the commit."""
     theta_m, omega_in, omega_c, T_src, i_m, T_d = (s.real(n) for n in TORQUE_INPUTS)
-    a_t, omega_eps = s.real("a_torque"), s.real("omega_eps")
+    a_t = s.real("a_torque")
     engage = s.real("engage")
     slip_min = gain_symbol("slip_min")
 
@@ -208,12 +212,13 @@ def torque_stages() -> tuple[TorqueStage, ...]:
     )
     v = (theta_m - torque_state("theta_prev")) / s.T_s
     slipping = sp.Piecewise((1, omega_in - omega_c > slip_min), (0, True))
+    omega_f, motion = s.real("omega_f_new"), s.real("omega_motion")
     regressors = (
         ("slipping", engage * slipping),
         ("omega_f_new", low_pass("omega_f", v)),
-        ("s_f_new", low_pass("s_f", v / sp.Max(sp.Abs(v), omega_eps))),
+        ("s_f_new", omega_f / sp.Max(sp.Abs(omega_f), motion)),
         ("tau_m_f_new", low_pass("tau_m_f", s.k_t * i_m)),
-        ("fit_gate", s.real("slipping") * sp.Piecewise((1, sp.Abs(s.real("omega_f_new")) > omega_eps), (0, True))
+        ("fit_gate", s.real("slipping") * sp.Piecewise((1, sp.Abs(omega_f) > motion), (0, True))
          * sp.Piecewise((1, s.real("T_c_hat_new") > 0), (0, True))),
     )
     T_c = s.real("T_c_hat_new")

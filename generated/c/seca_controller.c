@@ -135,6 +135,7 @@ const seca_params_t seca_params_default = {
     .P_a_0 = 3.5962538211985393,
     .P_b_0 = 0.1438501528479416,
     .P_c_0 = 47.23999999999999,
+    .omega_motion = 0.11344640137963141,
     .mu_T_step = 0.00015625,
     .touch_max = 4.292933467897847,
 };
@@ -644,11 +645,9 @@ seca_real_t seca_torque_step(seca_torque_t *c, const seca_params_t *p, const sec
     /* the fit's gates and its filtered regressors, eq. (T3) */
     const seca_real_t slipping = engage*((p->slip_min < -omega_c + omega_in) ? (1) : (0));
     const seca_real_t omega_f_new = p->a_torque*(-c->omega_f + (-c->theta_prev + theta_m)/p->T_s) + c->omega_f;
-    const seca_real_t s_f_new_t0 = (1.0/p->T_s);
-    const seca_real_t s_f_new_t1 = c->theta_prev - theta_m;
-    const seca_real_t s_f_new = p->a_torque*(-s_f_new_t0*s_f_new_t1/seca_fmax_kx(p->omega_eps, s_f_new_t0*fabs(s_f_new_t1)) - c->s_f) + c->s_f;
+    const seca_real_t s_f_new = omega_f_new/seca_fmax_kx(p->omega_motion, fabs(omega_f_new));
     const seca_real_t tau_m_f_new = p->a_torque*(i_m*p->k_t - c->tau_m_f) + c->tau_m_f;
-    const seca_real_t fit_gate = slipping*((T_c_hat_new > 0) ? (1) : (0))*((p->omega_eps < fabs(omega_f_new)) ? (1) : (0));
+    const seca_real_t fit_gate = slipping*((T_c_hat_new > 0) ? (1) : (0))*((p->omega_motion < fabs(omega_f_new)) ? (1) : (0));
 
     /* recursive least squares of the torque ratio, mu from the ratio, eq. (T2), (T3) */
     const seca_real_t innovation_t0 = (1.0/p->torque_scale);

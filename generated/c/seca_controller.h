@@ -184,6 +184,7 @@ struct seca_params {
     seca_real_t P_a_0; /**< 1: initial P of a / a(mu_0): (a(mu_min) / a(mu_0))^2, the whole admissible range, (T3) [derived] */
     seca_real_t P_b_0; /**< 1: initial P of b / a(mu_0): a fifth of a's spread (a gear's load-dependent loss 1 / eta - 1 is at most 20 %), squared, (T3) [derived] */
     seca_real_t P_c_0; /**< 1: initial P of c / torque_scale: 1 + (2 (T_static_m + T_coulomb_a / N_g) / torque_scale)^2, (T3) [derived] */
+    seca_real_t omega_motion; /**< rad/s: the motor moves (the fit runs) above this filtered speed: four encoder counts per observer time constant (the filtered speed of a motor at rest is 0: its count does not change), (T3) [derived] */
     seca_real_t mu_T_step; /**< 1: largest change of mu_T per sample: the admissible range over the fit's memory (the fit's transient, before the motor has moved both ways, does not reach the target), (T3) [derived] */
     seca_real_t touch_max; /**< rad: largest touch-point correction: half the free stroke, as a motor angle, (T4) [derived] */
 };
@@ -439,7 +440,7 @@ typedef struct seca_torque {
     seca_real_t T_src_prev; /**< source torque estimate of the last sample [N*m] */
     seca_real_t T_c_hat; /**< clutch torque estimate (T1) [N*m] */
     seca_real_t tau_m_f; /**< motor torque k_t i_m through the (T1) low-pass (T3) [N*m] */
-    seca_real_t s_f; /**< direction of the motor's motion through the (T1) low-pass (T3) [1] */
+    seca_real_t s_f; /**< direction of the motor's motion, omega_f / max(|omega_f|, omega_motion) (T3) [1] */
     seca_real_t omega_f; /**< motor speed (backward difference) through the (T1) low-pass (T3) [rad/s] */
     seca_real_t ratio_a; /**< a of (T3) over a(mu_0): the motor-side reaction torque per clutch torque [1] */
     seca_real_t ratio_b; /**< b of (T3) over a(mu_0): the gear's load-dependent friction per clutch torque [1] */

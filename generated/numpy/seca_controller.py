@@ -117,6 +117,7 @@ class Params:
     P_a_0: float  # 1: initial P of a / a(mu_0): (a(mu_min) / a(mu_0))^2, the whole admissible range, (T3) [derived]
     P_b_0: float  # 1: initial P of b / a(mu_0): a fifth of a's spread (a gear's load-dependent loss 1 / eta - 1 is at most 20 %), squared, (T3) [derived]
     P_c_0: float  # 1: initial P of c / torque_scale: 1 + (2 (T_static_m + T_coulomb_a / N_g) / torque_scale)^2, (T3) [derived]
+    omega_motion: float  # rad/s: the motor moves (the fit runs) above this filtered speed: four encoder counts per observer time constant (the filtered speed of a motor at rest is 0: its count does not change), (T3) [derived]
     mu_T_step: float  # 1: largest change of mu_T per sample: the admissible range over the fit's memory (the fit's transient, before the motor has moved both ways, does not reach the target), (T3) [derived]
     touch_max: float  # rad: largest touch-point correction: half the free stroke, as a motor angle, (T4) [derived]
 
@@ -207,6 +208,7 @@ DEFAULT_PARAMS = Params(
     P_a_0=3.5962538211985393,
     P_b_0=0.1438501528479416,
     P_c_0=47.23999999999999,
+    omega_motion=0.11344640137963141,
     mu_T_step=0.00015625,
     touch_max=4.292933467897847,
 )
@@ -679,7 +681,7 @@ class _TorqueState:
     - ``T_src_prev``: source torque estimate of the last sample [N*m]
     - ``T_c_hat``: clutch torque estimate (T1) [N*m]
     - ``tau_m_f``: motor torque k_t i_m through the (T1) low-pass (T3) [N*m]
-    - ``s_f``: direction of the motor's motion through the (T1) low-pass (T3) [1]
+    - ``s_f``: direction of the motor's motion, omega_f / max(|omega_f|, omega_motion) (T3) [1]
     - ``omega_f``: motor speed (backward difference) through the (T1) low-pass (T3) [rad/s]
     - ``ratio_a``: a of (T3) over a(mu_0): the motor-side reaction torque per clutch torque [1]
     - ``ratio_b``: b of (T3) over a(mu_0): the gear's load-dependent friction per clutch torque [1]
@@ -776,11 +778,9 @@ class TorqueLayer:
             # the fit's gates and its filtered regressors, eq. (T3)
             slipping = engage*np.where(np.less(params.slip_min, -omega_c + omega_in), 1, 0)
             omega_f_new = params.a_torque*(-st.omega_f + (-st.theta_prev + theta_m)/params.T_s) + st.omega_f
-            s_f_new_t0 = params.T_s**(-1.0)
-            s_f_new_t1 = st.theta_prev - theta_m
-            s_f_new = params.a_torque*(-s_f_new_t0*s_f_new_t1/np.fmax(params.omega_eps, s_f_new_t0*abs(s_f_new_t1)) - st.s_f) + st.s_f
+            s_f_new = omega_f_new/np.fmax(params.omega_motion, abs(omega_f_new))
             tau_m_f_new = params.a_torque*(i_m*params.k_t - st.tau_m_f) + st.tau_m_f
-            fit_gate = slipping*np.where(np.greater(T_c_hat_new, 0), 1, 0)*np.where(np.less(params.omega_eps, abs(omega_f_new)), 1, 0)
+            fit_gate = slipping*np.where(np.greater(T_c_hat_new, 0), 1, 0)*np.where(np.less(params.omega_motion, abs(omega_f_new)), 1, 0)
 
             # recursive least squares of the torque ratio, mu from the ratio, eq. (T2), (T3)
             innovation_t0 = params.torque_scale**(-1.0)
