@@ -39,7 +39,8 @@ def _driveline_line(metrics: dict) -> str:
     return (f"torque in slip {number('torque_error_rms_percent', '%', '.1f')} rms, "
             f"{number('torque_error_max_percent', '%', '.1f')} max, offset "
             f"{number('torque_offset_percent', '%', '+.1f')} of the request; {lock}; dissipated "
-            f"{number('dissipated_energy_J', 'J', '.0f')}")
+            f"{number('dissipated_energy_J', 'J', '.0f')}; mu_hat {number('mu_error_in_slip_percent', '%', '.2f')} "
+            f"off the lining's mu at the end of slip ({metrics['mu_in_slip_end']:.4f})")
 
 
 def _print_tuning(document: dict) -> None:

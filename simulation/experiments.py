@@ -18,7 +18,14 @@ import numpy as np
 
 from seca.simulation.backends import Backend
 from seca.simulation.baselines import FREE_SPACE_CONTROLLERS, VARIANTS, make_controller
-from seca.simulation.driveline import DrivelineLog, Sensors, driveline_settings, make_driveline, transmitted_mu
+from seca.simulation.driveline import (
+    OBJECTIVES,
+    DrivelineLog,
+    Sensors,
+    driveline_settings,
+    make_driveline,
+    transmitted_mu,
+)
 from seca.simulation.faults import fault_injection
 from seca.simulation.loop import Run, closed_loop
 from seca.simulation.metrics import (
@@ -162,11 +169,6 @@ def engagement_without_adaptation(hardware: Path, scenario_path: Path, mu: float
     """The paper's Fig. 7 run: the engagement scenario with SMC, the same z loop with the estimates held at their
     initial values (r_hat = r(mu_0), so Phi(mu_0) in (16)) and no DOB; one true mu."""
     return simulate_engagement(Backend(hardware, "numpy"), load_scenario(scenario_path), mu, variant="smc")
-
-
-#: the engagement objectives: the paper's (the desired force through Phi(mu_hat) (16), mu_hat from r_hat) and the
-#: torque layer's (T1)-(T5) (the requested torque through mu_T, with the touch-point correction; a driveline only)
-OBJECTIVES = ("paper", "torque")
 
 
 def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,

@@ -144,4 +144,6 @@ def driveline_metrics(run: Run, mu: float, clutch_radius: float, surfaces: float
         "slip_rate_at_lockup_rad_s2": None if lock is None else float(rate),
         "lockup_jerk_rad_s3": None if lock is None else float(np.max(np.abs(jerk[window]))),
         "dissipated_energy_J": float(shafts["dissipated_energy"][-1]),
+        "mu_in_slip_end": float(shafts["mu"][end - 1]),
+        "mu_error_in_slip_percent": float(100 * abs(run.mu_hat[-1] - shafts["mu"][end - 1]) / shafts["mu"][end - 1]),
     }

@@ -11,11 +11,14 @@ from typing import Any
 import numpy as np
 
 from seca.errors import ScenarioError
+from seca.simulation.batch.clutch_torque import BatchShafts
 from seca.simulation.batch.params import module_view, stacked_params
 from seca.simulation.batch.plant import BatchPlant, normal_force
 from seca.simulation.batch.rows import engagement_row
+from seca.simulation.driveline import OBJECTIVES
 from seca.simulation.faults import fault_injection
 from seca.simulation.loop import Run
+from seca.simulation.metrics import driveline_metrics
 from seca.simulation.scenario import clutch_settings, force_limit, force_target, plant_parameters
 
 
@@ -64,7 +67,9 @@ class _Reference:
         self.filtered = np.zeros((3, len(setup.mu)))
         self.ready = setup.traj["slip_ready_fraction"] * params.theta_m_contact
 
-    def __call__(self, k: int, mu_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def __call__(self, k: int, mu_hat: np.ndarray, torque_target: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The filtered desired angle at t_k; from ENGAGE the torque layer's ``torque_target`` where given."""
         traj, p, time = self.setup.traj, self.params, self.setup.t[k]
         wn = traj["reference_bandwidth"]
         if time < traj["approach_end"]:
@@ -73,6 +78,8 @@ class _Reference:
             dither = traj.get("slip_ready_dither", 0.0) * p.theta_m_contact
             phase = 2 * np.pi * traj.get("dither_frequency", 4.0) * (time - traj["approach_end"])
             target = self.ready + dither * np.sin(phase)
+        elif torque_target is not None:
+            target = torque_target
         else:
             target = np.asarray(self.module.motor_angle_for_force(mu_hat, self.setup.force[:, k], params=p))
         f = self.filtered
@@ -97,14 +104,20 @@ def _clutch(setup: _Engagement, k: int, heat: np.ndarray, params: Any) -> np.nda
 
 
 def batch_engagement(module: Any, params: Sequence[Any], scenarios: Sequence[dict[str, Any]],
-                     variant: str) -> list[dict[str, Any]]:
+                     variant: str, objective: str = "paper") -> list[dict[str, Any]]:
     """The engagement metrics of every unit (:func:`engagement_row`), the units integrated at once: the modes,
-    the reference through each unit's mu_hat, the clutch's mu(slip, T) per unit, as ``simulate_engagement``."""
+    the reference through each unit's mu_hat, the clutch's mu(slip, T) per unit, as ``simulate_engagement``; with
+    a ``[driveline]`` the shafts, the sensors and (``objective="torque"``) the torque layer's target
+    (:class:`~seca.simulation.batch.clutch_torque.BatchShafts`) and the clutch engineer's metrics."""
+    if objective not in OBJECTIVES or (objective == "torque" and "driveline" not in scenarios[0]):
+        raise ValueError(f"objective: {objective!r} is not one of {OBJECTIVES} (torque needs a [driveline])")
     setup = _engagement_setup(module, params, scenarios)
     traj, t, plant = setup.traj, setup.t, setup.plant
     stacked = stacked_params(module, params)
     controller = module.Controller(params=stacked, batch=len(params), variant=variant)
     reference = _Reference(module, stacked, setup)
+    shafts = None if "driveline" not in scenarios[0] else BatchShafts(
+        module, stacked, params, scenarios, setup.clutch, setup.lining_start, objective, len(t))
     resolution = np.array([p.encoder_resolution for p in params])
     torque = np.array([s.get("disturbance", {}).get("torque", 0.0) for s in scenarios], dtype=float)
     start = np.array([s.get("disturbance", {}).get("start", 0.0) for s in scenarios], dtype=float)
@@ -117,23 +130,38 @@ def batch_engagement(module: Any, params: Sequence[Any], scenarios: Sequence[dic
         if mode:
             controller.set_mode(np.full(len(params), mode, dtype=np.int64))
         plant.set("d_torque", np.where(t[k] >= start, torque, 0.0))
-        mu_true = _clutch(setup, k, heat, stacked)
-        target = reference(k, np.asarray(controller.mu_hat, dtype=float))
+        mu_true = _clutch(setup, k, heat, stacked) if shafts is None else shafts.plant_update(k, plant, setup.mu)
+        torque_target = None
+        if shafts is not None and shafts.layer is not None:  # every sample (its filters run from the start)
+            requested = shafts.settings["friction_surfaces"] * setup.mu * stacked.R_c * setup.force[:, k]
+            torque_target = shafts.torque_target(plant, requested, bool(t[k] >= traj["engage_start"]))
+        target = reference(k, np.asarray(controller.mu_hat, dtype=float), torque_target)
         measured = np.round(plant.state[1] / resolution) * resolution
         if k >= first:
             log["omega_m"][:, k - first], log["normal_force"][:, k - first] = plant.state[2], normal_force(plant)
             log["mu_true"][:, k - first] = mu_true
         plant.advance(np.asarray(controller.step(measured, *target), dtype=float))
-    mu_hat = np.asarray(controller.mu_hat, dtype=float)
-    return [_engagement_unit(log, i, setup, first, mu_hat[i], p) for i, p in enumerate(params)]
+    mu_hat = np.asarray(controller.mu_hat if shafts is None or shafts.layer is None else shafts.mu_hat, dtype=float)
+    return [_engagement_unit(log, i, setup, first, float(np.broadcast_to(mu_hat, (len(params),))[i]), p, shafts)
+            for i, p in enumerate(params)]
 
 
 def _engagement_unit(log: dict[str, np.ndarray], i: int, setup: _Engagement, first: int, mu_hat: float,
-                     params: Any) -> dict[str, Any]:
-    """Unit i's row from the logged second half of ENGAGE (the metrics look at nothing else)."""
+                     params: Any, shafts: BatchShafts | None) -> dict[str, Any]:
+    """Unit i's row from the logged second half of ENGAGE (the force and mu_hat metrics look at nothing else)
+    and, on a driveline, the whole run's shafts (:func:`driveline_metrics`)."""
     window = len(setup.t) - first
     zero = np.zeros(window)
     run = Run(setup.t[first:], zero, zero, np.ascontiguousarray(log["omega_m"][i]), zero, zero, zero,
               np.full(window, mu_hat), zero, zero, np.ascontiguousarray(log["normal_force"][i]),
               np.ascontiguousarray(setup.force[i, first:]), mu_true=np.ascontiguousarray(log["mu_true"][i]))
-    return engagement_row(run, np.ones(window, dtype=bool), float(setup.mu[i]), params)
+    clutch = None
+    if shafts is not None:
+        whole = np.zeros(len(setup.t))
+        full = Run(setup.t, whole, whole, whole, whole, whole, whole, np.full(len(setup.t), mu_hat), whole, whole,
+                   whole, np.ascontiguousarray(setup.force[i]))
+        full.driveline = shafts.unit_log(i)
+        traj = setup.traj
+        clutch = driveline_metrics(full, float(setup.mu[i]), params.R_c, shafts.settings["friction_surfaces"],
+                                   traj["engage_start"], traj["reference_bandwidth"])
+    return engagement_row(run, np.ones(window, dtype=bool), float(setup.mu[i]), params, clutch)

@@ -22,20 +22,38 @@ FREE_SPACE_METRICS = {"rms_mm": "stroke_rms_mm", "max_mm": "stroke_max_mm", "set
 ENGAGEMENT_METRICS = ("force_error_rms_percent", "force_error_rms_n", "clutch_torque_error_rms_percent",
                       "mu_hat_final", "mu_error_percent", "mu_bias_percent", "friction_band_fraction",
                       "mu_identifiable")
+#: the clutch engineer's metrics of an engagement on a [driveline] (simulation/metrics.py driveline_metrics): the
+#: held torque's static offset as |%| (the spec bounds it) and signed, the rms and max torque error in slip, the
+#: engagement time (NaN: no lock-up), the lock-up jerk, the energy the lining dissipated and mu_hat's error against
+#: the lining's true mu at the last sample in slip (the rated mu moves with the lining's temperature)
+DRIVELINE_METRICS = ("held_torque_error_percent", "torque_offset_percent", "torque_error_rms_percent",
+                     "torque_error_max_percent", "engagement_time_s", "lockup_jerk_rad_s3", "dissipated_energy_J",
+                     "mu_error_in_slip_percent")
 
 
-def engagement_row(run: Run, engaged: np.ndarray, mu: float, params: Any) -> dict[str, Any]:
+def engagement_row(run: Run, engaged: np.ndarray, mu: float, params: Any,
+                   shafts: dict[str, Any] | None = None) -> dict[str, Any]:
     """The engagement metrics of ``seca simulate engagement`` over the second half of ENGAGE (``engaged``): the
     normal force against the *requested* F_nd, the clutch torque, mu_hat at the end against the true mu of the
-    run, and whether mu_hat is identifiable (the motor outside the friction band omega_eps, simulate.py)."""
+    run, and whether mu_hat is identifiable (the motor outside the friction band omega_eps, simulate.py); with a
+    driveline, its metrics (``shafts``: :func:`~seca.simulation.metrics.driveline_metrics`) as
+    :data:`DRIVELINE_METRICS`."""
     metrics = engagement_metrics(run, mu, params.R_c, engaged)
     in_band = float(np.mean(np.abs(run.omega_m[engaged]) < params.omega_eps))
-    return {"force_error_rms_percent": metrics["requested_force_rms_error_percent"],
+    return {**({} if shafts is None else clutch_row(shafts)),
+            "force_error_rms_percent": metrics["requested_force_rms_error_percent"],
             "force_error_rms_n": metrics["requested_force_rms_error_N"],
             "clutch_torque_error_rms_percent": metrics["clutch_torque_rms_error_percent"],
             "mu_hat_final": float(run.mu_hat[-1]), "mu_error_percent": float(100 * abs(run.mu_hat[-1] - mu) / mu),
             "mu_bias_percent": float(100 * (run.mu_hat[-1] - mu) / mu),  # signed: for the sensitivity ranking
             "friction_band_fraction": in_band, "mu_identifiable": in_band <= IDENTIFIABLE_BAND_FRACTION}
+
+
+def clutch_row(shafts: dict[str, Any]) -> dict[str, Any]:
+    """The driveline metrics under their sweep names (None, no lock-up or no slip after the transient: NaN)."""
+    offset = shafts["torque_offset_percent"]
+    return {"held_torque_error_percent": None if offset is None else abs(offset),
+            **{name: shafts[name] for name in DRIVELINE_METRICS[1:]}}
 
 
 def prefixed(scenario: str, metrics: dict[str, Any]) -> dict[str, Any]:
@@ -50,7 +68,8 @@ def metric_names(spec: SweepSpec) -> tuple[str, ...]:
     if "free_space" in spec.scenarios:
         names += [f"free_space.{name}" for name in FREE_SPACE_METRICS.values()]
     if "engagement" in spec.scenarios:
-        names += [f"engagement.{name}" for name in ENGAGEMENT_METRICS]
+        names += [f"engagement.{name}" for name in (*(DRIVELINE_METRICS if spec.driveline else ()),
+                                                    *ENGAGEMENT_METRICS)]
     return tuple(names)
 
 

@@ -19,19 +19,26 @@ from seca.simulation.batch.free_space import batch_free_space
 from seca.simulation.batch.params import module_view, unit_params
 from seca.simulation.batch.rows import engagement_row, prefixed, refused_row, unit_columns
 from seca.simulation.batch.units import nominal_backend, physical, single_unit_hardware
+from seca.simulation.driveline import driveline_settings
 from seca.simulation.experiments import simulate_engagement, simulate_free_space
-from seca.simulation.metrics import free_space_metrics
+from seca.simulation.metrics import driveline_metrics, free_space_metrics
 from seca.simulation.scenario import force_target, move_height
 from seca.simulation.sweep.file import SweepSpec, draw_unit
 
 
-def _engagement_row(backend: Any, scenario: dict[str, Any], variant: str) -> dict[str, Any]:
-    """One unit's engagement metrics at its true mu, from the single-unit ``simulate_engagement``."""
+def _engagement_row(backend: Any, scenario: dict[str, Any], variant: str, objective: str) -> dict[str, Any]:
+    """One unit's engagement metrics at its true mu, from the single-unit ``simulate_engagement`` (with a
+    driveline, its metrics as ``seca simulate engagement`` reports them)."""
     mu = float(scenario["truth"]["mu"][0])
     traj = scenario["trajectory"]
-    run = simulate_engagement(backend, scenario, mu, variant=variant)
+    run = simulate_engagement(backend, scenario, mu, variant=variant, objective=objective)
     engaged = run.time >= traj["engage_start"] + 0.5 * (traj["duration"] - traj["engage_start"])
-    return engagement_row(run, engaged, mu, backend.params)
+    shafts = None
+    if "driveline" in scenario:
+        surfaces = driveline_settings(scenario["driveline"])["friction_surfaces"]
+        shafts = driveline_metrics(run, mu, backend.params.R_c, surfaces, traj["engage_start"],
+                                   traj["reference_bandwidth"])
+    return engagement_row(run, engaged, mu, backend.params, shafts)
 
 
 def _free_space_row(backend: Any, scenario: dict[str, Any], variant: str) -> dict[str, Any]:
@@ -70,9 +77,11 @@ def run_units_loop(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndar
             except _refusals():
                 rows.append(refused_row(spec))
                 continue
-            for name in spec.scenarios:
-                route = _free_space_row if name == "free_space" else _engagement_row
-                row.update(prefixed(name, route(backend, scenarios[name], spec.variant)))
+            if "free_space" in spec.scenarios:
+                row.update(prefixed("free_space", _free_space_row(backend, scenarios["free_space"], spec.variant)))
+            if "engagement" in spec.scenarios:
+                row.update(prefixed("engagement", _engagement_row(backend, scenarios["engagement"], spec.variant,
+                                                                  spec.objective)))
             rows.append({**row, "refused": False})
     return unit_columns(spec, indices, rows)
 
@@ -106,7 +115,7 @@ def run_units(spec: SweepSpec, indices: Sequence[int]) -> dict[str, np.ndarray]:
             rows[i].update(prefixed("free_space", result))
     if good and "engagement" in spec.scenarios:
         results = batch_engagement(module, [params[i] for i in good],
-                                   [cases[i][1]["engagement"] for i in good], spec.variant)
+                                   [cases[i][1]["engagement"] for i in good], spec.variant, spec.objective)
         for i, result in zip(good, results, strict=True):
             rows[i].update(prefixed("engagement", result))
     return unit_columns(spec, indices, rows)

@@ -19,7 +19,7 @@ from seca.errors import ScenarioError
 from seca.hardware.fields import implausible_allowed
 from seca.simulation.backends import Backend
 from seca.simulation.scenario import plant_settings
-from seca.simulation.sweep.file import TOLERANCES, SweepSpec, draw_unit
+from seca.simulation.sweep.file import TOLERANCES, WEAR, SweepSpec, draw_unit
 
 #: tolerance -> the scenario's ``[mismatch]`` factor that applies it to the plant when the controller does not
 #: know it (every tolerance in "shared" mode; the uncalibrated ones in "per_unit"); ``gap`` is the kiss point,
@@ -57,6 +57,8 @@ def unit_scenario(spec: SweepSpec, name: str, drawn: dict[str, float]) -> dict[s
     plant["ambient_temperature"] = drawn["temperature_c"]
     if name == "engagement":
         scenario["truth"] = {"mu": [drawn["mu"]]}
+        if WEAR in drawn:  # the kiss point's wear over life, in place of the scenario's own
+            plant["kiss_point_wear_mm"] = drawn[WEAR]
     return scenario
 
 

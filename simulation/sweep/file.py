@@ -29,6 +29,7 @@ from seca.files.paths import REPO_ROOT
 from seca.files.terminal import show
 from seca.hardware.fields import ALLOW_IMPLAUSIBLE, FIELDS
 from seca.hardware.file import _to_si
+from seca.simulation.driveline import OBJECTIVES, driveline_settings
 from seca.simulation.scenario import (
     MAX_DURATION_S,
     MAX_HYSTERESIS,
@@ -57,6 +58,10 @@ TOLERANCES: dict[str, tuple[tuple[str, ...], str]] = {
 }
 #: the draw slots after the tolerances: the winding temperature (deg C) and the friction coefficient mu
 CONDITIONS = ("temperature_c", "mu")
+#: the draw slot after the measurement errors: the kiss point's wear over life (mm, uniform over ``[wear]``), a
+#: column only when the sweep file has a ``[wear]`` table (the slot is last, so no earlier draw moves)
+WEAR = "wear_mm"
+WEAR_RANGE = (-5.0, 20.0)  # mm: the scenario's kiss_point_wear_mm range
 DISTRIBUTIONS = ("normal", "uniform", "truncated_normal", "choice")
 MODES = ("shared", "per_unit")
 SCENARIOS = ("free_space", "engagement")
@@ -66,7 +71,17 @@ SPEC_ITEMS: dict[str, tuple[str, str]] = {
     "stroke_rms_max_mm": ("free_space", "free_space.stroke_rms_mm"),
     "force_error_max_percent": ("engagement", "engagement.force_error_rms_percent"),
     "mu_error_max_percent": ("engagement", "engagement.mu_error_percent"),
+    # on a [driveline] only (the clutch engineer's terms, docs/sweep.md)
+    "held_torque_error_max_percent": ("engagement", "engagement.held_torque_error_percent"),
+    "torque_error_max_percent": ("engagement", "engagement.torque_error_rms_percent"),
+    "engagement_time_max_s": ("engagement", "engagement.engagement_time_s"),
+    "lockup_jerk_max_rad_s3": ("engagement", "engagement.lockup_jerk_rad_s3"),
+    "dissipated_energy_max_J": ("engagement", "engagement.dissipated_energy_J"),
+    "mu_error_in_slip_max_percent": ("engagement", "engagement.mu_error_in_slip_percent"),
 }
+#: the spec items whose metric exists only on a driveline
+DRIVELINE_SPEC_ITEMS = ("held_torque_error_max_percent", "torque_error_max_percent", "engagement_time_max_s",
+                        "lockup_jerk_max_rad_s3", "dissipated_energy_max_J", "mu_error_in_slip_max_percent")
 MAX_FILE_BYTES = 64 * 1024
 MAX_SAMPLES = 1_000_000
 MAX_CHOICES = 1000
@@ -77,9 +92,9 @@ MAX_SOBOL_BASE = 2**16
 #: zero anyway (absolute, or a normal far in its tail) is refused at run time (batch.physical)
 MAX_RELATIVE = 0.9
 TEMPERATURE_RANGE = (-40.0, 150.0)  # deg C: the range of the scenario's [plant] winding and ambient temperature
-TOP_KEYS = {"hardware", "samples", "seed", "mode", "scenarios", "variant", "scenario", "tolerances",
-            "temperature", "mu", "spec", "per_unit", "sensitivity"}
-SCENARIO_TABLES = ("trajectory", "mismatch", "disturbance", "plant", "truth", "fault", "tuning")
+TOP_KEYS = {"hardware", "samples", "seed", "mode", "scenarios", "variant", "objective", "scenario", "tolerances",
+            "temperature", "mu", "wear", "spec", "per_unit", "sensitivity"}
+SCENARIO_TABLES = ("trajectory", "mismatch", "disturbance", "plant", "truth", "fault", "tuning", "driveline")
 
 
 @dataclass(frozen=True)
@@ -143,6 +158,15 @@ class SweepSpec:
     allow_implausible: bool = False
     #: ``[sensitivity]``: the base sample count N of a Saltelli design (Sobol indices), as ``--sobol N``; None: none
     sobol: int | None = None
+    #: the engagement objective: "paper" (the paper's law) or "torque" (the torque layer, on a [driveline])
+    objective: str = "paper"
+    #: ``[wear]``: the kiss point's wear over life (mm, uniform); None: no wear column (the scenario's own)
+    wear: tuple[float, float] | None = None
+
+    @property
+    def driveline(self) -> bool:
+        """Whether the engagement scenario has a ``[driveline]`` (its metrics are the clutch engineer's)."""
+        return "driveline" in self.scenario_tables.get("engagement", {})
 
     def parameter_names(self) -> tuple[str, ...]:
         """The drawn columns in their fixed order: each tolerance's factor x / x_nom (the order of
@@ -150,7 +174,8 @@ class SweepSpec:
         x_measured / x as ``<name>_measurement``."""
         listed = {t.name for t in self.tolerances}
         return (*(name for name in TOLERANCES if name in listed), *CONDITIONS,
-                *(f"{name}_measurement" for name in TOLERANCES if name in self.measurement_error))
+                *(f"{name}_measurement" for name in TOLERANCES if name in self.measurement_error),
+                *((WEAR,) if self.wear is not None else ()))
 
     def tolerance(self, name: str) -> Tolerance | None:
         return next((t for t in self.tolerances if t.name == name), None)
@@ -300,6 +325,7 @@ def load_sweep(path: Path) -> SweepSpec:
     seed = _integer(source, "seed", document["seed"], 0, 2**63 - 1)
     mode = _choice(source, "mode", document.get("mode", "shared"), MODES)
     variant = _choice(source, "variant", document.get("variant", "asmc_dob"), VARIANTS)
+    objective = _choice(source, "objective", document.get("objective", "paper"), OBJECTIVES)
     scenarios = _scenario_names(source, document.get("scenarios", ["free_space"]))
     inline = _table(source, "scenario", document.get("scenario", {}))
     _known(source, "scenario.", inline, scenarios)
@@ -314,12 +340,20 @@ def load_sweep(path: Path) -> SweepSpec:
         _check_scenario(source, name, table, nominal)
     mu_range = nominal["clutch.mu_min"], nominal["clutch.mu_max"]
     mu = _range(source, "mu", document["mu"], *mu_range) if "mu" in document else mu_range
-    spec = _spec_items(source, document.get("spec", {}), scenarios)
+    wear = _range(source, "wear", document["wear"], *WEAR_RANGE) if "wear" in document else None
+    if wear is not None and "engagement" not in scenarios:
+        raise _refuse(source, "wear", "needs the engagement scenario in `scenarios`", "wear moves the kiss point")
+    driveline = "driveline" in loaded.get("engagement", (None, {}))[1]
+    if objective == "torque" and not driveline:
+        raise _refuse(source, "objective", "\"torque\" needs a [driveline] in the engagement scenario",
+                      "the torque layer reads the shaft speeds")
+    spec = _spec_items(source, document.get("spec", {}), scenarios, driveline)
     calibrated, audit, measurement = _calibrated(source, document.get("per_unit"), mode, tolerances)
     sobol = _sensitivity(source, document.get("sensitivity", {}))
     return SweepSpec(path, hardware, samples, seed, mode, scenarios, {n: f for n, (f, _) in loaded.items()},
                      {n: t for n, (_, t) in loaded.items()}, tolerances, temperature, copper, mu, spec, variant,
-                     calibrated, nominal, audit, measurement, hardware_text, ALLOW_IMPLAUSIBLE.get(), sobol)
+                     calibrated, nominal, audit, measurement, hardware_text, ALLOW_IMPLAUSIBLE.get(), sobol,
+                     objective, wear)
 
 
 def _sensitivity(source: str, table: Any) -> int | None:
@@ -379,10 +413,15 @@ def _check_scenario(source: str, name: str, scenario: dict[str, Any], nominal: d
     key = f"scenario.{name}"
     if scenario.get("fault"):
         raise _refuse(source, f"{key}.fault", "no fault injection in a sweep", "a sweep simulates healthy units")
-    if "driveline" in scenario:  # a scenario file may hold one (seca simulate runs it): never silently dropped
-        raise _refuse(source, f"{key}.driveline", "no [driveline] in a sweep yet",
-                      "the batched simulation has no driveline; run the scenario with seca simulate engagement")
     _known(source, f"{key}.", scenario, SCENARIO_TABLES)
+    if "driveline" in scenario:
+        if name != "engagement":
+            raise _refuse(source, f"{key}.driveline", "a [driveline] in the engagement scenario only",
+                          "free space has no clutch torque")
+        try:  # the simulator's rule for the table, refused as a field of the sweep file
+            driveline_settings(scenario["driveline"], f"{source}: {key}")
+        except InputError as error:
+            raise SweepError(error.key, error.rule, error.detail) from None
     mismatch = _table(source, f"{key}.mismatch", scenario.get("mismatch", {}))
     _known(source, f"{key}.mismatch.", mismatch, MISMATCH_KEYS)
     for factor, value in mismatch.items():
@@ -428,8 +467,9 @@ def _temperature(source: str, table: Any) -> tuple[tuple[float, float], float]:
                                 0.0, 0.01)
 
 
-def _spec_items(source: str, table: Any, scenarios: tuple[str, ...]) -> dict[str, float]:
-    """The spec: upper bounds on metrics of the simulated scenarios (each item optional)."""
+def _spec_items(source: str, table: Any, scenarios: tuple[str, ...], driveline: bool) -> dict[str, float]:
+    """The spec: upper bounds on metrics of the simulated scenarios (each item optional; the clutch engineer's
+    items need a [driveline])."""
     table = _table(source, "spec", table)
     _known(source, "spec.", table, tuple(SPEC_ITEMS))
     spec = {}
@@ -438,6 +478,9 @@ def _spec_items(source: str, table: Any, scenarios: tuple[str, ...]) -> dict[str
         if SPEC_ITEMS[item][0] not in scenarios:
             raise _refuse(source, f"spec.{item}", f"needs the {SPEC_ITEMS[item][0]} scenario in `scenarios`",
                           "its metric is not simulated")
+        if item in DRIVELINE_SPEC_ITEMS and not driveline:
+            raise _refuse(source, f"spec.{item}", "needs a [driveline] in the engagement scenario",
+                          "without the shafts there is no slip, lock-up or clutch torque in slip")
     return spec
 
 
@@ -489,12 +532,13 @@ def _nominal(source: str, hardware: Path) -> tuple[str, dict[str, float]]:
 
 def uniform_numbers(seed: int, index: int) -> np.ndarray:
     """One uniform number in (0, 1) per draw slot (:data:`TOLERANCES`, then :data:`CONDITIONS`, then a
-    measurement error per tolerance) of unit ``index``: ``default_rng([seed, index])``, shifted by half a step
-    (2^-54) off 0. Each slot is fixed: a unit's draw of one parameter does not depend on the others listed."""
+    measurement error per tolerance, then :data:`WEAR`) of unit ``index``: ``default_rng([seed, index])``,
+    shifted by half a step (2^-54) off 0. Each slot is fixed: a unit's draw of one parameter does not depend on
+    the others listed."""
     if isinstance(index, bool) or not isinstance(index, int | np.integer) or index < 0:
         raise ValueError(f"index: a unit index is an integer >= 0, got {index!r}")
     generator = np.random.default_rng([int(seed), int(index)])
-    return generator.random(2 * len(TOLERANCES) + len(CONDITIONS)) + 2.0**-54
+    return generator.random(2 * len(TOLERANCES) + len(CONDITIONS) + 1) + 2.0**-54
 
 
 def draw_unit(spec: SweepSpec, index: int) -> dict[str, float]:
@@ -503,7 +547,8 @@ def draw_unit(spec: SweepSpec, index: int) -> dict[str, float]:
     unit, each calibrated value's measurement factor 1 + e, e ~ N(0, sigma). They depend only on (seed, index)."""
 
     u = uniform_numbers(spec.seed, index)
-    slots = {name: k for k, name in enumerate((*TOLERANCES, *CONDITIONS, *(f"{n}_measurement" for n in TOLERANCES)))}
+    slots = {name: k for k, name in enumerate((*TOLERANCES, *CONDITIONS, *(f"{n}_measurement" for n in TOLERANCES),
+                                               WEAR))}
     drawn: dict[str, float] = {}
     for tolerance in spec.tolerances:
         nominal = spec.nominal[TOLERANCES[tolerance.name][0][0]]
@@ -512,4 +557,7 @@ def draw_unit(spec: SweepSpec, index: int) -> dict[str, float]:
         drawn[name] = float(low + (high - low) * u[slots[name]]) if high > low else float(low)
     for name, sigma in spec.measurement_error.items():
         drawn[f"{name}_measurement"] = float(1.0 + sigma * ndtri(u[slots[f"{name}_measurement"]]))
+    if spec.wear is not None:
+        low, high = spec.wear
+        drawn[WEAR] = float(low + (high - low) * u[slots[WEAR]]) if high > low else float(low)
     return {name: drawn[name] for name in spec.parameter_names()}

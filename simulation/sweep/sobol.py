@@ -28,7 +28,7 @@ from seca.simulation.batch.params import unit_params
 from seca.simulation.batch.rows import FREE_SPACE_METRICS
 from seca.simulation.batch.units import nominal_backend, physical, unit_hardware_text, unit_scenario
 from seca.simulation.sweep import summary
-from seca.simulation.sweep.file import TOLERANCES
+from seca.simulation.sweep.file import TOLERANCES, WEAR
 
 #: keeps a uniform number off 0 and 1, where a normal's inverse distribution function is infinite
 _EDGE = 2.0**-53
@@ -42,6 +42,8 @@ def design_parameters(spec: Any) -> list[str]:
         if name == "mu" and ("engagement" not in spec.scenarios or spec.mu[1] <= spec.mu[0]):
             continue
         if name == "temperature_c" and spec.temperature[1] <= spec.temperature[0]:
+            continue
+        if name == WEAR and spec.wear[1] <= spec.wear[0]:
             continue
         names.append(name)
     return names
@@ -63,6 +65,8 @@ def drawn_values(spec: Any, names: Sequence[str], u: np.ndarray) -> dict[str, fl
 
         for name, sigma in spec.measurement_error.items():
             drawn[f"{name}_measurement"] = float(1.0 + sigma * ndtri(given.get(f"{name}_measurement", 0.5)))
+    if getattr(spec, "wear", None) is not None:
+        drawn[WEAR] = float(spec.wear[0] + (spec.wear[1] - spec.wear[0]) * given.get(WEAR, 0.5))
     return {name: drawn[name] for name in spec.parameter_names()}
 
 
@@ -82,11 +86,12 @@ def design_units(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str, np.n
         except (HardwareError, AuditFailedError):
             params.append(None)
     good = [i for i, p in enumerate(params) if p is not None]
-    routes = {"free_space": batch_free_space, "engagement": batch_engagement}
     columns: dict[str, np.ndarray] = {}
     for scenario in spec.scenarios:
-        rows = routes[scenario](backend.module, [params[i] for i in good],
-                                [unit_scenario(spec, scenario, draws[i]) for i in good], spec.variant)
+        arguments = (backend.module, [params[i] for i in good],
+                     [unit_scenario(spec, scenario, draws[i]) for i in good], spec.variant)
+        rows = batch_free_space(*arguments) if scenario == "free_space" else batch_engagement(
+            *arguments, getattr(spec, "objective", "paper"))
         if scenario == "free_space":
             rows = [{FREE_SPACE_METRICS[k]: v for k, v in row.items() if k in FREE_SPACE_METRICS}
                     for row in rows]

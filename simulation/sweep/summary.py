@@ -9,6 +9,8 @@ sweep file's tolerances), the metrics ``<scenario>.<metric>_<unit>`` (floats) an
   F(x) = #{values <= x} / n at the histogram's edges; non-finite values (a unit whose run diverged) counted apart;
 - the yield k / n (overall and per spec item) with its exact (Clopper-Pearson) binomial confidence interval: a
   yield from n units is an estimate of the production yield, and the interval says how good;
+- the yield per operating condition (mu over life, the soak temperature, the kiss point's wear: conditions of use,
+  not production spreads), in equal-width bins of each, and its worst bin;
 - the worst units of each metric with their drawn parameters, and the command that reruns one;
 - a sensitivity ranking per metric: Spearman's rank correlation rho between each drawn parameter and the metric
   over the Monte Carlo sample (monotone effects, any scale; scipy.stats.spearmanr). Sobol indices (S1, ST with
@@ -38,6 +40,10 @@ HISTOGRAM_BINS = 20
 #: quantile bins of a parameter for the correlation ratio eta^2 (deciles)
 CORRELATION_RATIO_BINS = 10
 WORST_UNITS = 5
+#: the drawn columns that are operating conditions, not part tolerances (sweep/file.py CONDITIONS and WEAR)
+OPERATING_CONDITIONS = ("mu", "temperature_c", "wear_mm")
+#: equal-width bins of an operating condition's range for its yield
+CONDITION_BINS = 3
 #: the tolerances named per metric in the terminal summary
 TOP_TOLERANCES = 3
 
@@ -89,6 +95,25 @@ def binomial_yield(passed: np.ndarray, confidence: float = CONFIDENCE) -> dict[s
     return {"passed": count, "units": units, "fraction": count / units,
             "interval": [float(interval.low), float(interval.high)], "confidence": confidence,
             "method": "Clopper-Pearson (exact binomial)"}
+
+
+def condition_yields(table: Table, parameters: Sequence[str], bins: int = CONDITION_BINS) -> dict[str, Any]:
+    """The yield per operating condition: for each condition column that varies, the units in ``bins``
+    equal-width bins of its drawn range (the last bin closed), each bin's binomial yield, and the worst bin."""
+    result: dict[str, Any] = {}
+    passed = np.asarray(table["passed"], dtype=bool)
+    for name in (n for n in OPERATING_CONDITIONS if n in parameters):
+        values = np.asarray(table[name], dtype=float)
+        low, high = float(np.min(values)), float(np.max(values))
+        if not high > low:
+            continue
+        edges = np.linspace(low, high, bins + 1)
+        index = np.minimum(np.searchsorted(edges, values, side="right") - 1, bins - 1)
+        cells = [{"low": float(edges[b]), "high": float(edges[b + 1]), **binomial_yield(passed[index == b])}
+                 for b in range(bins)]
+        judged = [c for c in cells if c["fraction"] is not None]
+        result[name] = {"bins": cells, "worst": min(judged, key=lambda c: c["fraction"]) if judged else None}
+    return result
 
 
 # --- sensitivity ---------------------------------------------------------------------------------------------------
@@ -201,7 +226,8 @@ def summarize(table: Table, parameters: Sequence[str], sweep_file: str,
         "limits": {m: float(v) for m, v in (limits or {}).items() if m in metrics},
         "refused": int(np.sum(table["refused"])) if "refused" in table else 0,
         "yield": {"overall": binomial_yield(table["passed"]) if "passed" in table else None,
-                  "items": {name: binomial_yield(table[name]) for name in verdicts}},
+                  "items": {name: binomial_yield(table[name]) for name in verdicts},
+                  "conditions": condition_yields(table, drawn) if "passed" in table else {}},
         "distributions": {name: distribution(table[name]) for name in metrics},
         "sensitivity": {"method": "spearman", "metrics": {name: rank_correlations(table, drawn, name)
                                                           for name in metrics}},
@@ -241,6 +267,10 @@ def terminal_lines(document: dict[str, Any]) -> list[str]:
         lines.append(f"    {document['refused']} units refused (their measured hardware file breaks a rule of "
                      "seca's: no controller is generated; they fail)")
     lines += [f"    {show(name)}: {yield_text(entry)}" for name, entry in document["yield"]["items"].items()]
+    for name, entry in document["yield"].get("conditions", {}).items():
+        lines.append(f"    by {show(name)} (an operating condition): " + "; ".join(
+            f"[{c['low']:.4g}, {c['high']:.4g}] {_percent(c['fraction'])} ({c['passed']} of {c['units']})"
+            for c in entry["bins"]))
     for name in document["metrics"]:
         stats = document["distributions"][name]
         if "percentiles" not in stats:

@@ -138,6 +138,54 @@ def test_engagement_batch_equals_the_loop(tmp_path: Path, mode: str) -> None:
     assert np.array_equal(batch["passed"], spec_met)
 
 
+RIG = REPO_ROOT / "examples" / "scenarios" / "engagement_rig.toml"
+
+
+def driveline_sweep(folder: Path, objective: str, mode: str = "shared", wear: str = "[wear]\nlow = 0.0\nhigh = 0.3\n",
+                    extra: dict[str, str] | None = None) -> Path:
+    """The rig's engagement (a [driveline]) shortened to 3 s, the torque current's noise on, as a sweep of 4 units
+    with the clutch engineer's spec items and a wear range."""
+    document = tomllib.loads(RIG.read_text(encoding="utf-8"))
+    document["trajectory"].update({"duration": 3.0, "approach_end": 0.3, "engage_start": 0.8})
+    document["driveline"].update({"current_noise": 0.05, "sensor_seed": 7.0, **(extra or {})})
+    lines = []
+    for table in ("trajectory", "mismatch", "disturbance", "plant", "driveline"):
+        lines.append(f"[scenario.engagement.{table}]")
+        lines += [f"{key} = {value!r}" for key, value in document[table].items()]
+    spec_items = ("held_torque_error_max_percent = 5.0\nmu_error_in_slip_max_percent = 5.0\n"
+                  "torque_error_max_percent = 60.0\nlockup_jerk_max_rad_s3 = 5000.0")
+    path = folder / f"driveline-{objective}-{mode}.toml"
+    path.write_text(f'hardware = "{HARDWARE}"\nsamples = 4\nseed = 11\nmode = "{mode}"\nscenarios = ["engagement"]\n'
+                    f'objective = "{objective}"\n{wear}'
+                    + TOLERANCES.replace("stroke_rms_max_mm = 0.035", spec_items) + "\n".join(lines).replace(
+                        "'", '"') + "\n", encoding="utf-8")
+    return path
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("objective", "mode"), [("paper", "shared"), ("torque", "shared"), ("torque", "per_unit")])
+def test_driveline_engagement_batch_equals_the_loop(tmp_path: Path, objective: str, mode: str) -> None:
+    """Engagement on a driveline (the shafts, the lining heated by the pack, the sensors with the current's noise,
+    for ``torque`` the torque layer) batched against the single-unit simulate_engagement: bit for bit, the clutch
+    engineer's metrics included; the drawn wear reaches the plant (another wear, other numbers)."""
+    spec = load_sweep(driveline_sweep(tmp_path, objective, mode))
+    assert spec.driveline and spec.objective == objective and spec.parameter_names()[-1] == "wear_mm"
+    batch = run_units(spec, range(3))
+    same(batch, run_units_loop(spec, range(3)))
+    assert np.all((batch["wear_mm"] >= 0.0) & (batch["wear_mm"] <= 0.3))
+    for name in ("held_torque_error_percent", "torque_error_rms_percent", "dissipated_energy_J"):
+        assert np.all(np.isfinite(batch[f"engagement.{name}"])) and np.all(batch[f"engagement.{name}"] >= 0.0), name
+    assert np.array_equal(batch["engagement.held_torque_error_percent"],
+                          np.abs(batch["engagement.torque_offset_percent"]))
+    met = ((batch["engagement.held_torque_error_percent"] <= 5.0)
+           & (batch["engagement.mu_error_in_slip_percent"] <= 5.0)
+           & (batch["engagement.torque_error_rms_percent"] <= 60.0)
+           & (batch["engagement.lockup_jerk_rad_s3"] <= 5000.0))  # NaN (no lock-up) fails the jerk item
+    assert np.array_equal(batch["passed"], met)
+    worn = run_units(dataclasses.replace(spec, wear=(0.6, 0.6)), range(1))
+    assert worn["engagement.torque_offset_percent"][0] != batch["engagement.torque_offset_percent"][0]
+
+
 @pytest.mark.slow
 def test_engagement_unit_files_rerun_with_seca_simulate(tmp_path: Path) -> None:
     """A per-unit engagement unit written as files and run by `seca simulate engagement --json`: the same force

@@ -144,10 +144,11 @@ def test_draws_depend_only_on_seed_and_index(tmp_path: Path) -> None:
     assert draw_unit(one, 3) == draw_unit(one, 3)
     assert draw_unit(one, 3)["k_p"] != draw_unit(one, 4)["k_p"]
     assert not np.array_equal(uniform_numbers(3, 0), uniform_numbers(4, 0))
-    assert uniform_numbers(3, 0).shape == (2 * len(TOLERANCES) + 2,)
-    # the measurement slots come after the others: adding them did not change the earlier draws
-    prefix = np.random.default_rng([3, 0]).random(len(TOLERANCES) + 2) + 2.0**-54
-    assert np.array_equal(uniform_numbers(3, 0)[:len(TOLERANCES) + 2], prefix)
+    assert uniform_numbers(3, 0).shape == (2 * len(TOLERANCES) + 3,)
+    # the measurement slots, then the wear's, come after the others: adding them did not change the earlier draws
+    for earlier in (len(TOLERANCES) + 2, 2 * len(TOLERANCES) + 2):
+        prefix = np.random.default_rng([3, 0]).random(earlier) + 2.0**-54
+        assert np.array_equal(uniform_numbers(3, 0)[:earlier], prefix)
     assert np.all((uniform_numbers(3, 0) > 0) & (uniform_numbers(3, 0) < 1))
 
 
@@ -188,15 +189,39 @@ high = 0.43
     assert column["mu"].min() >= 0.22 and column["mu"].max() <= 0.43
 
 
-def test_a_scenario_file_with_a_driveline_is_refused_not_dropped(tmp_path: Path) -> None:
-    """The batched simulation has no driveline yet: a scenario file that holds one (seca simulate runs it) is
-    refused naming the table, never swept without it; an unknown table of a scenario file is refused too."""
+def test_a_driveline_scenario_sweeps_with_its_objective_wear_and_clutch_spec(tmp_path: Path) -> None:
+    """A scenario file with a [driveline] is swept with it (its table checked by the simulator's rule), the torque
+    objective and the clutch engineer's spec items need it, [wear] adds a last column; each broken rule is refused
+    naming its field; an unknown table of a scenario file is refused."""
     import shutil
 
     shutil.copy(REPO_ROOT / "examples" / "scenarios" / "engagement_rig.toml", tmp_path / "rig.toml")
     text = 'scenarios = ["engagement"]\n[scenario.engagement]\nfile = "rig.toml"\n'
-    with pytest.raises(SweepError, match=r"scenario\.engagement\.driveline"):
-        load_sweep(sweep(tmp_path, text))
+    plain = load_sweep(sweep(tmp_path, text))
+    assert plain.driveline and plain.objective == "paper" and plain.wear is None
+    assert "wear_mm" not in plain.parameter_names()
+    torque = load_sweep(sweep(tmp_path, 'objective = "torque"\n' + text + "[wear]\nlow = 0.0\nhigh = 0.3\n"
+                              "[spec]\nheld_torque_error_max_percent = 5.0\nlockup_jerk_max_rad_s3 = 3000.0\n",
+                              "torque.toml"))
+    assert torque.objective == "torque" and torque.wear == (0.0, 0.3)
+    assert torque.parameter_names()[-1] == "wear_mm"
+    wear = [draw_unit(torque, i)["wear_mm"] for i in range(200)]
+    assert 0.0 <= min(wear) < 0.02 and 0.28 < max(wear) <= 0.3
+    assert draw_unit(torque, 3)["mu"] == draw_unit(plain, 3)["mu"]  # the wear's slot moved no other draw
+    assert torque.spec == {"held_torque_error_max_percent": 5.0, "lockup_jerk_max_rad_s3": 3000.0}
+    no_shafts = 'scenarios = ["engagement"]\n'
+    for extra, field in (('objective = "torque"\n' + no_shafts, r"objective"),
+                         (no_shafts + "[spec]\nheld_torque_error_max_percent = 5.0\n",
+                          r"spec\.held_torque_error_max_percent"),
+                         ("[wear]\nlow = 0.0\nhigh = 0.3\n", r"wear"),
+                         (no_shafts + "[wear]\nlow = 0.0\nhigh = 30.0\n", r"wear\.high"),
+                         ('objective = "stroke"\n' + no_shafts, r"objective")):
+        with pytest.raises(SweepError, match=field):
+            load_sweep(sweep(tmp_path, extra, "bad.toml"))
+    (tmp_path / "bad-rig.toml").write_text((tmp_path / "rig.toml").read_text().replace(
+        "input_inertia = 0.2", "input_inertia = -0.2"), encoding="utf-8")
+    with pytest.raises(SweepError, match=r"driveline\.input_inertia"):
+        load_sweep(sweep(tmp_path, text.replace("rig.toml", "bad-rig.toml")))
     (tmp_path / "odd.toml").write_text((REPO_ROOT / "examples" / "scenarios" / "engagement.toml").read_text()
                                        + "\n[gearbox]\nratio = 3.0\n", encoding="utf-8")
     with pytest.raises(SweepError, match=r"scenario\.engagement\.gearbox"):

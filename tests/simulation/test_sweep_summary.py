@@ -215,3 +215,28 @@ def test_the_correlation_ratio_sees_a_two_sided_effect_that_rho_misses() -> None
     between = sum(len(v) * (sum(v) / len(v) - mean) ** 2 for v in bins.values())
     total = sum((yi - mean) ** 2 for yi in y.tolist())
     assert rows["x"]["eta2"] == pytest.approx(between / total, rel=1e-9)
+
+
+def test_yield_per_operating_condition_counts_each_bin() -> None:
+    """The yield per condition bin, counted here by hand: mu uniform on [0.2, 0.5], units fail only below 0.25, so
+    the first third [0.2, 0.3] holds every failure and the others pass; the temperature does not act (each bin
+    passes the same share up to sampling); a tolerance (k_p) is no condition and gets no bins."""
+    rng = np.random.default_rng(5)
+    mu, temperature, k_p = rng.uniform(0.2, 0.5, 900), rng.uniform(-30.0, 110.0, 900), rng.normal(1.0, 0.05, 900)
+    passed = mu >= 0.25
+    table = {"unit": np.arange(900), "k_p": k_p, "temperature_c": temperature, "mu": mu,
+             "engagement.mu_error_percent": np.where(passed, 1.0, 9.0), "spec.mu": passed, "passed": passed}
+    document = summary.summarize(table, ["k_p", "temperature_c", "mu"], "s.toml", {})
+    conditions = document["yield"]["conditions"]
+    assert set(conditions) == {"mu", "temperature_c"}
+    low, high = mu.min(), mu.max()
+    for b, cell in enumerate(conditions["mu"]["bins"]):
+        edge_low, edge_high = low + b * (high - low) / 3, low + (b + 1) * (high - low) / 3
+        inside = (mu >= edge_low) & ((mu < edge_high) if b < 2 else (mu <= edge_high))
+        assert cell["units"] == int(inside.sum()) and cell["passed"] == int(passed[inside].sum())
+        assert cell["low"] == pytest.approx(edge_low, abs=1e-12) and cell["high"] == pytest.approx(edge_high, abs=1e-12)
+    assert sum(c["units"] for c in conditions["mu"]["bins"]) == 900
+    assert conditions["mu"]["worst"] == conditions["mu"]["bins"][0]
+    assert [c["fraction"] for c in conditions["mu"]["bins"][1:]] == [1.0, 1.0]
+    lines = summary.terminal_lines(document)
+    assert any(line.startswith("    by mu (an operating condition): [0.2") for line in lines)

@@ -1,0 +1,86 @@
+"""The engagement on a driveline over a batch of units, as ``simulate_engagement`` runs it for one
+(:mod:`seca.simulation.experiments`): the shafts (D1)-(D6) of every unit at once
+(:class:`~seca.simulation.batch.driveline.BatchDriveline`), the lining's mu(slip, T) heated by what each pack
+dissipated, the sensors of a production transmission controller (the shaft speeds quantized, the source torque
+estimate, the motor current with its offset and noise) and, for the ``torque`` objective, the generated torque
+layer (T1)-(T5) of every unit (``TorqueLayer(batch=N)``); the signals the clutch engineer's metrics read
+(:func:`~seca.simulation.metrics.driveline_metrics`) logged per unit."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from seca.simulation.batch.driveline import BatchDriveline, batch_transmitted_mu
+from seca.simulation.batch.plant import BatchPlant, normal_force
+from seca.simulation.driveline import driveline_settings, make_driveline
+
+#: the driveline signals the metrics read, per unit and sample
+LOGGED = ("clutch_torque", "output_acceleration", "slip", "locked", "mu")
+
+
+class BatchShafts:
+    """The driveline, the sensors and (objective ``torque``) the torque layer of every unit of an engagement."""
+
+    def __init__(self, module: Any, stacked: Any, params: Sequence[Any], scenarios: Sequence[dict[str, Any]],
+                 clutch: dict[str, float], lining_start: np.ndarray, objective: str, samples: int) -> None:
+        tables = [s["driveline"] for s in scenarios]
+        if any(table != tables[0] for table in tables):
+            raise ValueError("the units of an engagement batch share the driveline")
+        self.settings = driveline_settings(tables[0])
+        self.shafts = BatchDriveline.from_drivelines([make_driveline(tables[0], p.R_c) for p in params])
+        self.clutch, self.lining_start = clutch, lining_start
+        self.sample_time = float(params[0].T_s)
+        self.resolution = np.array([p.encoder_resolution for p in params])
+        self.rng = np.random.default_rng(int(self.settings["sensor_seed"]))  # one seed: every unit's noise
+        self.sensed = (np.zeros(len(params)),) * 3
+        self.layer = (module.TorqueLayer(self.settings["input_inertia"], params=stacked, batch=len(params))
+                      if objective == "torque" else None)
+        self.log = {name: np.zeros((len(params), samples)) for name in LOGGED}
+
+    def plant_update(self, k: int, plant: BatchPlant, mu: np.ndarray) -> np.ndarray:
+        """As ``driveline_state``: mu(|slip|, T) of the lining heated by the pack, the sensors read at t_k, the
+        wedge's transmitted mu set in the plant, the shafts advanced over the sample with F_n and mu held."""
+        c = self.clutch
+        temperature = self.lining_start + self.shafts.energy.clutch / c["clutch_heat_capacity"]
+        mu_now = mu * (1.0 + c["mu_slip_gradient"] * (np.abs(self.shafts.slip) - c["slip_speed_reference"])) * (
+            1.0 + c["mu_temperature_gradient"] * (temperature - 25.0))
+        force = normal_force(plant)
+        self.sensed = (self._speed(self.shafts.omega_in), self._speed(self.shafts.omega_c),
+                       (1.0 + self.settings["source_torque_error"]) * self.shafts.source_torque(self.shafts.omega_in)
+                       + self.settings["source_torque_offset"])
+        plant.set("mu", batch_transmitted_mu(self.shafts, mu_now, force))
+        self.shafts.advance(force, mu_now, self.sample_time)
+        for name in LOGGED[:-1]:
+            self.log[name][:, k] = getattr(self.shafts, name)
+        self.log["mu"][:, k] = mu_now
+        return mu_now
+
+    def _speed(self, omega: np.ndarray) -> np.ndarray:
+        step = self.settings["speed_resolution"]
+        return omega if step == 0.0 else np.round(omega / step) * step
+
+    def torque_target(self, plant: BatchPlant, requested: np.ndarray, engaged: bool) -> np.ndarray:
+        """The torque layer's target angle per unit at t_k on the sensors (the quantized motor angle, the
+        shafts as read before they advanced, the current with offset and noise: one draw per sample)."""
+        assert self.layer is not None
+        s = self.settings
+        measured = np.round(plant.state[1] / self.resolution) * self.resolution
+        current = plant.state[0] + s["current_offset"] + s["current_noise"] * float(self.rng.standard_normal())
+        omega_in, omega_c, source = self.sensed
+        return np.asarray(self.layer.step(measured, omega_in, omega_c, source, current, requested, engaged),
+                          dtype=float)
+
+    @property
+    def mu_hat(self) -> np.ndarray:
+        """mu_T of the torque layer per unit."""
+        assert self.layer is not None
+        return np.asarray(self.layer.mu_hat, dtype=float)
+
+    def unit_log(self, i: int) -> dict[str, np.ndarray]:
+        """Unit i's logged driveline signals (as ``DrivelineLog.arrays``: those the metrics read)."""
+        log = {name: np.ascontiguousarray(values[i]) for name, values in self.log.items()}
+        log["dissipated_energy"] = np.full(1, self.shafts.energy.clutch[i])
+        return log
