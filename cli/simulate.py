@@ -27,6 +27,11 @@ def _monitor_line(summary: dict) -> str:
             + (f"; violations: {causes}" if causes else ""))
 
 
+def _objective(row: dict) -> str:
+    """`` (torque objective)`` on a driveline's run; nothing for the paper's only run."""
+    return f" ({show(row['objective'])} objective)" if "objective" in row else ""
+
+
 def _driveline_line(metrics: dict) -> str:
     """The clutch engineer's numbers of a run with a driveline, one line."""
     def number(key: str, unit: str, digits: str = ".3g") -> str:
@@ -143,7 +148,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"seca simulate engagement: {show(args.hardware.name)}, backend {args.backend}")
         for row in document["runs"]:
-            print(f"  mu {row['mu_true']:.3f}: mu_hat {row['mu_hat_final']:.4f} ({row['mu_error_percent']:.1f} %; "
+            print(f"  mu {row['mu_true']:.3f}{_objective(row)}: mu_hat {row['mu_hat_final']:.4f} "
+                  f"({row['mu_error_percent']:.1f} %; "
                   f"{row['mu_hat_error_vs_final_percent']:.1f} % off the true {row['mu_true_final']:.4f} at the end), "
                   f"force rms error {row['requested_force_rms_error_N']:.0f} N "
                   f"({row['requested_force_rms_error_percent']:.1f} %) against the requested F_nd, clutch torque "
@@ -154,6 +160,9 @@ def run(args: argparse.Namespace) -> int:
                       f"per sample) in {100 * row['friction_band_fraction']:.0f} % of the late ENGAGE samples: "
                       f"stick-slip friction is taken for r and mu_hat is not identifiable here (a finer encoder "
                       f"widens what is; docs/simulation.md)")
+            if row.get("safe_state"):
+                print("    warning: the controller ended in its safe state (a monitor of the safety layer latched: "
+                      "0 V, the clutch opens; the numbers above include it)")
             if "monitor" in row:
                 print(f"    monitor: {_monitor_line(row['monitor'])}")
             parts = row["force_error_parts"]

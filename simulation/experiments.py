@@ -153,6 +153,8 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
             # the plant's motor speed over the second half of ENGAGE
             "friction_band_fraction": in_band,
             "mu_identifiable": in_band <= IDENTIFIABLE_BAND_FRACTION,
+            # a monitor of the safety layer latched (0 V: the clutch opens); docs/controller.md, the safety layer
+            "safe_state": bool(run.safe_state),
             **({"monitor": watcher.summary(run.time)} if watcher is not None else {}),
             **({"driveline": driveline_metrics(run, float(mu), backend.params.R_c, shafts["friction_surfaces"],
                                                traj["engage_start"], traj["reference_bandwidth"])}

@@ -45,6 +45,7 @@ class Run:
     mu_true: np.ndarray | None = None  # the clutch's true mu over the run (slip speed, temperature)
     stroke_per_motor_angle: float = 0.0  # beta / N_g (m/rad): the motor angle as stroke, rigid gear train
     driveline: dict[str, np.ndarray] | None = None  # the shafts of a [driveline] scenario (simulation.driveline)
+    safe_state: bool = False  # the controller ended in its safe state (health HEALTH_FAULT: a monitor latched)
 
     @property
     def stroke_error(self) -> np.ndarray:
@@ -54,6 +55,14 @@ class Run:
     def motor_stroke(self) -> np.ndarray:
         """The motor angle as a stroke, beta theta_m / N_g: what the encoder sees (the paper's Figs 6-8 (a))."""
         return self.stroke_per_motor_angle * self.theta_m
+
+
+def ended_in_safe_state(backend: Backend, controller: object) -> bool:
+    """Whether the controller's health reads HEALTH_FAULT (the generated NumPy controller's; False for one
+    without a health, a baseline or the C controller through ctypes)."""
+    health = getattr(controller, "health", None)
+    fault = getattr(backend.module, "HEALTH_FAULT", None)
+    return health is not None and fault is not None and bool(np.all(np.asarray(health) == fault))
 
 
 def _progress(label: str, fraction: float) -> None:
@@ -121,4 +130,4 @@ def closed_loop(backend: Backend, plant: Plant, controller: object, t: np.ndarra
                log["mu_hat"], log["phi1_hat"], log["phi2_hat"], log["normal_force"],
                np.zeros(n) if force_desired is None else force_desired, stroke_per_motor_angle=p.beta / p.N_g,
                applied_voltage=log["applied"], current=log["current"], winding_temperature=log["winding"],
-               mu_true=log["mu_true"])
+               mu_true=log["mu_true"], safe_state=ended_in_safe_state(backend, controller))

@@ -142,19 +142,21 @@ def batch_engagement(module: Any, params: Sequence[Any], scenarios: Sequence[dic
             log["mu_true"][:, k - first] = mu_true
         plant.advance(np.asarray(controller.step(measured, *target), dtype=float))
     mu_hat = np.asarray(controller.mu_hat if shafts is None or shafts.layer is None else shafts.mu_hat, dtype=float)
-    return [_engagement_unit(log, i, setup, first, float(np.broadcast_to(mu_hat, (len(params),))[i]), p, shafts)
-            for i, p in enumerate(params)]
+    safe = np.broadcast_to(np.asarray(controller.health) == module.HEALTH_FAULT, (len(params),))
+    return [_engagement_unit(log, i, setup, first, float(np.broadcast_to(mu_hat, (len(params),))[i]), p, shafts,
+                             bool(safe[i])) for i, p in enumerate(params)]
 
 
 def _engagement_unit(log: dict[str, np.ndarray], i: int, setup: _Engagement, first: int, mu_hat: float,
-                     params: Any, shafts: BatchShafts | None) -> dict[str, Any]:
+                     params: Any, shafts: BatchShafts | None, safe_state: bool) -> dict[str, Any]:
     """Unit i's row from the logged second half of ENGAGE (the force and mu_hat metrics look at nothing else)
     and, on a driveline, the whole run's shafts (:func:`driveline_metrics`)."""
     window = len(setup.t) - first
     zero = np.zeros(window)
     run = Run(setup.t[first:], zero, zero, np.ascontiguousarray(log["omega_m"][i]), zero, zero, zero,
               np.full(window, mu_hat), zero, zero, np.ascontiguousarray(log["normal_force"][i]),
-              np.ascontiguousarray(setup.force[i, first:]), mu_true=np.ascontiguousarray(log["mu_true"][i]))
+              np.ascontiguousarray(setup.force[i, first:]), mu_true=np.ascontiguousarray(log["mu_true"][i]),
+              safe_state=safe_state)
     clutch = None
     if shafts is not None:
         whole = np.zeros(len(setup.t))

@@ -21,7 +21,9 @@ FREE_SPACE_METRICS = {"rms_mm": "stroke_rms_mm", "max_mm": "stroke_max_mm", "set
 
 ENGAGEMENT_METRICS = ("force_error_rms_percent", "force_error_rms_n", "clutch_torque_error_rms_percent",
                       "mu_hat_final", "mu_error_percent", "mu_bias_percent", "friction_band_fraction",
-                      "mu_identifiable")
+                      "mu_identifiable", "safe_state")
+#: the boolean metrics (False in a refused unit's row)
+BOOLEAN_METRICS = ("mu_identifiable", "safe_state")
 #: the clutch engineer's metrics of an engagement on a [driveline] (simulation/metrics.py driveline_metrics): the
 #: held torque's static offset as |%| (the spec bounds it) and signed, the rms and max torque error in slip, the
 #: engagement time (NaN: no lock-up), the lock-up jerk, the energy the lining dissipated and mu_hat's error against
@@ -35,7 +37,8 @@ def engagement_row(run: Run, engaged: np.ndarray, mu: float, params: Any,
                    shafts: dict[str, Any] | None = None) -> dict[str, Any]:
     """The engagement metrics of ``seca simulate engagement`` over the second half of ENGAGE (``engaged``): the
     normal force against the *requested* F_nd, the clutch torque, mu_hat at the end against the true mu of the
-    run, and whether mu_hat is identifiable (the motor outside the friction band omega_eps, simulate.py); with a
+    run, whether mu_hat is identifiable (the motor outside the friction band omega_eps, simulate.py) and whether the
+    controller ended in its safe state (a monitor latched: 0 V, the clutch opens); with a
     driveline, its metrics (``shafts``: :func:`~seca.simulation.metrics.driveline_metrics`) as
     :data:`DRIVELINE_METRICS`."""
     metrics = engagement_metrics(run, mu, params.R_c, engaged)
@@ -46,7 +49,8 @@ def engagement_row(run: Run, engaged: np.ndarray, mu: float, params: Any,
             "clutch_torque_error_rms_percent": metrics["clutch_torque_rms_error_percent"],
             "mu_hat_final": float(run.mu_hat[-1]), "mu_error_percent": float(100 * abs(run.mu_hat[-1] - mu) / mu),
             "mu_bias_percent": float(100 * (run.mu_hat[-1] - mu) / mu),  # signed: for the sensitivity ranking
-            "friction_band_fraction": in_band, "mu_identifiable": in_band <= IDENTIFIABLE_BAND_FRACTION}
+            "friction_band_fraction": in_band, "mu_identifiable": in_band <= IDENTIFIABLE_BAND_FRACTION,
+            "safe_state": bool(run.safe_state)}
 
 
 def clutch_row(shafts: dict[str, Any]) -> dict[str, Any]:
@@ -74,7 +78,7 @@ def metric_names(spec: SweepSpec) -> tuple[str, ...]:
 
 
 def refused_row(spec: SweepSpec) -> dict[str, Any]:
-    return {**{name: (False if name.endswith("identifiable") else math.nan) for name in metric_names(spec)},
+    return {**{name: (False if name.endswith(BOOLEAN_METRICS) else math.nan) for name in metric_names(spec)},
             "refused": True}
 
 
@@ -85,7 +89,7 @@ def unit_columns(spec: SweepSpec, indices: Sequence[int], rows: list[dict[str, A
     for name in spec.parameter_names():
         columns[name] = np.array([d[name] for d in draws], dtype=float)
     for name in metric_names(spec):
-        kind = bool if name.endswith("identifiable") else float
+        kind = bool if name.endswith(BOOLEAN_METRICS) else float
         columns[name] = np.array([row[name] for row in rows], dtype=kind)
     columns["refused"] = np.array([row["refused"] for row in rows], dtype=bool)
     passed = ~columns["refused"]
