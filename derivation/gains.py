@@ -24,8 +24,10 @@ hand tuning. The rationale of each default:
   so it takes the Q-filter's time constant: tau_q.
 - ``mu_memory`` (T3): the torque-ratio fit forgets over a hundred observer time constants (1.6 s on the reference
   hardware, a few periods of a dithered request): 100 tau_torque.
-- ``touch_rate`` (T4): the touch-point integral well below the observer and the reference filter, which lag it
-  (2 1/s on the reference hardware; 6 1/s made it ring with a dithered request): 1 / (30 tau_torque).
+- ``touch_rate`` (T4): the touch-point integral below the observer and the reference filter, which lag it: half
+  the rate at which it rang with a dithered request (6.25 1/s on the reference hardware, 1 / (10 tau_torque)), a
+  gain margin of 2: 1 / (20 tau_torque), 3.1 1/s (the engagement's held-torque offset at 0.3 mm of wear within
+  2.4 %; 1 / (30 tau_torque) left 6.6 % at mu = 0.41, the rms in slip 0 to 2 points lower).
 - ``slip_min`` (T3), (T4): one turn of slip over the fit's memory, 2 pi / mu_memory (3.9 rad/s, 37 rpm, on the
   reference hardware): above it the pack slips and transmits mu R_c F_n; nearer lock-up it may stick.
 
@@ -115,7 +117,7 @@ def gains() -> tuple[Gain, ...]:
         "delta_0_dob": rho,
         "tau_torque": s.tau_q,
         "mu_memory": 100 * gain_symbol("tau_torque"),
-        "touch_rate": 1 / (30 * gain_symbol("tau_torque")),
+        "touch_rate": 1 / (20 * gain_symbol("tau_torque")),
         "slip_min": 2 * sp.pi / gain_symbol("mu_memory"),
     }
     return tuple(Gain(spec, defaults[spec.field]) for spec in GAIN_FIELDS)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import atexit
 import contextlib
 import ctypes
+import functools
 import hashlib
 import json
 import os
@@ -44,11 +45,18 @@ _PRIVATE_FOLDERS: dict[str, Path] = {}
 GENERATOR_PACKAGES = ("seca.files", "seca.hardware", "seca.derivation", "seca.audit", "seca.codegen", "seca.pipeline")
 
 
+@functools.cache
 def generator_digest() -> str:
-    """A hash of the generator's own sources: a cached generation is reused only by the same generator."""
+    """A hash of the generator's own sources: a cached generation is reused only by the same generator. Taken
+    once, when this module is imported (below), next to the import of the generator it stands for: a process
+    whose sources are edited while it runs keeps generating with the code it loaded, so its entries must not
+    carry the edited sources' key (a stale entry under a new key was served to the next process)."""
     digest = hashlib.sha256()
     update_with_sources(digest, GENERATOR_PACKAGES, (".py", ".jinja"))
     return digest.hexdigest()
+
+
+generator_digest()
 
 
 def cache_key(hardware_bytes: bytes, precision: str) -> str:

@@ -220,8 +220,8 @@ NOT_PROVED += (
      "varies; an asymmetric gear loss biases a by (1/eta_f + eta_b)/2 - 1; evidence: tests/codegen/"
      "test_torque_layer.py (a 10 % loss, a worn kiss point) and the engagement runs on the driveline"),
     ("the touch-point loop (T4) with the position loop and the reference filter inside it",
-     "no stability proof of the cascade; evidence: the engagement runs (it rings at 6 1/s, hence the default "
-     "1 / (30 tau_torque)) and the touch test on a progressive pack"),
+     "no stability proof of the cascade; evidence: the engagement runs (it rings at 6.25 1/s, hence the default "
+     "1 / (20 tau_torque), a gain margin of 2) and the touch test on a progressive pack"),
 )
 
 
