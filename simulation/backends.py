@@ -49,8 +49,9 @@ GENERATOR_PACKAGES = ("seca.files", "seca.hardware", "seca.derivation", "seca.au
 def generator_digest() -> str:
     """A hash of the generator's own sources: a cached generation is reused only by the same generator. Taken
     once, when this module is imported (below), next to the import of the generator it stands for: a process
-    whose sources are edited while it runs keeps generating with the code it loaded, so its entries must not
-    carry the edited sources' key (a stale entry under a new key was served to the next process)."""
+    whose Python sources are edited while it runs keeps generating with the code it loaded, so its entries must
+    not carry the edited sources' key (a stale entry under a new key was served to the next process). Templates
+    are read when rendered, so an edited template can still race a running process (a developer's concern)."""
     digest = hashlib.sha256()
     update_with_sources(digest, GENERATOR_PACKAGES, (".py", ".jinja"))
     return digest.hexdigest()

@@ -31,9 +31,14 @@ from typing import Any
 import numpy as np
 
 from seca.errors import ScenarioError
+from seca.files.terminal import show
 from seca.simulation.scenario import ranged_settings
 
 SOURCES = ("speed", "torque")
+#: the finest shaft-speed quantum (rad/s); 0 is exact
+MIN_SPEED_RESOLUTION = 1e-6
+#: the largest rate x step of :func:`check_integration`
+MAX_STEP_PRODUCT = 0.5
 #: the engagement objectives: the paper's (the desired force through Phi(mu_hat) (16), mu_hat from r_hat) and the
 #: torque layer's (T1)-(T5) (the requested torque through mu_T, with the touch-point correction; a driveline only)
 OBJECTIVES = ("paper", "torque")
@@ -73,8 +78,31 @@ def driveline_settings(table: Any, source: str = "scenario") -> dict[str, Any]:
     settings["source"] = table.get("source", "speed")
     if settings["source"] not in SOURCES:
         raise ScenarioError(f"{source}: driveline.source", f"one of {', '.join(SOURCES)}",
-                            f"got {settings['source']!r}")
+                            f"got {show(repr(settings['source']))[:40]}")
+    if 0.0 < settings["speed_resolution"] < MIN_SPEED_RESOLUTION:
+        raise ScenarioError(f"{source}: driveline.speed_resolution", f"0 (exact) or at least {MIN_SPEED_RESOLUTION:g}",
+                            f"got {settings['speed_resolution']:g}: the quantized speed would overflow")
+    if settings["sensor_seed"] != int(settings["sensor_seed"]):
+        raise ScenarioError(f"{source}: driveline.sensor_seed", "an integer", f"got {settings['sensor_seed']:g}")
     return settings
+
+
+def check_integration(settings: dict[str, Any], sample_time: float, substeps: int = 20,
+                      source: str = "scenario") -> None:
+    """Refuse a driveline the explicit midpoint steps of :meth:`Driveline.advance` cannot integrate at T_s /
+    ``substeps``: the shaft's frequency sqrt(k_sh (1/J_c + 1/J_out)), its damping c_sh (1/J_c + 1/J_out) and the
+    speed source's pole g / J_in, each times the step, at most :data:`MAX_STEP_PRODUCT` (far inside the midpoint
+    rule's stability bound 2: the energy account closes)."""
+    h = sample_time / substeps
+    s = settings
+    relief = 1.0 / s["clutch_inertia"] + 1.0 / s["output_inertia"]
+    rates = {"shaft_stiffness": math.sqrt(s["shaft_stiffness"] * relief), "shaft_damping": s["shaft_damping"] * relief,
+             "source_gain": s["source_gain"] / s["input_inertia"] if s["source"] == "speed" else 0.0}
+    for key, rate in rates.items():
+        if h * rate > MAX_STEP_PRODUCT:
+            raise ScenarioError(f"{source}: driveline.{key}", f"rate x step <= {MAX_STEP_PRODUCT:g} with the step "
+                                f"T_s / {substeps} = {h:.3g} s", f"{rate:.4g} 1/s: too stiff for the integration "
+                                "(raise an inertia or lower it)")
 
 
 @dataclass

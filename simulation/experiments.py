@@ -22,6 +22,7 @@ from seca.simulation.driveline import (
     OBJECTIVES,
     DrivelineLog,
     Sensors,
+    check_integration,
     driveline_settings,
     make_driveline,
     transmitted_mu,
@@ -122,6 +123,8 @@ def engagement(hardware: Path, scenario_path: Path, backend_kind: str = "numpy",
         force_target(backend, traj, mu, scenario_path.name)
     plant_effects(backend.params, scenario.get("plant", {}), scenario_path.name)
     shafts = driveline_settings(scenario["driveline"], scenario_path.name) if "driveline" in scenario else None
+    if shafts is not None:
+        check_integration(shafts, backend.params.T_s, source=scenario_path.name)
     runs = {}
     rows = []
     objectives = OBJECTIVES if shafts is not None else ("paper",)

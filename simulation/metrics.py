@@ -116,6 +116,12 @@ def lockup_index(driveline: dict[str, np.ndarray], time: np.ndarray, start: floa
     return first if first < len(time) else None
 
 
+#: the keys of :func:`driveline_metrics`
+DRIVELINE_METRIC_NAMES = ("torque_error_rms_percent", "torque_error_max_percent", "torque_offset_percent",
+                          "engagement_time_s", "slip_rate_at_lockup_rad_s2", "lockup_jerk_rad_s3",
+                          "dissipated_energy_J", "mu_in_slip_end", "mu_error_in_slip_percent")
+
+
 def driveline_metrics(run: Run, mu: float, clutch_radius: float, surfaces: float, engage_start: float,
                       bandwidth: float) -> dict[str, Any]:
     """What a clutch engineer measures on a run with a driveline: the clutch torque in slip against the requested
@@ -124,6 +130,8 @@ def driveline_metrics(run: Run, mu: float, clutch_radius: float, surfaces: float
     jerk (peak |d a_out/dt| of the output side, rad/s^3) and the energy the lining dissipated (J)."""
     shafts = run.driveline
     assert shafts is not None
+    if len(run.time) < 2:  # no slip to judge, no jerk to differentiate
+        return {**dict.fromkeys(DRIVELINE_METRIC_NAMES), "dissipated_energy_J": float(shafts["dissipated_energy"][-1])}
     time, step = run.time, float(run.time[1] - run.time[0])
     lock = lockup_index(shafts, time, engage_start)
     end = len(time) if lock is None else lock
@@ -145,5 +153,8 @@ def driveline_metrics(run: Run, mu: float, clutch_radius: float, surfaces: float
         "lockup_jerk_rad_s3": None if lock is None else float(np.max(np.abs(jerk[window]))),
         "dissipated_energy_J": float(shafts["dissipated_energy"][-1]),
         "mu_in_slip_end": float(shafts["mu"][end - 1]),
-        "mu_error_in_slip_percent": float(100 * abs(run.mu_hat[-1] - shafts["mu"][end - 1]) / shafts["mu"][end - 1]),
+        # mu_hat at that same sample: what the estimate said of the slipping pack (the paper's adapts on after a
+        # lock-up, the torque layer holds it)
+        "mu_error_in_slip_percent": float(100 * abs(run.mu_hat[end - 1] - shafts["mu"][end - 1])
+                                          / shafts["mu"][end - 1]),
     }

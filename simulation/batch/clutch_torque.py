@@ -39,6 +39,7 @@ class BatchShafts:
         self.layer = (module.TorqueLayer(self.settings["input_inertia"], params=stacked, batch=len(params))
                       if objective == "torque" else None)
         self.log = {name: np.zeros((len(params), samples)) for name in LOGGED}
+        self.mu_hat_log = np.zeros((len(params), samples))  # the run's mu_hat per sample (the objective's)
 
     def plant_update(self, k: int, plant: BatchPlant, mu: np.ndarray) -> np.ndarray:
         """As ``driveline_state``: mu(|slip|, T) of the lining heated by the pack, the sensors read at t_k, the
@@ -78,6 +79,13 @@ class BatchShafts:
         """mu_T of the torque layer per unit."""
         assert self.layer is not None
         return np.asarray(self.layer.mu_hat, dtype=float)
+
+    def log_mu_hat(self, k: int, mu_hat: np.ndarray) -> None:
+        self.mu_hat_log[:, k] = mu_hat
+
+    def unit_mu_hat(self, i: int) -> np.ndarray:
+        """Unit i's mu_hat over the run (the paper's mu_hat or the torque layer's mu_T)."""
+        return np.ascontiguousarray(self.mu_hat_log[i])
 
     def unit_log(self, i: int) -> dict[str, np.ndarray]:
         """Unit i's logged driveline signals (as ``DrivelineLog.arrays``: those the metrics read)."""

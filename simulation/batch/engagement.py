@@ -135,12 +135,15 @@ def batch_engagement(module: Any, params: Sequence[Any], scenarios: Sequence[dic
         if shafts is not None and shafts.layer is not None:  # every sample (its filters run from the start)
             requested = shafts.settings["friction_surfaces"] * setup.mu * stacked.R_c * setup.force[:, k]
             torque_target = shafts.torque_target(plant, requested, bool(t[k] >= traj["engage_start"]))
+            shafts.log_mu_hat(k, shafts.mu_hat)  # mu_T after the layer's step, as simulate_engagement logs it
         target = reference(k, np.asarray(controller.mu_hat, dtype=float), torque_target)
         measured = np.round(plant.state[1] / resolution) * resolution
         if k >= first:
             log["omega_m"][:, k - first], log["normal_force"][:, k - first] = plant.state[2], normal_force(plant)
             log["mu_true"][:, k - first] = mu_true
         plant.advance(np.asarray(controller.step(measured, *target), dtype=float))
+        if shafts is not None and shafts.layer is None:  # mu_hat after the step, as closed_loop logs it
+            shafts.log_mu_hat(k, np.asarray(controller.mu_hat, dtype=float))
     mu_hat = np.asarray(controller.mu_hat if shafts is None or shafts.layer is None else shafts.mu_hat, dtype=float)
     safe = np.broadcast_to(np.asarray(controller.health) == module.HEALTH_FAULT, (len(params),))
     return [_engagement_unit(log, i, setup, first, float(np.broadcast_to(mu_hat, (len(params),))[i]), p, shafts,
@@ -160,7 +163,7 @@ def _engagement_unit(log: dict[str, np.ndarray], i: int, setup: _Engagement, fir
     clutch = None
     if shafts is not None:
         whole = np.zeros(len(setup.t))
-        full = Run(setup.t, whole, whole, whole, whole, whole, whole, np.full(len(setup.t), mu_hat), whole, whole,
+        full = Run(setup.t, whole, whole, whole, whole, whole, whole, shafts.unit_mu_hat(i), whole, whole,
                    whole, np.ascontiguousarray(setup.force[i]))
         full.driveline = shafts.unit_log(i)
         traj = setup.traj

@@ -97,5 +97,7 @@ def unit_columns(spec: SweepSpec, indices: Sequence[int], rows: list[dict[str, A
         met = columns[SPEC_ITEMS[item][1]] <= limit  # NaN (refused) is not met
         columns[f"spec.{item}"] = met
         passed = passed & met
+    if "engagement.safe_state" in columns:  # a unit whose clutch opened on a latched fault is no good unit
+        passed = passed & ~columns["engagement.safe_state"]
     columns["passed"] = passed
     return columns

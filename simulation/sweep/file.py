@@ -29,7 +29,7 @@ from seca.files.paths import REPO_ROOT
 from seca.files.terminal import show
 from seca.hardware.fields import ALLOW_IMPLAUSIBLE, FIELDS
 from seca.hardware.file import _to_si
-from seca.simulation.driveline import OBJECTIVES, driveline_settings
+from seca.simulation.driveline import OBJECTIVES, check_integration, driveline_settings
 from seca.simulation.scenario import (
     MAX_DURATION_S,
     MAX_HYSTERESIS,
@@ -61,7 +61,7 @@ CONDITIONS = ("temperature_c", "mu")
 #: the draw slot after the measurement errors: the kiss point's wear over life (mm, uniform over ``[wear]``), a
 #: column only when the sweep file has a ``[wear]`` table (the slot is last, so no earlier draw moves)
 WEAR = "wear_mm"
-WEAR_RANGE = (-5.0, 20.0)  # mm: the scenario's kiss_point_wear_mm range
+WEAR_RANGE = (0.0, 5.0)  # mm: wear lengthens the free stroke; 5 mm is past any clutch's life
 DISTRIBUTIONS = ("normal", "uniform", "truncated_normal", "choice")
 MODES = ("shared", "per_unit")
 SCENARIOS = ("free_space", "engagement")
@@ -73,14 +73,14 @@ SPEC_ITEMS: dict[str, tuple[str, str]] = {
     "mu_error_max_percent": ("engagement", "engagement.mu_error_percent"),
     # on a [driveline] only (the clutch engineer's terms, docs/sweep.md)
     "held_torque_error_max_percent": ("engagement", "engagement.held_torque_error_percent"),
-    "torque_error_max_percent": ("engagement", "engagement.torque_error_rms_percent"),
+    "torque_error_rms_max_percent": ("engagement", "engagement.torque_error_rms_percent"),
     "engagement_time_max_s": ("engagement", "engagement.engagement_time_s"),
     "lockup_jerk_max_rad_s3": ("engagement", "engagement.lockup_jerk_rad_s3"),
     "dissipated_energy_max_J": ("engagement", "engagement.dissipated_energy_J"),
     "mu_error_in_slip_max_percent": ("engagement", "engagement.mu_error_in_slip_percent"),
 }
 #: the spec items whose metric exists only on a driveline
-DRIVELINE_SPEC_ITEMS = ("held_torque_error_max_percent", "torque_error_max_percent", "engagement_time_max_s",
+DRIVELINE_SPEC_ITEMS = ("held_torque_error_max_percent", "torque_error_rms_max_percent", "engagement_time_max_s",
                         "lockup_jerk_max_rad_s3", "dissipated_energy_max_J", "mu_error_in_slip_max_percent")
 MAX_FILE_BYTES = 64 * 1024
 MAX_SAMPLES = 1_000_000
@@ -418,8 +418,9 @@ def _check_scenario(source: str, name: str, scenario: dict[str, Any], nominal: d
         if name != "engagement":
             raise _refuse(source, f"{key}.driveline", "a [driveline] in the engagement scenario only",
                           "free space has no clutch torque")
-        try:  # the simulator's rule for the table, refused as a field of the sweep file
-            driveline_settings(scenario["driveline"], f"{source}: {key}")
+        try:  # the simulator's rules for the table, refused as a field of the sweep file
+            settings = driveline_settings(scenario["driveline"], f"{source}: {key}")
+            check_integration(settings, nominal["controller.T_s"], source=f"{source}: {key}")
         except InputError as error:
             raise SweepError(error.key, error.rule, error.detail) from None
     mismatch = _table(source, f"{key}.mismatch", scenario.get("mismatch", {}))

@@ -87,7 +87,7 @@ def design_units(spec: Any, draws: Sequence[dict[str, float]]) -> dict[str, np.n
             params.append(None)
     good = [i for i, p in enumerate(params) if p is not None]
     columns: dict[str, np.ndarray] = {}
-    for scenario in spec.scenarios:
+    for scenario in spec.scenarios if good else ():
         arguments = (backend.module, [params[i] for i in good],
                      [unit_scenario(spec, scenario, draws[i]) for i in good], spec.variant)
         rows = batch_free_space(*arguments) if scenario == "free_space" else batch_engagement(

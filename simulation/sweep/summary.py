@@ -99,16 +99,22 @@ def binomial_yield(passed: np.ndarray, confidence: float = CONFIDENCE) -> dict[s
 
 def condition_yields(table: Table, parameters: Sequence[str], bins: int = CONDITION_BINS) -> dict[str, Any]:
     """The yield per operating condition: for each condition column that varies, the units in ``bins``
-    equal-width bins of its drawn range (the last bin closed), each bin's binomial yield, and the worst bin."""
+    equal-width bins of its drawn range (the last bin closed; a non-finite value in no bin), each bin's binomial
+    yield, and the worst bin; mu only in a sweep that runs the engagement (free space does not depend on it)."""
     result: dict[str, Any] = {}
     passed = np.asarray(table["passed"], dtype=bool)
-    for name in (n for n in OPERATING_CONDITIONS if n in parameters):
+    engagement = any(name.startswith("engagement.") for name in table)
+    for name in (n for n in OPERATING_CONDITIONS if n in parameters and (n != "mu" or engagement)):
         values = np.asarray(table[name], dtype=float)
-        low, high = float(np.min(values)), float(np.max(values))
+        finite = np.isfinite(values)
+        if not finite.any():
+            continue
+        low, high = float(np.min(values[finite])), float(np.max(values[finite]))
         if not high > low:
             continue
         edges = np.linspace(low, high, bins + 1)
-        index = np.minimum(np.searchsorted(edges, values, side="right") - 1, bins - 1)
+        index = np.where(finite, np.minimum(np.searchsorted(edges, np.where(finite, values, low), side="right") - 1,
+                                            bins - 1), -1)
         cells = [{"low": float(edges[b]), "high": float(edges[b + 1]), **binomial_yield(passed[index == b])}
                  for b in range(bins)]
         judged = [c for c in cells if c["fraction"] is not None]
@@ -225,6 +231,8 @@ def summarize(table: Table, parameters: Sequence[str], sweep_file: str,
         "parameters": drawn, "metrics": metrics,
         "limits": {m: float(v) for m, v in (limits or {}).items() if m in metrics},
         "refused": int(np.sum(table["refused"])) if "refused" in table else 0,
+        # units whose controller ended latched in its safe state (engagement: they fail)
+        "safe_state": int(np.sum(table["engagement.safe_state"])) if "engagement.safe_state" in table else 0,
         "yield": {"overall": binomial_yield(table["passed"]) if "passed" in table else None,
                   "items": {name: binomial_yield(table[name]) for name in verdicts},
                   "conditions": condition_yields(table, drawn) if "passed" in table else {}},
@@ -266,6 +274,9 @@ def terminal_lines(document: dict[str, Any]) -> list[str]:
     if document.get("refused"):
         lines.append(f"    {document['refused']} units refused (their measured hardware file breaks a rule of "
                      "seca's: no controller is generated; they fail)")
+    if document.get("safe_state"):
+        lines.append(f"    {document['safe_state']} units ended in the safe state (a monitor of the safety layer "
+                     "latched, the clutch opened; they fail)")
     lines += [f"    {show(name)}: {yield_text(entry)}" for name, entry in document["yield"]["items"].items()]
     for name, entry in document["yield"].get("conditions", {}).items():
         lines.append(f"    by {show(name)} (an operating condition): " + "; ".join(

@@ -153,7 +153,7 @@ def driveline_sweep(folder: Path, objective: str, mode: str = "shared", wear: st
         lines.append(f"[scenario.engagement.{table}]")
         lines += [f"{key} = {value!r}" for key, value in document[table].items()]
     spec_items = ("held_torque_error_max_percent = 5.0\nmu_error_in_slip_max_percent = 5.0\n"
-                  "torque_error_max_percent = 60.0\nlockup_jerk_max_rad_s3 = 5000.0")
+                  "torque_error_rms_max_percent = 60.0\nlockup_jerk_max_rad_s3 = 5000.0")
     path = folder / f"driveline-{objective}-{mode}.toml"
     path.write_text(f'hardware = "{HARDWARE}"\nsamples = 4\nseed = 11\nmode = "{mode}"\nscenarios = ["engagement"]\n'
                     f'objective = "{objective}"\n{wear}'

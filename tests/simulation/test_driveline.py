@@ -14,7 +14,7 @@ import pytest
 from seca.errors import ScenarioError
 from seca.files.paths import REPO_ROOT
 from seca.simulation.backends import Backend
-from seca.simulation.driveline import Driveline, driveline_settings, make_driveline
+from seca.simulation.driveline import Driveline, check_integration, driveline_settings, make_driveline
 from seca.simulation.experiments import simulate_engagement
 from seca.simulation.metrics import driveline_metrics
 
@@ -122,10 +122,24 @@ def test_break_away_at_the_static_capacity() -> None:
 @pytest.mark.parametrize(("table", "key"), [({"input_inertia": 0.0}, "driveline.input_inertia"),
                                             ({"source": "rocket"}, "driveline.source"),
                                             ({"shaft_stifness": 1.0}, "driveline.shaft_stifness"),
-                                            ({"output_inertia": True}, "driveline.output_inertia")])
+                                            ({"output_inertia": True}, "driveline.output_inertia"),
+                                            ({"speed_resolution": 1e-320}, "driveline.speed_resolution"),
+                                            ({"sensor_seed": 1.9}, "driveline.sensor_seed")])
 def test_driveline_values_outside_their_rule_are_refused(table: dict, key: str) -> None:
     with pytest.raises(ScenarioError, match=key.replace(".", r"\.")):
         driveline_settings(table, "rig.toml")
+
+
+def test_a_driveline_too_stiff_for_its_integration_is_refused() -> None:
+    """A shaft of 1e6 N m/rad on a 1 g m^2 hub rings at 3.2e4 rad/s: 1.6 per 50 us midpoint step (the energy
+    diverges); refused naming the key. The shipped rig (505 rad/s, 0.025 per step) passes; the check can fail on
+    the damping and the speed source's pole too."""
+    check_integration(driveline_settings({}), 1e-3)
+    for table, key in (({"shaft_stiffness": 1e6, "clutch_inertia": 1e-3}, "driveline.shaft_stiffness"),
+                       ({"shaft_damping": 1e4, "clutch_inertia": 1e-3}, "driveline.shaft_damping"),
+                       ({"source_gain": 1e5, "input_inertia": 1e-3}, "driveline.source_gain")):
+        with pytest.raises(ScenarioError, match=key.replace(".", r"\.")):
+            check_integration(driveline_settings(table), 1e-3, source="rig.toml")
 
 
 @pytest.fixture(scope="module")
