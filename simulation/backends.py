@@ -336,6 +336,13 @@ class CController:
     def mu_hat(self) -> float:
         return float(self.state.mu_hat)
 
+    @property
+    def health(self) -> int:
+        """``seca_ctrl_health``: SECA_HEALTH_OK, _DEGRADED or _FAULT (the NumPy module's HEALTH_* codes)."""
+        self._lib.seca_ctrl_health.restype = ctypes.c_int
+        self._lib.seca_ctrl_health.argtypes = [ctypes.c_void_p]
+        return int(self._lib.seca_ctrl_health(ctypes.byref(self.state)))
+
     def field(self, name: str) -> float:
         return float(getattr(self.state, name))
 

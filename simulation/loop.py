@@ -58,8 +58,8 @@ class Run:
 
 
 def ended_in_safe_state(backend: Backend, controller: object) -> bool:
-    """Whether the controller's health reads HEALTH_FAULT (the generated NumPy controller's; False for one
-    without a health, a baseline or the C controller through ctypes)."""
+    """Whether the controller's health reads HEALTH_FAULT (the generated NumPy or C controller's; False for a
+    baseline, which has none)."""
     health = getattr(controller, "health", None)
     fault = getattr(backend.module, "HEALTH_FAULT", None)
     return health is not None and fault is not None and bool(np.all(np.asarray(health) == fault))

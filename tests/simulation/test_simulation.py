@@ -15,7 +15,7 @@ from seca.derivation.defaults import load_hardware
 from seca.errors import ScenarioError
 from seca.simulation.backends import Backend
 from seca.simulation.experiments import engagement, free_space, simulate_engagement
-from seca.simulation.loop import Run, closed_loop
+from seca.simulation.loop import Run, closed_loop, ended_in_safe_state
 from seca.simulation.metrics import IDENTIFIABLE_BAND_FRACTION, SETTLING_BAND, engagement_metrics, settling_time
 from seca.simulation.plant import Plant, PlantParameters
 from seca.simulation.references import free_space_reference, minimum_jerk
@@ -164,6 +164,23 @@ def test_settling_time_of_a_perfect_minimum_jerk_move() -> None:
     run = Run(time, zeros, zeros, zeros, position, position, zeros, zeros, zeros, zeros, zeros, zeros)
     settled = settling_time(run, move_start, 0.6, height, SETTLING_BAND * height)
     assert settled == pytest.approx(s_star * move_time, abs=1e-4)  # one time step of the synthetic run
+
+
+def test_both_backends_report_the_safe_state_alike() -> None:
+    """A frozen count while the voltage changes latches both generated controllers (REASON_FROZEN): health
+    reads HEALTH_FAULT in C (seca_ctrl_health through ctypes) as in NumPy, and not before the fault."""
+    numpy_backend, c_backend = Backend(REFERENCE, "numpy"), Backend(REFERENCE, "c")
+    healths = []
+    for backend in (numpy_backend, c_backend):
+        controller = backend.controller("asmc_dob")
+        controller.set_mode(1)
+        trace = []
+        for k in range(400):  # the reference runs away from a frozen count at 0: the voltage changes, no motion
+            controller.step(0.0, 0.05 * min(k, 100), 0.0, 0.0)
+            trace.append(ended_in_safe_state(backend, controller))
+        healths.append(trace)
+    assert healths[0] == healths[1]
+    assert not healths[0][0] and healths[0][-1]
 
 
 def test_c_backend_equals_numpy_backend() -> None:
