@@ -187,17 +187,18 @@ def ranged_settings(table: Any, keys: dict[str, tuple[float, float, float]], sec
     otherwise. ``rules``: the rule of a non-table and of an unknown key; ``also_known``: the keys the caller reads
     itself (skipped here, named among the known ones)."""
     if not isinstance(table, dict):
-        raise ScenarioError(f"{source}: {section}", rules[0], f"got {table!r}")
+        raise ScenarioError(f"{source}: {section}", rules[0], f"got {show(repr(table))[:60]}")
     settings = {name: default for name, (_, _, default) in keys.items()}
     for name, value in table.items():
         if name in also_known:
             continue
-        if name not in keys:
-            raise ScenarioError(f"{source}: {section}.{name}", rules[1],
+        if name not in keys:  # an outside name, escaped and cut like every other one
+            raise ScenarioError(f"{source}: {section}.{show(str(name))[:40]}", rules[1],
                                 f"unknown key (known: {', '.join((*also_known, *keys))})")
         low, high, _ = keys[name]
         if isinstance(value, bool) or not isinstance(value, int | float) or not low <= value <= high:
-            raise ScenarioError(f"{source}: {section}.{name}", f"a number in [{low:g}, {high:g}]", f"got {value!r}")
+            raise ScenarioError(f"{source}: {section}.{name}", f"a number in [{low:g}, {high:g}]",
+                                f"got {show(repr(value))[:60]}")
         settings[name] = float(value)
     return settings
 
