@@ -27,14 +27,18 @@ class BatchShafts:
     def __init__(self, module: Any, stacked: Any, params: Sequence[Any], scenarios: Sequence[dict[str, Any]],
                  clutch: dict[str, float], lining_start: np.ndarray, objective: str, samples: int) -> None:
         tables = [s["driveline"] for s in scenarios]
-        if any(table != tables[0] for table in tables):
-            raise ValueError("the units of an engagement batch share the driveline")
+        shared = [{k: v for k, v in table.items() if k != "sensor_seed"} for table in tables]
+        if any(table != shared[0] for table in shared):
+            raise ValueError("the units of an engagement batch share the driveline (each its own noise seed)")
         self.settings = driveline_settings(tables[0])
+        seeds = [int(driveline_settings(table)["sensor_seed"]) for table in tables]
         self.shafts = BatchDriveline.from_drivelines([make_driveline(tables[0], p.R_c) for p in params])
         self.clutch, self.lining_start = clutch, lining_start
         self.sample_time = float(params[0].T_s)
         self.resolution = np.array([p.encoder_resolution for p in params])
-        self.rng = np.random.default_rng(int(self.settings["sensor_seed"]))  # one seed: every unit's noise
+        # one generator per distinct seed, each drawn once per sample, as each unit's Sensors draws its own
+        self.rngs = {seed: np.random.default_rng(seed) for seed in dict.fromkeys(seeds)}
+        self.seed_of_unit = np.array([list(self.rngs).index(seed) for seed in seeds])
         self.sensed = (np.zeros(len(params)),) * 3
         self.layer = (module.TorqueLayer(self.settings["input_inertia"], params=stacked, batch=len(params))
                       if objective == "torque" else None)
@@ -69,7 +73,8 @@ class BatchShafts:
         assert self.layer is not None
         s = self.settings
         measured = np.round(plant.state[1] / self.resolution) * self.resolution
-        current = plant.state[0] + s["current_offset"] + s["current_noise"] * float(self.rng.standard_normal())
+        draws = np.array([float(rng.standard_normal()) for rng in self.rngs.values()])
+        current = plant.state[0] + s["current_offset"] + s["current_noise"] * draws[self.seed_of_unit]
         omega_in, omega_c, source = self.sensed
         return np.asarray(self.layer.step(measured, omega_in, omega_c, source, current, requested, engaged),
                           dtype=float)

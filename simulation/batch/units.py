@@ -13,6 +13,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import tomli_w
 
 from seca.errors import ScenarioError
@@ -30,11 +31,12 @@ MISMATCH_FACTORS = {"k_p": "k_p_factor", "k_a": "k_a_factor", "R_m": "R_m_factor
                     "viscous": "viscous_factor"}
 
 
-def unit_scenario(spec: SweepSpec, name: str, drawn: dict[str, float]) -> dict[str, Any]:
+def unit_scenario(spec: SweepSpec, name: str, drawn: dict[str, float], index: int | None = None) -> dict[str, Any]:
     """The unit's scenario document: the sweep's scenario with the unit's uncalibrated tolerances as
     ``[mismatch]`` factors (times the scenario's own), its kiss point in ``[plant]``, the winding soaked at the
     drawn temperature (winding and ambient, R_m(T) = R_m (1 + alpha (T - 25 C))) and, in engagement, the drawn
-    true mu as ``[truth]``."""
+    true mu as ``[truth]``, the drawn wear (``[wear]``) as ``kiss_point_wear_mm`` and, given the unit's ``index``,
+    its own sensor noise seed (:func:`unit_sensor_seed`; a Sobol design point keeps the scenario's)."""
     scenario = copy.deepcopy(spec.scenario_tables[name])
     mismatch = scenario.setdefault("mismatch", {})
     plant = scenario.setdefault("plant", {})
@@ -59,7 +61,16 @@ def unit_scenario(spec: SweepSpec, name: str, drawn: dict[str, float]) -> dict[s
         scenario["truth"] = {"mu": [drawn["mu"]]}
         if WEAR in drawn:  # the kiss point's wear over life, in place of the scenario's own
             plant["kiss_point_wear_mm"] = drawn[WEAR]
+        if "driveline" in scenario and index is not None:  # each unit its own sensor noise: (seed, index) only
+            scenario["driveline"]["sensor_seed"] = unit_sensor_seed(spec.seed, index,
+                                                                    scenario["driveline"].get("sensor_seed", 0))
     return scenario
+
+
+def unit_sensor_seed(seed: int, index: int, scenario_seed: float) -> int:
+    """The sensor noise seed of unit ``index``: drawn from (the sweep's seed, the index, the scenario's seed), in
+    [0, 2^31), so that units do not share one noise sequence."""
+    return int(np.random.SeedSequence([int(seed), int(index), int(scenario_seed)]).generate_state(1)[0] % 2**31)
 
 
 def unit_hardware_text(spec: SweepSpec, drawn: dict[str, float]) -> str:
@@ -94,7 +105,8 @@ def single_unit_hardware(spec: SweepSpec, index: int) -> tuple[str, dict[str, di
     """Unit ``index`` as files: (hardware TOML text, {scenario name: scenario document}). Written out, they rerun
     the unit with ``seca simulate free-space|engagement --hardware H --scenario S`` (the worst-unit table)."""
     drawn = draw_unit(spec, index)
-    return unit_hardware_text(spec, drawn), {name: unit_scenario(spec, name, drawn) for name in spec.scenarios}
+    return unit_hardware_text(spec, drawn), {name: unit_scenario(spec, name, drawn, index)
+                                             for name in spec.scenarios}
 
 
 def write_unit(spec: SweepSpec, index: int, folder: Path) -> tuple[Path, dict[str, Path]]:

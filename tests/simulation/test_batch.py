@@ -165,11 +165,13 @@ def driveline_sweep(folder: Path, objective: str, mode: str = "shared", wear: st
 @pytest.mark.slow
 @pytest.mark.parametrize(("objective", "mode"), [("paper", "shared"), ("torque", "shared"), ("torque", "per_unit")])
 def test_driveline_engagement_batch_equals_the_loop(tmp_path: Path, objective: str, mode: str) -> None:
-    """Engagement on a driveline (the shafts, the lining heated by the pack, the sensors with the current's noise,
-    for ``torque`` the torque layer) batched against the single-unit simulate_engagement: bit for bit, the clutch
-    engineer's metrics included; the drawn wear reaches the plant (another wear, other numbers)."""
+    """Engagement on a driveline (the shafts, the lining heated by the pack, the sensors with each unit's own
+    current noise, for ``torque`` the torque layer) batched against the single-unit simulate_engagement: bit for
+    bit, the clutch engineer's metrics included; the drawn wear reaches the plant (another wear, other numbers)."""
     spec = load_sweep(driveline_sweep(tmp_path, objective, mode))
     assert spec.driveline and spec.objective == objective and spec.parameter_names()[-1] == "wear_mm"
+    # each unit its own current noise (a seed of (sweep seed, index)): the batch draws one generator per unit
+    assert len({single_unit_hardware(spec, i)[1]["engagement"]["driveline"]["sensor_seed"] for i in range(3)}) == 3
     batch = run_units(spec, range(3))
     same(batch, run_units_loop(spec, range(3)))
     assert np.all((batch["wear_mm"] >= 0.0) & (batch["wear_mm"] <= 0.3))
