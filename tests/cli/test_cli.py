@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from seca.files import paths
-from seca_command import run_seca, seca_executable
+from seca_command import as_from_a_terminal, run_seca, seca_executable
 
 CLI_TIMEOUT_S = 120
 REFERENCE = tomllib.loads(paths.REFERENCE_HARDWARE.read_text(encoding="utf-8"))
@@ -302,7 +302,7 @@ def test_ctrl_c_is_one_line_and_the_sigint_status() -> None:
     import time
 
     process = subprocess.Popen([seca_executable(), "simulate", "engagement"], stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True)
+                               stderr=subprocess.PIPE, text=True, preexec_fn=as_from_a_terminal)
     time.sleep(1.5)  # past the interpreter's start and seca's imports, inside the simulation
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=60)
@@ -345,7 +345,7 @@ def test_ctrl_c_at_any_moment_of_start_up_is_one_line(delay: float) -> None:
     import time
 
     process = subprocess.Popen([seca_executable(), "audit"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True)
+                               text=True, preexec_fn=as_from_a_terminal)
     time.sleep(delay)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=120)

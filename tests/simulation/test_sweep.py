@@ -531,12 +531,12 @@ def test_ctrl_c_in_a_terminal_is_one_line_though_the_workers_get_it_too(real_swe
     import subprocess
     import time
 
-    from seca_command import seca_executable
+    from seca_command import as_from_a_terminal, seca_executable
 
     out = tmp_path / "out"
     process = subprocess.Popen([seca_executable(), "sweep", str(real_sweep), "--out", str(out), "--workers", "2",
                                 "--chunk-size", "2", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True, start_new_session=True)
+                               text=True, start_new_session=True, preexec_fn=as_from_a_terminal)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not list((out / "chunks").glob("chunk-*.parquet")):
         time.sleep(0.2)
