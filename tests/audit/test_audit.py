@@ -20,6 +20,7 @@ from seca.derivation import law
 from seca.derivation import symbols as s
 from seca.derivation.defaults import load_hardware
 from seca.files import paths
+from seca_command import seca_executable
 
 IDS = [o.id for o in OBLIGATIONS]
 
@@ -125,7 +126,7 @@ def test_every_obligation_can_fail(reference_values: dict[str, float], obligatio
 
 
 def test_cli_json_shape_and_exit_status(tmp_path) -> None:
-    result = subprocess.run(["seca", "audit", "--json", "--report", str(tmp_path / "audit.md")],
+    result = subprocess.run([seca_executable(), "audit", "--json", "--report", str(tmp_path / "audit.md")],
                             capture_output=True, text=True, timeout=300, check=False)
     assert result.returncode == 0, result.stderr
     document = json.loads(result.stdout)
@@ -143,7 +144,7 @@ def test_cli_json_shape_and_exit_status(tmp_path) -> None:
 @pytest.mark.slow
 def test_cli_html_report_typesets_offline(tmp_path) -> None:
     report = tmp_path / "audit.html"
-    result = subprocess.run(["seca", "audit", "--report", str(report)], capture_output=True, text=True,
+    result = subprocess.run([seca_executable(), "audit", "--report", str(report)], capture_output=True, text=True,
                             timeout=300, check=False)
     assert result.returncode == 0, result.stderr
     html = report.read_text()
@@ -159,8 +160,8 @@ def test_generate_refuses_a_failing_hardware_obligation(tmp_path) -> None:
     bad = tmp_path / "slow_q.toml"
     bad.write_text(text)
     out = tmp_path / "out"
-    result = subprocess.run(["seca", "generate", "--hardware", str(bad), "--out", str(out), "--allow-implausible"],
-                            capture_output=True,
+    result = subprocess.run([seca_executable(), "generate", "--hardware", str(bad), "--out", str(out),
+                             "--allow-implausible"], capture_output=True,
                             text=True, timeout=300, check=False)
     assert result.returncode == 2 and not out.exists()
     assert "theorem2.tau_q" in result.stderr.splitlines()[0]
@@ -201,7 +202,7 @@ def test_generate_unaudited_marks_the_manifest(tmp_path) -> None:
     bad = tmp_path / "slow_q.toml"
     bad.write_text(text)
     out = tmp_path / "out"
-    result = subprocess.run(["seca", "generate", "--hardware", str(bad), "--out", str(out), "--unaudited",
+    result = subprocess.run([seca_executable(), "generate", "--hardware", str(bad), "--out", str(out), "--unaudited",
                              "--allow-implausible"],
                             capture_output=True, text=True, timeout=300, check=False)
     assert result.returncode == 0, result.stderr

@@ -24,6 +24,7 @@ from seca.audit.premises import Premises
 from seca.derivation import law
 from seca.derivation import symbols as s
 from seca.derivation.defaults import load_hardware
+from seca_command import seca_executable
 
 #: the one CasADi trajectory check reads J_bar, p, q only (never the stages): left out of the mutation runs
 SKIPPED = ("reduction.trajectories",)
@@ -226,11 +227,11 @@ def test_a_user_gain_that_breaks_a_condition_fails_audit_and_generate(tmp_path, 
     """tau_q = 5 s is beyond the plausible range as well: --allow-implausible lets the audit see it."""
     hardware = _hardware_with(tmp_path, replacement)
     flags = ["--allow-implausible"]
-    audit = subprocess.run(["seca", "audit", "--hardware", str(hardware), *flags], capture_output=True, text=True,
-                           timeout=600, check=False)
+    audit = subprocess.run([seca_executable(), "audit", "--hardware", str(hardware), *flags], capture_output=True,
+                           text=True, timeout=600, check=False)
     assert audit.returncode == 1 and obligation in audit.stderr, audit.stderr
     out = tmp_path / "out"
-    generate = subprocess.run(["seca", "generate", "--hardware", str(hardware), "--out", str(out), *flags],
+    generate = subprocess.run([seca_executable(), "generate", "--hardware", str(hardware), "--out", str(out), *flags],
                               capture_output=True, text=True, timeout=600, check=False)
     assert generate.returncode == 2 and not out.exists()
     assert obligation in generate.stderr.splitlines()[0] and "Traceback" not in generate.stderr

@@ -27,6 +27,7 @@ from seca.identification.fit import records_from_logs, summarize
 from seca.identification.identified_file import identified_toml
 from seca.identification.model import FIT_KEYS
 from seca.identification.uncertainty import covariance, unidentifiable
+from seca_command import seca_executable
 
 DRAFT = paths.REPO_ROOT / "examples" / "hardware" / "seca_reference.toml"
 #: the truth: the draft's values times these (the static level with the Coulomb level, k_m with k_t)
@@ -36,7 +37,7 @@ FREE_SPACE = ("steps_low", "steps_high", "chirp")
 
 
 def _seca(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run(["seca", *args], capture_output=True, text=True, check=False, cwd=cwd, timeout=900)
+    return subprocess.run([seca_executable(), *args], capture_output=True, text=True, check=False, cwd=cwd, timeout=900)
 
 
 # --- the uncertainty and the identifiability rule --------------------------------------------------------------

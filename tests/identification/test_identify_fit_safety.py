@@ -24,12 +24,13 @@ from seca.identification.fit import MISFIT_NOTE, check_plan_draft, misfits, run_
 from seca.identification.identified_file import BANNER, identified_toml
 from seca.identification.model import FIT_KEYS
 from seca.identification.uncertainty import covariance
+from seca_command import seca_executable
 
 DRAFT = paths.REPO_ROOT / "examples" / "hardware" / "seca_reference.toml"
 
 
 def _seca(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run(["seca", *args], capture_output=True, text=True, check=False, cwd=cwd)
+    return subprocess.run([seca_executable(), *args], capture_output=True, text=True, check=False, cwd=cwd)
 
 
 def _refused(result: subprocess.CompletedProcess, *words: str) -> None:

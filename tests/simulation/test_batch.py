@@ -22,6 +22,7 @@ from seca.simulation.batch.run import run_units, run_units_loop
 from seca.simulation.batch.step import _agrees, _LanesStep, _MappedStep, compiled_step
 from seca.simulation.batch.units import single_unit_hardware, write_unit
 from seca.simulation.sweep.file import load_sweep
+from seca_command import seca_executable
 from small_sweep import HARDWARE, TOLERANCES, make_sweep, short_scenario
 
 
@@ -80,7 +81,7 @@ def test_unit_files_rerun_with_seca_simulate(spec, batch, tmp_path: Path) -> Non
     """Unit 6 written as files and run by `seca simulate free-space --json`: the same metrics as the batch, bit
     for bit (same plant, controller and metric code; JSON keeps a float's repr exactly)."""
     hardware, scenarios = write_unit(spec, 6, tmp_path)
-    result = subprocess.run(["seca", "simulate", "free-space", "--hardware", str(hardware), "--scenario",
+    result = subprocess.run([seca_executable(), "simulate", "free-space", "--hardware", str(hardware), "--scenario",
                              str(scenarios["free_space"]), "--json"], capture_output=True, text=True, check=True)
     document = json.loads(result.stdout)["controllers"]["asmc_dob"]
     assert document["rms_mm"] == batch["free_space.stroke_rms_mm"][6]
@@ -195,7 +196,7 @@ def test_engagement_unit_files_rerun_with_seca_simulate(tmp_path: Path) -> None:
     spec = load_sweep(engagement_sweep(tmp_path, "per_unit"))
     batch = run_units(spec, [2])
     hardware, scenarios = write_unit(spec, 2, tmp_path)
-    result = subprocess.run(["seca", "simulate", "engagement", "--hardware", str(hardware), "--scenario",
+    result = subprocess.run([seca_executable(), "simulate", "engagement", "--hardware", str(hardware), "--scenario",
                              str(scenarios["engagement"]), "--json"], capture_output=True, text=True, check=True)
     row = json.loads(result.stdout)["runs"][0]
     assert row["requested_force_rms_error_percent"] == batch["engagement.force_error_rms_percent"][0]

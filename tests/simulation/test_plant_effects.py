@@ -18,6 +18,7 @@ from seca.errors import ScenarioError
 from seca.simulation.backends import Backend
 from seca.simulation.plant import ALPHA_COPPER, Plant, PlantParameters, friction_coefficient, rate_function
 from seca.simulation.scenario import PLANT_KEYS, load_scenario, plant_parameters
+from seca_command import seca_executable
 
 REFERENCE = support.hardware_path("seca_reference.toml")
 SCENARIOS = support.paths.REPO_ROOT / "examples" / "scenarios"
@@ -307,7 +308,7 @@ def test_cli_refuses_a_bad_plant_table_in_one_line(tmp_path: Path, table: str, f
     path = tmp_path / "bad plant.toml"
     path.write_text(table + text[:text.index("\n[plant]") + 1] if table.startswith("plant") else
                     text[:text.index("\n[plant]") + 1] + table)
-    result = subprocess.run(["seca", "simulate", "free-space", "--scenario", str(path)], capture_output=True,
+    result = subprocess.run([seca_executable(), "simulate", "free-space", "--scenario", str(path)], capture_output=True,
                             text=True, timeout=300, check=False)
     assert result.returncode == 2, result.stderr
     assert len(result.stderr.strip().splitlines()) == 1 and f"bad plant.toml: {field}" in result.stderr

@@ -27,6 +27,7 @@ from seca.simulation.scenario import (
     plant_parameters,
     true_friction_coefficients,
 )
+from seca_command import seca_executable
 
 REFERENCE = support.hardware_path("seca_reference.toml")
 SCENARIOS = support.paths.REPO_ROOT / "examples" / "scenarios"
@@ -222,7 +223,7 @@ def test_mu_hat_is_biased_without_the_friction_offset(backend: Backend, mu: floa
 
 
 def test_cli_writes_json_and_figures(tmp_path: Path) -> None:
-    result = subprocess.run(["seca", "simulate", "free-space", "--json", "--plot", str(tmp_path)],
+    result = subprocess.run([seca_executable(), "simulate", "free-space", "--json", "--plot", str(tmp_path)],
                             capture_output=True, text=True, timeout=300, check=False)
     assert result.returncode == 0, result.stderr
     document = json.loads(result.stdout)
@@ -235,7 +236,7 @@ def test_cli_writes_json_and_figures(tmp_path: Path) -> None:
 
 def test_monitor_summary_in_json_and_it_can_flag_saturation(backend: Backend) -> None:
     """--monitor adds the Lyapunov summary; a run that saturates the voltage has its violations flagged so."""
-    result = subprocess.run(["seca", "simulate", "free-space", "--json", "--monitor"], capture_output=True,
+    result = subprocess.run([seca_executable(), "simulate", "free-space", "--json", "--monitor"], capture_output=True,
                             text=True, timeout=300, check=False)
     assert result.returncode == 0, result.stderr
     summaries = json.loads(result.stdout)["monitor"]
@@ -315,7 +316,7 @@ def test_free_space_move_must_stay_short_of_contact(tmp_path: Path) -> None:
     scenario = (SCENARIOS / "free_space.toml").read_text().replace("stroke_fraction = 0.75", "stroke = 3.0e-3")
     path = tmp_path / "paper_stroke.toml"
     path.write_text(scenario)
-    result = subprocess.run(["seca", "simulate", "free-space", "--scenario", str(path)], capture_output=True,
+    result = subprocess.run([seca_executable(), "simulate", "free-space", "--scenario", str(path)], capture_output=True,
                             text=True, timeout=300, check=False)
     assert result.returncode == 2
     assert "paper_stroke.toml: trajectory.stroke" in result.stderr and "free stroke" in result.stderr

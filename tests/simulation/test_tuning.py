@@ -24,6 +24,7 @@ from seca.simulation.baselines import FeedforwardPD
 from seca.simulation.experiments import simulate_free_space
 from seca.simulation.metrics import free_space_metrics
 from seca.simulation.scenario import load_scenario, move_height
+from seca_command import seca_executable
 
 REFERENCE = support.hardware_path("seca_reference.toml")
 SCENARIO = support.paths.REPO_ROOT / "examples" / "scenarios" / "free_space.toml"
@@ -169,8 +170,8 @@ def test_gains_file_is_reused_and_a_foreign_file_is_refused(tmp_path: Path, monk
 def test_cli_refuses_a_foreign_gains_file_in_one_line(tmp_path: Path) -> None:
     foreign = tmp_path / "notes\nfile.json"
     foreign.write_text("[1, 2]")
-    result = subprocess.run(["seca", "simulate", "tune", "--gains", str(foreign)], capture_output=True, text=True,
-                            timeout=120, check=False)
+    result = subprocess.run([seca_executable(), "simulate", "tune", "--gains", str(foreign)], capture_output=True,
+                            text=True, timeout=120, check=False)
     assert result.returncode == 2
     assert len(result.stderr.strip().splitlines()) == 1 and "--gains" in result.stderr
     assert "Traceback" not in result.stderr
@@ -184,7 +185,7 @@ def test_bandwidth_bound_is_the_stated_rule(module) -> None:
 
 
 def test_cli_tune_refuses_the_c_backend_in_one_line() -> None:
-    result = subprocess.run(["seca", "simulate", "tune", "--backend", "c"], capture_output=True, text=True,
+    result = subprocess.run([seca_executable(), "simulate", "tune", "--backend", "c"], capture_output=True, text=True,
                             timeout=120, check=False)
     assert result.returncode == 2
     assert result.stderr.count("\n") == 1 and "--backend" in result.stderr and "Traceback" not in result.stderr
