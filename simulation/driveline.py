@@ -283,11 +283,12 @@ class Sensors:
     def __post_init__(self) -> None:
         self.rng = np.random.default_rng(int(self.settings["sensor_seed"]))
 
-    def speed(self, omega: float) -> float:
+    def speed(self, omega: float | np.ndarray) -> float | np.ndarray:
+        """A shaft speed quantized to ``speed_resolution`` (half to even; a float or an array of them)."""
         step = self.settings["speed_resolution"]
-        return omega if step == 0.0 else round(omega / step) * step
+        return omega if step == 0.0 else np.round(omega / step) * step
 
-    def source_torque(self, torque: float) -> float:
+    def source_torque(self, torque: float | np.ndarray) -> float | np.ndarray:
         s = self.settings
         return (1.0 + s["source_torque_error"]) * torque + s["source_torque_offset"]
 

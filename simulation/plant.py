@@ -81,13 +81,15 @@ class PlantParameters:
         return np.array([values[name] for name in PLANT_PARAMETERS], dtype=float)
 
 
-def friction_coefficient(mu: float, slip_speed: float, temperature: float, slip_gradient: float = 0.0,
-                         slip_reference: float = 0.0, temperature_gradient: float = 0.0,
-                         temperature_reference: float = 25.0) -> float:
+def friction_coefficient(mu: float | np.ndarray, slip_speed: float | np.ndarray, temperature: float | np.ndarray,
+                         slip_gradient: float = 0.0, slip_reference: float = 0.0, temperature_gradient: float = 0.0,
+                         temperature_reference: float = 25.0) -> float | np.ndarray:
     """The clutch's true mu at a slip speed (rad/s) and a lining temperature (deg C), linear in both around the
-    rated value ``mu`` (the mu of (6) the scenario names): mu (1 + g_w (dw - dw_ref)) (1 + g_T (T - T_ref))."""
-    return float(mu * (1.0 + slip_gradient * (slip_speed - slip_reference))
-                 * (1.0 + temperature_gradient * (temperature - temperature_reference)))
+    rated value ``mu`` (the mu of (6) the scenario names): mu (1 + g_w (dw - dw_ref)) (1 + g_T (T - T_ref)); a
+    float, or an array over a batch's units (the same operations elementwise)."""
+    value = (mu * (1.0 + slip_gradient * (slip_speed - slip_reference))
+             * (1.0 + temperature_gradient * (temperature - temperature_reference)))
+    return float(value) if np.ndim(value) == 0 else value
 
 
 def _karnopp(omega: ca.SX, other_torque: ca.SX, coulomb: ca.SX, static: ca.SX, viscous: ca.SX, band: ca.SX,

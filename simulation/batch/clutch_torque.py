@@ -15,7 +15,8 @@ import numpy as np
 
 from seca.simulation.batch.driveline import BatchDriveline, batch_transmitted_mu
 from seca.simulation.batch.plant import BatchPlant, normal_force
-from seca.simulation.driveline import driveline_settings, make_driveline
+from seca.simulation.driveline import Sensors, driveline_settings, make_driveline
+from seca.simulation.plant import friction_coefficient
 
 #: the driveline signals the metrics read, per unit and sample
 LOGGED = ("clutch_torque", "output_acceleration", "slip", "locked", "mu")
@@ -31,6 +32,7 @@ class BatchShafts:
         if any(table != shared[0] for table in shared):
             raise ValueError("the units of an engagement batch share the driveline (each its own noise seed)")
         self.settings = driveline_settings(tables[0])
+        self.sensors = Sensors(self.settings)  # its speed and source-torque readings, elementwise over the units
         seeds = [int(driveline_settings(table)["sensor_seed"]) for table in tables]
         self.shafts = BatchDriveline.from_drivelines([make_driveline(tables[0], p.R_c) for p in params])
         self.clutch, self.lining_start = clutch, lining_start
@@ -50,22 +52,18 @@ class BatchShafts:
         wedge's transmitted mu set in the plant, the shafts advanced over the sample with F_n and mu held."""
         c = self.clutch
         temperature = self.lining_start + self.shafts.energy.clutch / c["clutch_heat_capacity"]
-        mu_now = mu * (1.0 + c["mu_slip_gradient"] * (np.abs(self.shafts.slip) - c["slip_speed_reference"])) * (
-            1.0 + c["mu_temperature_gradient"] * (temperature - 25.0))
+        mu_now = friction_coefficient(mu, np.abs(self.shafts.slip), temperature, c["mu_slip_gradient"],
+                                      c["slip_speed_reference"], c["mu_temperature_gradient"])
         force = normal_force(plant)
-        self.sensed = (self._speed(self.shafts.omega_in), self._speed(self.shafts.omega_c),
-                       (1.0 + self.settings["source_torque_error"]) * self.shafts.source_torque(self.shafts.omega_in)
-                       + self.settings["source_torque_offset"])
+        sensors = self.sensors
+        self.sensed = (sensors.speed(self.shafts.omega_in), sensors.speed(self.shafts.omega_c),
+                       sensors.source_torque(self.shafts.source_torque(self.shafts.omega_in)))
         plant.set("mu", batch_transmitted_mu(self.shafts, mu_now, force))
         self.shafts.advance(force, mu_now, self.sample_time)
         for name in LOGGED[:-1]:
             self.log[name][:, k] = getattr(self.shafts, name)
         self.log["mu"][:, k] = mu_now
         return mu_now
-
-    def _speed(self, omega: np.ndarray) -> np.ndarray:
-        step = self.settings["speed_resolution"]
-        return omega if step == 0.0 else np.round(omega / step) * step
 
     def torque_target(self, plant: BatchPlant, requested: np.ndarray, engaged: bool) -> np.ndarray:
         """The torque layer's target angle per unit at t_k on the sensors (the quantized motor angle, the

@@ -19,6 +19,7 @@ from seca.simulation.driveline import OBJECTIVES
 from seca.simulation.faults import fault_injection
 from seca.simulation.loop import Run
 from seca.simulation.metrics import driveline_metrics
+from seca.simulation.plant import friction_coefficient
 from seca.simulation.scenario import clutch_settings, force_limit, force_target, plant_parameters
 
 
@@ -96,8 +97,8 @@ def _clutch(setup: _Engagement, k: int, heat: np.ndarray, params: Any) -> np.nda
     share = min(max((setup.t[k] - traj["engage_start"]) / (traj["duration"] - traj["engage_start"]), 0.0), 1.0)
     slip = clutch["slip_speed_start"] + share * (clutch["slip_speed_end"] - clutch["slip_speed_start"])
     temperature = setup.lining_start + heat / clutch["clutch_heat_capacity"]
-    mu_now = setup.mu * (1.0 + clutch["mu_slip_gradient"] * (slip - clutch["slip_speed_reference"])) * (
-        1.0 + clutch["mu_temperature_gradient"] * (temperature - 25.0))
+    mu_now = friction_coefficient(setup.mu, slip, temperature, clutch["mu_slip_gradient"],
+                                  clutch["slip_speed_reference"], clutch["mu_temperature_gradient"])
     plant.set("mu", mu_now)
     heat += mu_now * params.R_c * normal_force(plant) * slip * params.T_s
     return mu_now

@@ -110,19 +110,29 @@ ENGAGEMENT = REPO_ROOT / "examples" / "scenarios" / "engagement.toml"
 SHORT_ENGAGEMENT = {"duration": 2.0, "approach_end": 0.3, "engage_start": 0.8}
 
 
+def inline_engagement(document: dict, tables: tuple[str, ...]) -> str:
+    """The scenario document's ``tables`` as the inline tables of a sweep file's engagement scenario."""
+    lines = []
+    for table in tables:
+        lines.append(f"[scenario.engagement.{table}]")
+        lines += [f"{key} = {value!r}".replace("'", '"') for key, value in document[table].items()]
+    return "\n".join(lines) + "\n"
+
+
+def engagement_sweep_file(path: Path, mode: str, spec_items: str, scenario: str, extra: str = "") -> Path:
+    """A sweep of 4 units of the reference hardware over TOLERANCES, the engagement scenario inline."""
+    path.write_text(f'hardware = "{HARDWARE}"\nsamples = 4\nseed = 11\nmode = "{mode}"\nscenarios = ["engagement"]\n'
+                    + extra + TOLERANCES.replace("stroke_rms_max_mm = 0.035", spec_items) + scenario,
+                    encoding="utf-8")
+    return path
+
+
 def engagement_sweep(folder: Path, mode: str) -> Path:
     document = tomllib.loads(ENGAGEMENT.read_text(encoding="utf-8"))
     document["trajectory"].update(SHORT_ENGAGEMENT)
-    lines = []
-    for table in ("trajectory", "mismatch", "disturbance", "plant"):
-        lines.append(f"[scenario.engagement.{table}]")
-        lines += [f"{key} = {value!r}" for key, value in document[table].items()]
-    spec_items = "force_error_max_percent = 30.0\nmu_error_max_percent = 10.0"
-    path = folder / f"engagement-{mode}.toml"
-    path.write_text(f'hardware = "{HARDWARE}"\nsamples = 4\nseed = 11\nmode = "{mode}"\nscenarios = ["engagement"]\n'
-                    + TOLERANCES.replace("stroke_rms_max_mm = 0.035", spec_items) + "\n".join(lines) + "\n",
-                    encoding="utf-8")
-    return path
+    return engagement_sweep_file(folder / f"engagement-{mode}.toml", mode,
+                                 "force_error_max_percent = 30.0\nmu_error_max_percent = 10.0",
+                                 inline_engagement(document, ("trajectory", "mismatch", "disturbance", "plant")))
 
 
 @pytest.mark.slow
@@ -142,25 +152,17 @@ def test_engagement_batch_equals_the_loop(tmp_path: Path, mode: str) -> None:
 RIG = REPO_ROOT / "examples" / "scenarios" / "engagement_rig.toml"
 
 
-def driveline_sweep(folder: Path, objective: str, mode: str = "shared", wear: str = "[wear]\nlow = 0.0\nhigh = 0.3\n",
-                    extra: dict[str, str] | None = None) -> Path:
+def driveline_sweep(folder: Path, objective: str, mode: str = "shared") -> Path:
     """The rig's engagement (a [driveline]) shortened to 3 s, the torque current's noise on, as a sweep of 4 units
     with the clutch engineer's spec items and a wear range."""
     document = tomllib.loads(RIG.read_text(encoding="utf-8"))
     document["trajectory"].update({"duration": 3.0, "approach_end": 0.3, "engage_start": 0.8})
-    document["driveline"].update({"current_noise": 0.05, "sensor_seed": 7.0, **(extra or {})})
-    lines = []
-    for table in ("trajectory", "mismatch", "disturbance", "plant", "driveline"):
-        lines.append(f"[scenario.engagement.{table}]")
-        lines += [f"{key} = {value!r}" for key, value in document[table].items()]
+    document["driveline"].update({"current_noise": 0.05, "sensor_seed": 7.0})
     spec_items = ("held_torque_error_max_percent = 5.0\nmu_error_in_slip_max_percent = 5.0\n"
                   "torque_error_rms_max_percent = 60.0\nlockup_jerk_max_rad_s3 = 5000.0")
-    path = folder / f"driveline-{objective}-{mode}.toml"
-    path.write_text(f'hardware = "{HARDWARE}"\nsamples = 4\nseed = 11\nmode = "{mode}"\nscenarios = ["engagement"]\n'
-                    f'objective = "{objective}"\n{wear}'
-                    + TOLERANCES.replace("stroke_rms_max_mm = 0.035", spec_items) + "\n".join(lines).replace(
-                        "'", '"') + "\n", encoding="utf-8")
-    return path
+    scenario = inline_engagement(document, ("trajectory", "mismatch", "disturbance", "plant", "driveline"))
+    return engagement_sweep_file(folder / f"driveline-{objective}-{mode}.toml", mode, spec_items, scenario,
+                                 f'objective = "{objective}"\n[wear]\nlow = 0.0\nhigh = 0.3\n')
 
 
 @pytest.mark.slow
