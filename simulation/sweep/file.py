@@ -542,6 +542,11 @@ def uniform_numbers(seed: int, index: int) -> np.ndarray:
     return generator.random(2 * len(TOLERANCES) + len(CONDITIONS) + 1) + 2.0**-54
 
 
+def uniform_ranges(spec: SweepSpec) -> dict[str, tuple[float, float]]:
+    """The drawn columns uniform over a range: the temperature, mu and (with ``[wear]``) the wear."""
+    return {"temperature_c": spec.temperature, "mu": spec.mu, **({WEAR: spec.wear} if spec.wear is not None else {})}
+
+
 def draw_unit(spec: SweepSpec, index: int) -> dict[str, float]:
     """Unit ``index``'s drawn values, by :meth:`SweepSpec.parameter_names`: each tolerance's factor x / x_nom
     (of its first hardware key), ``temperature_c`` (deg C, uniform over the range), ``mu`` (uniform) and, per
@@ -554,11 +559,8 @@ def draw_unit(spec: SweepSpec, index: int) -> dict[str, float]:
     for tolerance in spec.tolerances:
         nominal = spec.nominal[TOLERANCES[tolerance.name][0][0]]
         drawn[tolerance.name] = tolerance.factor(float(u[slots[tolerance.name]]), nominal)
-    for name, (low, high) in (("temperature_c", spec.temperature), ("mu", spec.mu)):
+    for name, (low, high) in uniform_ranges(spec).items():
         drawn[name] = float(low + (high - low) * u[slots[name]]) if high > low else float(low)
     for name, sigma in spec.measurement_error.items():
         drawn[f"{name}_measurement"] = float(1.0 + sigma * ndtri(u[slots[f"{name}_measurement"]]))
-    if spec.wear is not None:
-        low, high = spec.wear
-        drawn[WEAR] = float(low + (high - low) * u[slots[WEAR]]) if high > low else float(low)
     return {name: drawn[name] for name in spec.parameter_names()}

@@ -28,7 +28,7 @@ from seca.simulation.batch.params import unit_params
 from seca.simulation.batch.rows import FREE_SPACE_METRICS
 from seca.simulation.batch.units import nominal_backend, physical, unit_hardware_text, unit_scenario
 from seca.simulation.sweep import summary
-from seca.simulation.sweep.file import TOLERANCES, WEAR
+from seca.simulation.sweep.file import TOLERANCES, WEAR, uniform_ranges
 
 #: keeps a uniform number off 0 and 1, where a normal's inverse distribution function is infinite
 _EDGE = 2.0**-53
@@ -59,14 +59,12 @@ def drawn_values(spec: Any, names: Sequence[str], u: np.ndarray) -> dict[str, fl
     for tolerance in spec.tolerances:
         nominal = spec.nominal[TOLERANCES[tolerance.name][0][0]]
         drawn[tolerance.name] = tolerance.factor(float(given.get(tolerance.name, 0.5)), nominal)
-    for name, (low, high) in (("temperature_c", spec.temperature), ("mu", spec.mu)):
+    for name, (low, high) in uniform_ranges(spec).items():
         drawn[name] = float(low + (high - low) * given.get(name, 0.5))
     if getattr(spec, "measurement_error", None):
 
         for name, sigma in spec.measurement_error.items():
             drawn[f"{name}_measurement"] = float(1.0 + sigma * ndtri(given.get(f"{name}_measurement", 0.5)))
-    if getattr(spec, "wear", None) is not None:
-        drawn[WEAR] = float(spec.wear[0] + (spec.wear[1] - spec.wear[0]) * given.get(WEAR, 0.5))
     return {name: drawn[name] for name in spec.parameter_names()}
 
 
