@@ -281,12 +281,15 @@ CONDITIONS: dict[str, Term | Condition] = {
     "completes": Relation(">=", Binary("+", StateOf("track_count"), Literal("1U", "1.0")), Param("reacquire_samples")),
     "track_speed": Binary("/", CHANGE, Param("T_s")),
     # the plausibility of motion: the count changed (by half a count or more); else a rest starts (its first
-    # sample) or goes on; the held voltage is v_frozen away from the one chosen at rest, and for frozen_samples
-    # samples: a frozen encoder or a stuck motor
+    # sample) or goes on; the held voltage is away from the one chosen at rest by more than v_frozen and the
+    # gear's friction band under the held load (hold_band_fraction of |u_anchor| + v_frozen), and for
+    # frozen_samples samples: a frozen encoder or a stuck motor
     "moved": Relation(">=", Abs(Binary("-", THETA_M, StateOf("theta_prev"))),
                       Binary("/", Param("encoder_resolution"), Literal("2", "2"))),
     "rest_starts": Relation("==", StateOf("still_count"), 0),
-    "away": Relation(">", Abs(Binary("-", StateOf("u_prev"), StateOf("u_anchor"))), Param("v_frozen")),
+    "away": Relation(">", Abs(Binary("-", StateOf("u_prev"), StateOf("u_anchor"))),
+                     Binary("+", Param("v_frozen"), Binary("*", Param("hold_band_fraction"),
+                                                           Binary("+", Abs(StateOf("u_anchor")), Param("v_frozen"))))),
     "frozen": Relation(">=", StateOf("frozen_count"), Param("frozen_samples")),
     # a good sample at or past a stroke limit
     "stroke": AnyOf((Relation(">=", THETA_M, Param("theta_m_max")), Relation("<=", THETA_M, Param("theta_m_min")))),

@@ -77,8 +77,13 @@ def safety_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
     - Voltage rate: |u_k - u_k-1| <= V_max T_s / (T_s + tau_e): a full swing no faster than the armature current
       can follow.
     - Frozen encoder / stuck motor: the held voltage differs from the one chosen at the first sample of the rest
-      (no count change) by more than v_frozen = 4 phi0_max / p + V_max / 32 (twice the static breakaway band of
-      (2) at twice its nominal level, plus a floor), and the count has not changed for frozen_samples = 1 +
+      (no count change), u_anchor, by more than v_frozen + f_hold (|u_anchor| + v_frozen): v_frozen = 4 phi0_max
+      / p + V_max / 32 (twice the static breakaway band of (2) at twice its nominal level, plus a floor), f_hold =
+      (1 / eta_f - eta_b) / eta_b the gear's load-dependent friction band per held voltage (a motor at rest under
+      the reaction T_r = T_a / N_g stays at rest while k_t i lies in [T_r - T_static - (1 - eta_b) T_r, T_r +
+      T_static + (1 / eta_f - 1) T_r]; with T_r <= (p |u_anchor| + T_static) / eta_b the band is at most
+      2 T_static / p + f_hold (|u_anchor| + T_static / p) volts wide: a stall under load is no frozen encoder),
+      and the count has not changed for frozen_samples = 1 +
       ceil((2 sqrt(2 Delta J_bar / (p V_max / 32)) + 3 tau_e) / T_s) samples (twice the time the floor torque
       needs to move the motor one count from rest, after three electrical time constants); at most COUNT_LIMIT,
       as open_samples.
@@ -110,7 +115,10 @@ def safety_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
         ("du_max", s.V_max * s.T_s / (s.T_s + tau_e), "V", "(1a)",
          "voltage-rate limit per sample, V_max T_s / (T_s + L_m / R_m)"),
         ("v_frozen", 4 * phi0_max / p + s.V_max / 32, "V", "(2)",
-         "voltage change without a count change that marks a frozen encoder or a stuck motor"),
+         "voltage change without a count change that marks a frozen encoder or a stuck motor, unloaded"),
+        ("hold_band_fraction", (1 / s.eta_forward - s.eta_back) / s.eta_back, "1", "(1b), (2)",
+         "the gear's load-dependent friction band per volt held at rest, (1 / eta_f - eta_b) / eta_b: the voltage "
+         "change without a count change grows by it times (|u_anchor| + v_frozen)"),
         ("frozen_samples", sp.Min(1 + sp.ceiling((2 * sp.sqrt(2 * count * J_bar / floor_torque) + 3 * tau_e) / s.T_s),
                                   COUNT_LIMIT), "1", "(1), (18)",
          "samples without a count change under v_frozen after which the fault latches"),

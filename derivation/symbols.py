@@ -29,6 +29,9 @@ b_viscous_m = sp.Symbol("b_viscous_m", **_nonnegative)  # b_m
 # --- transmission, (4)
 N_g = sp.Symbol("N_g", **_positive)  # N_g, gear ratio
 k_a = sp.Symbol("k_a", **_positive)  # k_a, torsional stiffness
+# the gear's efficiencies (seca's extension: the paper's gear (1b) is ideal, 1): motor driving, load driving back
+eta_forward = sp.Symbol("eta_forward", **_positive)  # eta_f
+eta_back = sp.Symbol("eta_back", **_positive)  # eta_b
 # --- actuation plate and wedge, (3)-(9)
 J_a = sp.Symbol("J_a", **_positive)  # J_a
 T_coulomb_a = sp.Symbol("T_coulomb_a", **_nonnegative)  # T_ca
@@ -51,8 +54,9 @@ tau_q = sp.Symbol("tau_q", **_positive)
 #: The hardware-file parameters by field name (the keys of :data:`seca.hardware.file.FIELDS`).
 HARDWARE_SYMBOLS: dict[str, sp.Symbol] = {
     s.name: s
-    for s in (R_m, L_m, k_m, k_t, J_m, T_coulomb_m, T_static_m, b_viscous_m, N_g, k_a, J_a, T_coulomb_a,
-              b_viscous_a, r_p, alpha, k_p, gap, R_c, mu_min, mu_max, mu_0, V_max, encoder_resolution, T_s, tau_q)
+    for s in (R_m, L_m, k_m, k_t, J_m, T_coulomb_m, T_static_m, b_viscous_m, N_g, k_a, eta_forward, eta_back, J_a,
+              T_coulomb_a, b_viscous_a, r_p, alpha, k_p, gap, R_c, mu_min, mu_max, mu_0, V_max, encoder_resolution,
+              T_s, tau_q)
 }
 
 # --- derived constants: symbols standing for definitions made in the derivation

@@ -19,7 +19,9 @@ class FieldSpec:
 
     ``field`` is the name of the parameter in the generated code (``seca_params_t``), ``unit`` the SI unit the
     value is converted to, ``sign`` the positivity rule (``"positive"`` or ``"nonnegative"``), ``symbol`` the
-    paper's symbol and ``equations`` where it enters the model.
+    paper's symbol and ``equations`` where it enters the model. ``default``: the value a file that leaves the key
+    out takes (None: the key is required); seca's extensions of the paper's model are optional, at the value that
+    is the paper's model (an ideal gear, efficiency 1).
     """
 
     section: str
@@ -30,6 +32,7 @@ class FieldSpec:
     symbol: str
     equations: str
     description: str
+    default: float | None = None
 
     @property
     def qualified_key(self) -> str:
@@ -58,6 +61,10 @@ FIELDS: tuple[FieldSpec, ...] = (
     _spec("transmission", "N_g", "N_g", "dimensionless", "positive", "N_g", "(1b), (4)",
           "gear ratio motor -> actuation plate"),
     _spec("transmission", "k_a", "k_a", "N*m/rad", "positive", "k_a", "(4)", "equivalent torsional stiffness"),
+    FieldSpec("transmission", "efficiency_forward", "eta_forward", "dimensionless", "positive", "eta_f", "(1b)",
+              "gear efficiency when the motor drives the load (1: no load-dependent friction)", default=1.0),
+    FieldSpec("transmission", "efficiency_back", "eta_back", "dimensionless", "positive", "eta_b", "(1b)",
+              "gear efficiency when the load drives the motor back (1: no load-dependent friction)", default=1.0),
     _spec("plate", "J_a", "J_a", "kg*m**2", "positive", "J_a", "(3), (5)", "actuation plate inertia"),
     _spec("plate", "T_coulomb", "T_coulomb_a", "N*m", "nonnegative", "T_ca", "(3)", "plate Coulomb friction"),
     _spec("plate", "b_viscous", "b_viscous_a", "N*m*s/rad", "nonnegative", "b_a", "(3)", "plate viscous friction"),
@@ -112,6 +119,8 @@ PLAUSIBLE: dict[str, Plausible] = {
     "motor.b_viscous": _range(0.0, 1e-2, "N*m*s/rad", "bearing and brush drag, well below k_t k_m / R_m"),
     "transmission.N_g": _range(1.0, 1e4, "1", "worm and bevel stages: a reduction of 1 to 10^4"),
     "transmission.k_a": _range(10.0, 1e7, "N*m/rad", "shafts and gear meshes of an actuator: 10 to 10^7 N m/rad"),
+    "transmission.efficiency_forward": _range(0.3, 1.0, "1", "spur, bevel and screw stages 0.7-0.98; a worm 0.3-0.9"),
+    "transmission.efficiency_back": _range(0.1, 1.0, "1", "back-driven: lower than forward; near 0 a gear self-locks"),
     "plate.J_a": _range(1e-5, 10.0, "kg*m**2", "an actuation plate of 0.1-5 kg at 5-30 cm radius"),
     "plate.T_coulomb": _range(0.0, 100.0, "N*m", "bearing and seal friction of the plate"),
     "plate.b_viscous": _range(0.0, 10.0, "N*m*s/rad", "oil drag of the plate"),

@@ -151,6 +151,9 @@ def parse_hardware_file(text: str, source_name: str = "<string>") -> HardwareFil
     values: dict[str, float] = {}
     for spec in FIELDS:
         table = document.get(spec.section, {})
+        if spec.key not in table and spec.default is not None:
+            values[spec.field] = spec.default
+            continue
         if spec.key not in table:
             raise HardwareError(spec.qualified_key, "required",
                                 f"missing required key ({spec.description}, in {spec.unit})")

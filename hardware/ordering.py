@@ -1,5 +1,5 @@
-"""The ordering rules of the hardware file's keys (mu_min < mu_0 < mu_max, alpha < 90 deg, T_static >= T_coulomb):
-cross-key rules that need no model."""
+"""The ordering rules of the hardware file's keys (mu_min < mu_0 < mu_max, alpha < 90 deg, T_static >= T_coulomb,
+gear efficiencies at most 1): cross-key rules that need no model."""
 
 from __future__ import annotations
 
@@ -27,11 +27,16 @@ def ordering_checks(v: dict[str, float]) -> list[Check]:
                         v["T_coulomb_m"], static_ok,
                         f"static (breakaway) friction {v['T_static_m']} N m is below the Coulomb level "
                         f"{v['T_coulomb_m']} N m", "N*m"))
+    for field, key in (("eta_forward", "efficiency_forward"), ("eta_back", "efficiency_back")):
+        checks.append(Check(f"gear {key.replace('_', ' ')}", f"transmission.{key}", f"{key} <= 1", v[field], 1.0,
+                            v[field] <= 1.0, f"a gear's efficiency is at most 1 (it would create energy), got "
+                                             f"{v[field]!r}", "1"))
     return checks
 
 
 def ordering_error(values: dict[str, float]) -> HardwareError | None:
-    """The first broken ordering rule (mu bounds, alpha, T_static >= T_coulomb) of the hardware keys, if any."""
+    """The first broken ordering rule (mu bounds, alpha, T_static >= T_coulomb, efficiencies <= 1) of the hardware
+    keys, if any."""
     for check in ordering_checks(values):
         if not check.passed:
             return HardwareError(check.key, check.rule, check.detail)

@@ -523,7 +523,9 @@ def _nominal(source: str, hardware: Path) -> tuple[str, dict[str, float]]:
     try:
         text = input_text(read_input(hardware, MAX_FILE_BYTES, refuse, "the hardware file"), refuse)
         document = parse_toml(text, refuse)
-        return text, {spec.qualified_key: _to_si(spec, document[spec.section][spec.key]) for spec in FIELDS}
+        return text, {spec.qualified_key: _to_si(spec, document[spec.section][spec.key])
+                      if spec.default is None or spec.key in document.get(spec.section, {}) else spec.default
+                      for spec in FIELDS}
     except HardwareError as error:
         raise _refuse(source, "hardware", "a valid hardware file", str(error)) from None
     except (KeyError, TypeError) as exc:

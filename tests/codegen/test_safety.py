@@ -118,6 +118,59 @@ def test_zero_volts_is_not_the_safe_state_on_the_reference_hardware(module) -> N
     assert p.open_samples * p.T_s >= p.theta_m_max / no_load_at_v_open
 
 
+def stall_band(p, values: dict[str, float], load_fraction: float, winding: float) -> tuple[float, float]:
+    """The voltages between which the plant's motor at rest stays at rest under a gear load: bisection on the
+    plant's own right-hand side (seca.simulation.plant, CasADi: another route than the derivation's band), the
+    current settled at u / R(T_w) (di/dt = 0 at rest), the load T_a / N_g = load_fraction of the stall torque."""
+    from seca.simulation.plant import PlantParameters, rate_function
+
+    parameters = PlantParameters(values)
+    resistance = values["R_m"] * (1 + values["alpha_cu"] * (winding - values["T_ref"]))
+    load = load_fraction * p.k_t * p.V_max / p.R_m
+    theta_m = p.N_g * load * p.N_g / values["k_a"]  # T_a = k_a (theta_m / N_g - theta_a), theta_a = 0
+    rate = rate_function()
+
+    def acceleration(u: float) -> float:
+        state = np.array([u / resistance, theta_m, 0.0, 0.0, 0.0, winding])
+        return float(rate(state, u, p.T_s / 20, parameters.vector())[2])
+
+    held = resistance * load / values["k_t"]
+    assert acceleration(held) == 0.0  # the balanced motor sticks
+
+    def edge(direction: float) -> float:
+        inside, outside = held, held + direction * p.V_max
+        assert acceleration(outside) != 0.0
+        for _ in range(60):
+            middle = (inside + outside) / 2
+            inside, outside = (middle, outside) if acceleration(middle) == 0.0 else (inside, middle)
+        return inside
+
+    return edge(-1.0), edge(1.0)
+
+
+@pytest.mark.parametrize("winding", [25.0, 110.0])
+def test_the_band_at_rest_covers_a_stall_under_the_gear_load(module, winding) -> None:
+    """A healthy motor at rest under a load stays at rest anywhere in the plant's stall band (gear efficiencies
+    0.9 / 0.8 in the plant, as in the hardware file; a winding at 25 and 110 deg C, R_m +33 %): the frozen rule's
+    threshold from an anchor at either edge, v_frozen + hold_band_fraction (|u_anchor| + v_frozen), reaches past
+    the other edge, at every load up to 90 % of the stall torque; the old threshold v_frozen alone does not (the
+    false latch under load: the check can fail)."""
+    from seca.simulation.scenario import plant_parameters
+
+    p = module.DEFAULT_PARAMS
+    assert (p.eta_forward, p.eta_back) == (0.9, 0.8)
+    effects = {"gear_efficiency_forward": 0.9, "gear_efficiency_back": 0.8, "copper_coefficient": 0.0039}
+    values = plant_parameters(p, {}, mu=p.mu_0, effects=effects).values
+    old_rule_missed = False
+    for load_fraction in (0.0, 0.25, 0.5, 0.9):
+        low, high = stall_band(p, values, load_fraction, winding)
+        for anchor in (low, high):
+            threshold = p.v_frozen + p.hold_band_fraction * (abs(anchor) + p.v_frozen)
+            assert high - low < threshold, (load_fraction, low, high, threshold)
+        old_rule_missed |= high - low > p.v_frozen
+    assert old_rule_missed
+
+
 # --- the generated step ------------------------------------------------------------------------------------------
 
 def run_numpy(module, rows: list[tuple[float, ...]]) -> tuple[list[float], list[tuple[int, int, int]]]:

@@ -183,6 +183,8 @@ def test_derived_constants_by_hand(hardware_numbers: dict) -> None:
         "theta_md_max": hand["theta_m_contact"] + max(0, p * h["V_max"] - hand["phi1_0"]) / hand["r_max"],
         "du_max": h["V_max"] * h["T_s"] / (h["T_s"] + tau_e),
         "v_frozen": 4 * hand["phi0_max"] / p + h["V_max"] / 32,
+        # forward loss 1/eta_f - 1 plus back loss 1 - eta_b, per the back efficiency
+        "hold_band_fraction": ((1 / h["eta_forward"] - 1) + (1 - h["eta_back"])) / h["eta_back"],
         "frozen_samples": min(0xFFFE, 1 + mpmath.ceil(
             (2 * mpmath.sqrt(2 * count * hand["J_m_bar"] / (p * h["V_max"] / 32)) + 3 * tau_e) / h["T_s"])),
         "v_open": v_open,

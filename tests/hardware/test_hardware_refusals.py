@@ -164,6 +164,13 @@ REFUSALS: tuple[Refusal, ...] = (
     Refusal("torque constant a hundredth of the back-EMF constant",
             set_value(REFERENCE_TEXT, "motor", "k_t", "0.0005"), "motor.k_t", "|k_t / k_m - 1| <= 0.05",
             ("k_t / k_m = 0.01",)),
+    Refusal("gear efficiency above 1", set_value(REFERENCE_TEXT, "transmission", "efficiency_forward", "1.2"),
+            "transmission.efficiency_forward", "plausible range", ("1.2",)),
+    Refusal("gear efficiency above 1, implausible allowed",
+            set_value(REFERENCE_TEXT, "transmission", "efficiency_back", "1.05"), "transmission.efficiency_back",
+            "efficiency_back <= 1", ("create energy",), allow_implausible=True),
+    Refusal("zero gear efficiency", set_value(REFERENCE_TEXT, "transmission", "efficiency_back", "0"),
+            "transmission.efficiency_back", "positive", ("> 0",)),
     Refusal("static friction below Coulomb", set_value(REFERENCE_TEXT, "motor", "T_static", "0.01"),
             "motor.T_static", "T_static >= T_coulomb", ("Coulomb",)),
     Refusal("boolean value", set_value(REFERENCE_TEXT, "motor", "R_m", "true"), "motor.R_m", "type", ("bool",)),
@@ -243,6 +250,18 @@ def test_self_locking_threshold_is_where_the_file_says() -> None:
     alpha = math.radians(degrees_of(REFERENCE["plate"]["alpha"]))
     xi_at_mu_max = 2 * REFERENCE["plate"]["r_p"] * math.tan(alpha) - 0.999 * mu_lock * REFERENCE["clutch"]["R_c"]
     assert check.value == pytest.approx(xi_at_mu_max, rel=1e-9)
+
+
+def test_the_gear_efficiencies_are_optional_at_the_ideal_gear() -> None:
+    """A file without them (as before they existed) takes 1 for both: the paper's ideal gear (1b), where the band
+    at rest has no load-dependent part (hold_band_fraction = (1 / 1 - 1) / 1 = 0)."""
+    text = remove_key(remove_key(REFERENCE_TEXT, "transmission", "efficiency_forward"), "transmission",
+                      "efficiency_back")
+    hardware = parse_hardware(text, "old_style.toml")
+    assert (hardware["eta_forward"], hardware["eta_back"]) == (1.0, 1.0)
+    assert derived_constant_values(hardware)["hold_band_fraction"] == 0.0
+    reference = derived_constant_values(load_hardware(paths.REFERENCE_HARDWARE))
+    assert float(reference["hold_band_fraction"]) == pytest.approx((1 / 0.9 - 0.8) / 0.8, rel=1e-15)
 
 
 def test_missing_hardware_file_is_refused_naming_the_path(tmp_path: Path) -> None:

@@ -83,8 +83,15 @@ def comparison(test: Compare) -> str:
 def relation_right(item: Relation, precision: str) -> str:
     """The right side of a relation; the number 0 in the type of the field on the left (``0U`` for a counter)."""
     if item.right != 0:
-        return term(item.right, precision)
+        return operand(item.right, precision)
     return value_of(0, item.left.name) if isinstance(item.left, StateOf) else "0"
+
+
+def operand(item: object, precision: str) -> str:
+    """A term as the operand of an operator: an arithmetic one in parentheses (C's precedence made explicit, and
+    right where a sum is a factor: ``a * (b + c)``)."""
+    text = term(item, precision)
+    return f"({text})" if isinstance(item, Binary) else text
 
 
 def term(item: object, precision: str) -> str:
@@ -100,9 +107,9 @@ def term(item: object, precision: str) -> str:
     if isinstance(item, Abs):
         return f"fabs{'f' if precision == 'float' else ''}({term(item.term, precision)})"
     if isinstance(item, Binary):
-        return f"{term(item.left, precision)} {item.op} {term(item.right, precision)}"
+        return f"{operand(item.left, precision)} {item.op} {operand(item.right, precision)}"
     if isinstance(item, Relation):
-        return f"{term(item.left, precision)} {item.op} {relation_right(item, precision)}"
+        return f"{operand(item.left, precision)} {item.op} {relation_right(item, precision)}"
     if isinstance(item, Not):
         return f"!({term(item.relation, precision)})"
     if isinstance(item, AnyOf | AllOf):

@@ -55,6 +55,12 @@ def comparison(test: Compare) -> str:
     return f"st.{test.field} {test.op} {value_of(test.value, test.field)}"
 
 
+def operand(item: object) -> str:
+    """A term as the operand of an operator: an arithmetic one in parentheses (``a * (b + c)``)."""
+    text = term(item)
+    return f"({text})" if isinstance(item, Binary) else text
+
+
 def term(item: object) -> str:
     """A term or condition of :data:`~seca.codegen.fault_machine.CONDITIONS` as NumPy (elementwise ``~ | &``)."""
     if isinstance(item, StateOf):
@@ -68,7 +74,7 @@ def term(item: object) -> str:
     if isinstance(item, Abs):
         return f"np.abs({term(item.term)})"
     if isinstance(item, Binary):
-        return f"{term(item.left)} {item.op} {term(item.right)}"
+        return f"{operand(item.left)} {item.op} {operand(item.right)}"
     if isinstance(item, Relation):
         return f"{term(item.left)} {item.op} {'0' if item.right == 0 else term(item.right)}"
     if isinstance(item, Not):
