@@ -11,10 +11,15 @@ as (17) does. Scaling L_m and J_a by eps = 1, 0.1, 0.01, Tikhonov's theorem pred
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextlib
+import io
+import sys
+from collections.abc import Callable, Iterator
 
 import casadi as ca
 import numpy as np
+
+from seca.errors import raise_if_interrupted
 
 HORIZON_S = 0.4
 SAMPLES = 401
@@ -31,11 +36,26 @@ def _friction(coulomb: float, viscous: float, speed: ca.SX, width: float) -> ca.
     return coulomb * ca.tanh(speed / width) + viscous * speed
 
 
+@contextlib.contextmanager
+def messages_held() -> Iterator[None]:
+    """CasADi's messages (written to Python's sys.stderr) held during the block and written after it, unless a
+    Ctrl-C came: SUNDIALS then reports "rhs failed: KeyboardInterrupt" in two lines before the command's own one."""
+    held, real = io.StringIO(), sys.stderr
+    sys.stderr = held
+    try:
+        yield
+    finally:
+        sys.stderr = real
+        raise_if_interrupted()
+        real.write(held.getvalue())
+
+
 def _integrate(state: ca.SX, rate: ca.SX, initial: list[float]) -> np.ndarray:
     grid = np.linspace(0.0, HORIZON_S, SAMPLES)
     integrator = ca.integrator("F", "cvodes", {"x": state, "ode": rate}, 0.0, grid[1:],
                                {"abstol": 1e-10, "reltol": 1e-10, "max_num_steps": 200000})
-    result = integrator(x0=initial)["xf"].full()
+    with messages_held():
+        result = integrator(x0=initial)["xf"].full()
     return np.hstack([np.array(initial)[:, None], result])
 
 

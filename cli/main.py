@@ -12,7 +12,7 @@ import importlib
 import sys
 from collections.abc import Callable, Sequence
 
-from seca.errors import AuditFailedError, InputError
+from seca.errors import AuditFailedError, InputError, raise_if_interrupted
 from seca.files.output import OutputError
 from seca.files.terminal import show
 from seca.hardware.fields import implausible_allowed
@@ -36,6 +36,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         with implausible_allowed(args.allow_implausible):
             return command_runner(args.command)(args)
     except (InputError, OutputError, AuditFailedError) as exc:
+        raise_if_interrupted()  # a Ctrl-C a library turned into its error (a failed obligation)
         message = show(" ".join(str(exc).split()))  # one printable line, whatever the input held
         print(f"seca {args.command}: error: {message}", file=sys.stderr)
         return 2

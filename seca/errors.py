@@ -52,3 +52,31 @@ class AuditFailedError(RuntimeError):
         more = f" (and {len(failures) - 1} more)" if len(failures) > 1 else ""
         super().__init__(f"obligation {first.id} {first.equations} failed: {verdict.detail}{more}; "
                          "run `seca audit` for the report, or `seca generate --unaudited` to generate anyway")
+
+
+# --- Ctrl-C ------------------------------------------------------------------------------------------------------
+
+_interrupt_seen = False
+
+
+def record_interrupt(signum: int, frame: object) -> None:
+    """SIGINT handler of the console script (:mod:`seca.cli.entry`): Python's own (raise KeyboardInterrupt), which
+    also remembers the interrupt. A library may catch the KeyboardInterrupt and report its own error instead
+    (CasADi's SUNDIALS integrators print "rhs failed: KeyboardInterrupt" and raise a RuntimeError, which an audit
+    obligation then took for a failed check, exit status 1), or swallow it (an engagement run that finished with
+    status 0 after a Ctrl-C); the commands ask :func:`interrupt_seen` after such an error and at their end."""
+    global _interrupt_seen
+    _interrupt_seen = True
+    raise KeyboardInterrupt
+
+
+def interrupt_seen() -> bool:
+    """Whether a Ctrl-C reached this process since :func:`record_interrupt` was installed."""
+    return _interrupt_seen
+
+
+def raise_if_interrupted() -> None:
+    """Raise KeyboardInterrupt if a Ctrl-C reached this process (call it where a broad ``except`` caught an error
+    that may have been the interrupt in a library's clothes)."""
+    if _interrupt_seen:
+        raise KeyboardInterrupt

@@ -62,6 +62,7 @@ from seca.audit.proofs import prove
 from seca.derivation import constants, discretization, friction_estimate, gains, law, reduction, time_scales, torque
 from seca.derivation import controller as c
 from seca.derivation import full_model as fm
+from seca.errors import raise_if_interrupted
 
 
 def _ob(id: str, equations: str, kind: str, title: str, check: Callable[[AuditContext], Verdict],
@@ -233,6 +234,7 @@ def run(ctx: AuditContext, only_hardware: bool = False) -> list[tuple[Obligation
         try:
             verdict = obligation.check(ctx)
         except Exception as exc:  # a check that crashes has failed, with the reason
+            raise_if_interrupted()  # unless the crash was a Ctrl-C inside a library (CasADi's integrators)
             verdict = Verdict(False, f"check raised {type(exc).__name__}: {exc}")
         results.append((obligation, verdict))
     return results
