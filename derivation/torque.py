@@ -11,8 +11,10 @@ pack / kiss point), so a kiss-point wear moves mu_hat instead of the force. The 
 - (T2) the torque ratio: in the quasi-static slip phase the plate balance (12) gives T_a = xi(mu) F_n and (6)
   T_c = mu R_c F_n, so the motor-side reaction T_a / N_g over the clutch torque is
   a(mu) = xi(mu) / (N_g mu R_c), **free of F_n**: of k_p, the disk pack's curve and the kiss point;
-- (T3) the ratio from the measured current: k_t i_m = a T_c + b T_c s + c s (s the direction of the motor's
-  motion; b: the gear's load-dependent friction, c: the Coulomb friction), a recursive least-squares fit with
+- (T3) the ratio from the measured current: k_t i_m = a T_c (1 + g |s|) + b T_c s + c s (s the direction of the
+  motor's motion; g = (1 / eta_f + eta_b - 2) / 2 the asymmetry of the gear's load-dependent friction between
+  driving (1 / eta_f - 1) and being driven back (1 - eta_b), from the hardware file's efficiencies, which b
+  alone, symmetric, would leave in a; b: the rest of it, c: the Coulomb friction), a recursive least-squares fit with
   forgetting over the samples where the pack slips and the motor moves; mu_T = mu(a), the inverse of (T2), moved
   by at most mu_T_step per sample and kept in [mu_min, mu_max];
 - (T4) the touch-point correction: an integral of the clutch-torque error, scaled by the local torque gain
@@ -152,6 +154,9 @@ def torque_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
          "20 %), squared"),
         ("P_c_0", 1 + (2 * coulomb / scale)**2, "1", "(T3)",
          "initial P of c / torque_scale: 1 + (2 (T_static_m + T_coulomb_a / N_g) / torque_scale)^2"),
+        ("gear_asymmetry", (1 / s.eta_forward + s.eta_back - 2) / 2, "1", "(1b), (T3)",
+         "g of (T3): half the difference of the gear's load-dependent loss driving (1 / eta_f - 1) and driven "
+         "back (1 - eta_b); the reaction T_a / N_g costs the motor (1 + g + b s) T_a / N_g moving in direction s"),
         ("omega_motion", 4 * s.encoder_resolution / tau_torque, "rad/s", "(T3)",
          "the motor moves (the fit runs) above this filtered speed: four encoder counts per observer time constant "
          "(the filtered speed of a motor at rest is 0: its count does not change)"),
@@ -224,7 +229,8 @@ def torque_stages() -> tuple[TorqueStage, ...]:
     T_c = s.real("T_c_hat_new")
     scaled = T_c * s.real("ratio_0") / s.real("torque_scale")  # a T_c in units of the torque scale, a = a(mu_0)
     measured = s.real("tau_m_f_new") / s.real("torque_scale")
-    fit = (*_rls((scaled, scaled * s.real("s_f_new"), s.real("s_f_new")), measured, s.real("fit_gate")),
+    geared = scaled * (1 + s.real("gear_asymmetry") * sp.Abs(s.real("s_f_new")))
+    fit = (*_rls((geared, scaled * s.real("s_f_new"), s.real("s_f_new")), measured, s.real("fit_gate")),
            ("mu_ratio", mu_from_ratio().subs(s.real("a"), s.real("ratio_a_new") * s.real("ratio_0"))),
            ("mu_T", sp.Min(sp.Max(s.real("mu_ratio"), torque_state("mu_hat") - s.real("mu_T_step"), s.mu_min),
                            torque_state("mu_hat") + s.real("mu_T_step"), s.mu_max)))

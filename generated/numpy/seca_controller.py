@@ -120,6 +120,7 @@ class Params:
     P_a_0: float  # 1: initial P of a / a(mu_0): (a(mu_min) / a(mu_0))^2, the whole admissible range, (T3) [derived]
     P_b_0: float  # 1: initial P of b / a(mu_0): a fifth of a's spread (a gear's load-dependent loss 1 / eta - 1 is at most 20 %), squared, (T3) [derived]
     P_c_0: float  # 1: initial P of c / torque_scale: 1 + (2 (T_static_m + T_coulomb_a / N_g) / torque_scale)^2, (T3) [derived]
+    gear_asymmetry: float  # 1: g of (T3): half the difference of the gear's load-dependent loss driving (1 / eta_f - 1) and driven back (1 - eta_b); the reaction T_a / N_g costs the motor (1 + g + b s) T_a / N_g moving in direction s, (1b), (T3) [derived]
     omega_motion: float  # rad/s: the motor moves (the fit runs) above this filtered speed: four encoder counts per observer time constant (the filtered speed of a motor at rest is 0: its count does not change), (T3) [derived]
     mu_T_step: float  # 1: largest change of mu_T per sample: the admissible range over the fit's memory (the fit's transient, before the motor has moved both ways, does not reach the target), (T3) [derived]
     touch_max: float  # rad: largest touch-point correction: half the free stroke, as a motor angle, (T4) [derived]
@@ -214,6 +215,7 @@ DEFAULT_PARAMS = Params(
     P_a_0=3.5962538211985393,
     P_b_0=0.1438501528479416,
     P_c_0=47.23999999999999,
+    gear_asymmetry=-0.04444444444444444,
     omega_motion=0.11344640137963141,
     mu_T_step=0.00015625,
     touch_max=4.292933467897847,
@@ -792,34 +794,34 @@ class TorqueLayer:
             # recursive least squares of the torque ratio, mu from the ratio, eq. (T2), (T3)
             innovation_t0 = params.torque_scale**(-1.0)
             innovation_t1 = T_c_hat_new*innovation_t0*params.ratio_0
-            innovation = innovation_t0*tau_m_f_new - innovation_t1*s_f_new*st.ratio_b - innovation_t1*st.ratio_a - s_f_new*st.ratio_c
-            rls_denominator_t0 = T_c_hat_new*params.ratio_0/params.torque_scale
-            rls_denominator_t1 = s_f_new*st.P_bc
-            rls_denominator_t2 = rls_denominator_t0*st.P_ab
-            rls_denominator_t3 = rls_denominator_t0*s_f_new
-            rls_denominator = params.forgetting + rls_denominator_t0*(rls_denominator_t0*st.P_aa + rls_denominator_t2*s_f_new + s_f_new*st.P_ac) + rls_denominator_t3*(rls_denominator_t1 + rls_denominator_t2 + rls_denominator_t3*st.P_bb) + s_f_new*(rls_denominator_t0*rls_denominator_t1 + rls_denominator_t0*st.P_ac + s_f_new*st.P_cc)
+            innovation = innovation_t0*tau_m_f_new - innovation_t1*s_f_new*st.ratio_b - innovation_t1*st.ratio_a*(params.gear_asymmetry*abs(s_f_new) + 1) - s_f_new*st.ratio_c
+            rls_denominator_t0 = s_f_new*st.P_bc
+            rls_denominator_t1 = T_c_hat_new*params.ratio_0/params.torque_scale
+            rls_denominator_t2 = rls_denominator_t1*(params.gear_asymmetry*abs(s_f_new) + 1)
+            rls_denominator_t3 = rls_denominator_t1*s_f_new
+            rls_denominator = params.forgetting + rls_denominator_t2*(rls_denominator_t2*st.P_aa + rls_denominator_t3*st.P_ab + s_f_new*st.P_ac) + rls_denominator_t3*(rls_denominator_t0 + rls_denominator_t2*st.P_ab + rls_denominator_t3*st.P_bb) + s_f_new*(rls_denominator_t0*rls_denominator_t1 + rls_denominator_t2*st.P_ac + s_f_new*st.P_cc)
             ratio_a_new_t0 = T_c_hat_new*params.ratio_0/params.torque_scale
-            ratio_a_new = fit_gate*innovation*(ratio_a_new_t0*s_f_new*st.P_ab + ratio_a_new_t0*st.P_aa + s_f_new*st.P_ac)/rls_denominator + st.ratio_a
+            ratio_a_new = fit_gate*innovation*(ratio_a_new_t0*s_f_new*st.P_ab + ratio_a_new_t0*st.P_aa*(params.gear_asymmetry*abs(s_f_new) + 1) + s_f_new*st.P_ac)/rls_denominator + st.ratio_a
             ratio_b_new_t0 = T_c_hat_new*params.ratio_0/params.torque_scale
-            ratio_b_new = fit_gate*innovation*(ratio_b_new_t0*s_f_new*st.P_bb + ratio_b_new_t0*st.P_ab + s_f_new*st.P_bc)/rls_denominator + st.ratio_b
+            ratio_b_new = fit_gate*innovation*(ratio_b_new_t0*s_f_new*st.P_bb + ratio_b_new_t0*st.P_ab*(params.gear_asymmetry*abs(s_f_new) + 1) + s_f_new*st.P_bc)/rls_denominator + st.ratio_b
             ratio_c_new_t0 = T_c_hat_new*params.ratio_0/params.torque_scale
-            ratio_c_new = fit_gate*innovation*(ratio_c_new_t0*s_f_new*st.P_bc + ratio_c_new_t0*st.P_ac + s_f_new*st.P_cc)/rls_denominator + st.ratio_c
+            ratio_c_new = fit_gate*innovation*(ratio_c_new_t0*s_f_new*st.P_bc + ratio_c_new_t0*st.P_ac*(params.gear_asymmetry*abs(s_f_new) + 1) + s_f_new*st.P_cc)/rls_denominator + st.ratio_c
             P_aa_raw_t0 = s_f_new*st.P_ac
             P_aa_raw_t1 = T_c_hat_new*params.ratio_0/params.torque_scale
-            P_aa_raw_t2 = P_aa_raw_t1*st.P_aa
-            P_aa_raw_t3 = P_aa_raw_t1*s_f_new*st.P_ab
+            P_aa_raw_t2 = P_aa_raw_t1*s_f_new*st.P_ab
+            P_aa_raw_t3 = P_aa_raw_t1*st.P_aa*(params.gear_asymmetry*abs(s_f_new) + 1)
             P_aa_raw_t4 = (P_aa_raw_t0 + P_aa_raw_t2 + P_aa_raw_t3)/rls_denominator
             P_aa_raw = (-P_aa_raw_t0*P_aa_raw_t4 - P_aa_raw_t2*P_aa_raw_t4 - P_aa_raw_t3*P_aa_raw_t4 + st.P_aa)/params.forgetting
             P_bb_raw_t0 = s_f_new*st.P_bc
             P_bb_raw_t1 = T_c_hat_new*params.ratio_0/params.torque_scale
-            P_bb_raw_t2 = P_bb_raw_t1*st.P_ab
-            P_bb_raw_t3 = P_bb_raw_t1*s_f_new*st.P_bb
+            P_bb_raw_t2 = P_bb_raw_t1*s_f_new*st.P_bb
+            P_bb_raw_t3 = P_bb_raw_t1*st.P_ab*(params.gear_asymmetry*abs(s_f_new) + 1)
             P_bb_raw_t4 = (P_bb_raw_t0 + P_bb_raw_t2 + P_bb_raw_t3)/rls_denominator
             P_bb_raw = (-P_bb_raw_t0*P_bb_raw_t4 - P_bb_raw_t2*P_bb_raw_t4 - P_bb_raw_t3*P_bb_raw_t4 + st.P_bb)/params.forgetting
             P_cc_raw_t0 = s_f_new*st.P_cc
             P_cc_raw_t1 = T_c_hat_new*params.ratio_0/params.torque_scale
-            P_cc_raw_t2 = P_cc_raw_t1*st.P_ac
-            P_cc_raw_t3 = P_cc_raw_t1*s_f_new*st.P_bc
+            P_cc_raw_t2 = P_cc_raw_t1*s_f_new*st.P_bc
+            P_cc_raw_t3 = P_cc_raw_t1*st.P_ac*(params.gear_asymmetry*abs(s_f_new) + 1)
             P_cc_raw_t4 = (P_cc_raw_t0 + P_cc_raw_t2 + P_cc_raw_t3)/rls_denominator
             P_cc_raw = (-P_cc_raw_t0*P_cc_raw_t4 - P_cc_raw_t2*P_cc_raw_t4 - P_cc_raw_t3*P_cc_raw_t4 + st.P_cc)/params.forgetting
             P_scale = np.fmin(np.fmin(np.fmin(1, params.P_a_0/np.fmax(P_aa_raw, (1/1000000000000)*params.P_a_0)), params.P_b_0/np.fmax(P_bb_raw, (1/1000000000000)*params.P_b_0)), params.P_c_0/np.fmax(P_cc_raw, (1/1000000000000)*params.P_c_0))
@@ -827,21 +829,23 @@ class TorqueLayer:
             P_ab_new_t0 = -st.P_ab
             P_ab_new_t1 = T_c_hat_new*params.ratio_0/params.torque_scale
             P_ab_new_t2 = P_ab_new_t1*st.P_ab
-            P_ab_new_t3 = (P_ab_new_t1*st.P_aa + P_ab_new_t2*s_f_new + s_f_new*st.P_ac)/rls_denominator
-            P_ab_new_t4 = P_ab_new_t3*s_f_new
-            P_ab_new = fit_gate*(P_ab_new_t0 + P_scale*(-P_ab_new_t0 - P_ab_new_t1*P_ab_new_t4*st.P_bb - P_ab_new_t2*P_ab_new_t3 - P_ab_new_t4*st.P_bc)/params.forgetting) + st.P_ab
+            P_ab_new_t3 = params.gear_asymmetry*abs(s_f_new) + 1
+            P_ab_new_t4 = (P_ab_new_t1*P_ab_new_t3*st.P_aa + P_ab_new_t2*s_f_new + s_f_new*st.P_ac)/rls_denominator
+            P_ab_new_t5 = P_ab_new_t4*s_f_new
+            P_ab_new = fit_gate*(P_ab_new_t0 + P_scale*(-P_ab_new_t0 - P_ab_new_t1*P_ab_new_t5*st.P_bb - P_ab_new_t2*P_ab_new_t3*P_ab_new_t4 - P_ab_new_t5*st.P_bc)/params.forgetting) + st.P_ab
             P_ac_new_t0 = -st.P_ac
             P_ac_new_t1 = T_c_hat_new*params.ratio_0/params.torque_scale
-            P_ac_new_t2 = (P_ac_new_t1*s_f_new*st.P_ab + P_ac_new_t1*st.P_aa + s_f_new*st.P_ac)/rls_denominator
-            P_ac_new_t3 = P_ac_new_t2*s_f_new
-            P_ac_new = fit_gate*(P_ac_new_t0 + P_scale*(-P_ac_new_t0 - P_ac_new_t1*P_ac_new_t2*st.P_ac - P_ac_new_t1*P_ac_new_t3*st.P_bc - P_ac_new_t3*st.P_cc)/params.forgetting) + st.P_ac
+            P_ac_new_t2 = P_ac_new_t1*(params.gear_asymmetry*abs(s_f_new) + 1)
+            P_ac_new_t3 = (P_ac_new_t1*s_f_new*st.P_ab + P_ac_new_t2*st.P_aa + s_f_new*st.P_ac)/rls_denominator
+            P_ac_new_t4 = P_ac_new_t3*s_f_new
+            P_ac_new = fit_gate*(P_ac_new_t0 + P_scale*(-P_ac_new_t0 - P_ac_new_t1*P_ac_new_t4*st.P_bc - P_ac_new_t2*P_ac_new_t3*st.P_ac - P_ac_new_t4*st.P_cc)/params.forgetting) + st.P_ac
             P_bb_new = fit_gate*(P_bb_raw*P_scale - st.P_bb) + st.P_bb
             P_bc_new_t0 = -st.P_bc
             P_bc_new_t1 = s_f_new*st.P_bc
             P_bc_new_t2 = T_c_hat_new*params.ratio_0/params.torque_scale
-            P_bc_new_t3 = (P_bc_new_t1 + P_bc_new_t2*s_f_new*st.P_bb + P_bc_new_t2*st.P_ab)/rls_denominator
-            P_bc_new_t4 = P_bc_new_t2*P_bc_new_t3
-            P_bc_new = fit_gate*(P_bc_new_t0 + P_scale*(-P_bc_new_t0 - P_bc_new_t1*P_bc_new_t4 - P_bc_new_t3*s_f_new*st.P_cc - P_bc_new_t4*st.P_ac)/params.forgetting) + st.P_bc
+            P_bc_new_t3 = P_bc_new_t2*(params.gear_asymmetry*abs(s_f_new) + 1)
+            P_bc_new_t4 = (P_bc_new_t1 + P_bc_new_t2*s_f_new*st.P_bb + P_bc_new_t3*st.P_ab)/rls_denominator
+            P_bc_new = fit_gate*(P_bc_new_t0 + P_scale*(-P_bc_new_t0 - P_bc_new_t1*P_bc_new_t2*P_bc_new_t4 - P_bc_new_t3*P_bc_new_t4*st.P_ac - P_bc_new_t4*s_f_new*st.P_cc)/params.forgetting) + st.P_bc
             P_cc_new = fit_gate*(P_cc_raw*P_scale - st.P_cc) + st.P_cc
             mu_ratio = params.beta/(params.R_c*(params.N_g*params.ratio_0*ratio_a_new + 1))
             mu_T = np.fmin(np.fmin(params.mu_max, params.mu_T_step + st.mu_hat), np.fmax(np.fmax(params.mu_min, mu_ratio), -params.mu_T_step + st.mu_hat))

@@ -26,11 +26,13 @@ def module(generated):
     return support.load_module(generated(HARDWARE) / "numpy" / "seca_controller.py", "seca_torque_under_test")
 
 
-def _rig_signals(p, mu: float, samples: int, gear_loss: float = 0.1, coulomb: float = 0.03,
+def _rig_signals(p, mu: float, samples: int, gear_loss: tuple[float, float] | None = None, coulomb: float = 0.03,
                  kiss_shift: float = 0.0, seed: int = 1) -> dict[str, np.ndarray]:
     """A slipping clutch with a dithered force, as its sensors see it: the physics of this module's docstring,
-    a motor that moves both ways, a gear that loses ``gear_loss`` of the torque it carries (against the motion),
-    Coulomb friction, a noisy current."""
+    a motor that moves both ways, a gear that loses ``gear_loss`` = (driving, driven back) of the torque it carries
+    against the motion (default: the hardware file's efficiencies, 1 / eta_f - 1 and 1 - eta_b), Coulomb friction,
+    a noisy current."""
+    forward, back = (1 / p.eta_forward - 1, 1 - p.eta_back) if gear_loss is None else gear_loss
     rng = np.random.default_rng(seed)
     t = np.arange(samples) * p.T_s
     force = 1500.0 + 600.0 * np.sin(2 * np.pi * 1.5 * t)  # N
@@ -39,7 +41,7 @@ def _rig_signals(p, mu: float, samples: int, gear_loss: float = 0.1, coulomb: fl
     speed = np.gradient(theta, p.T_s)
     direction = np.sign(speed)
     reaction = (p.beta - mu * p.R_c) * force / p.N_g  # N m on the motor shaft
-    motor_torque = reaction * (1 + gear_loss * direction) + coulomb * direction
+    motor_torque = reaction * (1 + np.where(direction > 0, forward, -back) * np.abs(direction)) + coulomb * direction
     current = motor_torque / p.k_t + 0.01 * rng.standard_normal(samples)
     omega_in = np.full(samples, 150.0)
     return {"theta_m": np.round(theta / p.encoder_resolution) * p.encoder_resolution, "omega_in": omega_in,
@@ -54,13 +56,30 @@ def _run(layer, signals: dict[str, np.ndarray]) -> np.ndarray:
 
 @pytest.mark.parametrize("mu", [0.22, 0.3, 0.43])
 def test_mu_from_the_torque_ratio_is_free_of_the_kiss_point_and_the_gear_loss(module, mu: float) -> None:
-    """mu_T ends within 2 % of the true mu whatever the kiss point (+-10 %) and a 10 % load-dependent gear loss:
-    the bias of an asymmetric loss is (1 / (1 + rho)) of it at most, rho = mu R_c / (beta - mu R_c) (T2)."""
+    """mu_T ends within 1 % of the true mu whatever the kiss point (+-10 %), with the gear of the hardware file
+    (efficiencies 0.9 driving, 0.8 driven back: an asymmetric load-dependent loss)."""
     p = module.DEFAULT_PARAMS
+    assert (p.eta_forward, p.eta_back) == (0.9, 0.8)
     for shift in (-0.1, 0.1):
         layer = module.TorqueLayer(J_IN)
         _run(layer, _rig_signals(p, mu, 4000, kiss_shift=shift))
-        assert layer.mu_hat == pytest.approx(mu, rel=0.02)
+        assert layer.mu_hat == pytest.approx(mu, rel=0.01)
+
+
+@pytest.mark.parametrize("mu", [0.22, 0.3, 0.43])
+def test_a_gear_other_than_the_file_s_biases_mu_by_its_asymmetry(module, mu: float) -> None:
+    """A gear whose losses differ from the file's (symmetric 10 %, against the file's 11.1 / 20 %): the fit's a is
+    biased by the difference of the asymmetries, (0.1 - 0.1) / 2 - (0.111 - 0.2) / 2 = +4.4 %, which moves mu_T by
+    -4.4 % / (1 + rho), rho = mu R_c / (beta - mu R_c) (T2): within 1 % of that, and outside 1 % of the true mu
+    (the test above can fail on a wrong gear)."""
+    p = module.DEFAULT_PARAMS
+    layer = module.TorqueLayer(J_IN)
+    _run(layer, _rig_signals(p, mu, 4000, gear_loss=(0.1, 0.1)))
+    asymmetry = (0.1 - 0.1) / 2 - ((1 / p.eta_forward - 1) - (1 - p.eta_back)) / 2
+    rho = mu * p.R_c / (p.beta - mu * p.R_c)
+    expected = mu * (1 - asymmetry / (1 + rho))
+    assert layer.mu_hat == pytest.approx(expected, rel=0.01)
+    assert abs(layer.mu_hat - mu) > 0.01 * mu
 
 
 def test_the_check_can_fail_a_wrong_ratio(module) -> None:

@@ -208,6 +208,8 @@ def test_derived_constants_by_hand(hardware_numbers: dict) -> None:
         "P_c_0": 1 + (2 * (h["T_static_m"] + h["T_coulomb_a"] / h["N_g"]) / scale) ** 2,
         "mu_T_step": h["T_s"] * (h["mu_max"] - h["mu_min"]) / h["mu_memory"],
         "omega_motion": 4 * h["encoder_resolution"] / h["tau_torque"],
+        # the mean of the forward loss 1/eta_f - 1 and the negated back loss -(1 - eta_b)
+        "gear_asymmetry": ((1 / h["eta_forward"] - 1) - (1 - h["eta_back"])) / 2,
         "touch_max": h["N_g"] * h["gap"] / (2 * beta),
     })
     hardware = load_hardware_from_numbers(h)
