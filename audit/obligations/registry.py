@@ -218,8 +218,9 @@ NOT_PROVED: tuple[tuple[str, str], ...] = (
 NOT_PROVED += (
     ("the torque layer's fit (T3) under its gates: that a converges, and to what, on a real gear",
      "the gates (slip, motion, T_c > 0) and the prior make it well posed when the motor moves both ways while T_c "
-     "varies; an asymmetric gear loss biases a by (1/eta_f + eta_b)/2 - 1; evidence: tests/codegen/"
-     "test_torque_layer.py (a 10 % loss, a worn kiss point) and the engagement runs on the driveline"),
+     "varies; a gear whose asymmetry differs from the file's efficiencies biases a by the difference; evidence: "
+     "tests/codegen/test_torque_layer.py (the file's gear, a symmetric 10 % one, a worn kiss point) and the "
+     "engagement runs on the driveline"),
     ("the touch-point loop (T4) with the position loop and the reference filter inside it",
      "no stability proof of the cascade; evidence: the engagement runs (it rings at 6.25 1/s, hence the default "
      "1 / (20 tau_torque), a gain margin of 2) and the touch test on a progressive pack"),
