@@ -49,6 +49,7 @@ TORQUE_INPUTS: dict[str, tuple[str, str]] = {
     "omega_c": ("rad/s", "clutch output-shaft speed (transmission input shaft)"),
     "T_src": ("N*m", "the input side's torque estimate: the engine's torque or the rig drive's"),
     "i_m": ("A", "measured motor current"),
+    "u_m": ("V", "the voltage the position step returned at the last sample (its command to the bridge)"),
     "T_d": ("N*m", "requested clutch torque"),
 }
 
@@ -71,6 +72,17 @@ TORQUE_STATE: dict[str, tuple[str, str]] = {
     "ratio_a": ("1", "a of (T3) over a(mu_0): the motor-side reaction torque per clutch torque"),
     "ratio_b": ("1", "b of (T3) over a(mu_0): the gear's load-dependent friction per clutch torque"),
     "ratio_c": ("1", "c of (T3) over torque_scale: the Coulomb friction torque on the motor shaft"),
+    "i_f": ("A", "motor current through the (T1) low-pass (T6)"),
+    "u_f": ("V", "the commanded voltage through the (T1) low-pass (T6)"),
+    "winding_R": ("1", "R of (T6) over the file's R_m: the winding's resistance (its temperature)"),
+    "winding_k": ("1", "k_e of (T6) over the file's k_m: the back-EMF and torque constant (k_t = k_e in SI)"),
+    "winding_v": ("1", "v of (T6) over V_max: the bridge's voltage loss (dead time) in the current's direction"),
+    "Q_RR": ("1", "covariance of the scaled (R, k_e, v) of the (T6) fit"),
+    "Q_Rk": ("1", "covariance of the (T6) fit"),
+    "Q_Rv": ("1", "covariance of the (T6) fit"),
+    "Q_kk": ("1", "covariance of the (T6) fit"),
+    "Q_kv": ("1", "covariance of the (T6) fit"),
+    "Q_vv": ("1", "covariance of the (T6) fit"),
     "P_aa": ("1", "covariance of the scaled (a, b, c) of the (T3) fit"),
     "P_ab": ("1", "covariance of the (T3) fit"),
     "P_ac": ("1", "covariance of the (T3) fit"),
@@ -87,11 +99,33 @@ TORQUE_COMMIT: tuple[tuple[str, str], ...] = (
     ("theta_prev", "theta_m"), ("omega_in_prev", "omega_in"), ("T_src_prev", "T_src"),
     ("T_c_hat", "T_c_hat_new"), ("tau_m_f", "tau_m_f_new"), ("s_f", "s_f_new"), ("omega_f", "omega_f_new"),
     ("ratio_a", "ratio_a_new"), ("ratio_b", "ratio_b_new"), ("ratio_c", "ratio_c_new"),
+    ("i_f", "i_f_new"), ("u_f", "u_f_new"), ("winding_R", "winding_R_new"), ("winding_k", "winding_k_new"),
+    ("winding_v", "winding_v_new"),
+    *((name, f"{name}_new") for name in ("Q_RR", "Q_Rk", "Q_Rv", "Q_kk", "Q_kv", "Q_vv")),
     ("P_aa", "P_aa_new"), ("P_ab", "P_ab_new"), ("P_ac", "P_ac_new"), ("P_bb", "P_bb_new"),
     ("P_bc", "P_bc_new"), ("P_cc", "P_cc_new"), ("mu_hat", "mu_T"), ("touch", "touch_new"),
     ("target", "theta_target"),
 )
 _COVARIANCE = ("P_aa", "P_ab", "P_ac", "P_bb", "P_bc", "P_cc")
+
+
+@dataclass(frozen=True)
+class Fit:
+    """A recursive least-squares fit of three parameters: their state fields, the upper triangle of their
+    covariance (row by row), the initial variances (the diagonal's fields -> their derived constants) and the
+    prefix of the step's locals."""
+
+    parameters: tuple[str, str, str]
+    covariance: tuple[str, str, str, str, str, str]
+    initial: dict[str, str]
+    prefix: str
+
+
+#: (T3): the torque ratio's fit; (T6): the winding's
+RATIO_FIT = Fit(("ratio_a", "ratio_b", "ratio_c"), _COVARIANCE,
+                {"P_aa": "P_a_0", "P_bb": "P_b_0", "P_cc": "P_c_0"}, "rls")
+WINDING_FIT = Fit(("winding_R", "winding_k", "winding_v"), ("Q_RR", "Q_Rk", "Q_Rv", "Q_kk", "Q_kv", "Q_vv"),
+                  {"Q_RR": "Q_R_0", "Q_kk": "Q_k_0", "Q_vv": "Q_v_0"}, "winding")
 
 
 @dataclass(frozen=True)
@@ -163,46 +197,55 @@ def torque_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
         ("mu_T_step", s.T_s * (s.mu_max - s.mu_min) / memory, "1", "(T3)",
          "largest change of mu_T per sample: the admissible range over the fit's memory (the fit's transient, "
          "before the motor has moved both ways, does not reach the target)"),
+        ("Q_R_0", sp.Rational(1, 4), "1", "(T6)",
+         "initial variance of R / R_m: (1/2)^2, a copper winding from -40 to 180 deg C (0.39 %/K)"),
+        ("Q_k_0", sp.Rational(1, 25), "1", "(T6)", "initial variance of k_e / k_m: (1/5)^2, a magnet's tolerance"),
+        ("Q_v_0", sp.Rational(1, 100), "1", "(T6)",
+         "initial variance of v / V_max: (1/10)^2, a bridge's dead-time loss"),
+        ("current_small", s.V_max / (100 * s.R_m), "A", "(T6)",
+         "the current's direction is i_f / max(|i_f|, current_small): 1 % of the stall current V_max / R_m"),
         ("touch_max", s.N_g * s.gap / (2 * s.beta), "rad", "(T4)",
          "largest touch-point correction: half the free stroke, as a motor angle"),
     )
 
 
-def _rls(phi: tuple[sp.Expr, sp.Expr, sp.Expr], y: sp.Expr, gate: sp.Symbol) -> tuple[tuple[str, sp.Expr], ...]:
-    """One step of recursive least squares with forgetting lambda on y = phi^T (a, b, c), applied where gate = 1:
-    K = P phi / (lambda + phi^T P phi), theta += K (y - phi^T theta), P = (P - K phi^T P) / lambda, then P scaled
-    so that no diagonal entry exceeds its initial value (no wind-up of P in a direction the data do not excite;
-    a scalar scaling keeps P positive definite and is free of the entries' units)."""
+def _rls(fit: Fit, phi: tuple[sp.Expr, sp.Expr, sp.Expr], y: sp.Expr,
+         gate: sp.Expr) -> tuple[tuple[str, sp.Expr], ...]:
+    """One step of recursive least squares with forgetting lambda on y = phi^T theta (``fit``'s three parameters),
+    applied where gate = 1: K = P phi / (lambda + phi^T P phi), theta += K (y - phi^T theta), P = (P - K phi^T P)
+    / lambda, then P scaled so that no diagonal entry exceeds its initial value (no wind-up of P in a direction the
+    data do not excite; a scalar scaling keeps P positive definite and is free of the entries' units)."""
     lam = s.real("forgetting")
-    theta = sp.Matrix([torque_state(n) for n in ("ratio_a", "ratio_b", "ratio_c")])
-    aa, ab, ac, bb, bc, cc = (torque_state(n) for n in _COVARIANCE)
+    theta = sp.Matrix([torque_state(n) for n in fit.parameters])
+    aa, ab, ac, bb, bc, cc = (torque_state(n) for n in fit.covariance)
     P = sp.Matrix([[aa, ab, ac], [ab, bb, bc], [ac, bc, cc]])
     regressor = sp.Matrix(phi)
-    denominator = s.real("rls_denominator")
+    innovation, denominator = s.real(f"{fit.prefix}_innovation"), s.real(f"{fit.prefix}_denominator")
     gain = P * regressor / denominator
     updated = (P - gain * regressor.T * P) / lam
     outputs: list[tuple[str, sp.Expr]] = [
-        ("innovation", y - (regressor.T * theta)[0]),
-        ("rls_denominator", lam + (regressor.T * P * regressor)[0]),
+        (str(innovation), y - (regressor.T * theta)[0]),
+        (str(denominator), lam + (regressor.T * P * regressor)[0]),
     ]
-    for k, name in enumerate(("ratio_a", "ratio_b", "ratio_c")):
-        outputs.append((f"{name}_new", theta[k] + gate * gain[k] * s.real("innovation")))
-    indices = dict(zip(_COVARIANCE, ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)), strict=True))
-    initial = {"P_aa": s.real("P_a_0"), "P_bb": s.real("P_b_0"), "P_cc": s.real("P_c_0")}
+    for k, name in enumerate(fit.parameters):
+        outputs.append((f"{name}_new", theta[k] + gate * gain[k] * innovation))
+    indices = dict(zip(fit.covariance, ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)), strict=True))
+    initial = {name: s.real(value) for name, value in fit.initial.items()}
     for name in initial:
         outputs.append((f"{name}_raw", updated[indices[name]]))
-    outputs.append(("P_scale", sp.Min(1, *(value / sp.Max(s.real(f"{name}_raw"), value * sp.Rational(1, 10**12))
-                                           for name, value in initial.items()))))
-    for name in _COVARIANCE:
+    scale = f"{fit.prefix}_P_scale"
+    outputs.append((scale, sp.Min(1, *(value / sp.Max(s.real(f"{name}_raw"), value * sp.Rational(1, 10**12))
+                                      for name, value in initial.items()))))
+    for name in fit.covariance:
         value = s.real(f"{name}_raw") if name in initial else updated[indices[name]]
-        outputs.append((f"{name}_new", torque_state(name) + gate * (value * s.real("P_scale") - torque_state(name))))
+        outputs.append((f"{name}_new", torque_state(name) + gate * (value * s.real(scale) - torque_state(name))))
     return tuple(outputs)
 
 
 @derived
 def torque_stages() -> tuple[TorqueStage, ...]:
     """The torque step, stage by stage; the templates add the gates' inputs and the commit."""
-    theta_m, omega_in, omega_c, T_src, i_m, T_d = (s.real(n) for n in TORQUE_INPUTS)
+    theta_m, omega_in, omega_c, T_src, i_m, u_m, T_d = (s.real(n) for n in TORQUE_INPUTS)
     a_t = s.real("a_torque")
     engage = s.real("engage")
     slip_min = gain_symbol("slip_min")
@@ -222,15 +265,26 @@ def torque_stages() -> tuple[TorqueStage, ...]:
         ("slipping", engage * slipping),
         ("omega_f_new", low_pass("omega_f", v)),
         ("s_f_new", omega_f / sp.Max(sp.Abs(omega_f), motion)),
-        ("tau_m_f_new", low_pass("tau_m_f", s.k_t * i_m)),
         ("fit_gate", s.real("slipping") * sp.Piecewise((1, sp.Abs(omega_f) > motion), (0, True))
          * sp.Piecewise((1, s.real("T_c_hat_new") > 0), (0, True))),
+    )
+    i_f = s.real("i_f_new")
+    # (1a) through the same low-pass: u_f = R i_f + L di_f/dt + k_e omega_f + v dir(i_f), scaled by V_max
+    winding = (
+        ("i_f_new", low_pass("i_f", i_m)),
+        ("u_f_new", low_pass("u_f", u_m)),
+        ("winding_y", (s.real("u_f_new") - s.L_m * (i_f - torque_state("i_f")) / s.T_s) / s.V_max),
+        *_rls(WINDING_FIT, (s.R_m * i_f / s.V_max, s.k_m * omega_f / s.V_max,
+                            i_f / sp.Max(sp.Abs(i_f), s.real("current_small"))),
+              s.real("winding_y"), 1),
+        ("k_t_hat", s.k_t * s.real("winding_k_new")),
+        ("tau_m_f_new", s.real("k_t_hat") * i_f),
     )
     T_c = s.real("T_c_hat_new")
     scaled = T_c * s.real("ratio_0") / s.real("torque_scale")  # a T_c in units of the torque scale, a = a(mu_0)
     measured = s.real("tau_m_f_new") / s.real("torque_scale")
     geared = scaled * (1 + s.real("gear_asymmetry") * sp.Abs(s.real("s_f_new")))
-    fit = (*_rls((geared, scaled * s.real("s_f_new"), s.real("s_f_new")), measured, s.real("fit_gate")),
+    fit = (*_rls(RATIO_FIT, (geared, scaled * s.real("s_f_new"), s.real("s_f_new")), measured, s.real("fit_gate")),
            ("mu_ratio", mu_from_ratio().subs(s.real("a"), s.real("ratio_a_new") * s.real("ratio_0"))),
            ("mu_T", sp.Min(sp.Max(s.real("mu_ratio"), torque_state("mu_hat") - s.real("mu_T_step"), s.mu_min),
                            torque_state("mu_hat") + s.real("mu_T_step"), s.mu_max)))
@@ -247,6 +301,8 @@ def torque_stages() -> tuple[TorqueStage, ...]:
     return (
         TorqueStage("observer", "(T1)", observer, "clutch-torque observer from the input shaft (D1)"),
         TorqueStage("regressors", "(T3)", regressors, "the fit's gates and its filtered regressors"),
+        TorqueStage("winding", "(1a), (T6)", winding,
+                    "the winding's resistance and back-EMF constant from the current and the voltage: k_t for (T3)"),
         TorqueStage("fit", "(T2), (T3)", fit, "recursive least squares of the torque ratio, mu from the ratio"),
         TorqueStage("target", "(T4), (T5)", target, "touch-point correction and the target motor angle"),
     )
@@ -255,4 +311,5 @@ def torque_stages() -> tuple[TorqueStage, ...]:
 def torque_initial_state() -> dict[str, sp.Expr]:
     """The state at init (fields not named start at 0): the ratio of mu_0, the prior covariance, mu_0."""
     return {"ratio_a": sp.Integer(1), "P_aa": s.real("P_a_0"), "P_bb": s.real("P_b_0"), "P_cc": s.real("P_c_0"),
-            "mu_hat": s.mu_0, "target": s.real("theta_m_contact")}
+            "mu_hat": s.mu_0, "target": s.real("theta_m_contact"), "winding_R": sp.Integer(1),
+            "winding_k": sp.Integer(1), "Q_RR": s.real("Q_R_0"), "Q_kk": s.real("Q_k_0"), "Q_vv": s.real("Q_v_0")}

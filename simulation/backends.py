@@ -366,10 +366,10 @@ class CTorqueLayer:
         self._step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
         self._lib.seca_torque_init(ctypes.byref(self.state), ctypes.addressof(self.params), input_inertia)
 
-    def step(self, theta_m: float, omega_in: float, omega_c: float, T_src: float, i_m: float, T_d: float,
-             engage: bool) -> float:
+    def step(self, theta_m: float, omega_in: float, omega_c: float, T_src: float, i_m: float, u_m: float,
+             T_d: float, engage: bool) -> float:
         values = {"theta_m": theta_m, "omega_in": omega_in, "omega_c": omega_c, "T_src": T_src, "i_m": i_m,
-                  "T_d": T_d, "engage": int(bool(engage))}
+                  "u_m": u_m, "T_d": T_d, "engage": int(bool(engage))}
         signals = self._input_type(**{name: values[name] for name in self._names})
         return float(self._step(ctypes.byref(self.state), ctypes.addressof(self.params), ctypes.byref(signals)))
 

@@ -235,14 +235,15 @@ def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
         shafts.record(k, driveline, mu_now)
         return mu_now
 
-    def torque_step(k: int, engaged: bool) -> float:
-        """The torque layer on the sensors at t_k: the quantized motor angle, the shafts, the current."""
+    def torque_step(k: int, engaged: bool, last_voltage: float) -> float:
+        """The torque layer on the sensors at t_k: the quantized motor angle, the shafts, the current, and the
+        voltage the position step returned at the last sample."""
         assert layer is not None and sensors is not None and driveline is not None
         measured = round(plant.theta_m / p.encoder_resolution) * p.encoder_resolution
         omega_in, omega_c, source = sensed[0]
         requested = driveline.settings["friction_surfaces"] * mu * p.R_c * force[k]
         target = float(layer.step(measured, omega_in, omega_c, source, sensors.current(float(plant.state[0])),
-                                  requested, engaged))
+                                  last_voltage, requested, engaged))
         layer_log["mu_hat_torque"][k], layer_log["clutch_torque_estimate"][k] = (float(layer.mu_hat),
                                                                                 float(layer.clutch_torque))
         layer_log["touch_offset"][k] = float(layer.touch)
@@ -263,7 +264,7 @@ def simulate_engagement(backend: Backend, scenario: dict[str, Any], mu: float,
         else:  # the desired angle follows the desired force through Phi(mu_hat), (16): adapted online
             target = float(module.motor_angle_for_force(float(ctrl.mu_hat), force[k]))
         if layer is not None:  # every sample (its filters run from the start); its target from ENGAGE
-            torque_target = torque_step(k, time >= traj["engage_start"])
+            torque_target = torque_step(k, time >= traj["engage_start"], float(ctrl.state.u_prev))
             target = torque_target if time >= traj["engage_start"] else target
         accel = wn**2 * (target - filtered[0]) - 2 * wn * filtered[1]
         filtered[0] += p.T_s * filtered[1]

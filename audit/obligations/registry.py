@@ -216,6 +216,10 @@ NOT_PROVED: tuple[tuple[str, str], ...] = (
 
 
 NOT_PROVED += (
+    ("the winding's fit (T6): that R and k_e converge on an engagement's motion",
+     "(1a) holds exactly through the shared low-pass; k_e is identifiable only where the back-EMF stands above the "
+     "dead-time loss that moves with the same direction (a motor at tens of rad/s); evidence: tests/codegen/"
+     "test_torque_layer.py (60 rad/s: R, k_e within 1 %; 2 rad/s: k_e held near its prior) and the sweep"),
     ("the torque layer's fit (T3) under its gates: that a converges, and to what, on a real gear",
      "the gates (slip, motion, T_c > 0) and the prior make it well posed when the motor moves both ways while T_c "
      "varies; a gear whose asymmetry differs from the file's efficiencies biases a by the difference; evidence: "

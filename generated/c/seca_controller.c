@@ -3,7 +3,7 @@
  * Hardware: "seca_reference.toml" (sha256 39882191c11337f1634a94baa752e4640094b97e0f56a49cb2da2939660348cd); audit verdict: passed.
  * Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
  * Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
- * Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (1b), (T1), (2), (T2), (T3), (4), (T4), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
+ * Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (1b), (T1), (2), (T2), (T3), (4), (T4), (T6), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
  */
 #include "seca_controller.h"
 #include "seca_monitors.h"
@@ -141,6 +141,10 @@ const seca_params_t seca_params_default = {
     .gear_asymmetry = -0.04444444444444444,
     .omega_motion = 0.11344640137963141,
     .mu_T_step = 0.00015625,
+    .Q_R_0 = 0.25,
+    .Q_k_0 = 0.04,
+    .Q_v_0 = 0.01,
+    .current_small = 0.2,
     .touch_max = 4.292933467897847,
 };
 
@@ -601,6 +605,17 @@ void seca_torque_init(seca_torque_t *c, const seca_params_t *p, seca_real_t inpu
     c->ratio_a = 0;
     c->ratio_b = 0;
     c->ratio_c = 0;
+    c->i_f = 0;
+    c->u_f = 0;
+    c->winding_R = 0;
+    c->winding_k = 0;
+    c->winding_v = 0;
+    c->Q_RR = 0;
+    c->Q_Rk = 0;
+    c->Q_Rv = 0;
+    c->Q_kk = 0;
+    c->Q_kv = 0;
+    c->Q_vv = 0;
     c->P_aa = 0;
     c->P_ab = 0;
     c->P_ac = 0;
@@ -616,6 +631,11 @@ void seca_torque_init(seca_torque_t *c, const seca_params_t *p, seca_real_t inpu
     c->P_cc = p->P_c_0;
     c->mu_hat = p->mu_0;
     c->target = p->theta_m_contact;
+    c->winding_R = 1;
+    c->winding_k = 1;
+    c->Q_RR = p->Q_R_0;
+    c->Q_kk = p->Q_k_0;
+    c->Q_vv = p->Q_v_0;
     c->input_inertia = input_inertia;
     c->started = 0;
     c->rejected = 0U;
@@ -628,9 +648,10 @@ seca_real_t seca_torque_step(seca_torque_t *c, const seca_params_t *p, const sec
     const seca_real_t omega_c = in->omega_c;
     const seca_real_t T_src = in->T_src;
     const seca_real_t i_m = in->i_m;
+    const seca_real_t u_m = in->u_m;
     const seca_real_t T_d = in->T_d;
     const seca_real_t engage = (in->engage != 0) ? 1 : 0;
-    if (!isfinite((theta_m - theta_m) + (omega_in - omega_in) + (omega_c - omega_c) + (T_src - T_src) + (i_m - i_m) + (T_d - T_d))) {
+    if (!isfinite((theta_m - theta_m) + (omega_in - omega_in) + (omega_c - omega_c) + (T_src - T_src) + (i_m - i_m) + (u_m - u_m) + (T_d - T_d))) {
         if (c->rejected < 65535U) {
             c->rejected += 1U;
         }
@@ -650,24 +671,83 @@ seca_real_t seca_torque_step(seca_torque_t *c, const seca_params_t *p, const sec
     const seca_real_t slipping = engage*((p->slip_min < -omega_c + omega_in) ? (1) : (0));
     const seca_real_t omega_f_new = p->a_torque*(-c->omega_f + (-c->theta_prev + theta_m)/p->T_s) + c->omega_f;
     const seca_real_t s_f_new = omega_f_new/seca_fmax_kx(p->omega_motion, fabs(omega_f_new));
-    const seca_real_t tau_m_f_new = p->a_torque*(i_m*p->k_t - c->tau_m_f) + c->tau_m_f;
     const seca_real_t fit_gate = slipping*((T_c_hat_new > 0) ? (1) : (0))*((p->omega_motion < fabs(omega_f_new)) ? (1) : (0));
 
+    /* the winding's resistance and back-EMF constant from the current and the voltage: k_t for (T3), eq. (1a), (T6) */
+    const seca_real_t i_f_new = p->a_torque*(i_m - c->i_f) + c->i_f;
+    const seca_real_t u_f_new = p->a_torque*(-c->u_f + u_m) + c->u_f;
+    const seca_real_t winding_y = (-p->L_m*(i_f_new - c->i_f)/p->T_s + u_f_new)/p->V_max;
+    const seca_real_t winding_innovation_t0 = (1.0/p->V_max);
+    const seca_real_t winding_innovation = -p->R_m*i_f_new*c->winding_R*winding_innovation_t0 - i_f_new*c->winding_v/seca_fmax_kx(p->current_small, fabs(i_f_new)) - p->k_m*omega_f_new*c->winding_k*winding_innovation_t0 + winding_y;
+    const seca_real_t winding_denominator_t0 = (1.0/p->V_max);
+    const seca_real_t winding_denominator_t1 = p->R_m*i_f_new*winding_denominator_t0;
+    const seca_real_t winding_denominator_t2 = p->k_m*omega_f_new*winding_denominator_t0;
+    const seca_real_t winding_denominator_t3 = i_f_new/seca_fmax_kx(p->current_small, fabs(i_f_new));
+    const seca_real_t winding_denominator = p->forgetting + winding_denominator_t1*(c->Q_RR*winding_denominator_t1 + c->Q_Rk*winding_denominator_t2 + c->Q_Rv*winding_denominator_t3) + winding_denominator_t2*(c->Q_Rk*winding_denominator_t1 + c->Q_kk*winding_denominator_t2 + c->Q_kv*winding_denominator_t3) + winding_denominator_t3*(c->Q_Rv*winding_denominator_t1 + c->Q_kv*winding_denominator_t2 + c->Q_vv*winding_denominator_t3);
+    const seca_real_t winding_R_new_t0 = (1.0/p->V_max);
+    const seca_real_t winding_R_new = c->winding_R + winding_innovation*(p->R_m*i_f_new*c->Q_RR*winding_R_new_t0 + i_f_new*c->Q_Rv/seca_fmax_kx(p->current_small, fabs(i_f_new)) + p->k_m*omega_f_new*c->Q_Rk*winding_R_new_t0)/winding_denominator;
+    const seca_real_t winding_k_new_t0 = (1.0/p->V_max);
+    const seca_real_t winding_k_new = c->winding_k + winding_innovation*(p->R_m*i_f_new*c->Q_Rk*winding_k_new_t0 + i_f_new*c->Q_kv/seca_fmax_kx(p->current_small, fabs(i_f_new)) + p->k_m*omega_f_new*c->Q_kk*winding_k_new_t0)/winding_denominator;
+    const seca_real_t winding_v_new_t0 = (1.0/p->V_max);
+    const seca_real_t winding_v_new = c->winding_v + winding_innovation*(p->R_m*i_f_new*c->Q_Rv*winding_v_new_t0 + i_f_new*c->Q_vv/seca_fmax_kx(p->current_small, fabs(i_f_new)) + p->k_m*omega_f_new*c->Q_kv*winding_v_new_t0)/winding_denominator;
+    const seca_real_t Q_RR_raw_t0 = (1.0/p->V_max);
+    const seca_real_t Q_RR_raw_t1 = Q_RR_raw_t0*p->R_m*i_f_new*c->Q_RR;
+    const seca_real_t Q_RR_raw_t2 = Q_RR_raw_t0*p->k_m*omega_f_new*c->Q_Rk;
+    const seca_real_t Q_RR_raw_t3 = i_f_new*c->Q_Rv/seca_fmax_kx(p->current_small, fabs(i_f_new));
+    const seca_real_t Q_RR_raw_t4 = (Q_RR_raw_t1 + Q_RR_raw_t2 + Q_RR_raw_t3)/winding_denominator;
+    const seca_real_t Q_RR_raw = (-Q_RR_raw_t1*Q_RR_raw_t4 - Q_RR_raw_t2*Q_RR_raw_t4 - Q_RR_raw_t3*Q_RR_raw_t4 + c->Q_RR)/p->forgetting;
+    const seca_real_t Q_kk_raw_t0 = (1.0/p->V_max);
+    const seca_real_t Q_kk_raw_t1 = Q_kk_raw_t0*p->R_m*i_f_new*c->Q_Rk;
+    const seca_real_t Q_kk_raw_t2 = Q_kk_raw_t0*p->k_m*omega_f_new*c->Q_kk;
+    const seca_real_t Q_kk_raw_t3 = i_f_new*c->Q_kv/seca_fmax_kx(p->current_small, fabs(i_f_new));
+    const seca_real_t Q_kk_raw_t4 = (Q_kk_raw_t1 + Q_kk_raw_t2 + Q_kk_raw_t3)/winding_denominator;
+    const seca_real_t Q_kk_raw = (-Q_kk_raw_t1*Q_kk_raw_t4 - Q_kk_raw_t2*Q_kk_raw_t4 - Q_kk_raw_t3*Q_kk_raw_t4 + c->Q_kk)/p->forgetting;
+    const seca_real_t Q_vv_raw_t0 = (1.0/p->V_max);
+    const seca_real_t Q_vv_raw_t1 = Q_vv_raw_t0*p->R_m*i_f_new*c->Q_Rv;
+    const seca_real_t Q_vv_raw_t2 = Q_vv_raw_t0*p->k_m*omega_f_new*c->Q_kv;
+    const seca_real_t Q_vv_raw_t3 = i_f_new*c->Q_vv/seca_fmax_kx(p->current_small, fabs(i_f_new));
+    const seca_real_t Q_vv_raw_t4 = (Q_vv_raw_t1 + Q_vv_raw_t2 + Q_vv_raw_t3)/winding_denominator;
+    const seca_real_t Q_vv_raw = (-Q_vv_raw_t1*Q_vv_raw_t4 - Q_vv_raw_t2*Q_vv_raw_t4 - Q_vv_raw_t3*Q_vv_raw_t4 + c->Q_vv)/p->forgetting;
+    const seca_real_t winding_P_scale = seca_fmin_kx(seca_fmin_kx(seca_fmin_kx(1, p->Q_R_0/seca_fmax(Q_RR_raw, (1.0/1000000000000.0)*p->Q_R_0)), p->Q_k_0/seca_fmax(Q_kk_raw, (1.0/1000000000000.0)*p->Q_k_0)), p->Q_v_0/seca_fmax(Q_vv_raw, (1.0/1000000000000.0)*p->Q_v_0));
+    const seca_real_t Q_RR_new = Q_RR_raw*winding_P_scale;
+    const seca_real_t Q_Rk_new_t0 = (1.0/p->V_max);
+    const seca_real_t Q_Rk_new_t1 = Q_Rk_new_t0*p->R_m*i_f_new;
+    const seca_real_t Q_Rk_new_t2 = Q_Rk_new_t0*p->k_m*omega_f_new;
+    const seca_real_t Q_Rk_new_t3 = i_f_new/seca_fmax_kx(p->current_small, fabs(i_f_new));
+    const seca_real_t Q_Rk_new_t4 = (Q_Rk_new_t1*c->Q_RR + Q_Rk_new_t2*c->Q_Rk + Q_Rk_new_t3*c->Q_Rv)/winding_denominator;
+    const seca_real_t Q_Rk_new = winding_P_scale*(-Q_Rk_new_t1*Q_Rk_new_t4*c->Q_Rk - Q_Rk_new_t2*Q_Rk_new_t4*c->Q_kk - Q_Rk_new_t3*Q_Rk_new_t4*c->Q_kv + c->Q_Rk)/p->forgetting;
+    const seca_real_t Q_Rv_new_t0 = (1.0/p->V_max);
+    const seca_real_t Q_Rv_new_t1 = Q_Rv_new_t0*p->R_m*i_f_new;
+    const seca_real_t Q_Rv_new_t2 = Q_Rv_new_t0*p->k_m*omega_f_new;
+    const seca_real_t Q_Rv_new_t3 = i_f_new/seca_fmax_kx(p->current_small, fabs(i_f_new));
+    const seca_real_t Q_Rv_new_t4 = (Q_Rv_new_t1*c->Q_RR + Q_Rv_new_t2*c->Q_Rk + Q_Rv_new_t3*c->Q_Rv)/winding_denominator;
+    const seca_real_t Q_Rv_new = winding_P_scale*(-Q_Rv_new_t1*Q_Rv_new_t4*c->Q_Rv - Q_Rv_new_t2*Q_Rv_new_t4*c->Q_kv - Q_Rv_new_t3*Q_Rv_new_t4*c->Q_vv + c->Q_Rv)/p->forgetting;
+    const seca_real_t Q_kk_new = Q_kk_raw*winding_P_scale;
+    const seca_real_t Q_kv_new_t0 = (1.0/p->V_max);
+    const seca_real_t Q_kv_new_t1 = Q_kv_new_t0*p->R_m*i_f_new;
+    const seca_real_t Q_kv_new_t2 = Q_kv_new_t0*p->k_m*omega_f_new;
+    const seca_real_t Q_kv_new_t3 = i_f_new/seca_fmax_kx(p->current_small, fabs(i_f_new));
+    const seca_real_t Q_kv_new_t4 = (Q_kv_new_t1*c->Q_Rk + Q_kv_new_t2*c->Q_kk + Q_kv_new_t3*c->Q_kv)/winding_denominator;
+    const seca_real_t Q_kv_new = winding_P_scale*(-Q_kv_new_t1*Q_kv_new_t4*c->Q_Rv - Q_kv_new_t2*Q_kv_new_t4*c->Q_kv - Q_kv_new_t3*Q_kv_new_t4*c->Q_vv + c->Q_kv)/p->forgetting;
+    const seca_real_t Q_vv_new = Q_vv_raw*winding_P_scale;
+    const seca_real_t k_t_hat = p->k_t*winding_k_new;
+    const seca_real_t tau_m_f_new = i_f_new*k_t_hat;
+
     /* recursive least squares of the torque ratio, mu from the ratio, eq. (T2), (T3) */
-    const seca_real_t innovation_t0 = (1.0/p->torque_scale);
-    const seca_real_t innovation_t1 = T_c_hat_new*innovation_t0*p->ratio_0;
-    const seca_real_t innovation = innovation_t0*tau_m_f_new - innovation_t1*s_f_new*c->ratio_b - innovation_t1*c->ratio_a*(p->gear_asymmetry*fabs(s_f_new) + 1) - s_f_new*c->ratio_c;
+    const seca_real_t rls_innovation_t0 = (1.0/p->torque_scale);
+    const seca_real_t rls_innovation_t1 = T_c_hat_new*p->ratio_0*rls_innovation_t0;
+    const seca_real_t rls_innovation = rls_innovation_t0*tau_m_f_new - rls_innovation_t1*s_f_new*c->ratio_b - rls_innovation_t1*c->ratio_a*(p->gear_asymmetry*fabs(s_f_new) + 1) - s_f_new*c->ratio_c;
     const seca_real_t rls_denominator_t0 = s_f_new*c->P_bc;
     const seca_real_t rls_denominator_t1 = T_c_hat_new*p->ratio_0/p->torque_scale;
     const seca_real_t rls_denominator_t2 = rls_denominator_t1*(p->gear_asymmetry*fabs(s_f_new) + 1);
     const seca_real_t rls_denominator_t3 = rls_denominator_t1*s_f_new;
     const seca_real_t rls_denominator = p->forgetting + rls_denominator_t2*(rls_denominator_t2*c->P_aa + rls_denominator_t3*c->P_ab + s_f_new*c->P_ac) + rls_denominator_t3*(rls_denominator_t0 + rls_denominator_t2*c->P_ab + rls_denominator_t3*c->P_bb) + s_f_new*(rls_denominator_t0*rls_denominator_t1 + rls_denominator_t2*c->P_ac + s_f_new*c->P_cc);
     const seca_real_t ratio_a_new_t0 = T_c_hat_new*p->ratio_0/p->torque_scale;
-    const seca_real_t ratio_a_new = fit_gate*innovation*(ratio_a_new_t0*s_f_new*c->P_ab + ratio_a_new_t0*c->P_aa*(p->gear_asymmetry*fabs(s_f_new) + 1) + s_f_new*c->P_ac)/rls_denominator + c->ratio_a;
+    const seca_real_t ratio_a_new = fit_gate*rls_innovation*(ratio_a_new_t0*s_f_new*c->P_ab + ratio_a_new_t0*c->P_aa*(p->gear_asymmetry*fabs(s_f_new) + 1) + s_f_new*c->P_ac)/rls_denominator + c->ratio_a;
     const seca_real_t ratio_b_new_t0 = T_c_hat_new*p->ratio_0/p->torque_scale;
-    const seca_real_t ratio_b_new = fit_gate*innovation*(ratio_b_new_t0*s_f_new*c->P_bb + ratio_b_new_t0*c->P_ab*(p->gear_asymmetry*fabs(s_f_new) + 1) + s_f_new*c->P_bc)/rls_denominator + c->ratio_b;
+    const seca_real_t ratio_b_new = fit_gate*rls_innovation*(ratio_b_new_t0*s_f_new*c->P_bb + ratio_b_new_t0*c->P_ab*(p->gear_asymmetry*fabs(s_f_new) + 1) + s_f_new*c->P_bc)/rls_denominator + c->ratio_b;
     const seca_real_t ratio_c_new_t0 = T_c_hat_new*p->ratio_0/p->torque_scale;
-    const seca_real_t ratio_c_new = fit_gate*innovation*(ratio_c_new_t0*s_f_new*c->P_bc + ratio_c_new_t0*c->P_ac*(p->gear_asymmetry*fabs(s_f_new) + 1) + s_f_new*c->P_cc)/rls_denominator + c->ratio_c;
+    const seca_real_t ratio_c_new = fit_gate*rls_innovation*(ratio_c_new_t0*s_f_new*c->P_bc + ratio_c_new_t0*c->P_ac*(p->gear_asymmetry*fabs(s_f_new) + 1) + s_f_new*c->P_cc)/rls_denominator + c->ratio_c;
     const seca_real_t P_aa_raw_t0 = s_f_new*c->P_ac;
     const seca_real_t P_aa_raw_t1 = T_c_hat_new*p->ratio_0/p->torque_scale;
     const seca_real_t P_aa_raw_t2 = P_aa_raw_t1*s_f_new*c->P_ab;
@@ -686,29 +766,26 @@ seca_real_t seca_torque_step(seca_torque_t *c, const seca_params_t *p, const sec
     const seca_real_t P_cc_raw_t3 = P_cc_raw_t1*c->P_ac*(p->gear_asymmetry*fabs(s_f_new) + 1);
     const seca_real_t P_cc_raw_t4 = (P_cc_raw_t0 + P_cc_raw_t2 + P_cc_raw_t3)/rls_denominator;
     const seca_real_t P_cc_raw = (-P_cc_raw_t0*P_cc_raw_t4 - P_cc_raw_t2*P_cc_raw_t4 - P_cc_raw_t3*P_cc_raw_t4 + c->P_cc)/p->forgetting;
-    const seca_real_t P_scale = seca_fmin_kx(seca_fmin_kx(seca_fmin_kx(1, p->P_a_0/seca_fmax(P_aa_raw, (1.0/1000000000000.0)*p->P_a_0)), p->P_b_0/seca_fmax(P_bb_raw, (1.0/1000000000000.0)*p->P_b_0)), p->P_c_0/seca_fmax(P_cc_raw, (1.0/1000000000000.0)*p->P_c_0));
-    const seca_real_t P_aa_new = fit_gate*(P_aa_raw*P_scale - c->P_aa) + c->P_aa;
-    const seca_real_t P_ab_new_t0 = -c->P_ab;
-    const seca_real_t P_ab_new_t1 = T_c_hat_new*p->ratio_0/p->torque_scale;
-    const seca_real_t P_ab_new_t2 = P_ab_new_t1*c->P_ab;
-    const seca_real_t P_ab_new_t3 = p->gear_asymmetry*fabs(s_f_new) + 1;
-    const seca_real_t P_ab_new_t4 = (P_ab_new_t1*P_ab_new_t3*c->P_aa + P_ab_new_t2*s_f_new + s_f_new*c->P_ac)/rls_denominator;
-    const seca_real_t P_ab_new_t5 = P_ab_new_t4*s_f_new;
-    const seca_real_t P_ab_new = fit_gate*(P_ab_new_t0 + P_scale*(-P_ab_new_t0 - P_ab_new_t1*P_ab_new_t5*c->P_bb - P_ab_new_t2*P_ab_new_t3*P_ab_new_t4 - P_ab_new_t5*c->P_bc)/p->forgetting) + c->P_ab;
-    const seca_real_t P_ac_new_t0 = -c->P_ac;
-    const seca_real_t P_ac_new_t1 = T_c_hat_new*p->ratio_0/p->torque_scale;
-    const seca_real_t P_ac_new_t2 = P_ac_new_t1*(p->gear_asymmetry*fabs(s_f_new) + 1);
-    const seca_real_t P_ac_new_t3 = (P_ac_new_t1*s_f_new*c->P_ab + P_ac_new_t2*c->P_aa + s_f_new*c->P_ac)/rls_denominator;
-    const seca_real_t P_ac_new_t4 = P_ac_new_t3*s_f_new;
-    const seca_real_t P_ac_new = fit_gate*(P_ac_new_t0 + P_scale*(-P_ac_new_t0 - P_ac_new_t1*P_ac_new_t4*c->P_bc - P_ac_new_t2*P_ac_new_t3*c->P_ac - P_ac_new_t4*c->P_cc)/p->forgetting) + c->P_ac;
-    const seca_real_t P_bb_new = fit_gate*(P_bb_raw*P_scale - c->P_bb) + c->P_bb;
-    const seca_real_t P_bc_new_t0 = -c->P_bc;
-    const seca_real_t P_bc_new_t1 = s_f_new*c->P_bc;
-    const seca_real_t P_bc_new_t2 = T_c_hat_new*p->ratio_0/p->torque_scale;
-    const seca_real_t P_bc_new_t3 = P_bc_new_t2*(p->gear_asymmetry*fabs(s_f_new) + 1);
-    const seca_real_t P_bc_new_t4 = (P_bc_new_t1 + P_bc_new_t2*s_f_new*c->P_bb + P_bc_new_t3*c->P_ab)/rls_denominator;
-    const seca_real_t P_bc_new = fit_gate*(P_bc_new_t0 + P_scale*(-P_bc_new_t0 - P_bc_new_t1*P_bc_new_t2*P_bc_new_t4 - P_bc_new_t3*P_bc_new_t4*c->P_ac - P_bc_new_t4*s_f_new*c->P_cc)/p->forgetting) + c->P_bc;
-    const seca_real_t P_cc_new = fit_gate*(P_cc_raw*P_scale - c->P_cc) + c->P_cc;
+    const seca_real_t rls_P_scale = seca_fmin_kx(seca_fmin_kx(seca_fmin_kx(1, p->P_a_0/seca_fmax(P_aa_raw, (1.0/1000000000000.0)*p->P_a_0)), p->P_b_0/seca_fmax(P_bb_raw, (1.0/1000000000000.0)*p->P_b_0)), p->P_c_0/seca_fmax(P_cc_raw, (1.0/1000000000000.0)*p->P_c_0));
+    const seca_real_t P_aa_new = fit_gate*(P_aa_raw*rls_P_scale - c->P_aa) + c->P_aa;
+    const seca_real_t P_ab_new_t0 = T_c_hat_new*p->ratio_0/p->torque_scale;
+    const seca_real_t P_ab_new_t1 = P_ab_new_t0*c->P_ab;
+    const seca_real_t P_ab_new_t2 = p->gear_asymmetry*fabs(s_f_new) + 1;
+    const seca_real_t P_ab_new_t3 = (P_ab_new_t0*P_ab_new_t2*c->P_aa + P_ab_new_t1*s_f_new + s_f_new*c->P_ac)/rls_denominator;
+    const seca_real_t P_ab_new_t4 = P_ab_new_t3*s_f_new;
+    const seca_real_t P_ab_new = fit_gate*(-c->P_ab + rls_P_scale*(-P_ab_new_t0*P_ab_new_t4*c->P_bb - P_ab_new_t1*P_ab_new_t2*P_ab_new_t3 - P_ab_new_t4*c->P_bc + c->P_ab)/p->forgetting) + c->P_ab;
+    const seca_real_t P_ac_new_t0 = T_c_hat_new*p->ratio_0/p->torque_scale;
+    const seca_real_t P_ac_new_t1 = P_ac_new_t0*(p->gear_asymmetry*fabs(s_f_new) + 1);
+    const seca_real_t P_ac_new_t2 = (P_ac_new_t0*s_f_new*c->P_ab + P_ac_new_t1*c->P_aa + s_f_new*c->P_ac)/rls_denominator;
+    const seca_real_t P_ac_new_t3 = P_ac_new_t2*s_f_new;
+    const seca_real_t P_ac_new = fit_gate*(-c->P_ac + rls_P_scale*(-P_ac_new_t0*P_ac_new_t3*c->P_bc - P_ac_new_t1*P_ac_new_t2*c->P_ac - P_ac_new_t3*c->P_cc + c->P_ac)/p->forgetting) + c->P_ac;
+    const seca_real_t P_bb_new = fit_gate*(P_bb_raw*rls_P_scale - c->P_bb) + c->P_bb;
+    const seca_real_t P_bc_new_t0 = s_f_new*c->P_bc;
+    const seca_real_t P_bc_new_t1 = T_c_hat_new*p->ratio_0/p->torque_scale;
+    const seca_real_t P_bc_new_t2 = P_bc_new_t1*(p->gear_asymmetry*fabs(s_f_new) + 1);
+    const seca_real_t P_bc_new_t3 = (P_bc_new_t0 + P_bc_new_t1*s_f_new*c->P_bb + P_bc_new_t2*c->P_ab)/rls_denominator;
+    const seca_real_t P_bc_new = fit_gate*(-c->P_bc + rls_P_scale*(-P_bc_new_t0*P_bc_new_t1*P_bc_new_t3 - P_bc_new_t2*P_bc_new_t3*c->P_ac - P_bc_new_t3*s_f_new*c->P_cc + c->P_bc)/p->forgetting) + c->P_bc;
+    const seca_real_t P_cc_new = fit_gate*(P_cc_raw*rls_P_scale - c->P_cc) + c->P_cc;
     const seca_real_t mu_ratio = p->beta/(p->R_c*(p->N_g*p->ratio_0*ratio_a_new + 1));
     const seca_real_t mu_T = seca_fmin_kx(seca_fmin_kx(p->mu_max, p->mu_T_step + c->mu_hat), seca_fmax_kx(seca_fmax_kx(p->mu_min, mu_ratio), -p->mu_T_step + c->mu_hat));
 
@@ -718,7 +795,7 @@ seca_real_t seca_torque_step(seca_torque_t *c, const seca_params_t *p, const sec
     const seca_real_t theta_target_t1 = 1/(p->R_c*mu_T);
     const seca_real_t theta_target = -p->N_g*(-(p->beta*p->beta)*p->k_p*theta_target_t0*theta_target_t1 + p->beta*p->k_p*theta_target_t0 - p->gap*p->k_a*p->k_p - p->k_a*theta_target_t0*theta_target_t1)/(p->beta*p->k_a*p->k_p) + touch_new;
 
-    if (!isfinite((theta_m - theta_m) + (omega_in - omega_in) + (T_src - T_src) + (T_c_hat_new - T_c_hat_new) + (tau_m_f_new - tau_m_f_new) + (s_f_new - s_f_new) + (omega_f_new - omega_f_new) + (ratio_a_new - ratio_a_new) + (ratio_b_new - ratio_b_new) + (ratio_c_new - ratio_c_new) + (P_aa_new - P_aa_new) + (P_ab_new - P_ab_new) + (P_ac_new - P_ac_new) + (P_bb_new - P_bb_new) + (P_bc_new - P_bc_new) + (P_cc_new - P_cc_new) + (mu_T - mu_T) + (touch_new - touch_new) + (theta_target - theta_target))) {
+    if (!isfinite((theta_m - theta_m) + (omega_in - omega_in) + (T_src - T_src) + (T_c_hat_new - T_c_hat_new) + (tau_m_f_new - tau_m_f_new) + (s_f_new - s_f_new) + (omega_f_new - omega_f_new) + (ratio_a_new - ratio_a_new) + (ratio_b_new - ratio_b_new) + (ratio_c_new - ratio_c_new) + (i_f_new - i_f_new) + (u_f_new - u_f_new) + (winding_R_new - winding_R_new) + (winding_k_new - winding_k_new) + (winding_v_new - winding_v_new) + (Q_RR_new - Q_RR_new) + (Q_Rk_new - Q_Rk_new) + (Q_Rv_new - Q_Rv_new) + (Q_kk_new - Q_kk_new) + (Q_kv_new - Q_kv_new) + (Q_vv_new - Q_vv_new) + (P_aa_new - P_aa_new) + (P_ab_new - P_ab_new) + (P_ac_new - P_ac_new) + (P_bb_new - P_bb_new) + (P_bc_new - P_bc_new) + (P_cc_new - P_cc_new) + (mu_T - mu_T) + (touch_new - touch_new) + (theta_target - theta_target))) {
         if (c->rejected < 65535U) {
             c->rejected += 1U;
         }
@@ -734,6 +811,17 @@ seca_real_t seca_torque_step(seca_torque_t *c, const seca_params_t *p, const sec
     c->ratio_a = ratio_a_new;
     c->ratio_b = ratio_b_new;
     c->ratio_c = ratio_c_new;
+    c->i_f = i_f_new;
+    c->u_f = u_f_new;
+    c->winding_R = winding_R_new;
+    c->winding_k = winding_k_new;
+    c->winding_v = winding_v_new;
+    c->Q_RR = Q_RR_new;
+    c->Q_Rk = Q_Rk_new;
+    c->Q_Rv = Q_Rv_new;
+    c->Q_kk = Q_kk_new;
+    c->Q_kv = Q_kv_new;
+    c->Q_vv = Q_vv_new;
     c->P_aa = P_aa_new;
     c->P_ab = P_ab_new;
     c->P_ac = P_ac_new;

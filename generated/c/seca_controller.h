@@ -3,7 +3,7 @@
  * Hardware: "seca_reference.toml" (sha256 39882191c11337f1634a94baa752e4640094b97e0f56a49cb2da2939660348cd); audit verdict: passed.
  * Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
  * Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
- * Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (1b), (T1), (2), (T2), (T3), (4), (T4), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
+ * Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (1b), (T1), (2), (T2), (T3), (4), (T4), (T6), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
  */
 /**
  * @file seca_controller.h
@@ -194,6 +194,10 @@ struct seca_params {
     seca_real_t gear_asymmetry; /**< 1: g of (T3): half the difference of the gear's load-dependent loss driving (1 / eta_f - 1) and driven back (1 - eta_b); the reaction T_a / N_g costs the motor (1 + g + b s) T_a / N_g moving in direction s, (1b), (T3) [derived] */
     seca_real_t omega_motion; /**< rad/s: the motor moves (the fit runs) above this filtered speed: four encoder counts per observer time constant (the filtered speed of a motor at rest is 0: its count does not change), (T3) [derived] */
     seca_real_t mu_T_step; /**< 1: largest change of mu_T per sample: the admissible range over the fit's memory (the fit's transient, before the motor has moved both ways, does not reach the target), (T3) [derived] */
+    seca_real_t Q_R_0; /**< 1: initial variance of R / R_m: (1/2)^2, a copper winding from -40 to 180 deg C (0.39 %/K), (T6) [derived] */
+    seca_real_t Q_k_0; /**< 1: initial variance of k_e / k_m: (1/5)^2, a magnet's tolerance, (T6) [derived] */
+    seca_real_t Q_v_0; /**< 1: initial variance of v / V_max: (1/10)^2, a bridge's dead-time loss, (T6) [derived] */
+    seca_real_t current_small; /**< A: the current's direction is i_f / max(|i_f|, current_small): 1 % of the stall current V_max / R_m, (T6) [derived] */
     seca_real_t touch_max; /**< rad: largest touch-point correction: half the free stroke, as a motor angle, (T4) [derived] */
 };
 typedef struct seca_params seca_params_t;
@@ -436,6 +440,7 @@ typedef struct seca_torque_input {
     seca_real_t omega_c; /**< clutch output-shaft speed (transmission input shaft) [rad/s] */
     seca_real_t T_src; /**< the input side's torque estimate: the engine's torque or the rig drive's [N*m] */
     seca_real_t i_m; /**< measured motor current [A] */
+    seca_real_t u_m; /**< the voltage the position step returned at the last sample (its command to the bridge) [V] */
     seca_real_t T_d; /**< requested clutch torque [N*m] */
     int engage; /**< 1 in the engagement (the position controller's SECA_MODE_ENGAGE), 0 before: no adaptation */
 } seca_torque_input_t;
@@ -454,6 +459,17 @@ typedef struct seca_torque {
     seca_real_t ratio_a; /**< a of (T3) over a(mu_0): the motor-side reaction torque per clutch torque [1] */
     seca_real_t ratio_b; /**< b of (T3) over a(mu_0): the gear's load-dependent friction per clutch torque [1] */
     seca_real_t ratio_c; /**< c of (T3) over torque_scale: the Coulomb friction torque on the motor shaft [1] */
+    seca_real_t i_f; /**< motor current through the (T1) low-pass (T6) [A] */
+    seca_real_t u_f; /**< the commanded voltage through the (T1) low-pass (T6) [V] */
+    seca_real_t winding_R; /**< R of (T6) over the file's R_m: the winding's resistance (its temperature) [1] */
+    seca_real_t winding_k; /**< k_e of (T6) over the file's k_m: the back-EMF and torque constant (k_t = k_e in SI) [1] */
+    seca_real_t winding_v; /**< v of (T6) over V_max: the bridge's voltage loss (dead time) in the current's direction [1] */
+    seca_real_t Q_RR; /**< covariance of the scaled (R, k_e, v) of the (T6) fit [1] */
+    seca_real_t Q_Rk; /**< covariance of the (T6) fit [1] */
+    seca_real_t Q_Rv; /**< covariance of the (T6) fit [1] */
+    seca_real_t Q_kk; /**< covariance of the (T6) fit [1] */
+    seca_real_t Q_kv; /**< covariance of the (T6) fit [1] */
+    seca_real_t Q_vv; /**< covariance of the (T6) fit [1] */
     seca_real_t P_aa; /**< covariance of the scaled (a, b, c) of the (T3) fit [1] */
     seca_real_t P_ab; /**< covariance of the (T3) fit [1] */
     seca_real_t P_ac; /**< covariance of the (T3) fit [1] */

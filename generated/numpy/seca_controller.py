@@ -3,7 +3,7 @@
 # Hardware: "seca_reference.toml" (sha256 39882191c11337f1634a94baa752e4640094b97e0f56a49cb2da2939660348cd); audit verdict: passed.
 # Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
 # Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
-# Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (1b), (T1), (2), (T2), (T3), (4), (T4), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
+# Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (1b), (T1), (2), (T2), (T3), (4), (T4), (T6), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
 #
 """SECA static relations (paper section II) for NumPy: every function broadcasts over arrays.
 
@@ -123,6 +123,10 @@ class Params:
     gear_asymmetry: float  # 1: g of (T3): half the difference of the gear's load-dependent loss driving (1 / eta_f - 1) and driven back (1 - eta_b); the reaction T_a / N_g costs the motor (1 + g + b s) T_a / N_g moving in direction s, (1b), (T3) [derived]
     omega_motion: float  # rad/s: the motor moves (the fit runs) above this filtered speed: four encoder counts per observer time constant (the filtered speed of a motor at rest is 0: its count does not change), (T3) [derived]
     mu_T_step: float  # 1: largest change of mu_T per sample: the admissible range over the fit's memory (the fit's transient, before the motor has moved both ways, does not reach the target), (T3) [derived]
+    Q_R_0: float  # 1: initial variance of R / R_m: (1/2)^2, a copper winding from -40 to 180 deg C (0.39 %/K), (T6) [derived]
+    Q_k_0: float  # 1: initial variance of k_e / k_m: (1/5)^2, a magnet's tolerance, (T6) [derived]
+    Q_v_0: float  # 1: initial variance of v / V_max: (1/10)^2, a bridge's dead-time loss, (T6) [derived]
+    current_small: float  # A: the current's direction is i_f / max(|i_f|, current_small): 1 % of the stall current V_max / R_m, (T6) [derived]
     touch_max: float  # rad: largest touch-point correction: half the free stroke, as a motor angle, (T4) [derived]
 
 DEFAULT_PARAMS = Params(
@@ -218,6 +222,10 @@ DEFAULT_PARAMS = Params(
     gear_asymmetry=-0.04444444444444444,
     omega_motion=0.11344640137963141,
     mu_T_step=0.00015625,
+    Q_R_0=0.25,
+    Q_k_0=0.04,
+    Q_v_0=0.01,
+    current_small=0.2,
     touch_max=4.292933467897847,
 )
 
@@ -678,7 +686,7 @@ class Controller:
 # The torque layer, eqs (T1)-(T5): the same stages as the C seca_torque_step, printed from the same expressions.
 # ---------------------------------------------------------------------------------------------------------------
 
-_TORQUE_FIELDS = ("input_inertia", "theta_prev", "omega_in_prev", "T_src_prev", "T_c_hat", "tau_m_f", "s_f", "omega_f", "ratio_a", "ratio_b", "ratio_c", "P_aa", "P_ab", "P_ac", "P_bb", "P_bc", "P_cc", "mu_hat", "touch", "target", )
+_TORQUE_FIELDS = ("input_inertia", "theta_prev", "omega_in_prev", "T_src_prev", "T_c_hat", "tau_m_f", "s_f", "omega_f", "ratio_a", "ratio_b", "ratio_c", "i_f", "u_f", "winding_R", "winding_k", "winding_v", "Q_RR", "Q_Rk", "Q_Rv", "Q_kk", "Q_kv", "Q_vv", "P_aa", "P_ab", "P_ac", "P_bb", "P_bc", "P_cc", "mu_hat", "touch", "target", )
 
 
 class _TorqueState:
@@ -695,6 +703,17 @@ class _TorqueState:
     - ``ratio_a``: a of (T3) over a(mu_0): the motor-side reaction torque per clutch torque [1]
     - ``ratio_b``: b of (T3) over a(mu_0): the gear's load-dependent friction per clutch torque [1]
     - ``ratio_c``: c of (T3) over torque_scale: the Coulomb friction torque on the motor shaft [1]
+    - ``i_f``: motor current through the (T1) low-pass (T6) [A]
+    - ``u_f``: the commanded voltage through the (T1) low-pass (T6) [V]
+    - ``winding_R``: R of (T6) over the file's R_m: the winding's resistance (its temperature) [1]
+    - ``winding_k``: k_e of (T6) over the file's k_m: the back-EMF and torque constant (k_t = k_e in SI) [1]
+    - ``winding_v``: v of (T6) over V_max: the bridge's voltage loss (dead time) in the current's direction [1]
+    - ``Q_RR``: covariance of the scaled (R, k_e, v) of the (T6) fit [1]
+    - ``Q_Rk``: covariance of the (T6) fit [1]
+    - ``Q_Rv``: covariance of the (T6) fit [1]
+    - ``Q_kk``: covariance of the (T6) fit [1]
+    - ``Q_kv``: covariance of the (T6) fit [1]
+    - ``Q_vv``: covariance of the (T6) fit [1]
     - ``P_aa``: covariance of the scaled (a, b, c) of the (T3) fit [1]
     - ``P_ab``: covariance of the (T3) fit [1]
     - ``P_ac``: covariance of the (T3) fit [1]
@@ -717,6 +736,11 @@ class _TorqueState:
         self.P_cc = np.full(shape, params.P_c_0)
         self.mu_hat = np.full(shape, params.mu_0)
         self.target = np.full(shape, params.theta_m_contact)
+        self.winding_R = np.full(shape, 1)
+        self.winding_k = np.full(shape, 1)
+        self.Q_RR = np.full(shape, params.Q_R_0)
+        self.Q_kk = np.full(shape, params.Q_k_0)
+        self.Q_vv = np.full(shape, params.Q_v_0)
         self.input_inertia = np.full(shape, float(input_inertia))
         self.started = np.zeros(shape, dtype=bool)
         self.rejected = np.zeros(shape, dtype=np.int64)
@@ -751,7 +775,7 @@ class TorqueLayer:
         """The touch-point correction of (T4) [rad of motor angle]."""
         return self.state.touch[()]
 
-    def step(self, theta_m, omega_in, omega_c, T_src, i_m, T_d, engage):
+    def step(self, theta_m, omega_in, omega_c, T_src, i_m, u_m, T_d, engage):
         """One sample -> the target motor angle [rad] from the open position (T5); a refused sample (a non-finite
         input, or a state that would be non-finite) keeps the state and returns the last target.
 
@@ -760,6 +784,7 @@ class TorqueLayer:
         ``omega_c``: clutch output-shaft speed (transmission input shaft) [rad/s]
         ``T_src``: the input side's torque estimate: the engine's torque or the rig drive's [N*m]
         ``i_m``: measured motor current [A]
+        ``u_m``: the voltage the position step returned at the last sample (its command to the bridge) [V]
         ``T_d``: requested clutch torque [N*m]
         ``engage``: True in the engagement (the Controller's MODE_ENGAGE), False before: no adaptation
         """
@@ -769,11 +794,12 @@ class TorqueLayer:
         omega_c = _shaped(np.asarray(omega_c, dtype=np.float64), "omega_c", self.shape)
         T_src = _shaped(np.asarray(T_src, dtype=np.float64), "T_src", self.shape)
         i_m = _shaped(np.asarray(i_m, dtype=np.float64), "i_m", self.shape)
+        u_m = _shaped(np.asarray(u_m, dtype=np.float64), "u_m", self.shape)
         T_d = _shaped(np.asarray(T_d, dtype=np.float64), "T_d", self.shape)
         engage = np.where(_shaped(np.asarray(engage), "engage", self.shape), 1.0, 0.0)
         with np.errstate(all="ignore"):
             finite = np.ones(self.shape, dtype=bool)
-            for value in (theta_m, omega_in, omega_c, T_src, i_m, T_d, ):
+            for value in (theta_m, omega_in, omega_c, T_src, i_m, u_m, T_d, ):
                 finite = finite & np.isfinite(value)
             first = ~st.started & finite
             st.theta_prev = np.where(first, theta_m, st.theta_prev)
@@ -788,24 +814,83 @@ class TorqueLayer:
             slipping = engage*np.where(np.less(params.slip_min, -omega_c + omega_in), 1, 0)
             omega_f_new = params.a_torque*(-st.omega_f + (-st.theta_prev + theta_m)/params.T_s) + st.omega_f
             s_f_new = omega_f_new/np.fmax(params.omega_motion, abs(omega_f_new))
-            tau_m_f_new = params.a_torque*(i_m*params.k_t - st.tau_m_f) + st.tau_m_f
             fit_gate = slipping*np.where(np.greater(T_c_hat_new, 0), 1, 0)*np.where(np.less(params.omega_motion, abs(omega_f_new)), 1, 0)
 
+            # the winding's resistance and back-EMF constant from the current and the voltage: k_t for (T3), eq. (1a), (T6)
+            i_f_new = params.a_torque*(i_m - st.i_f) + st.i_f
+            u_f_new = params.a_torque*(-st.u_f + u_m) + st.u_f
+            winding_y = (-params.L_m*(i_f_new - st.i_f)/params.T_s + u_f_new)/params.V_max
+            winding_innovation_t0 = params.V_max**(-1.0)
+            winding_innovation = -params.R_m*i_f_new*st.winding_R*winding_innovation_t0 - i_f_new*st.winding_v/np.fmax(params.current_small, abs(i_f_new)) - params.k_m*omega_f_new*st.winding_k*winding_innovation_t0 + winding_y
+            winding_denominator_t0 = params.V_max**(-1.0)
+            winding_denominator_t1 = params.R_m*i_f_new*winding_denominator_t0
+            winding_denominator_t2 = params.k_m*omega_f_new*winding_denominator_t0
+            winding_denominator_t3 = i_f_new/np.fmax(params.current_small, abs(i_f_new))
+            winding_denominator = params.forgetting + winding_denominator_t1*(st.Q_RR*winding_denominator_t1 + st.Q_Rk*winding_denominator_t2 + st.Q_Rv*winding_denominator_t3) + winding_denominator_t2*(st.Q_Rk*winding_denominator_t1 + st.Q_kk*winding_denominator_t2 + st.Q_kv*winding_denominator_t3) + winding_denominator_t3*(st.Q_Rv*winding_denominator_t1 + st.Q_kv*winding_denominator_t2 + st.Q_vv*winding_denominator_t3)
+            winding_R_new_t0 = params.V_max**(-1.0)
+            winding_R_new = st.winding_R + winding_innovation*(params.R_m*i_f_new*st.Q_RR*winding_R_new_t0 + i_f_new*st.Q_Rv/np.fmax(params.current_small, abs(i_f_new)) + params.k_m*omega_f_new*st.Q_Rk*winding_R_new_t0)/winding_denominator
+            winding_k_new_t0 = params.V_max**(-1.0)
+            winding_k_new = st.winding_k + winding_innovation*(params.R_m*i_f_new*st.Q_Rk*winding_k_new_t0 + i_f_new*st.Q_kv/np.fmax(params.current_small, abs(i_f_new)) + params.k_m*omega_f_new*st.Q_kk*winding_k_new_t0)/winding_denominator
+            winding_v_new_t0 = params.V_max**(-1.0)
+            winding_v_new = st.winding_v + winding_innovation*(params.R_m*i_f_new*st.Q_Rv*winding_v_new_t0 + i_f_new*st.Q_vv/np.fmax(params.current_small, abs(i_f_new)) + params.k_m*omega_f_new*st.Q_kv*winding_v_new_t0)/winding_denominator
+            Q_RR_raw_t0 = params.V_max**(-1.0)
+            Q_RR_raw_t1 = Q_RR_raw_t0*params.R_m*i_f_new*st.Q_RR
+            Q_RR_raw_t2 = Q_RR_raw_t0*params.k_m*omega_f_new*st.Q_Rk
+            Q_RR_raw_t3 = i_f_new*st.Q_Rv/np.fmax(params.current_small, abs(i_f_new))
+            Q_RR_raw_t4 = (Q_RR_raw_t1 + Q_RR_raw_t2 + Q_RR_raw_t3)/winding_denominator
+            Q_RR_raw = (-Q_RR_raw_t1*Q_RR_raw_t4 - Q_RR_raw_t2*Q_RR_raw_t4 - Q_RR_raw_t3*Q_RR_raw_t4 + st.Q_RR)/params.forgetting
+            Q_kk_raw_t0 = params.V_max**(-1.0)
+            Q_kk_raw_t1 = Q_kk_raw_t0*params.R_m*i_f_new*st.Q_Rk
+            Q_kk_raw_t2 = Q_kk_raw_t0*params.k_m*omega_f_new*st.Q_kk
+            Q_kk_raw_t3 = i_f_new*st.Q_kv/np.fmax(params.current_small, abs(i_f_new))
+            Q_kk_raw_t4 = (Q_kk_raw_t1 + Q_kk_raw_t2 + Q_kk_raw_t3)/winding_denominator
+            Q_kk_raw = (-Q_kk_raw_t1*Q_kk_raw_t4 - Q_kk_raw_t2*Q_kk_raw_t4 - Q_kk_raw_t3*Q_kk_raw_t4 + st.Q_kk)/params.forgetting
+            Q_vv_raw_t0 = params.V_max**(-1.0)
+            Q_vv_raw_t1 = Q_vv_raw_t0*params.R_m*i_f_new*st.Q_Rv
+            Q_vv_raw_t2 = Q_vv_raw_t0*params.k_m*omega_f_new*st.Q_kv
+            Q_vv_raw_t3 = i_f_new*st.Q_vv/np.fmax(params.current_small, abs(i_f_new))
+            Q_vv_raw_t4 = (Q_vv_raw_t1 + Q_vv_raw_t2 + Q_vv_raw_t3)/winding_denominator
+            Q_vv_raw = (-Q_vv_raw_t1*Q_vv_raw_t4 - Q_vv_raw_t2*Q_vv_raw_t4 - Q_vv_raw_t3*Q_vv_raw_t4 + st.Q_vv)/params.forgetting
+            winding_P_scale = np.fmin(np.fmin(np.fmin(1, params.Q_R_0/np.fmax(Q_RR_raw, (1/1000000000000)*params.Q_R_0)), params.Q_k_0/np.fmax(Q_kk_raw, (1/1000000000000)*params.Q_k_0)), params.Q_v_0/np.fmax(Q_vv_raw, (1/1000000000000)*params.Q_v_0))
+            Q_RR_new = Q_RR_raw*winding_P_scale
+            Q_Rk_new_t0 = params.V_max**(-1.0)
+            Q_Rk_new_t1 = Q_Rk_new_t0*params.R_m*i_f_new
+            Q_Rk_new_t2 = Q_Rk_new_t0*params.k_m*omega_f_new
+            Q_Rk_new_t3 = i_f_new/np.fmax(params.current_small, abs(i_f_new))
+            Q_Rk_new_t4 = (Q_Rk_new_t1*st.Q_RR + Q_Rk_new_t2*st.Q_Rk + Q_Rk_new_t3*st.Q_Rv)/winding_denominator
+            Q_Rk_new = winding_P_scale*(-Q_Rk_new_t1*Q_Rk_new_t4*st.Q_Rk - Q_Rk_new_t2*Q_Rk_new_t4*st.Q_kk - Q_Rk_new_t3*Q_Rk_new_t4*st.Q_kv + st.Q_Rk)/params.forgetting
+            Q_Rv_new_t0 = params.V_max**(-1.0)
+            Q_Rv_new_t1 = Q_Rv_new_t0*params.R_m*i_f_new
+            Q_Rv_new_t2 = Q_Rv_new_t0*params.k_m*omega_f_new
+            Q_Rv_new_t3 = i_f_new/np.fmax(params.current_small, abs(i_f_new))
+            Q_Rv_new_t4 = (Q_Rv_new_t1*st.Q_RR + Q_Rv_new_t2*st.Q_Rk + Q_Rv_new_t3*st.Q_Rv)/winding_denominator
+            Q_Rv_new = winding_P_scale*(-Q_Rv_new_t1*Q_Rv_new_t4*st.Q_Rv - Q_Rv_new_t2*Q_Rv_new_t4*st.Q_kv - Q_Rv_new_t3*Q_Rv_new_t4*st.Q_vv + st.Q_Rv)/params.forgetting
+            Q_kk_new = Q_kk_raw*winding_P_scale
+            Q_kv_new_t0 = params.V_max**(-1.0)
+            Q_kv_new_t1 = Q_kv_new_t0*params.R_m*i_f_new
+            Q_kv_new_t2 = Q_kv_new_t0*params.k_m*omega_f_new
+            Q_kv_new_t3 = i_f_new/np.fmax(params.current_small, abs(i_f_new))
+            Q_kv_new_t4 = (Q_kv_new_t1*st.Q_Rk + Q_kv_new_t2*st.Q_kk + Q_kv_new_t3*st.Q_kv)/winding_denominator
+            Q_kv_new = winding_P_scale*(-Q_kv_new_t1*Q_kv_new_t4*st.Q_Rv - Q_kv_new_t2*Q_kv_new_t4*st.Q_kv - Q_kv_new_t3*Q_kv_new_t4*st.Q_vv + st.Q_kv)/params.forgetting
+            Q_vv_new = Q_vv_raw*winding_P_scale
+            k_t_hat = params.k_t*winding_k_new
+            tau_m_f_new = i_f_new*k_t_hat
+
             # recursive least squares of the torque ratio, mu from the ratio, eq. (T2), (T3)
-            innovation_t0 = params.torque_scale**(-1.0)
-            innovation_t1 = T_c_hat_new*innovation_t0*params.ratio_0
-            innovation = innovation_t0*tau_m_f_new - innovation_t1*s_f_new*st.ratio_b - innovation_t1*st.ratio_a*(params.gear_asymmetry*abs(s_f_new) + 1) - s_f_new*st.ratio_c
+            rls_innovation_t0 = params.torque_scale**(-1.0)
+            rls_innovation_t1 = T_c_hat_new*params.ratio_0*rls_innovation_t0
+            rls_innovation = rls_innovation_t0*tau_m_f_new - rls_innovation_t1*s_f_new*st.ratio_b - rls_innovation_t1*st.ratio_a*(params.gear_asymmetry*abs(s_f_new) + 1) - s_f_new*st.ratio_c
             rls_denominator_t0 = s_f_new*st.P_bc
             rls_denominator_t1 = T_c_hat_new*params.ratio_0/params.torque_scale
             rls_denominator_t2 = rls_denominator_t1*(params.gear_asymmetry*abs(s_f_new) + 1)
             rls_denominator_t3 = rls_denominator_t1*s_f_new
             rls_denominator = params.forgetting + rls_denominator_t2*(rls_denominator_t2*st.P_aa + rls_denominator_t3*st.P_ab + s_f_new*st.P_ac) + rls_denominator_t3*(rls_denominator_t0 + rls_denominator_t2*st.P_ab + rls_denominator_t3*st.P_bb) + s_f_new*(rls_denominator_t0*rls_denominator_t1 + rls_denominator_t2*st.P_ac + s_f_new*st.P_cc)
             ratio_a_new_t0 = T_c_hat_new*params.ratio_0/params.torque_scale
-            ratio_a_new = fit_gate*innovation*(ratio_a_new_t0*s_f_new*st.P_ab + ratio_a_new_t0*st.P_aa*(params.gear_asymmetry*abs(s_f_new) + 1) + s_f_new*st.P_ac)/rls_denominator + st.ratio_a
+            ratio_a_new = fit_gate*rls_innovation*(ratio_a_new_t0*s_f_new*st.P_ab + ratio_a_new_t0*st.P_aa*(params.gear_asymmetry*abs(s_f_new) + 1) + s_f_new*st.P_ac)/rls_denominator + st.ratio_a
             ratio_b_new_t0 = T_c_hat_new*params.ratio_0/params.torque_scale
-            ratio_b_new = fit_gate*innovation*(ratio_b_new_t0*s_f_new*st.P_bb + ratio_b_new_t0*st.P_ab*(params.gear_asymmetry*abs(s_f_new) + 1) + s_f_new*st.P_bc)/rls_denominator + st.ratio_b
+            ratio_b_new = fit_gate*rls_innovation*(ratio_b_new_t0*s_f_new*st.P_bb + ratio_b_new_t0*st.P_ab*(params.gear_asymmetry*abs(s_f_new) + 1) + s_f_new*st.P_bc)/rls_denominator + st.ratio_b
             ratio_c_new_t0 = T_c_hat_new*params.ratio_0/params.torque_scale
-            ratio_c_new = fit_gate*innovation*(ratio_c_new_t0*s_f_new*st.P_bc + ratio_c_new_t0*st.P_ac*(params.gear_asymmetry*abs(s_f_new) + 1) + s_f_new*st.P_cc)/rls_denominator + st.ratio_c
+            ratio_c_new = fit_gate*rls_innovation*(ratio_c_new_t0*s_f_new*st.P_bc + ratio_c_new_t0*st.P_ac*(params.gear_asymmetry*abs(s_f_new) + 1) + s_f_new*st.P_cc)/rls_denominator + st.ratio_c
             P_aa_raw_t0 = s_f_new*st.P_ac
             P_aa_raw_t1 = T_c_hat_new*params.ratio_0/params.torque_scale
             P_aa_raw_t2 = P_aa_raw_t1*s_f_new*st.P_ab
@@ -824,29 +909,26 @@ class TorqueLayer:
             P_cc_raw_t3 = P_cc_raw_t1*st.P_ac*(params.gear_asymmetry*abs(s_f_new) + 1)
             P_cc_raw_t4 = (P_cc_raw_t0 + P_cc_raw_t2 + P_cc_raw_t3)/rls_denominator
             P_cc_raw = (-P_cc_raw_t0*P_cc_raw_t4 - P_cc_raw_t2*P_cc_raw_t4 - P_cc_raw_t3*P_cc_raw_t4 + st.P_cc)/params.forgetting
-            P_scale = np.fmin(np.fmin(np.fmin(1, params.P_a_0/np.fmax(P_aa_raw, (1/1000000000000)*params.P_a_0)), params.P_b_0/np.fmax(P_bb_raw, (1/1000000000000)*params.P_b_0)), params.P_c_0/np.fmax(P_cc_raw, (1/1000000000000)*params.P_c_0))
-            P_aa_new = fit_gate*(P_aa_raw*P_scale - st.P_aa) + st.P_aa
-            P_ab_new_t0 = -st.P_ab
-            P_ab_new_t1 = T_c_hat_new*params.ratio_0/params.torque_scale
-            P_ab_new_t2 = P_ab_new_t1*st.P_ab
-            P_ab_new_t3 = params.gear_asymmetry*abs(s_f_new) + 1
-            P_ab_new_t4 = (P_ab_new_t1*P_ab_new_t3*st.P_aa + P_ab_new_t2*s_f_new + s_f_new*st.P_ac)/rls_denominator
-            P_ab_new_t5 = P_ab_new_t4*s_f_new
-            P_ab_new = fit_gate*(P_ab_new_t0 + P_scale*(-P_ab_new_t0 - P_ab_new_t1*P_ab_new_t5*st.P_bb - P_ab_new_t2*P_ab_new_t3*P_ab_new_t4 - P_ab_new_t5*st.P_bc)/params.forgetting) + st.P_ab
-            P_ac_new_t0 = -st.P_ac
-            P_ac_new_t1 = T_c_hat_new*params.ratio_0/params.torque_scale
-            P_ac_new_t2 = P_ac_new_t1*(params.gear_asymmetry*abs(s_f_new) + 1)
-            P_ac_new_t3 = (P_ac_new_t1*s_f_new*st.P_ab + P_ac_new_t2*st.P_aa + s_f_new*st.P_ac)/rls_denominator
-            P_ac_new_t4 = P_ac_new_t3*s_f_new
-            P_ac_new = fit_gate*(P_ac_new_t0 + P_scale*(-P_ac_new_t0 - P_ac_new_t1*P_ac_new_t4*st.P_bc - P_ac_new_t2*P_ac_new_t3*st.P_ac - P_ac_new_t4*st.P_cc)/params.forgetting) + st.P_ac
-            P_bb_new = fit_gate*(P_bb_raw*P_scale - st.P_bb) + st.P_bb
-            P_bc_new_t0 = -st.P_bc
-            P_bc_new_t1 = s_f_new*st.P_bc
-            P_bc_new_t2 = T_c_hat_new*params.ratio_0/params.torque_scale
-            P_bc_new_t3 = P_bc_new_t2*(params.gear_asymmetry*abs(s_f_new) + 1)
-            P_bc_new_t4 = (P_bc_new_t1 + P_bc_new_t2*s_f_new*st.P_bb + P_bc_new_t3*st.P_ab)/rls_denominator
-            P_bc_new = fit_gate*(P_bc_new_t0 + P_scale*(-P_bc_new_t0 - P_bc_new_t1*P_bc_new_t2*P_bc_new_t4 - P_bc_new_t3*P_bc_new_t4*st.P_ac - P_bc_new_t4*s_f_new*st.P_cc)/params.forgetting) + st.P_bc
-            P_cc_new = fit_gate*(P_cc_raw*P_scale - st.P_cc) + st.P_cc
+            rls_P_scale = np.fmin(np.fmin(np.fmin(1, params.P_a_0/np.fmax(P_aa_raw, (1/1000000000000)*params.P_a_0)), params.P_b_0/np.fmax(P_bb_raw, (1/1000000000000)*params.P_b_0)), params.P_c_0/np.fmax(P_cc_raw, (1/1000000000000)*params.P_c_0))
+            P_aa_new = fit_gate*(P_aa_raw*rls_P_scale - st.P_aa) + st.P_aa
+            P_ab_new_t0 = T_c_hat_new*params.ratio_0/params.torque_scale
+            P_ab_new_t1 = P_ab_new_t0*st.P_ab
+            P_ab_new_t2 = params.gear_asymmetry*abs(s_f_new) + 1
+            P_ab_new_t3 = (P_ab_new_t0*P_ab_new_t2*st.P_aa + P_ab_new_t1*s_f_new + s_f_new*st.P_ac)/rls_denominator
+            P_ab_new_t4 = P_ab_new_t3*s_f_new
+            P_ab_new = fit_gate*(-st.P_ab + rls_P_scale*(-P_ab_new_t0*P_ab_new_t4*st.P_bb - P_ab_new_t1*P_ab_new_t2*P_ab_new_t3 - P_ab_new_t4*st.P_bc + st.P_ab)/params.forgetting) + st.P_ab
+            P_ac_new_t0 = T_c_hat_new*params.ratio_0/params.torque_scale
+            P_ac_new_t1 = P_ac_new_t0*(params.gear_asymmetry*abs(s_f_new) + 1)
+            P_ac_new_t2 = (P_ac_new_t0*s_f_new*st.P_ab + P_ac_new_t1*st.P_aa + s_f_new*st.P_ac)/rls_denominator
+            P_ac_new_t3 = P_ac_new_t2*s_f_new
+            P_ac_new = fit_gate*(-st.P_ac + rls_P_scale*(-P_ac_new_t0*P_ac_new_t3*st.P_bc - P_ac_new_t1*P_ac_new_t2*st.P_ac - P_ac_new_t3*st.P_cc + st.P_ac)/params.forgetting) + st.P_ac
+            P_bb_new = fit_gate*(P_bb_raw*rls_P_scale - st.P_bb) + st.P_bb
+            P_bc_new_t0 = s_f_new*st.P_bc
+            P_bc_new_t1 = T_c_hat_new*params.ratio_0/params.torque_scale
+            P_bc_new_t2 = P_bc_new_t1*(params.gear_asymmetry*abs(s_f_new) + 1)
+            P_bc_new_t3 = (P_bc_new_t0 + P_bc_new_t1*s_f_new*st.P_bb + P_bc_new_t2*st.P_ab)/rls_denominator
+            P_bc_new = fit_gate*(-st.P_bc + rls_P_scale*(-P_bc_new_t0*P_bc_new_t1*P_bc_new_t3 - P_bc_new_t2*P_bc_new_t3*st.P_ac - P_bc_new_t3*s_f_new*st.P_cc + st.P_bc)/params.forgetting) + st.P_bc
+            P_cc_new = fit_gate*(P_cc_raw*rls_P_scale - st.P_cc) + st.P_cc
             mu_ratio = params.beta/(params.R_c*(params.N_g*params.ratio_0*ratio_a_new + 1))
             mu_T = np.fmin(np.fmin(params.mu_max, params.mu_T_step + st.mu_hat), np.fmax(np.fmax(params.mu_min, mu_ratio), -params.mu_T_step + st.mu_hat))
 
@@ -856,7 +938,7 @@ class TorqueLayer:
             theta_target_t1 = 1/(params.R_c*mu_T)
             theta_target = -params.N_g*(-params.beta**2*params.k_p*theta_target_t0*theta_target_t1 + params.beta*params.k_p*theta_target_t0 - params.gap*params.k_a*params.k_p - params.k_a*theta_target_t0*theta_target_t1)/(params.beta*params.k_a*params.k_p) + touch_new
             good = finite
-            for value in (theta_m, omega_in, T_src, T_c_hat_new, tau_m_f_new, s_f_new, omega_f_new, ratio_a_new, ratio_b_new, ratio_c_new, P_aa_new, P_ab_new, P_ac_new, P_bb_new, P_bc_new, P_cc_new, mu_T, touch_new, theta_target, ):
+            for value in (theta_m, omega_in, T_src, T_c_hat_new, tau_m_f_new, s_f_new, omega_f_new, ratio_a_new, ratio_b_new, ratio_c_new, i_f_new, u_f_new, winding_R_new, winding_k_new, winding_v_new, Q_RR_new, Q_Rk_new, Q_Rv_new, Q_kk_new, Q_kv_new, Q_vv_new, P_aa_new, P_ab_new, P_ac_new, P_bb_new, P_bc_new, P_cc_new, mu_T, touch_new, theta_target, ):
                 good = good & np.isfinite(value)
         st.theta_prev = np.where(good, theta_m, st.theta_prev)
         st.omega_in_prev = np.where(good, omega_in, st.omega_in_prev)
@@ -868,6 +950,17 @@ class TorqueLayer:
         st.ratio_a = np.where(good, ratio_a_new, st.ratio_a)
         st.ratio_b = np.where(good, ratio_b_new, st.ratio_b)
         st.ratio_c = np.where(good, ratio_c_new, st.ratio_c)
+        st.i_f = np.where(good, i_f_new, st.i_f)
+        st.u_f = np.where(good, u_f_new, st.u_f)
+        st.winding_R = np.where(good, winding_R_new, st.winding_R)
+        st.winding_k = np.where(good, winding_k_new, st.winding_k)
+        st.winding_v = np.where(good, winding_v_new, st.winding_v)
+        st.Q_RR = np.where(good, Q_RR_new, st.Q_RR)
+        st.Q_Rk = np.where(good, Q_Rk_new, st.Q_Rk)
+        st.Q_Rv = np.where(good, Q_Rv_new, st.Q_Rv)
+        st.Q_kk = np.where(good, Q_kk_new, st.Q_kk)
+        st.Q_kv = np.where(good, Q_kv_new, st.Q_kv)
+        st.Q_vv = np.where(good, Q_vv_new, st.Q_vv)
         st.P_aa = np.where(good, P_aa_new, st.P_aa)
         st.P_ab = np.where(good, P_ab_new, st.P_ab)
         st.P_ac = np.where(good, P_ac_new, st.P_ac)

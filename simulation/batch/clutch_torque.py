@@ -65,17 +65,19 @@ class BatchShafts:
         self.log["mu"][:, k] = mu_now
         return mu_now
 
-    def torque_target(self, plant: BatchPlant, requested: np.ndarray, engaged: bool) -> np.ndarray:
+    def torque_target(self, plant: BatchPlant, requested: np.ndarray, engaged: bool,
+                      last_voltage: np.ndarray) -> np.ndarray:
         """The torque layer's target angle per unit at t_k on the sensors (the quantized motor angle, the
-        shafts as read before they advanced, the current with offset and noise: one draw per sample)."""
+        shafts as read before they advanced, the current with offset and noise: one draw per sample) and the
+        voltage the position step returned at the last sample."""
         assert self.layer is not None
         s = self.settings
         measured = np.round(plant.state[1] / self.resolution) * self.resolution
         draws = np.array([float(rng.standard_normal()) for rng in self.rngs.values()])
         current = plant.state[0] + s["current_offset"] + s["current_noise"] * draws[self.seed_of_unit]
         omega_in, omega_c, source = self.sensed
-        return np.asarray(self.layer.step(measured, omega_in, omega_c, source, current, requested, engaged),
-                          dtype=float)
+        return np.asarray(self.layer.step(measured, omega_in, omega_c, source, current, last_voltage, requested,
+                                          engaged), dtype=float)
 
     @property
     def mu_hat(self) -> np.ndarray:

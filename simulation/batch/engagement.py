@@ -135,7 +135,8 @@ def batch_engagement(module: Any, params: Sequence[Any], scenarios: Sequence[dic
         torque_target = None
         if shafts is not None and shafts.layer is not None:  # every sample (its filters run from the start)
             requested = shafts.settings["friction_surfaces"] * setup.mu * stacked.R_c * setup.force[:, k]
-            torque_target = shafts.torque_target(plant, requested, bool(t[k] >= traj["engage_start"]))
+            torque_target = shafts.torque_target(plant, requested, bool(t[k] >= traj["engage_start"]),
+                                                 np.asarray(controller.state.u_prev, dtype=float))
             shafts.log_mu_hat(k, shafts.mu_hat)  # mu_T after the layer's step, as simulate_engagement logs it
         target = reference(k, np.asarray(controller.mu_hat, dtype=float), torque_target)
         measured = np.round(plant.state[1] / resolution) * resolution

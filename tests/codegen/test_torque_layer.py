@@ -42,15 +42,20 @@ def _rig_signals(p, mu: float, samples: int, gear_loss: tuple[float, float] | No
     direction = np.sign(speed)
     reaction = (p.beta - mu * p.R_c) * force / p.N_g  # N m on the motor shaft
     motor_torque = reaction * (1 + np.where(direction > 0, forward, -back) * np.abs(direction)) + coulomb * direction
-    current = motor_torque / p.k_t + 0.01 * rng.standard_normal(samples)
+    current = motor_torque / p.k_t
+    voltage = p.R_m * current + p.L_m * np.gradient(current, p.T_s) + p.k_m * speed  # the armature (1a)
     omega_in = np.full(samples, 150.0)
     return {"theta_m": np.round(theta / p.encoder_resolution) * p.encoder_resolution, "omega_in": omega_in,
-            "omega_c": np.full(samples, 60.0), "T_src": T_c.copy(), "i_m": current, "T_d": T_c.copy(),
+            "omega_c": np.full(samples, 60.0), "T_src": T_c.copy(),
+            "i_m": current + 0.01 * rng.standard_normal(samples), "u_m": voltage, "T_d": T_c.copy(),
             "engage": np.ones(samples, dtype=bool)}
 
 
+NAMES = ("theta_m", "omega_in", "omega_c", "T_src", "i_m", "u_m", "T_d", "engage")
+
+
 def _run(layer, signals: dict[str, np.ndarray]) -> np.ndarray:
-    names = ("theta_m", "omega_in", "omega_c", "T_src", "i_m", "T_d", "engage")
+    names = NAMES
     return np.array([float(layer.step(*(signals[n][k] for n in names))) for k in range(len(signals["T_d"]))])
 
 
@@ -97,8 +102,48 @@ def test_the_observer_recovers_the_clutch_torque_from_the_input_shaft(module) ->
     layer = module.TorqueLayer(J_IN)
     for k in range(2000):
         omega_in = 100.0 + (120.0 - 70.0) / J_IN * k * p.T_s
-        layer.step(p.theta_m_contact, omega_in, 0.0, 120.0, 0.0, 70.0, False)
+        layer.step(p.theta_m_contact, omega_in, 0.0, 120.0, 0.0, 0.0, 70.0, False)
     assert layer.clutch_torque == pytest.approx(70.0, rel=1e-9)
+
+
+def _winding_signals(p, samples: int, resistance: float, back_emf: float, dead_time_loss: float,
+                     speed_amplitude: float) -> dict[str, np.ndarray]:
+    """A motor whose winding is not the file's: the armature (1a) typed here, u = R i + L di/dt + k_e omega + V_dt
+    sign(i) (the bridge's dead-time loss in the current's direction), the speed a sine of ``speed_amplitude``
+    rad/s at 3 Hz and the current one at 1.1 Hz around 2 A (not in step with the speed), 10 mA of noise."""
+    rng = np.random.default_rng(3)
+    t = np.arange(samples) * p.T_s
+    speed = speed_amplitude * np.sin(2 * np.pi * 3.0 * t)
+    theta = p.theta_m_contact + np.cumsum(speed) * p.T_s
+    current = 2.0 + 3.0 * np.sin(2 * np.pi * 1.1 * t)
+    voltage = (resistance * current + p.L_m * np.gradient(current, p.T_s) + back_emf * speed
+               + dead_time_loss * np.sign(current))
+    zeros = np.zeros(samples)
+    return {"theta_m": np.round(theta / p.encoder_resolution) * p.encoder_resolution, "omega_in": zeros + 150.0,
+            "omega_c": zeros + 150.0, "T_src": zeros, "i_m": current + 0.01 * rng.standard_normal(samples),
+            "u_m": voltage, "T_d": zeros, "engage": np.zeros(samples, dtype=bool)}
+
+
+def test_the_winding_fit_finds_the_resistance_and_the_back_emf_constant(module) -> None:
+    """(T6) on a winding 30 % above the file's resistance (a hot one) with a back-EMF constant 10 % below it and a
+    0.2 V dead-time loss, moving both ways at up to 60 rad/s: R and k_e within 1 % of the truth (the regression of
+    (1a) through the same low-pass on both sides: exact for any filter, up to the current's noise and the speed's
+    quantization)."""
+    p = module.DEFAULT_PARAMS
+    layer = module.TorqueLayer(J_IN)
+    _run(layer, _winding_signals(p, 6000, 1.3 * p.R_m, 0.9 * p.k_m, 0.2, 60.0))
+    assert float(layer.state.winding_R) == pytest.approx(1.3, rel=0.01)
+    assert float(layer.state.winding_k) == pytest.approx(0.9, rel=0.01)
+
+
+def test_a_slow_motor_leaves_the_back_emf_constant_near_its_prior(module) -> None:
+    """The same winding moving at 2 rad/s at most (an engagement's hold: k_e omega 0.1 V, below the dead-time
+    loss): k_e is not identifiable, the fit stays within 5 % of the file's k_m instead of reaching 0.9 (the check
+    above can fail; docs/controller.md, (T6))."""
+    p = module.DEFAULT_PARAMS
+    layer = module.TorqueLayer(J_IN)
+    _run(layer, _winding_signals(p, 6000, 1.3 * p.R_m, 0.9 * p.k_m, 0.2, 2.0))
+    assert abs(float(layer.state.winding_k) - 0.9) > 0.04
 
 
 def _held_torque_and_touch(module, wear: float) -> tuple[float, float]:
@@ -110,7 +155,7 @@ def _held_torque_and_touch(module, wear: float) -> tuple[float, float]:
     for _ in range(8000):
         compression = max(p.beta * target / p.N_g - p.gap - wear, 0.0) * (1 - 0.3 * mu * p.R_c / p.beta)
         torque = mu * p.R_c * p.k_p * compression * (0.7 + 0.3 * compression / 0.4e-3)
-        target = float(layer.step(target, 150.0, 60.0, torque, 0.0, 60.0, True))
+        target = float(layer.step(target, 150.0, 60.0, torque, 0.0, 0.0, 60.0, True))
     return torque, float(layer.touch)
 
 
@@ -135,7 +180,7 @@ def test_c_equals_numpy_sample_for_sample(module, generated) -> None:
     signals["omega_in"][900] = math.inf
     c_layer = CTorqueLayer(folder, J_IN, library=support.compile_shared(folder / "c"))
     py_layer = module.TorqueLayer(J_IN)
-    names = ("theta_m", "omega_in", "omega_c", "T_src", "i_m", "T_d", "engage")
+    names = NAMES
     for k in range(len(signals["T_d"])):
         row = [signals[n][k] for n in names]
         c_target, py_target = c_layer.step(*row), float(py_layer.step(*row))
@@ -148,7 +193,7 @@ def test_c_equals_numpy_sample_for_sample(module, generated) -> None:
 def test_a_bad_sample_is_refused_and_the_last_target_kept(module) -> None:
     layer = module.TorqueLayer(J_IN)
     p = module.DEFAULT_PARAMS
-    first = float(layer.step(p.theta_m_contact, 150.0, 60.0, 50.0, 1.0, 50.0, True))
-    assert float(layer.step(math.nan, 150.0, 60.0, 50.0, 1.0, 50.0, True)) == first
+    first = float(layer.step(p.theta_m_contact, 150.0, 60.0, 50.0, 1.0, 0.6, 50.0, True))
+    assert float(layer.step(math.nan, 150.0, 60.0, 50.0, 1.0, 0.6, 50.0, True)) == first
     with pytest.raises(ValueError, match="input_inertia"):
         module.TorqueLayer(-1.0)

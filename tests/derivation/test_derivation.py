@@ -210,6 +210,9 @@ def test_derived_constants_by_hand(hardware_numbers: dict) -> None:
         "omega_motion": 4 * h["encoder_resolution"] / h["tau_torque"],
         # the mean of the forward loss 1/eta_f - 1 and the negated back loss -(1 - eta_b)
         "gear_asymmetry": ((1 / h["eta_forward"] - 1) - (1 - h["eta_back"])) / 2,
+        # (T6): the priors (1/2, 1/5, 1/10)^2 and 1 % of the stall current V_max / R_m
+        "Q_R_0": mpmath.mpf(1) / 4, "Q_k_0": mpmath.mpf(1) / 25, "Q_v_0": mpmath.mpf(1) / 100,
+        "current_small": h["V_max"] / h["R_m"] / 100,
         "touch_max": h["N_g"] * h["gap"] / (2 * beta),
     })
     hardware = load_hardware_from_numbers(h)
