@@ -119,15 +119,19 @@ def lockup_index(driveline: dict[str, np.ndarray], time: np.ndarray, start: floa
 #: the keys of :func:`driveline_metrics`
 DRIVELINE_METRIC_NAMES = ("torque_error_rms_percent", "torque_error_max_percent", "torque_offset_percent",
                           "engagement_time_s", "slip_rate_at_lockup_rad_s2", "lockup_jerk_rad_s3",
-                          "dissipated_energy_J", "mu_in_slip_end", "mu_error_in_slip_percent")
+                          "dissipated_energy_J", "mu_in_slip_end", "mu_error_in_slip_percent",
+                          "slip_after_lockup_s")
 
 
 def driveline_metrics(run: Run, mu: float, clutch_radius: float, surfaces: float, engage_start: float,
                       bandwidth: float) -> dict[str, Any]:
     """What a clutch engineer measures on a run with a driveline: the clutch torque in slip against the requested
-    T_d = n mu R_c F_nd (rms, max and the static offset, % of the request), from the reference's settling after
-    ENGAGE to lock-up; the engagement time (ENGAGE to lock-up), the slip speed's rate at lock-up, the lock-up
-    jerk (peak |d a_out/dt| of the output side, rad/s^3) and the energy the lining dissipated (J)."""
+    T_d = n mu R_c F_nd (rms, max and the static offset, % of the request), over the samples in slip from the
+    reference's settling after ENGAGE to lock-up (a locked pack carries what the driveline needs, not the
+    request: its samples are not judged); the engagement time (ENGAGE to the lock-up that lasts), the time the
+    pack slipped again after its first lock-up (a re-slip: the capacity fell below the torque it carried), the
+    slip speed's rate at lock-up, the lock-up jerk (peak |d a_out/dt| of the output side, rad/s^3) and the energy
+    the lining dissipated (J)."""
     shafts = run.driveline
     assert shafts is not None
     if len(run.time) < 2:  # no slip to judge, no jerk to differentiate
@@ -135,7 +139,10 @@ def driveline_metrics(run: Run, mu: float, clutch_radius: float, surfaces: float
     time, step = run.time, float(run.time[1] - run.time[0])
     lock = lockup_index(shafts, time, engage_start)
     end = len(time) if lock is None else lock
-    judged = (time >= engage_start + FILTER_SETTLING / bandwidth) & (np.arange(len(time)) < end)
+    locked = shafts["locked"] > 0.5
+    judged = (time >= engage_start + FILTER_SETTLING / bandwidth) & (np.arange(len(time)) < end) & ~locked
+    locked_after_start = np.flatnonzero(locked & (time >= engage_start))
+    first_lock = int(locked_after_start[0]) if len(locked_after_start) else None
     requested = surfaces * mu * clutch_radius * run.force_desired
     error = shafts["clutch_torque"] - requested
     scale = float(np.mean(np.abs(requested[judged]))) if judged.any() else float("nan")
@@ -157,4 +164,6 @@ def driveline_metrics(run: Run, mu: float, clutch_radius: float, surfaces: float
         # lock-up, the torque layer holds it)
         "mu_error_in_slip_percent": float(100 * abs(run.mu_hat[end - 1] - shafts["mu"][end - 1])
                                           / shafts["mu"][end - 1]),
+        # 0 when it never locks (no re-slip; engagement_time_s says there was no lock-up)
+        "slip_after_lockup_s": 0.0 if first_lock is None else float(np.count_nonzero(~locked[first_lock:]) * step),
     }

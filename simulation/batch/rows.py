@@ -27,10 +27,11 @@ BOOLEAN_METRICS = ("mu_identifiable", "safe_state")
 #: the clutch engineer's metrics of an engagement on a [driveline] (simulation/metrics.py driveline_metrics): the
 #: held torque's static offset as |%| (the spec bounds it) and signed, the rms and max torque error in slip, the
 #: engagement time (NaN: no lock-up), the lock-up jerk, the energy the lining dissipated and mu_hat's error against
-#: the lining's true mu at the last sample in slip (the rated mu moves with the lining's temperature)
+#: the lining's true mu at the last sample in slip (the rated mu moves with the lining's temperature), and the time
+#: the pack slipped again after its first lock-up
 DRIVELINE_METRICS = ("held_torque_error_percent", "torque_offset_percent", "torque_error_rms_percent",
                      "torque_error_max_percent", "engagement_time_s", "lockup_jerk_rad_s3", "dissipated_energy_J",
-                     "mu_error_in_slip_percent")
+                     "mu_error_in_slip_percent", "slip_after_lockup_s")
 
 
 def engagement_row(run: Run, engaged: np.ndarray, mu: float, params: Any,

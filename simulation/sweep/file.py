@@ -78,10 +78,12 @@ SPEC_ITEMS: dict[str, tuple[str, str]] = {
     "lockup_jerk_max_rad_s3": ("engagement", "engagement.lockup_jerk_rad_s3"),
     "dissipated_energy_max_J": ("engagement", "engagement.dissipated_energy_J"),
     "mu_error_in_slip_max_percent": ("engagement", "engagement.mu_error_in_slip_percent"),
+    "slip_after_lockup_max_s": ("engagement", "engagement.slip_after_lockup_s"),
 }
 #: the spec items whose metric exists only on a driveline
 DRIVELINE_SPEC_ITEMS = ("held_torque_error_max_percent", "torque_error_rms_max_percent", "engagement_time_max_s",
-                        "lockup_jerk_max_rad_s3", "dissipated_energy_max_J", "mu_error_in_slip_max_percent")
+                        "lockup_jerk_max_rad_s3", "dissipated_energy_max_J", "mu_error_in_slip_max_percent",
+                        "slip_after_lockup_max_s")
 MAX_FILE_BYTES = 64 * 1024
 MAX_SAMPLES = 1_000_000
 MAX_CHOICES = 1000

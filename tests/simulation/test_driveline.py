@@ -5,6 +5,7 @@ static capacity at break-away; and on the closed loop, the engagement metrics of
 
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 from pathlib import Path
 
@@ -16,7 +17,7 @@ from seca.files.paths import REPO_ROOT
 from seca.simulation.backends import Backend
 from seca.simulation.driveline import Driveline, check_integration, driveline_settings, make_driveline
 from seca.simulation.experiments import simulate_engagement
-from seca.simulation.metrics import driveline_metrics
+from seca.simulation.metrics import FILTER_SETTLING, driveline_metrics
 
 T_S = 1e-3
 RADIUS = 0.1
@@ -168,6 +169,34 @@ def test_an_engagement_on_the_rig_locks_up_and_reports_the_clutch_engineers_numb
     slip_work = float(np.sum(shafts["clutch_torque"] * np.where(shafts["slip"] != 0, shafts["slip"], 0.0)) * T_S)
     assert metrics["dissipated_energy_J"] == pytest.approx(slip_work, rel=0.02)
     assert metrics["torque_error_rms_percent"] is not None and metrics["torque_offset_percent"] < 0
+
+
+def test_a_re_slip_after_lock_up_is_timed_and_locked_samples_are_not_judged(rig_run: tuple) -> None:
+    """The rig run with the pack made to slip again for 50 samples after its lock-up: slip_after_lockup_s grows by
+    those 50 samples, the engagement time moves to the lock-up that lasts, and the torque error in slip is that of the
+    slipping samples alone (the locked ones' torque, set the driveline's, any value here, changes nothing)."""
+    run, context = rig_run
+    trajectory = context["scenario"]["trajectory"]
+
+    def metrics_of(shafts: dict) -> dict:
+        return driveline_metrics(dataclasses.replace(run, driveline=shafts), context["mu"],
+                                 context["backend"].params.R_c, 1.0, trajectory["engage_start"],
+                                 trajectory["reference_bandwidth"])
+
+    before = metrics_of(run.driveline)  # the rig's own run slips again too, before the lock-up that lasts
+    lock = round((trajectory["engage_start"] + before["engagement_time_s"]) / T_S)
+    shafts = {name: np.array(values, copy=True) for name, values in run.driveline.items()}
+    shafts["locked"][lock + 100:lock + 150] = 0.0
+    shafts["clutch_torque"][lock:lock + 100] = 1e6  # locked: the driveline's torque, not judged
+    after = metrics_of(shafts)
+    assert after["slip_after_lockup_s"] == pytest.approx(before["slip_after_lockup_s"] + 50 * T_S, rel=1e-9)
+    assert after["engagement_time_s"] == pytest.approx(before["engagement_time_s"] + 150 * T_S, rel=1e-9)
+    requested = context["mu"] * context["backend"].params.R_c * run.force_desired
+    judged = (run.time >= trajectory["engage_start"] + FILTER_SETTLING / trajectory["reference_bandwidth"])
+    judged &= (np.arange(len(run.time)) < lock + 150) & (shafts["locked"] < 0.5)
+    error = shafts["clutch_torque"][judged] - requested[judged]
+    assert after["torque_offset_percent"] == pytest.approx(100 * error.mean() / np.abs(requested[judged]).mean(),
+                                                           rel=1e-12)
 
 
 def test_the_shipped_rig_scenario_is_valid() -> None:
