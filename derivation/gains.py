@@ -30,6 +30,9 @@ hand tuning. The rationale of each default:
   2.4 %; 1 / (30 tau_torque) left 6.6 % at mu = 0.41, the rms in slip 0 to 2 points lower).
 - ``slip_min`` (T3), (T4): one turn of slip over the fit's memory, 2 pi / mu_memory (3.9 rad/s, 37 rpm, on the
   reference hardware): above it the pack slips and transmits mu R_c F_n; nearer lock-up it may stick.
+- ``lockup_margin`` (T5): a locked pack's capacity held at 6/5 of the torque it carries (a 20 % margin, that of a
+  clutch's clamp-load reserve against the driveline's torque swings) so that a falling request does not let it
+  slip again.
 
 The reference regressors are theta_ref = theta_m_contact / 4 (the compression of a quarter free stroke, about
 1.5 kN on the reference hardware), 1 for the friction sign, and omega_ref = lambda theta_m_contact / 10 (a free
@@ -119,6 +122,7 @@ def gains() -> tuple[Gain, ...]:
         "mu_memory": 100 * gain_symbol("tau_torque"),
         "touch_rate": 1 / (20 * gain_symbol("tau_torque")),
         "slip_min": 2 * sp.pi / gain_symbol("mu_memory"),
+        "lockup_margin": sp.Rational(6, 5),
     }
     return tuple(Gain(spec, defaults[spec.field]) for spec in GAIN_FIELDS)
 

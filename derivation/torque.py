@@ -20,7 +20,8 @@ pack / kiss point), so a kiss-point wear moves mu_hat instead of the force. The 
 - (T4) the touch-point correction: an integral of the clutch-torque error, scaled by the local torque gain
   mu R_c Phi(mu) (16), that shifts the motor angle by what the kiss point and the pack curve have moved;
 - (T5) the target: the motor angle of the force T_d / (mu_T R_c) through (4), (9), (12) with the free stroke
-  (:mod:`.engagement`), plus the correction of (T4).
+  (:mod:`.engagement`), plus the correction of (T4); once the pack is locked (slip within slip_min / 10) the
+  torque asked for is at least lockup_margin |T_c| (the capacity kept above the torque the locked pack carries).
 
 Identifiability (docs/controller.md, "The torque layer"): (T1) needs the input inertia J_in and the source torque
 estimate; (T3) needs slip (|w_in - w_c| > slip_min, positive: the wedge self-energizes in positive slip only),
@@ -291,11 +292,17 @@ def torque_stages() -> tuple[TorqueStage, ...]:
     mu_T = s.real("mu_T")
     slope = mu_T * s.R_c * reduction.normal_force_gain(mu_T)  # dT_c / dtheta_m of (6), (16)
     touch_gate = s.real("slipping") * sp.Piecewise((1, T_d > 0), (0, True))
+    # (T5) once locked (the slip within slip_min / 10, in ENGAGE) the capacity asked for is at least lockup_margin
+    # times the torque the locked pack carries: a request that falls below it would let the pack slip again
+    locked = engage * sp.Piecewise((1, sp.Abs(omega_in - omega_c) <= slip_min / 10), (0, True))
+    asked = sp.Max(T_d, locked * gain_symbol("lockup_margin") * sp.Abs(s.real("T_c_hat_new")))
     touch_max = s.real("touch_max")
     target = (
         ("touch_new", sp.Min(sp.Max(torque_state("touch") + s.T_s * gain_symbol("touch_rate") * touch_gate
                                     * (T_d - T_c) / slope, -touch_max), touch_max)),
-        ("theta_target", engagement.motor_angle_for_force().subs({s.mu: mu_T, s.F_nd: sp.Max(T_d, 0) / (mu_T * s.R_c)})
+        ("T_asked", asked),
+        ("theta_target", engagement.motor_angle_for_force().subs(
+            {s.mu: mu_T, s.F_nd: sp.Max(s.real("T_asked"), 0) / (mu_T * s.R_c)})
          + s.real("touch_new")),
     )
     return (

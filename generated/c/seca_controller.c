@@ -95,6 +95,7 @@ const seca_params_t seca_params_default = {
     .mu_memory = 1.6,
     .touch_rate = 3.125,
     .slip_min = 3.9269908169872414,
+    .lockup_margin = 1.2,
     .beta = 0.05823523748259238,
     .w = 0.24,
     .J_m_bar = 8.032e-05,
@@ -791,7 +792,8 @@ seca_real_t seca_torque_step(seca_torque_t *c, const seca_params_t *p, const sec
 
     /* touch-point correction and the target motor angle, eq. (T4), (T5) */
     const seca_real_t touch_new = seca_fmin_kx(p->touch_max, seca_fmax_kx(-p->touch_max, -p->N_g*p->T_s*slipping*p->touch_rate*(-T_c_hat_new + T_d)*(p->R_c*p->beta*p->k_p*mu_T - (p->beta*p->beta)*p->k_p - p->k_a)*((T_d > 0) ? (1) : (0))/(p->R_c*p->beta*p->k_a*p->k_p*mu_T) + c->touch));
-    const seca_real_t theta_target_t0 = seca_fmax_kx(0, T_d);
+    const seca_real_t T_asked = seca_fmax(T_d, engage*p->lockup_margin*((p->slip_min >= 10*fabs(omega_c - omega_in)) ? (1) : (0))*fabs(T_c_hat_new));
+    const seca_real_t theta_target_t0 = seca_fmax_kx(0, T_asked);
     const seca_real_t theta_target_t1 = 1/(p->R_c*mu_T);
     const seca_real_t theta_target = -p->N_g*(-(p->beta*p->beta)*p->k_p*theta_target_t0*theta_target_t1 + p->beta*p->k_p*theta_target_t0 - p->gap*p->k_a*p->k_p - p->k_a*theta_target_t0*theta_target_t1)/(p->beta*p->k_a*p->k_p) + touch_new;
 

@@ -148,6 +148,7 @@ struct seca_params {
     seca_real_t mu_memory; /**< s: memory (forgetting time) of the torque layer's torque-ratio fit [controller.mu_memory, default], (T3) */
     seca_real_t touch_rate; /**< 1/s: bandwidth of the torque layer's touch-point correction (0 disables it) [controller.touch_rate, default], (T4) */
     seca_real_t slip_min; /**< rad/s: slip speed above which the torque layer adapts (the pack slips: T_c = mu R_c F_n) [controller.slip_min, default], (T3), (T4) */
+    seca_real_t lockup_margin; /**< 1: once the pack is locked, its capacity is held at least this many times the torque it carries [controller.lockup_margin, default], (T5) */
     seca_real_t beta; /**< m/rad: wedge stroke per plate angle, x_p = beta theta_a, (8) [derived] */
     seca_real_t w; /**< N*m/rad: reaction stiffness of a rigid wedge, the upper limit of r(mu), (19a) [derived] */
     seca_real_t J_m_bar; /**< kg*m**2: equivalent inertia on the motor shaft, (19a) [derived] */

@@ -77,6 +77,7 @@ class Params:
     mu_memory: float  # s: memory (forgetting time) of the torque layer's torque-ratio fit [controller.mu_memory, default], (T3)
     touch_rate: float  # 1/s: bandwidth of the torque layer's touch-point correction (0 disables it) [controller.touch_rate, default], (T4)
     slip_min: float  # rad/s: slip speed above which the torque layer adapts (the pack slips: T_c = mu R_c F_n) [controller.slip_min, default], (T3), (T4)
+    lockup_margin: float  # 1: once the pack is locked, its capacity is held at least this many times the torque it carries [controller.lockup_margin, default], (T5)
     beta: float  # m/rad: wedge stroke per plate angle, x_p = beta theta_a, (8) [derived]
     w: float  # N*m/rad: reaction stiffness of a rigid wedge, the upper limit of r(mu), (19a) [derived]
     J_m_bar: float  # kg*m**2: equivalent inertia on the motor shaft, (19a) [derived]
@@ -176,6 +177,7 @@ DEFAULT_PARAMS = Params(
     mu_memory=1.6,
     touch_rate=3.125,
     slip_min=3.9269908169872414,
+    lockup_margin=1.2,
     beta=0.05823523748259238,
     w=0.24,
     J_m_bar=8.032e-05,
@@ -934,7 +936,8 @@ class TorqueLayer:
 
             # touch-point correction and the target motor angle, eq. (T4), (T5)
             touch_new = np.fmin(params.touch_max, np.fmax(-params.touch_max, -params.N_g*params.T_s*slipping*params.touch_rate*(-T_c_hat_new + T_d)*(params.R_c*params.beta*params.k_p*mu_T - params.beta**2*params.k_p - params.k_a)*np.where(np.greater(T_d, 0), 1, 0)/(params.R_c*params.beta*params.k_a*params.k_p*mu_T) + st.touch))
-            theta_target_t0 = np.fmax(0, T_d)
+            T_asked = np.fmax(T_d, engage*params.lockup_margin*np.where(np.greater_equal(params.slip_min, 10*abs(omega_c - omega_in)), 1, 0)*abs(T_c_hat_new))
+            theta_target_t0 = np.fmax(0, T_asked)
             theta_target_t1 = 1/(params.R_c*mu_T)
             theta_target = -params.N_g*(-params.beta**2*params.k_p*theta_target_t0*theta_target_t1 + params.beta*params.k_p*theta_target_t0 - params.gap*params.k_a*params.k_p - params.k_a*theta_target_t0*theta_target_t1)/(params.beta*params.k_a*params.k_p) + touch_new
             good = finite

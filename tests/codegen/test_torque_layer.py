@@ -170,6 +170,27 @@ def test_the_touch_correction_finds_a_worn_kiss_point(module) -> None:
     assert worn_touch - new_touch == pytest.approx(p.N_g * 0.3e-3 / p.beta, rel=0.02)
 
 
+def _asked_torque(module, slip: float) -> float:
+    """A pack carrying 50 N m (the source's torque, the input shaft steady) asked for 20 N m at the given slip: the
+    torque its target angle asks for, mu_T R_c Phi(mu_T) (theta_target - theta_contact - touch), (6) and (16)."""
+    p = module.DEFAULT_PARAMS
+    layer = module.TorqueLayer(J_IN)
+    for _ in range(3000):
+        target = float(layer.step(p.theta_m_contact, 150.0, 150.0 - slip, 50.0, 0.0, 0.0, 20.0, True))
+    mu = float(layer.mu_hat)
+    return mu * p.R_c * float(module.normal_force_gain(mu)) * (target - p.theta_m_contact - float(layer.touch))
+
+
+def test_a_locked_pack_keeps_its_capacity_above_the_torque_it_carries(module) -> None:
+    """Locked (no slip), the 20 N m request is raised to lockup_margin times the 50 N m the pack carries, 60 N m
+    (within 1e-9: the angle is the force's through (16) exactly); slipping at 60 rad/s, the same layer asks for
+    the 20 N m requested (the check can fail)."""
+    p = module.DEFAULT_PARAMS
+    assert p.lockup_margin == pytest.approx(1.2)
+    assert _asked_torque(module, 0.0) == pytest.approx(1.2 * 50.0, rel=1e-9)
+    assert _asked_torque(module, 60.0) == pytest.approx(20.0, rel=1e-6)
+
+
 def test_c_equals_numpy_sample_for_sample(module, generated) -> None:
     """The generated C and NumPy layers on the same signals (bad samples among them): equal within 1e-12
     relative (double; the same expressions, printed twice)."""
