@@ -65,7 +65,7 @@ def check_torque_target(ctx: AuditContext) -> Verdict:
     out = _outputs(ctx)
     requested = sp.Symbol("T_d", positive=True)
     target = out["theta_target"].subs({sp.Symbol("mu_T", real=True): s.mu, sp.Symbol("touch_new", real=True): 0,
-                                       sp.Symbol("T_d", real=True): requested})
+                                       sp.Symbol("T_asked", real=True): requested})
     torque_b = independent.clutch_torque_on_layer()
     contact = s.N_g * s.gap / s.beta
     held = identity("T_c(theta_target) = T_d", torque_b.subs(s.theta_m, target - contact) - requested, target)
@@ -75,4 +75,25 @@ def check_torque_target(ctx: AuditContext) -> Verdict:
     expected = s.T_s * sp.Symbol("touch_rate", real=True) * (requested - sp.Symbol("T_c_hat_new", real=True)) \
         / sp.diff(torque_b, s.theta_m)
     gain = identity("touch step", sp.simplify(step) - expected, step)
-    return Verdict(held.passed and gain.passed, f"{held.detail}; {gain.detail}", held.derivation)
+    asked, asked_detail = _asked_torque(out["T_asked"], ctx)
+    return Verdict(held.passed and gain.passed and asked, f"{held.detail}; {gain.detail}; {asked_detail}",
+                   held.derivation)
+
+
+def _asked_torque(asked: sp.Expr, ctx: AuditContext) -> tuple[bool, str]:
+    """(T5)'s torque asked for, at sample points: T_d while the pack slips (10 slip_min), max(T_d, lockup_margin
+    |T_c|) once it is locked (no slip, in ENGAGE), T_d before ENGAGE (route B: the capacity a locked pack must keep
+    above the torque it carries, typed here)."""
+    margin, slip_min = ctx.values["lockup_margin"], ctx.values["slip_min"]
+    names = {name: sp.Symbol(name, real=True) for name in ("omega_in", "omega_c", "engage", "T_d", "T_c_hat_new")}
+    worst = 0.0
+    for T_d, T_c in ((20.0, 50.0), (80.0, 50.0), (30.0, -40.0), (0.0, 10.0)):
+        for slip, engage, expected in ((10 * slip_min, 1, T_d), (0.0, 1, max(T_d, margin * abs(T_c))),
+                                       (0.0, 0, T_d)):
+            value = float(asked.subs({names["omega_in"]: 150.0, names["omega_c"]: 150.0 - slip,
+                                      names["engage"]: engage, names["T_d"]: T_d, names["T_c_hat_new"]: T_c,
+                                      sp.Symbol("slip_min", real=True): slip_min,
+                                      sp.Symbol("lockup_margin", real=True): margin}))
+            worst = max(worst, abs(value - expected) / max(abs(expected), 1.0))
+    ok = worst <= 1e-12
+    return ok, f"torque asked for (locked: max(T_d, {margin:g} |T_c|), slipping: T_d) within {worst:.1e} (need 1e-12)"

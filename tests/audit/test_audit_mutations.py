@@ -134,6 +134,8 @@ MUTATIONS: dict[str, tuple[Callable[[Premises], Premises], dict[str, float], set
     "the touch step over twice the torque gain (T4)": (
         lambda p: with_torque_output(p, "touch_new", lambda e: e.subs(real("touch_rate"), real("touch_rate") / 2)),
         {}, {"torque.target"}),
+    "a locked pack asked for the request alone, no capacity margin (T5)": (
+        lambda p: with_torque_output(p, "T_asked", lambda e: real("T_d")), {}, {"torque.target"}),
     "M below the worst-case friction bound": (lambda p: p, {"M_z": 0.02}, {"theorem1.switching_gain"}),
     "a DOB gain out of proportion (H2 broken)": (lambda p: p, {"epsilon_dob": 0.0}, {"theorem1.composite"}),
     "tau_q above tau_q*": (lambda p: p, {"tau_q": 5.0}, {"theorem2.tau_q"}),
