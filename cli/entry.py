@@ -23,6 +23,7 @@ def main() -> int:
         errors = importlib.import_module("seca.errors")  # no dependencies: a few milliseconds
         if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not when started with SIGINT ignored
             signal.signal(signal.SIGINT, errors.record_interrupt)
+            sys.unraisablehook = errors.quiet_unraisable_interrupt
         # deferred, the second of the two (docs/design.md): the command line imports the layers at its top
         command_line = importlib.import_module("seca.cli.main")
         status = int(command_line.main())

@@ -8,6 +8,7 @@ a log folder or a rig input of ``seca identify``.
 
 from __future__ import annotations
 
+import sys
 from typing import Any
 
 
@@ -68,6 +69,16 @@ def record_interrupt(signum: int, frame: object) -> None:
     global _interrupt_seen
     _interrupt_seen = True
     raise KeyboardInterrupt
+
+
+def quiet_unraisable_interrupt(unraisable: Any) -> None:
+    """``sys.unraisablehook`` of the console script: a Ctrl-C that arrived inside a callback Python cannot raise
+    from (a weakref callback of the import system, a ``__del__``) is not printed as "Exception ignored" with its
+    traceback; :func:`record_interrupt` has remembered it and the command ends with its one line. Anything else
+    goes to Python's own hook."""
+    if isinstance(unraisable.exc_value, KeyboardInterrupt):
+        return
+    sys.__unraisablehook__(unraisable)
 
 
 def interrupt_seen() -> bool:

@@ -353,5 +353,27 @@ def test_ctrl_c_at_any_moment_of_start_up_is_one_line(delay: float) -> None:
     assert len(stderr.strip().splitlines()) == 1 and stderr.strip().endswith("interrupted")
 
 
+def test_an_interrupt_python_cannot_raise_is_not_printed(capsys, monkeypatch) -> None:
+    """A Ctrl-C inside a weakref callback of the import system reaches sys.unraisablehook (Python prints
+    "Exception ignored" and a traceback; seen once in a clean-clone run): the console script's hook drops it (the
+    interrupt is remembered and the command ends with its one line) and passes anything else to Python's."""
+    import sys
+
+    from seca.errors import quiet_unraisable_interrupt
+
+    class Raising:
+        def __init__(self, error: BaseException) -> None:
+            self.error = error
+
+        def __del__(self) -> None:
+            raise self.error
+
+    monkeypatch.setattr(sys, "unraisablehook", quiet_unraisable_interrupt)
+    Raising(KeyboardInterrupt())  # collected at once: its __del__ raises where Python cannot
+    assert capsys.readouterr().err == ""
+    Raising(ValueError("other"))
+    assert "ValueError: other" in capsys.readouterr().err
+
+
 def test_the_console_script_is_the_entry_with_the_handler() -> None:
     assert PYPROJECT["project"]["scripts"]["seca"] == "seca.cli.entry:main"
