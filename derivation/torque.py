@@ -67,7 +67,6 @@ TORQUE_STATE: dict[str, tuple[str, str]] = {
     "omega_in_prev": ("rad/s", "input-shaft speed of the last sample"),
     "T_src_prev": ("N*m", "source torque estimate of the last sample"),
     "T_c_hat": ("N*m", "clutch torque estimate (T1)"),
-    "tau_m_f": ("N*m", "motor torque k_t i_m through the (T1) low-pass (T3)"),
     "s_f": ("1", "direction of the motor's motion, omega_f / max(|omega_f|, omega_motion) (T3)"),
     "omega_f": ("rad/s", "motor speed (backward difference) through the (T1) low-pass (T3)"),
     "ratio_a": ("1", "a of (T3) over a(mu_0): the motor-side reaction torque per clutch torque"),
@@ -95,19 +94,6 @@ TORQUE_STATE: dict[str, tuple[str, str]] = {
     "target": ("rad", "the last target angle (T5), from the open position"),
 }
 TORQUE_STATE_FIELDS = tuple(TORQUE_STATE)
-#: torque state field <- the local of :func:`torque_stages` (or input) it takes at the end of a finite sample
-TORQUE_COMMIT: tuple[tuple[str, str], ...] = (
-    ("theta_prev", "theta_m"), ("omega_in_prev", "omega_in"), ("T_src_prev", "T_src"),
-    ("T_c_hat", "T_c_hat_new"), ("tau_m_f", "tau_m_f_new"), ("s_f", "s_f_new"), ("omega_f", "omega_f_new"),
-    ("ratio_a", "ratio_a_new"), ("ratio_b", "ratio_b_new"), ("ratio_c", "ratio_c_new"),
-    ("i_f", "i_f_new"), ("u_f", "u_f_new"), ("winding_R", "winding_R_new"), ("winding_k", "winding_k_new"),
-    ("winding_v", "winding_v_new"),
-    *((name, f"{name}_new") for name in ("Q_RR", "Q_Rk", "Q_Rv", "Q_kk", "Q_kv", "Q_vv")),
-    ("P_aa", "P_aa_new"), ("P_ab", "P_ab_new"), ("P_ac", "P_ac_new"), ("P_bb", "P_bb_new"),
-    ("P_bc", "P_bc_new"), ("P_cc", "P_cc_new"), ("mu_hat", "mu_T"), ("touch", "touch_new"),
-    ("target", "theta_target"),
-)
-_COVARIANCE = ("P_aa", "P_ab", "P_ac", "P_bb", "P_bc", "P_cc")
 
 
 @dataclass(frozen=True)
@@ -123,10 +109,20 @@ class Fit:
 
 
 #: (T3): the torque ratio's fit; (T6): the winding's
-RATIO_FIT = Fit(("ratio_a", "ratio_b", "ratio_c"), _COVARIANCE,
+RATIO_FIT = Fit(("ratio_a", "ratio_b", "ratio_c"), ("P_aa", "P_ab", "P_ac", "P_bb", "P_bc", "P_cc"),
                 {"P_aa": "P_a_0", "P_bb": "P_b_0", "P_cc": "P_c_0"}, "rls")
 WINDING_FIT = Fit(("winding_R", "winding_k", "winding_v"), ("Q_RR", "Q_Rk", "Q_Rv", "Q_kk", "Q_kv", "Q_vv"),
                   {"Q_RR": "Q_R_0", "Q_kk": "Q_k_0", "Q_vv": "Q_v_0"}, "winding")
+FITS = (RATIO_FIT, WINDING_FIT)
+
+#: torque state field <- the local of :func:`torque_stages` (or input) it takes at the end of a finite sample
+TORQUE_COMMIT: tuple[tuple[str, str], ...] = (
+    ("theta_prev", "theta_m"), ("omega_in_prev", "omega_in"), ("T_src_prev", "T_src"),
+    ("T_c_hat", "T_c_hat_new"), ("s_f", "s_f_new"), ("omega_f", "omega_f_new"), ("i_f", "i_f_new"),
+    ("u_f", "u_f_new"),
+    *((name, f"{name}_new") for fit in FITS for name in (*fit.parameters, *fit.covariance)),
+    ("mu_hat", "mu_T"), ("touch", "touch_new"), ("target", "theta_target"),
+)
 
 
 @dataclass(frozen=True)
@@ -316,7 +312,8 @@ def torque_stages() -> tuple[TorqueStage, ...]:
 
 
 def torque_initial_state() -> dict[str, sp.Expr]:
-    """The state at init (fields not named start at 0): the ratio of mu_0, the prior covariance, mu_0."""
-    return {"ratio_a": sp.Integer(1), "P_aa": s.real("P_a_0"), "P_bb": s.real("P_b_0"), "P_cc": s.real("P_c_0"),
-            "mu_hat": s.mu_0, "target": s.real("theta_m_contact"), "winding_R": sp.Integer(1),
-            "winding_k": sp.Integer(1), "Q_RR": s.real("Q_R_0"), "Q_kk": s.real("Q_k_0"), "Q_vv": s.real("Q_v_0")}
+    """The state at init (fields not named start at 0): the ratio of mu_0 and the file's winding, each fit's prior
+    variances, mu_0."""
+    priors = {name: s.real(value) for fit in FITS for name, value in fit.initial.items()}
+    return {"ratio_a": sp.Integer(1), "winding_R": sp.Integer(1), "winding_k": sp.Integer(1), **priors,
+            "mu_hat": s.mu_0, "target": s.real("theta_m_contact")}

@@ -359,8 +359,9 @@ static seca_real_t seca_ctrl_reject(seca_ctrl_t *c, const seca_params_t *p, seca
 
 /* Plausibility of a good sample's motion: returns 1 when the count has not changed for frozen_samples samples
  * while the held voltage differed from the one chosen at rest, u_anchor, by more than v_frozen + hold_band_fraction
- * (|u_anchor| + v_frozen), the static band of a motor at rest under its load (frozen encoder, stuck motor). Called before the commit: c->theta_prev, c->u_prev are the last sample's. A re-acquiring sample
- * (restart) starts a new rest. */
+ * (|u_anchor| + v_frozen), the static band of a motor at rest under its load (frozen encoder, stuck motor).
+ * Called before the commit: c->theta_prev, c->u_prev are the last sample's. A re-acquiring sample (restart)
+ * starts a new rest. */
 static int seca_ctrl_frozen(seca_ctrl_t *c, const seca_params_t *p, seca_real_t theta_m, seca_real_t u, int restart)
 {
     if (restart || fabs(theta_m - c->theta_prev) >= (p->encoder_resolution / 2)) {
@@ -600,7 +601,6 @@ void seca_torque_init(seca_torque_t *c, const seca_params_t *p, seca_real_t inpu
     c->omega_in_prev = 0;
     c->T_src_prev = 0;
     c->T_c_hat = 0;
-    c->tau_m_f = 0;
     c->s_f = 0;
     c->omega_f = 0;
     c->ratio_a = 0;
@@ -627,16 +627,16 @@ void seca_torque_init(seca_torque_t *c, const seca_params_t *p, seca_real_t inpu
     c->touch = 0;
     c->target = 0;
     c->ratio_a = 1;
+    c->winding_R = 1;
+    c->winding_k = 1;
     c->P_aa = p->P_a_0;
     c->P_bb = p->P_b_0;
     c->P_cc = p->P_c_0;
-    c->mu_hat = p->mu_0;
-    c->target = p->theta_m_contact;
-    c->winding_R = 1;
-    c->winding_k = 1;
     c->Q_RR = p->Q_R_0;
     c->Q_kk = p->Q_k_0;
     c->Q_vv = p->Q_v_0;
+    c->mu_hat = p->mu_0;
+    c->target = p->theta_m_contact;
     c->input_inertia = input_inertia;
     c->started = 0;
     c->rejected = 0U;
@@ -797,7 +797,7 @@ seca_real_t seca_torque_step(seca_torque_t *c, const seca_params_t *p, const sec
     const seca_real_t theta_target_t1 = 1/(p->R_c*mu_T);
     const seca_real_t theta_target = -p->N_g*(-(p->beta*p->beta)*p->k_p*theta_target_t0*theta_target_t1 + p->beta*p->k_p*theta_target_t0 - p->gap*p->k_a*p->k_p - p->k_a*theta_target_t0*theta_target_t1)/(p->beta*p->k_a*p->k_p) + touch_new;
 
-    if (!isfinite((theta_m - theta_m) + (omega_in - omega_in) + (T_src - T_src) + (T_c_hat_new - T_c_hat_new) + (tau_m_f_new - tau_m_f_new) + (s_f_new - s_f_new) + (omega_f_new - omega_f_new) + (ratio_a_new - ratio_a_new) + (ratio_b_new - ratio_b_new) + (ratio_c_new - ratio_c_new) + (i_f_new - i_f_new) + (u_f_new - u_f_new) + (winding_R_new - winding_R_new) + (winding_k_new - winding_k_new) + (winding_v_new - winding_v_new) + (Q_RR_new - Q_RR_new) + (Q_Rk_new - Q_Rk_new) + (Q_Rv_new - Q_Rv_new) + (Q_kk_new - Q_kk_new) + (Q_kv_new - Q_kv_new) + (Q_vv_new - Q_vv_new) + (P_aa_new - P_aa_new) + (P_ab_new - P_ab_new) + (P_ac_new - P_ac_new) + (P_bb_new - P_bb_new) + (P_bc_new - P_bc_new) + (P_cc_new - P_cc_new) + (mu_T - mu_T) + (touch_new - touch_new) + (theta_target - theta_target))) {
+    if (!isfinite((theta_m - theta_m) + (omega_in - omega_in) + (T_src - T_src) + (T_c_hat_new - T_c_hat_new) + (s_f_new - s_f_new) + (omega_f_new - omega_f_new) + (i_f_new - i_f_new) + (u_f_new - u_f_new) + (ratio_a_new - ratio_a_new) + (ratio_b_new - ratio_b_new) + (ratio_c_new - ratio_c_new) + (P_aa_new - P_aa_new) + (P_ab_new - P_ab_new) + (P_ac_new - P_ac_new) + (P_bb_new - P_bb_new) + (P_bc_new - P_bc_new) + (P_cc_new - P_cc_new) + (winding_R_new - winding_R_new) + (winding_k_new - winding_k_new) + (winding_v_new - winding_v_new) + (Q_RR_new - Q_RR_new) + (Q_Rk_new - Q_Rk_new) + (Q_Rv_new - Q_Rv_new) + (Q_kk_new - Q_kk_new) + (Q_kv_new - Q_kv_new) + (Q_vv_new - Q_vv_new) + (mu_T - mu_T) + (touch_new - touch_new) + (theta_target - theta_target))) {
         if (c->rejected < 65535U) {
             c->rejected += 1U;
         }
@@ -807,14 +807,19 @@ seca_real_t seca_torque_step(seca_torque_t *c, const seca_params_t *p, const sec
     c->omega_in_prev = omega_in;
     c->T_src_prev = T_src;
     c->T_c_hat = T_c_hat_new;
-    c->tau_m_f = tau_m_f_new;
     c->s_f = s_f_new;
     c->omega_f = omega_f_new;
+    c->i_f = i_f_new;
+    c->u_f = u_f_new;
     c->ratio_a = ratio_a_new;
     c->ratio_b = ratio_b_new;
     c->ratio_c = ratio_c_new;
-    c->i_f = i_f_new;
-    c->u_f = u_f_new;
+    c->P_aa = P_aa_new;
+    c->P_ab = P_ab_new;
+    c->P_ac = P_ac_new;
+    c->P_bb = P_bb_new;
+    c->P_bc = P_bc_new;
+    c->P_cc = P_cc_new;
     c->winding_R = winding_R_new;
     c->winding_k = winding_k_new;
     c->winding_v = winding_v_new;
@@ -824,12 +829,6 @@ seca_real_t seca_torque_step(seca_torque_t *c, const seca_params_t *p, const sec
     c->Q_kk = Q_kk_new;
     c->Q_kv = Q_kv_new;
     c->Q_vv = Q_vv_new;
-    c->P_aa = P_aa_new;
-    c->P_ab = P_ab_new;
-    c->P_ac = P_ac_new;
-    c->P_bb = P_bb_new;
-    c->P_bc = P_bc_new;
-    c->P_cc = P_cc_new;
     c->mu_hat = mu_T;
     c->touch = touch_new;
     c->target = theta_target;

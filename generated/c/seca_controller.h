@@ -454,7 +454,6 @@ typedef struct seca_torque {
     seca_real_t omega_in_prev; /**< input-shaft speed of the last sample [rad/s] */
     seca_real_t T_src_prev; /**< source torque estimate of the last sample [N*m] */
     seca_real_t T_c_hat; /**< clutch torque estimate (T1) [N*m] */
-    seca_real_t tau_m_f; /**< motor torque k_t i_m through the (T1) low-pass (T3) [N*m] */
     seca_real_t s_f; /**< direction of the motor's motion, omega_f / max(|omega_f|, omega_motion) (T3) [1] */
     seca_real_t omega_f; /**< motor speed (backward difference) through the (T1) low-pass (T3) [rad/s] */
     seca_real_t ratio_a; /**< a of (T3) over a(mu_0): the motor-side reaction torque per clutch torque [1] */

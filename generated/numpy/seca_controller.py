@@ -688,7 +688,7 @@ class Controller:
 # The torque layer, eqs (T1)-(T5): the same stages as the C seca_torque_step, printed from the same expressions.
 # ---------------------------------------------------------------------------------------------------------------
 
-_TORQUE_FIELDS = ("input_inertia", "theta_prev", "omega_in_prev", "T_src_prev", "T_c_hat", "tau_m_f", "s_f", "omega_f", "ratio_a", "ratio_b", "ratio_c", "i_f", "u_f", "winding_R", "winding_k", "winding_v", "Q_RR", "Q_Rk", "Q_Rv", "Q_kk", "Q_kv", "Q_vv", "P_aa", "P_ab", "P_ac", "P_bb", "P_bc", "P_cc", "mu_hat", "touch", "target", )
+_TORQUE_FIELDS = ("input_inertia", "theta_prev", "omega_in_prev", "T_src_prev", "T_c_hat", "s_f", "omega_f", "ratio_a", "ratio_b", "ratio_c", "i_f", "u_f", "winding_R", "winding_k", "winding_v", "Q_RR", "Q_Rk", "Q_Rv", "Q_kk", "Q_kv", "Q_vv", "P_aa", "P_ab", "P_ac", "P_bb", "P_bc", "P_cc", "mu_hat", "touch", "target", )
 
 
 class _TorqueState:
@@ -699,7 +699,6 @@ class _TorqueState:
     - ``omega_in_prev``: input-shaft speed of the last sample [rad/s]
     - ``T_src_prev``: source torque estimate of the last sample [N*m]
     - ``T_c_hat``: clutch torque estimate (T1) [N*m]
-    - ``tau_m_f``: motor torque k_t i_m through the (T1) low-pass (T3) [N*m]
     - ``s_f``: direction of the motor's motion, omega_f / max(|omega_f|, omega_motion) (T3) [1]
     - ``omega_f``: motor speed (backward difference) through the (T1) low-pass (T3) [rad/s]
     - ``ratio_a``: a of (T3) over a(mu_0): the motor-side reaction torque per clutch torque [1]
@@ -733,16 +732,16 @@ class _TorqueState:
         for name in _TORQUE_FIELDS:
             setattr(self, name, np.zeros(shape))
         self.ratio_a = np.full(shape, 1)
+        self.winding_R = np.full(shape, 1)
+        self.winding_k = np.full(shape, 1)
         self.P_aa = np.full(shape, params.P_a_0)
         self.P_bb = np.full(shape, params.P_b_0)
         self.P_cc = np.full(shape, params.P_c_0)
-        self.mu_hat = np.full(shape, params.mu_0)
-        self.target = np.full(shape, params.theta_m_contact)
-        self.winding_R = np.full(shape, 1)
-        self.winding_k = np.full(shape, 1)
         self.Q_RR = np.full(shape, params.Q_R_0)
         self.Q_kk = np.full(shape, params.Q_k_0)
         self.Q_vv = np.full(shape, params.Q_v_0)
+        self.mu_hat = np.full(shape, params.mu_0)
+        self.target = np.full(shape, params.theta_m_contact)
         self.input_inertia = np.full(shape, float(input_inertia))
         self.started = np.zeros(shape, dtype=bool)
         self.rejected = np.zeros(shape, dtype=np.int64)
@@ -941,20 +940,25 @@ class TorqueLayer:
             theta_target_t1 = 1/(params.R_c*mu_T)
             theta_target = -params.N_g*(-params.beta**2*params.k_p*theta_target_t0*theta_target_t1 + params.beta*params.k_p*theta_target_t0 - params.gap*params.k_a*params.k_p - params.k_a*theta_target_t0*theta_target_t1)/(params.beta*params.k_a*params.k_p) + touch_new
             good = finite
-            for value in (theta_m, omega_in, T_src, T_c_hat_new, tau_m_f_new, s_f_new, omega_f_new, ratio_a_new, ratio_b_new, ratio_c_new, i_f_new, u_f_new, winding_R_new, winding_k_new, winding_v_new, Q_RR_new, Q_Rk_new, Q_Rv_new, Q_kk_new, Q_kv_new, Q_vv_new, P_aa_new, P_ab_new, P_ac_new, P_bb_new, P_bc_new, P_cc_new, mu_T, touch_new, theta_target, ):
+            for value in (theta_m, omega_in, T_src, T_c_hat_new, s_f_new, omega_f_new, i_f_new, u_f_new, ratio_a_new, ratio_b_new, ratio_c_new, P_aa_new, P_ab_new, P_ac_new, P_bb_new, P_bc_new, P_cc_new, winding_R_new, winding_k_new, winding_v_new, Q_RR_new, Q_Rk_new, Q_Rv_new, Q_kk_new, Q_kv_new, Q_vv_new, mu_T, touch_new, theta_target, ):
                 good = good & np.isfinite(value)
         st.theta_prev = np.where(good, theta_m, st.theta_prev)
         st.omega_in_prev = np.where(good, omega_in, st.omega_in_prev)
         st.T_src_prev = np.where(good, T_src, st.T_src_prev)
         st.T_c_hat = np.where(good, T_c_hat_new, st.T_c_hat)
-        st.tau_m_f = np.where(good, tau_m_f_new, st.tau_m_f)
         st.s_f = np.where(good, s_f_new, st.s_f)
         st.omega_f = np.where(good, omega_f_new, st.omega_f)
+        st.i_f = np.where(good, i_f_new, st.i_f)
+        st.u_f = np.where(good, u_f_new, st.u_f)
         st.ratio_a = np.where(good, ratio_a_new, st.ratio_a)
         st.ratio_b = np.where(good, ratio_b_new, st.ratio_b)
         st.ratio_c = np.where(good, ratio_c_new, st.ratio_c)
-        st.i_f = np.where(good, i_f_new, st.i_f)
-        st.u_f = np.where(good, u_f_new, st.u_f)
+        st.P_aa = np.where(good, P_aa_new, st.P_aa)
+        st.P_ab = np.where(good, P_ab_new, st.P_ab)
+        st.P_ac = np.where(good, P_ac_new, st.P_ac)
+        st.P_bb = np.where(good, P_bb_new, st.P_bb)
+        st.P_bc = np.where(good, P_bc_new, st.P_bc)
+        st.P_cc = np.where(good, P_cc_new, st.P_cc)
         st.winding_R = np.where(good, winding_R_new, st.winding_R)
         st.winding_k = np.where(good, winding_k_new, st.winding_k)
         st.winding_v = np.where(good, winding_v_new, st.winding_v)
@@ -964,12 +968,6 @@ class TorqueLayer:
         st.Q_kk = np.where(good, Q_kk_new, st.Q_kk)
         st.Q_kv = np.where(good, Q_kv_new, st.Q_kv)
         st.Q_vv = np.where(good, Q_vv_new, st.Q_vv)
-        st.P_aa = np.where(good, P_aa_new, st.P_aa)
-        st.P_ab = np.where(good, P_ab_new, st.P_ab)
-        st.P_ac = np.where(good, P_ac_new, st.P_ac)
-        st.P_bb = np.where(good, P_bb_new, st.P_bb)
-        st.P_bc = np.where(good, P_bc_new, st.P_bc)
-        st.P_cc = np.where(good, P_cc_new, st.P_cc)
         st.mu_hat = np.where(good, mu_T, st.mu_hat)
         st.touch = np.where(good, touch_new, st.touch)
         st.target = np.where(good, theta_target, st.target)
