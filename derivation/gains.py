@@ -22,14 +22,21 @@ hand tuning. The rationale of each default:
 
 - ``tau_torque`` (T1): the clutch-torque observer differentiates a shaft speed as the DOB differentiates the motor's,
   so it takes the Q-filter's time constant: tau_q.
-- ``mu_memory`` (T3): the torque-ratio fit forgets over a hundred observer time constants (1.6 s on the reference
-  hardware, a few periods of a dithered request): 100 tau_torque.
+- ``mu_memory`` (T3): the torque-ratio fit forgets over fifty observer time constants (0.8 s on the reference
+  hardware, a period of a dithered request and a few of SLIP-READY's): 50 tau_torque. The lining's mu fades as the
+  pack heats (1-1.5 %/s on heavy-duty's engagement, 140 kJ), and the fit lags a drift by about its rate times the
+  memory: 100 tau_torque left mu_T 4.7-5.5 % above heavy-duty's lining, 50 leaves 2.0-3.5 % (the rated mu then
+  7-10 % off: the lining is not the rated one; docs/simulation.md).
 - ``touch_rate`` (T4): the touch-point integral below the observer and the reference filter, which lag it: half
   the rate at which it rang with a dithered request (6.25 1/s on the reference hardware, 1 / (10 tau_torque)), a
   gain margin of 2: 1 / (20 tau_torque), 3.1 1/s (the engagement's held-torque offset at 0.3 mm of wear within
   2.4 %; 1 / (30 tau_torque) left 6.6 % at mu = 0.41, the rms in slip 0 to 2 points lower).
-- ``slip_min`` (T3), (T4): one turn of slip over the fit's memory, 2 pi / mu_memory (3.9 rad/s, 37 rpm, on the
-  reference hardware): above it the pack slips and transmits mu R_c F_n; nearer lock-up it may stick.
+- ``slip_min`` (T3), (T4): one turn of slip in a hundred observer time constants, 2 pi / (100 tau_torque)
+  (3.9 rad/s, 37 rpm, on the reference hardware): above it the pack slips and transmits mu R_c F_n; nearer
+  lock-up it may stick.
+- ``touch_search`` (T4): until the pack first carries a quarter of the request in an ENGAGE there is no torque to
+  feed back, only a gap to close: the touch integral runs at twice touch_rate there (at 0.3 mm of wear compact's
+  held torque -5.6 % with 1, -1.3 % with 2; 4 overshot at first contact, the rms in slip up to 7 points).
 - ``lockup_margin`` (T5): a locked pack's capacity held at 6/5 of the torque it carries (a 20 % margin, that of a
   clutch's clamp-load reserve against the driveline's torque swings) so that a falling request does not let it
   slip again.
@@ -119,9 +126,10 @@ def gains() -> tuple[Gain, ...]:
         "delta_2_dob": rho / omega_ref**2,
         "delta_0_dob": rho,
         "tau_torque": s.tau_q,
-        "mu_memory": 100 * gain_symbol("tau_torque"),
+        "mu_memory": 50 * gain_symbol("tau_torque"),
         "touch_rate": 1 / (20 * gain_symbol("tau_torque")),
-        "slip_min": 2 * sp.pi / gain_symbol("mu_memory"),
+        "slip_min": 2 * sp.pi / (100 * gain_symbol("tau_torque")),
+        "touch_search": sp.Integer(2),
         "lockup_margin": sp.Rational(6, 5),
     }
     return tuple(Gain(spec, defaults[spec.field]) for spec in GAIN_FIELDS)

@@ -11,22 +11,29 @@ pack / kiss point), so a kiss-point wear moves mu_hat instead of the force. The 
 - (T2) the torque ratio: in the quasi-static slip phase the plate balance (12) gives T_a = xi(mu) F_n and (6)
   T_c = mu R_c F_n, so the motor-side reaction T_a / N_g over the clutch torque is
   a(mu) = xi(mu) / (N_g mu R_c), **free of F_n**: of k_p, the disk pack's curve and the kiss point;
-- (T3) the ratio from the measured current: k_t i_m = a T_c (1 + g |s|) + b T_c s + c s (s the direction of the
-  motor's motion; g = (1 / eta_f + eta_b - 2) / 2 the asymmetry of the gear's load-dependent friction between
-  driving (1 / eta_f - 1) and being driven back (1 - eta_b), from the hardware file's efficiencies, which b
-  alone, symmetric, would leave in a; b: the rest of it, c: the Coulomb friction), a recursive least-squares fit with
+- (T3) the ratio from the measured current: k_t i_m - d = a T_c (1 + g |s|) + b T_c s + c s (s the direction of
+  the motor's motion; d the friction offset of (T7); g = (1 / eta_f + eta_b - 2) / 2 the asymmetry of the gear's
+  load-dependent friction between driving (1 / eta_f - 1) and being driven back (1 - eta_b), from the hardware
+  file's efficiencies, which b alone, symmetric, would leave in a; b: the rest of it, c: the Coulomb friction), a
+  recursive least-squares fit with
   forgetting over the samples where the pack slips and the motor moves; mu_T = mu(a), the inverse of (T2), moved
   by at most mu_T_step per sample and kept in [mu_min, mu_max];
 - (T4) the touch-point correction: an integral of the clutch-torque error, scaled by the local torque gain
-  mu R_c Phi(mu) (16), that shifts the motor angle by what the kiss point and the pack curve have moved;
+  mu R_c Phi(mu) (16), that shifts the motor angle by what the kiss point and the pack curve have moved; touch_search
+  times faster until the pack first carries a quarter of the request in an ENGAGE (a gap to close, no torque yet);
+- (T7) the friction offset at no load: before ENGAGE (the pack open, T_c = 0, SLIP-READY's dither moving the motor
+  both ways) k_t i_m = c_0 s + d, the +/- Coulomb levels of (2) c_0 (1 + h) and -c_0 (1 - h) with their mean
+  d = h c_0, a constant torque in either direction of motion: in (T3), where the motor moves both ways while T_c
+  varies, d would trade off against a; held from ENGAGE on;
 - (T5) the target: the motor angle of the force T_d / (mu_T R_c) through (4), (9), (12) with the free stroke
   (:mod:`.engagement`), plus the correction of (T4); once the pack is locked (slip within slip_min / 10) the
   torque asked for is at least lockup_margin |T_c| (the capacity kept above the torque the locked pack carries).
 
 Identifiability (docs/controller.md, "The torque layer"): (T1) needs the input inertia J_in and the source torque
-estimate; (T3) needs slip (|w_in - w_c| > slip_min, positive: the wedge self-energizes in positive slip only),
-motion of the motor (|omega_f| > omega_motion) in both directions (the regressors T_c and T_c s, s are
-independent only then) and a varying T_c; (T4) needs slip and a request T_d > 0. While the pack is locked every
+estimate; (T7) needs the motor to move both ways before ENGAGE (moving one way it stays near its prior 0); (T3)
+needs slip (|w_in - w_c| > slip_min, positive: the wedge self-energizes in positive slip only), motion of the motor
+(|omega_f| > omega_motion) in both directions (the regressors T_c and T_c s, s are independent only then) and a
+varying T_c; (T4) needs slip and a request T_d > 0. While the pack is locked every
 estimate is held.
 """
 
@@ -72,6 +79,11 @@ TORQUE_STATE: dict[str, tuple[str, str]] = {
     "ratio_a": ("1", "a of (T3) over a(mu_0): the motor-side reaction torque per clutch torque"),
     "ratio_b": ("1", "b of (T3) over a(mu_0): the gear's load-dependent friction per clutch torque"),
     "ratio_c": ("1", "c of (T3) over torque_scale: the Coulomb friction torque on the motor shaft"),
+    "friction_c": ("1", "c_0 of (T7) over torque_scale: the Coulomb friction torque at no load"),
+    "friction_d": ("1", "d of (T7) over torque_scale: the mean of the +/- Coulomb levels of (2)"),
+    "F_cc": ("1", "covariance of the scaled (c_0, d) of the (T7) fit"),
+    "F_cd": ("1", "covariance of the (T7) fit"),
+    "F_dd": ("1", "covariance of the (T7) fit"),
     "i_f": ("A", "motor current through the (T1) low-pass (T6)"),
     "u_f": ("V", "the commanded voltage through the (T1) low-pass (T6)"),
     "winding_R": ("1", "R of (T6) over the file's R_m: the winding's resistance (its temperature)"),
@@ -91,6 +103,7 @@ TORQUE_STATE: dict[str, tuple[str, str]] = {
     "P_cc": ("1", "covariance of the (T3) fit"),
     "mu_hat": ("1", "mu_T = mu(a) of (T2)-(T3): the friction coefficient from the torque ratio"),
     "touch": ("rad", "touch-point correction of (T4), motor angle"),
+    "contact": ("1", "1 once the pack has carried a quarter of the request in this ENGAGE (T4)"),
     "target": ("rad", "the last target angle (T5), from the open position"),
 }
 TORQUE_STATE_FIELDS = tuple(TORQUE_STATE)
@@ -98,22 +111,32 @@ TORQUE_STATE_FIELDS = tuple(TORQUE_STATE)
 
 @dataclass(frozen=True)
 class Fit:
-    """A recursive least-squares fit of three parameters: their state fields, the upper triangle of their
-    covariance (row by row), the initial variances (the diagonal's fields -> their derived constants) and the
-    prefix of the step's locals."""
+    """A recursive least-squares fit of n parameters: their state fields, the upper triangle of their covariance
+    (row by row, n (n + 1) / 2 fields), the initial variances (the diagonal's fields -> their derived constants)
+    and the prefix of the step's locals."""
 
-    parameters: tuple[str, str, str]
-    covariance: tuple[str, str, str, str, str, str]
+    parameters: tuple[str, ...]
+    covariance: tuple[str, ...]
     initial: dict[str, str]
     prefix: str
 
+    def entries(self) -> dict[str, tuple[int, int]]:
+        """Each covariance field -> its (row, column) in the upper triangle."""
+        n = len(self.parameters)
+        places = [(i, j) for i in range(n) for j in range(i, n)]
+        if len(places) != len(self.covariance):
+            raise AssertionError(f"{self.prefix}: {len(self.covariance)} covariance fields for {n} parameters")
+        return dict(zip(self.covariance, places, strict=True))
 
-#: (T3): the torque ratio's fit; (T6): the winding's
+
+#: (T3): the torque ratio's fit; (T6): the winding's; (T7): the friction's at no load
 RATIO_FIT = Fit(("ratio_a", "ratio_b", "ratio_c"), ("P_aa", "P_ab", "P_ac", "P_bb", "P_bc", "P_cc"),
                 {"P_aa": "P_a_0", "P_bb": "P_b_0", "P_cc": "P_c_0"}, "rls")
 WINDING_FIT = Fit(("winding_R", "winding_k", "winding_v"), ("Q_RR", "Q_Rk", "Q_Rv", "Q_kk", "Q_kv", "Q_vv"),
                   {"Q_RR": "Q_R_0", "Q_kk": "Q_k_0", "Q_vv": "Q_v_0"}, "winding")
-FITS = (RATIO_FIT, WINDING_FIT)
+FRICTION_FIT = Fit(("friction_c", "friction_d"), ("F_cc", "F_cd", "F_dd"), {"F_cc": "P_c_0", "F_dd": "F_d_0"},
+                   "friction")
+FITS = (RATIO_FIT, WINDING_FIT, FRICTION_FIT)
 
 #: torque state field <- the local of :func:`torque_stages` (or input) it takes at the end of a finite sample
 TORQUE_COMMIT: tuple[tuple[str, str], ...] = (
@@ -121,7 +144,7 @@ TORQUE_COMMIT: tuple[tuple[str, str], ...] = (
     ("T_c_hat", "T_c_hat_new"), ("s_f", "s_f_new"), ("omega_f", "omega_f_new"), ("i_f", "i_f_new"),
     ("u_f", "u_f_new"),
     *((name, f"{name}_new") for fit in FITS for name in (*fit.parameters, *fit.covariance)),
-    ("mu_hat", "mu_T"), ("touch", "touch_new"), ("target", "theta_target"),
+    ("mu_hat", "mu_T"), ("touch", "touch_new"), ("contact", "contact_new"), ("target", "theta_target"),
 )
 
 
@@ -185,6 +208,10 @@ def torque_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
          "20 %), squared"),
         ("P_c_0", 1 + (2 * coulomb / scale)**2, "1", "(T3)",
          "initial P of c / torque_scale: 1 + (2 (T_static_m + T_coulomb_a / N_g) / torque_scale)^2"),
+        ("F_d_0", (coulomb / (2 * scale))**2, "1", "(T7)",
+         "initial P of d / torque_scale: ((T_static_m + T_coulomb_a / N_g) / 2 / torque_scale)^2, a Coulomb level "
+         "up to half again as high one way as the other; a sixteenth of c_0's, so that a motion one way only "
+         "leaves d near 0"),
         ("gear_asymmetry", (1 / s.eta_forward + s.eta_back - 2) / 2, "1", "(1b), (T3)",
          "g of (T3): half the difference of the gear's load-dependent loss driving (1 / eta_f - 1) and driven "
          "back (1 - eta_b); the reaction T_a / N_g costs the motor (1 + g + b s) T_a / N_g moving in direction s"),
@@ -206,16 +233,17 @@ def torque_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
     )
 
 
-def _rls(fit: Fit, phi: tuple[sp.Expr, sp.Expr, sp.Expr], y: sp.Expr,
-         gate: sp.Expr) -> tuple[tuple[str, sp.Expr], ...]:
-    """One step of recursive least squares with forgetting lambda on y = phi^T theta (``fit``'s three parameters),
+def _rls(fit: Fit, phi: tuple[sp.Expr, ...], y: sp.Expr, gate: sp.Expr) -> tuple[tuple[str, sp.Expr], ...]:
+    """One step of recursive least squares with forgetting lambda on y = phi^T theta (``fit``'s parameters),
     applied where gate = 1: K = P phi / (lambda + phi^T P phi), theta += K (y - phi^T theta), P = (P - K phi^T P)
     / lambda, then P scaled so that no diagonal entry exceeds its initial value (no wind-up of P in a direction the
     data do not excite; a scalar scaling keeps P positive definite and is free of the entries' units)."""
     lam = s.real("forgetting")
     theta = sp.Matrix([torque_state(n) for n in fit.parameters])
-    aa, ab, ac, bb, bc, cc = (torque_state(n) for n in fit.covariance)
-    P = sp.Matrix([[aa, ab, ac], [ab, bb, bc], [ac, bc, cc]])
+    indices = fit.entries()
+    P = sp.zeros(len(fit.parameters))
+    for name, (row, column) in indices.items():
+        P[row, column] = P[column, row] = torque_state(name)
     regressor = sp.Matrix(phi)
     innovation, denominator = s.real(f"{fit.prefix}_innovation"), s.real(f"{fit.prefix}_denominator")
     gain = P * regressor / denominator
@@ -226,7 +254,6 @@ def _rls(fit: Fit, phi: tuple[sp.Expr, sp.Expr, sp.Expr], y: sp.Expr,
     ]
     for k, name in enumerate(fit.parameters):
         outputs.append((f"{name}_new", theta[k] + gate * gain[k] * innovation))
-    indices = dict(zip(fit.covariance, ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)), strict=True))
     initial = {name: s.real(value) for name, value in fit.initial.items()}
     for name in initial:
         outputs.append((f"{name}_raw", updated[indices[name]]))
@@ -277,9 +304,15 @@ def torque_stages() -> tuple[TorqueStage, ...]:
         ("k_t_hat", s.k_t * s.real("winding_k_new")),
         ("tau_m_f_new", s.real("k_t_hat") * i_f),
     )
+    # (T7) before ENGAGE, the pack open: the motor torque of a motor moving either way is c_0 s + d
+    no_load = (
+        ("friction_gate", (1 - engage) * sp.Piecewise((1, sp.Abs(omega_f) > motion), (0, True))),
+        *_rls(FRICTION_FIT, (s.real("s_f_new"), sp.Integer(1)), s.real("tau_m_f_new") / s.real("torque_scale"),
+              s.real("friction_gate")),
+    )
     T_c = s.real("T_c_hat_new")
     scaled = T_c * s.real("ratio_0") / s.real("torque_scale")  # a T_c in units of the torque scale, a = a(mu_0)
-    measured = s.real("tau_m_f_new") / s.real("torque_scale")
+    measured = s.real("tau_m_f_new") / s.real("torque_scale") - s.real("friction_d_new")  # less (T7)'s offset
     geared = scaled * (1 + s.real("gear_asymmetry") * sp.Abs(s.real("s_f_new")))
     fit = (*_rls(RATIO_FIT, (geared, scaled * s.real("s_f_new"), s.real("s_f_new")), measured, s.real("fit_gate")),
            ("mu_ratio", mu_from_ratio().subs(s.real("a"), s.real("ratio_a_new") * s.real("ratio_0"))),
@@ -293,8 +326,12 @@ def torque_stages() -> tuple[TorqueStage, ...]:
     locked = engage * sp.Piecewise((1, sp.Abs(omega_in - omega_c) <= slip_min / 10), (0, True))
     asked = sp.Max(T_d, locked * gain_symbol("lockup_margin") * sp.Abs(s.real("T_c_hat_new")))
     touch_max = s.real("touch_max")
+    # (T4) before the pack first carries a quarter of the request in this ENGAGE there is no torque to feed back,
+    # only a gap to close: the integral runs touch_search times faster
     target = (
+        ("contact_new", engage * sp.Max(torque_state("contact"), sp.Piecewise((1, 4 * T_c >= T_d), (0, True)))),
         ("touch_new", sp.Min(sp.Max(torque_state("touch") + s.T_s * gain_symbol("touch_rate") * touch_gate
+                                    * (1 + (gain_symbol("touch_search") - 1) * (1 - s.real("contact_new")))
                                     * (T_d - T_c) / slope, -touch_max), touch_max)),
         ("T_asked", asked),
         ("theta_target", engagement.motor_angle_for_force().subs(
@@ -306,6 +343,8 @@ def torque_stages() -> tuple[TorqueStage, ...]:
         TorqueStage("regressors", "(T3)", regressors, "the fit's gates and its filtered regressors"),
         TorqueStage("winding", "(1a), (T6)", winding,
                     "the winding's resistance and back-EMF constant from the current and the voltage: k_t for (T3)"),
+        TorqueStage("no_load", "(2), (T7)", no_load,
+                    "the friction levels at no load before ENGAGE: the offset d of the +/- Coulomb levels"),
         TorqueStage("fit", "(T2), (T3)", fit, "recursive least squares of the torque ratio, mu from the ratio"),
         TorqueStage("target", "(T4), (T5)", target, "touch-point correction and the target motor angle"),
     )

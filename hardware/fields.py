@@ -184,6 +184,9 @@ GAIN_FIELDS: tuple[FieldSpec, ...] = (
              "bandwidth of the torque layer's touch-point correction (0 disables it)", "nonnegative"),
     _gain("slip_min", "slip_min", "rad/s", "(T3), (T4)",
              "slip speed above which the torque layer adapts (the pack slips: T_c = mu R_c F_n)"),
+    _gain("touch_search", "touch_search", "1", "(T4)",
+             "the touch-point correction runs this many times touch_rate until the pack first carries a quarter of the "
+             "request in an ENGAGE"),
     _gain("lockup_margin", "lockup_margin", "1", "(T5)",
              "once the pack is locked, its capacity is held at least this many times the torque it carries"),
 )

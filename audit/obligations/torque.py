@@ -61,7 +61,7 @@ def check_torque_target(ctx: AuditContext) -> Verdict:
     """(T4)-(T5): with mu_T = mu and no touch correction the generated target angle gives T_c = T_d on the slow
     manifold of (10) (theta_m from the contact point, the contact at N_g gap / beta where the gear carries nothing),
     and the generated touch step is T_s touch_rate (T_d - T_c_hat) / (dT_c / dtheta_m) with that derivative
-    from (10) (route B)."""
+    from (10) (route B) once in contact, touch_search times it before."""
     out = _outputs(ctx)
     requested = sp.Symbol("T_d", positive=True)
     target = out["theta_target"].subs({sp.Symbol("mu_T", real=True): s.mu, sp.Symbol("touch_new", real=True): 0,
@@ -69,15 +69,18 @@ def check_torque_target(ctx: AuditContext) -> Verdict:
     torque_b = independent.clutch_torque_on_layer()
     contact = s.N_g * s.gap / s.beta
     held = identity("T_c(theta_target) = T_d", torque_b.subs(s.theta_m, target - contact) - requested, target)
-    step = out["touch_new"].subs({sp.Symbol("touch_max", real=True): sp.oo, _state("touch"): 0,
-                                  sp.Symbol("slipping", real=True): 1, sp.Symbol("mu_T", real=True): s.mu,
-                                  sp.Symbol("T_d", real=True): requested})
+    common = {sp.Symbol("touch_max", real=True): sp.oo, _state("touch"): 0, sp.Symbol("slipping", real=True): 1,
+              sp.Symbol("mu_T", real=True): s.mu, sp.Symbol("T_d", real=True): requested}
+    step = out["touch_new"].subs({**common, sp.Symbol("contact_new", real=True): 1})
+    searching = out["touch_new"].subs({**common, sp.Symbol("contact_new", real=True): 0})
     expected = s.T_s * sp.Symbol("touch_rate", real=True) * (requested - sp.Symbol("T_c_hat_new", real=True)) \
         / sp.diff(torque_b, s.theta_m)
     gain = identity("touch step", sp.simplify(step) - expected, step)
+    search = identity("touch step before contact", sp.simplify(searching - sp.Symbol("touch_search", real=True)
+                                                               * expected), searching)
     asked, asked_detail = _asked_torque(out["T_asked"], ctx)
-    return Verdict(held.passed and gain.passed and asked, f"{held.detail}; {gain.detail}; {asked_detail}",
-                   held.derivation)
+    return Verdict(held.passed and gain.passed and search.passed and asked,
+                   f"{held.detail}; {gain.detail}; {search.detail}; {asked_detail}", held.derivation)
 
 
 def _asked_torque(asked: sp.Expr, ctx: AuditContext) -> tuple[bool, str]:

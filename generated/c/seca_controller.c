@@ -3,7 +3,7 @@
  * Hardware: "seca_reference.toml" (sha256 39882191c11337f1634a94baa752e4640094b97e0f56a49cb2da2939660348cd); audit verdict: passed.
  * Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
  * Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
- * Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (1b), (T1), (2), (T2), (T3), (4), (T4), (T6), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
+ * Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (1b), (T1), (2), (T2), (T3), (4), (T4), (T6), (T7), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
  */
 #include "seca_controller.h"
 #include "seca_monitors.h"
@@ -92,9 +92,10 @@ const seca_params_t seca_params_default = {
     .delta_2_dob = 0.0013565371538615727,
     .delta_0_dob = 2.5,
     .tau_torque = 0.016,
-    .mu_memory = 1.6,
+    .mu_memory = 0.8,
     .touch_rate = 3.125,
     .slip_min = 3.9269908169872414,
+    .touch_search = 2.0,
     .lockup_margin = 1.2,
     .beta = 0.05823523748259238,
     .w = 0.24,
@@ -133,15 +134,16 @@ const seca_params_t seca_params_default = {
     .open_samples = 815U,
     .force_open_residual = 2568.8998814504425,
     .a_torque = 0.06058693718652421,
-    .forgetting = 0.9993751952718163,
+    .forgetting = 0.9987507809245809,
     .ratio_0 = 0.0040324465493230864,
     .torque_scale = 0.01,
     .P_a_0 = 3.5962538211985393,
     .P_b_0 = 0.1438501528479416,
     .P_c_0 = 47.23999999999999,
+    .F_d_0 = 2.8899999999999992,
     .gear_asymmetry = -0.04444444444444444,
     .omega_motion = 0.11344640137963141,
-    .mu_T_step = 0.00015625,
+    .mu_T_step = 0.0003125,
     .Q_R_0 = 0.25,
     .Q_k_0 = 0.04,
     .Q_v_0 = 0.01,
@@ -606,6 +608,11 @@ void seca_torque_init(seca_torque_t *c, const seca_params_t *p, seca_real_t inpu
     c->ratio_a = 0;
     c->ratio_b = 0;
     c->ratio_c = 0;
+    c->friction_c = 0;
+    c->friction_d = 0;
+    c->F_cc = 0;
+    c->F_cd = 0;
+    c->F_dd = 0;
     c->i_f = 0;
     c->u_f = 0;
     c->winding_R = 0;
@@ -625,6 +632,7 @@ void seca_torque_init(seca_torque_t *c, const seca_params_t *p, seca_real_t inpu
     c->P_cc = 0;
     c->mu_hat = 0;
     c->touch = 0;
+    c->contact = 0;
     c->target = 0;
     c->ratio_a = 1;
     c->winding_R = 1;
@@ -635,6 +643,8 @@ void seca_torque_init(seca_torque_t *c, const seca_params_t *p, seca_real_t inpu
     c->Q_RR = p->Q_R_0;
     c->Q_kk = p->Q_k_0;
     c->Q_vv = p->Q_v_0;
+    c->F_cc = p->P_c_0;
+    c->F_dd = p->F_d_0;
     c->mu_hat = p->mu_0;
     c->target = p->theta_m_contact;
     c->input_inertia = input_inertia;
@@ -734,10 +744,28 @@ seca_real_t seca_torque_step(seca_torque_t *c, const seca_params_t *p, const sec
     const seca_real_t k_t_hat = p->k_t*winding_k_new;
     const seca_real_t tau_m_f_new = i_f_new*k_t_hat;
 
+    /* the friction levels at no load before ENGAGE: the offset d of the +/- Coulomb levels, eq. (2), (T7) */
+    const seca_real_t friction_gate = (1 - engage)*((p->omega_motion < fabs(omega_f_new)) ? (1) : (0));
+    const seca_real_t friction_innovation = -s_f_new*c->friction_c - c->friction_d + tau_m_f_new/p->torque_scale;
+    const seca_real_t friction_denominator = p->forgetting + s_f_new*c->F_cd + s_f_new*(s_f_new*c->F_cc + c->F_cd) + c->F_dd;
+    const seca_real_t friction_c_new = c->friction_c + friction_gate*friction_innovation*(s_f_new*c->F_cc + c->F_cd)/friction_denominator;
+    const seca_real_t friction_d_new = c->friction_d + friction_gate*friction_innovation*(s_f_new*c->F_cd + c->F_dd)/friction_denominator;
+    const seca_real_t F_cc_raw_t0 = s_f_new*c->F_cc;
+    const seca_real_t F_cc_raw_t1 = (F_cc_raw_t0 + c->F_cd)/friction_denominator;
+    const seca_real_t F_cc_raw = (-F_cc_raw_t0*F_cc_raw_t1 - F_cc_raw_t1*c->F_cd + c->F_cc)/p->forgetting;
+    const seca_real_t F_dd_raw_t0 = s_f_new*c->F_cd;
+    const seca_real_t F_dd_raw_t1 = (F_dd_raw_t0 + c->F_dd)/friction_denominator;
+    const seca_real_t F_dd_raw = (-F_dd_raw_t0*F_dd_raw_t1 - F_dd_raw_t1*c->F_dd + c->F_dd)/p->forgetting;
+    const seca_real_t friction_P_scale = seca_fmin_kx(seca_fmin_kx(1, p->F_d_0/seca_fmax(F_dd_raw, (1.0/1000000000000.0)*p->F_d_0)), p->P_c_0/seca_fmax(F_cc_raw, (1.0/1000000000000.0)*p->P_c_0));
+    const seca_real_t F_cc_new = friction_gate*(F_cc_raw*friction_P_scale - c->F_cc) + c->F_cc;
+    const seca_real_t F_cd_new_t0 = (s_f_new*c->F_cc + c->F_cd)/friction_denominator;
+    const seca_real_t F_cd_new = friction_gate*(-c->F_cd + friction_P_scale*(-F_cd_new_t0*s_f_new*c->F_cd - F_cd_new_t0*c->F_dd + c->F_cd)/p->forgetting) + c->F_cd;
+    const seca_real_t F_dd_new = friction_gate*(F_dd_raw*friction_P_scale - c->F_dd) + c->F_dd;
+
     /* recursive least squares of the torque ratio, mu from the ratio, eq. (T2), (T3) */
     const seca_real_t rls_innovation_t0 = (1.0/p->torque_scale);
     const seca_real_t rls_innovation_t1 = T_c_hat_new*p->ratio_0*rls_innovation_t0;
-    const seca_real_t rls_innovation = rls_innovation_t0*tau_m_f_new - rls_innovation_t1*s_f_new*c->ratio_b - rls_innovation_t1*c->ratio_a*(p->gear_asymmetry*fabs(s_f_new) + 1) - s_f_new*c->ratio_c;
+    const seca_real_t rls_innovation = -friction_d_new + rls_innovation_t0*tau_m_f_new - rls_innovation_t1*s_f_new*c->ratio_b - rls_innovation_t1*c->ratio_a*(p->gear_asymmetry*fabs(s_f_new) + 1) - s_f_new*c->ratio_c;
     const seca_real_t rls_denominator_t0 = s_f_new*c->P_bc;
     const seca_real_t rls_denominator_t1 = T_c_hat_new*p->ratio_0/p->torque_scale;
     const seca_real_t rls_denominator_t2 = rls_denominator_t1*(p->gear_asymmetry*fabs(s_f_new) + 1);
@@ -791,13 +819,14 @@ seca_real_t seca_torque_step(seca_torque_t *c, const seca_params_t *p, const sec
     const seca_real_t mu_T = seca_fmin_kx(seca_fmin_kx(p->mu_max, p->mu_T_step + c->mu_hat), seca_fmax_kx(seca_fmax_kx(p->mu_min, mu_ratio), -p->mu_T_step + c->mu_hat));
 
     /* touch-point correction and the target motor angle, eq. (T4), (T5) */
-    const seca_real_t touch_new = seca_fmin_kx(p->touch_max, seca_fmax_kx(-p->touch_max, -p->N_g*p->T_s*slipping*p->touch_rate*(-T_c_hat_new + T_d)*(p->R_c*p->beta*p->k_p*mu_T - (p->beta*p->beta)*p->k_p - p->k_a)*((T_d > 0) ? (1) : (0))/(p->R_c*p->beta*p->k_a*p->k_p*mu_T) + c->touch));
+    const seca_real_t contact_new = engage*seca_fmax(c->contact, ((T_d <= 4*T_c_hat_new) ? (1) : (0)));
+    const seca_real_t touch_new = seca_fmin_kx(p->touch_max, seca_fmax_kx(-p->touch_max, -p->N_g*p->T_s*slipping*p->touch_rate*(-T_c_hat_new + T_d)*((1 - contact_new)*(p->touch_search - 1) + 1)*(p->R_c*p->beta*p->k_p*mu_T - (p->beta*p->beta)*p->k_p - p->k_a)*((T_d > 0) ? (1) : (0))/(p->R_c*p->beta*p->k_a*p->k_p*mu_T) + c->touch));
     const seca_real_t T_asked = seca_fmax(T_d, engage*p->lockup_margin*((p->slip_min >= 10*fabs(omega_c - omega_in)) ? (1) : (0))*fabs(T_c_hat_new));
     const seca_real_t theta_target_t0 = seca_fmax_kx(0, T_asked);
     const seca_real_t theta_target_t1 = 1/(p->R_c*mu_T);
     const seca_real_t theta_target = -p->N_g*(-(p->beta*p->beta)*p->k_p*theta_target_t0*theta_target_t1 + p->beta*p->k_p*theta_target_t0 - p->gap*p->k_a*p->k_p - p->k_a*theta_target_t0*theta_target_t1)/(p->beta*p->k_a*p->k_p) + touch_new;
 
-    if (!isfinite((theta_m - theta_m) + (omega_in - omega_in) + (T_src - T_src) + (T_c_hat_new - T_c_hat_new) + (s_f_new - s_f_new) + (omega_f_new - omega_f_new) + (i_f_new - i_f_new) + (u_f_new - u_f_new) + (ratio_a_new - ratio_a_new) + (ratio_b_new - ratio_b_new) + (ratio_c_new - ratio_c_new) + (P_aa_new - P_aa_new) + (P_ab_new - P_ab_new) + (P_ac_new - P_ac_new) + (P_bb_new - P_bb_new) + (P_bc_new - P_bc_new) + (P_cc_new - P_cc_new) + (winding_R_new - winding_R_new) + (winding_k_new - winding_k_new) + (winding_v_new - winding_v_new) + (Q_RR_new - Q_RR_new) + (Q_Rk_new - Q_Rk_new) + (Q_Rv_new - Q_Rv_new) + (Q_kk_new - Q_kk_new) + (Q_kv_new - Q_kv_new) + (Q_vv_new - Q_vv_new) + (mu_T - mu_T) + (touch_new - touch_new) + (theta_target - theta_target))) {
+    if (!isfinite((theta_m - theta_m) + (omega_in - omega_in) + (T_src - T_src) + (T_c_hat_new - T_c_hat_new) + (s_f_new - s_f_new) + (omega_f_new - omega_f_new) + (i_f_new - i_f_new) + (u_f_new - u_f_new) + (ratio_a_new - ratio_a_new) + (ratio_b_new - ratio_b_new) + (ratio_c_new - ratio_c_new) + (P_aa_new - P_aa_new) + (P_ab_new - P_ab_new) + (P_ac_new - P_ac_new) + (P_bb_new - P_bb_new) + (P_bc_new - P_bc_new) + (P_cc_new - P_cc_new) + (winding_R_new - winding_R_new) + (winding_k_new - winding_k_new) + (winding_v_new - winding_v_new) + (Q_RR_new - Q_RR_new) + (Q_Rk_new - Q_Rk_new) + (Q_Rv_new - Q_Rv_new) + (Q_kk_new - Q_kk_new) + (Q_kv_new - Q_kv_new) + (Q_vv_new - Q_vv_new) + (friction_c_new - friction_c_new) + (friction_d_new - friction_d_new) + (F_cc_new - F_cc_new) + (F_cd_new - F_cd_new) + (F_dd_new - F_dd_new) + (mu_T - mu_T) + (touch_new - touch_new) + (contact_new - contact_new) + (theta_target - theta_target))) {
         if (c->rejected < 65535U) {
             c->rejected += 1U;
         }
@@ -829,8 +858,14 @@ seca_real_t seca_torque_step(seca_torque_t *c, const seca_params_t *p, const sec
     c->Q_kk = Q_kk_new;
     c->Q_kv = Q_kv_new;
     c->Q_vv = Q_vv_new;
+    c->friction_c = friction_c_new;
+    c->friction_d = friction_d_new;
+    c->F_cc = F_cc_new;
+    c->F_cd = F_cd_new;
+    c->F_dd = F_dd_new;
     c->mu_hat = mu_T;
     c->touch = touch_new;
+    c->contact = contact_new;
     c->target = theta_target;
     c->started = 1;
     return theta_target;

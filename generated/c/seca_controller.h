@@ -3,7 +3,7 @@
  * Hardware: "seca_reference.toml" (sha256 39882191c11337f1634a94baa752e4640094b97e0f56a49cb2da2939660348cd); audit verdict: passed.
  * Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
  * Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
- * Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (1b), (T1), (2), (T2), (T3), (4), (T4), (T6), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
+ * Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (1b), (T1), (2), (T2), (T3), (4), (T4), (T6), (T7), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
  */
 /**
  * @file seca_controller.h
@@ -148,6 +148,7 @@ struct seca_params {
     seca_real_t mu_memory; /**< s: memory (forgetting time) of the torque layer's torque-ratio fit [controller.mu_memory, default], (T3) */
     seca_real_t touch_rate; /**< 1/s: bandwidth of the torque layer's touch-point correction (0 disables it) [controller.touch_rate, default], (T4) */
     seca_real_t slip_min; /**< rad/s: slip speed above which the torque layer adapts (the pack slips: T_c = mu R_c F_n) [controller.slip_min, default], (T3), (T4) */
+    seca_real_t touch_search; /**< 1: the touch-point correction runs this many times touch_rate until the pack first carries a quarter of the request in an ENGAGE [controller.touch_search, default], (T4) */
     seca_real_t lockup_margin; /**< 1: once the pack is locked, its capacity is held at least this many times the torque it carries [controller.lockup_margin, default], (T5) */
     seca_real_t beta; /**< m/rad: wedge stroke per plate angle, x_p = beta theta_a, (8) [derived] */
     seca_real_t w; /**< N*m/rad: reaction stiffness of a rigid wedge, the upper limit of r(mu), (19a) [derived] */
@@ -192,6 +193,7 @@ struct seca_params {
     seca_real_t P_a_0; /**< 1: initial P of a / a(mu_0): (a(mu_min) / a(mu_0))^2, the whole admissible range, (T3) [derived] */
     seca_real_t P_b_0; /**< 1: initial P of b / a(mu_0): a fifth of a's spread (a gear's load-dependent loss 1 / eta - 1 is at most 20 %), squared, (T3) [derived] */
     seca_real_t P_c_0; /**< 1: initial P of c / torque_scale: 1 + (2 (T_static_m + T_coulomb_a / N_g) / torque_scale)^2, (T3) [derived] */
+    seca_real_t F_d_0; /**< 1: initial P of d / torque_scale: ((T_static_m + T_coulomb_a / N_g) / 2 / torque_scale)^2, a Coulomb level up to half again as high one way as the other; a sixteenth of c_0's, so that a motion one way only leaves d near 0, (T7) [derived] */
     seca_real_t gear_asymmetry; /**< 1: g of (T3): half the difference of the gear's load-dependent loss driving (1 / eta_f - 1) and driven back (1 - eta_b); the reaction T_a / N_g costs the motor (1 + g + b s) T_a / N_g moving in direction s, (1b), (T3) [derived] */
     seca_real_t omega_motion; /**< rad/s: the motor moves (the fit runs) above this filtered speed: four encoder counts per observer time constant (the filtered speed of a motor at rest is 0: its count does not change), (T3) [derived] */
     seca_real_t mu_T_step; /**< 1: largest change of mu_T per sample: the admissible range over the fit's memory (the fit's transient, before the motor has moved both ways, does not reach the target), (T3) [derived] */
@@ -459,6 +461,11 @@ typedef struct seca_torque {
     seca_real_t ratio_a; /**< a of (T3) over a(mu_0): the motor-side reaction torque per clutch torque [1] */
     seca_real_t ratio_b; /**< b of (T3) over a(mu_0): the gear's load-dependent friction per clutch torque [1] */
     seca_real_t ratio_c; /**< c of (T3) over torque_scale: the Coulomb friction torque on the motor shaft [1] */
+    seca_real_t friction_c; /**< c_0 of (T7) over torque_scale: the Coulomb friction torque at no load [1] */
+    seca_real_t friction_d; /**< d of (T7) over torque_scale: the mean of the +/- Coulomb levels of (2) [1] */
+    seca_real_t F_cc; /**< covariance of the scaled (c_0, d) of the (T7) fit [1] */
+    seca_real_t F_cd; /**< covariance of the (T7) fit [1] */
+    seca_real_t F_dd; /**< covariance of the (T7) fit [1] */
     seca_real_t i_f; /**< motor current through the (T1) low-pass (T6) [A] */
     seca_real_t u_f; /**< the commanded voltage through the (T1) low-pass (T6) [V] */
     seca_real_t winding_R; /**< R of (T6) over the file's R_m: the winding's resistance (its temperature) [1] */
@@ -478,6 +485,7 @@ typedef struct seca_torque {
     seca_real_t P_cc; /**< covariance of the (T3) fit [1] */
     seca_real_t mu_hat; /**< mu_T = mu(a) of (T2)-(T3): the friction coefficient from the torque ratio [1] */
     seca_real_t touch; /**< touch-point correction of (T4), motor angle [rad] */
+    seca_real_t contact; /**< 1 once the pack has carried a quarter of the request in this ENGAGE (T4) [1] */
     seca_real_t target; /**< the last target angle (T5), from the open position [rad] */
     int started;               /**< 0 until the first finite sample */
     unsigned int rejected;     /**< samples refused since init (a non-finite input or state) */

@@ -3,7 +3,7 @@
  * Hardware: "seca_reference.toml" (sha256 39882191c11337f1634a94baa752e4640094b97e0f56a49cb2da2939660348cd); audit verdict: passed.
  * Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
  * Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
- * Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (1b), (T1), (2), (T2), (T3), (4), (T4), (T6), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
+ * Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (1b), (T1), (2), (T2), (T3), (4), (T4), (T6), (T7), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
  */
 /**
  * @file seca_monitors.h

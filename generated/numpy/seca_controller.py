@@ -3,7 +3,7 @@
 # Hardware: "seca_reference.toml" (sha256 39882191c11337f1634a94baa752e4640094b97e0f56a49cb2da2939660348cd); audit verdict: passed.
 # Precision: double. sympy 1.14.0, casadi 3.8.2, jinja2 3.1.6.
 # Source: "Adaptive Engagement Control of a Self-Energizing Clutch Actuator System Based on Robust
-# Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (1b), (T1), (2), (T2), (T3), (4), (T4), (T6), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
+# Position Tracking" (SECA, ASMC-DOB); equations (1), (1a), (1b), (T1), (2), (T2), (T3), (4), (T4), (T6), (T7), (8), (9), (12), (14), (15b), (16b), (18), (19a), (19b), (19c), (19d), (21), (22), (23)-(24), (24d), (25), (30), (32), (33), (39)-(44), (44), (45)-(47), (47), (50), derived by seca.derivation.
 #
 """SECA static relations (paper section II) for NumPy: every function broadcasts over arrays.
 
@@ -77,6 +77,7 @@ class Params:
     mu_memory: float  # s: memory (forgetting time) of the torque layer's torque-ratio fit [controller.mu_memory, default], (T3)
     touch_rate: float  # 1/s: bandwidth of the torque layer's touch-point correction (0 disables it) [controller.touch_rate, default], (T4)
     slip_min: float  # rad/s: slip speed above which the torque layer adapts (the pack slips: T_c = mu R_c F_n) [controller.slip_min, default], (T3), (T4)
+    touch_search: float  # 1: the touch-point correction runs this many times touch_rate until the pack first carries a quarter of the request in an ENGAGE [controller.touch_search, default], (T4)
     lockup_margin: float  # 1: once the pack is locked, its capacity is held at least this many times the torque it carries [controller.lockup_margin, default], (T5)
     beta: float  # m/rad: wedge stroke per plate angle, x_p = beta theta_a, (8) [derived]
     w: float  # N*m/rad: reaction stiffness of a rigid wedge, the upper limit of r(mu), (19a) [derived]
@@ -121,6 +122,7 @@ class Params:
     P_a_0: float  # 1: initial P of a / a(mu_0): (a(mu_min) / a(mu_0))^2, the whole admissible range, (T3) [derived]
     P_b_0: float  # 1: initial P of b / a(mu_0): a fifth of a's spread (a gear's load-dependent loss 1 / eta - 1 is at most 20 %), squared, (T3) [derived]
     P_c_0: float  # 1: initial P of c / torque_scale: 1 + (2 (T_static_m + T_coulomb_a / N_g) / torque_scale)^2, (T3) [derived]
+    F_d_0: float  # 1: initial P of d / torque_scale: ((T_static_m + T_coulomb_a / N_g) / 2 / torque_scale)^2, a Coulomb level up to half again as high one way as the other; a sixteenth of c_0's, so that a motion one way only leaves d near 0, (T7) [derived]
     gear_asymmetry: float  # 1: g of (T3): half the difference of the gear's load-dependent loss driving (1 / eta_f - 1) and driven back (1 - eta_b); the reaction T_a / N_g costs the motor (1 + g + b s) T_a / N_g moving in direction s, (1b), (T3) [derived]
     omega_motion: float  # rad/s: the motor moves (the fit runs) above this filtered speed: four encoder counts per observer time constant (the filtered speed of a motor at rest is 0: its count does not change), (T3) [derived]
     mu_T_step: float  # 1: largest change of mu_T per sample: the admissible range over the fit's memory (the fit's transient, before the motor has moved both ways, does not reach the target), (T3) [derived]
@@ -174,9 +176,10 @@ DEFAULT_PARAMS = Params(
     delta_2_dob=0.0013565371538615727,
     delta_0_dob=2.5,
     tau_torque=0.016,
-    mu_memory=1.6,
+    mu_memory=0.8,
     touch_rate=3.125,
     slip_min=3.9269908169872414,
+    touch_search=2.0,
     lockup_margin=1.2,
     beta=0.05823523748259238,
     w=0.24,
@@ -215,15 +218,16 @@ DEFAULT_PARAMS = Params(
     open_samples=815,
     force_open_residual=2568.8998814504425,
     a_torque=0.06058693718652421,
-    forgetting=0.9993751952718163,
+    forgetting=0.9987507809245809,
     ratio_0=0.0040324465493230864,
     torque_scale=0.01,
     P_a_0=3.5962538211985393,
     P_b_0=0.1438501528479416,
     P_c_0=47.23999999999999,
+    F_d_0=2.8899999999999992,
     gear_asymmetry=-0.04444444444444444,
     omega_motion=0.11344640137963141,
-    mu_T_step=0.00015625,
+    mu_T_step=0.0003125,
     Q_R_0=0.25,
     Q_k_0=0.04,
     Q_v_0=0.01,
@@ -688,7 +692,7 @@ class Controller:
 # The torque layer, eqs (T1)-(T5): the same stages as the C seca_torque_step, printed from the same expressions.
 # ---------------------------------------------------------------------------------------------------------------
 
-_TORQUE_FIELDS = ("input_inertia", "theta_prev", "omega_in_prev", "T_src_prev", "T_c_hat", "s_f", "omega_f", "ratio_a", "ratio_b", "ratio_c", "i_f", "u_f", "winding_R", "winding_k", "winding_v", "Q_RR", "Q_Rk", "Q_Rv", "Q_kk", "Q_kv", "Q_vv", "P_aa", "P_ab", "P_ac", "P_bb", "P_bc", "P_cc", "mu_hat", "touch", "target", )
+_TORQUE_FIELDS = ("input_inertia", "theta_prev", "omega_in_prev", "T_src_prev", "T_c_hat", "s_f", "omega_f", "ratio_a", "ratio_b", "ratio_c", "friction_c", "friction_d", "F_cc", "F_cd", "F_dd", "i_f", "u_f", "winding_R", "winding_k", "winding_v", "Q_RR", "Q_Rk", "Q_Rv", "Q_kk", "Q_kv", "Q_vv", "P_aa", "P_ab", "P_ac", "P_bb", "P_bc", "P_cc", "mu_hat", "touch", "contact", "target", )
 
 
 class _TorqueState:
@@ -704,6 +708,11 @@ class _TorqueState:
     - ``ratio_a``: a of (T3) over a(mu_0): the motor-side reaction torque per clutch torque [1]
     - ``ratio_b``: b of (T3) over a(mu_0): the gear's load-dependent friction per clutch torque [1]
     - ``ratio_c``: c of (T3) over torque_scale: the Coulomb friction torque on the motor shaft [1]
+    - ``friction_c``: c_0 of (T7) over torque_scale: the Coulomb friction torque at no load [1]
+    - ``friction_d``: d of (T7) over torque_scale: the mean of the +/- Coulomb levels of (2) [1]
+    - ``F_cc``: covariance of the scaled (c_0, d) of the (T7) fit [1]
+    - ``F_cd``: covariance of the (T7) fit [1]
+    - ``F_dd``: covariance of the (T7) fit [1]
     - ``i_f``: motor current through the (T1) low-pass (T6) [A]
     - ``u_f``: the commanded voltage through the (T1) low-pass (T6) [V]
     - ``winding_R``: R of (T6) over the file's R_m: the winding's resistance (its temperature) [1]
@@ -723,6 +732,7 @@ class _TorqueState:
     - ``P_cc``: covariance of the (T3) fit [1]
     - ``mu_hat``: mu_T = mu(a) of (T2)-(T3): the friction coefficient from the torque ratio [1]
     - ``touch``: touch-point correction of (T4), motor angle [rad]
+    - ``contact``: 1 once the pack has carried a quarter of the request in this ENGAGE (T4) [1]
     - ``target``: the last target angle (T5), from the open position [rad]
     - ``started``: False until the first finite sample
     - ``rejected``: samples refused since construction
@@ -740,6 +750,8 @@ class _TorqueState:
         self.Q_RR = np.full(shape, params.Q_R_0)
         self.Q_kk = np.full(shape, params.Q_k_0)
         self.Q_vv = np.full(shape, params.Q_v_0)
+        self.F_cc = np.full(shape, params.P_c_0)
+        self.F_dd = np.full(shape, params.F_d_0)
         self.mu_hat = np.full(shape, params.mu_0)
         self.target = np.full(shape, params.theta_m_contact)
         self.input_inertia = np.full(shape, float(input_inertia))
@@ -877,10 +889,28 @@ class TorqueLayer:
             k_t_hat = params.k_t*winding_k_new
             tau_m_f_new = i_f_new*k_t_hat
 
+            # the friction levels at no load before ENGAGE: the offset d of the +/- Coulomb levels, eq. (2), (T7)
+            friction_gate = (1 - engage)*np.where(np.less(params.omega_motion, abs(omega_f_new)), 1, 0)
+            friction_innovation = -s_f_new*st.friction_c - st.friction_d + tau_m_f_new/params.torque_scale
+            friction_denominator = params.forgetting + s_f_new*st.F_cd + s_f_new*(s_f_new*st.F_cc + st.F_cd) + st.F_dd
+            friction_c_new = st.friction_c + friction_gate*friction_innovation*(s_f_new*st.F_cc + st.F_cd)/friction_denominator
+            friction_d_new = st.friction_d + friction_gate*friction_innovation*(s_f_new*st.F_cd + st.F_dd)/friction_denominator
+            F_cc_raw_t0 = s_f_new*st.F_cc
+            F_cc_raw_t1 = (F_cc_raw_t0 + st.F_cd)/friction_denominator
+            F_cc_raw = (-F_cc_raw_t0*F_cc_raw_t1 - F_cc_raw_t1*st.F_cd + st.F_cc)/params.forgetting
+            F_dd_raw_t0 = s_f_new*st.F_cd
+            F_dd_raw_t1 = (F_dd_raw_t0 + st.F_dd)/friction_denominator
+            F_dd_raw = (-F_dd_raw_t0*F_dd_raw_t1 - F_dd_raw_t1*st.F_dd + st.F_dd)/params.forgetting
+            friction_P_scale = np.fmin(np.fmin(1, params.F_d_0/np.fmax(F_dd_raw, (1/1000000000000)*params.F_d_0)), params.P_c_0/np.fmax(F_cc_raw, (1/1000000000000)*params.P_c_0))
+            F_cc_new = friction_gate*(F_cc_raw*friction_P_scale - st.F_cc) + st.F_cc
+            F_cd_new_t0 = (s_f_new*st.F_cc + st.F_cd)/friction_denominator
+            F_cd_new = friction_gate*(-st.F_cd + friction_P_scale*(-F_cd_new_t0*s_f_new*st.F_cd - F_cd_new_t0*st.F_dd + st.F_cd)/params.forgetting) + st.F_cd
+            F_dd_new = friction_gate*(F_dd_raw*friction_P_scale - st.F_dd) + st.F_dd
+
             # recursive least squares of the torque ratio, mu from the ratio, eq. (T2), (T3)
             rls_innovation_t0 = params.torque_scale**(-1.0)
             rls_innovation_t1 = T_c_hat_new*params.ratio_0*rls_innovation_t0
-            rls_innovation = rls_innovation_t0*tau_m_f_new - rls_innovation_t1*s_f_new*st.ratio_b - rls_innovation_t1*st.ratio_a*(params.gear_asymmetry*abs(s_f_new) + 1) - s_f_new*st.ratio_c
+            rls_innovation = -friction_d_new + rls_innovation_t0*tau_m_f_new - rls_innovation_t1*s_f_new*st.ratio_b - rls_innovation_t1*st.ratio_a*(params.gear_asymmetry*abs(s_f_new) + 1) - s_f_new*st.ratio_c
             rls_denominator_t0 = s_f_new*st.P_bc
             rls_denominator_t1 = T_c_hat_new*params.ratio_0/params.torque_scale
             rls_denominator_t2 = rls_denominator_t1*(params.gear_asymmetry*abs(s_f_new) + 1)
@@ -934,13 +964,14 @@ class TorqueLayer:
             mu_T = np.fmin(np.fmin(params.mu_max, params.mu_T_step + st.mu_hat), np.fmax(np.fmax(params.mu_min, mu_ratio), -params.mu_T_step + st.mu_hat))
 
             # touch-point correction and the target motor angle, eq. (T4), (T5)
-            touch_new = np.fmin(params.touch_max, np.fmax(-params.touch_max, -params.N_g*params.T_s*slipping*params.touch_rate*(-T_c_hat_new + T_d)*(params.R_c*params.beta*params.k_p*mu_T - params.beta**2*params.k_p - params.k_a)*np.where(np.greater(T_d, 0), 1, 0)/(params.R_c*params.beta*params.k_a*params.k_p*mu_T) + st.touch))
+            contact_new = engage*np.fmax(st.contact, np.where(np.less_equal(T_d, 4*T_c_hat_new), 1, 0))
+            touch_new = np.fmin(params.touch_max, np.fmax(-params.touch_max, -params.N_g*params.T_s*slipping*params.touch_rate*(-T_c_hat_new + T_d)*((1 - contact_new)*(params.touch_search - 1) + 1)*(params.R_c*params.beta*params.k_p*mu_T - params.beta**2*params.k_p - params.k_a)*np.where(np.greater(T_d, 0), 1, 0)/(params.R_c*params.beta*params.k_a*params.k_p*mu_T) + st.touch))
             T_asked = np.fmax(T_d, engage*params.lockup_margin*np.where(np.greater_equal(params.slip_min, 10*abs(omega_c - omega_in)), 1, 0)*abs(T_c_hat_new))
             theta_target_t0 = np.fmax(0, T_asked)
             theta_target_t1 = 1/(params.R_c*mu_T)
             theta_target = -params.N_g*(-params.beta**2*params.k_p*theta_target_t0*theta_target_t1 + params.beta*params.k_p*theta_target_t0 - params.gap*params.k_a*params.k_p - params.k_a*theta_target_t0*theta_target_t1)/(params.beta*params.k_a*params.k_p) + touch_new
             good = finite
-            for value in (theta_m, omega_in, T_src, T_c_hat_new, s_f_new, omega_f_new, i_f_new, u_f_new, ratio_a_new, ratio_b_new, ratio_c_new, P_aa_new, P_ab_new, P_ac_new, P_bb_new, P_bc_new, P_cc_new, winding_R_new, winding_k_new, winding_v_new, Q_RR_new, Q_Rk_new, Q_Rv_new, Q_kk_new, Q_kv_new, Q_vv_new, mu_T, touch_new, theta_target, ):
+            for value in (theta_m, omega_in, T_src, T_c_hat_new, s_f_new, omega_f_new, i_f_new, u_f_new, ratio_a_new, ratio_b_new, ratio_c_new, P_aa_new, P_ab_new, P_ac_new, P_bb_new, P_bc_new, P_cc_new, winding_R_new, winding_k_new, winding_v_new, Q_RR_new, Q_Rk_new, Q_Rv_new, Q_kk_new, Q_kv_new, Q_vv_new, friction_c_new, friction_d_new, F_cc_new, F_cd_new, F_dd_new, mu_T, touch_new, contact_new, theta_target, ):
                 good = good & np.isfinite(value)
         st.theta_prev = np.where(good, theta_m, st.theta_prev)
         st.omega_in_prev = np.where(good, omega_in, st.omega_in_prev)
@@ -968,8 +999,14 @@ class TorqueLayer:
         st.Q_kk = np.where(good, Q_kk_new, st.Q_kk)
         st.Q_kv = np.where(good, Q_kv_new, st.Q_kv)
         st.Q_vv = np.where(good, Q_vv_new, st.Q_vv)
+        st.friction_c = np.where(good, friction_c_new, st.friction_c)
+        st.friction_d = np.where(good, friction_d_new, st.friction_d)
+        st.F_cc = np.where(good, F_cc_new, st.F_cc)
+        st.F_cd = np.where(good, F_cd_new, st.F_cd)
+        st.F_dd = np.where(good, F_dd_new, st.F_dd)
         st.mu_hat = np.where(good, mu_T, st.mu_hat)
         st.touch = np.where(good, touch_new, st.touch)
+        st.contact = np.where(good, contact_new, st.contact)
         st.target = np.where(good, theta_target, st.target)
         st.started = st.started | good
         st.rejected = np.where(good, st.rejected, np.minimum(st.rejected + 1, 65535))

@@ -27,11 +27,12 @@ def module(generated):
 
 
 def _rig_signals(p, mu: float, samples: int, gear_loss: tuple[float, float] | None = None, coulomb: float = 0.03,
-                 kiss_shift: float = 0.0, seed: int = 1) -> dict[str, np.ndarray]:
+                 kiss_shift: float = 0.0, seed: int = 1, offset: float = 0.0) -> dict[str, np.ndarray]:
     """A slipping clutch with a dithered force, as its sensors see it: the physics of this module's docstring,
     a motor that moves both ways, a gear that loses ``gear_loss`` = (driving, driven back) of the torque it carries
-    against the motion (default: the hardware file's efficiencies, 1 / eta_f - 1 and 1 - eta_b), Coulomb friction,
-    a noisy current."""
+    against the motion (default: the hardware file's efficiencies, 1 / eta_f - 1 and 1 - eta_b), Coulomb friction
+    ``coulomb`` + ``offset`` closing and ``coulomb`` - ``offset`` opening (the +/- levels of (2)), a noisy
+    current."""
     forward, back = (1 / p.eta_forward - 1, 1 - p.eta_back) if gear_loss is None else gear_loss
     rng = np.random.default_rng(seed)
     t = np.arange(samples) * p.T_s
@@ -41,17 +42,45 @@ def _rig_signals(p, mu: float, samples: int, gear_loss: tuple[float, float] | No
     speed = np.gradient(theta, p.T_s)
     direction = np.sign(speed)
     reaction = (p.beta - mu * p.R_c) * force / p.N_g  # N m on the motor shaft
-    motor_torque = reaction * (1 + np.where(direction > 0, forward, -back) * np.abs(direction)) + coulomb * direction
+    motor_torque = (reaction * (1 + np.where(direction > 0, forward, -back) * np.abs(direction))
+                    + coulomb * direction + offset * np.abs(direction))
     current = motor_torque / p.k_t
     voltage = p.R_m * current + p.L_m * np.gradient(current, p.T_s) + p.k_m * speed  # the armature (1a)
     omega_in = np.full(samples, 150.0)
     return {"theta_m": np.round(theta / p.encoder_resolution) * p.encoder_resolution, "omega_in": omega_in,
             "omega_c": np.full(samples, 60.0), "T_src": T_c.copy(),
             "i_m": current + 0.01 * rng.standard_normal(samples), "u_m": voltage, "T_d": T_c.copy(),
-            "engage": np.ones(samples, dtype=bool)}
+            "engage": np.ones(samples, dtype=bool), "current": current, "speed": speed}
 
 
 NAMES = ("theta_m", "omega_in", "omega_c", "T_src", "i_m", "u_m", "T_d", "engage")
+
+
+def _no_load_signals(p, samples: int, coulomb: float, offset: float, around: float,
+                     seed: int = 2) -> dict[str, np.ndarray]:
+    """Before ENGAGE, the pack open (no clutch torque): the motor dithered both ways around ``around`` at 4 Hz, its
+    torque the Coulomb level of the direction it moves, ``coulomb`` +- ``offset`` (closing / opening), a noisy
+    current."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(samples) * p.T_s
+    theta = around - 0.05 * p.theta_m_contact * np.sin(2 * np.pi * 4.0 * t)
+    speed = np.gradient(theta, p.T_s)
+    direction = np.sign(speed)
+    current = (coulomb * direction + offset * np.abs(direction)) / p.k_t
+    voltage = p.R_m * current + p.L_m * np.gradient(current, p.T_s) + p.k_m * speed  # the armature (1a)
+    zeros = np.zeros(samples)
+    return {"theta_m": np.round(theta / p.encoder_resolution) * p.encoder_resolution, "omega_in": zeros + 150.0,
+            "omega_c": zeros, "T_src": zeros, "i_m": current + 0.01 * rng.standard_normal(samples),
+            "u_m": voltage, "T_d": zeros, "engage": np.zeros(samples, dtype=bool), "current": current,
+            "speed": speed}
+
+
+def _joined(p, first: dict[str, np.ndarray], then: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """``first`` then ``then``, the voltage of (1a) over the joined current (its step at the join included)."""
+    joined = {name: np.concatenate([first[name], then[name]]) for name in first}
+    joined["u_m"] = (p.R_m * joined["current"] + p.L_m * np.gradient(joined["current"], p.T_s)
+                     + p.k_m * joined["speed"])
+    return joined
 
 
 def _run(layer, signals: dict[str, np.ndarray]) -> np.ndarray:
@@ -85,6 +114,22 @@ def test_a_gear_other_than_the_file_s_biases_mu_by_its_asymmetry(module, mu: flo
     expected = mu * (1 - asymmetry / (1 + rho))
     assert layer.mu_hat == pytest.approx(expected, rel=0.01)
     assert abs(layer.mu_hat - mu) > 0.01 * mu
+
+
+@pytest.mark.parametrize("mu", [0.22, 0.43])
+def test_a_coulomb_level_higher_one_way_is_learnt_before_engage(module, mu: float) -> None:
+    """Coulomb friction 20 % higher closing than opening (0.03 N m +- 0.006, the +/- levels of (2)): after 1.5 s of
+    SLIP-READY's dither at no load (T7) mu_T ends within 1 % of the true mu and d within 5 % of 0.006 N m; engaged
+    from the start (the offset never seen apart from the clutch torque) it is more than 1 % off (the check can
+    fail: the offset taken for reaction torque)."""
+    p = module.DEFAULT_PARAMS
+    dithered, direct = module.TorqueLayer(J_IN), module.TorqueLayer(J_IN)
+    engagement = _rig_signals(p, mu, 4000, offset=0.006)
+    _run(dithered, _joined(p, _no_load_signals(p, 1500, 0.03, 0.006, engagement["theta_m"][0]), engagement))
+    _run(direct, engagement)
+    assert dithered.mu_hat == pytest.approx(mu, rel=0.01)
+    assert float(dithered.state.friction_d) * p.torque_scale == pytest.approx(0.006, rel=0.05)
+    assert abs(direct.mu_hat - mu) > 0.01 * mu
 
 
 def test_the_check_can_fail_a_wrong_ratio(module) -> None:

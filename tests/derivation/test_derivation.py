@@ -206,6 +206,7 @@ def test_derived_constants_by_hand(hardware_numbers: dict) -> None:
         "ratio_0": ratio["mu_0"], "torque_scale": scale, "P_a_0": (ratio["mu_min"] / ratio["mu_0"]) ** 2,
         "P_b_0": (ratio["mu_min"] / ratio["mu_0"]) ** 2 / 25,
         "P_c_0": 1 + (2 * (h["T_static_m"] + h["T_coulomb_a"] / h["N_g"]) / scale) ** 2,
+        "F_d_0": ((h["T_static_m"] + h["T_coulomb_a"] / h["N_g"]) / 2 / scale) ** 2,
         "mu_T_step": h["T_s"] * (h["mu_max"] - h["mu_min"]) / h["mu_memory"],
         "omega_motion": 4 * h["encoder_resolution"] / h["tau_torque"],
         # the mean of the forward loss 1/eta_f - 1 and the negated back loss -(1 - eta_b)

@@ -78,7 +78,7 @@ def test_gain_names_need_no_derivation() -> None:
     """The keys of [controller] (seca.hardware.fields.GAIN_FIELDS) need no derived builder: the store is never
     touched."""
     probe = ("from seca.hardware.fields import GAIN_FIELDS; from seca.derivation import cache; "
-             "assert len(GAIN_FIELDS) == 20; print(cache._store is None)")
+             "assert len(GAIN_FIELDS) == 21; print(cache._store is None)")
     environment = {**os.environ, "SECA_DERIVATION_CACHE": "off"}
     result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True,
                             env=environment)
