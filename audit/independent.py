@@ -229,3 +229,26 @@ def input_speed_after_a_sample() -> sp.Expr:
     ode = sp.Eq(inertia * speed(time).diff(time), source - clutch)
     solution = sp.dsolve(ode, speed(time), ics={speed(0): start}).rhs
     return sp.expand(solution.subs(time, s.T_s))
+
+
+@derived
+def armature_voltage() -> sp.Expr:
+    """u of the armature (1a), L_m di/dt + R_m i + k_m omega = u, solved for u, in the symbols i, di_dt, omega."""
+    current, slope, speed = real("i"), real("di_dt"), real("omega")
+    equation = fm.full_model().motor_electrical
+    moving = equation.subs({fm.i_m.diff(s.t): slope}).subs({fm.i_m: current,
+                                                                     fm.omega_m_t: speed})
+    (voltage,) = sp.solve(moving, s.u)
+    return sp.expand(voltage)
+
+
+def moving_motor_torque(closing: bool) -> sp.Expr:
+    """The motor torque of a motor moving against a slipping pack that carries T_c: the reaction a(mu) T_c of the
+    slow manifold of (10) through a gear that costs 1 / eta_forward of it driving the load (closing) and returns
+    eta_back of it driven back (opening), plus the Coulomb level of (2) in the direction of motion, c (1 + h)
+    closing and -c (1 - h) opening (their mean h c), in the symbols T_c, c, h."""
+    clutch, coulomb, hysteresis = real("T_c"), real("c"), real("h")
+    reaction = torque_ratio_from_layer() * clutch
+    if closing:
+        return reaction / s.eta_forward + coulomb * (1 + hysteresis)
+    return reaction * s.eta_back - coulomb * (1 - hysteresis)

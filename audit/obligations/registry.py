@@ -48,7 +48,12 @@ from seca.audit.obligations.theorem2 import (
     check_units_of_48,
     invariant_tau_q_star,
 )
-from seca.audit.obligations.torque import check_torque_observer, check_torque_ratio, check_torque_target
+from seca.audit.obligations.torque import (
+    check_torque_observer,
+    check_torque_ratio,
+    check_torque_regressions,
+    check_torque_target,
+)
 from seca.audit.obligations.units import (
     _pint_value,
     _quantity,
@@ -181,6 +186,12 @@ OBLIGATIONS: tuple[Obligation, ...] = (
         "the target angle holds T_d; the touch step divides by dT_c/dtheta_m", check_torque_target,
         ("the generated target and touch stages", "T_c on the slow manifold of (10) from the contact point"),
         ((torque.torque_stages,), (independent.clutch_torque_on_layer,))),
+    _ob("torque.regressions", "(T3), (T6), (T7), (1a), (1b), (2), (10)", "identity",
+        "each fit's regression is exact at the truth on a motor of the model", check_torque_regressions,
+        ("the generated innovations of the ratio, winding and no-load fits",
+         "the reaction of (10) through the gear of (1b), the Coulomb levels of (2), the armature (1a) solved for u"),
+        ((torque.torque_stages,), (independent.moving_motor_torque, independent.armature_voltage)), hardware=True,
+        status="evidenced"),
     _ob("units.exports", "(14)-(44)", "units", "generated relations are dimensionally consistent",
         check_units_of_exports, ("the derived relations", "pint on the hardware units"),
         ((reduction.xi, reduction.reaction_stiffness), (_quantity,))),
@@ -225,6 +236,10 @@ NOT_PROVED += (
      "varies; a gear whose asymmetry differs from the file's efficiencies biases a by the difference; evidence: "
      "tests/codegen/test_torque_layer.py (the file's gear, a symmetric 10 % one, a worn kiss point) and the "
      "engagement runs on the driveline"),
+    ("the no-load friction fit (T7): that d converges, and that the pack is open before ENGAGE",
+     "its regression is (2)'s (torque.regressions); d is identifiable only when the motor moves both ways before "
+     "ENGAGE (SLIP-READY's dither), and the fit takes the clutch torque for 0 there; evidence: tests/codegen/"
+     "test_torque_layer.py (0.03 N m +- 20 %: d within 5 %, mu_T within 1 %) and the engagement runs"),
     ("the touch-point loop (T4) with the position loop and the reference filter inside it",
      "no stability proof of the cascade; evidence: the engagement runs (it rings at 6.25 1/s, hence the default "
      "1 / (20 tau_torque), a gain margin of 2) and the touch test on a progressive pack"),

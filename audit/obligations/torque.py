@@ -1,6 +1,7 @@
-"""The torque layer (T1)-(T5) as generated: the clutch-torque observer against the input shaft's momentum (D1),
-mu from the torque ratio against the ratio derived from (10), and the touch-point gain and the target angle
-against the clutch torque on the plate's slow manifold (6), (9), (10).
+"""The torque layer (T1)-(T7) as generated: the clutch-torque observer against the input shaft's momentum (D1),
+mu from the torque ratio against the ratio derived from (10), the touch-point gain and the target angle against
+the clutch torque on the plate's slow manifold (6), (9), (10), and the fits' regressions against a motor of the
+model ((1a), (1b), (2), (10)).
 """
 
 from __future__ import annotations
@@ -100,3 +101,79 @@ def _asked_torque(asked: sp.Expr, ctx: AuditContext) -> tuple[bool, str]:
             worst = max(worst, abs(value - expected) / max(abs(expected), 1.0))
     ok = worst <= 1e-12
     return ok, f"torque asked for (locked: max(T_d, {margin:g} |T_c|), slipping: T_d) within {worst:.1e} (need 1e-12)"
+
+
+def _at(ctx: AuditContext, expression: sp.Expr, extra: dict[str, float]) -> float:
+    """The expression at ``extra`` (locals, state fields, inputs by name), the torque layer's derived constants as
+    the premises print them and the hardware's values and gains, substituted as 30-digit floats."""
+    printed = {k[0]: k[1] for k in ctx.premises.torque_constants}
+    names = {str(symbol): symbol for symbol in expression.free_symbols}
+    values = {name: extra[name] if name in extra else ctx.number(printed[name]) if name in printed
+              else ctx.values[name] for name in names}
+    return float(expression.xreplace({names[n]: sp.Float(value, 30) for n, value in values.items()}).evalf(30))
+
+
+def _ratio_residual(ctx: AuditContext, innovation: sp.Expr, mu: float, clutch: float, closing: bool) -> float:
+    """(T3)'s innovation on a motor of the model (route B, :func:`independent.moving_motor_torque`: the reaction
+    through the gear of (1b), (2)'s Coulomb levels c (1 +- h)) with (T7)'s offset d = h c and the fit at the truth,
+    a = a(mu), b = a (1 / eta_f - eta_b) / 2, c; over the motor torque."""
+    scale, reference = (ctx.number(_constant(ctx, name)) for name in ("torque_scale", "ratio_0"))
+    coulomb, hysteresis = 3 * scale, 0.2
+    ratio = ctx.number(independent.torque_ratio_from_layer().subs(s.mu, mu))
+    motor = ctx.number(independent.moving_motor_torque(closing).subs(
+        {sp.Symbol(n, real=True): value for n, value in (("T_c", clutch), ("c", coulomb), ("h", hysteresis))}
+        | {s.mu: mu}))
+    gear = 1 / ctx.values["eta_forward"] - ctx.values["eta_back"]
+    truth = {"state_ratio_a": ratio / reference, "state_ratio_b": ratio * gear / 2 / reference,
+             "state_ratio_c": coulomb / scale, "friction_d_new": hysteresis * coulomb / scale,
+             "tau_m_f_new": motor, "s_f_new": 1.0 if closing else -1.0, "T_c_hat_new": clutch}
+    return _at(ctx, innovation, truth) * scale / abs(motor)
+
+
+def _no_load_residual(ctx: AuditContext, innovation: sp.Expr, closing: bool) -> float:
+    """(T7)'s innovation at no load (T_c = 0 in route B's motor torque: (2)'s Coulomb level of the direction of
+    motion alone), the fit at c and d = h c; over the motor torque."""
+    scale = ctx.number(_constant(ctx, "torque_scale"))
+    coulomb, hysteresis = 3 * scale, 0.2
+    motor = ctx.number(independent.moving_motor_torque(closing).subs(
+        {sp.Symbol("T_c", real=True): 0, sp.Symbol("c", real=True): coulomb, sp.Symbol("h", real=True): hysteresis}))
+    truth = {"state_friction_c": coulomb / scale, "state_friction_d": hysteresis * coulomb / scale,
+             "tau_m_f_new": motor, "s_f_new": 1.0 if closing else -1.0}
+    return _at(ctx, innovation, truth) * scale / abs(motor)
+
+
+def _winding_residual(ctx: AuditContext, out: dict[str, sp.Expr], current: float, previous: float,
+                      speed: float) -> float:
+    """(T6)'s innovation on a winding that is not the file's (R = 1.3 R_m, k_e = 0.9 k_m, a 0.2 V bridge loss in
+    the current's direction i / max(|i|, current_small)): the voltage of (1a) (route B,
+    :func:`independent.armature_voltage`) with the current's derivative the backward difference over the sample,
+    the fit at those values; over the voltage."""
+    v = ctx.values
+    small = ctx.number(_constant(ctx, "current_small"))
+    loss = 0.2
+    armature = independent.armature_voltage().subs({s.R_m: 1.3 * v["R_m"], s.k_m: 0.9 * v["k_m"]})
+    voltage = ctx.number(armature.subs({sp.Symbol("i", real=True): current, sp.Symbol("omega", real=True): speed,
+                                        sp.Symbol("di_dt", real=True): (current - previous) / v["T_s"]}))
+    voltage += loss * current / max(abs(current), small)
+    known = {"u_f_new": voltage, "i_f_new": current, "state_i_f": previous, "omega_f_new": speed}
+    truth = {**known, "winding_y": _at(ctx, out["winding_y"], known), "state_winding_R": 1.3,
+             "state_winding_k": 0.9, "state_winding_v": loss / v["V_max"]}
+    return _at(ctx, out["winding_innovation"], truth) * v["V_max"] / abs(voltage)
+
+
+def check_torque_regressions(ctx: AuditContext) -> Verdict:
+    """(T3), (T6), (T7): each generated fit's innovation (route A) vanishes at the true parameters on a motor of
+    the model (route B: the reaction of (10) through the gear of (1b), the Coulomb levels of (2), the armature
+    (1a)), in both directions of motion, at three mu, two clutch torques and several currents; within 1e-12 of the
+    motor torque or the voltage (the constants and the truth enter as doubles: about 1e-16 when the regression is
+    exact, a wrong term is of order one). What it shows: the regressions are the model's; not that the fits
+    converge (the not-proved list)."""
+    out = _outputs(ctx)
+    ratio = max(abs(_ratio_residual(ctx, out["rls_innovation"], mu, clutch, closing))
+                for mu in (0.22, 0.3, 0.43) for clutch in (5.0, 50.0) for closing in (True, False))
+    no_load = max(abs(_no_load_residual(ctx, out["friction_innovation"], closing)) for closing in (True, False))
+    winding = max(abs(_winding_residual(ctx, out, current, previous, speed))
+                  for current, previous in ((2.0, 1.9), (-3.0, -2.5), (1e-4, 0.0)) for speed in (40.0, -5.0))
+    ok = max(ratio, no_load, winding) <= 1e-12
+    return Verdict(ok, f"innovation at the truth: (T3) {ratio:.1e}, (T7) {no_load:.1e}, (T6) {winding:.1e} of the "
+                   "motor torque or the voltage (need 1e-12)", "")

@@ -107,6 +107,8 @@ BREAKS: dict[str, tuple[str, Premises | None, dict[str, float]]] = {
         s.R_c, 2 * s.R_c)), {}),
     "torque.target": ("the target computed with mu_T = 1", _torque_stage_with(
         "theta_target", lambda e: e.subs(sp.Symbol("mu_T", real=True), 1)), {}),
+    "torque.regressions": ("the winding fit's back-EMF regressor with k_m doubled", _torque_stage_with(
+        "winding_innovation", lambda e: e.subs(s.k_m, 2 * s.k_m)), {}),
 }
 
 

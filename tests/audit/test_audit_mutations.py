@@ -134,6 +134,21 @@ MUTATIONS: dict[str, tuple[Callable[[Premises], Premises], dict[str, float], set
     "the touch step over twice the torque gain (T4)": (
         lambda p: with_torque_output(p, "touch_new", lambda e: e.subs(real("touch_rate"), real("touch_rate") / 2)),
         {}, {"torque.target"}),
+    "the touch step before first contact at touch_rate alone (T4)": (
+        lambda p: with_torque_output(p, "touch_new", lambda e: e.subs(real("touch_search"), 1)), {},
+        {"torque.target"}),
+    "(T3)'s current without (T7)'s friction offset": (
+        lambda p: with_torque_output(p, "rls_innovation", lambda e: e.subs(real("friction_d_new"), 0)), {},
+        {"torque.regressions"}),
+    "(T3)'s gear asymmetry of the wrong sign": (
+        lambda p: with_torque_output(p, "rls_innovation",
+                                     lambda e: e.subs(real("gear_asymmetry"), -real("gear_asymmetry"))), {},
+        {"torque.regressions"}),
+    "(T7) without its offset regressor": (
+        lambda p: with_torque_output(p, "friction_innovation", lambda e: e.subs(real("state_friction_d"), 0)), {},
+        {"torque.regressions"}),
+    "(T6) without the winding's inductance": (
+        lambda p: with_torque_output(p, "winding_y", lambda e: e.subs(s.L_m, 0)), {}, {"torque.regressions"}),
     "a locked pack asked for the request alone, no capacity margin (T5)": (
         lambda p: with_torque_output(p, "T_asked", lambda e: real("T_d")), {}, {"torque.target"}),
     "M below the worst-case friction bound": (lambda p: p, {"M_z": 0.02}, {"theorem1.switching_gain"}),
