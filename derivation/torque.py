@@ -21,10 +21,10 @@ pack / kiss point), so a kiss-point wear moves mu_hat instead of the force. The 
 - (T4) the touch-point correction: an integral of the clutch-torque error, scaled by the local torque gain
   mu R_c Phi(mu) (16), that shifts the motor angle by what the kiss point and the pack curve have moved; touch_search
   times faster until the pack first carries a quarter of the request in an ENGAGE (a gap to close, no torque yet);
-- (T7) the friction offset at no load: before ENGAGE (the pack open, T_c = 0, SLIP-READY's dither moving the motor
-  both ways) k_t i_m = c_0 s + d, the +/- Coulomb levels of (2) c_0 (1 + h) and -c_0 (1 - h) with their mean
-  d = h c_0, a constant torque in either direction of motion: in (T3), where the motor moves both ways while T_c
-  varies, d would trade off against a; held from ENGAGE on;
+- (T7) the friction offset at no load: before ENGAGE and short of the kiss point (the pack open, T_c = 0,
+  SLIP-READY's dither moving the motor both ways) k_t i_m = c_0 s + d, the +/- Coulomb levels of (2) c_0 (1 + h)
+  and -c_0 (1 - h) with their mean d = h c_0, a constant torque in either direction of motion: in (T3), where the
+  motor moves both ways while T_c varies, d would trade off against a; held from ENGAGE on;
 - (T5) the target: the motor angle of the force T_d / (mu_T R_c) through (4), (9), (12) with the free stroke
   (:mod:`.engagement`), plus the correction of (T4); once the pack is locked (slip within slip_min / 10) the
   torque asked for is at least lockup_margin |T_c| (the capacity kept above the torque the locked pack carries).
@@ -209,9 +209,9 @@ def torque_constants() -> tuple[tuple[str, sp.Expr, str, str, str], ...]:
         ("P_c_0", 1 + (2 * coulomb / scale)**2, "1", "(T3)",
          "initial P of c / torque_scale: 1 + (2 (T_static_m + T_coulomb_a / N_g) / torque_scale)^2"),
         ("F_d_0", (coulomb / (2 * scale))**2, "1", "(T7)",
-         "initial P of d / torque_scale: ((T_static_m + T_coulomb_a / N_g) / 2 / torque_scale)^2, a Coulomb level "
-         "up to half again as high one way as the other; a sixteenth of c_0's, so that a motion one way only "
-         "leaves d near 0"),
+         "initial P of d / torque_scale: ((T_static_m + T_coulomb_a / N_g) / 2 / torque_scale)^2, d up to half "
+         "the lumped static friction at one sigma; a sixteenth of c_0's, so that a motion one way only leaves d "
+         "near 0"),
         ("gear_asymmetry", (1 / s.eta_forward + s.eta_back - 2) / 2, "1", "(1b), (T3)",
          "g of (T3): half the difference of the gear's load-dependent loss driving (1 / eta_f - 1) and driven "
          "back (1 - eta_b); the reaction T_a / N_g costs the motor (1 + g + b s) T_a / N_g moving in direction s"),
@@ -304,9 +304,11 @@ def torque_stages() -> tuple[TorqueStage, ...]:
         ("k_t_hat", s.k_t * s.real("winding_k_new")),
         ("tau_m_f_new", s.real("k_t_hat") * i_f),
     )
-    # (T7) before ENGAGE, the pack open: the motor torque of a motor moving either way is c_0 s + d
+    # (T7) before ENGAGE, the pack open (the motor short of the kiss point as corrected by (T4): not a release of a
+    # loaded pack): the motor torque of a motor moving either way is c_0 s + d
+    open_pack = sp.Piecewise((1, theta_m < s.real("theta_m_contact") + torque_state("touch")), (0, True))
     no_load = (
-        ("friction_gate", (1 - engage) * sp.Piecewise((1, sp.Abs(omega_f) > motion), (0, True))),
+        ("friction_gate", (1 - engage) * open_pack * sp.Piecewise((1, sp.Abs(omega_f) > motion), (0, True))),
         *_rls(FRICTION_FIT, (s.real("s_f_new"), sp.Integer(1)), s.real("tau_m_f_new") / s.real("torque_scale"),
               s.real("friction_gate")),
     )

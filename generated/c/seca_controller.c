@@ -745,7 +745,7 @@ seca_real_t seca_torque_step(seca_torque_t *c, const seca_params_t *p, const sec
     const seca_real_t tau_m_f_new = i_f_new*k_t_hat;
 
     /* the friction levels at no load before ENGAGE: the offset d of the +/- Coulomb levels, eq. (2), (T7) */
-    const seca_real_t friction_gate = (1 - engage)*((p->omega_motion < fabs(omega_f_new)) ? (1) : (0));
+    const seca_real_t friction_gate = (1 - engage)*((p->omega_motion < fabs(omega_f_new)) ? (1) : (0))*((theta_m < c->touch + p->theta_m_contact) ? (1) : (0));
     const seca_real_t friction_innovation = -s_f_new*c->friction_c - c->friction_d + tau_m_f_new/p->torque_scale;
     const seca_real_t friction_denominator = p->forgetting + s_f_new*c->F_cd + s_f_new*(s_f_new*c->F_cc + c->F_cd) + c->F_dd;
     const seca_real_t friction_c_new = c->friction_c + friction_gate*friction_innovation*(s_f_new*c->F_cc + c->F_cd)/friction_denominator;

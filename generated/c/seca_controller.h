@@ -193,7 +193,7 @@ struct seca_params {
     seca_real_t P_a_0; /**< 1: initial P of a / a(mu_0): (a(mu_min) / a(mu_0))^2, the whole admissible range, (T3) [derived] */
     seca_real_t P_b_0; /**< 1: initial P of b / a(mu_0): a fifth of a's spread (a gear's load-dependent loss 1 / eta - 1 is at most 20 %), squared, (T3) [derived] */
     seca_real_t P_c_0; /**< 1: initial P of c / torque_scale: 1 + (2 (T_static_m + T_coulomb_a / N_g) / torque_scale)^2, (T3) [derived] */
-    seca_real_t F_d_0; /**< 1: initial P of d / torque_scale: ((T_static_m + T_coulomb_a / N_g) / 2 / torque_scale)^2, a Coulomb level up to half again as high one way as the other; a sixteenth of c_0's, so that a motion one way only leaves d near 0, (T7) [derived] */
+    seca_real_t F_d_0; /**< 1: initial P of d / torque_scale: ((T_static_m + T_coulomb_a / N_g) / 2 / torque_scale)^2, d up to half the lumped static friction at one sigma; a sixteenth of c_0's, so that a motion one way only leaves d near 0, (T7) [derived] */
     seca_real_t gear_asymmetry; /**< 1: g of (T3): half the difference of the gear's load-dependent loss driving (1 / eta_f - 1) and driven back (1 - eta_b); the reaction T_a / N_g costs the motor (1 + g + b s) T_a / N_g moving in direction s, (1b), (T3) [derived] */
     seca_real_t omega_motion; /**< rad/s: the motor moves (the fit runs) above this filtered speed: four encoder counts per observer time constant (the filtered speed of a motor at rest is 0: its count does not change), (T3) [derived] */
     seca_real_t mu_T_step; /**< 1: largest change of mu_T per sample: the admissible range over the fit's memory (the fit's transient, before the motor has moved both ways, does not reach the target), (T3) [derived] */

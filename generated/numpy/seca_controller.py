@@ -122,7 +122,7 @@ class Params:
     P_a_0: float  # 1: initial P of a / a(mu_0): (a(mu_min) / a(mu_0))^2, the whole admissible range, (T3) [derived]
     P_b_0: float  # 1: initial P of b / a(mu_0): a fifth of a's spread (a gear's load-dependent loss 1 / eta - 1 is at most 20 %), squared, (T3) [derived]
     P_c_0: float  # 1: initial P of c / torque_scale: 1 + (2 (T_static_m + T_coulomb_a / N_g) / torque_scale)^2, (T3) [derived]
-    F_d_0: float  # 1: initial P of d / torque_scale: ((T_static_m + T_coulomb_a / N_g) / 2 / torque_scale)^2, a Coulomb level up to half again as high one way as the other; a sixteenth of c_0's, so that a motion one way only leaves d near 0, (T7) [derived]
+    F_d_0: float  # 1: initial P of d / torque_scale: ((T_static_m + T_coulomb_a / N_g) / 2 / torque_scale)^2, d up to half the lumped static friction at one sigma; a sixteenth of c_0's, so that a motion one way only leaves d near 0, (T7) [derived]
     gear_asymmetry: float  # 1: g of (T3): half the difference of the gear's load-dependent loss driving (1 / eta_f - 1) and driven back (1 - eta_b); the reaction T_a / N_g costs the motor (1 + g + b s) T_a / N_g moving in direction s, (1b), (T3) [derived]
     omega_motion: float  # rad/s: the motor moves (the fit runs) above this filtered speed: four encoder counts per observer time constant (the filtered speed of a motor at rest is 0: its count does not change), (T3) [derived]
     mu_T_step: float  # 1: largest change of mu_T per sample: the admissible range over the fit's memory (the fit's transient, before the motor has moved both ways, does not reach the target), (T3) [derived]
@@ -890,7 +890,7 @@ class TorqueLayer:
             tau_m_f_new = i_f_new*k_t_hat
 
             # the friction levels at no load before ENGAGE: the offset d of the +/- Coulomb levels, eq. (2), (T7)
-            friction_gate = (1 - engage)*np.where(np.less(params.omega_motion, abs(omega_f_new)), 1, 0)
+            friction_gate = (1 - engage)*np.where(np.less(params.omega_motion, abs(omega_f_new)), 1, 0)*np.where(np.less(theta_m, st.touch + params.theta_m_contact), 1, 0)
             friction_innovation = -s_f_new*st.friction_c - st.friction_d + tau_m_f_new/params.torque_scale
             friction_denominator = params.forgetting + s_f_new*st.F_cd + s_f_new*(s_f_new*st.F_cc + st.F_cd) + st.F_dd
             friction_c_new = st.friction_c + friction_gate*friction_innovation*(s_f_new*st.F_cc + st.F_cd)/friction_denominator

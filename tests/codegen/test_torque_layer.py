@@ -56,14 +56,18 @@ def _rig_signals(p, mu: float, samples: int, gear_loss: tuple[float, float] | No
 NAMES = ("theta_m", "omega_in", "omega_c", "T_src", "i_m", "u_m", "T_d", "engage")
 
 
-def _no_load_signals(p, samples: int, coulomb: float, offset: float, around: float,
-                     seed: int = 2) -> dict[str, np.ndarray]:
-    """Before ENGAGE, the pack open (no clutch torque): the motor dithered both ways around ``around`` at 4 Hz, its
-    torque the Coulomb level of the direction it moves, ``coulomb`` +- ``offset`` (closing / opening), a noisy
-    current."""
+def _no_load_signals(p, samples: int, coulomb: float, offset: float, seed: int = 2,
+                     to: float | None = None) -> dict[str, np.ndarray]:
+    """Before ENGAGE, the pack open (no clutch torque): the motor dithered both ways around 0.85 of the kiss point
+    at 4 Hz (or, with ``to``, moved there smoothly from 0.85 of it), its torque the Coulomb level of the direction
+    it moves, ``coulomb`` +- ``offset`` (closing / opening), a noisy current."""
     rng = np.random.default_rng(seed)
     t = np.arange(samples) * p.T_s
-    theta = around - 0.05 * p.theta_m_contact * np.sin(2 * np.pi * 4.0 * t)
+    start = 0.85 * p.theta_m_contact
+    if to is None:
+        theta = start - 0.05 * p.theta_m_contact * np.sin(2 * np.pi * 4.0 * t)
+    else:
+        theta = start + (to - start) * (1 - np.cos(np.pi * t / t[-1])) / 2
     speed = np.gradient(theta, p.T_s)
     direction = np.sign(speed)
     current = (coulomb * direction + offset * np.abs(direction)) / p.k_t
@@ -119,17 +123,36 @@ def test_a_gear_other_than_the_file_s_biases_mu_by_its_asymmetry(module, mu: flo
 @pytest.mark.parametrize("mu", [0.22, 0.43])
 def test_a_coulomb_level_higher_one_way_is_learnt_before_engage(module, mu: float) -> None:
     """Coulomb friction 20 % higher closing than opening (0.03 N m +- 0.006, the +/- levels of (2)): after 1.5 s of
-    SLIP-READY's dither at no load (T7) mu_T ends within 1 % of the true mu and d within 5 % of 0.006 N m; engaged
-    from the start (the offset never seen apart from the clutch torque) it is more than 1 % off (the check can
-    fail: the offset taken for reaction torque)."""
+    SLIP-READY's dither at no load (T7) and ENGAGE's move to the kiss point, mu_T ends within 1 % of the true mu
+    and d within 5 % of 0.006 N m; engaged from the start (the offset never seen apart from the clutch torque) it
+    is more than 1 % off (the check can fail: the offset taken for reaction torque)."""
     p = module.DEFAULT_PARAMS
     dithered, direct = module.TorqueLayer(J_IN), module.TorqueLayer(J_IN)
     engagement = _rig_signals(p, mu, 4000, offset=0.006)
-    _run(dithered, _joined(p, _no_load_signals(p, 1500, 0.03, 0.006, engagement["theta_m"][0]), engagement))
+    approach = {**_no_load_signals(p, 300, 0.03, 0.006, to=float(engagement["theta_m"][0])),
+                "engage": np.ones(300, dtype=bool)}  # ENGAGE's first move, to the kiss point and past it
+    _run(dithered, _joined(p, _joined(p, _no_load_signals(p, 1500, 0.03, 0.006), approach), engagement))
     _run(direct, engagement)
     assert dithered.mu_hat == pytest.approx(mu, rel=0.01)
     assert float(dithered.state.friction_d) * p.torque_scale == pytest.approx(0.006, rel=0.05)
     assert abs(direct.mu_hat - mu) > 0.01 * mu
+
+
+def test_a_release_of_the_loaded_pack_is_not_taken_for_friction(module) -> None:
+    """Out of ENGAGE with the motor beyond the kiss point (a release: the pack still carries its force, the motor
+    backs off against the reaction) the no-load fit (T7) is held: d stays as it was, exactly; the same samples short
+    of the kiss point move it (the check can fail)."""
+    p = module.DEFAULT_PARAMS
+    layer = module.TorqueLayer(J_IN)
+    engagement = _rig_signals(p, 0.3, 2000)
+    _run(layer, engagement)
+    release = {**engagement, "engage": np.zeros(2000, dtype=bool)}
+    before = float(layer.state.friction_d)
+    _run(layer, release)
+    assert float(layer.state.friction_d) == before
+    short = {**release, "theta_m": release["theta_m"] - release["theta_m"].max()}
+    _run(layer, short)
+    assert float(layer.state.friction_d) != before
 
 
 def test_the_check_can_fail_a_wrong_ratio(module) -> None:
