@@ -200,7 +200,7 @@ def static_residuals(theta_a: sp.Expr, force: sp.Expr) -> tuple[sp.Expr, sp.Expr
     return force - s.k_p * s.beta * theta_a, s.beta * force - transmission - s.mu * s.R_c * force
 
 
-# --- the torque layer (T1)-(T5) --------------------------------------------------------------------------------
+# --- the torque layer (T1)-(T7) --------------------------------------------------------------------------------
 
 
 @derived
@@ -236,8 +236,7 @@ def armature_voltage() -> sp.Expr:
     """u of the armature (1a), L_m di/dt + R_m i + k_m omega = u, solved for u, in the symbols i, di_dt, omega."""
     current, slope, speed = real("i"), real("di_dt"), real("omega")
     equation = fm.full_model().motor_electrical
-    moving = equation.subs({fm.i_m.diff(s.t): slope}).subs({fm.i_m: current,
-                                                                     fm.omega_m_t: speed})
+    moving = equation.subs({fm.i_m.diff(s.t): slope}).subs({fm.i_m: current, fm.omega_m_t: speed})
     (voltage,) = sp.solve(moving, s.u)
     return sp.expand(voltage)
 

@@ -59,7 +59,7 @@ class Premises:
     dob_stage: dict[str, sp.Expr] = field(default_factory=lambda: {
         name: expression for stage in controller.discrete_stages() if stage.name in ("regressors", "dob")
         for name, expression in stage.outputs})
-    #: the torque layer (T1)-(T5) as generated: its stages, and its derived constants
+    #: the torque layer (T1)-(T7) as generated: its stages, and its derived constants
     torque_stages: tuple = field(default_factory=torque.torque_stages)
     torque_constants: tuple = field(default_factory=torque.torque_constants)
     #: c3, c4 of (55) in c1, c2, p (symbols of :func:`seca.audit.obligations.theorem2.theorem2_symbols`)

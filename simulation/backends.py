@@ -403,7 +403,7 @@ class Backend:
         return self.module.Controller(variant=variant)
 
     def torque_layer(self, input_inertia: float) -> object:
-        """The torque layer (T1)-(T5) for an input side of inertia J_in, as NumPy or C."""
+        """The torque layer (T1)-(T7) for an input side of inertia J_in, as NumPy or C."""
         if self.kind == "c":
             return CTorqueLayer(self.folder, input_inertia)
         return self.module.TorqueLayer(input_inertia)

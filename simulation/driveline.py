@@ -40,7 +40,7 @@ MIN_SPEED_RESOLUTION = 1e-6
 #: the largest rate x step of :func:`check_integration`
 MAX_STEP_PRODUCT = 0.5
 #: the engagement objectives: the paper's (the desired force through Phi(mu_hat) (16), mu_hat from r_hat) and the
-#: torque layer's (T1)-(T5) (the requested torque through mu_T, with the touch-point correction; a driveline only)
+#: torque layer's (T1)-(T7) (the requested torque through mu_T, with the touch-point correction; a driveline only)
 OBJECTIVES = ("paper", "torque")
 #: the scenario's ``[driveline]`` keys: (lowest, highest, default); inertias in kg m^2, stiffness N m/rad, damping
 #: N m s/rad, speeds rad/s, torques N m, load coefficients N m, N m s/rad, N m s^2/rad^2

@@ -593,7 +593,7 @@ seca_real_t seca_ctrl_step(seca_ctrl_t *c, const seca_params_t *p, seca_real_t t
 }
 
 /* ---------------------------------------------------------------------------------------------------------
- * The torque layer, printed from seca.derivation.torque.torque_stages(), eqs (T1)-(T5).
+ * The torque layer, printed from seca.derivation.torque.torque_stages(), eqs (T1)-(T7).
  * --------------------------------------------------------------------------------------------------------- */
 
 void seca_torque_init(seca_torque_t *c, const seca_params_t *p, seca_real_t input_inertia)

@@ -431,7 +431,7 @@ void seca_ctrl_clear_fault(seca_ctrl_t *c);
 seca_real_t seca_ctrl_mu_hat(const seca_ctrl_t *c);
 
 /* ---------------------------------------------------------------------------------------------------------
- * The torque layer (T1)-(T5): a requested clutch torque -> the target motor angle seca_ctrl_step tracks
+ * The torque layer (T1)-(T7): a requested clutch torque -> the target motor angle seca_ctrl_step tracks
  * (through the caller's reference filter), from the shaft speeds, the source torque estimate and the motor
  * current. Printed from seca.derivation.torque.torque_stages(); docs/controller.md, "The torque layer".
  * --------------------------------------------------------------------------------------------------------- */

@@ -689,7 +689,7 @@ class Controller:
 
 
 # ---------------------------------------------------------------------------------------------------------------
-# The torque layer, eqs (T1)-(T5): the same stages as the C seca_torque_step, printed from the same expressions.
+# The torque layer, eqs (T1)-(T7): the same stages as the C seca_torque_step, printed from the same expressions.
 # ---------------------------------------------------------------------------------------------------------------
 
 _TORQUE_FIELDS = ("input_inertia", "theta_prev", "omega_in_prev", "T_src_prev", "T_c_hat", "s_f", "omega_f", "ratio_a", "ratio_b", "ratio_c", "friction_c", "friction_d", "F_cc", "F_cd", "F_dd", "i_f", "u_f", "winding_R", "winding_k", "winding_v", "Q_RR", "Q_Rk", "Q_Rv", "Q_kk", "Q_kv", "Q_vv", "P_aa", "P_ab", "P_ac", "P_bb", "P_bc", "P_cc", "mu_hat", "touch", "contact", "target", )

@@ -3,7 +3,7 @@
 (:class:`~seca.simulation.batch.driveline.BatchDriveline`), the lining's mu(slip, T) heated by what each pack
 dissipated, the sensors of a production transmission controller (the shaft speeds quantized, the source torque
 estimate, the motor current with its offset and noise) and, for the ``torque`` objective, the generated torque
-layer (T1)-(T5) of every unit (``TorqueLayer(batch=N)``); the signals the clutch engineer's metrics read
+layer (T1)-(T7) of every unit (``TorqueLayer(batch=N)``); the signals the clutch engineer's metrics read
 (:func:`~seca.simulation.metrics.driveline_metrics`) logged per unit."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The generated torque layer (T1)-(T5) as a user calls it: against physics written here (the wedge's static
+"""The generated torque layer (T1)-(T7) as a user calls it: against physics written here (the wedge's static
 balance, the input shaft's momentum), C against NumPy sample for sample, and refusal of bad input.
 
 Route B of every check is typed in this file from the model, not imported from seca.derivation: the plate's
