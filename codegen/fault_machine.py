@@ -24,7 +24,6 @@ NumPy) around the printed conditions; the commit of a good sample and the order 
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 #: every enumeration of the safety layer, its members in the order of their values (0, 1, ...)
@@ -283,41 +282,18 @@ CONDITIONS: dict[str, Term | Condition] = {
     "track_speed": Binary("/", CHANGE, Param("T_s")),
     # the plausibility of motion: the count changed (by half a count or more); else a rest starts (its first
     # sample) or goes on; the held voltage is away from the one chosen at rest by more than v_frozen and the
-    # gear's friction band under the held load (hold_band_fraction of |u_anchor| + v_frozen), or it is the
-    # bridge's full voltage (saturated: a hold needs less, the largest target is short of the stall limit, and a
-    # motor at full voltage stays at rest only blocked or unseen, which the band can miss when the rest began near
-    # saturation), and for frozen_samples samples: a frozen or stuck encoder, or a stuck motor
+    # gear's friction band under the held load (hold_band_fraction of |u_anchor| + v_frozen), and for
+    # frozen_samples samples: a frozen encoder or a stuck motor
     "moved": Relation(">=", Abs(Binary("-", THETA_M, StateOf("theta_prev"))),
                       Binary("/", Param("encoder_resolution"), Literal("2", "2"))),
     "rest_starts": Relation("==", StateOf("still_count"), 0),
-    "away": AnyOf((
-        Relation(">=", Abs(StateOf("u_prev")), Param("V_max")),
-        Relation(">", Abs(Binary("-", StateOf("u_prev"), StateOf("u_anchor"))),
-                 Binary("+", Param("v_frozen"), Binary("*", Param("hold_band_fraction"),
-                                                       Binary("+", Abs(StateOf("u_anchor")), Param("v_frozen"))))))),
+    "away": Relation(">", Abs(Binary("-", StateOf("u_prev"), StateOf("u_anchor"))),
+                     Binary("+", Param("v_frozen"), Binary("*", Param("hold_band_fraction"),
+                                                           Binary("+", Abs(StateOf("u_anchor")), Param("v_frozen"))))),
     "frozen": Relation(">=", StateOf("frozen_count"), Param("frozen_samples")),
     # a good sample at or past a stroke limit
     "stroke": AnyOf((Relation(">=", THETA_M, Param("theta_m_max")), Relation("<=", THETA_M, Param("theta_m_min")))),
 }
-
-
-#: the conditions of the frozen rule (the plausibility of a good sample's motion), in the order it tests them
-FROZEN_RULE = ("moved", "rest_starts", "away", "frozen")
-
-
-def state_read(names: tuple[str, ...]) -> frozenset[str]:
-    """The controller-state fields the named conditions read (a backend commits the others before it runs them)."""
-    found: set[str] = set()
-    pending: list[object] = [CONDITIONS[name] for name in names]
-    while pending:
-        item = pending.pop()
-        if isinstance(item, StateOf):
-            found.add(item.name)
-        elif isinstance(item, tuple):
-            pending.extend(item)
-        elif dataclasses.is_dataclass(item):
-            pending.extend(getattr(item, f.name) for f in dataclasses.fields(item))
-    return frozenset(found)
 
 
 def fields_of(backend: str) -> dict[str, Field]:

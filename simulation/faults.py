@@ -15,7 +15,6 @@ from seca.simulation.plant import Plant
 #: the faults a scenario's ``[fault]`` table can inject (docs/controller.md, "Safety layer"): kind -> what it does
 FAULT_KINDS = {
     "frozen_encoder": "the measured angle stays at its value at `start`",
-    "stuck_encoder": "the measured angle is `magnitude` rad (a sensor stuck at a constant wrong value)",
     "lost_counts": "from `start` the encoder reports `counts` counts less (negative: more)",
     "stuck_motor": "the rotor is seized at `start` (angle held, speed 0; the current still flows)",
     "nan_burst": "the measured angle is NaN",
@@ -47,8 +46,6 @@ class FaultInjection:
         if self.kind == "frozen_encoder":
             self._held = measured if self._held is None else self._held
             return self._held
-        if self.kind == "stuck_encoder":
-            return self.magnitude
         if self.kind == "nan_burst":
             return float("nan")
         if self.kind == "spike_burst":

@@ -360,9 +360,8 @@ static seca_real_t seca_ctrl_reject(seca_ctrl_t *c, const seca_params_t *p, seca
 }
 
 /* Plausibility of a good sample's motion: returns 1 when the count has not changed for frozen_samples samples
- * while the held voltage was the bridge's full voltage or differed from the one chosen at rest, u_anchor, by more
- * than v_frozen + hold_band_fraction (|u_anchor| + v_frozen), the static band of a motor at rest under its load
- * (frozen or stuck encoder, stuck motor).
+ * while the held voltage differed from the one chosen at rest, u_anchor, by more than v_frozen + hold_band_fraction
+ * (|u_anchor| + v_frozen), the static band of a motor at rest under its load (frozen encoder, stuck motor).
  * Called before the commit: c->theta_prev, c->u_prev are the last sample's. A re-acquiring sample (restart)
  * starts a new rest. */
 static int seca_ctrl_frozen(seca_ctrl_t *c, const seca_params_t *p, seca_real_t theta_m, seca_real_t u, int restart)
@@ -374,7 +373,7 @@ static int seca_ctrl_frozen(seca_ctrl_t *c, const seca_params_t *p, seca_real_t 
     }
     if (c->still_count == 0U) {
         c->u_anchor = u; /* the first voltage chosen knowing the motor is at rest */
-    } else if (fabs(c->u_prev) >= p->V_max || fabs(c->u_prev - c->u_anchor) > (p->v_frozen + (p->hold_band_fraction * (fabs(c->u_anchor) + p->v_frozen)))) {
+    } else if (fabs(c->u_prev - c->u_anchor) > (p->v_frozen + (p->hold_band_fraction * (fabs(c->u_anchor) + p->v_frozen)))) {
         seca_ctrl_count(&c->frozen_count);
     } else {
         c->frozen_count = 0U;
@@ -529,6 +528,8 @@ static seca_real_t seca_ctrl_update(seca_ctrl_t *c, const seca_params_t *p, seca
         }
         return seca_ctrl_reject(c, p, SECA_REASON_STATE);
     }
+    const int frozen = seca_ctrl_frozen(c, p, theta_m, u, reacquired);
+    c->theta_prev = theta_m;
     c->omega_hat = omega_hat;
     c->r_hat = r_hat_new;
     c->mu_hat = mu_hat_new;
@@ -540,16 +541,13 @@ static seca_real_t seca_ctrl_update(seca_ctrl_t *c, const seca_params_t *p, seca
     c->g_f = g_f_new;
     c->theta_c_f = theta_c_f_new;
     c->s_omega_f = s_omega_f_new;
+    c->u_prev = u;
     c->u_prev2 = u_prev_held;
     c->u_path = u_path_new;
     c->theta_c_path = theta_c_path_new;
     c->v_prev = v_raw;
     c->s_omega_path = s_omega_path_new;
     c->z = z;
-    /* the frozen rule after the commit of what it does not read (fewer values live across it) */
-    const int frozen = seca_ctrl_frozen(c, p, theta_m, u, reacquired);
-    c->theta_prev = theta_m;
-    c->u_prev = u;
     c->fault_count = 0U;
     c->open_count = 0U;
     c->started = 1;

@@ -513,7 +513,7 @@ class Controller:
         still = good & ~moved
         first = still & (st.still_count == 0)
         counting = still & ~first
-        away = (np.abs(st.u_prev) >= params.V_max) | (np.abs(st.u_prev - st.u_anchor) > params.v_frozen + (params.hold_band_fraction * (np.abs(st.u_anchor) + params.v_frozen)))
+        away = np.abs(st.u_prev - st.u_anchor) > params.v_frozen + (params.hold_band_fraction * (np.abs(st.u_anchor) + params.v_frozen))
         st.u_anchor = np.where(first, u, st.u_anchor)
         st.frozen_count = np.where(moved, 0, np.where(counting, np.where(
             away, np.minimum(st.frozen_count + 1, _COUNTER_MAX), 0), st.frozen_count))

@@ -335,14 +335,6 @@ class Outcome:
         """The largest normal force from the fault on, above the largest target force, as a fraction of it."""
         return float((self.force[self.after].max() - self.target.max()) / self.target.max())
 
-    def latched_after(self) -> float | None:
-        """Seconds from the fault to the sample from which every report is the latched FROZEN one (None: never)."""
-        latched = np.array([report == (OPEN, HEALTH_FAULT, REASON_FROZEN) for report in self.reports])
-        if not latched[-1]:
-            return None
-        first = len(latched) - int(np.argmin(latched[::-1])) if not latched.all() else 0
-        return float(self.time[first] - self.start)
-
     def safe_after(self) -> float | None:
         """Seconds from the fault to the first sample of the safe state (None: never)."""
         hits = np.flatnonzero(self.after & (self.voltage == -self.params.v_open))
@@ -405,31 +397,6 @@ def test_faults_that_reach_the_safe_state(module, fault, latched) -> None:
     assert outcome.force_excess() <= FORCE_MARGIN
     final = outcome.reports[-1]
     assert final == (OPEN, HEALTH_FAULT, REASON_FROZEN) if latched else final[1] != HEALTH_FAULT
-
-
-@pytest.mark.parametrize("hardware", ["seca_reference.toml", "seca_compact.toml", "seca_heavy_duty.toml"])
-@pytest.mark.parametrize("where", [0.0, 1.0])
-def test_an_encoder_stuck_at_a_wrong_value_latches_the_safe_state(generated, hardware, where) -> None:
-    """The encoder stuck at 0 (the open position) or at theta_md_max from 3.0 s in ENGAGE: the jump rule holds,
-    the constant value is re-acquired as a track, the controller then drives the bridge to its full voltage against
-    an angle that does not move, and the frozen rule latches (a motor at full voltage stays at rest only blocked
-    or unseen) within SAFE_WITHIN for good, the force within FORCE_MARGIN of the largest target, on the three
-    files. Before the full-voltage clause the stuck-at-0 unit closed on the solid pack (3.9 times the largest
-    target on the reference) reporting OK, and the one stuck at theta_md_max held -12 V at the open stop."""
-    module = support.load_module(generated(hardware) / "numpy" / "seca_controller.py", f"stuck_{hardware[:-5]}")
-    outcome = engage_with(module, {"kind": "stuck_encoder", "magnitude": where * module.DEFAULT_PARAMS.theta_md_max})
-    latched = outcome.latched_after()
-    assert latched is not None and latched <= SAFE_WITHIN
-    assert outcome.force_excess() <= FORCE_MARGIN
-    print(f"{hardware} stuck at {where} theta_md_max: latched after {1e3 * latched:.1f} ms")
-
-
-def test_without_the_frozen_rule_a_stuck_encoder_closes_the_pack(module) -> None:
-    """The stuck-at-0 encoder with the frozen rule disabled (frozen_samples = 65535): the force passes twice the
-    largest target (the test above can fail)."""
-    outcome = engage_with(module, {"kind": "stuck_encoder", "magnitude": 0.0}, frozen_samples=0xFFFF)
-    assert outcome.latched_after() is None
-    assert outcome.force_excess() > 1.0
 
 
 @pytest.mark.parametrize("counts", [200, -3000])

@@ -98,27 +98,19 @@ def samples_of_implausible_first_sample(params: object, count: int) -> list[tupl
 
 def samples_of_long_fault(params: object, good: int, fault: int, after: int) -> list[tuple[float, ...]]:
     """Tracking at rest, a long sensor fault (NaN), then the angle reappears moved by twice what the jump rule
-    allows after the fault (2 (fault + 1) jump_max) and stays there (beyond the stroke: the controller then drives
-    the bridge's full voltage towards it, and an angle that does not move latches the frozen rule after
-    frozen_samples samples, :func:`expected_status`)."""
+    allows after the fault (2 (fault + 1) jump_max) and stays there."""
     start = 1.2 * params.theta_m_contact
     moved = start + 2 * (fault + 1) * params.jump_max
     return ([(start, start, 0.0, 0.0)] * good + [(math.nan, start, 0.0, 0.0)] * fault
             + [(moved, moved, 0.0, 0.0)] * after)
 
 
-def expected_status(params: object, reacquire_at: int, first_rejected: int, count: int,
-                    still_at_full_voltage: bool = False) -> list[int]:
-    """OK until the first rejected sample, HOLDING for fault_hold_samples, OPEN, REACQUIRED, then OK; with
-    ``still_at_full_voltage`` (an angle that stays put while the controller drives the bridge's full voltage) OPEN
-    again, latched, from the frozen_samples-th sample after the re-acquisition."""
+def expected_status(params: object, reacquire_at: int, first_rejected: int, count: int) -> list[int]:
+    """OK until the first rejected sample, HOLDING for fault_hold_samples, OPEN, REACQUIRED, then OK."""
     hold = int(params.fault_hold_samples)
-    latch_at = reacquire_at + 1 + int(params.frozen_samples) if still_at_full_voltage else count
     statuses = []
     for index in range(count):
-        if index >= latch_at:
-            statuses.append(OPEN)
-        elif index < first_rejected or index > reacquire_at:
+        if index < first_rejected or index > reacquire_at:
             statuses.append(OK)
         elif index == reacquire_at:
             statuses.append(REACQUIRED)
@@ -167,7 +159,7 @@ def test_numpy_recovers_after_a_long_fault_and_a_large_move(numpy_module) -> Non
         statuses.append(int(ctrl.status))
     # the NaNs are rejected (HOLDING then OPEN), the moved samples are jumps: the track completes after n of them
     reacquire_at = 100 + 200 + n - 1
-    assert statuses == expected_status(params, reacquire_at, 100, len(rows), still_at_full_voltage=True)
+    assert statuses == expected_status(params, reacquire_at, 100, len(rows))
     assert float(ctrl.state.theta_prev) == rows[-1][0]
     # the adapted estimates are kept through the re-acquisition (they move only by the adaptation of later steps)
     for name, value in kept.items():
@@ -278,8 +270,7 @@ def test_c_equals_numpy_through_recovery_after_a_long_fault(c_controller, numpy_
     c_ctrl.set_mode(2)
     py_ctrl.set_mode(2)
     statuses = run_both(c_ctrl, py_ctrl, rows, c_controller.precision)
-    assert statuses == expected_status(params, 100 + 200 + int(params.reacquire_samples) - 1, 100, len(rows),
-                                       still_at_full_voltage=True)
+    assert statuses == expected_status(params, 100 + 200 + int(params.reacquire_samples) - 1, 100, len(rows))
     assert c_ctrl.state.reacquired_count == 1
 
 

@@ -180,5 +180,4 @@ def printed(precision: str) -> dict[str, Any]:
         "enumerations": {name: enumeration(name) for name in machine.CODES},
         "counter_max": f"0x{machine.COUNTER_MAX:X}U",
         "conditions": {name: term(item, precision) for name, item in machine.CONDITIONS.items()},
-        "frozen_reads": sorted(machine.state_read(machine.FROZEN_RULE)),
     }
