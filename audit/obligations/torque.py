@@ -18,8 +18,13 @@ def _outputs(ctx: AuditContext) -> dict[str, sp.Expr]:
     return {name: expression for stage in ctx.premises.torque_stages for name, expression in stage.outputs}
 
 
+def _printed(ctx: AuditContext) -> dict[str, sp.Expr]:
+    """The torque layer's derived constants as the premises print them, by name."""
+    return {k[0]: k[1] for k in ctx.premises.torque_constants}
+
+
 def _constant(ctx: AuditContext, name: str) -> sp.Expr:
-    return dict((k[0], k[1]) for k in ctx.premises.torque_constants)[name]
+    return _printed(ctx)[name]
 
 
 def _state(name: str) -> sp.Symbol:
@@ -106,11 +111,23 @@ def _asked_torque(asked: sp.Expr, ctx: AuditContext) -> tuple[bool, str]:
 def _at(ctx: AuditContext, expression: sp.Expr, extra: dict[str, float]) -> float:
     """The expression at ``extra`` (locals, state fields, inputs by name), the torque layer's derived constants as
     the premises print them and the hardware's values and gains, substituted as 30-digit floats."""
-    printed = {k[0]: k[1] for k in ctx.premises.torque_constants}
+    printed = _printed(ctx)
     names = {str(symbol): symbol for symbol in expression.free_symbols}
     values = {name: extra[name] if name in extra else ctx.number(printed[name]) if name in printed
               else ctx.values[name] for name in names}
     return float(expression.xreplace({names[n]: sp.Float(value, 30) for n, value in values.items()}).evalf(30))
+
+
+#: route B's friction: a Coulomb level of 3 torque_scale, 20 % higher closing than opening (2)
+COULOMB_SCALES, HYSTERESIS = 3.0, 0.2
+
+
+def _model_motor_torque(ctx: AuditContext, closing: bool, clutch: float, mu: float) -> float:
+    """Route B's motor torque (:func:`independent.moving_motor_torque`) on this hardware with route B's friction."""
+    coulomb = COULOMB_SCALES * ctx.number(_constant(ctx, "torque_scale"))
+    values = {"T_c": clutch, "c": coulomb, "h": HYSTERESIS}
+    return ctx.number(independent.moving_motor_torque(closing).subs(
+        {sp.Symbol(n, real=True): value for n, value in values.items()} | {s.mu: mu}))
 
 
 def _ratio_residual(ctx: AuditContext, innovation: sp.Expr, mu: float, clutch: float, closing: bool) -> float:
@@ -118,14 +135,12 @@ def _ratio_residual(ctx: AuditContext, innovation: sp.Expr, mu: float, clutch: f
     through the gear of (1b), (2)'s Coulomb levels c (1 +- h)) with (T7)'s offset d = h c and the fit at the truth,
     a = a(mu), b = a (1 / eta_f - eta_b) / 2, c; over the motor torque."""
     scale, reference = (ctx.number(_constant(ctx, name)) for name in ("torque_scale", "ratio_0"))
-    coulomb, hysteresis = 3 * scale, 0.2
+    coulomb = COULOMB_SCALES * scale
     ratio = ctx.number(independent.torque_ratio_from_layer().subs(s.mu, mu))
-    motor = ctx.number(independent.moving_motor_torque(closing).subs(
-        {sp.Symbol(n, real=True): value for n, value in (("T_c", clutch), ("c", coulomb), ("h", hysteresis))}
-        | {s.mu: mu}))
+    motor = _model_motor_torque(ctx, closing, clutch, mu)
     gear = 1 / ctx.values["eta_forward"] - ctx.values["eta_back"]
     truth = {"state_ratio_a": ratio / reference, "state_ratio_b": ratio * gear / 2 / reference,
-             "state_ratio_c": coulomb / scale, "friction_d_new": hysteresis * coulomb / scale,
+             "state_ratio_c": coulomb / scale, "friction_d_new": HYSTERESIS * coulomb / scale,
              "tau_m_f_new": motor, "s_f_new": 1.0 if closing else -1.0, "T_c_hat_new": clutch}
     return _at(ctx, innovation, truth) * scale / abs(motor)
 
@@ -134,10 +149,9 @@ def _no_load_residual(ctx: AuditContext, innovation: sp.Expr, closing: bool) -> 
     """(T7)'s innovation at no load (T_c = 0 in route B's motor torque: (2)'s Coulomb level of the direction of
     motion alone), the fit at c and d = h c; over the motor torque."""
     scale = ctx.number(_constant(ctx, "torque_scale"))
-    coulomb, hysteresis = 3 * scale, 0.2
-    motor = ctx.number(independent.moving_motor_torque(closing).subs(
-        {sp.Symbol("T_c", real=True): 0, sp.Symbol("c", real=True): coulomb, sp.Symbol("h", real=True): hysteresis}))
-    truth = {"state_friction_c": coulomb / scale, "state_friction_d": hysteresis * coulomb / scale,
+    coulomb = COULOMB_SCALES * scale
+    motor = _model_motor_torque(ctx, closing, 0.0, 0.3)  # no clutch torque: mu does not enter
+    truth = {"state_friction_c": coulomb / scale, "state_friction_d": HYSTERESIS * coulomb / scale,
              "tau_m_f_new": motor, "s_f_new": 1.0 if closing else -1.0}
     return _at(ctx, innovation, truth) * scale / abs(motor)
 

@@ -26,6 +26,13 @@ def module(generated):
     return support.load_module(generated(HARDWARE) / "numpy" / "seca_controller.py", "seca_torque_under_test")
 
 
+def _armature(p, current: np.ndarray, speed: np.ndarray, resistance: float | None = None,
+              back_emf: float | None = None) -> np.ndarray:
+    """The voltage of the armature (1a), u = R i + L di/dt + k_e omega (the file's R_m, k_m unless given)."""
+    return ((p.R_m if resistance is None else resistance) * current + p.L_m * np.gradient(current, p.T_s)
+            + (p.k_m if back_emf is None else back_emf) * speed)
+
+
 def _rig_signals(p, mu: float, samples: int, gear_loss: tuple[float, float] | None = None, coulomb: float = 0.03,
                  kiss_shift: float = 0.0, seed: int = 1, offset: float = 0.0) -> dict[str, np.ndarray]:
     """A slipping clutch with a dithered force, as its sensors see it: the physics of this module's docstring,
@@ -45,7 +52,7 @@ def _rig_signals(p, mu: float, samples: int, gear_loss: tuple[float, float] | No
     motor_torque = (reaction * (1 + np.where(direction > 0, forward, -back) * np.abs(direction))
                     + coulomb * direction + offset * np.abs(direction))
     current = motor_torque / p.k_t
-    voltage = p.R_m * current + p.L_m * np.gradient(current, p.T_s) + p.k_m * speed  # the armature (1a)
+    voltage = _armature(p, current, speed)
     omega_in = np.full(samples, 150.0)
     return {"theta_m": np.round(theta / p.encoder_resolution) * p.encoder_resolution, "omega_in": omega_in,
             "omega_c": np.full(samples, 60.0), "T_src": T_c.copy(),
@@ -71,7 +78,7 @@ def _no_load_signals(p, samples: int, coulomb: float, offset: float, seed: int =
     speed = np.gradient(theta, p.T_s)
     direction = np.sign(speed)
     current = (coulomb * direction + offset * np.abs(direction)) / p.k_t
-    voltage = p.R_m * current + p.L_m * np.gradient(current, p.T_s) + p.k_m * speed  # the armature (1a)
+    voltage = _armature(p, current, speed)
     zeros = np.zeros(samples)
     return {"theta_m": np.round(theta / p.encoder_resolution) * p.encoder_resolution, "omega_in": zeros + 150.0,
             "omega_c": zeros, "T_src": zeros, "i_m": current + 0.01 * rng.standard_normal(samples),
@@ -82,8 +89,7 @@ def _no_load_signals(p, samples: int, coulomb: float, offset: float, seed: int =
 def _joined(p, first: dict[str, np.ndarray], then: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """``first`` then ``then``, the voltage of (1a) over the joined current (its step at the join included)."""
     joined = {name: np.concatenate([first[name], then[name]]) for name in first}
-    joined["u_m"] = (p.R_m * joined["current"] + p.L_m * np.gradient(joined["current"], p.T_s)
-                     + p.k_m * joined["speed"])
+    joined["u_m"] = _armature(p, joined["current"], joined["speed"])
     return joined
 
 
@@ -184,8 +190,7 @@ def _winding_signals(p, samples: int, resistance: float, back_emf: float, dead_t
     speed = speed_amplitude * np.sin(2 * np.pi * 3.0 * t)
     theta = p.theta_m_contact + np.cumsum(speed) * p.T_s
     current = 2.0 + 3.0 * np.sin(2 * np.pi * 1.1 * t)
-    voltage = (resistance * current + p.L_m * np.gradient(current, p.T_s) + back_emf * speed
-               + dead_time_loss * np.sign(current))
+    voltage = _armature(p, current, speed, resistance, back_emf) + dead_time_loss * np.sign(current)
     zeros = np.zeros(samples)
     return {"theta_m": np.round(theta / p.encoder_resolution) * p.encoder_resolution, "omega_in": zeros + 150.0,
             "omega_c": zeros + 150.0, "T_src": zeros, "i_m": current + 0.01 * rng.standard_normal(samples),
